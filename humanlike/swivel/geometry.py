@@ -1,0 +1,268 @@
+"""The swivel angle psi of an arm from its shoulder, elbow and wrist centres.
+
+Definition (after Kreutz-Delgado et al. 1992 and Shimizu et al. 2008): let S, E, W be the
+shoulder, elbow and wrist centres [m] and ``u = (W - S) / |W - S|`` the shoulder-wrist axis. The
+*reference plane* contains the axis and the reference vector ``v`` (default: gravity down,
+``(0, 0, -1)`` in the frame of the points); the *arm plane* contains the axis and the elbow.
+psi [rad] is the angle from the reference plane to the arm plane, positive by the right-hand rule
+about ``u``. psi = 0 when the elbow hangs as low as it can for that wrist (the relaxed human
+posture), psi = +-pi when it points straight up.
+
+In closed form, with ``r = E - S``::
+
+    psi = atan2( u . (v x r),  v . r - (u . v)(u . r) )
+
+The value lies in (-pi, pi]. It is undefined in three cases, all detected (never a silent NaN):
+the wrist on the shoulder (``|W - S| ~ 0``), the elbow on the shoulder-wrist line (arm fully
+stretched or folded) and ``v`` parallel to ``u``. The documented policy is to raise
+:class:`~humanlike.exceptions.DegenerateGeometryError` naming the offending samples, unless a
+``fallback_reference`` is given, which then replaces ``v`` wherever ``v`` is (nearly) parallel to
+``u``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
+
+__all__ = ["DOWN", "swivel_angle", "swivel_gradient", "SwivelGradient", "elbow_on_circle"]
+
+DOWN = np.array([0.0, 0.0, -1.0])
+"""Default reference vector: gravity down in a z-up frame."""
+
+DEFAULT_TOL = 1e-6
+"""Relative tolerance [-] below which the geometry counts as degenerate."""
+
+
+def _as_points(name: str, x: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(x, dtype=float)
+    if a.ndim not in (1, 2) or a.shape[-1] != 3:
+        raise InvalidInputError(
+            f"{name}: expected a point of shape (3,) or an array of shape (n, 3), got shape {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        bad = np.flatnonzero(~np.all(np.isfinite(a.reshape(-1, 3)), axis=1))
+        raise InvalidInputError(
+            f"{name}: expected finite coordinates [m], got NaN/inf at sample(s) {bad[:10].tolist()}"
+        )
+    return a
+
+
+def _as_reference(name: str, v: ArrayLike | None, n: int | None) -> NDArray[np.float64]:
+    if v is None:
+        return DOWN
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,) and not (n is not None and a.shape == (n, 3)):
+        raise InvalidInputError(f"{name}: expected a vector of shape (3,), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{name}: expected a finite vector, got {a}")
+    norm = np.linalg.norm(a, axis=-1, keepdims=True)
+    if np.any(norm < 1e-12):
+        raise InvalidInputError(f"{name}: expected a non-zero vector, got {a}")
+    return a / norm
+
+
+def _components(s, e, w, v):
+    a = w - s
+    r = e - s
+    la = np.linalg.norm(a, axis=-1)
+    u = a / np.maximum(la, 1e-300)[..., None]
+    y = np.sum(u * np.cross(v, r), axis=-1)
+    x = np.sum(v * r, axis=-1) - np.sum(u * v, axis=-1) * np.sum(u * r, axis=-1)
+    return a, r, la, u, x, y
+
+
+def _check(la, u, r, v, fallback, tol, scale):
+    """Return a boolean mask of samples whose reference is parallel to u; raise otherwise."""
+    la = np.atleast_1d(la)
+    if np.any(la < tol * scale):
+        idx = np.flatnonzero(la < tol * scale)
+        raise DegenerateGeometryError(
+            f"swivel angle undefined: wrist on the shoulder (|W - S| < {tol * scale:.3g} m) at "
+            f"sample(s) {idx[:10].tolist()}; expected distinct shoulder and wrist centres"
+        )
+    u2 = np.atleast_2d(u)
+    r2 = np.atleast_2d(r)
+    rperp = np.linalg.norm(np.cross(u2, r2), axis=-1)
+    if np.any(rperp < tol * scale):
+        idx = np.flatnonzero(rperp < tol * scale)
+        raise DegenerateGeometryError(
+            "swivel angle undefined: elbow on the shoulder-wrist line (arm fully stretched or "
+            f"folded) at sample(s) {idx[:10].tolist()}; the arm plane needs a bent elbow"
+        )
+    vperp = np.linalg.norm(np.cross(u2, np.atleast_2d(v)), axis=-1)
+    par = vperp < np.sqrt(tol)
+    if np.any(par) and fallback is None:
+        idx = np.flatnonzero(par)
+        raise DegenerateGeometryError(
+            "swivel angle undefined: reference vector parallel to the shoulder-wrist axis at "
+            f"sample(s) {idx[:10].tolist()}; pass fallback_reference=... (a vector not parallel "
+            "to the arm there) or choose another reference"
+        )
+    return par
+
+
+def swivel_angle(
+    shoulder: ArrayLike,
+    elbow: ArrayLike,
+    wrist: ArrayLike,
+    reference: ArrayLike | None = None,
+    *,
+    fallback_reference: ArrayLike | None = None,
+    tol: float = DEFAULT_TOL,
+) -> NDArray[np.float64] | float:
+    """Swivel angle psi of the elbow about the shoulder-wrist axis.
+
+    Args:
+        shoulder: Shoulder centre S [m], shape ``(3,)`` or ``(n, 3)``.
+        elbow: Elbow centre E [m], same shape.
+        wrist: Wrist centre W [m], same shape.
+        reference: Reference vector v defining psi = 0, shape ``(3,)`` (or ``(n, 3)``), in the
+            frame of the points; default gravity down ``(0, 0, -1)`` (z-up frame). Its length does
+            not matter.
+        fallback_reference: Used instead of ``reference`` for the samples where ``reference`` is
+            parallel to the shoulder-wrist axis; without it such samples raise.
+        tol: Relative degeneracy tolerance [-], scaled by the arm's size.
+
+    Returns:
+        psi [rad] in (-pi, pi]: a float for one triple, an array of shape ``(n,)`` otherwise.
+
+    Raises:
+        InvalidInputError: Wrong shapes or non-finite values.
+        DegenerateGeometryError: psi is undefined for some sample (see module docstring).
+    """
+    s = _as_points("shoulder", shoulder)
+    e = _as_points("elbow", elbow)
+    w = _as_points("wrist", wrist)
+    if not (s.shape == e.shape == w.shape):
+        raise InvalidInputError(
+            "shoulder, elbow, wrist: expected equal shapes (3,) or (n, 3), got "
+            f"{s.shape}, {e.shape}, {w.shape}"
+        )
+    n = s.shape[0] if s.ndim == 2 else None
+    v = _as_reference("reference", reference, n)
+    a, r, la, u, x, y = _components(s, e, w, v)
+    scale = max(float(np.max(np.linalg.norm(r, axis=-1))), 1e-3)
+    par = _check(la, u, r, v, fallback_reference, tol, scale)
+    if np.any(par):
+        vf = _as_reference("fallback_reference", fallback_reference, n)
+        _, _, _, _, xf, yf = _components(s, e, w, vf)
+        if s.ndim == 1:
+            x, y = xf, yf
+        else:
+            x = np.where(par, xf, x)
+            y = np.where(par, yf, y)
+    psi = np.arctan2(y, x)
+    psi = np.where(psi <= -np.pi, np.pi, psi)
+    return float(psi) if psi.ndim == 0 else psi
+
+
+class SwivelGradient(NamedTuple):
+    """psi and its gradient with respect to the three centres (each shape ``(3,)``, [rad/m])."""
+
+    psi: float
+    d_shoulder: NDArray[np.float64]
+    d_elbow: NDArray[np.float64]
+    d_wrist: NDArray[np.float64]
+
+
+def swivel_gradient(
+    shoulder: NDArray[np.float64],
+    elbow: NDArray[np.float64],
+    wrist: NDArray[np.float64],
+    reference: NDArray[np.float64] = DOWN,
+    tol: float = DEFAULT_TOL,
+) -> SwivelGradient:
+    """psi of one point triple and its analytic gradient, for Jacobians in the control loop.
+
+    Inputs are trusted (shape ``(3,)`` float arrays, unit ``reference``); this is the inner-loop
+    routine behind ``Robot.swivel_jacobian``. With ``X, Y`` the cosine and sine terms of
+    :func:`swivel_angle`, ``d psi = (X dY - Y dX) / (X^2 + Y^2)`` where ``dY/dr = u x v``,
+    ``dX/dr = v - (u.v) u``, ``dY/du = v x r``, ``dX/du = -(u.r) v - (u.v) r`` and
+    ``du/dW = (I - u u^T) / |W - S|``.
+
+    Raises:
+        DegenerateGeometryError: ``X^2 + Y^2`` vanishes (psi undefined).
+    """
+    a = wrist - shoulder
+    r = elbow - shoulder
+    la = np.sqrt(a @ a)
+    u = a / la if la > 0.0 else a
+    v = reference
+    uv = u @ v
+    ur = u @ r
+    vxr = np.cross(v, r)
+    y = u @ vxr
+    x = v @ r - uv * ur
+    den = x * x + y * y
+    if not den > (tol * (r @ r)) ** 2 or la < tol:
+        raise DegenerateGeometryError(
+            "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, or "
+            "reference parallel to it); its Jacobian does not exist here"
+        )
+    uxv = np.cross(u, v)
+    g_r = (x * uxv - y * (v - uv * u)) / den
+    g_u = (x * vxr - y * (-ur * v - uv * r)) / den
+    g_w = (g_u - u * (u @ g_u)) / la
+    psi = float(np.arctan2(y, x))
+    if psi <= -np.pi:
+        psi = np.pi
+    return SwivelGradient(psi, -g_r - g_w, g_r, g_w)
+
+
+def elbow_on_circle(
+    shoulder: ArrayLike,
+    wrist: ArrayLike,
+    upper_arm: float,
+    forearm: float,
+    psi: ArrayLike,
+    reference: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """Elbow centre [m] for a swivel angle psi, given the shoulder and wrist centres.
+
+    The elbow lies on the circle of points at ``upper_arm`` from S and ``forearm`` from W; psi
+    selects the point on it (same convention as :func:`swivel_angle`).
+
+    Args:
+        shoulder: S [m], shape ``(3,)``.
+        wrist: W [m], shape ``(3,)``.
+        upper_arm: |E - S| [m].
+        forearm: |W - E| [m].
+        psi: Swivel angle(s) [rad], scalar or shape ``(k,)``.
+        reference: Reference vector, default gravity down.
+
+    Returns:
+        Elbow centre(s) [m], shape ``(3,)`` or ``(k, 3)``.
+
+    Raises:
+        UnreachablePoseError: |W - S| is outside ``[|L1 - L2|, L1 + L2]``.
+        DegenerateGeometryError: The reference is parallel to the shoulder-wrist axis.
+    """
+    from humanlike.exceptions import UnreachablePoseError
+
+    s = np.asarray(shoulder, dtype=float)
+    w = np.asarray(wrist, dtype=float)
+    v = DOWN if reference is None else np.asarray(reference, float) / np.linalg.norm(reference)
+    a = w - s
+    d = float(np.linalg.norm(a))
+    if not (abs(upper_arm - forearm) < d < upper_arm + forearm):
+        raise UnreachablePoseError(
+            f"shoulder-wrist distance {d:.4f} m is outside the reachable range "
+            f"({abs(upper_arm - forearm):.4f}, {upper_arm + forearm:.4f}) m"
+        )
+    u = a / d
+    along = (upper_arm**2 - forearm**2 + d**2) / (2.0 * d)
+    radius = np.sqrt(max(upper_arm**2 - along**2, 0.0))
+    e1 = v - (v @ u) * u
+    n1 = np.linalg.norm(e1)
+    if n1 < 1e-9:
+        raise DegenerateGeometryError("reference vector parallel to the shoulder-wrist axis")
+    e1 /= n1
+    e2 = np.cross(u, e1)
+    p = np.asarray(psi, dtype=float)
+    c = s + along * u
+    return c + radius * (np.cos(p)[..., None] * e1 + np.sin(p)[..., None] * e2)
