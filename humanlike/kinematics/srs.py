@@ -1,0 +1,234 @@
+"""``SRSArm``: a 7-DoF spherical-revolute-spherical arm with its swivel angle and analytic IK."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.exceptions import InvalidInputError, RobotModelError
+from humanlike.kinematics.robot import Robot
+from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik
+from humanlike.swivel.geometry import DOWN, swivel_angle, swivel_gradient
+
+__all__ = ["SRSArm", "as_pose"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
+    """Validate a hand pose and return ``(R, p)``: rotation ``(3, 3)`` and position [m] ``(3,)``.
+
+    Accepts a ``pinocchio.SE3`` or a homogeneous 4x4 matrix whose rotation block is orthonormal.
+
+    Raises:
+        InvalidInputError: Wrong type or shape, non-finite entries, or a non-rotation block.
+    """
+    if isinstance(hand_pose, pin.SE3):
+        R, p = np.array(hand_pose.rotation), np.array(hand_pose.translation)
+    else:
+        T = np.asarray(hand_pose, dtype=float)
+        if T.shape != (4, 4):
+            raise InvalidInputError(
+                f"Expected {name} as a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape "
+                f"{T.shape}"
+            )
+        R, p = T[:3, :3].copy(), T[:3, 3].copy()
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
+        raise InvalidInputError(f"Expected a finite {name}, got NaN/inf entries")
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0.0:
+        raise InvalidInputError(
+            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
+        )
+    return R, p
+
+
+class SRSArm(Robot):
+    """A 7-DoF S-R-S arm: joints 1-3 meet at the shoulder centre, 4 is the elbow, 5-7 meet at
+    the wrist centre (axis 5 along the forearm).
+
+    Frames ``shoulder_center``, ``elbow_center``, ``wrist_center`` and ``hand_frame`` are
+    operational frames of ``model``. All positions are in the model's root frame [m].
+
+    Attributes:
+        hand_frame: Name of the hand (flange) frame.
+        swivel_reference: Unit vector defining psi = 0 (default gravity down, ``(0, 0, -1)``).
+        geometry: Zero-configuration :class:`~humanlike.kinematics.srs_ik.SRSGeometry`.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        model: pin.Model,
+        *,
+        shoulder_joint: str,
+        elbow_joint: str,
+        wrist_joint: str,
+        hand_frame: str,
+        urdf_path: Path | None = None,
+        description: str = "",
+        swivel_reference: ArrayLike = DOWN,
+    ) -> None:
+        if model.nq != 7 or model.nv != 7:
+            raise RobotModelError(f"{name}: an S-R-S arm needs nq = nv = 7, got nq={model.nq}")
+        for frame_name, joint in (
+            ("shoulder_center", shoulder_joint),
+            ("elbow_center", elbow_joint),
+            ("wrist_center", wrist_joint),
+        ):
+            if not model.existJointName(joint):
+                raise RobotModelError(f"{name}: joint {joint!r} not in model {list(model.names)}")
+            if not model.existFrame(frame_name):
+                jid = model.getJointId(joint)
+                fid = model.getFrameId(joint)
+                model.addFrame(
+                    pin.Frame(frame_name, jid, fid, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
+                )
+        super().__init__(name, model, urdf_path, description)
+        self.hand_frame = hand_frame
+        self._hand_id = self.frame_id(hand_frame)
+        self._js = model.getJointId(shoulder_joint)
+        self._je = model.getJointId(elbow_joint)
+        self._jw = model.getJointId(wrist_joint)
+        ref = np.asarray(swivel_reference, dtype=float)
+        self.swivel_reference = ref / np.linalg.norm(ref)
+        self.geometry = self._zero_geometry()
+
+    # ------------------------------------------------------------------ geometry
+    def _zero_geometry(self) -> SRSGeometry:
+        m, d = self.model, self.data
+        q0 = pin.neutral(m)
+        pin.forwardKinematics(m, d, q0)
+        pin.updateFramePlacements(m, d)
+        J = pin.computeJointJacobians(m, d, q0)
+        axes = np.array(J[3:, :].T)  # angular part of each joint's spatial axis at q = 0
+        S = np.array(d.oMi[self._js].translation)
+        geo = SRSGeometry(
+            axes=axes,
+            shoulder=S,
+            elbow0=np.array(d.oMi[self._je].translation),
+            wrist0=np.array(d.oMi[self._jw].translation),
+            hand0_rot=np.array(d.oMf[self._hand_id].rotation),
+            hand0_pos=np.array(d.oMf[self._hand_id].translation),
+            lower=self.lower.copy(),
+            upper=self.upper.copy(),
+            reference=self.swivel_reference,
+        )
+        self._check_srs(geo)
+        return geo
+
+    def _check_srs(self, geo: SRSGeometry) -> None:
+        J = np.array(pin.computeJointJacobians(self.model, self.data, pin.neutral(self.model)))
+        lin = J[:3, :]
+        # For a revolute joint with unit axis w through point c, v = -w x c (spatial velocity at
+        # the origin): the axis passes through point p iff v + w x p = 0.
+        def through(i: int, p: NDArray[np.float64]) -> bool:
+            return bool(np.linalg.norm(lin[:, i] + np.cross(geo.axes[i], p)) < 1e-9)
+
+        checks = [through(i, geo.shoulder) for i in range(3)]
+        checks += [through(3, geo.elbow0)]
+        checks += [through(i, geo.wrist0) for i in range(4, 7)]
+        if not all(checks):
+            raise RobotModelError(
+                f"{self.name}: not an S-R-S arm (axes 1-3 must meet at the shoulder centre, 4 "
+                f"pass through the elbow, 5-7 meet at the wrist centre); checks {checks}"
+            )
+        if geo.upper_arm < 1e-6 or geo.forearm < 1e-6:
+            raise RobotModelError(f"{self.name}: upper arm or forearm of zero length")
+
+    @property
+    def upper_arm_length(self) -> float:
+        """Shoulder-to-elbow distance [m]."""
+        return self.geometry.upper_arm
+
+    @property
+    def forearm_length(self) -> float:
+        """Elbow-to-wrist distance [m]."""
+        return self.geometry.forearm
+
+    # ------------------------------------------------------------------ kinematics
+    def centres(self, q: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        """Shoulder, elbow and wrist centres S, E, W [m] (each shape ``(3,)``) at ``q``."""
+        qa = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, qa)
+        d = self.data
+        return (
+            np.array(d.oMi[self._js].translation),
+            np.array(d.oMi[self._je].translation),
+            np.array(d.oMi[self._jw].translation),
+        )
+
+    def fk(self, q: ArrayLike) -> pin.SE3:
+        """Hand (flange) placement in the root frame at ``q`` [rad]."""
+        qa = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, qa)
+        return pin.SE3(pin.updateFramePlacement(self.model, self.data, self._hand_id))
+
+    def swivel(self, q: ArrayLike) -> float:
+        """Swivel angle psi [rad] in (-pi, pi] at configuration ``q`` [rad], shape ``(7,)``.
+
+        Raises:
+            DegenerateGeometryError: Elbow stretched, or reference parallel to S-W.
+        """
+        S, E, W = self.centres(q)
+        return float(swivel_angle(S, E, W, self.swivel_reference))
+
+    def swivel_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
+        """d psi / d q [rad/rad], shape ``(7,)``, analytic (chain rule through S, E, W).
+
+        Raises:
+            DegenerateGeometryError: psi is undefined at ``q``.
+        """
+        return self.swivel_and_jacobian(self.check_q(q))[1]
+
+    def swivel_and_jacobian(self, q: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """psi [rad] and d psi / d q (shape ``(7,)``) in one pass; ``q`` is trusted.
+
+        Intended for the control loop (one kinematics pass, no validation).
+        """
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        S = d.oMi[self._js].translation
+        E = d.oMi[self._je].translation
+        W = d.oMi[self._jw].translation
+        g = swivel_gradient(S, E, W, self.swivel_reference)
+        JE = pin.getJointJacobian(m, d, self._je, _LWA)[:3]
+        JW = pin.getJointJacobian(m, d, self._jw, _LWA)[:3]
+        # S is fixed in the root frame for every S-R-S arm here (checked in _check_srs).
+        return g.psi, g.d_elbow @ JE + g.d_wrist @ JW
+
+    def ik(
+        self,
+        hand_pose: pin.SE3 | ArrayLike,
+        psi: float,
+        q_seed: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """Closed-form inverse kinematics for a hand pose and a swivel angle.
+
+        Args:
+            hand_pose: Target hand (flange) pose in the root frame: ``pinocchio.SE3`` or 4x4.
+            psi: Swivel angle [rad].
+            q_seed: Configuration [rad], shape ``(7,)``; the branch nearest to it is returned.
+                Default: the middle of the joint ranges.
+
+        Returns:
+            q [rad], shape ``(7,)``, within the joint limits.
+
+        Raises:
+            InvalidInputError: Malformed pose, psi or seed.
+            UnreachablePoseError: The wrist centre is out of reach.
+            JointLimitError: Every branch violates a joint limit.
+            DegenerateGeometryError: psi undefined (reference parallel to shoulder-wrist axis).
+        """
+        R, p = as_pose(hand_pose)
+        if not np.isfinite(psi) or np.ndim(psi) != 0:
+            raise InvalidInputError(f"Expected psi as a finite scalar [rad], got {psi!r}")
+        seed = 0.5 * (self.lower + self.upper) if q_seed is None else self.check_q(q_seed, "q_seed")
+        return solve_srs_ik(self.geometry, R, p, float(psi), seed)
+
+    def ik_all(self, hand_pose: pin.SE3 | ArrayLike, psi: float) -> list[NDArray[np.float64]]:
+        """Every IK branch (up to 8) for the pose and psi, ignoring joint limits."""
+        R, p = as_pose(hand_pose)
+        return solve_srs_ik(self.geometry, R, p, float(psi), np.zeros(7), all_solutions=True)

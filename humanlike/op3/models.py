@@ -1,0 +1,282 @@
+"""Models 1-6 of the OP3 paper: CNN and CNN-LSTM regressors of one shoulder joint from an image.
+
+The architecture follows the table of SPEC.md section 2 exactly: four stride-2 convolutions with
+12, 24, 36, 48 maps (ReLU after each), a 2x2/stride-2 max-pool after the second and the fourth,
+dropout after the second pool, then either a flatten (Models 1-3) or an LSTM of 36 units over the
+rows of the last feature map (Models 4-6, "TimeDistributed flatten": each of the ``H`` rows is one
+time step of ``W * 48`` features), and the dense head 100-50-30-1 (ReLU after each hidden layer,
+linear output). Convolutions use no padding. At the paper's input 3 x 360 x 640 the parameter
+counts are 233,331 / 231,579 / 220,275 / 144,099 / 86,859 / 118,755.
+
+The input size is configurable (``Op3ModelConfig.input_shape``): the convolution weights do not
+depend on it, but the feature map after pool 2, hence the flatten width (Models 1-3), the LSTM's
+input width and number of time steps (Models 4-6) and the parameter count, do. Inputs smaller
+than the receptive chain allows (about 145 px on each side for the 5x5 models) are refused.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.op3.exceptions import CheckpointError, ImageShapeError
+
+__all__ = [
+    "Op3ModelConfig",
+    "Op3Net",
+    "PAPER_INPUT",
+    "PAPER_PARAMS",
+    "model_config",
+    "build_model",
+    "summarize",
+    "save_model",
+    "load_model",
+]
+
+PAPER_INPUT = (3, 360, 640)  # channels, height [px], width [px]
+PAPER_PARAMS = {1: 233_331, 2: 231_579, 3: 220_275, 4: 144_099, 5: 86_859, 6: 118_755}
+_KERNELS = {
+    1: ((5, 5), (5, 5), (5, 5), (5, 5)),
+    2: ((3, 1), (1, 3), (3, 1), (1, 3)),
+    3: ((5, 5), (3, 3), (5, 5), (3, 3)),
+}
+_FORMAT = "humanlike.op3.model/1"
+
+
+@dataclass
+class Op3ModelConfig:
+    """Configuration of one of the six models (defaults: Model 1 at the paper's input).
+
+    Attributes:
+        model: Model number 1-6 of the paper (4-6 are the CNN-LSTM versions of 1-3).
+        input_shape: ``(3, height, width)`` of the input image [px].
+        maps: Feature maps of the four convolutions.
+        kernels: ``(kh, kw)`` of the four convolutions.
+        stride: Stride of every convolution.
+        pool: Size and stride of both max-pools.
+        dropout: Dropout probability after pool 2 (the paper does not give it; 0.25 is ours).
+        lstm: Whether an LSTM over the feature-map rows replaces the flatten.
+        lstm_hidden: LSTM units.
+        dense: Hidden widths of the dense head (the output layer of width 1 follows).
+    """
+
+    model: int = 1
+    input_shape: tuple[int, int, int] = PAPER_INPUT
+    maps: tuple[int, int, int, int] = (12, 24, 36, 48)
+    kernels: tuple[tuple[int, int], ...] = field(default_factory=lambda: _KERNELS[1])
+    stride: int = 2
+    pool: int = 2
+    dropout: float = 0.25
+    lstm: bool = False
+    lstm_hidden: int = 36
+    dense: tuple[int, ...] = (100, 50, 30)
+
+    def feature_shape(self) -> tuple[int, int, int]:
+        """``(channels, rows, cols)`` after pool 2 for ``input_shape``.
+
+        Raises:
+            InvalidInputError: The input is too small for the convolution chain.
+        """
+        _, h, w = self.input_shape
+        shapes = []
+        for i, (kh, kw) in enumerate(self.kernels):
+            h = (h - kh) // self.stride + 1
+            w = (w - kw) // self.stride + 1
+            if i in (1, 3):
+                h, w = h // self.pool, w // self.pool
+            shapes.append((h, w))
+            if h < 1 or w < 1:
+                raise InvalidInputError(
+                    f"input_shape {self.input_shape} is too small for Model {self.model}: the "
+                    f"feature map vanishes after layer {i + 1} (sizes {shapes}); expected at "
+                    f"least about 145 x 145 px for 5x5 kernels"
+                )
+        return self.maps[3], h, w
+
+
+def model_config(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **kw: Any
+                 ) -> Op3ModelConfig:
+    """The configuration of Model ``model`` (1-6) of the paper at ``input_shape``.
+
+    Raises:
+        InvalidInputError: ``model`` is not 1-6 or ``input_shape`` is not ``(3, H, W)``.
+    """
+    if model not in PAPER_PARAMS:
+        raise InvalidInputError(f"expected a model number in 1..6, got {model!r}")
+    shape = tuple(int(s) for s in input_shape)
+    if len(shape) != 3 or shape[0] != 3:
+        raise InvalidInputError(f"expected input_shape (3, height, width), got {input_shape!r}")
+    base = (model - 1) % 3 + 1
+    cfg = Op3ModelConfig(model=model, input_shape=shape, kernels=_KERNELS[base],
+                         lstm=model >= 4, **kw)
+    cfg.feature_shape()  # validates the size
+    return cfg
+
+
+class Op3Net(nn.Module):
+    """One of Models 1-6. Input ``(N, 3, H, W)`` float images in [0, 1]; output ``(N,)`` joint
+    position [rad]."""
+
+    def __init__(self, cfg: Op3ModelConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        c, h, w = cfg.feature_shape()
+        m, k, s = cfg.maps, cfg.kernels, cfg.stride
+        self.conv1 = nn.Conv2d(3, m[0], k[0], stride=s)
+        self.conv2 = nn.Conv2d(m[0], m[1], k[1], stride=s)
+        self.pool1 = nn.MaxPool2d(cfg.pool, stride=cfg.pool)
+        self.conv3 = nn.Conv2d(m[1], m[2], k[2], stride=s)
+        self.conv4 = nn.Conv2d(m[2], m[3], k[3], stride=s)
+        self.pool2 = nn.MaxPool2d(cfg.pool, stride=cfg.pool)
+        self.dropout = nn.Dropout(cfg.dropout)
+        if cfg.lstm:
+            self.lstm = nn.LSTM(w * c, cfg.lstm_hidden, batch_first=True)
+            width = cfg.lstm_hidden
+        else:
+            self.lstm = None
+            width = c * h * w
+        layers: list[nn.Module] = []
+        for n in cfg.dense:
+            layers += [nn.Linear(width, n), nn.ReLU()]
+            width = n
+        layers.append(nn.Linear(width, 1))
+        self.head = nn.Sequential(*layers)
+
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """Feature map after dropout, ``(N, 48, rows, cols)``."""
+        x = torch.relu(self.conv2(torch.relu(self.conv1(x))))
+        x = self.pool1(x)
+        x = torch.relu(self.conv4(torch.relu(self.conv3(x))))
+        return self.dropout(self.pool2(x))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Predict the joint position [rad], shape ``(N,)``, from images ``(N, 3, H, W)``.
+
+        Raises:
+            ImageShapeError: ``x`` is not ``(N, *input_shape)``.
+        """
+        if x.dim() != 4 or tuple(x.shape[1:]) != tuple(self.cfg.input_shape):
+            raise ImageShapeError(
+                f"expected image batch of shape (N, {', '.join(map(str, self.cfg.input_shape))}),"
+                f" got {tuple(x.shape)}"
+            )
+        f = self.features(x)
+        if self.lstm is not None:
+            n, c, h, w = f.shape
+            seq = f.permute(0, 2, 3, 1).reshape(n, h, w * c)  # rows are the time steps
+            out, _ = self.lstm(seq)
+            z = out[:, -1]
+        else:
+            z = f.flatten(1)
+        return self.head(z).squeeze(1)
+
+    def n_params(self) -> int:
+        """Number of trainable parameters."""
+        return sum(p.numel() for p in self.parameters() if p.requires_grad)
+
+
+def build_model(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **kw: Any) -> Op3Net:
+    """Build Model ``model`` (1-6) at ``input_shape``; see :func:`model_config`."""
+    return Op3Net(model_config(model, input_shape, **kw))
+
+
+def summarize(net: Op3Net) -> dict[str, Any]:
+    """Layer output shapes and parameter counts of a model (runs one zero image through it).
+
+    Returns:
+        ``{"model", "input_shape", "n_params", "layers": [{"name", "output", "params"}, ...]}``
+        where ``output`` is the shape without the batch dimension.
+    """
+    rows: list[dict[str, Any]] = []
+    hooks = []
+    names = ["conv1", "conv2", "pool1", "conv3", "conv4", "pool2", "dropout"]
+    for name in names:
+        mod = getattr(net, name)
+
+        def hook(_m, _i, o, name=name, mod=mod):
+            rows.append({"name": name, "output": list(o.shape[1:]),
+                         "params": sum(p.numel() for p in mod.parameters())})
+
+        hooks.append(mod.register_forward_hook(hook))
+    was_training = net.training
+    net.eval()
+    with torch.no_grad():
+        f = net.features(torch.zeros(1, *net.cfg.input_shape))
+    for h in hooks:
+        h.remove()
+    net.train(was_training)
+    _, c, h, w = f.shape
+    if net.lstm is not None:
+        rows.append({"name": "time_distributed_flatten", "output": [h, w * c], "params": 0})
+        rows.append({"name": "lstm", "output": [net.cfg.lstm_hidden],
+                     "params": sum(p.numel() for p in net.lstm.parameters())})
+    else:
+        rows.append({"name": "flatten", "output": [c * h * w], "params": 0})
+    dense = [m for m in net.head if isinstance(m, nn.Linear)]
+    for i, lin in enumerate(dense):
+        rows.append({"name": f"dense{i + 1}", "output": [lin.out_features],
+                     "params": sum(p.numel() for p in lin.parameters())})
+    return {"model": net.cfg.model, "kind": "CNN-LSTM" if net.cfg.lstm else "CNN",
+            "input_shape": list(net.cfg.input_shape), "n_params": net.n_params(), "layers": rows}
+
+
+def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None) -> Path:
+    """Save weights and config (safetensors with JSON metadata) so that :func:`load_model`
+    rebuilds the same model.
+
+    Args:
+        net: The model.
+        path: Target file, conventionally ``*.safetensors``.
+        meta: Extra JSON-serialisable facts (joint, label normalisation, library version).
+    """
+    from safetensors.torch import save_file
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    info = {"format": _FORMAT, "config": json.dumps(asdict(net.cfg)),
+            "meta": json.dumps(meta or {})}
+    save_file({k: v.detach().contiguous() for k, v in net.state_dict().items()}, str(p), info)
+    return p
+
+
+def load_model(path: str | Path) -> tuple[Op3Net, dict[str, Any]]:
+    """Load a model saved by :func:`save_model`.
+
+    Returns:
+        ``(net, meta)`` with ``net`` in eval mode.
+
+    Raises:
+        CheckpointError: Missing, corrupt, or not an OP3 model file.
+    """
+    from safetensors import safe_open
+
+    p = Path(path)
+    if not p.is_file():
+        raise CheckpointError(f"OP3 model file not found: {p}")
+    try:
+        with safe_open(str(p), framework="pt") as f:
+            info = f.metadata() or {}
+            tensors = {k: f.get_tensor(k) for k in f.keys()}
+    except Exception as exc:
+        raise CheckpointError(f"cannot read OP3 model file {p}: {exc}; expected a safetensors "
+                              f"file written by humanlike.op3.save_model") from exc
+    if info.get("format") != _FORMAT:
+        raise CheckpointError(f"{p}: expected format {_FORMAT!r}, got {info.get('format')!r}")
+    raw = json.loads(info["config"])
+    raw["input_shape"] = tuple(raw["input_shape"])
+    raw["maps"] = tuple(raw["maps"])
+    raw["kernels"] = tuple(tuple(k) for k in raw["kernels"])
+    raw["dense"] = tuple(raw["dense"])
+    net = Op3Net(Op3ModelConfig(**raw))
+    try:
+        net.load_state_dict(tensors)
+    except RuntimeError as exc:
+        raise CheckpointError(f"{p}: weights do not fit the stored config: {exc}") from exc
+    net.eval()
+    return net, json.loads(info.get("meta", "{}"))
