@@ -1,0 +1,195 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import humanlike
+from humanlike.exceptions import (
+    DegenerateGeometryError,
+    InvalidInputError,
+    JointLimitError,
+    UnknownRobotError,
+    UnreachablePoseError,
+)
+from humanlike.swivel import angle_diff
+
+SRS_ARMS = ["kuka_lwr4", "human_right_arm", "human_left_arm"]
+
+
+def dh(a, alpha, d, theta):
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]]
+    )
+
+
+def lwr4_dh_fk(q):
+    """Standard DH of the LWR4+ (SPEC.md section 4, d1 = 0.3105 as in our URDF)."""
+    alpha = [np.pi / 2, -np.pi / 2, -np.pi / 2, np.pi / 2, np.pi / 2, -np.pi / 2, 0.0]
+    d = [0.3105, 0.0, 0.40, 0.0, 0.39, 0.0, 0.078]
+    T = np.eye(4)
+    for i in range(7):
+        T = T @ dh(0.0, alpha[i], d[i], q[i])
+    return T
+
+
+def test_lwr4_forward_kinematics_equals_dh(rng):
+    arm = humanlike.load_robot("kuka_lwr4")
+    for _ in range(200):
+        q = arm.random_configuration(rng)
+        assert np.allclose(arm.fk(q).homogeneous, lwr4_dh_fk(q), atol=1e-12)
+
+
+def test_lwr4_published_numbers():
+    arm = humanlike.load_robot("kuka_lwr4")
+    assert np.allclose(arm.geometry.shoulder, [0, 0, 0.3105])
+    assert arm.upper_arm_length == pytest.approx(0.40)
+    assert arm.forearm_length == pytest.approx(0.39)
+    assert np.allclose(np.degrees(arm.upper), [170, 120, 170, 120, 170, 120, 170])
+    assert np.allclose(np.degrees(arm.velocity_limit), [110, 110, 128, 128, 204, 184, 184])
+    assert np.allclose(arm.effort_limit, [176, 176, 100, 100, 100, 38, 38])
+
+
+@pytest.mark.parametrize("name", SRS_ARMS)
+def test_ik_round_trip(name, rng):
+    arm = humanlike.load_robot(name)
+    worst_pos = worst_rot = worst_psi = 0.0
+    n = 0
+    while n < 1000:
+        q = arm.random_configuration(rng)
+        try:
+            psi = arm.swivel(q)
+        except DegenerateGeometryError:
+            continue  # psi undefined there (measure zero); such poses are tested below
+        n += 1
+        T = arm.fk(q)
+        q2 = arm.ik(T, psi, q_seed=q)
+        assert arm.within_limits(q2)
+        T2 = arm.fk(q2)
+        worst_pos = max(worst_pos, np.linalg.norm(T2.translation - T.translation))
+        worst_rot = max(worst_rot, np.linalg.norm(pin.log3(T.rotation.T @ T2.rotation)))
+        worst_psi = max(worst_psi, abs(angle_diff(arm.swivel(q2), psi)))
+    assert worst_pos < 1e-9
+    assert worst_rot < 1e-9
+    assert worst_psi < 1e-9
+
+
+@pytest.mark.parametrize("name", SRS_ARMS)
+def test_ik_seed_picks_the_original_branch(name, rng):
+    arm = humanlike.load_robot(name)
+    q = np.clip(0.5 * (arm.lower + arm.upper) + 0.3, arm.lower, arm.upper)
+    q2 = arm.ik(arm.fk(q), arm.swivel(q), q_seed=q)
+    assert np.allclose(q2, q, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", SRS_ARMS)
+def test_swivel_jacobian_matches_finite_differences(name, rng):
+    arm = humanlike.load_robot(name)
+    for _ in range(50):
+        q = arm.random_configuration(rng)
+        try:
+            J = arm.swivel_jacobian(q)
+        except DegenerateGeometryError:
+            continue
+        eps = 1e-6
+        fd = np.array(
+            [
+                angle_diff(arm.swivel(q + eps * e), arm.swivel(q - eps * e)) / (2 * eps)
+                for e in np.eye(7)
+            ]
+        )
+        assert J.shape == (7,)
+        assert np.allclose(J, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+
+
+def test_swivel_and_jacobian_agree(rng):
+    arm = humanlike.load_robot("kuka_lwr4")
+    q = arm.random_configuration(rng)
+    psi, J = arm.swivel_and_jacobian(q)
+    assert psi == pytest.approx(arm.swivel(q))
+    assert np.allclose(J, arm.swivel_jacobian(q))
+
+
+def test_unreachable_pose():
+    arm = humanlike.load_robot("kuka_lwr4")
+    T = pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.3]))
+    with pytest.raises(UnreachablePoseError, match=r"expected a distance in"):
+        arm.ik(T, 0.0)
+
+
+def test_psi_that_violates_limits_raises_joint_limit_error():
+    arm = humanlike.load_robot("human_right_arm")
+    # Elbow flexion is limited to [0, 150 deg] and the wrist to +-90/+-45 deg: a hand pose that
+    # needs a strongly twisted wrist for psi = pi has no solution within limits.
+    q = np.array([0.0, 0.3, 0.0, 1.5, 0.0, 0.0, 0.0])
+    T = arm.fk(q)
+    bad = [p for p in np.linspace(-np.pi, np.pi, 73) if _raises(arm, T, p)]
+    assert bad, "expected some swivel angles to be infeasible within the human joint limits"
+    with pytest.raises(JointLimitError, match="within the joint limits"):
+        arm.ik(T, bad[0])
+
+
+def _raises(arm, T, psi):
+    try:
+        arm.ik(T, psi)
+    except JointLimitError:
+        return True
+    return False
+
+
+@pytest.mark.parametrize(
+    "pose, match",
+    [
+        (np.eye(3), "4x4 homogeneous matrix"),
+        (np.full((4, 4), np.nan), "finite hand_pose"),
+        (np.diag([1.0, 1.0, -1.0, 1.0]), "rotation matrix"),
+    ],
+)
+def test_bad_hand_pose(pose, match):
+    arm = humanlike.load_robot("kuka_lwr4")
+    with pytest.raises(InvalidInputError, match=match):
+        arm.ik(pose, 0.0)
+
+
+def test_bad_psi_and_q():
+    arm = humanlike.load_robot("kuka_lwr4")
+    T = arm.fk(np.full(7, 0.3))
+    with pytest.raises(InvalidInputError, match="finite scalar"):
+        arm.ik(T, np.nan)
+    with pytest.raises(InvalidInputError, match=r"Expected q to have shape \(7,\)"):
+        arm.swivel(np.zeros(6))
+    with pytest.raises(InvalidInputError, match="finite"):
+        arm.swivel_jacobian(np.full(7, np.nan))
+
+
+def test_degenerate_configuration_raises():
+    arm = humanlike.load_robot("kuka_lwr4")
+    with pytest.raises(DegenerateGeometryError):
+        arm.swivel(np.zeros(7))  # arm stretched straight up
+
+
+def test_unknown_robot_lists_known_names():
+    with pytest.raises(UnknownRobotError, match="kuka_lwr4"):
+        humanlike.load_robot("kuka_iiwa")
+
+
+def test_parametric_human_arm():
+    arm = humanlike.load_robot("human_right_arm", upper_arm=0.31, forearm=0.25, hand=0.09)
+    assert arm.upper_arm_length == pytest.approx(0.31)
+    assert arm.forearm_length == pytest.approx(0.25)
+    q = np.zeros(7)
+    S, E, W = arm.centres(q)
+    assert np.allclose(S, 0.0)  # rooted at the shoulder centre
+    assert np.allclose(W, [0, 0, -0.56])  # hangs down: z up in the arm frame
+    assert np.allclose(arm.fk(q).translation, [0, 0, -0.65])
+    with pytest.raises(InvalidInputError, match="upper_arm"):
+        humanlike.load_robot("human_right_arm", upper_arm=-1.0)
+
+
+def test_left_and_right_arms_mirror():
+    right = humanlike.load_robot("human_right_arm")
+    left = humanlike.load_robot("human_left_arm")
+    q = np.array([0.4, 0.6, 0.3, 1.0, 0.2, 0.3, 0.2])
+    pr = right.fk(q).translation
+    pl = left.fk(q).translation
+    # The source model mirrors the arms through the sagittal (x-z) plane.
+    assert np.allclose(pr * [1, -1, 1], pl, atol=1e-12)
