@@ -120,8 +120,7 @@ def model_config(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **
 
 
 class Op3Net(nn.Module):
-    """One of Models 1-6. Input ``(N, 3, H, W)`` float images in [0, 1]; output ``(N,)`` joint
-    position [rad]."""
+    """One of Models 1-6: images ``(N, 3, H, W)`` in [0, 1] -> joint position [rad] ``(N,)``."""
 
     def __init__(self, cfg: Op3ModelConfig) -> None:
         super().__init__()
@@ -227,8 +226,7 @@ def summarize(net: Op3Net) -> dict[str, Any]:
 
 
 def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None) -> Path:
-    """Save weights and config (safetensors with JSON metadata) so that :func:`load_model`
-    rebuilds the same model.
+    """Save weights and config (safetensors with JSON metadata) for :func:`load_model`.
 
     Args:
         net: The model.

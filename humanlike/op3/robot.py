@@ -60,14 +60,26 @@ class Op3Robot(Robot):
             InvalidInputError: Unknown joint; the message lists the joints.
         """
         if not self.model.existJointName(name):
-            raise InvalidInputError(f"unknown OP3 joint {name!r}; expected one of {self.joint_names}")
+            raise InvalidInputError(
+                f"unknown OP3 joint {name!r}; expected one of {self.joint_names}"
+            )
         return int(self.model.joints[self.model.getJointId(name)].idx_q)
 
     def symmetric_q(
-        self, pitch: float, roll: float, elbow: float, head: tuple[float, float] = (HEAD_PAN, HEAD_TILT)
+        self,
+        pitch: float,
+        roll: float,
+        elbow: float,
+        head: tuple[float, float] = (HEAD_PAN, HEAD_TILT),
     ) -> NDArray[np.float64]:
-        """A configuration with the right arm at ``(pitch, roll, elbow)`` [rad] and the left arm
-        mirrored (``l_* = -r_*``); head at ``(pan, tilt)`` [rad]. Returns shape ``(8,)``."""
+        """A configuration, shape ``(8,)``, with both arms mirrored (``l_* = -r_*``).
+
+        Args:
+            pitch: ``r_sho_pitch`` [rad].
+            roll: ``r_sho_roll`` [rad].
+            elbow: ``r_el`` [rad].
+            head: ``(head_pan, head_tilt)`` [rad].
+        """
         q = np.zeros(self.nq)
         for j, v in zip(ARM_JOINTS, (pitch, roll, elbow), strict=True):
             q[self.joint_index("r_" + j)] = v
@@ -102,8 +114,7 @@ class Op3Robot(Robot):
         return out
 
     def camera_pose(self, q: ArrayLike) -> pin.SE3:
-        """Placement of the head camera's optical frame (z forward, x right, y down) in the body
-        frame."""
+        """Placement of the camera's optical frame (z forward, x right, y down) in the body."""
         return self.frame_placement(q, "cam_optical")
 
 

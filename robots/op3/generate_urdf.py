@@ -74,6 +74,7 @@ def fmt(v) -> str:
 
 
 def inertial(m: float, com, inertia) -> str:
+    """URDF <inertial> of mass m [kg] at com [m]."""
     ixx, iyy, izz = inertia
     return (f'    <inertial>\n      <origin xyz="{fmt(com)}" rpy="0 0 0"/>\n'
             f'      <mass value="{m}"/>\n'
@@ -82,12 +83,14 @@ def inertial(m: float, com, inertia) -> str:
 
 
 def visual(geom: str, xyz, rpy=(0, 0, 0), material: str = "op3_grey") -> str:
+    """URDF <visual> of one primitive."""
     return (f'    <visual>\n      <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>\n'
             f"      <geometry>{geom}</geometry>\n"
             f'      <material name="{material}"/>\n    </visual>\n')
 
 
 def links() -> str:
+    """All <link> elements."""
     out = []
     (c, s) = BODY_BOX
     out.append('  <link name="body">\n' + inertial(MASS["body"], c, box_inertia(MASS["body"], *s))
@@ -103,6 +106,7 @@ def links() -> str:
                               cyl_y_inertia(MASS["sho_roll"], UPPER_ARM_RADIUS, h))
                    + visual(f'<cylinder radius="{UPPER_ARM_RADIUS}" length="{h}"/>',
                             (0, sgn * h / 2, 0), (0.5 * PI, 0, 0))
+                   + visual(f'<sphere radius="{UPPER_ARM_RADIUS * 1.1:.4g}"/>', (0, 0, 0))
                    + "  </link>\n")
         h = 0.15
         out.append(f'  <link name="{side}_el_link">\n'
@@ -110,6 +114,7 @@ def links() -> str:
                               cyl_y_inertia(MASS["el"], FOREARM_RADIUS, h))
                    + visual(f'<cylinder radius="{FOREARM_RADIUS}" length="{h}"/>',
                             (0, sgn * h / 2, 0), (0.5 * PI, 0, 0))
+                   + visual(f'<sphere radius="{UPPER_ARM_RADIUS}"/>', (0, 0, 0))
                    + "  </link>\n")
         out.append(f'  <link name="{side}_hand">\n'
                    + visual(f'<sphere radius="{HAND_RADIUS}"/>', (0, 0, 0), material="op3_light")
@@ -126,6 +131,7 @@ def links() -> str:
 
 
 def joints() -> str:
+    """All <joint> elements."""
     out = []
     for name, (parent, child, xyz, rpy, axis, (lo, hi)) in JOINTS.items():
         out.append(f'  <joint name="{name}" type="revolute">\n'
@@ -142,6 +148,7 @@ def joints() -> str:
 
 
 def main() -> None:
+    """Write op3.urdf next to this script."""
     text = (
         '<?xml version="1.0"?>\n'
         "<!-- OP3-like upper body for humanlike. Written by the humanlike developers "

@@ -41,6 +41,11 @@
       <geometry><cylinder radius="0.018" length="0.0904"/></geometry>
       <material name="op3_grey"/>
     </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.0198"/></geometry>
+      <material name="op3_grey"/>
+    </visual>
   </link>
   <link name="r_el_link">
     <inertial>
@@ -51,6 +56,11 @@
     <visual>
       <origin xyz="0 -0.075 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.015" length="0.15"/></geometry>
+      <material name="op3_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.018"/></geometry>
       <material name="op3_grey"/>
     </visual>
   </link>
@@ -84,6 +94,11 @@
       <geometry><cylinder radius="0.018" length="0.0904"/></geometry>
       <material name="op3_grey"/>
     </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.0198"/></geometry>
+      <material name="op3_grey"/>
+    </visual>
   </link>
   <link name="l_el_link">
     <inertial>
@@ -94,6 +109,11 @@
     <visual>
       <origin xyz="0 0.075 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.015" length="0.15"/></geometry>
+      <material name="op3_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.018"/></geometry>
       <material name="op3_grey"/>
     </visual>
   </link>

@@ -1,0 +1,264 @@
+"""OP3 demonstrations: generation by the scripted operator and the on-disk format.
+
+File format (``.npz``, written with ``numpy.savez_compressed``, read with ``allow_pickle=False``):
+
+=================  ============  ===========================================================
+key                dtype         shape and meaning
+=================  ============  ===========================================================
+``format``         str           ``"humanlike.op3.demos/1"``
+``meta``           str           JSON: resolution, camera field of view, seed, operator config
+``images``         uint8         ``(N, H, W, 3)`` RGB head-camera images
+``q``              float64       ``(N, 8)`` joint positions [rad], columns ``joint_names``
+``joint_names``    str           ``(8,)``
+``episode``        int32         ``(N,)`` episode index (one pick-up each)
+``step``           int32         ``(N,)`` frame index within the episode
+``phase``          int8          ``(N,)`` 0 pre-grasp, 1 grasp, 2 lift
+``key``            str           ``(N,)`` key pressed before the frame (``""`` first frame)
+``object``         int8          ``(N,)`` index into ``object_names``
+``object_names``   str           ``(n_objects,)``
+``object_center``  float64       ``(N, 3)`` object centre in the body frame [m]
+=================  ============  ===========================================================
+
+The labels of the paper are the right arm's ``r_sho_roll`` (``joint="roll"``) and ``r_sho_pitch``
+(``joint="pitch"``) [rad]; the left arm mirrors them.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.op3.exceptions import DatasetFileError, ImageShapeError
+from humanlike.op3.robot import Op3Robot, load_op3
+from humanlike.op3.scene import OBJECTS, TRAIN_OBJECTS, place_object
+from humanlike.op3.teleop import ScriptedOperator, TeleopConfig
+
+__all__ = ["Op3Dataset", "FORMAT", "LABEL_JOINTS", "generate_dataset", "save_dataset",
+           "load_dataset"]
+
+FORMAT = "humanlike.op3.demos/1"
+LABEL_JOINTS = {"roll": "r_sho_roll", "pitch": "r_sho_pitch"}
+_ARRAYS = ("images", "q", "joint_names", "episode", "step", "phase", "key", "object",
+           "object_names", "object_center")
+
+
+@dataclass
+class Op3Dataset:
+    """Images and joint positions of teleoperated pick-ups (see the module docstring).
+
+    Attributes:
+        images: ``uint8``, shape ``(N, H, W, 3)``.
+        q: Joint positions [rad], shape ``(N, 8)``.
+        joint_names: Names of the columns of ``q``.
+        episode, step, phase, key, object: Per-frame bookkeeping, shape ``(N,)``.
+        object_names: Names indexed by ``object``.
+        object_center: Object centres [m], shape ``(N, 3)``.
+        meta: Generation facts (resolution, seed, operator config).
+    """
+
+    images: NDArray[np.uint8]
+    q: NDArray[np.float64]
+    joint_names: tuple[str, ...]
+    episode: NDArray[np.int32]
+    step: NDArray[np.int32]
+    phase: NDArray[np.int8]
+    key: NDArray[np.str_]
+    object: NDArray[np.int8]
+    object_names: tuple[str, ...]
+    object_center: NDArray[np.float64]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.images.shape[0])
+
+    @property
+    def resolution(self) -> tuple[int, int]:
+        """``(height, width)`` of the images [px]."""
+        return int(self.images.shape[1]), int(self.images.shape[2])
+
+    def labels(self, joint: str) -> NDArray[np.float64]:
+        """The regression target [rad], shape ``(N,)``.
+
+        ``"roll"`` is ``r_sho_roll``, ``"pitch"`` is ``r_sho_pitch``.
+
+        Raises:
+            InvalidInputError: Unknown joint.
+        """
+        if joint not in LABEL_JOINTS:
+            raise InvalidInputError(f"expected joint 'roll' or 'pitch', got {joint!r}")
+        return self.q[:, list(self.joint_names).index(LABEL_JOINTS[joint])].copy()
+
+    def subset(self, idx: NDArray[np.intp]) -> Op3Dataset:
+        """The frames ``idx`` as a new data set (arrays are copied)."""
+        return Op3Dataset(self.images[idx], self.q[idx], self.joint_names, self.episode[idx],
+                          self.step[idx], self.phase[idx], self.key[idx], self.object[idx],
+                          self.object_names, self.object_center[idx], dict(self.meta))
+
+    def validate(self, source: str = "data set") -> None:
+        """Check shapes and dtypes.
+
+        Raises:
+            DatasetFileError: Inconsistent arrays; the message names the field.
+        """
+        im = self.images
+        if im.ndim != 4 or im.shape[3] != 3 or im.dtype != np.uint8:
+            raise DatasetFileError(f"{source}: expected images uint8 of shape (N, H, W, 3), got "
+                                   f"{im.dtype} {im.shape}")
+        n = im.shape[0]
+        if self.q.shape != (n, len(self.joint_names)) or len(self.joint_names) != 8:
+            raise DatasetFileError(f"{source}: expected q of shape ({n}, 8), got {self.q.shape}")
+        for name in ("episode", "step", "phase", "key", "object"):
+            a = getattr(self, name)
+            if a.shape != (n,):
+                raise DatasetFileError(f"{source}: expected {name} of shape ({n},), got {a.shape}")
+        if self.object_center.shape != (n, 3):
+            raise DatasetFileError(f"{source}: expected object_center of shape ({n}, 3), got "
+                                   f"{self.object_center.shape}")
+        if n and (self.object.min() < 0 or self.object.max() >= len(self.object_names)):
+            raise DatasetFileError(f"{source}: object index outside object_names")
+        if not np.all(np.isfinite(self.q)):
+            raise DatasetFileError(f"{source}: q has non-finite entries")
+
+
+def generate_dataset(
+    n_images: int,
+    height: int = 360,
+    width: int = 640,
+    objects: tuple[str, ...] = TRAIN_OBJECTS,
+    seed: int = 0,
+    robot: Op3Robot | None = None,
+    teleop: TeleopConfig | None = None,
+    progress: bool = False,
+) -> Op3Dataset:
+    """Teleoperate pick-ups (objects in turn, random placements) and render every frame.
+
+    Args:
+        n_images: Number of frames to record (the last episode is cut to fit); the paper: 5102.
+        height: Image height [px].
+        width: Image width [px].
+        objects: Names from :data:`~humanlike.op3.scene.OBJECTS`, used in turn.
+        seed: Seed of the only random generator (placements and operator); same seed, same data.
+        robot: The OP3 (loaded if None).
+        teleop: Operator behaviour.
+        progress: Show a tqdm progress bar.
+
+    Raises:
+        InvalidInputError: ``n_images < 1`` or an unknown object.
+    """
+    from humanlike.op3.render import Renderer
+
+    if int(n_images) < 1:
+        raise InvalidInputError(f"expected n_images >= 1, got {n_images}")
+    for o in objects:
+        if o not in OBJECTS:
+            raise InvalidInputError(f"unknown object {o!r}; expected one of {sorted(OBJECTS)}")
+    robot = robot or load_op3()
+    teleop = teleop or TeleopConfig()
+    renderer = Renderer(robot, height, width)
+    operator = ScriptedOperator(robot, teleop)
+    rng = np.random.default_rng(seed)
+    n = int(n_images)
+    images = np.zeros((n, height, width, 3), dtype=np.uint8)
+    rows: list[tuple] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc="render", unit="img")
+    ep = 0
+    while len(rows) < n:
+        name = objects[ep % len(objects)]
+        obj = place_object(name, rng)
+        frames = operator.run(obj, rng)
+        for k, fr in enumerate(frames):
+            if len(rows) >= n:
+                break
+            obj.center = fr.object_center
+            images[len(rows)] = renderer.render(fr.q, obj)
+            rows.append((fr.q, ep, k, fr.phase, fr.key, objects.index(name), fr.object_center))
+            if bar is not None:
+                bar.update(1)
+        ep += 1
+    if bar is not None:
+        bar.close()
+    meta = {"height": height, "width": width, "hfov": renderer.camera.hfov, "seed": seed,
+            "objects": list(objects), "teleop": asdict(teleop), "n_episodes": ep}
+    return Op3Dataset(
+        images=images,
+        q=np.array([r[0] for r in rows]),
+        joint_names=tuple(robot.joint_names),
+        episode=np.array([r[1] for r in rows], dtype=np.int32),
+        step=np.array([r[2] for r in rows], dtype=np.int32),
+        phase=np.array([r[3] for r in rows], dtype=np.int8),
+        key=np.array([r[4] for r in rows], dtype="<U1"),
+        object=np.array([r[5] for r in rows], dtype=np.int8),
+        object_names=tuple(objects),
+        object_center=np.array([r[6] for r in rows]),
+        meta=meta,
+    )
+
+
+def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
+    """Write ``ds`` in the documented ``.npz`` format; returns the path."""
+    ds.validate()
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {name: np.asarray(getattr(ds, name)) for name in _ARRAYS}
+    arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
+    arrays["object_names"] = np.array(ds.object_names, dtype=str)
+    with open(p, "wb") as f:
+        np.savez_compressed(f, format=np.array(FORMAT), meta=np.array(json.dumps(ds.meta)),
+                            **arrays)
+    return p
+
+
+def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = None
+                 ) -> Op3Dataset:
+    """Read a file written by :func:`save_dataset`.
+
+    Args:
+        path: The ``.npz`` file.
+        expect_resolution: If given, the required ``(height, width)`` [px].
+
+    Raises:
+        DatasetFileError: Missing, corrupt, truncated, or another format.
+        ImageShapeError: The images are not of ``expect_resolution``.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DatasetFileError(f"OP3 demonstration file not found: {p}")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            missing = [k for k in ("format", "meta", *_ARRAYS) if k not in z.files]
+            if missing:
+                raise DatasetFileError(f"{p}: not an OP3 demonstration file, missing {missing}")
+            fmt = str(z["format"])
+            if fmt != FORMAT:
+                raise DatasetFileError(f"{p}: expected format {FORMAT!r}, got {fmt!r}")
+            data = {k: z[k] for k in _ARRAYS}
+            meta = json.loads(str(z["meta"]))
+    except DatasetFileError:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+        raise DatasetFileError(f"cannot read OP3 demonstration file {p}: {exc}; expected a "
+                               f".npz written by humanlike.op3.save_dataset") from exc
+    ds = Op3Dataset(
+        images=data["images"], q=data["q"].astype(float),
+        joint_names=tuple(str(s) for s in data["joint_names"]),
+        episode=data["episode"], step=data["step"], phase=data["phase"], key=data["key"],
+        object=data["object"], object_names=tuple(str(s) for s in data["object_names"]),
+        object_center=data["object_center"].astype(float), meta=meta,
+    )
+    ds.validate(str(p))
+    if expect_resolution is not None and ds.resolution != tuple(expect_resolution):
+        raise ImageShapeError(f"{p}: expected images of {expect_resolution[0]} x "
+                              f"{expect_resolution[1]} px, got {ds.resolution[0]} x "
+                              f"{ds.resolution[1]}")
+    return ds
