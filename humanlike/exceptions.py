@@ -49,7 +49,8 @@ class FrameNotFoundError(RobotModelError):
 
 class DegenerateGeometryError(HumanlikeError, ValueError):
     """The swivel angle is undefined: wrist on the shoulder, elbow on the shoulder-wrist axis,
-    or the reference vector parallel to the shoulder-wrist axis."""
+    or the reference vector parallel to the shoulder-wrist axis.
+    """
 
 
 class IKError(HumanlikeError):

@@ -40,7 +40,9 @@ def test_lwr4_urdf_is_up_to_date_with_its_generator(tmp_path):
     gen = tmp_path / "generate_urdf.py"
     shutil.copy(ROBOTS / "kuka_lwr4" / "generate_urdf.py", gen)
     runpy.run_path(str(gen), run_name="__main__")
-    assert (tmp_path / "kuka_lwr4.urdf").read_text() == (ROBOTS / "kuka_lwr4" / "kuka_lwr4.urdf").read_text()
+    assert (tmp_path / "kuka_lwr4.urdf").read_text() == (
+        ROBOTS / "kuka_lwr4" / "kuka_lwr4.urdf"
+    ).read_text()
 
 
 def test_corrupt_urdf_raises_clear_error(tmp_path):

@@ -58,7 +58,10 @@ def test_elbow_on_circle_inverts_swivel_angle(rng):
     E = elbow_on_circle(S, W, 0.3, 0.28, psi)
     assert np.allclose(np.linalg.norm(E - S, axis=1), 0.3)
     assert np.allclose(np.linalg.norm(W - E, axis=1), 0.28)
-    assert np.max(np.abs(angle_diff(swivel_angle(np.tile(S, (50, 1)), E, np.tile(W, (50, 1))), psi))) < 1e-12
+    assert (
+        np.max(np.abs(angle_diff(swivel_angle(np.tile(S, (50, 1)), E, np.tile(W, (50, 1))), psi)))
+        < 1e-12
+    )
 
 
 def test_degenerate_geometry_raises_with_indices():

@@ -61,9 +61,7 @@ def load_robot(name: str, **kwargs: Any):
         UnknownRobotError: ``name`` is not known; the message lists the known names.
     """
     if name not in _REGISTRY or name not in available_robots():
-        raise UnknownRobotError(
-            f"unknown robot {name!r}; expected one of {available_robots()}"
-        )
+        raise UnknownRobotError(f"unknown robot {name!r}; expected one of {available_robots()}")
     module, attr, _ = _REGISTRY[name]
     return getattr(importlib.import_module(module), attr)(**kwargs)
 

@@ -11,7 +11,8 @@ __all__ = ["robots_dir", "robot_dir"]
 
 def robots_dir() -> Path:
     """The folder holding ``<name>/<name>.urdf``: packaged as ``humanlike/_robots`` in a wheel,
-    ``robots/`` at the repository root in a checkout or an editable install."""
+    ``robots/`` at the repository root in a checkout or an editable install.
+    """
     here = Path(__file__).resolve().parent.parent
     for candidate in (here / "_robots", here.parent / "robots"):
         if candidate.is_dir():

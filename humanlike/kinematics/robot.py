@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +97,7 @@ class Robot:
             raise InvalidInputError(
                 f"Expected {name} to have shape ({self.nq},) for {self.name}, got {a.shape}"
             )
-        if not np.all(np.isfinite(a)):
+        if not math.isfinite(a @ a):  # one dot product: cheaper than isfinite().all()
             raise InvalidInputError(f"Expected {name} to be finite [rad], got {a}")
         return a
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,11 +12,48 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.robot import Robot
 from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik
-from humanlike.swivel.geometry import DOWN, swivel_angle, swivel_gradient
+from humanlike.swivel.geometry import DOWN, swivel_gradient_tuples, swivel_scalar
 
 __all__ = ["SRSArm", "as_pose"]
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+def _pose_tuples(hand_pose: pin.SE3 | ArrayLike, name: str) -> tuple[tuple, tuple]:
+    """Validated hand pose as (9 row-major rotation floats, 3 position floats)."""
+    if isinstance(hand_pose, pin.SE3):
+        R = tuple(hand_pose.rotation.ravel().tolist())
+        p = tuple(hand_pose.translation.tolist())
+    else:
+        T = np.asarray(hand_pose, dtype=float)
+        if T.shape != (4, 4):
+            raise InvalidInputError(
+                f"Expected {name} as a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape "
+                f"{T.shape}"
+            )
+        rows = T.tolist()
+        R = (*rows[0][:3], *rows[1][:3], *rows[2][:3])
+        p = (rows[0][3], rows[1][3], rows[2][3])
+    if not math.isfinite(sum(R) + sum(p)):
+        raise InvalidInputError(f"Expected a finite {name}, got NaN/inf entries")
+    r0, r1, r2 = R[0:3], R[3:6], R[6:9]
+    # columns c_j; orthonormality of rows is equivalent for a square matrix
+    err = max(
+        abs(r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2] - 1.0),
+        abs(r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2] - 1.0),
+        abs(r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2] - 1.0),
+        abs(r0[0] * r1[0] + r0[1] * r1[1] + r0[2] * r1[2]),
+        abs(r0[0] * r2[0] + r0[1] * r2[1] + r0[2] * r2[2]),
+        abs(r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2]),
+    )
+    det = (
+        r0[0] * (r1[1] * r2[2] - r1[2] * r2[1])
+        - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+        + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
+    )
+    if err > 1e-6 or det < 0.0:
+        raise InvalidInputError(
+            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
+        )
+    return R, p
 
 
 def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
@@ -26,23 +64,12 @@ def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
     Raises:
         InvalidInputError: Wrong type or shape, non-finite entries, or a non-rotation block.
     """
-    if isinstance(hand_pose, pin.SE3):
-        R, p = np.array(hand_pose.rotation), np.array(hand_pose.translation)
-    else:
-        T = np.asarray(hand_pose, dtype=float)
-        if T.shape != (4, 4):
-            raise InvalidInputError(
-                f"Expected {name} as a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape "
-                f"{T.shape}"
-            )
-        R, p = T[:3, :3].copy(), T[:3, 3].copy()
-    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
-        raise InvalidInputError(f"Expected a finite {name}, got NaN/inf entries")
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0.0:
-        raise InvalidInputError(
-            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
-        )
-    return R, p
+    R, p = _pose_tuples(hand_pose, name)
+    return np.array(R).reshape(3, 3), np.array(p)
+
+
+def _cross_list(a: list[float], b: tuple[float, float, float]) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 class SRSArm(Robot):
@@ -92,6 +119,9 @@ class SRSArm(Robot):
         self._js = model.getJointId(shoulder_joint)
         self._je = model.getJointId(elbow_joint)
         self._jw = model.getJointId(wrist_joint)
+        # number of leading velocity columns that move the elbow / wrist centre
+        self._nE = model.joints[self._je].idx_v + 1
+        self._nW = model.joints[self._jw].idx_v + 1
         ref = np.asarray(swivel_reference, dtype=float)
         self.swivel_reference = ref / np.linalg.norm(ref)
         self.geometry = self._zero_geometry()
@@ -122,6 +152,7 @@ class SRSArm(Robot):
     def _check_srs(self, geo: SRSGeometry) -> None:
         J = np.array(pin.computeJointJacobians(self.model, self.data, pin.neutral(self.model)))
         lin = J[:3, :]
+
         # For a revolute joint with unit axis w through point c, v = -w x c (spatial velocity at
         # the origin): the axis passes through point p iff v + w x p = 0.
         def through(i: int, p: NDArray[np.float64]) -> bool:
@@ -172,11 +203,18 @@ class SRSArm(Robot):
         Raises:
             DegenerateGeometryError: Elbow stretched, or reference parallel to S-W.
         """
-        S, E, W = self.centres(q)
-        return float(swivel_angle(S, E, W, self.swivel_reference))
+        qa = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, qa)
+        oMi = self.data.oMi
+        return swivel_scalar(
+            oMi[self._js].translation,
+            oMi[self._je].translation,
+            oMi[self._jw].translation,
+            self.swivel_reference,
+        )
 
     def swivel_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
-        """d psi / d q [rad/rad], shape ``(7,)``, analytic (chain rule through S, E, W).
+        """D psi / d q [rad/rad], shape ``(7,)``, analytic (chain rule through S, E, W).
 
         Raises:
             DegenerateGeometryError: psi is undefined at ``q``.
@@ -184,20 +222,25 @@ class SRSArm(Robot):
         return self.swivel_and_jacobian(self.check_q(q))[1]
 
     def swivel_and_jacobian(self, q: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        """psi [rad] and d psi / d q (shape ``(7,)``) in one pass; ``q`` is trusted.
+        """Psi [rad] and d psi / d q (shape ``(7,)``) in one pass; ``q`` is trusted.
 
         Intended for the control loop (one kinematics pass, no validation).
         """
         m, d = self.model, self.data
-        pin.computeJointJacobians(m, d, q)
-        S = d.oMi[self._js].translation
-        E = d.oMi[self._je].translation
-        W = d.oMi[self._jw].translation
-        g = swivel_gradient(S, E, W, self.swivel_reference)
-        JE = pin.getJointJacobian(m, d, self._je, _LWA)[:3]
-        JW = pin.getJointJacobian(m, d, self._jw, _LWA)[:3]
-        # S is fixed in the root frame for every S-R-S arm here (checked in _check_srs).
-        return g.psi, g.d_elbow @ JE + g.d_wrist @ JW
+        J = pin.computeJointJacobians(m, d, q)  # (6, 7): [v at the root origin; omega]
+        oMi = d.oMi
+        E = oMi[self._je].translation
+        W = oMi[self._jw].translation
+        psi, gE, gW = swivel_gradient_tuples(oMi[self._js].translation, E, W, self.swivel_reference)
+        # A point x carried by joint j moves with v_j + omega_j x x, so
+        # g . (v_j + omega_j x x) = [g, x x g] . J[:, j] for the joints up to x's own joint.
+        # S is fixed in the root frame (checked in _check_srs).
+        cE = _cross_list(E.tolist(), gE)
+        cW = _cross_list(W.tolist(), gW)
+        jac = np.zeros(7)
+        jac[: self._nW] = np.array([*gW, *cW]) @ J[:, : self._nW]
+        jac[: self._nE] += np.array([*gE, *cE]) @ J[:, : self._nE]
+        return psi, jac
 
     def ik(
         self,
@@ -222,13 +265,13 @@ class SRSArm(Robot):
             JointLimitError: Every branch violates a joint limit.
             DegenerateGeometryError: psi undefined (reference parallel to shoulder-wrist axis).
         """
-        R, p = as_pose(hand_pose)
-        if not np.isfinite(psi) or np.ndim(psi) != 0:
+        R, p = _pose_tuples(hand_pose, "hand_pose")
+        if np.ndim(psi) != 0 or not math.isfinite(psi):
             raise InvalidInputError(f"Expected psi as a finite scalar [rad], got {psi!r}")
         seed = 0.5 * (self.lower + self.upper) if q_seed is None else self.check_q(q_seed, "q_seed")
         return solve_srs_ik(self.geometry, R, p, float(psi), seed)
 
     def ik_all(self, hand_pose: pin.SE3 | ArrayLike, psi: float) -> list[NDArray[np.float64]]:
         """Every IK branch (up to 8) for the pose and psi, ignoring joint limits."""
-        R, p = as_pose(hand_pose)
+        R, p = _pose_tuples(hand_pose, "hand_pose")
         return solve_srs_ik(self.geometry, R, p, float(psi), np.zeros(7), all_solutions=True)

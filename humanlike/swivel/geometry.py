@@ -22,6 +22,7 @@ stretched or folded) and ``v`` parallel to ``u``. The documented policy is to ra
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -29,7 +30,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
 
-__all__ = ["DOWN", "swivel_angle", "swivel_gradient", "SwivelGradient", "elbow_on_circle"]
+__all__ = [
+    "DOWN",
+    "SwivelGradient",
+    "elbow_on_circle",
+    "swivel_angle",
+    "swivel_gradient",
+    "swivel_gradient_tuples",
+    "swivel_scalar",
+]
 
 DOWN = np.array([0.0, 0.0, -1.0])
 """Default reference vector: gravity down in a z-up frame."""
@@ -42,7 +51,8 @@ def _as_points(name: str, x: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(x, dtype=float)
     if a.ndim not in (1, 2) or a.shape[-1] != 3:
         raise InvalidInputError(
-            f"{name}: expected a point of shape (3,) or an array of shape (n, 3), got shape {a.shape}"
+            f"{name}: expected a point of shape (3,) or an array of shape (n, 3), "
+            f"got shape {a.shape}"
         )
     if not np.all(np.isfinite(a)):
         bad = np.flatnonzero(~np.all(np.isfinite(a.reshape(-1, 3)), axis=1))
@@ -177,41 +187,116 @@ def swivel_gradient(
     reference: NDArray[np.float64] = DOWN,
     tol: float = DEFAULT_TOL,
 ) -> SwivelGradient:
-    """psi of one point triple and its analytic gradient, for Jacobians in the control loop.
+    """Psi of one point triple and its analytic gradient with respect to S, E and W.
 
-    Inputs are trusted (shape ``(3,)`` float arrays, unit ``reference``); this is the inner-loop
-    routine behind ``Robot.swivel_jacobian``. With ``X, Y`` the cosine and sine terms of
-    :func:`swivel_angle`, ``d psi = (X dY - Y dX) / (X^2 + Y^2)`` where ``dY/dr = u x v``,
-    ``dX/dr = v - (u.v) u``, ``dY/du = v x r``, ``dX/du = -(u.r) v - (u.v) r`` and
-    ``du/dW = (I - u u^T) / |W - S|``.
+    Inputs are trusted (shape ``(3,)`` float arrays, unit ``reference``). With ``X, Y`` the
+    cosine and sine terms of :func:`swivel_angle`, ``d psi = (X dY - Y dX) / (X^2 + Y^2)`` where
+    ``dY/dr = u x v``, ``dX/dr = v - (u.v) u``, ``dY/du = v x r``, ``dX/du = -(u.r) v - (u.v) r``
+    and ``du/dW = (I - u u^T) / |W - S|``; ``d psi / dS = -(d psi/dE + d psi/dW)``.
 
     Raises:
         DegenerateGeometryError: ``X^2 + Y^2`` vanishes (psi undefined).
     """
-    a = wrist - shoulder
-    r = elbow - shoulder
-    la = np.sqrt(a @ a)
-    u = a / la if la > 0.0 else a
-    v = reference
-    uv = u @ v
-    ur = u @ r
-    vxr = np.cross(v, r)
-    y = u @ vxr
-    x = v @ r - uv * ur
+    psi, gE, gW = swivel_gradient_tuples(shoulder, elbow, wrist, reference, tol)
+    gs = np.array([-gE[0] - gW[0], -gE[1] - gW[1], -gE[2] - gW[2]])
+    return SwivelGradient(psi, gs, np.array(gE), np.array(gW))
+
+
+def swivel_gradient_tuples(
+    shoulder: NDArray[np.float64],
+    elbow: NDArray[np.float64],
+    wrist: NDArray[np.float64],
+    reference: NDArray[np.float64] = DOWN,
+    tol: float = DEFAULT_TOL,
+) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+    """``(psi, d psi/dE, d psi/dW)`` as plain floats: the control-loop form of
+    :func:`swivel_gradient`, in scalar arithmetic because NumPy's per-call overhead dominates
+    on 3-vectors.
+    """
+    sx, sy, sz = shoulder.tolist()
+    ex, ey, ez = elbow.tolist()
+    wx, wy, wz = wrist.tolist()
+    vx, vy, vz = reference.tolist()
+    ax, ay, az = wx - sx, wy - sy, wz - sz
+    rx, ry, rz = ex - sx, ey - sy, ez - sz
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    rr = rx * rx + ry * ry + rz * rz
+    if la < tol:
+        raise DegenerateGeometryError(
+            "swivel angle undefined: wrist on the shoulder; its Jacobian does not exist here"
+        )
+    ux, uy, uz = ax / la, ay / la, az / la
+    uv = ux * vx + uy * vy + uz * vz
+    ur = ux * rx + uy * ry + uz * rz
+    # v x r
+    cx, cy, cz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
+    y = ux * cx + uy * cy + uz * cz
+    x = vx * rx + vy * ry + vz * rz - uv * ur
     den = x * x + y * y
-    if not den > (tol * (r @ r)) ** 2 or la < tol:
+    if not den > (tol * rr) ** 2:
         raise DegenerateGeometryError(
             "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, or "
             "reference parallel to it); its Jacobian does not exist here"
         )
-    uxv = np.cross(u, v)
-    g_r = (x * uxv - y * (v - uv * u)) / den
-    g_u = (x * vxr - y * (-ur * v - uv * r)) / den
-    g_w = (g_u - u * (u @ g_u)) / la
-    psi = float(np.arctan2(y, x))
-    if psi <= -np.pi:
-        psi = np.pi
-    return SwivelGradient(psi, -g_r - g_w, g_r, g_w)
+    # u x v
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    gx = (x * nx - y * (vx - uv * ux)) / den
+    gy = (x * ny - y * (vy - uv * uy)) / den
+    gz = (x * nz - y * (vz - uv * uz)) / den
+    hx = (x * cx + y * (ur * vx + uv * rx)) / den
+    hy = (x * cy + y * (ur * vy + uv * ry)) / den
+    hz = (x * cz + y * (ur * vz + uv * rz)) / den
+    uh = ux * hx + uy * hy + uz * hz
+    wgx, wgy, wgz = (hx - ux * uh) / la, (hy - uy * uh) / la, (hz - uz * uh) / la
+    psi = math.atan2(y, x)
+    if psi <= -math.pi:
+        psi = math.pi
+    return psi, (gx, gy, gz), (wgx, wgy, wgz)
+
+
+def swivel_scalar(
+    shoulder: NDArray[np.float64],
+    elbow: NDArray[np.float64],
+    wrist: NDArray[np.float64],
+    reference: NDArray[np.float64] = DOWN,
+    tol: float = DEFAULT_TOL,
+) -> float:
+    """Psi [rad] of one trusted point triple, in scalar arithmetic (the fast path of
+    ``SRSArm.swivel``); same definition and degeneracy errors as :func:`swivel_angle`.
+    """
+    sx, sy, sz = shoulder.tolist()
+    ex, ey, ez = elbow.tolist()
+    wx, wy, wz = wrist.tolist()
+    vx, vy, vz = reference.tolist()
+    ax, ay, az = wx - sx, wy - sy, wz - sz
+    rx, ry, rz = ex - sx, ey - sy, ez - sz
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    rr = math.sqrt(rx * rx + ry * ry + rz * rz)
+    scale = max(rr, 1e-3)
+    if la < tol * scale:
+        raise DegenerateGeometryError(
+            "swivel angle undefined: wrist on the shoulder; expected distinct shoulder and wrist"
+        )
+    ux, uy, uz = ax / la, ay / la, az / la
+    # |u x r| and |u x v| for the degeneracy tests
+    px, py, pz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
+    if math.sqrt(px * px + py * py + pz * pz) < tol * scale:
+        raise DegenerateGeometryError(
+            "swivel angle undefined: elbow on the shoulder-wrist line (arm fully stretched or "
+            "folded); the arm plane needs a bent elbow"
+        )
+    qx, qy, qz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    if math.sqrt(qx * qx + qy * qy + qz * qz) < math.sqrt(tol):
+        raise DegenerateGeometryError(
+            "swivel angle undefined: reference vector parallel to the shoulder-wrist axis; "
+            "choose another reference"
+        )
+    uv = ux * vx + uy * vy + uz * vz
+    ur = ux * rx + uy * ry + uz * rz
+    y = ux * (vy * rz - vz * ry) + uy * (vz * rx - vx * rz) + uz * (vx * ry - vy * rx)
+    x = vx * rx + vy * ry + vz * rz - uv * ur
+    psi = math.atan2(y, x)
+    return math.pi if psi <= -math.pi else psi
 
 
 def elbow_on_circle(

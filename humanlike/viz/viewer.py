@@ -159,7 +159,10 @@ class Viewer:
         e2 = np.cross(u, e1)
         circle = np.eye(4)
         circle[:3, 0], circle[:3, 1], circle[:3, 2], circle[:3, 3] = (
-            radius * e1, radius * e2, u, c,
+            radius * e1,
+            radius * e2,
+            u,
+            c,
         )
         n = np.cross(r, a)
         nn = np.linalg.norm(n)
@@ -191,9 +194,7 @@ class Viewer:
             g.TriangularMeshGeometry(verts, faces),
             g.MeshBasicMaterial(color=0x30C060, opacity=0.35, transparent=True, side=2),
         )
-        node["reference"].set_object(
-            g.Cylinder(1.0, 0.004), g.MeshBasicMaterial(color=0xFF3030)
-        )
+        node["reference"].set_object(g.Cylinder(1.0, 0.004), g.MeshBasicMaterial(color=0xFF3030))
 
     def _apply(self, transforms: dict[str, NDArray]) -> None:
         for path, T in transforms.items():
@@ -211,7 +212,8 @@ class Viewer:
 
     def show_swivel(self, q: ArrayLike) -> None:
         """Display ``q`` with the swivel circle (blue), the arm plane S-E-W (green) and the
-        reference direction (red) that defines psi = 0."""
+        reference direction (red) that defines psi = 0.
+        """
         qa = self._check(q)
         if not self.enabled:
             return

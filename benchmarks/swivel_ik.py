@@ -1,0 +1,63 @@
+"""Median microseconds per call of psi + J_psi and of the closed-form IK on the LWR4.
+
+Run: ``python benchmarks/swivel_ik.py [--n 5000]``. Prints one line per measurement and a JSON
+summary as the last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+import humanlike
+
+
+def median_us(fn, args_list, repeat: int = 1) -> float:
+    times = []
+    for args in args_list:
+        t0 = time.perf_counter_ns()
+        for _ in range(repeat):
+            fn(*args)
+        times.append((time.perf_counter_ns() - t0) / repeat / 1e3)
+    return float(np.median(times))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--n", type=int, default=5000, help="calls per measurement")
+    n = parser.parse_args().n
+    arm = humanlike.load_robot("kuka_lwr4")
+    rng = np.random.default_rng(0)
+    qs = []
+    while len(qs) < n:
+        q = arm.random_configuration(rng)
+        try:
+            arm.swivel(q)
+            qs.append(q)
+        except humanlike.HumanlikeError:
+            continue
+    poses = [(arm.fk(q), arm.swivel(q), q) for q in qs]
+    for q in qs[:200]:  # warm up
+        arm.swivel_and_jacobian(q)
+    res = {
+        "swivel_and_jacobian_us": median_us(arm.swivel_and_jacobian, [(q,) for q in qs]),
+        "swivel_us": median_us(arm.swivel, [(q,) for q in qs]),
+        "swivel_jacobian_us": median_us(arm.swivel_jacobian, [(q,) for q in qs]),
+        "ik_us": median_us(arm.ik, poses),
+        "fk_us": median_us(arm.fk, [(q,) for q in qs]),
+    }
+    for k, v in res.items():
+        print(f"{k:<26} median {v:8.2f} us   (n={n})")
+    print(
+        f"ratio ik / fk = {res['ik_us'] / res['fk_us']:.1f}; "
+        f"psi+J (one pass) / (psi + J separately) = "
+        f"{res['swivel_and_jacobian_us'] / (res['swivel_us'] + res['swivel_jacobian_us']):.2f}"
+    )
+    print(json.dumps({k: round(v, 3) for k, v in res.items()}))
+
+
+if __name__ == "__main__":
+    main()
