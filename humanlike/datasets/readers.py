@@ -1,0 +1,566 @@
+"""Readers for recordings of a human arm: our arm CSV, Kinect v2 skeleton CSV, human_assembly.
+
+**Bad-row policy** (all readers). Line numbers are 1-based lines of the file.
+
+* A *broken* row - wrong number of columns, or text that is not a number - always raises
+  :class:`~humanlike.exceptions.DataFormatError` naming the file and the offending lines: a broken
+  file is not a sensor dropout and is never silently repaired.
+* A *dropout* row - an empty field, ``nan``/``inf``, a zero quaternion, or (OpenPose) a joint at
+  exactly ``(0, 0, 0)`` - is dropped with ``bad_rows="drop"`` (the default): it is counted, its line
+  number stored in :attr:`Demonstration.dropped_lines`, and a :class:`DroppedRowsWarning` names
+  them. With ``bad_rows="raise"`` it raises instead. If fewer than 2 rows or less than half of the
+  rows survive, the reader raises.
+
+**Arm CSV** (ours): comma-separated, one header line with the column names (any order; ``#``
+lines are comments), then one row per sample::
+
+    t,shoulder_x,shoulder_y,shoulder_z,elbow_x,elbow_y,elbow_z,wrist_x,wrist_y,wrist_z
+    (optionally followed by ,hand_qx,hand_qy,hand_qz,hand_qw)
+
+``t`` in seconds, positions in metres, all in one frame; the optional hand quaternion
+``(x, y, z, w)`` is the orientation of the hand frame (see :mod:`humanlike.datasets.features`) in
+that same frame. Gravity is given with ``down=`` (``(0, 0, -1)`` for a z-up frame, ``(0, -1, 0)``
+for a y-up camera); the subject's forward direction with ``forward=`` (default: the file's x axis
+made horizontal).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.datasets.demonstration import Demonstration
+from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat
+from humanlike.exceptions import DataFormatError, InvalidInputError
+
+__all__ = [
+    "ARM_CSV_COLUMNS",
+    "ARM_CSV_QUAT_COLUMNS",
+    "DroppedRowsWarning",
+    "TooManyDropoutsError",
+    "read_arm_csv",
+    "write_arm_csv",
+    "read_kinect_csv",
+    "read_human_assembly",
+    "load_demonstrations",
+    "parse_vector",
+]
+
+ARM_CSV_COLUMNS = (
+    "t",
+    "shoulder_x",
+    "shoulder_y",
+    "shoulder_z",
+    "elbow_x",
+    "elbow_y",
+    "elbow_z",
+    "wrist_x",
+    "wrist_y",
+    "wrist_z",
+)
+ARM_CSV_QUAT_COLUMNS = ("hand_qx", "hand_qy", "hand_qz", "hand_qw")
+
+HUMAN_ASSEMBLY_RATE = 30.0
+"""Assumed frame rate of the human_assembly recordings [Hz] (the source does not state one)."""
+
+
+class DroppedRowsWarning(UserWarning):
+    """Rows with missing values were dropped by a reader (see the bad-row policy)."""
+
+
+class TooManyDropoutsError(DataFormatError):
+    """Fewer than half of a recording's rows (or fewer than 2) are usable."""
+
+
+def parse_vector(text: str | Sequence[float] | NDArray[np.float64], name: str = "down"):
+    """Parse ``"0,0,-1"`` (or a 3-sequence) into a unit 3-vector.
+
+    Raises:
+        InvalidInputError: Not three finite numbers, or a zero vector.
+    """
+    if isinstance(text, str):
+        parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+        try:
+            vals = [float(p) for p in parts]
+        except ValueError:
+            vals = []
+    else:
+        vals = list(np.asarray(text, dtype=float).reshape(-1))
+    v = np.asarray(vals, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-12:
+        raise InvalidInputError(f"Expected {name} as three numbers like '0,0,-1', got {text!r}")
+    return v / np.linalg.norm(v)
+
+
+def _check_policy(bad_rows: str) -> None:
+    if bad_rows not in ("drop", "raise"):
+        raise InvalidInputError(f"Expected bad_rows 'drop' or 'raise', got {bad_rows!r}")
+
+
+def _fmt_lines(lines: list[int]) -> str:
+    shown = ", ".join(str(x) for x in lines[:10])
+    return shown + (f" ... ({len(lines)} in all)" if len(lines) > 10 else "")
+
+
+def _read_table(
+    path: Path, sep: str | None
+) -> tuple[list[str] | None, NDArray[np.float64], NDArray[np.int64], list[str]]:
+    """Parse a delimited numeric table; return header, values (NaN for missing), line numbers.
+
+    ``sep=None`` means whitespace and no header. Broken rows raise DataFormatError.
+    """
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(
+            f"{path}: expected a UTF-8 text file, got binary data ({exc})"
+        ) from None
+    header: list[str] | None = None
+    rows: list[list[float]] = []
+    linenos: list[int] = []
+    comments: list[str] = []
+    broken: list[tuple[int, str]] = []
+    ncol: int | None = None
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            comments.append(line[1:].strip())
+            continue
+        fields = [f.strip() for f in (line.split(sep) if sep else line.split())]
+        if sep is not None and header is None:
+            header = fields
+            ncol = len(fields)
+            continue
+        if ncol is None:
+            ncol = len(fields)
+        if len(fields) != ncol:
+            broken.append((lineno, f"{len(fields)} columns, expected {ncol}"))
+            continue
+        vals: list[float] = []
+        for f in fields:
+            if f == "":
+                vals.append(math.nan)
+                continue
+            try:
+                vals.append(float(f))
+            except ValueError:
+                broken.append((lineno, f"not a number: {f[:20]!r}"))
+                break
+        else:
+            rows.append(vals)
+            linenos.append(lineno)
+    if broken:
+        detail = "; ".join(f"line {ln}: {why}" for ln, why in broken[:10])
+        more = f" ({len(broken)} broken rows in all)" if len(broken) > 10 else ""
+        raise DataFormatError(f"{path}: malformed rows - {detail}{more}")
+    if not rows:
+        raise DataFormatError(f"{path}: expected data rows, found none")
+    return header, np.asarray(rows, dtype=float), np.asarray(linenos), comments
+
+
+def _apply_policy(
+    path: Path, ok: NDArray[np.bool_], linenos: NDArray[np.int64], bad_rows: str, what: str
+) -> list[int]:
+    bad = [int(x) for x in linenos[~ok]]
+    if not bad:
+        return []
+    if bad_rows == "raise":
+        raise DataFormatError(f"{path}: {what} at line(s) {_fmt_lines(bad)} (bad_rows='raise')")
+    if ok.sum() < 2 or ok.sum() < 0.5 * ok.size:
+        raise TooManyDropoutsError(
+            f"{path}: {len(bad)} of {ok.size} rows have {what} (line(s) {_fmt_lines(bad)}); "
+            "expected at least half of the rows to be usable"
+        )
+    warnings.warn(
+        f"{path}: dropped {len(bad)} row(s) with {what} at line(s) {_fmt_lines(bad)}",
+        DroppedRowsWarning,
+        stacklevel=3,
+    )
+    return bad
+
+
+# ---------------------------------------------------------------------- arm CSV
+def read_arm_csv(
+    path: str | Path,
+    down: ArrayLike | str = (0.0, 0.0, -1.0),
+    *,
+    side: str = "right",
+    forward: ArrayLike | str | None = None,
+    bad_rows: str = "drop",
+    name: str | None = None,
+    subject: str = "",
+    task: str = "",
+) -> Demonstration:
+    """Read one recording in the arm CSV format (see the module docstring).
+
+    Args:
+        path: CSV file.
+        down: Gravity direction in the file's frame (3-vector or ``"0,0,-1"``).
+        side: Which arm was recorded, ``"right"`` or ``"left"``.
+        forward: The subject's forward direction in the file's frame; default the x axis.
+        bad_rows: ``"drop"`` or ``"raise"`` (see the bad-row policy).
+        name: Demonstration name; default the file stem.
+        subject: Subject label.
+        task: Task label.
+
+    Returns:
+        The :class:`Demonstration` (with ``hand_quat`` when the quaternion columns are present).
+
+    Raises:
+        DataFormatError: Missing columns, malformed rows (with their line numbers), or too many
+            dropouts.
+    """
+    _check_policy(bad_rows)
+    p = Path(path)
+    down_v = parse_vector(down, "down")
+    fwd = None if forward is None else parse_vector(forward, "forward")
+    header, data, linenos, _ = _read_table(p, ",")
+    assert header is not None
+    cols = {h.strip().lower(): i for i, h in enumerate(header)}
+    missing = [c for c in ARM_CSV_COLUMNS if c not in cols]
+    if missing:
+        raise DataFormatError(
+            f"{p}: line 1: expected the columns {', '.join(ARM_CSV_COLUMNS)} (plus optional "
+            f"{', '.join(ARM_CSV_QUAT_COLUMNS)}), missing {missing}; got header {header}"
+        )
+    quat_present = [c in cols for c in ARM_CSV_QUAT_COLUMNS]
+    if any(quat_present) and not all(quat_present):
+        raise DataFormatError(
+            f"{p}: line 1: expected all of {ARM_CSV_QUAT_COLUMNS} or none, got only "
+            f"{[c for c, k in zip(ARM_CSV_QUAT_COLUMNS, quat_present, strict=True) if k]}"
+        )
+    has_q = all(quat_present)
+    use = list(ARM_CSV_COLUMNS) + (list(ARM_CSV_QUAT_COLUMNS) if has_q else [])
+    vals = data[:, [cols[c] for c in use]]
+    ok = np.all(np.isfinite(vals), axis=1)
+    if has_q:
+        qn = np.linalg.norm(vals[:, 10:14], axis=1)
+        ok &= qn > 1e-6
+    dropped = _apply_policy(p, ok, linenos, bad_rows, "missing or non-finite values")
+    vals = vals[ok]
+    kept_lines = linenos[ok]
+    dt = np.diff(vals[:, 0])
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0])
+        raise DataFormatError(
+            f"{p}: line {kept_lines[i + 1]}: expected strictly increasing t [s], got "
+            f"{vals[i + 1, 0]} after {vals[i, 0]} (line {kept_lines[i]})"
+        )
+    if has_q:
+        qn = np.linalg.norm(vals[:, 10:14], axis=1)
+        far = np.abs(qn - 1.0) > 0.05
+        if np.any(far):
+            lines = [int(x) for x in kept_lines[far]]
+            raise DataFormatError(
+                f"{p}: expected unit hand quaternions (x, y, z, w), got norms like "
+                f"{qn[far][0]:.3f} at line(s) {_fmt_lines(lines)}"
+            )
+    return Demonstration(
+        t=vals[:, 0],
+        shoulder=vals[:, 1:4],
+        elbow=vals[:, 4:7],
+        wrist=vals[:, 7:10],
+        hand_quat=vals[:, 10:14] if has_q else None,
+        name=name or p.stem,
+        subject=subject,
+        task=task,
+        down=down_v,
+        side=side,
+        forward=fwd,
+        source=str(p),
+        dropped_lines=dropped,
+        meta={"format": "arm_csv"},
+    )
+
+
+def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
+    """Write a demonstration in the arm CSV format (positions in its own frame).
+
+    The ``down`` direction and arm side are written as ``#`` comment lines for the reader of the
+    file; pass them again to :func:`read_arm_csv`.
+    """
+    p = Path(path)
+    cols = list(ARM_CSV_COLUMNS)
+    parts = [demo.t[:, None], demo.shoulder, demo.elbow, demo.wrist]
+    if demo.hand_quat is not None:
+        cols += list(ARM_CSV_QUAT_COLUMNS)
+        parts.append(demo.hand_quat)
+    table = np.hstack(parts)
+    d = ",".join(f"{x:g}" for x in demo.down)
+    with p.open("w", encoding="utf-8") as fh:
+        fh.write(f"# humanlike arm CSV: {demo.name}; down = {d}; side = {demo.side}\n")
+        fh.write(",".join(cols) + "\n")
+        np.savetxt(fh, table, delimiter=",", fmt="%.9g")
+    return p
+
+
+# ---------------------------------------------------------------------- Kinect v2
+_KINECT_JOINTS = ("Shoulder", "Elbow", "Wrist", "Hand", "HandTip", "Thumb")
+
+
+def _kinect_column(cols: dict[str, int], joint: str, axis: str) -> int | None:
+    for pat in (f"{joint}.{axis}", f"{joint}_{axis}", f"{joint}{axis}", f"{joint} {axis}"):
+        i = cols.get(pat.lower())
+        if i is not None:
+            return i
+    return None
+
+
+def read_kinect_csv(
+    path: str | Path,
+    *,
+    side: str = "right",
+    down: ArrayLike | str = (0.0, -1.0, 0.0),
+    rate: float = 30.0,
+    bad_rows: str = "drop",
+    name: str | None = None,
+    subject: str = "",
+    task: str = "",
+) -> Demonstration:
+    """Read a Kinect v2 skeleton CSV (25 joints, camera space, metres).
+
+    Columns are named ``<Joint>.x`` (also ``<Joint>_x`` or ``<Joint>X``, any case), e.g.
+    ``ShoulderRight.x ... HandTipRight.z, ThumbRight.z``; an optional ``t``/``time`` column
+    [s] (default: ``rate`` Hz). The hand orientation is derived from the hand joints: the
+    wrist -> hand-tip direction is the hand's long axis (``-y``) and hand -> thumb gives its
+    ``x`` axis; the left direction comes from the shoulder line. Kinect camera space is y-up, so
+    the default ``down`` is ``(0, -1, 0)`` (pass the sensor's tilt-corrected value if known).
+
+    Raises:
+        DataFormatError: Missing joint columns, malformed rows, too many dropouts.
+    """
+    _check_policy(bad_rows)
+    if side not in ("right", "left"):
+        raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+    p = Path(path)
+    down_v = parse_vector(down, "down")
+    header, data, linenos, _ = _read_table(p, ",")
+    assert header is not None
+    cols = {h.strip().lower(): i for i, h in enumerate(header)}
+    suffix = "Right" if side == "right" else "Left"
+    other = "Left" if side == "right" else "Right"
+    need = [(j + suffix) for j in _KINECT_JOINTS] + ["Shoulder" + other]
+    idx: dict[str, list[int]] = {}
+    missing = []
+    for joint in need:
+        ii = [_kinect_column(cols, joint, a) for a in "xyz"]
+        if any(i is None for i in ii):
+            missing.append(joint)
+        else:
+            idx[joint] = [int(i) for i in ii]  # type: ignore[arg-type]
+    if missing:
+        raise DataFormatError(
+            f"{p}: line 1: expected Kinect joint columns like 'ShoulderRight.x', missing "
+            f"{missing}; got header {header[:8]}..."
+        )
+    tcol = next((cols[c] for c in ("t", "time", "timestamp", "time_s") if c in cols), None)
+    used = sum(idx.values(), []) + ([tcol] if tcol is not None else [])
+    vals = data[:, used]
+    ok = np.all(np.isfinite(vals), axis=1)
+    for joint in need:  # Kinect writes an untracked joint as (0, 0, 0)
+        ok &= np.any(data[:, idx[joint]] != 0.0, axis=1)
+    dropped = _apply_policy(p, ok, linenos, bad_rows, "missing joints (NaN or 0,0,0)")
+    data = data[ok]
+    get = {j: data[:, idx[j]] for j in need}
+    if tcol is not None:
+        t = data[:, tcol]
+        if np.nanmax(t) > 1e6:  # Kinect RelativeTime in 100 ns ticks
+            t = t * 1e-7
+        t = t - t[0]
+    else:
+        t = (linenos[ok] - linenos[ok][0]).astype(float) / rate
+    along = get["HandTip" + suffix] - get["Wrist" + suffix]
+    thumb = get["Thumb" + suffix] - get["Hand" + suffix]
+    R = orthonormal_hand_frame(along, thumb)
+    left = np.median(get["ShoulderLeft"] - get["ShoulderRight"], axis=0)
+    return Demonstration(
+        t=t,
+        shoulder=get["Shoulder" + suffix],
+        elbow=get["Elbow" + suffix],
+        wrist=get["Wrist" + suffix],
+        hand_quat=rotation_to_quat(R),
+        name=name or p.stem,
+        subject=subject,
+        task=task,
+        down=down_v,
+        side=side,
+        left=left,
+        source=str(p),
+        dropped_lines=dropped,
+        meta={"format": "kinect_v2"},
+    )
+
+
+# ---------------------------------------------------------------------- human_assembly
+def read_human_assembly(
+    path: str | Path,
+    *,
+    side: str = "right",
+    down: ArrayLike | str = (0.0, 1.0, 0.0),
+    rate: float = HUMAN_ASSEMBLY_RATE,
+    bad_rows: str = "drop",
+    name: str | None = None,
+) -> Demonstration:
+    """Read one human_assembly recording (RealSense D415 + OpenPose, camera frame, metres).
+
+    Format: whitespace-separated, 18 columns ``[L wrist, R wrist, L elbow, R elbow, L shoulder,
+    R shoulder]`` (xyz each), no header, no orientation (position-only inputs). OpenPose marks a
+    lost joint as ``nan`` or ``(0, 0, 0)``: such rows are dropouts (bad-row policy).
+
+    The camera frame is not gravity-aligned and its tilt is not recorded. The default ``down`` is
+    the camera's ``+y`` axis (image down), which the shoulder frame then makes perpendicular to the
+    shoulder line; this is exact for a camera without roll and leaves the camera pitch unknown (a
+    constant offset of the swivel reference for all recordings of one setup). Pass ``down=`` if
+    the true vertical is known. Time is ``row / rate`` (the sample rate is not stated; 30 Hz
+    assumed).
+
+    Args:
+        path: ``Task{t}_Human{h}_trial{r}.txt``.
+        side: Which arm becomes the demonstration, ``"right"`` or ``"left"``.
+        down: Gravity direction in the camera frame.
+        rate: Frame rate [Hz].
+        bad_rows: ``"drop"`` or ``"raise"``.
+        name: Demonstration name; default the file stem (plus ``_left`` for the left arm).
+
+    Raises:
+        DataFormatError: Not 18 columns, malformed rows, or too many dropouts.
+    """
+    _check_policy(bad_rows)
+    if side not in ("right", "left"):
+        raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+    p = Path(path)
+    down_v = parse_vector(down, "down")
+    _, data, linenos, _ = _read_table(p, None)
+    if data.shape[1] != 18:
+        raise DataFormatError(
+            f"{p}: line {linenos[0]}: expected 18 columns (L/R wrist, elbow, shoulder xyz), got "
+            f"{data.shape[1]}"
+        )
+    blocks = [data[:, 3 * i : 3 * i + 3] for i in range(6)]
+    lw, rw, le, re_, ls, rs = blocks
+    sel = (rs, re_, rw) if side == "right" else (ls, le, lw)
+
+    def found(b: NDArray[np.float64]) -> NDArray[np.bool_]:
+        return np.all(np.isfinite(b), axis=1) & np.any(b != 0.0, axis=1)
+
+    ok = found(sel[0]) & found(sel[1]) & found(sel[2])
+    dropped = _apply_policy(p, ok, linenos, bad_rows, f"lost {side}-arm joints (NaN or 0,0,0)")
+    stem = p.stem
+    task = stem.split("_")[0] if "_" in stem else ""
+    subject = stem.split("_")[1] if stem.count("_") >= 1 else ""
+    both = ok & found(ls) & found(rs)
+    left = np.median((ls - rs)[both], axis=0) if both.any() else None
+    return Demonstration(
+        t=(linenos[ok] - linenos[ok][0]).astype(float) / rate,
+        shoulder=sel[0][ok],
+        elbow=sel[1][ok],
+        wrist=sel[2][ok],
+        hand_quat=None,
+        name=name or (stem if side == "right" else f"{stem}_left"),
+        subject=subject,
+        task=task,
+        down=down_v,
+        side=side,
+        left=left,
+        source=str(p),
+        dropped_lines=dropped,
+        meta={"format": "human_assembly", "rate_hz": rate},
+    )
+
+
+# ---------------------------------------------------------------------- dispatch
+def _sniff(path: Path) -> str:
+    with path.open("r", encoding="utf-8-sig", errors="replace") as fh:
+        for line in fh:
+            s = line.strip()
+            if s and not s.startswith("#"):
+                low = s.lower()
+                if "shoulder_x" in low:
+                    return "arm_csv"
+                if "shoulderright" in low or "shoulderleft" in low:
+                    return "kinect"
+                if len(s.split()) == 18 and "," not in s:
+                    return "human_assembly"
+                break
+    raise DataFormatError(
+        f"{path}: cannot tell the format: expected an arm CSV header (t,shoulder_x,...), a "
+        "Kinect v2 CSV header (ShoulderRight.x,...) or 18 whitespace-separated columns "
+        "(human_assembly)"
+    )
+
+
+def load_demonstrations(
+    data: str | Path | Demonstration | Sequence[str | Path | Demonstration],
+    *,
+    down: ArrayLike | str | None = None,
+    side: str = "right",
+    bad_rows: str = "drop",
+    forward: ArrayLike | str | None = None,
+) -> list[Demonstration]:
+    """Load demonstrations from files, folders or objects, detecting each file's format.
+
+    Args:
+        data: A file, a folder (every ``*.csv`` and ``*.txt`` in it, sorted), a
+            :class:`Demonstration`, or a list of these.
+        down: Gravity direction for the files (default: per format, ``(0, 0, -1)`` for arm CSV,
+            ``(0, -1, 0)`` for Kinect, ``(0, 1, 0)`` for human_assembly).
+        side: Arm side to read.
+        bad_rows: Bad-row policy.
+        forward: Forward hint for arm CSV files.
+
+    Returns:
+        A list of demonstrations.
+
+    Raises:
+        DataFormatError: A file of unknown format or a malformed file.
+        InvalidInputError: Nothing to load.
+    """
+    items = list(data) if isinstance(data, (list, tuple)) else [data]
+    out: list[Demonstration] = []
+    for item in items:
+        if isinstance(item, Demonstration):
+            out.append(item)
+            continue
+        p = Path(item)
+        if p.is_dir():
+            files = sorted(
+                f
+                for f in p.iterdir()
+                if f.suffix.lower() in (".csv", ".txt")
+                and not f.name.lower().startswith(("readme", "license"))
+            )
+            if not files:
+                raise InvalidInputError(f"Expected recordings (*.csv, *.txt) in {p}, found none")
+            for f in files:
+                try:
+                    out.extend(
+                        load_demonstrations(
+                            f, down=down, side=side, bad_rows=bad_rows, forward=forward
+                        )
+                    )
+                except TooManyDropoutsError as exc:
+                    warnings.warn(f"skipped {f.name}: {exc}", DroppedRowsWarning, stacklevel=2)
+            continue
+        if not p.is_file():
+            raise InvalidInputError(
+                f"Expected a recording file or folder, got {str(p)!r} (missing)"
+            )
+        kind = _sniff(p)
+        kw = {} if down is None else {"down": down}
+        if kind == "arm_csv":
+            out.append(read_arm_csv(p, side=side, bad_rows=bad_rows, forward=forward, **kw))
+        elif kind == "kinect":
+            out.append(read_kinect_csv(p, side=side, bad_rows=bad_rows, **kw))
+        else:
+            out.append(read_human_assembly(p, side=side, bad_rows=bad_rows, **kw))
+    if not out:
+        raise InvalidInputError("Expected at least one demonstration, got none")
+    return out
