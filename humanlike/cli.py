@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import json
 
 import click
+
+from humanlike.kinematics.registry import module_exists as _module_exists
 
 __all__ = ["main"]
 
@@ -25,7 +26,7 @@ class _LazyGroup(click.Group):
     def list_commands(self, ctx: click.Context) -> list[str]:
         names = set(super().list_commands(ctx))
         for name, (module, _) in _LAZY_COMMANDS.items():
-            if importlib.util.find_spec(module) is not None:
+            if _module_exists(module):
                 names.add(name)
         return sorted(names)
 

@@ -8,6 +8,15 @@ from typing import Any
 
 from humanlike.exceptions import UnknownRobotError
 
+
+def module_exists(module: str) -> bool:
+    """Whether ``module`` can be imported (False also when a parent package is missing)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:  # a parent package is missing
+        return False
+
+
 __all__ = ["load_robot", "available_robots", "robot_info"]
 
 # name -> (module, loader function, one-line description). Modules are imported on demand.
@@ -39,7 +48,7 @@ def available_robots() -> list[str]:
     """Names accepted by :func:`load_robot` whose implementation is installed."""
     names = []
     for name, (module, _, _) in _REGISTRY.items():
-        if importlib.util.find_spec(module) is not None:
+        if module_exists(module):
             names.append(name)
     return names
 

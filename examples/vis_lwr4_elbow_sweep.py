@@ -1,0 +1,85 @@
+"""Animate the LWR4 elbow sweeping its swivel angle while the hand stays still (closed-form IK).
+
+Writes a self-contained HTML animation (meshcat's static export) that opens in any browser:
+
+    python examples/vis_lwr4_elbow_sweep.py --out out/lwr4_elbow_sweep.html [--frames 120]
+
+The hand pose is that of a bent reaching posture; psi is swept over the part of the circle that
+the joint limits allow, there and back. The script prints the psi range and the worst hand
+error over the sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+import humanlike
+from humanlike.exceptions import IKError
+from humanlike.viz import Viewer
+
+
+def feasible_psi(arm, pose, q_seed, n: int = 361) -> np.ndarray:
+    """The swivel angles [rad] on a grid for which the IK has a solution within limits."""
+    ok = []
+    for psi in np.linspace(-np.pi, np.pi, n):
+        try:
+            arm.ik(pose, psi, q_seed)
+            ok.append(psi)
+        except IKError:
+            pass
+    return np.array(ok)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("out/lwr4_elbow_sweep.html"))
+    parser.add_argument("--frames", type=int, default=120, help="animation frames")
+    parser.add_argument("--no-viewer", action="store_true", help="compute only, write no HTML")
+    args = parser.parse_args()
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    q0 = np.array([0.0, 0.7, 0.0, -1.3, 0.0, 0.9, 0.0])
+    pose = arm.fk(q0)
+    psis = feasible_psi(arm, pose, q0)
+    # the largest contiguous feasible interval around the start posture
+    psi0 = arm.swivel(q0)
+    gaps = np.flatnonzero(np.diff(psis) > 0.05)
+    chunks = np.split(psis, gaps + 1)
+    if len(chunks) > 1 and chunks[0][0] <= -np.pi + 1e-9 and chunks[-1][-1] >= np.pi - 1e-9:
+        chunks = [np.concatenate([chunks[-1], chunks[0] + 2 * np.pi])] + chunks[1:-1]
+    chunk = min(chunks, key=lambda c: 0.0 if c[0] <= psi0 <= c[-1] else np.abs(c - psi0).min())
+    lo, hi = chunk[0], chunk[-1]
+    half = args.frames // 2
+    if not lo <= psi0 <= hi:
+        psi0 += 2 * np.pi
+    sweep = np.concatenate(
+        [
+            np.linspace(psi0, hi, half // 2),
+            np.linspace(hi, lo, half),
+            np.linspace(lo, psi0, half // 2),
+        ]
+    )
+    qs, q = [], q0
+    for psi in sweep:
+        q = arm.ik(pose, psi, q_seed=q)
+        qs.append(q)
+    qs = np.array(qs)
+    err = max(np.linalg.norm(arm.fk(q).translation - pose.translation) for q in qs)
+    print(
+        f"psi swept over [{np.degrees(lo):.1f}, {np.degrees(hi):.1f}] deg, {len(qs)} frames; "
+        f"worst hand position error {err:.2e} m"
+    )
+    if args.no_viewer:
+        return
+    with Viewer(arm) as viewer:
+        viewer.show_frame("hand_target", pose)
+        viewer.animate(qs, dt=1.0 / 30.0)
+        path = viewer.export_html(args.out)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
