@@ -136,6 +136,7 @@ def generate_dataset(
     robot: Op3Robot | None = None,
     teleop: TeleopConfig | None = None,
     progress: bool = False,
+    n_episodes: int | None = None,
 ) -> Op3Dataset:
     """Teleoperate pick-ups (objects in turn, random placements) and render every frame.
 
@@ -148,6 +149,8 @@ def generate_dataset(
         robot: The OP3 (loaded if None).
         teleop: Operator behaviour.
         progress: Show a tqdm progress bar.
+        n_episodes: If given, stop after this many episodes even below ``n_images`` (e.g. 1
+            for one complete test manipulation).
 
     Raises:
         InvalidInputError: ``n_images < 1`` or an unknown object.
@@ -173,7 +176,7 @@ def generate_dataset(
 
         bar = tqdm(total=n, desc="render", unit="img")
     ep = 0
-    while len(rows) < n:
+    while len(rows) < n and (n_episodes is None or ep < n_episodes):
         name = objects[ep % len(objects)]
         obj = place_object(name, rng)
         frames = operator.run(obj, rng)
@@ -188,6 +191,7 @@ def generate_dataset(
         ep += 1
     if bar is not None:
         bar.close()
+    images = images[: len(rows)]
     meta = {"height": height, "width": width, "hfov": renderer.camera.hfov, "seed": seed,
             "objects": list(objects), "teleop": asdict(teleop), "n_episodes": ep}
     return Op3Dataset(
