@@ -1,0 +1,143 @@
+"""``report.md`` and plots of an OP3 training run, written from ``results.json`` only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["write_report", "lstm_vs_cnn"]
+
+_PAIRS = ((1, 4), (2, 5), (3, 6))
+
+
+def lstm_vs_cnn(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """For each trained CNN / CNN-LSTM pair (1/4, 2/5, 3/6): both validation losses, both test
+    MSEs and whether the CNN-LSTM is better on each.
+    """
+    ms = results["models"]
+    out = []
+    for a, b in _PAIRS:
+        if str(a) in ms and str(b) in ms:
+            va, vb = ms[str(a)]["val_loss"], ms[str(b)]["val_loss"]
+            ta, tb = ms[str(a)]["test_mse"], ms[str(b)]["test_mse"]
+            out.append({"cnn": a, "lstm": b, "cnn_val": va, "lstm_val": vb, "cnn_test": ta,
+                        "lstm_test": tb, "lstm_better_val": vb < va, "lstm_better_test": tb < ta})
+    return out
+
+
+def _plots(results: dict[str, Any], out: Path) -> tuple[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ms = results["models"]
+    names = sorted(ms, key=int)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True, squeeze=False)
+    for ax, m in zip(axes.flat, [str(i) for i in range(1, 7)], strict=True):
+        if m in ms:
+            h = ms[m]["history"]
+            ep = np.arange(1, len(h["train"]) + 1)
+            ax.plot(ep, h["train"], "o-", label="training")
+            ax.plot(ep, h["val"], "s-", label="validation")
+            ax.set_yscale("log")
+            ax.legend(fontsize=8)
+        ax.set_title(f"Model {m} ({'CNN-LSTM' if int(m) >= 4 else 'CNN'})")
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("MSE [rad$^2$]")
+    fig.suptitle(f"OP3 shoulder {results['joint']}: loss per epoch "
+                 f"({results['resolution'][0]}x{results['resolution'][1]} px)")
+    fig.tight_layout()
+    loss_png = "loss_curves.png"
+    fig.savefig(out / loss_png, dpi=90)
+    plt.close(fig)
+
+    real = np.asarray(results["test"]["real"])
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.9 * len(names) + 0.5), sharex=True,
+                             squeeze=False)
+    for ax, m in zip(axes[:, 0], names, strict=True):
+        ax.plot(real, "k-", label="real (teleoperated)")
+        ax.plot(results["test"]["pred"][m], "r.-", ms=3, label=f"Model {m}")
+        ax.set_ylabel("[rad]")
+        ax.legend(fontsize=8, loc="best")
+    axes[-1, 0].set_xlabel(f"frame of the held-out {results['test_object']} manipulation")
+    fig.suptitle(f"shoulder {results['joint']}: predicted vs real")
+    fig.tight_layout()
+    pred_png = "test_predictions.png"
+    fig.savefig(out / pred_png, dpi=90)
+    plt.close(fig)
+    return loss_png, pred_png
+
+
+def write_report(results: dict[str, Any], out: str | Path) -> Path:
+    """Write ``report.md``, ``loss_curves.png`` and ``test_predictions.png`` into ``out``.
+
+    Every number comes from ``results`` (the run's ``results.json``); the paper's values are
+    those of its Tables 7 and 8.
+    """
+    from humanlike.op3.train import PAPER_TABLES
+
+    out = Path(out)
+    loss_png, pred_png = _plots(results, out)
+    cfg = results["config"]
+    joint = results["joint"]
+    table = 7 if joint == "roll" else 8
+    h, w = results["resolution"]
+    lines = [
+        f"# OP3 shoulder {joint}: Models 1-6 (our run beside the paper's Table {table})",
+        "",
+        f"Preset `{cfg['preset']}`: images {h} x {w} px (paper 360 x 640), "
+        f"{results['n_images']} rendered demonstration frames (paper 5102 real ones), "
+        f"{cfg['epochs']} epochs (paper 20), batch {cfg['batch_size']}, Adam lr {cfg['lr']}, "
+        f"MSE loss; torch {results['torch_version']} on CPU with "
+        f"{results['torch_threads']} thread(s) (paper: Titan X GPU). Test: one held-out "
+        f"{results['test_object']} manipulation of {results['n_test_images']} frames.",
+        "",
+        "Losses are MSE [rad^2]; train loss is the mean over the last epoch's batches "
+        "(augmented, with dropout), validation loss is on the 20 % held-out frames; "
+        "train time is the wall time of all epochs (training and validation passes), test "
+        "time the prediction of the whole test manipulation.",
+        "",
+        "| Model | kind | train loss | paper | val loss | paper | test MSE | parameters | paper "
+        "| train time [s] | paper | test time [s] | paper |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for m in sorted(results["models"], key=int):
+        r = results["models"][m]
+        p = PAPER_TABLES[joint][int(m)]
+        lines.append(
+            f"| {m} | {r['kind']} | {r['train_loss']:.4f} | {p[0]:.4f} | {r['val_loss']:.4f} | "
+            f"{p[1]:.4f} | {r['test_mse']:.4f} | {r['n_params']:,} | {p[2]:,} | "
+            f"{r['train_s']:.1f} | {p[3]:.1f} | {r['test_s']:.2f} | {p[4]:.2f} |"
+        )
+    lines += ["", "## Do the CNN-LSTM models beat their CNN counterparts?", ""]
+    pairs = lstm_vs_cnn(results)
+    if not pairs:
+        lines.append("No CNN / CNN-LSTM pair was trained in this run.")
+    for pr in pairs:
+        verdict_v = "yes" if pr["lstm_better_val"] else "no"
+        verdict_t = "yes" if pr["lstm_better_test"] else "no"
+        lines.append(
+            f"- Model {pr['lstm']} (CNN-LSTM) vs Model {pr['cnn']} (CNN): validation "
+            f"{pr['lstm_val']:.5f} vs {pr['cnn_val']:.5f} (CNN-LSTM better: {verdict_v}); test "
+            f"{pr['lstm_test']:.5f} vs {pr['cnn_test']:.5f} (CNN-LSTM better: {verdict_t})."
+        )
+    if pairs:
+        n_v = sum(p["lstm_better_val"] for p in pairs)
+        lines += ["", f"In this run the CNN-LSTM model has the lower validation loss in {n_v} of "
+                  f"{len(pairs)} pairs (the paper: 3 of 3)."]
+    if cfg["preset"] == "quick":
+        lines += ["", "The `quick` preset checks the pipeline in seconds; its numbers say nothing "
+                  "about the models."]
+    if h != 360 or w != 640:
+        lines += ["", f"Note: at {h} x {w} px the feature map after pool 2 is smaller than the "
+                  "paper's, so the flatten width, the LSTM's number of time steps (feature-map "
+                  "rows) and the parameter counts differ from the paper's (the counts above are "
+                  "those of the models trained here)."]
+    lines += ["", f"![loss curves]({loss_png})", "", f"![predicted vs real]({pred_png})", "",
+              "Produced by `humanlike op3 train`; numbers in `results.json`."]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,330 @@
+"""Training of Models 1-6 on rendered OP3 demonstrations, and the report of Tables 7/8.
+
+``run_training(preset("small", joint="roll"), "out/")`` generates (or reuses) the demonstrations
+and the held-out orange-ball test manipulation, trains each model with Adam on the MSE loss
+(batch 8), and writes ``results.json``, ``report.md``, ``loss_curves.png`` and
+``test_predictions.png`` (see :mod:`humanlike.op3.report`). With ``checkpoint=True`` each model's
+state is saved after every epoch and a rerun of the same command resumes where it stopped.
+
+Losses are mean squared errors of the joint position [rad^2], the unit of the paper's tables.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.op3.augment import (
+    AugmentConfig,
+    add_label_noise,
+    augment_batch,
+    oversample_rare,
+    split_indices,
+)
+from humanlike.op3.dataset import (
+    Op3Dataset,
+    generate_dataset,
+    load_dataset,
+    save_dataset,
+)
+from humanlike.op3.exceptions import CheckpointError
+from humanlike.op3.models import Op3Net, build_model, save_model
+from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
+
+__all__ = ["TrainConfig", "PRESETS", "PAPER_TABLES", "preset", "run_training", "to_tensor",
+           "predict"]
+
+# Tables 7 (roll) and 8 (pitch) of the paper: train loss, val loss, parameters, train s, test s.
+PAPER_TABLES: dict[str, dict[int, tuple[float, float, int, float, float]]] = {
+    "roll": {
+        1: (0.0025, 0.0017, 233_331, 551.7941, 3.3505),
+        2: (0.0033, 0.0027, 231_579, 550.3746, 3.0464),
+        3: (0.0026, 0.0028, 220_275, 549.3001, 3.0322),
+        4: (0.0011, 0.0011, 144_099, 552.8487, 3.1312),
+        5: (0.0014, 0.0014, 86_859, 530.4032, 2.9666),
+        6: (0.0011, 0.0012, 118_755, 550.7694, 3.0154),
+    },
+    "pitch": {
+        1: (0.0067, 0.0048, 233_331, 408.0813, 3.1689),
+        2: (0.0093, 0.0064, 231_579, 407.3395, 3.0765),
+        3: (0.0054, 0.0050, 220_275, 404.1772, 3.1035),
+        4: (0.0021, 0.0021, 144_099, 413.1547, 3.0936),
+        5: (0.0052, 0.0052, 86_859, 405.6232, 2.9695),
+        6: (0.0023, 0.0024, 118_755, 408.7509, 3.0060),
+    },
+}
+
+
+@dataclass
+class TrainConfig:
+    """One training run (all listed models, one joint).
+
+    Attributes:
+        joint: ``"roll"`` (``r_sho_roll``) or ``"pitch"`` (``r_sho_pitch``).
+        models: Model numbers to train, from 1-6.
+        height: Image height [px] (paper: 360).
+        width: Image width [px] (paper: 640).
+        n_images: Demonstration frames (paper: 5102), split 80/20 into train/validation.
+        n_test_images: Cap on the frames of the held-out orange-ball manipulation (None: the
+            whole episode).
+        epochs: Training epochs (paper: 20).
+        batch_size: Mini-batch size (paper: 8).
+        lr: Adam learning rate (Keras' default, the paper does not give one).
+        seed: Seed of data generation, split, initialisation and augmentation.
+        augment: Augmentation settings.
+        checkpoint: Save each model after every epoch and resume from it.
+        threads: ``torch.set_num_threads`` for the run (None: leave torch's default).
+        progress: Show tqdm progress bars.
+        preset: Name of the preset this config came from (report only).
+    """
+
+    joint: str = "roll"
+    models: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
+    height: int = 360
+    width: int = 640
+    n_images: int = 5102
+    n_test_images: int | None = None
+    epochs: int = 20
+    batch_size: int = 8
+    lr: float = 1e-3
+    seed: int = 0
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    checkpoint: bool = False
+    threads: int | None = None
+    progress: bool = True
+    preset: str = "custom"
+
+    def validate(self) -> None:
+        """Raise :class:`InvalidInputError` for an impossible configuration."""
+        if self.joint not in ("roll", "pitch"):
+            raise InvalidInputError(f"expected joint 'roll' or 'pitch', got {self.joint!r}")
+        if not self.models or any(m not in range(1, 7) for m in self.models):
+            raise InvalidInputError(f"expected models from 1..6, got {self.models}")
+        if self.n_images < 10:
+            raise InvalidInputError(f"expected n_images >= 10, got {self.n_images}")
+        if self.epochs < 1 or self.batch_size < 1:
+            raise InvalidInputError(f"expected epochs, batch_size >= 1, got {self.epochs}, "
+                                    f"{self.batch_size}")
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # The paper's resolution, data size and 20 epochs: hours on a CPU, hence checkpoints.
+    "paper": {"height": 360, "width": 640, "n_images": 5102, "epochs": 20, "checkpoint": True},
+    # About 20 minutes for six models on one CPU core (measured: docs/op3.md).
+    "small": {"height": 240, "width": 426, "n_images": 800, "epochs": 8, "checkpoint": True},
+    # Seconds: for tests and a first look. Not meaningful numbers.
+    "quick": {"height": 160, "width": 288, "n_images": 40, "n_test_images": 16, "epochs": 2},
+}
+
+
+def preset(name: str, **overrides: Any) -> TrainConfig:
+    """The :class:`TrainConfig` of preset ``name`` (``paper``, ``small``, ``quick``) with
+    ``overrides`` applied.
+
+    Raises:
+        InvalidInputError: Unknown preset or option.
+    """
+    if name not in PRESETS:
+        raise InvalidInputError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
+    try:
+        cfg = replace(TrainConfig(), preset=name, **PRESETS[name])
+        cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+    except TypeError as exc:
+        raise InvalidInputError(f"bad training option: {exc}") from exc
+    cfg.validate()
+    return cfg
+
+
+def to_tensor(images: np.ndarray) -> torch.Tensor:
+    """``uint8`` images ``(N, H, W, 3)`` -> float tensor ``(N, 3, H, W)`` in [0, 1]."""
+    return torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
+
+
+@torch.no_grad()
+def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray:
+    """Joint positions [rad], shape ``(N,)``, predicted from ``uint8`` images ``(N, H, W, 3)``.
+
+    Raises:
+        ImageShapeError: The images do not match the model's input size.
+    """
+    was = net.training
+    net.eval()
+    out = [net(to_tensor(images[i:i + batch_size])).numpy()
+           for i in range(0, len(images), batch_size)]
+    net.train(was)
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _data(cfg: TrainConfig, out: Path) -> tuple[Op3Dataset, Op3Dataset]:
+    """Demonstrations and the test manipulation, generated once and cached under out/data."""
+    d = out / "data"
+    train_p = d / f"demos_{cfg.height}x{cfg.width}_n{cfg.n_images}_s{cfg.seed}.npz"
+    test_p = d / f"test_{TEST_OBJECT}_{cfg.height}x{cfg.width}_n{cfg.n_test_images}_s{cfg.seed}.npz"
+    if train_p.is_file():
+        train = load_dataset(train_p, (cfg.height, cfg.width))
+    else:
+        train = generate_dataset(cfg.n_images, cfg.height, cfg.width, TRAIN_OBJECTS, cfg.seed,
+                                 progress=cfg.progress)
+        save_dataset(train, train_p)
+    if test_p.is_file():
+        test = load_dataset(test_p, (cfg.height, cfg.width))
+    else:
+        cap = cfg.n_test_images or 10_000
+        test = generate_dataset(cap, cfg.height, cfg.width, (TEST_OBJECT,), cfg.seed + 10_000,
+                                progress=cfg.progress, n_episodes=1)
+        save_dataset(test, test_p)
+    return train, test
+
+
+def _config_key(cfg: TrainConfig, model: int) -> str:
+    d = asdict(cfg)
+    for k in ("models", "threads", "progress", "checkpoint"):
+        d.pop(k)
+    d["model"] = model
+    return json.dumps(d, sort_keys=True)
+
+
+def _mse(net: Op3Net, x: np.ndarray, y: np.ndarray, batch_size: int = 32) -> float:
+    p = predict(net, x, batch_size)
+    return float(np.mean((p - y) ** 2))
+
+
+def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[str, Any]:
+    """Train model ``m``; resumes from ``out/checkpoints/model{m}_{joint}.pt`` if present."""
+    y_all = train.labels(cfg.joint)
+    rng = np.random.default_rng(cfg.seed)
+    tr_idx, va_idx = split_indices(len(train), cfg.augment.val_fraction, rng)
+    over = tr_idx[oversample_rare(y_all[tr_idx], cfg.augment.oversample_bins,
+                                  cfg.augment.oversample_fraction, rng)]
+    torch.manual_seed(cfg.seed + m)
+    net = build_model(m, (3, cfg.height, cfg.width))
+    with torch.no_grad():  # start the output at the mean label: same loss scale, faster start
+        net.head[-1].bias.fill_(float(y_all[tr_idx].mean()))
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    gen = torch.Generator().manual_seed(cfg.seed * 1000 + m)
+    order_rng = np.random.default_rng(cfg.seed * 1000 + m)
+    hist: dict[str, list[float]] = {"train": [], "val": []}
+    train_s, start_epoch = 0.0, 0
+    ckpt = out / "checkpoints" / f"model{m}_{cfg.joint}.pt"
+    key = _config_key(cfg, m)
+    if cfg.checkpoint and ckpt.is_file():
+        try:
+            state = torch.load(ckpt, weights_only=True)
+        except Exception as exc:
+            raise CheckpointError(f"cannot read checkpoint {ckpt}: {exc}; delete it to start "
+                                  f"this model afresh") from exc
+        if state.get("key") != key:
+            raise CheckpointError(f"checkpoint {ckpt} belongs to another configuration; use "
+                                  f"another --out or delete it")
+        net.load_state_dict(state["net"])
+        opt.load_state_dict(state["opt"])
+        gen.set_state(state["gen"])
+        order_rng.bit_generator.state = state["order_rng"]
+        hist, train_s, start_epoch = state["hist"], state["train_s"], state["epoch"]
+    n_batches = math.ceil(len(over) / cfg.batch_size)
+    bar = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.epochs * n_batches, initial=start_epoch * n_batches,
+                   desc=f"model {m} [{cfg.joint}]", unit="batch")
+    for epoch in range(start_epoch, cfg.epochs):
+        t0 = time.perf_counter()
+        net.train()
+        perm = over[order_rng.permutation(len(over))]
+        total, count = 0.0, 0
+        for b in range(n_batches):
+            idx = np.sort(perm[b * cfg.batch_size:(b + 1) * cfg.batch_size])
+            x = augment_batch(to_tensor(train.images[idx]), cfg.augment, gen)
+            y = add_label_noise(torch.from_numpy(y_all[idx]).float(), cfg.augment.label_noise,
+                                gen)
+            opt.zero_grad()
+            loss = torch.mean((net(x) - y) ** 2)
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+            count += len(idx)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{total / count:.4g}")
+        hist["train"].append(total / count)
+        hist["val"].append(_mse(net, train.images[va_idx], y_all[va_idx]))
+        train_s += time.perf_counter() - t0
+        if cfg.checkpoint:
+            ckpt.parent.mkdir(parents=True, exist_ok=True)
+            tmp = ckpt.with_suffix(".tmp")
+            torch.save({"key": key, "net": net.state_dict(), "opt": opt.state_dict(),
+                        "gen": gen.get_state(), "order_rng": order_rng.bit_generator.state,
+                        "hist": hist, "train_s": train_s, "epoch": epoch + 1}, tmp)
+            tmp.replace(ckpt)
+    if bar is not None:
+        bar.close()
+    return {"net": net, "hist": hist, "train_s": train_s, "n_train": int(len(over)),
+            "n_val": int(len(va_idx)), "label_mean": float(y_all[tr_idx].mean())}
+
+
+def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
+    """Train ``cfg.models`` and write the report into ``out``.
+
+    Args:
+        cfg: The run (see :func:`preset`).
+        out: Output folder (created).
+
+    Returns:
+        The content of ``results.json``: ``{"config", "resolution", "models": {"<m>":
+        {"train_loss", "val_loss", "n_params", "train_s", "test_s", ...}}, ...}``.
+    """
+    from humanlike.op3.report import write_report
+
+    cfg.validate()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    train, test = _data(cfg, out)
+    y_test = test.labels(cfg.joint)
+    results: dict[str, Any] = {
+        "config": asdict(cfg),
+        "joint": cfg.joint,
+        "resolution": [cfg.height, cfg.width],
+        "n_images": len(train),
+        "n_test_images": len(test),
+        "test_object": TEST_OBJECT,
+        "torch_threads": torch.get_num_threads(),
+        "torch_version": torch.__version__,
+        "models": {},
+        "test": {"real": y_test.tolist(), "pred": {}},
+    }
+    for m in cfg.models:
+        r = _train_one(cfg, m, train, out)
+        net = r["net"]
+        t0 = time.perf_counter()
+        pred = predict(net, test.images)
+        test_s = time.perf_counter() - t0
+        save_model(net, out / "models" / f"model{m}_{cfg.joint}.safetensors",
+                   {"joint": cfg.joint, "resolution": [cfg.height, cfg.width],
+                    "label_mean": r["label_mean"], "preset": cfg.preset})
+        results["models"][str(m)] = {
+            "kind": "CNN-LSTM" if m >= 4 else "CNN",
+            "train_loss": r["hist"]["train"][-1],
+            "val_loss": r["hist"]["val"][-1],
+            "n_params": net.n_params(),
+            "train_s": r["train_s"],
+            "test_s": test_s,
+            "test_mse": float(np.mean((pred - y_test) ** 2)),
+            "history": r["hist"],
+            "n_train": r["n_train"],
+            "n_val": r["n_val"],
+        }
+        results["test"]["pred"][str(m)] = pred.tolist()
+        (out / "results.json").write_text(json.dumps(results, indent=1))
+    write_report(results, out)
+    return results
