@@ -86,6 +86,7 @@ class Viewer:
             raise VisualizationError(f"cannot start the meshcat viewer: {exc}") from exc
         if open_browser:
             self.vis.open()
+        self.set_camera()
         self._load_robot()
 
     # ------------------------------------------------------------------ setup
@@ -93,6 +94,19 @@ class Viewer:
     def url(self) -> str | None:
         """URL of the live viewer, or None when disabled."""
         return self.vis.url() if self.vis is not None else None
+
+    def set_camera(self, position: ArrayLike = (1.3, -1.3, 1.0), target=(0.0, 0.0, 0.4)) -> None:
+        """Place the camera at ``position`` [m] looking at ``target`` [m] (z-up world frame)."""
+        if not self.enabled:
+            return
+        p = np.asarray(position, dtype=float) - np.asarray(target, dtype=float)
+        # meshcat's camera lives in a y-up frame under /Cameras/default/rotated
+        self.vis["/Cameras/default"].set_transform(
+            np.block([[np.eye(3), np.asarray(target, float)[:, None]], [np.zeros((1, 3)), 1.0]])
+        )
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(p[0]), float(p[2]), float(-p[1])]
+        )
 
     def _load_robot(self) -> None:
         from humanlike.kinematics.resources import robots_dir
