@@ -11,13 +11,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.robot import Robot
-from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik
+from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
 from humanlike.swivel.geometry import DOWN, swivel_gradient_tuples, swivel_scalar
 
 __all__ = ["SRSArm", "as_pose"]
 
 
-def _pose_tuples(hand_pose: pin.SE3 | ArrayLike, name: str) -> tuple[tuple, tuple]:
+def _pose_tuples(
+    hand_pose: pin.SE3 | ArrayLike, name: str
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Validated hand pose as (9 row-major rotation floats, 3 position floats)."""
     if isinstance(hand_pose, pin.SE3):
         R = tuple(hand_pose.rotation.ravel().tolist())
@@ -274,4 +276,4 @@ class SRSArm(Robot):
     def ik_all(self, hand_pose: pin.SE3 | ArrayLike, psi: float) -> list[NDArray[np.float64]]:
         """Every IK branch (up to 8) for the pose and psi, ignoring joint limits."""
         R, p = _pose_tuples(hand_pose, "hand_pose")
-        return solve_srs_ik(self.geometry, R, p, float(psi), np.zeros(7), all_solutions=True)
+        return srs_ik_branches(self.geometry, R, p, float(psi))

@@ -28,18 +28,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from itertools import product
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from humanlike.exceptions import DegenerateGeometryError, JointLimitError, UnreachablePoseError
 
-__all__ = ["SRSGeometry", "solve_srs_ik", "rotation_about"]
+__all__ = ["SRSGeometry", "rotation_about", "solve_srs_ik", "srs_ik_branches"]
 
 _GIMBAL_TOL = 1e-12
 _TWO_PI = 2.0 * math.pi
 
-Vec = tuple[float, float, float]
+Vec = tuple[float, ...]  # a 3-vector as plain floats
 
 
 def rotation_about(w: NDArray[np.float64], theta: float) -> NDArray[np.float64]:
@@ -180,7 +181,7 @@ class SRSGeometry:
     lower: NDArray[np.float64]
     upper: NDArray[np.float64]
     reference: NDArray[np.float64]
-    _c: dict = field(init=False, repr=False, compare=False)
+    _c: dict[str, Any] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # Constants of the solver, precomputed once as plain floats.
@@ -304,14 +305,20 @@ def _best(sols, first: int, seed, lo, hi):
     return best, reason
 
 
+def srs_ik_branches(
+    geo: SRSGeometry, rot: NDArray[np.float64] | Vec, pos: NDArray[np.float64] | Vec, psi: float
+) -> list[NDArray[np.float64]]:
+    """Every IK branch (up to 8) for a hand pose and psi, ignoring joint limits."""
+    return _solve(geo, rot, pos, psi, np.zeros(7), True)  # type: ignore[return-value]
+
+
 def solve_srs_ik(
     geo: SRSGeometry,
-    rot: NDArray[np.float64],
-    pos: NDArray[np.float64],
+    rot: NDArray[np.float64] | Vec,
+    pos: NDArray[np.float64] | Vec,
     psi: float,
     seed: NDArray[np.float64],
-    all_solutions: bool = False,
-) -> NDArray[np.float64] | list[NDArray[np.float64]]:
+) -> NDArray[np.float64]:
     """Solve the S-R-S IK; inputs are trusted (validated by ``SRSArm.ik``).
 
     Args:
@@ -320,16 +327,19 @@ def solve_srs_ik(
         pos: Target hand position [m], shape ``(3,)`` (or a 3-tuple).
         psi: Swivel angle [rad].
         seed: Configuration [rad], shape ``(7,)``, that picks the branch.
-        all_solutions: Return every branch (ignoring joint limits) instead.
 
     Returns:
-        The joint configuration [rad], shape ``(7,)``, or the list of all branches.
+        The joint configuration [rad], shape ``(7,)``.
 
     Raises:
         UnreachablePoseError: The wrist centre is out of the arm's reach.
         JointLimitError: No branch is within the joint limits.
         DegenerateGeometryError: The reference is parallel to the shoulder-wrist axis.
     """
+    return _solve(geo, rot, pos, psi, seed, False)  # type: ignore[return-value]
+
+
+def _solve(geo, rot, pos, psi, seed, all_solutions):
     c = geo._c
     w, S, h = c["w"], c["S"], c["h"]
     seed = seed.tolist() if isinstance(seed, np.ndarray) else seed

@@ -73,8 +73,8 @@ class Viewer:
     ) -> None:
         self.robot = robot
         self.enabled = bool(enabled) and os.environ.get("HUMANLIKE_NO_VIEWER", "") != "1"
-        self.vis = None
-        self._pin_viz = None
+        self.vis: Any = None
+        self._pin_viz: Any = None
         self._anim_frames: list[dict[str, NDArray]] = []
         if not self.enabled:
             return
