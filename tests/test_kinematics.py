@@ -198,3 +198,22 @@ def test_left_and_right_arms_mirror():
     pl = left.fk(q).translation
     # The source model mirrors the arms through the sagittal (x-z) plane.
     assert np.allclose(pr * [1, -1, 1], pl, atol=1e-12)
+
+
+def test_all_eight_branches_reach_the_pose(rng):
+    arm = humanlike.load_robot("kuka_lwr4")
+    q = np.array([0.3, 0.8, 0.2, 1.2, 0.1, 0.4, 0.0])
+    T, psi = arm.fk(q), arm.swivel(q)
+    branches = arm.ik_all(T, psi)
+    assert len(branches) == 8
+    for b in branches:
+        Tb = pin.SE3(lwr4_dh_fk(b))
+        assert np.linalg.norm(Tb.translation - T.translation) < 1e-9
+        assert np.linalg.norm(pin.log3(T.rotation.T @ Tb.rotation)) < 1e-9
+        assert abs(angle_diff(humanlike.swivel_angle(*arm_centres_dh(b)), psi)) < 1e-9
+    assert len({tuple(np.round(b, 6)) for b in branches}) == 8
+
+
+def arm_centres_dh(q):
+    arm = humanlike.load_robot("kuka_lwr4")
+    return arm.centres(q)

@@ -114,3 +114,21 @@ def test_wrap_helpers_across_pi():
     true = np.array([-np.pi + 0.05, np.pi - 0.05])
     assert angle_rmse(pred, true) == pytest.approx(0.1)
     assert humanlike.angle_rmse(true, true) == 0.0
+
+
+def test_swivel_gradient_matches_finite_differences(rng):
+    from humanlike.swivel import swivel_gradient
+
+    for _ in range(50):
+        S, E, W = (x[0] for x in random_arm(rng, 1))
+        g = swivel_gradient(S, E, W)
+        assert g.psi == pytest.approx(swivel_angle(S, E, W))
+        for which, grad in ((0, g.d_shoulder), (1, g.d_elbow), (2, g.d_wrist)):
+            fd = np.zeros(3)
+            for k in range(3):
+                pts_p = [S.copy(), E.copy(), W.copy()]
+                pts_m = [S.copy(), E.copy(), W.copy()]
+                pts_p[which][k] += 1e-7
+                pts_m[which][k] -= 1e-7
+                fd[k] = angle_diff(swivel_angle(*pts_p), swivel_angle(*pts_m)) / 2e-7
+            assert np.allclose(grad, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
