@@ -1,0 +1,150 @@
+r"""Adaptive fuzzy (normalised RBF) compensation term ``tau_F``, after Li et al., IEEE TFS 2014.
+
+The unknown part of the joint dynamics, ``f(Z) = J^T F_e + (model error)`` (an external push on
+the hand, an unmodelled payload), is approximated joint by joint by a fuzzy logic system with
+Gaussian membership functions over the desired tracking state ``Z_i = (q_d,i, v_d,i)`` (as
+Li et al. feed the virtual control alpha and its derivative to the fuzzy system)::
+
+    e = q_d - q,   s = (v_d - v) + Lambda e                        (filtered tracking error)
+    mu_il = exp(-(q_d,i - c_l)^2 / (2 w_q^2) - (v_d,i - d_l)^2 / (2 w_v^2))  (rule l, joint i)
+    phi_il = mu_il / sum_l mu_il                                   (fuzzy basis functions)
+    tau_F,i = W_i^T phi_i
+
+with the rule centres ``c_l`` on a grid over the joint range and ``d_l`` over
+``[-v_c, v_c]``. Memberships over the *reference* rather than the measured state keep sensor
+noise out of the basis: with a noisy ``s`` in the basis, ``phi(s) s`` rectifies the noise and the
+weights drift (observed in simulation).
+The normalisation makes ``sum_l phi_il = 1``, so a constant disturbance is represented exactly.
+The weights follow the Lyapunov-based law with sigma-modification::
+
+    dW_i/dt = Gamma_i (phi_i s_i - sigma W_i)
+
+From ``V = 1/2 s^T M s + 1/2 sum_i (W_i - W_i*)^T Gamma_i^{-1} (W_i - W_i*)`` and the joint
+impedance (which supplies ``-K_s s`` with ``K_s > 0``) one gets
+``dV/dt <= -s^T K_s s - sigma/2 |W - W*|^2 + sigma/2 |W*|^2 + |eps| |s|``: ``s`` and the weights
+are uniformly ultimately bounded, the bound shrinking with larger gains; sigma keeps the weights
+from drifting under noise (no persistence of excitation needed). The law is integrated by
+forward Euler at the control rate, and ``tau_F`` is clipped to ``max_torque_fraction`` of the
+effort limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["AdaptiveConfig", "AdaptiveFuzzyCompensator"]
+
+
+@dataclass
+class AdaptiveConfig:
+    """Gains of the adaptive fuzzy term."""
+
+    enabled: bool = True  # switch tau_F on/off
+    position_rules: int = 5  # rule centres per joint over the joint range
+    velocity_rules: int = 3  # rule centres per joint over [-v_c, v_c]
+    v_c: float = 0.5  # half-range of the velocity centres [rad/s]
+    lambda_: float = 10.0  # Lambda [1/s] of s = e_dot + Lambda e
+    gamma: tuple[float, ...] = (6000.0, 6000.0, 4000.0, 4000.0, 1500.0, 800.0, 400.0)
+    # Gamma_i [N m / (rad/s) / s] per joint (same for every rule)
+    sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s])
+    max_torque_fraction: float = 0.5  # |tau_F,i| <= fraction * effort limit
+
+
+class AdaptiveFuzzyCompensator:
+    """Per-joint normalised Gaussian fuzzy system with an online Lyapunov update.
+
+    Attributes:
+        weights_: Current weights ``W``, shape ``(nv, n_rules)`` [N m].
+        centres_q_: Position centres, shape ``(nv, n_rules)`` [rad].
+        centres_v_: Velocity centres, shape ``(n_rules,)`` [rad/s].
+
+    Args:
+        lower: Joint lower limits [rad], shape ``(nv,)``.
+        upper: Joint upper limits [rad], shape ``(nv,)``.
+        effort_limit: Torque limits [N m], shape ``(nv,)``.
+        cfg: Gains.
+    """
+
+    def __init__(self, lower, upper, effort_limit, cfg: AdaptiveConfig | None = None) -> None:
+        self.cfg = cfg or AdaptiveConfig()
+        c = self.cfg
+        nv = len(lower)
+        grid_q = np.linspace(0.0, 1.0, c.position_rules)
+        grid_s = (
+            np.linspace(-c.v_c, c.v_c, c.velocity_rules) if c.velocity_rules > 1 else np.zeros(1)
+        )
+        gq, gs = np.meshgrid(grid_q, grid_s, indexing="ij")
+        lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+        self.centres_q_ = lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
+        self.centres_v_ = gs.ravel()
+        self.width_q = (hi - lo) / max(c.position_rules - 1, 1)  # [rad]
+        self.width_v = 2.0 * c.v_c / max(c.velocity_rules - 1, 1)  # [rad/s]
+        self.gamma = np.asarray(c.gamma, dtype=float)
+        self.limit = c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
+        self.weights_ = np.zeros_like(self.centres_q_)
+        self._inv2wq_col = (1.0 / (2.0 * self.width_q**2))[:, None]
+        self._inv2wv = 1.0 / (2.0 * self.width_v**2)
+        self._lo, self._hi = lo, hi
+        self._vmax2 = 2.0 * c.v_c
+        self._zeros = np.zeros(nv)
+        self._dt = None
+
+    def prepare(self, dt: float) -> None:
+        """Precompute the discrete update factors for the control period ``dt`` [s]."""
+        self._dt = dt
+        self._dtgamma = dt * self.gamma[:, None]
+        self._leak = 1.0 - dt * self.gamma[:, None] * self.cfg.sigma
+
+    def reset(self) -> None:
+        """Zero the weights."""
+        self.weights_[:] = 0.0
+
+    def basis(self, q_d: NDArray[np.float64], v_d: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Fuzzy basis ``phi`` (rows sum to 1), shape ``(nv, n_rules)``.
+
+        ``q_d`` is clipped to the joint range and ``v_d`` to ``[-2 v_c, 2 v_c]`` first (beyond,
+        the outermost rules dominate anyway), which keeps every exponent bounded, so the
+        normalisation never divides by an underflowed zero.
+        """
+        qc = np.minimum(np.maximum(q_d, self._lo), self._hi)
+        vc = np.minimum(np.maximum(v_d, -self._vmax2), self._vmax2)
+        dq = qc[:, None] - self.centres_q_
+        dv = vc[:, None] - self.centres_v_
+        mu = np.exp(-(dq * dq * self._inv2wq_col + dv * dv * self._inv2wv))
+        return mu / mu.sum(axis=1, keepdims=True)
+
+    def step(
+        self,
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        e: NDArray[np.float64],
+        e_dot: NDArray[np.float64],
+        dt: float,
+        update: bool = True,
+    ) -> NDArray[np.float64]:
+        """``tau_F`` [N m] (shape ``(nv,)``) for this cycle, then one Euler step of the weights.
+
+        Args:
+            q_d: Reference configuration [rad].
+            v_d: Reference velocity [rad/s].
+            e: Position tracking error ``q_d - q`` [rad].
+            e_dot: Velocity tracking error ``v_d - v`` [rad/s].
+            dt: Control period [s].
+            update: Whether to adapt the weights this cycle.
+        """
+        if not self.cfg.enabled:
+            return self._zeros
+        if dt != self._dt:
+            self.prepare(dt)
+        s = e_dot + self.cfg.lambda_ * e
+        phi = self.basis(q_d, v_d)
+        W = self.weights_
+        tau = np.einsum("ij,ij->i", W, phi)
+        if update:
+            # W <- W + dt Gamma (phi s - sigma W)
+            W *= self._leak
+            W += self._dtgamma * (phi * s[:, None])
+        return np.minimum(np.maximum(tau, -self.limit), self.limit)

@@ -1,0 +1,324 @@
+"""The two-layer human-like controller (Figs. 5-6 of the paper).
+
+Outer layer (kinematic, human-like), every cycle on the reference configuration ``q_d``:
+
+1. kinematics of ``q_d`` (:class:`~humanlike.control.kinematics.ArmKinematics`);
+2. ``psi_hat`` from the swivel source (any callable ``(position (3,), rotation (3, 3)) -> psi``
+   fed with the *desired* hand pose in the base frame) or given explicitly;
+3. the strict task hierarchy (:class:`~humanlike.control.qp.TaskHierarchy`): level 0 the hand
+   pose, level 1 the swivel angle, level 2 a weak posture regulariser; joint position and
+   velocity limits as a box;
+4. ``q_d <- q_d + v_d dt``, ``a_d`` by a filtered finite difference of ``v_d``.
+
+Inner layer (dynamic): joint impedance with gravity/Coriolis compensation
+(:mod:`humanlike.control.impedance`) plus the adaptive fuzzy term ``tau_F``
+(:mod:`humanlike.control.adaptive`), saturated at the torque limits.
+
+A step never returns non-finite torques: problems inside the loop (QP failure, degenerate swivel
+angle, unreachable target, a swivel source that fails) are flagged in :class:`StepInfo` and
+logged; malformed inputs at the public API raise
+:class:`~humanlike.exceptions.InvalidInputError`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
+from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, saturate
+from humanlike.control.kinematics import ArmKinematics, ArmState
+from humanlike.control.limits import LimitConfig, velocity_box
+from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
+from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
+from humanlike.control.tasks.swivel_task import wrap
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["ControllerConfig", "HumanlikeController", "StepInfo", "ControlOutput", "SwivelSource"]
+
+log = logging.getLogger(__name__)
+
+SwivelSource = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
+"""psi_hat [rad] from the desired hand position (3,) [m] and rotation (3, 3), base frame."""
+
+
+@dataclass
+class ControllerConfig:
+    """Configuration of :class:`HumanlikeController` (defaults are the ones the scenarios use)."""
+
+    dt: float = 1e-3  # control period [s] (1 kHz)
+    solver: str = DEFAULT_SOLVER  # QP backend, see humanlike.control.qp
+    priority: str = "strict"  # "strict" (lexicographic) or "weighted"
+    use_swivel_task: bool = True  # level-1 swivel task on/off
+    hand_gain: float = 50.0  # [1/s]
+    hand_position_cost: float = 1.0  # [-]
+    hand_orientation_cost: float = 0.5  # [-]
+    swivel_gain: float = 20.0  # [1/s]
+    swivel_cost: float = 1.0  # [-]
+    swivel_min_conditioning: float = 0.05  # [-] below: swivel task off this cycle
+    swivel_rate_filter: float = 0.05  # [s] time constant of the psi_hat rate filter
+    swivel_rate_max: float = 2.0  # [rad/s] clip of the psi_hat rate feed-forward
+    posture_cost: float = 1e-3  # [-] level-2 regulariser toward the initial posture
+    posture_gain: float = 1.0  # [1/s]
+    damping: float = 1e-6  # Tikhonov term of each QP [-]
+    acceleration_filter: float = 0.01  # [s] time constant of the a_d filter
+    singular_threshold: float = 1e-2  # smallest hand-Jacobian singular value flagged singular
+    limits: LimitConfig = field(default_factory=LimitConfig)
+    impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
+    adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
+
+
+class StepInfo(NamedTuple):
+    """Flags and diagnostics of one control step.
+
+    Attributes:
+        qp_failed: A QP of the hierarchy failed (fallback used).
+        swivel_active: The swivel task took part in this cycle.
+        swivel_degenerate: psi was ill-conditioned at the reference (task skipped).
+        swivel_source_failed: The swivel source raised or returned a non-finite value.
+        unreachable: The target wrist centre is beyond the arm's reach.
+        singular: The hand Jacobian at the reference is near singular.
+        saturated: Per joint, torque saturated this cycle, shape ``(nv,)``.
+        psi_hat: psi_hat used [rad].
+        psi_ref: psi of the reference ``q_d`` [rad].
+        residuals: Residual norm per hierarchy level.
+    """
+
+    qp_failed: bool
+    swivel_active: bool
+    swivel_degenerate: bool
+    swivel_source_failed: bool
+    unreachable: bool
+    singular: bool
+    saturated: NDArray[np.bool_]
+    psi_hat: float
+    psi_ref: float
+    residuals: tuple[float, ...]
+
+
+class ControlOutput(NamedTuple):
+    """Result of :meth:`HumanlikeController.step`.
+
+    Attributes:
+        tau: Joint torque command [N m], shape ``(nv,)``, finite and within the limits.
+        q_d: Reference configuration after this step [rad], shape ``(nv,)``.
+        v_d: Reference velocity [rad/s], shape ``(nv,)``.
+        tau_F: Adaptive term [N m], shape ``(nv,)``.
+        info: :class:`StepInfo`.
+    """
+
+    tau: NDArray[np.float64]
+    q_d: NDArray[np.float64]
+    v_d: NDArray[np.float64]
+    tau_F: NDArray[np.float64]
+    info: StepInfo
+
+
+def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64]:
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
+        if math.isfinite(float(x.sum())):
+            return x
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"Expected {name} to be an array of shape ({n},), got {x!r}"
+        ) from exc
+    if a.shape != (n,):
+        raise InvalidInputError(f"Expected {name} to have shape ({n},) {unit}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"Expected {name} to be finite {unit}, got {a}")
+    return a
+
+
+class HumanlikeController:
+    """Outer velocity QP (hand pose > swivel > posture) and inner impedance + adaptive torque.
+
+    Args:
+        arm: An :class:`~humanlike.kinematics.SRSArm` (its model is the controller's model).
+        config: :class:`ControllerConfig`.
+        swivel_source: Callable giving psi_hat [rad] from the desired hand pose (base frame);
+            None: psi_hat must be passed to :meth:`step` (or the current psi is held).
+        q0: Initial configuration [rad], shape ``(7,)``; default the middle of the joint ranges.
+    """
+
+    def __init__(
+        self,
+        arm,
+        config: ControllerConfig | None = None,
+        swivel_source: SwivelSource | None = None,
+        q0: ArrayLike | None = None,
+    ) -> None:
+        self.arm = arm
+        self.cfg = cfg = config or ControllerConfig()
+        if not (cfg.dt > 0.0 and math.isfinite(cfg.dt)):
+            raise InvalidInputError(f"Expected a positive control period dt [s], got {cfg.dt}")
+        if swivel_source is not None and not callable(swivel_source):
+            raise InvalidInputError(
+                f"Expected swivel_source to be a callable (position, rotation) -> psi, got "
+                f"{type(swivel_source)}"
+            )
+        self.swivel_source = swivel_source
+        self.nv = arm.nv
+        self.kin = ArmKinematics(arm)
+        self.hand_task = HandPoseTask(
+            cfg.hand_position_cost, cfg.hand_orientation_cost, cfg.hand_gain
+        )
+        self.swivel_task = SwivelTask(cfg.swivel_cost, cfg.swivel_gain, cfg.swivel_min_conditioning)
+        self.swivel_task.active = cfg.use_swivel_task
+        q_init = 0.5 * (arm.lower + arm.upper) if q0 is None else arm.check_q(q0, "q0")
+        self.posture_task = PostureTask(q_init, cfg.posture_cost, cfg.posture_gain)
+        self.hierarchy = TaskHierarchy(
+            [[self.hand_task], [self.swivel_task], [self.posture_task]],
+            solver=cfg.solver,
+            priority=cfg.priority,
+            damping=cfg.damping,
+        )
+        self.impedance = ImpedanceController(arm.model, cfg.impedance)
+        self.adaptive = AdaptiveFuzzyCompensator(
+            arm.lower, arm.upper, arm.effort_limit, cfg.adaptive
+        )
+        self.limit = self.impedance.limit
+        self._acc_alpha = cfg.dt / (cfg.acceleration_filter + cfg.dt)
+        self.hierarchy.compute_residuals = False
+        # reach: wrist-centre offset in the hand frame
+        st = self.kin.compute(q_init)
+        self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
+        self._reach = arm.upper_arm_length + arm.forearm_length
+        self.reset(q_init)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q0: ArrayLike) -> None:
+        """Restart the reference at ``q0`` [rad] (zero velocity) and zero the adaptive weights.
+
+        Raises:
+            InvalidInputError: ``q0`` malformed.
+        """
+        q = self.arm.check_q(q0, "q0")
+        self.q_d = np.clip(q, self.arm.lower, self.arm.upper)
+        self.v_d = np.zeros(self.nv)
+        self.a_d = np.zeros(self.nv)
+        self.adaptive.reset()
+        st = self.kin.compute(self.q_d)
+        self.hand_task.set_target_trusted(st.hand_position, st.hand_rotation)
+        self._psi_hat = st.psi
+        self._psi_rate = 0.0
+        self._psi_hat_prev: float | None = None
+        self.posture_task.set_target(self.q_d)
+
+    @property
+    def psi_hat(self) -> float:
+        """The psi_hat of the last step [rad]."""
+        return self._psi_hat
+
+    def reference_state(self) -> ArmState:
+        """Kinematic state of the reference configuration ``q_d``."""
+        return self.kin.compute(self.q_d.copy())
+
+    # ------------------------------------------------------------------ step
+    def _update_psi_hat(self, p, R, psi_hat) -> bool:
+        failed = False
+        if psi_hat is None and self.swivel_source is not None:
+            try:
+                val = float(self.swivel_source(p, R))
+            except Exception as exc:  # a model failure must not stop the arm
+                log.warning("swivel source failed (%s); holding psi_hat", exc)
+                val = float("nan")
+            if math.isfinite(val):
+                psi_hat = val
+            else:
+                failed = True
+        if psi_hat is None:
+            return failed
+        psi_hat = wrap(float(psi_hat))
+        dt = self.cfg.dt
+        if self._psi_hat_prev is not None:
+            raw = wrap(psi_hat - self._psi_hat_prev) / dt
+            a = dt / (self.cfg.swivel_rate_filter + dt)
+            self._psi_rate += a * (raw - self._psi_rate)
+            lim = self.cfg.swivel_rate_max
+            self._psi_rate = min(max(self._psi_rate, -lim), lim)
+        self._psi_hat_prev = psi_hat
+        self._psi_hat = psi_hat
+        return failed
+
+    def step(
+        self,
+        q: ArrayLike,
+        v: ArrayLike,
+        target,
+        twist: ArrayLike | None = None,
+        psi_hat: float | None = None,
+    ) -> ControlOutput:
+        """One control cycle.
+
+        Args:
+            q: Measured configuration [rad], shape ``(7,)``.
+            v: Measured joint velocity [rad/s], shape ``(7,)``.
+            target: Desired hand pose, ``pinocchio.SE3`` or 4x4 matrix (base frame).
+            twist: Desired hand twist (linear [m/s], angular [rad/s]; world-aligned), shape
+                ``(6,)``; default zero.
+            psi_hat: Desired swivel angle [rad]; default: from ``swivel_source`` (or held).
+
+        Returns:
+            :class:`ControlOutput` with finite torques within the limits.
+
+        Raises:
+            InvalidInputError: Wrong shapes or non-finite ``q``, ``v``, ``target``, ``twist``
+                or ``psi_hat``.
+        """
+        nv = self.nv
+        qa = _check_vec(q, nv, "q", "[rad]")
+        va = _check_vec(v, nv, "v", "[rad/s]")
+        p_t, R_t = as_target_pose(target)
+        tw = None if twist is None else _check_vec(twist, 6, "twist", "[m/s, rad/s]")
+        if psi_hat is not None and (np.ndim(psi_hat) != 0 or not np.isfinite(psi_hat)):
+            raise InvalidInputError(f"Expected psi_hat as a finite scalar [rad], got {psi_hat!r}")
+        return self.step_trusted(qa, va, p_t, R_t, tw, psi_hat)
+
+    def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None) -> ControlOutput:
+        """:meth:`step` without input validation (for loops whose inputs are already checked)."""
+        cfg, dt, arm = self.cfg, self.cfg.dt, self.arm
+        src_failed = self._update_psi_hat(p_t, R_t, psi_hat)
+        self.hand_task.set_target_trusted(p_t, R_t, twist)
+        sw = self.swivel_task
+        sw.target = self._psi_hat
+        sw.target_rate = self._psi_rate
+        # ---- outer layer, on the reference
+        q_d = self.q_d
+        st = self.kin.compute(q_d)
+        lb, ub = velocity_box(q_d, arm.lower, arm.upper, arm.velocity_limit, cfg.limits, dt)
+        res: HierarchyResult = self.hierarchy.solve(st, lb, ub)
+        v_new = res.v
+        self.a_d += self._acc_alpha * ((v_new - self.v_d) * (1.0 / dt) - self.a_d)
+        self.v_d = v_new
+        self.q_d = q_d = np.minimum(np.maximum(q_d + v_new * dt, arm.lower), arm.upper)
+        # ---- inner layer, on the measurement
+        tau_T, _ = self.impedance.compute(q, v, q_d, v_new, self.a_d)
+        tau_F = self.adaptive.step(q_d, v_new, q_d - q, v_new - v, dt)
+        cmd = saturate(tau_T + tau_F, self.limit)
+        # ---- flags
+        swivel_active = sw.is_active(st)
+        w = p_t + R_t @ self._wrist_in_hand - st.shoulder
+        unreachable = math.sqrt(float(w @ w)) > self._reach * 0.999
+        if res.qp_failed:
+            log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
+        info = StepInfo(
+            res.qp_failed,
+            swivel_active,
+            sw.active and not swivel_active,
+            src_failed,
+            unreachable,
+            res.min_singular < cfg.singular_threshold,
+            cmd.saturated,
+            self._psi_hat,
+            st.psi,
+            res.residuals,
+        )
+        return ControlOutput(cmd.tau, q_d, v_new, tau_F, info)

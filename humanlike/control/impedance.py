@@ -1,0 +1,117 @@
+r"""Inner layer: joint-space impedance around the reference from the velocity QP.
+
+The outer (kinematic) layer integrates the QP's joint velocities into a reference ``(q_d, v_d,
+a_d)``; the inner layer makes the arm follow it compliantly::
+
+    tau_T = M(q) a_d + C(q, v) v + g(q) + K (q_d - q) + D (v_d - v)
+
+``M`` (CRBA), ``C(q, v) v + g(q)`` (RNEA non-linear effects) come from Pinocchio's model of the
+arm (which does not know a payload or an external force: that is the adaptive term's job).
+``K = diag(stiffness)`` [N m/rad]; ``D = diag(2 zeta sqrt(K_i M_ii(q)))`` [N m s/rad], i.e. the
+damping ratio ``zeta`` of each joint taken alone.
+
+Why joint space rather than Cartesian impedance: the QP already resolves the redundancy with
+strict priority (hand first, swivel second), so ``q_d`` carries both tasks; a joint-space
+impedance tracks both without a second, torque-level null-space projection, stays well defined at
+kinematic singularities (no inverse of the hand Jacobian), and gives the hand the stiffness
+``K_x = (J K^{-1} J^T)^{-1}`` seen from outside.
+
+Torques are saturated at the URDF effort limits (times ``torque_limit_scale``) and the saturation
+is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+__all__ = ["ImpedanceConfig", "ImpedanceController", "TorqueCommand", "saturate"]
+
+
+@dataclass
+class ImpedanceConfig:
+    """Gains of the joint impedance."""
+
+    stiffness: tuple[float, ...] = (2000.0, 2000.0, 1000.0, 1000.0, 400.0, 200.0, 100.0)
+    # K [N m/rad] per joint
+    damping_ratio: float = 0.9  # zeta [-]
+    inertia_feedforward: bool = True  # include M(q) a_d
+    gravity_coriolis_compensation: bool = True  # include C(q, v) v + g(q)
+    torque_limit_scale: float = 1.0  # fraction of the URDF effort limit used for saturation
+    extra_damping: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 7)
+    # added joint damping [N m s/rad]
+
+
+class TorqueCommand(NamedTuple):
+    """A saturated torque command.
+
+    Attributes:
+        tau: Commanded torque [N m], shape ``(nv,)``, within the limits.
+        saturated: Per joint, whether the unsaturated torque exceeded the limit, shape ``(nv,)``.
+    """
+
+    tau: NDArray[np.float64]
+    saturated: NDArray[np.bool_]
+
+
+def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
+    """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated."""
+    if math.isfinite(float(tau.sum())):
+        return TorqueCommand(np.minimum(np.maximum(tau, -limit), limit), np.abs(tau) > limit)
+    finite = np.isfinite(tau)
+    t = np.where(finite, tau, 0.0)
+    sat = (np.abs(t) > limit) | ~finite
+    return TorqueCommand(np.minimum(np.maximum(t, -limit), limit), sat)
+
+
+class ImpedanceController:
+    """Joint impedance with gravity/Coriolis compensation on the arm's Pinocchio model.
+
+    Args:
+        model: Pinocchio model used for compensation (the controller's model, not the plant's).
+        cfg: Gains.
+    """
+
+    def __init__(self, model: pin.Model, cfg: ImpedanceConfig | None = None) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.cfg = cfg or ImpedanceConfig()
+        nv = model.nv
+        self.K = np.asarray(self.cfg.stiffness, dtype=float)
+        if self.K.shape != (nv,):
+            raise ValueError(f"Expected stiffness of shape ({nv},), got {self.K.shape}")
+        self.extra_D = np.asarray(self.cfg.extra_damping, dtype=float)
+        self._two_zeta = 2.0 * self.cfg.damping_ratio
+        self.limit = self.cfg.torque_limit_scale * np.array(model.effortLimit, dtype=float)
+
+    def compute(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Unsaturated ``tau_T`` [N m] (shape ``(nv,)``) and the damping ``D`` used [N m s/rad].
+
+        Args:
+            q: Measured configuration [rad].
+            v: Measured joint velocity [rad/s].
+            q_d: Reference configuration [rad].
+            v_d: Reference velocity [rad/s].
+            a_d: Reference acceleration [rad/s^2].
+        """
+        m, d, c = self.model, self.data, self.cfg
+        M = pin.crba(m, d, q)
+        D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D
+        tau = self.K * (q_d - q) + D * (v_d - v)
+        if c.gravity_coriolis_compensation:
+            tau = tau + pin.nonLinearEffects(m, d, q, v)
+        if c.inertia_feedforward:
+            tau = tau + M @ a_d
+        return tau, D

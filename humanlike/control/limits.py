@@ -1,0 +1,47 @@
+"""Joint position and velocity limits as a velocity box for the QP.
+
+With ``q`` the reference configuration, ``k`` the position-limit gain [1/s] and ``m`` the margin
+[rad], the box on the joint velocities ``v`` [rad/s] is::
+
+    lb = max(-s v_max, k (q_min + m - q)),   ub = min(s v_max, k (q_max - m - q))
+
+so that ``q + v dt`` approaches each limit at most exponentially and never crosses it (for
+``k dt <= 1``). ``s`` scales the URDF velocity limits. Where ``q`` is already beyond a limit the
+box still contains the motion back toward the range (``lb <= ub`` always).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["LimitConfig", "velocity_box"]
+
+
+@dataclass
+class LimitConfig:
+    """Limits of the velocity QP."""
+
+    position_gain: float = 20.0  # k [1/s]: approach rate of a position limit
+    position_margin: float = 0.03  # m [rad]: kept clear of every position limit
+    velocity_scale: float = 0.9  # s [-]: fraction of the URDF velocity limit allowed
+
+
+def velocity_box(
+    q: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    vmax: NDArray[np.float64],
+    cfg: LimitConfig,
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Velocity bounds ``(lb, ub)`` [rad/s], each shape ``(nv,)``, see the module docstring."""
+    k = min(cfg.position_gain, 1.0 / dt)
+    vm = cfg.velocity_scale * vmax
+    lb = np.maximum(-vm, k * (lower + cfg.position_margin - q))
+    ub = np.minimum(vm, k * (upper - cfg.position_margin - q))
+    lb = np.minimum(lb, vm)
+    ub = np.maximum(ub, lb)
+    return lb, ub

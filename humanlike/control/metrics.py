@@ -1,0 +1,52 @@
+"""Metrics of a simulation run (the keys of ``metrics.json``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from humanlike.control.simulation import SimulationResult
+from humanlike.swivel import angle_diff
+
+__all__ = ["compute_metrics"]
+
+
+def _rms(x) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
+    """Scalar metrics; RMS values over ``t >= settle`` [s].
+
+    Keys: ``hand_pos_rmse_m``, ``hand_pos_max_m``, ``hand_rot_rmse_rad``, ``swivel_rmse_rad``
+    (psi of the true configuration vs psi_hat, over the samples where psi is defined),
+    ``max_abs_torque_ratio`` (max |tau| / limit), ``torque_saturation_steps``,
+    ``joint_limit_violations``, ``nan_count``, ``qp_failures``,
+    ``swivel_degenerate_steps``, ``unreachable_steps``, ``singular_steps``,
+    ``swivel_source_failures``, ``step_us_median``, ``step_us_p95``, ``n_steps``, ``duration_s``.
+    """
+    m = res.t >= settle
+    psi_ok = m & np.isfinite(res.psi)
+    ratio = np.abs(res.tau) / res.effort_limit[None, :]
+    nan_count = int(
+        sum(int(np.count_nonzero(~np.isfinite(a))) for a in (res.q, res.v, res.tau, res.q_d))
+    )
+    return {
+        "hand_pos_rmse_m": _rms(res.hand_pos_err[m]),
+        "hand_pos_max_m": float(np.max(res.hand_pos_err[m])) if m.any() else float("nan"),
+        "hand_rot_rmse_rad": _rms(res.hand_rot_err[m]),
+        "swivel_rmse_rad": _rms(angle_diff(res.psi[psi_ok], res.psi_hat[psi_ok])),
+        "max_abs_torque_ratio": float(np.nanmax(ratio)) if ratio.size else float("nan"),
+        "torque_saturation_steps": int(np.count_nonzero(res.saturated.any(axis=1))),
+        "joint_limit_violations": int(res.limit_hits.sum()),
+        "nan_count": nan_count,
+        "qp_failures": int(np.count_nonzero(res.qp_failed)),
+        "swivel_degenerate_steps": int(np.count_nonzero(res.swivel_degenerate)),
+        "unreachable_steps": int(np.count_nonzero(res.unreachable)),
+        "singular_steps": int(np.count_nonzero(res.singular)),
+        "swivel_source_failures": int(np.count_nonzero(res.source_failed)),
+        "step_us_median": float(np.median(res.step_us)) if res.step_us.size else float("nan"),
+        "step_us_p95": float(np.percentile(res.step_us, 95)) if res.step_us.size else float("nan"),
+        "n_steps": int(res.t.size),
+        "duration_s": float(res.t[-1] + (res.t[1] - res.t[0])) if res.t.size > 1 else 0.0,
+    }

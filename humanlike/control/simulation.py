@@ -1,0 +1,338 @@
+"""Closed-loop simulation: the controller at 1 kHz on Pinocchio forward dynamics (ABA).
+
+The plant is a *copy* of the arm's model, optionally with an unknown payload (model mismatch:
+the controller's compensation does not know it). Each step::
+
+    q_m, v_m = q + n_q, v + n_v                        (sensor noise, Gaussian)
+    tau = controller.step(q_m, v_m, target(t), psi_hat(t))
+    a = ABA(q, v, tau + J_hand(q)^T F_ext(t))          (F_ext world-aligned, at the flange)
+    v <- v + a dt,  q <- q + v dt                      (semi-implicit Euler)
+
+Joint limits are enforced as hard stops: a joint beyond a limit is put back on it and its
+outward velocity zeroed; each such event counts as a joint-limit violation.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from humanlike.exceptions import InvalidInputError
+
+__all__ = [
+    "SimulationConfig",
+    "SimulationResult",
+    "Wrench",
+    "ConstantWrench",
+    "StepWrench",
+    "SinusoidWrench",
+    "simulate",
+    "add_payload",
+]
+
+log = logging.getLogger(__name__)
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Wrench:
+    """External wrench on the hand: ``w(t)`` -> ``(6,)`` (force [N], torque [N m]), world axes."""
+
+    def __call__(self, t: float) -> NDArray[np.float64]:  # pragma: no cover - abstract
+        """Wrench at time ``t`` [s]."""
+        raise NotImplementedError
+
+
+def _vec6(x, name: str) -> NDArray[np.float64]:
+    a = np.asarray(x, dtype=float)
+    if a.shape == (3,):
+        a = np.concatenate([a, np.zeros(3)])
+    if a.shape != (6,) or not np.all(np.isfinite(a)):
+        raise InvalidInputError(
+            f"Expected {name} as a finite force (3,) [N] or wrench (6,) [N, N m], got {a.shape}"
+        )
+    return a
+
+
+class ConstantWrench(Wrench):
+    """Constant wrench ``w`` (force (3,) or wrench (6,)) for all t."""
+
+    def __init__(self, wrench) -> None:
+        self.w = _vec6(wrench, "wrench")
+
+    def __call__(self, t: float) -> NDArray[np.float64]:
+        """Wrench at ``t`` [s]."""
+        return self.w
+
+
+class StepWrench(Wrench):
+    """Wrench ``w`` between ``start`` and ``stop`` [s], zero otherwise."""
+
+    def __init__(self, wrench, start: float = 1.0, stop: float = math.inf) -> None:
+        self.w = _vec6(wrench, "wrench")
+        self.start, self.stop = float(start), float(stop)
+        self._zero = np.zeros(6)
+
+    def __call__(self, t: float) -> NDArray[np.float64]:
+        """Wrench at ``t`` [s]."""
+        return self.w if self.start <= t < self.stop else self._zero
+
+
+class SinusoidWrench(Wrench):
+    """``offset + amplitude sin(2 pi f t + phase)`` (amplitude, offset: (3,) or (6,))."""
+
+    def __init__(self, amplitude, frequency: float, phase: float = 0.0, offset=None) -> None:
+        self.a = _vec6(amplitude, "amplitude")
+        self.o = np.zeros(6) if offset is None else _vec6(offset, "offset")
+        self.f, self.phase = float(frequency), float(phase)
+
+    def __call__(self, t: float) -> NDArray[np.float64]:
+        """Wrench at ``t`` [s]."""
+        return self.o + self.a * math.sin(2.0 * math.pi * self.f * t + self.phase)
+
+
+@dataclass
+class SimulationConfig:
+    """Options of :func:`simulate`."""
+
+    dt: float = 1e-3  # integration and control period [s]
+    duration: float = 4.0  # [s]
+    noise_q: float = 0.0  # std of the position sensor noise [rad]
+    noise_v: float = 0.0  # std of the velocity sensor noise [rad/s]
+    payload_mass: float = 0.0  # unknown payload at the flange [kg] (plant only)
+    payload_offset: tuple[float, float, float] = (0.0, 0.0, 0.05)  # its CoM in the flange frame [m]
+    seed: int = 0  # noise seed
+    record_every: int = 1  # keep every n-th sample
+
+
+class SimulationResult(NamedTuple):
+    """Everything recorded (``T`` samples).
+
+    Attributes:
+        t: Time [s], ``(T,)``.
+        q: True configuration [rad], ``(T, 7)``.
+        v: True velocity [rad/s], ``(T, 7)``.
+        q_d: Reference configuration [rad], ``(T, 7)``.
+        tau: Commanded torque [N m], ``(T, 7)``.
+        tau_F: Adaptive term [N m], ``(T, 7)``.
+        hand_pos: True hand position [m], ``(T, 3)``.
+        target_pos: Target hand position [m], ``(T, 3)``.
+        hand_pos_err: ``|p - p_d|`` [m], ``(T,)``.
+        hand_rot_err: ``|log3(R_d^T R)|`` [rad], ``(T,)``.
+        psi: Swivel angle of the true configuration [rad], ``(T,)`` (NaN where undefined).
+        psi_hat: psi_hat used by the controller [rad], ``(T,)``.
+        wrench: External wrench [N, N m], ``(T, 6)``.
+        qp_failed, swivel_active, swivel_degenerate, unreachable, singular, source_failed:
+            Flags, ``(T,)`` bool.
+        saturated: Per-joint saturation flags, ``(T, 7)`` bool.
+        limit_hits: Joint-limit events per sample, ``(T,)`` int.
+        step_us: Wall time of each controller step [us], ``(T,)``.
+        effort_limit: Torque limits [N m], ``(7,)``.
+    """
+
+    t: NDArray
+    q: NDArray
+    v: NDArray
+    q_d: NDArray
+    tau: NDArray
+    tau_F: NDArray
+    hand_pos: NDArray
+    target_pos: NDArray
+    hand_pos_err: NDArray
+    hand_rot_err: NDArray
+    psi: NDArray
+    psi_hat: NDArray
+    wrench: NDArray
+    qp_failed: NDArray
+    swivel_active: NDArray
+    swivel_degenerate: NDArray
+    unreachable: NDArray
+    singular: NDArray
+    source_failed: NDArray
+    saturated: NDArray
+    limit_hits: NDArray
+    step_us: NDArray
+    effort_limit: NDArray
+
+
+def add_payload(model: pin.Model, frame_id: int, mass: float, offset) -> pin.Model:
+    """Copy of ``model`` with a point payload [kg] at ``offset`` [m] in frame ``frame_id``."""
+    m = pin.Model(model)
+    if mass <= 0.0:
+        return m
+    fr = m.frames[frame_id]
+    inertia = pin.Inertia.FromSphere(float(mass), 0.02)
+    placement = fr.placement * pin.SE3(np.eye(3), np.asarray(offset, dtype=float))
+    m.inertias[fr.parentJoint] = m.inertias[fr.parentJoint] + placement.act(inertia)
+    return m
+
+
+TargetFn = Callable[[float], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]]
+"""``t -> (position (3,) [m], rotation (3, 3), twist (6,) [m/s, rad/s])``."""
+
+
+def simulate(
+    controller,
+    q0: NDArray[np.float64],
+    target: TargetFn,
+    config: SimulationConfig | None = None,
+    psi_hat: Callable[[float], float] | None = None,
+    wrench: Wrench | None = None,
+    progress: bool = False,
+) -> SimulationResult:
+    """Run the closed loop from rest at ``q0``.
+
+    Args:
+        controller: A :class:`~humanlike.control.controller.HumanlikeController`; it is reset at
+            ``q0``.
+        q0: Initial configuration [rad], shape ``(7,)``.
+        target: Desired hand trajectory ``t -> (p, R, twist)``.
+        config: :class:`SimulationConfig`.
+        psi_hat: Optional ``t -> psi_hat`` [rad]; default the controller's swivel source.
+        wrench: Optional external wrench on the hand.
+        progress: Show a tqdm progress bar.
+
+    Returns:
+        :class:`SimulationResult`.
+    """
+    cfg = config or SimulationConfig()
+    arm = controller.arm
+    q = arm.check_q(q0, "q0").copy()
+    if abs(cfg.dt - controller.cfg.dt) > 1e-12:
+        raise InvalidInputError(
+            f"Expected the simulation dt ({cfg.dt}) to equal the controller dt "
+            f"({controller.cfg.dt})"
+        )
+    controller.reset(q)
+    hand_id = arm.frame_id(arm.hand_frame)
+    model = add_payload(arm.model, hand_id, cfg.payload_mass, cfg.payload_offset)
+    data = model.createData()
+    kin_data = arm.model.createData()
+    from humanlike.control.kinematics import ArmKinematics
+
+    kin = ArmKinematics(arm, kin_data)
+    rng = np.random.default_rng(cfg.seed)
+    dt = cfg.dt
+    n = int(round(cfg.duration / dt))
+    keep = list(range(0, n, max(1, cfg.record_every)))
+    T = len(keep)
+    rec = {k: np.zeros((T, 7)) for k in ("q", "v", "q_d", "tau", "tau_F", "saturated")}
+    rec_sat = np.zeros((T, 7), dtype=bool)
+    t_arr = np.zeros(T)
+    hand_pos = np.zeros((T, 3))
+    target_pos = np.zeros((T, 3))
+    pos_err = np.zeros(T)
+    rot_err = np.zeros(T)
+    psi_arr = np.zeros(T)
+    psi_hat_arr = np.zeros(T)
+    wr_arr = np.zeros((T, 6))
+    flags = {
+        k: np.zeros(T, dtype=bool)
+        for k in (
+            "qp_failed",
+            "swivel_active",
+            "swivel_degenerate",
+            "unreachable",
+            "singular",
+            "source_failed",
+        )
+    }
+    limit_hits = np.zeros(T, dtype=int)
+    step_us = np.zeros(T)
+    v = np.zeros(7)
+    lower, upper = arm.lower, arm.upper
+    zero6 = np.zeros(6)
+    it = range(n)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="simulate", unit="step", mininterval=1.0)
+    j = 0
+    for i in it:
+        t = i * dt
+        p_d, R_d, tw = target(t)
+        ph = None if psi_hat is None else float(psi_hat(t))
+        q_m = q + rng.normal(0.0, cfg.noise_q, 7) if cfg.noise_q > 0 else q
+        v_m = v + rng.normal(0.0, cfg.noise_v, 7) if cfg.noise_v > 0 else v
+        t0 = time.perf_counter()
+        out = controller.step_trusted(q_m, v_m, p_d, R_d, tw, ph)
+        dt_us = (time.perf_counter() - t0) * 1e6
+        tau = out.tau
+        # plant
+        w = zero6 if wrench is None else wrench(t)
+        st = kin.compute(q)  # true kinematics (for the external wrench and the records)
+        tau_ext = st.hand_jacobian.T @ w if wrench is not None else 0.0
+        a = pin.aba(model, data, q, v, tau + tau_ext)
+        record = j < T and keep[j] == i
+        if record:
+            t_arr[j] = t
+            rec["q"][j] = q
+            rec["v"][j] = v
+            rec["q_d"][j] = out.q_d
+            rec["tau"][j] = tau
+            rec["tau_F"][j] = out.tau_F
+            rec_sat[j] = out.info.saturated
+            hand_pos[j] = st.hand_position
+            target_pos[j] = p_d
+            pos_err[j] = np.linalg.norm(st.hand_position - p_d)
+            rot_err[j] = np.linalg.norm(pin.log3(R_d.T @ st.hand_rotation))
+            psi_arr[j] = st.psi if st.swivel_conditioning > 1e-6 else np.nan
+            psi_hat_arr[j] = out.info.psi_hat
+            wr_arr[j] = w
+            flags["qp_failed"][j] = out.info.qp_failed
+            flags["swivel_active"][j] = out.info.swivel_active
+            flags["swivel_degenerate"][j] = out.info.swivel_degenerate
+            flags["unreachable"][j] = out.info.unreachable
+            flags["singular"][j] = out.info.singular
+            flags["source_failed"][j] = out.info.swivel_source_failed
+            step_us[j] = dt_us
+        v = v + a * dt
+        q = q + v * dt
+        hi = q > upper
+        lo = q < lower
+        if hi.any() or lo.any():
+            q = np.minimum(np.maximum(q, lower), upper)
+            v = np.where(hi, np.minimum(v, 0.0), np.where(lo, np.maximum(v, 0.0), v))
+            if record:
+                limit_hits[j] = int(hi.sum() + lo.sum())
+            log.debug("joint limit hit at t=%.3f", t)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            log.error("plant state became non-finite at t=%.3f; stopping", t)
+            T = j + 1 if record else j
+            break
+        if record:
+            j += 1
+    s = slice(0, j)
+    return SimulationResult(
+        t=t_arr[s],
+        q=rec["q"][s],
+        v=rec["v"][s],
+        q_d=rec["q_d"][s],
+        tau=rec["tau"][s],
+        tau_F=rec["tau_F"][s],
+        hand_pos=hand_pos[s],
+        target_pos=target_pos[s],
+        hand_pos_err=pos_err[s],
+        hand_rot_err=rot_err[s],
+        psi=psi_arr[s],
+        psi_hat=psi_hat_arr[s],
+        wrench=wr_arr[s],
+        qp_failed=flags["qp_failed"][s],
+        swivel_active=flags["swivel_active"][s],
+        swivel_degenerate=flags["swivel_degenerate"][s],
+        unreachable=flags["unreachable"][s],
+        singular=flags["singular"][s],
+        source_failed=flags["source_failed"][s],
+        saturated=rec_sat[s],
+        limit_hits=limit_hits[s],
+        step_us=step_us[s],
+        effort_limit=controller.limit.copy(),
+    )

@@ -1,0 +1,146 @@
+"""Hand pose task: position and orientation of the flange frame, the main task."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.control.kinematics import ArmState
+from humanlike.control.tasks.task import Task
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["HandPoseTask", "as_target_pose"]
+
+_EYE3 = np.eye(3)
+
+
+def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validate a hand target; return ``(position (3,) [m], rotation (3, 3))``.
+
+    Accepts a ``pinocchio.SE3`` or a 4x4 homogeneous matrix.
+
+    Raises:
+        InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block.
+    """
+    if isinstance(target, pin.SE3):
+        R = np.array(target.rotation)
+        p = np.array(target.translation)
+    else:
+        try:
+            T = np.asarray(target, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got {type(target)}"
+            ) from exc
+        if T.shape != (4, 4):
+            raise InvalidInputError(
+                f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got shape {T.shape}"
+            )
+        R, p = T[:3, :3].copy(), T[:3, 3].copy()
+    if not (math.isfinite(float(R.sum())) and math.isfinite(float(p.sum()))):
+        raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
+    r = R.ravel().tolist()
+    det = (
+        r[0] * (r[4] * r[8] - r[5] * r[7])
+        - r[1] * (r[3] * r[8] - r[5] * r[6])
+        + r[2] * (r[3] * r[7] - r[4] * r[6])
+    )
+    if abs(det - 1.0) > 1e-5 or float(np.abs(R.T @ R - _EYE3).max()) > 1e-6:
+        raise InvalidInputError(
+            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
+        )
+    return p, R
+
+
+class HandPoseTask(Task):
+    """Drive the hand frame to a target pose.
+
+    Error (shape ``(6,)``), with ``(p, R)`` the hand pose and ``(p_d, R_d)`` the target, both in
+    the base frame::
+
+        e = [ p - p_d ;  R_d log3(R_d^T R) ]      ([m] ; [rad], world-aligned)
+
+    Jacobian: ``de/dq = [J_v ; R_d Jlog3(R_d^T R) R^T J_w]`` with ``(J_v, J_w)`` the
+    LOCAL_WORLD_ALIGNED frame Jacobian; it equals ``J_w`` at zero error.
+    Feed-forward: the target twist ``(v_d, w_d)`` [m/s, rad/s], world-aligned.
+
+    Args:
+        position_cost: Weight of the three position rows [-].
+        orientation_cost: Weight of the three orientation rows [-] (errors in rad vs m: 1 rad
+            of orientation weighs like 1 m of position at 1.0).
+        gain: Feedback gain [1/s].
+    """
+
+    def __init__(
+        self, position_cost: float = 1.0, orientation_cost: float = 0.5, gain: float = 50.0
+    ) -> None:
+        super().__init__(
+            cost=np.array([position_cost] * 3 + [orientation_cost] * 3, dtype=float), gain=gain
+        )
+        self.target_position = np.zeros(3)
+        self.target_rotation = np.eye(3)
+        self.target_twist = np.zeros(6)
+
+    def set_target(self, target, twist: ArrayLike | None = None) -> None:
+        """Set the target pose (``pinocchio.SE3`` or 4x4) and optionally its twist ``(6,)``.
+
+        Raises:
+            InvalidInputError: Malformed pose or twist.
+        """
+        p, R = as_target_pose(target)
+        if twist is None:
+            tw = np.zeros(6)
+        else:
+            tw = np.asarray(twist, dtype=float)
+            if tw.shape != (6,) or not np.all(np.isfinite(tw)):
+                raise InvalidInputError(
+                    "Expected target twist to be a finite array of shape (6,) [m/s, rad/s], got "
+                    f"shape {tw.shape}"
+                )
+        self.target_position, self.target_rotation, self.target_twist = p, R, tw
+
+    def set_target_trusted(self, p: NDArray, R: NDArray, twist: NDArray | None = None) -> None:
+        """Set an already validated target (position (3,), rotation (3, 3), twist (6,))."""
+        self.target_position, self.target_rotation = p, R
+        self.target_twist = np.zeros(6) if twist is None else twist
+
+    def _rel(self, state: ArmState) -> NDArray[np.float64]:
+        return self.target_rotation.T @ state.hand_rotation
+
+    def compute_error(self, state: ArmState) -> NDArray[np.float64]:
+        """Pose error ``[p - p_d ; R_d log3(R_d^T R)]`` [m, rad], shape ``(6,)``."""
+        e = np.empty(6)
+        e[:3] = state.hand_position - self.target_position
+        e[3:] = self.target_rotation @ pin.log3(self._rel(state))
+        return e
+
+    def compute_jacobian(self, state: ArmState) -> NDArray[np.float64]:
+        """Exact ``de/dq``, shape ``(6, 7)``."""
+        J = state.hand_jacobian
+        out = np.empty_like(J)
+        out[:3] = J[:3]
+        M = self.target_rotation @ pin.Jlog3(self._rel(state)) @ state.hand_rotation.T
+        out[3:] = M @ J[3:]
+        return out
+
+    def compute_task_rows(self, state: ArmState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Fused, faster version of the base method (one ``log3``/``Jlog3`` per cycle)."""
+        Rd = self.target_rotation
+        rel = Rd.T @ state.hand_rotation
+        J = state.hand_jacobian
+        w = self._sqrt_cost
+        A = np.empty_like(J)
+        A[:3] = J[:3]
+        A[3:] = (Rd @ pin.Jlog3(rel) @ state.hand_rotation.T) @ J[3:]
+        e = np.empty(6)
+        e[:3] = state.hand_position - self.target_position
+        e[3:] = Rd @ pin.log3(rel)
+        b = self.target_twist - self.gain * e
+        return A * w[:, None], b * w
+
+    def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
+        """Target twist [m/s, rad/s], shape ``(6,)``."""
+        return self.target_twist

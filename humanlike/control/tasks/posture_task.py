@@ -1,0 +1,48 @@
+"""Posture task: keep the joints near a reference configuration (a low-priority regulariser)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.control.kinematics import ArmState
+from humanlike.control.tasks.task import Task
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["PostureTask"]
+
+
+class PostureTask(Task):
+    """Error ``e = q - q_ref`` [rad] (shape ``(nv,)``), Jacobian the identity.
+
+    Args:
+        q_ref: Reference configuration [rad], shape ``(nv,)``.
+        cost: Weight [-].
+        gain: Feedback gain [1/s].
+    """
+
+    def __init__(self, q_ref: ArrayLike, cost: float = 1e-3, gain: float = 1.0) -> None:
+        super().__init__(cost=cost, gain=gain)
+        self.set_target(q_ref)
+
+    def set_target(self, q_ref: ArrayLike) -> None:
+        """Set the reference configuration [rad].
+
+        Raises:
+            InvalidInputError: Not a finite 1-D array.
+        """
+        q = np.asarray(q_ref, dtype=float)
+        if q.ndim != 1 or not np.all(np.isfinite(q)):
+            raise InvalidInputError(
+                f"Expected target posture to be a finite array of shape (nv,), got shape {q.shape}"
+            )
+        self.q_ref = q
+        self._eye = np.eye(q.size)
+
+    def compute_error(self, state: ArmState) -> NDArray[np.float64]:
+        """``q - q_ref`` [rad]."""
+        return state.q - self.q_ref
+
+    def compute_jacobian(self, state: ArmState) -> NDArray[np.float64]:
+        """The identity, shape ``(nv, nv)``."""
+        return self._eye

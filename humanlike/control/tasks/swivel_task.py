@@ -1,0 +1,76 @@
+"""Swivel task: drive the elbow's swivel angle psi toward the human-like psi_hat."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from humanlike.control.kinematics import ArmState
+from humanlike.control.tasks.task import Task
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["SwivelTask", "wrap"]
+
+
+def wrap(a: float) -> float:
+    """Wrap a scalar angle [rad] to (-pi, pi]."""
+    w = math.pi - math.fmod(math.pi - a, 2.0 * math.pi)
+    if w > math.pi:
+        w -= 2.0 * math.pi
+    elif w <= -math.pi:
+        w += 2.0 * math.pi
+    return w
+
+
+class SwivelTask(Task):
+    """One-row task on the swivel angle.
+
+    Error ``e = wrap(psi(q) - psi_hat)`` [rad]; Jacobian ``J_psi = dpsi/dq`` (shape ``(1, 7)``);
+    feed-forward ``psi_hat_dot`` [rad/s]. The task switches itself off (and the controller flags
+    it) where psi is ill-conditioned: ``state.swivel_conditioning < min_conditioning``, i.e. the
+    elbow nearly stretched or the shoulder-wrist axis nearly vertical.
+
+    Args:
+        cost: Weight [-].
+        gain: Feedback gain [1/s].
+        min_conditioning: Conditioning threshold [-] (sine of the smallest angle).
+    """
+
+    def __init__(self, cost: float = 1.0, gain: float = 20.0, min_conditioning: float = 0.05):
+        super().__init__(cost=cost, gain=gain)
+        self.target = 0.0
+        self.target_rate = 0.0
+        self.min_conditioning = float(min_conditioning)
+
+    def set_target(self, psi_hat: float, rate: float = 0.0) -> None:
+        """Set psi_hat [rad] and its rate [rad/s].
+
+        Raises:
+            InvalidInputError: Non-finite or non-scalar values.
+        """
+        if np.ndim(psi_hat) != 0 or not np.isfinite(psi_hat):
+            raise InvalidInputError(f"Expected psi_hat as a finite scalar [rad], got {psi_hat!r}")
+        if np.ndim(rate) != 0 or not np.isfinite(rate):
+            raise InvalidInputError(
+                f"Expected psi_hat rate as a finite scalar [rad/s], got {rate!r}"
+            )
+        self.target = wrap(float(psi_hat))
+        self.target_rate = float(rate)
+
+    def is_active(self, state: ArmState) -> bool:
+        """Off where psi is ill-conditioned."""
+        return self.active and state.swivel_conditioning >= self.min_conditioning
+
+    def compute_error(self, state: ArmState) -> NDArray[np.float64]:
+        """``wrap(psi - psi_hat)`` [rad], shape ``(1,)``."""
+        return np.array([wrap(state.psi - self.target)])
+
+    def compute_jacobian(self, state: ArmState) -> NDArray[np.float64]:
+        """``dpsi/dq`` [rad/rad], shape ``(1, 7)``."""
+        return state.swivel_jacobian[None, :]
+
+    def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
+        """``psi_hat_dot`` [rad/s], shape ``(1,)``."""
+        return np.array([self.target_rate])

@@ -1,0 +1,162 @@
+"""Tasks, kinematics and the strict QP hierarchy of humanlike.control."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import humanlike
+from humanlike.control.kinematics import ArmKinematics
+from humanlike.control.limits import LimitConfig, velocity_box
+from humanlike.control.qp import TaskHierarchy, available_solvers, make_backend
+from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
+from humanlike.exceptions import InvalidInputError
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return humanlike.load_robot("kuka_lwr4")
+
+
+@pytest.fixture(scope="module")
+def kin(arm):
+    return ArmKinematics(arm)
+
+
+def _q(arm, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(0.6 * arm.lower, 0.6 * arm.upper)
+
+
+def _tasks(arm, q):
+    hand = HandPoseTask(gain=2.0)
+    R = pin.utils.rpyToMatrix(0.1, 1.2, -0.3)
+    hand.set_target(pin.SE3(R, np.array([0.4, 0.1, 0.5])))
+    sw = SwivelTask()
+    sw.set_target(0.7)
+    post = PostureTask(np.zeros(7))
+    return hand, sw, post
+
+
+def test_swivel_matches_foundation(arm, kin):
+    for seed in range(20):
+        q = _q(arm, seed)
+        st = kin.compute(q)
+        psi, J = arm.swivel_and_jacobian(q)
+        assert st.psi == pytest.approx(psi, abs=1e-12)
+        np.testing.assert_allclose(st.swivel_jacobian, J, atol=1e-10)
+
+
+@pytest.mark.parametrize("which", [0, 1, 2])
+def test_task_jacobians_finite_differences(arm, kin, which):
+    eps = 1e-6
+    for seed in range(5):
+        q = _q(arm, seed)
+        task = _tasks(arm, q)[which]
+        J = task.compute_jacobian(kin.compute(q))
+        Jfd = np.zeros_like(J)
+        for i in range(7):
+            dq = np.zeros(7)
+            dq[i] = eps
+            ep = task.compute_error(kin.compute(q + dq))
+            em = task.compute_error(kin.compute(q - dq))
+            Jfd[:, i] = (ep - em) / (2 * eps)
+        np.testing.assert_allclose(J, Jfd, atol=1e-6)
+
+
+def test_hand_rows_fused_equal_generic(arm, kin):
+    q = _q(arm, 3)
+    hand = _tasks(arm, q)[0]
+    st = kin.compute(q)
+    A, b = hand.compute_task_rows(st)
+    w = np.sqrt(hand.cost)
+    np.testing.assert_allclose(A, w[:, None] * hand.compute_jacobian(st), atol=1e-12)
+    np.testing.assert_allclose(b, w * hand.compute_velocity_target(st), atol=1e-12)
+
+
+def test_target_validation_messages():
+    with pytest.raises(InvalidInputError, match=r"Expected target to have shape \(4, 4\)"):
+        as_target_pose(np.eye(3))
+    T = np.eye(4)
+    T[0, 3] = np.nan
+    with pytest.raises(InvalidInputError, match="finite"):
+        as_target_pose(T)
+    T = np.eye(4)
+    T[:3, :3] *= 2
+    with pytest.raises(InvalidInputError, match="rotation matrix"):
+        as_target_pose(T)
+    with pytest.raises(InvalidInputError, match="psi_hat"):
+        SwivelTask().set_target(float("nan"))
+    with pytest.raises(InvalidInputError, match="target posture"):
+        PostureTask(np.zeros((2, 2)))
+
+
+def _box(arm, q):
+    return velocity_box(q, arm.lower, arm.upper, arm.velocity_limit, LimitConfig(), 1e-3)
+
+
+@pytest.mark.parametrize("solver", available_solvers())
+def test_priority_main_task_unaffected(arm, kin, solver):
+    """With conflicting tasks, the hand task's velocity (hence its error) is that of it alone."""
+    for seed in range(10):
+        q = _q(arm, seed)
+        hand, sw, post = _tasks(arm, q)
+        sw.set_target(float(humanlike.wrap_angle(kin.compute(q).psi + 2.0)))  # conflicts
+        st = kin.compute(q)
+        lb, ub = _box(arm, q)
+        alone = TaskHierarchy([[hand]], solver=solver).solve(st, lb, ub)
+        both = TaskHierarchy([[hand], [sw], [post]], solver=solver).solve(st, lb, ub)
+        J = hand.compute_jacobian(st)
+        np.testing.assert_allclose(J @ both.v, J @ alone.v, atol=1e-5)
+        assert not both.qp_failed
+        assert np.all(both.v >= lb - 1e-7) and np.all(both.v <= ub + 1e-7)
+        # the weighted mode does not give that guarantee: the swivel task disturbs the hand
+        weighted = TaskHierarchy(
+            [[hand], [sw]], solver=solver, priority="weighted", level_weights=[1.0, 1.0]
+        ).solve(st, lb, ub)
+        assert np.linalg.norm(J @ weighted.v - J @ alone.v) > 1e-6
+
+
+def test_priority_over_a_trajectory(arm, kin):
+    """Integrated kinematically, the hand error with the swivel task equals the one without."""
+    q0 = arm.ik(pin.SE3(pin.utils.rpyToMatrix(0, np.pi / 2, 0), np.array([0.55, 0, 0.5])), 1.2)
+    target = pin.SE3(pin.utils.rpyToMatrix(0.2, 1.4, 0.1), np.array([0.5, 0.1, 0.45]))
+    errs = []
+    for with_swivel in (False, True):
+        hand = HandPoseTask()
+        hand.set_target(target)
+        sw = SwivelTask()
+        sw.set_target(2.0)
+        levels = [[hand], [sw]] if with_swivel else [[hand]]
+        h = TaskHierarchy(levels)
+        q = q0.copy()
+        e = []
+        for _ in range(300):
+            st = kin.compute(q)
+            e.append(np.linalg.norm(hand.compute_error(st)[:3]))
+            q = q + h.solve(st, *_box(arm, q)).v * 1e-3
+        errs.append(np.array(e))
+        if with_swivel:
+            assert abs(kin.compute(q).psi - 2.0) < abs(kin.compute(q0).psi - 2.0)
+    np.testing.assert_allclose(errs[1], errs[0], atol=2e-5)
+
+
+def test_limits_box_contains_return_motion(arm):
+    q = arm.upper + 0.1
+    lb, ub = _box(arm, q)
+    assert np.all(lb <= ub)
+    assert np.all(lb < 0)
+
+
+def test_backends_agree(arm, kin):
+    q = _q(arm, 1)
+    hand = _tasks(arm, q)[0]
+    st = kin.compute(q)
+    A, b = hand.compute_task_rows(st)
+    H = A.T @ A + 1e-6 * np.eye(7)
+    c = -(A.T @ b)
+    lb, ub = -0.2 * np.ones(7), 0.2 * np.ones(7)
+    sols = [make_backend(s).solve(H, c, None, lb, ub) for s in available_solvers()]
+    for x in sols[1:]:
+        np.testing.assert_allclose(x, sols[0], atol=1e-4)
+    with pytest.raises(humanlike.control.exceptions.UnknownSolverError, match="expected one of"):
+        make_backend("nope")
