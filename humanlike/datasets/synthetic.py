@@ -191,7 +191,8 @@ def _task_path(task: str, rng: np.random.Generator, scale: float, duration: floa
         if task == "reach":
             tgt = np.array([u(0.30, 0.50), u(-0.32, 0.20), u(-0.28, 0.28)]) * scale
             a = _unit(0.6 * _unit(tgt) + 0.4 * fwd + np.array([0, 0, u(-0.2, 0.2)]))
-            th = _roll_about(up - (up @ a) * a, a, u(-0.5, 0.5))
+            # thumb up to palm down (pronation is a negative roll about the forward axis)
+            th = _roll_about(up - (up @ a) * a, a, u(-1.5, 0.5))
             path.to(tgt, a, th, u(0.8, 1.4), u(0.2, 0.6))
             path.to(rest_p + rng.normal(0, 0.02, 3) * scale, rest_a, up, u(0.8, 1.3), u(0.1, 0.4))
         elif task == "wipe":
@@ -212,10 +213,13 @@ def _task_path(task: str, rng: np.random.Generator, scale: float, duration: floa
             A = np.array([u(0.30, 0.48), u(-0.25, 0.15), table + 0.05 * scale])
             B = np.array([u(0.30, 0.48), u(-0.25, 0.15), table + 0.05 * scale])
             yaw_a, yaw_b = np.arctan2(A[1], A[0]), np.arctan2(B[1], B[0])
-            grasp = _unit(np.array([1.0, 0.0, -u(0.3, 0.9)]))
+            # side grasp (thumb up) or top grasp (palm down, steeper), either at random
+            top = rng.random() < 0.5
+            grasp = _unit(np.array([1.0, 0.0, -u(0.6, 1.2) if top else -u(0.2, 0.7)]))
             ga, gb = _yaw(grasp, yaw_a), _yaw(grasp, yaw_b)
-            tha = _roll_about(up - (up @ ga) * ga, ga, u(-0.4, 0.4))
-            thb = _roll_about(up - (up @ gb) * gb, gb, u(-0.4, 0.4))
+            roll = (-1.5, -0.9) if top else (-0.5, 0.4)
+            tha = _roll_about(up - (up @ ga) * ga, ga, u(*roll))
+            thb = _roll_about(up - (up @ gb) * gb, gb, u(*roll))
             lift = np.array([0, 0, u(0.12, 0.22)]) * scale
             path.to(A + lift, ga, tha, u(0.8, 1.2))
             path.to(A, ga, tha, u(0.4, 0.6), u(0.2, 0.4))

@@ -1,0 +1,235 @@
+"""NumPy inference paths of the trained networks: no torch, no autograd, no per-call allocation.
+
+Each network is compiled once (after training or loading) into float64 arrays:
+
+* DCNN: Eq. 1 is affine in the input x and each convolution + BatchNorm (eval mode) is affine in
+  its input, so the network is ``relu(A2 relu(A1 x + c1) + c2)`` followed by the linear head, with
+  ``A1`` of shape ``(90, 6)`` and ``A2`` of shape ``(144, 90)`` obtained by evaluating the layers
+  (BN folded) on basis vectors. One sample costs three small matrix-vector products into
+  preallocated buffers.
+* FFNN / CFNN: the input standardisation is folded into the first layer.
+* LSTM: the gate equations of ``torch.nn.LSTM`` over the window, in NumPy.
+
+``predict_one(x)`` takes a float64 array of shape ``(d,)`` (trusted) and returns the raw network
+output in a preallocated buffer; ``predict_batch(X)`` takes ``(n, d)`` (or windows for the LSTM).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+__all__ = ["DCNNFast", "FFNNFast", "LSTMFast", "compile_fast"]
+
+
+def _affine_of(fn, n_in: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Matrix A and offset c of an affine map given as a torch function of ``(k, n_in)``."""
+    with torch.no_grad():
+        basis = torch.cat(
+            [torch.zeros(1, n_in, dtype=torch.float64), torch.eye(n_in, dtype=torch.float64)]
+        )
+        out = fn(basis).reshape(n_in + 1, -1).numpy()
+    c = out[0].copy()
+    A = (out[1:] - c).T.copy()
+    return np.ascontiguousarray(A), c
+
+
+class DCNNFast:
+    """BN-folded affine form of the DCNN (see the module docstring)."""
+
+    def __init__(self, module, x_mean, x_std) -> None:
+        m = module
+        d = x_mean.shape[0]
+        dm = {k: v.detach().to(torch.float64) for k, v in m.state_dict().items()}
+        mean = torch.as_tensor(x_mean, dtype=torch.float64)
+        std = torch.as_tensor(x_std, dtype=torch.float64)
+
+        def bn(h, p):
+            w, b = dm[p + ".weight"], dm[p + ".bias"]
+            rm, rv = dm[p + ".running_mean"], dm[p + ".running_var"]
+            eps = m.bn1.eps
+            return (h - rm[None, :, None, None]) / torch.sqrt(rv + eps)[None, :, None, None] * w[
+                None, :, None, None
+            ] + b[None, :, None, None]
+
+        def layer1(x):
+            xh = torch.stack([x, x - mean, (x - mean) / std], dim=-1)[:, None]
+            h = torch.nn.functional.conv2d(xh, dm["conv1.weight"], dm["conv1.bias"], padding="same")
+            return bn(h, "bn1")
+
+        c1_ch = dm["conv1.weight"].shape[0]
+
+        def layer2(h):
+            h = h.reshape(-1, c1_ch, d, 3)
+            h = torch.nn.functional.conv2d(h, dm["conv2.weight"], dm["conv2.bias"], padding="same")
+            return bn(h, "bn2")
+
+        self.A1, self.c1 = _affine_of(layer1, d)
+        self.A2, self.c2 = _affine_of(layer2, self.A1.shape[0])
+        self.W3 = np.ascontiguousarray(dm["fc.weight"].numpy())
+        self.b3 = dm["fc.bias"].numpy().copy()
+        self._h1 = np.empty(self.A1.shape[0])
+        self._h2 = np.empty(self.A2.shape[0])
+        self._o = np.empty(self.W3.shape[0])
+
+    def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Raw output for one input ``(d,)`` (a view of an internal buffer)."""
+        h1, h2, o = self._h1, self._h2, self._o
+        np.dot(self.A1, x, out=h1)
+        np.add(h1, self.c1, out=h1)
+        np.maximum(h1, 0.0, out=h1)
+        np.dot(self.A2, h1, out=h2)
+        np.add(h2, self.c2, out=h2)
+        np.maximum(h2, 0.0, out=h2)
+        np.dot(self.W3, h2, out=o)
+        np.add(o, self.b3, out=o)
+        return o
+
+    def predict_batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Raw outputs ``(n, k)`` for inputs ``(n, d)``."""
+        h = np.maximum(X @ self.A1.T + self.c1, 0.0)
+        h = np.maximum(h @ self.A2.T + self.c2, 0.0)
+        return h @ self.W3.T + self.b3
+
+
+class FFNNFast:
+    """FFNN / CFNN with the input standardisation folded into the weights."""
+
+    def __init__(self, module, x_mean, x_std) -> None:
+        sd = {k: v.detach().to(torch.float64).numpy() for k, v in module.state_dict().items()}
+        W1 = sd["hidden.weight"] / x_std[None, :]
+        self.W1 = np.ascontiguousarray(W1)
+        self.b1 = sd["hidden.bias"] - W1 @ x_mean
+        self.W2 = np.ascontiguousarray(sd["out.weight"])
+        self.b2 = sd["out.bias"].copy()
+        if "direct.weight" in sd:
+            Wd = sd["direct.weight"] / x_std[None, :]
+            self.Wd = np.ascontiguousarray(Wd)
+            self.b2 = self.b2 - Wd @ x_mean
+        else:
+            self.Wd = None
+        self._h = np.empty(self.W1.shape[0])
+        self._o = np.empty(self.W2.shape[0])
+        self._od = np.empty(self.W2.shape[0])
+
+    def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Raw output for one input ``(d,)``."""
+        h, o = self._h, self._o
+        np.dot(self.W1, x, out=h)
+        np.add(h, self.b1, out=h)
+        np.tanh(h, out=h)
+        np.dot(self.W2, h, out=o)
+        np.add(o, self.b2, out=o)
+        if self.Wd is not None:
+            np.dot(self.Wd, x, out=self._od)
+            np.add(o, self._od, out=o)
+        return o
+
+    def predict_batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Raw outputs ``(n, k)`` for inputs ``(n, d)``."""
+        o = np.tanh(X @ self.W1.T + self.b1) @ self.W2.T + self.b2
+        if self.Wd is not None:
+            o = o + X @ self.Wd.T
+        return o
+
+
+def _sigmoid(x, out):
+    np.negative(x, out=out)
+    np.exp(out, out=out)
+    np.add(out, 1.0, out=out)
+    np.reciprocal(out, out=out)
+    return out
+
+
+class LSTMFast:
+    """``torch.nn.LSTM`` (one layer) + linear head over a window, in NumPy.
+
+    ``predict_one`` pushes the sample into a ring buffer of the last ``window`` standardised
+    inputs (the first sample fills the whole window) and runs the window; ``reset()`` clears it.
+    """
+
+    def __init__(self, module, x_mean, x_std, window: int) -> None:
+        sd = {k: v.detach().to(torch.float64).numpy() for k, v in module.state_dict().items()}
+        self.Wih = np.ascontiguousarray(sd["lstm.weight_ih_l0"])
+        self.Whh = np.ascontiguousarray(sd["lstm.weight_hh_l0"])
+        self.b = sd["lstm.bias_ih_l0"] + sd["lstm.bias_hh_l0"]
+        self.Wo = np.ascontiguousarray(sd["out.weight"])
+        self.bo = sd["out.bias"].copy()
+        self.mean = np.asarray(x_mean, float)
+        self.std = np.asarray(x_std, float)
+        self.window = int(window)
+        self.H = self.Whh.shape[1]
+        self._buf = np.zeros((self.window, self.mean.shape[0]))
+        self._filled = 0
+        self._g = np.empty(4 * self.H)
+        self._g2 = np.empty(4 * self.H)
+        self._h = np.zeros(self.H)
+        self._c = np.zeros(self.H)
+        self._tmp = np.empty(self.H)
+        self._o = np.empty(self.Wo.shape[0])
+
+    def reset(self) -> None:
+        """Forget the history of past inputs."""
+        self._filled = 0
+
+    def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Push one raw input ``(d,)`` and return the raw output for the current window."""
+        buf = self._buf
+        z = (x - self.mean) / self.std
+        if self._filled == 0:
+            buf[:] = z
+        else:
+            buf[:-1] = buf[1:]
+            buf[-1] = z
+        self._filled = min(self._filled + 1, self.window)
+        H = self.H
+        h, c, g, g2, tmp = self._h, self._c, self._g, self._g2, self._tmp
+        h[:] = 0.0
+        c[:] = 0.0
+        for t in range(self.window):
+            np.dot(self.Wih, buf[t], out=g)
+            np.dot(self.Whh, h, out=g2)
+            np.add(g, g2, out=g)
+            np.add(g, self.b, out=g)
+            i_, f_, gg, o_ = g[:H], g[H : 2 * H], g[2 * H : 3 * H], g[3 * H :]
+            _sigmoid(i_, i_)
+            _sigmoid(f_, f_)
+            np.tanh(gg, out=gg)
+            _sigmoid(o_, o_)
+            np.multiply(f_, c, out=c)
+            np.multiply(i_, gg, out=tmp)
+            np.add(c, tmp, out=c)
+            np.tanh(c, out=tmp)
+            np.multiply(o_, tmp, out=h)
+        np.dot(self.Wo, h, out=self._o)
+        np.add(self._o, self.bo, out=self._o)
+        return self._o
+
+    def predict_batch(self, Z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Raw outputs ``(n, k)`` for standardised windows ``(n, window, d)``."""
+        n = Z.shape[0]
+        H = self.H
+        h = np.zeros((n, H))
+        c = np.zeros((n, H))
+        for t in range(Z.shape[1]):
+            g = Z[:, t] @ self.Wih.T + h @ self.Whh.T + self.b
+            i_ = 1 / (1 + np.exp(-g[:, :H]))
+            f_ = 1 / (1 + np.exp(-g[:, H : 2 * H]))
+            gg = np.tanh(g[:, 2 * H : 3 * H])
+            o_ = 1 / (1 + np.exp(-g[:, 3 * H :]))
+            c = f_ * c + i_ * gg
+            h = o_ * np.tanh(c)
+        return h @ self.Wo.T + self.bo
+
+
+def compile_fast(kind: str, module, x_mean, x_std, window: int = 1):
+    """Build the NumPy inference object of a trained module (in eval mode)."""
+    module.eval()
+    if kind == "dcnn":
+        return DCNNFast(module, x_mean, x_std)
+    if kind in ("ffnn", "cfnn"):
+        return FFNNFast(module, x_mean, x_std)
+    if kind == "lstm":
+        return LSTMFast(module, x_mean, x_std, window)
+    raise ValueError(kind)

@@ -1,0 +1,221 @@
+"""The four model families of the comparison (PyTorch) and their dataclass configs.
+
+* :class:`DCNN` - the paper's network (SPEC.md section 1, Fig. 4): the 6 x 3 homogeneous input of
+  Eq. 1 -> Conv 2x2 x 5 ('same') -> BN(5) -> ReLU -> Conv 2x2 x 8 ('same') -> BN(8) -> ReLU ->
+  Dropout(0.3) -> Linear(144 -> 1): 364 trainable parameters for 6-D inputs (angle head).
+* :class:`FFNN` - one hidden layer of 20 tanh units.
+* :class:`CFNN` - cascade-forward: the FFNN plus a direct linear input -> output path.
+* :class:`LSTM` - 150 units over a window of the last ``window`` standardised hand poses (the
+  current one last), dropout 0.3, linear output.
+
+Every model maps standardised inputs to either one angle offset (``head="angle"``: psi =
+wrap(output + psi_center)) or ``(sin psi, cos psi)`` (``head="sincos"``: psi = atan2).
+Optimiser defaults follow the paper: Adam, mini-batch 50; DCNN lr 0.001 with a x0.001 drop
+every 500 epochs; LSTM lr 0.01 with a x0.02 drop every 5 epochs (MATLAB piecewise schedules, in
+epochs). The paper gives no settings for FFNN/CFNN (MATLAB trains them with Levenberg-Marquardt);
+ours are Adam lr 0.01 with a x0.1 drop every 40 epochs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+from torch import nn
+
+__all__ = [
+    "TrainConfig",
+    "DCNNConfig",
+    "FFNNConfig",
+    "CFNNConfig",
+    "LSTMConfig",
+    "DCNN",
+    "FFNN",
+    "CFNN",
+    "LSTM",
+    "MODEL_KINDS",
+    "config_class",
+    "build_module",
+]
+
+HEADS = ("angle", "sincos")
+
+
+@dataclass
+class TrainConfig:
+    """Training settings shared by every model.
+
+    Attributes:
+        head: ``"angle"`` (one output, wrap-aware squared error) or ``"sincos"`` (two outputs,
+            squared error on ``(sin psi, cos psi)``).
+        lr: Adam learning rate.
+        batch_size: Mini-batch size.
+        lr_drop_factor: Multiply the learning rate by this every ``lr_drop_period`` epochs.
+        lr_drop_period: Epochs between learning-rate drops.
+        max_epochs: Epochs of training (fewer with early stopping).
+        early_stopping: Hold out the last ``val_fraction`` of every training demonstration and
+            keep the weights of the best validation epoch; stop after ``patience`` epochs
+            without improvement.
+        val_fraction: Fraction of each demonstration used for validation (early stopping).
+        patience: Epochs without validation improvement before stopping.
+        weight_decay: Adam weight decay.
+        seed: Seed of the initial weights, shuffling and dropout.
+    """
+
+    head: str = "angle"
+    lr: float = 1e-3
+    batch_size: int = 50
+    lr_drop_factor: float = 0.001
+    lr_drop_period: int = 500
+    max_epochs: int = 30
+    early_stopping: bool = False
+    val_fraction: float = 0.15
+    patience: int = 5
+    weight_decay: float = 0.0
+    seed: int = 0
+
+    @property
+    def n_outputs(self) -> int:
+        """1 for the angle head, 2 for the (sin, cos) head."""
+        return 1 if self.head == "angle" else 2
+
+
+@dataclass
+class DCNNConfig(TrainConfig):
+    """DCNN (paper Fig. 4). Defaults: Adam lr 0.001, batch 50, drop x0.001 every 500 epochs.
+
+    Attributes:
+        channels1: Kernels of the first 2x2 convolution.
+        channels2: Kernels of the second 2x2 convolution.
+        dropout: Dropout before the fully connected layer.
+    """
+
+    channels1: int = 5
+    channels2: int = 8
+    dropout: float = 0.3
+    max_epochs: int = 25
+
+
+@dataclass
+class FFNNConfig(TrainConfig):
+    """Feed-forward network: one hidden layer of ``hidden`` tanh units (ours: Adam lr 0.01)."""
+
+    hidden: int = 20
+    lr: float = 1e-2
+    lr_drop_factor: float = 0.1
+    lr_drop_period: int = 40
+    max_epochs: int = 40
+
+
+@dataclass
+class CFNNConfig(FFNNConfig):
+    """Cascade-forward network: the FFNN plus a direct linear input -> output connection."""
+
+
+@dataclass
+class LSTMConfig(TrainConfig):
+    """LSTM (paper: 150 units, dropout 0.3, Adam lr 0.01, batch 50, drop x0.02 every 5 epochs).
+
+    Attributes:
+        hidden: LSTM units.
+        dropout: Dropout on the last hidden state.
+        window: Number of past hand poses fed to the LSTM (current included); at 30 Hz the
+            default 10 covers the last third of a second.
+    """
+
+    hidden: int = 150
+    dropout: float = 0.3
+    window: int = 10
+    lr: float = 1e-2
+    lr_drop_factor: float = 0.02
+    lr_drop_period: int = 5
+    max_epochs: int = 8
+
+
+MODEL_KINDS = ("dcnn", "ffnn", "cfnn", "lstm")
+
+_CONFIGS: dict[str, type[TrainConfig]] = {
+    "dcnn": DCNNConfig,
+    "ffnn": FFNNConfig,
+    "cfnn": CFNNConfig,
+    "lstm": LSTMConfig,
+}
+
+
+def config_class(kind: str) -> type[TrainConfig]:
+    """The config dataclass of a model kind."""
+    return _CONFIGS[kind]
+
+
+def config_fields(kind: str) -> list[str]:
+    """Names of the config fields of a model kind."""
+    return [f.name for f in fields(_CONFIGS[kind])]
+
+
+class DCNN(nn.Module):
+    """The paper's DCNN on the ``(n, 1, d, 3)`` homogeneous input (Eq. 1)."""
+
+    def __init__(self, n_features: int, cfg: DCNNConfig) -> None:
+        super().__init__()
+        # 'same' padding of a 2x2 kernel = one zero row/column after the data (PyTorch's
+        # convention for even kernels), done explicitly in forward() (faster than padding="same")
+        self.conv1 = nn.Conv2d(1, cfg.channels1, 2)
+        self.bn1 = nn.BatchNorm2d(cfg.channels1)
+        self.conv2 = nn.Conv2d(cfg.channels1, cfg.channels2, 2)
+        self.bn2 = nn.BatchNorm2d(cfg.channels2)
+        self.drop = nn.Dropout(cfg.dropout)
+        self.fc = nn.Linear(cfg.channels2 * n_features * 3, cfg.n_outputs)
+
+    def forward(self, xh: torch.Tensor) -> torch.Tensor:
+        """``(n, 1, d, 3)`` -> ``(n, n_outputs)``."""
+        h = torch.relu(self.bn1(self.conv1(nn.functional.pad(xh, (0, 1, 0, 1)))))
+        h = torch.relu(self.bn2(self.conv2(nn.functional.pad(h, (0, 1, 0, 1)))))
+        return self.fc(self.drop(h.flatten(1)))
+
+
+class FFNN(nn.Module):
+    """One hidden tanh layer on standardised inputs ``(n, d)``."""
+
+    def __init__(self, n_features: int, cfg: FFNNConfig) -> None:
+        super().__init__()
+        self.hidden = nn.Linear(n_features, cfg.hidden)
+        self.out = nn.Linear(cfg.hidden, cfg.n_outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``(n, d)`` -> ``(n, n_outputs)``."""
+        return self.out(torch.tanh(self.hidden(x)))
+
+
+class CFNN(FFNN):
+    """FFNN plus a direct linear input -> output path (cascade-forward)."""
+
+    def __init__(self, n_features: int, cfg: CFNNConfig) -> None:
+        super().__init__(n_features, cfg)
+        self.direct = nn.Linear(n_features, cfg.n_outputs, bias=False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``(n, d)`` -> ``(n, n_outputs)``."""
+        return self.out(torch.tanh(self.hidden(x))) + self.direct(x)
+
+
+class LSTM(nn.Module):
+    """LSTM over a window of standardised poses ``(n, window, d)``; output from the last step."""
+
+    def __init__(self, n_features: int, cfg: LSTMConfig) -> None:
+        super().__init__()
+        self.lstm = nn.LSTM(n_features, cfg.hidden, batch_first=True)
+        self.drop = nn.Dropout(cfg.dropout)
+        self.out = nn.Linear(cfg.hidden, cfg.n_outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``(n, window, d)`` -> ``(n, n_outputs)``."""
+        h, _ = self.lstm(x)
+        return self.out(self.drop(h[:, -1]))
+
+
+_MODULES: dict[str, type[nn.Module]] = {"dcnn": DCNN, "ffnn": FFNN, "cfnn": CFNN, "lstm": LSTM}
+
+
+def build_module(kind: str, n_features: int, cfg: TrainConfig) -> nn.Module:
+    """Instantiate the network of ``kind`` for ``n_features`` inputs (3 or 6)."""
+    return _MODULES[kind](n_features, cfg)

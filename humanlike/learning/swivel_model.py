@@ -1,0 +1,385 @@
+"""``SwivelModel``: a trained swivel-angle predictor, its fast path, and its file format.
+
+File format (one ``.safetensors`` file, nothing is unpickled): the tensors of the network's
+``state_dict`` under ``module.<name>``, the training-set input statistics ``x_mean`` and ``x_std``
+(float64), and a metadata entry ``humanlike`` holding JSON: ``format`` (``"humanlike.swivel"``),
+``format_version``, ``library_version``, ``kind``, ``config`` (the dataclass fields),
+``n_features``, ``psi_center`` and ``train_info``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import ArrayLike, NDArray
+
+from humanlike.datasets import Demonstration
+from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH, mirror_pose
+from humanlike.exceptions import InvalidInputError, ModelFileError
+from humanlike.learning.fast import compile_fast
+from humanlike.learning.models import MODEL_KINDS, TrainConfig, build_module, config_class
+from humanlike.learning.training import homogeneous_input, lstm_windows
+
+__all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
+
+FORMAT = "humanlike.swivel"
+FORMAT_VERSION = 1
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def _library_version() -> str:
+    try:
+        from humanlike import __version__
+
+        return __version__
+    except Exception:  # pragma: no cover
+        return "unknown"
+
+
+def _rotvec_rel_neutral(R: NDArray[np.float64]) -> tuple[float, float, float]:
+    """Rotation vector of ``NEUTRAL_HAND^T R`` for one rotation (scalar math, no arrays)."""
+    # NEUTRAL_HAND^T = [[0,0,1],[-1,0,0],[0,-1,0]] -> rows of M = N^T R
+    m00, m01, m02 = R[2, 0], R[2, 1], R[2, 2]
+    m10, m11, m12 = -R[0, 0], -R[0, 1], -R[0, 2]
+    m20, m21, m22 = -R[1, 0], -R[1, 1], -R[1, 2]
+    tr = m00 + m11 + m22
+    if tr > 0.0:
+        s = math.sqrt(tr + 1.0) * 2.0
+        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
+    elif m00 > m11 and m00 > m22:
+        s = math.sqrt(1.0 + m00 - m11 - m22) * 2.0
+        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
+    elif m11 > m22:
+        s = math.sqrt(1.0 + m11 - m00 - m22) * 2.0
+        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
+    else:
+        s = math.sqrt(1.0 + m22 - m00 - m11) * 2.0
+        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    n = math.sqrt(x * x + y * y + z * z)
+    if n < 1e-12:
+        return 2.0 * x, 2.0 * y, 2.0 * z
+    k = 2.0 * math.atan2(n, w) / n
+    return k * x, k * y, k * z
+
+
+assert np.allclose(NEUTRAL_HAND.T, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])
+
+
+class SwivelModel:
+    """A trained swivel-angle model: hand pose -> elbow swivel angle psi [rad].
+
+    Built by :func:`humanlike.learning.fit_swivel` or :func:`load_swivel`. Inputs follow the
+    convention of :mod:`humanlike.datasets.features` (wrist position [m, reference scale] and
+    hand rotation vector [rad] in the right-arm shoulder frame).
+
+    Attributes:
+        kind: ``"dcnn"``, ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
+        config: The model's config dataclass.
+        module: The trained ``torch.nn.Module`` (eval mode).
+        n_features_: 6 (pose) or 3 (position only).
+        x_mean_: Training-set mean of the inputs, shape ``(n_features_,)`` (Eq. 1).
+        x_std_: Training-set standard deviation of the inputs, shape ``(n_features_,)``.
+        psi_center_: Circular mean of the training psi [rad] (the angle head predicts offsets).
+        train_info_: Epochs, losses, sample counts, training time [s].
+        library_version_: humanlike version that trained the model.
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        config: TrainConfig,
+        module: torch.nn.Module,
+        x_mean: NDArray[np.float64],
+        x_std: NDArray[np.float64],
+        psi_center: float,
+        train_info: dict[str, Any] | None = None,
+        library_version: str | None = None,
+    ) -> None:
+        self.kind = kind
+        self.config = config
+        self.module = module.eval()
+        self.x_mean_ = np.asarray(x_mean, dtype=np.float64)
+        self.x_std_ = np.asarray(x_std, dtype=np.float64)
+        self.n_features_ = int(self.x_mean_.shape[0])
+        self.psi_center_ = float(psi_center)
+        self.train_info_ = dict(train_info or {})
+        self.library_version_ = library_version or _library_version()
+        self._window = int(getattr(config, "window", 1))
+        self._fast = compile_fast(kind, self.module, self.x_mean_, self.x_std_, self._window)
+        self._x1 = np.empty(self.n_features_)
+        self._sincos = config.head == "sincos"
+
+    # ------------------------------------------------------------------ info
+    @property
+    def n_params(self) -> int:
+        """Number of trainable parameters of the network."""
+        return int(sum(p.numel() for p in self.module.parameters() if p.requires_grad))
+
+    def __repr__(self) -> str:
+        return (
+            f"SwivelModel(kind={self.kind!r}, n_features={self.n_features_}, "
+            f"head={self.config.head!r}, n_params={self.n_params})"
+        )
+
+    # ------------------------------------------------------------------ prediction
+    def _finish(self, o: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self._sincos:
+            return np.arctan2(o[:, 0], o[:, 1])
+        psi = o[:, 0] + self.psi_center_
+        return _PI - np.mod(_PI - psi, _TWO_PI)
+
+    def _finish_one(self, o: NDArray[np.float64]) -> float:
+        if self._sincos:
+            return math.atan2(o[0], o[1])
+        return _wrap(o[0] + self.psi_center_)
+
+    def _check_x(self, x: ArrayLike) -> NDArray[np.float64]:
+        a = np.asarray(x, dtype=np.float64)
+        d = self.n_features_
+        if a.shape != (d,) and not (a.ndim == 2 and a.shape[1] == d):
+            raise InvalidInputError(
+                f"Expected x to have shape ({d},) or (n, {d}) "
+                f"({'[x, y, z, theta_x, theta_y, theta_z]' if d == 6 else '[x, y, z]'}), "
+                f"got {a.shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise InvalidInputError("Expected finite inputs x, got NaN/inf")
+        return a
+
+    def predict(self, x: ArrayLike) -> NDArray[np.float64] | float:
+        """Predict psi [rad] in (-pi, pi] from model inputs.
+
+        Args:
+            x: One input ``(d,)`` or a batch ``(n, d)``, ``d = n_features_`` (6:
+                ``[x, y, z, theta_x, theta_y, theta_z]`` [m, rad]; 3: ``[x, y, z]``), in the
+                convention of :mod:`humanlike.datasets.features`. For the LSTM the rows of a batch
+                are consecutive samples of one recording; a single input is appended to the
+                online history (see :meth:`reset`).
+
+        Returns:
+            A float for one input, shape ``(n,)`` for a batch.
+
+        Raises:
+            InvalidInputError: Wrong shape or non-finite values.
+        """
+        a = self._check_x(x)
+        if a.ndim == 1:
+            return self._finish_one(self._fast.predict_one(a))
+        return self._predict_rows(a)
+
+    def _predict_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.kind == "lstm":
+            Z = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
+            return self._finish(self._fast.predict_batch(Z))
+        return self._finish(self._fast.predict_batch(a))
+
+    def predict_one(self, x: NDArray[np.float64]) -> float:
+        """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
+        return self._finish_one(self._fast.predict_one(x))
+
+    def reset(self) -> None:
+        """Forget the online history (LSTM); a no-op for the other models."""
+        if hasattr(self._fast, "reset"):
+            self._fast.reset()
+
+    def predict_pose(
+        self,
+        position: ArrayLike,
+        rotation: ArrayLike | None = None,
+        *,
+        side: str = "right",
+        arm_length: float | None = None,
+    ) -> float:
+        """Predict psi [rad] from a hand pose in the shoulder frame (the control loop's path).
+
+        Args:
+            position: Wrist centre relative to the shoulder centre in the shoulder frame (x
+                forward, y left, z up) [m], shape ``(3,)``, at human scale.
+            rotation: Hand orientation in the shoulder frame, shape ``(3, 3)`` (hand frame of
+                :mod:`humanlike.datasets.features`); required by 6-D models, ignored by 3-D ones.
+            side: ``"right"`` or ``"left"`` arm (left poses are mirrored, psi negated).
+            arm_length: Upper arm + forearm [m] of the arm; default the reference human arm
+                (0.563 m, no scaling).
+
+        Returns:
+            psi [rad] in (-pi, pi] (gravity-down reference, right-hand rule about S -> W).
+
+        Raises:
+            InvalidInputError: Wrong shapes, non-finite values, or a missing rotation.
+        """
+        p = np.asarray(position, dtype=np.float64)
+        if p.shape != (3,):
+            raise InvalidInputError(f"Expected position to have shape (3,), got {p.shape}")
+        R = None
+        if self.n_features_ == 6:
+            if rotation is None:
+                raise InvalidInputError(
+                    "Expected a hand rotation (3, 3): this model uses 6-D pose inputs"
+                )
+            R = np.asarray(rotation, dtype=np.float64)
+            if R.shape != (3, 3):
+                raise InvalidInputError(f"Expected rotation to have shape (3, 3), got {R.shape}")
+        if side == "left":
+            p, R = mirror_pose(p, R)
+        elif side != "right":
+            raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+        x = self._x1
+        s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
+        x[0] = p[0] * s
+        x[1] = p[1] * s
+        x[2] = p[2] * s
+        if R is not None:
+            x[3], x[4], x[5] = _rotvec_rel_neutral(R)
+        if not (math.isfinite(x.sum())):
+            raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+        psi = self._finish_one(self._fast.predict_one(x))
+        return -psi if side == "left" else psi
+
+    def predict_demo(self, demo: Demonstration) -> NDArray[np.float64]:
+        """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.
+
+        Computes the demonstration's features; for a left arm the mirrored prediction is
+        negated back, so the result compares directly with ``demo.psi()``.
+        """
+        X = demo.features(self.n_features_ == 6)
+        psi = self._predict_rows(X)
+        return -psi if demo.side == "left" else psi
+
+    def torch_forward(self, x: ArrayLike) -> NDArray[np.float64]:
+        """The same prediction through the eager PyTorch module (for checks and benchmarks)."""
+        a = np.atleast_2d(self._check_x(x))
+        if self.kind == "dcnn":
+            inp = homogeneous_input(a, self.x_mean_, self.x_std_)
+        elif self.kind == "lstm":
+            inp = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
+        else:
+            inp = (a - self.x_mean_) / self.x_std_
+        with torch.no_grad():
+            o = self.module(torch.as_tensor(inp, dtype=torch.float32)).double().numpy()
+        return self._finish(o)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write the model to one ``.safetensors`` file (weights + JSON metadata, no pickle).
+
+        Returns:
+            The path written.
+        """
+        from safetensors.torch import save_file
+
+        p = Path(path)
+        tensors = {
+            f"module.{k}": v.detach().contiguous() for k, v in self.module.state_dict().items()
+        }
+        tensors["x_mean"] = torch.as_tensor(self.x_mean_, dtype=torch.float64)
+        tensors["x_std"] = torch.as_tensor(self.x_std_, dtype=torch.float64)
+        meta = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "library_version": self.library_version_,
+            "kind": self.kind,
+            "config": asdict(self.config),
+            "n_features": self.n_features_,
+            "psi_center": self.psi_center_,
+            "train_info": self.train_info_,
+        }
+        save_file(tensors, str(p), metadata={"humanlike": json.dumps(meta)})
+        return p
+
+
+def _wrap(a: float) -> float:
+    w = math.fmod(a + _PI, _TWO_PI)
+    if w <= 0.0:
+        w += _TWO_PI
+    return w - _PI
+
+
+def load_swivel(path: str | Path) -> SwivelModel:
+    """Load a model written by :meth:`SwivelModel.save`.
+
+    Raises:
+        ModelFileError: Missing, truncated or corrupt file, not a humanlike swivel model, an
+            unsupported format version, or weights that do not match the stored config.
+    """
+    from safetensors import safe_open
+
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFileError(f"{p}: no such model file")
+    try:
+        with safe_open(str(p), framework="pt") as fh:
+            meta_raw = fh.metadata() or {}
+            tensors = {k: fh.get_tensor(k) for k in fh.keys()}
+    except Exception as exc:  # safetensors raises its own error types for corrupt files
+        raise ModelFileError(
+            f"{p}: cannot read the model file: it is truncated or corrupt, or not a safetensors "
+            f"file ({type(exc).__name__}: {exc})"
+        ) from None
+    if "humanlike" not in meta_raw:
+        raise ModelFileError(
+            f"{p}: a safetensors file without humanlike metadata: not a humanlike swivel model"
+        )
+    try:
+        meta = json.loads(meta_raw["humanlike"])
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(f"{p}: corrupt humanlike metadata ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise ModelFileError(f"{p}: expected format {FORMAT!r}, got {meta.get('format')!r}")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(
+            f"{p}: format version {meta.get('format_version')!r}, this humanlike reads version "
+            f"{FORMAT_VERSION}; re-train or upgrade humanlike (file written by humanlike "
+            f"{meta.get('library_version')})"
+        )
+    kind = meta.get("kind")
+    if kind not in MODEL_KINDS:
+        raise ModelFileError(f"{p}: unknown model kind {kind!r}; expected one of {MODEL_KINDS}")
+    try:
+        cls = config_class(kind)
+        names = {f.name for f in fields(cls)}
+        cfg = cls(**{k: v for k, v in meta["config"].items() if k in names})
+        n_features = int(meta["n_features"])
+        psi_center = float(meta["psi_center"])
+        x_mean = tensors.pop("x_mean").numpy()
+        x_std = tensors.pop("x_std").numpy()
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"{p}: incomplete model file, missing or bad {exc}") from None
+    if x_mean.shape != (n_features,) or x_std.shape != (n_features,):
+        raise ModelFileError(
+            f"{p}: input statistics of shape {x_mean.shape}/{x_std.shape} do not match "
+            f"n_features = {n_features}"
+        )
+    module = build_module(kind, n_features, cfg)
+    state = {k[len("module.") :]: v for k, v in tensors.items() if k.startswith("module.")}
+    expected = module.state_dict()
+    if set(state) != set(expected):
+        raise ModelFileError(
+            f"{p}: weights do not match a {kind} network: missing "
+            f"{sorted(set(expected) - set(state))}, unexpected {sorted(set(state) - set(expected))}"
+        )
+    bad = [k for k in expected if tuple(expected[k].shape) != tuple(state[k].shape)]
+    if bad:
+        raise ModelFileError(
+            f"{p}: weight shapes do not match the stored config for {bad[:5]} (e.g. {bad[0]}: "
+            f"expected {tuple(expected[bad[0]].shape)}, got {tuple(state[bad[0]].shape)})"
+        )
+    module.load_state_dict(state)
+    return SwivelModel(
+        kind,
+        cfg,
+        module,
+        x_mean,
+        x_std,
+        psi_center,
+        meta.get("train_info"),
+        meta.get("library_version"),
+    )

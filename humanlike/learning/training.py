@@ -1,0 +1,204 @@
+"""Training of the swivel-angle models: inputs (Eq. 1), wrap-aware losses, the training loop."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import fields
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from humanlike.datasets import Demonstration
+from humanlike.exceptions import InvalidInputError
+from humanlike.learning.models import (
+    HEADS,
+    MODEL_KINDS,
+    TrainConfig,
+    build_module,
+    config_class,
+)
+from humanlike.swivel import wrap_angle
+
+__all__ = [
+    "homogeneous_input",
+    "lstm_windows",
+    "circular_mean",
+    "wrapped_mse",
+    "make_config",
+    "train_swivel_model",
+]
+
+
+def homogeneous_input(
+    X: NDArray[np.float64], mean: NDArray[np.float64], std: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Eq. 1: ``x* = [x ; x - mean ; (x - mean) / std]``, shape ``(n, d) -> (n, 1, d, 3)``.
+
+    ``mean`` and ``std`` are the *training-set* statistics stored with the model.
+    """
+    c = X - mean
+    return np.stack([X, c, c / std], axis=-1)[:, None]
+
+
+def lstm_windows(Z: NDArray[np.float64], window: int) -> NDArray[np.float64]:
+    """Windows of the last ``window`` rows of one recording, ``(n, d) -> (n, window, d)``.
+
+    Row ``i`` holds samples ``i - window + 1 .. i``; before the start the first sample is
+    repeated (as the online predictor does).
+    """
+    n = Z.shape[0]
+    idx = np.arange(n)[:, None] + np.arange(-window + 1, 1)[None, :]
+    return Z[np.clip(idx, 0, n - 1)]
+
+
+def circular_mean(psi: NDArray[np.float64]) -> float:
+    """Circular mean of angles [rad]."""
+    return float(np.arctan2(np.mean(np.sin(psi)), np.mean(np.cos(psi))))
+
+
+def wrapped_mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Wrap-aware least squares ``mean(wrap(pred - target)^2)`` [rad^2]."""
+    d = pred - target
+    return torch.mean(torch.atan2(torch.sin(d), torch.cos(d)) ** 2)
+
+
+def make_config(kind: str, **config) -> TrainConfig:
+    """The config dataclass of ``kind`` with overrides; unknown keys raise with the valid ones."""
+    if kind not in MODEL_KINDS:
+        raise InvalidInputError(f"Expected model in {MODEL_KINDS}, got {kind!r}")
+    cls = config_class(kind)
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(config) - names)
+    if unknown:
+        raise InvalidInputError(
+            f"Unknown {kind} config option(s) {unknown}; expected some of {sorted(names)}"
+        )
+    cfg = cls(**config)
+    if cfg.head not in HEADS:
+        raise InvalidInputError(f"Expected head in {HEADS}, got {cfg.head!r}")
+    if cfg.batch_size < 1 or cfg.max_epochs < 1:
+        raise InvalidInputError("Expected batch_size >= 1 and max_epochs >= 1")
+    return cfg
+
+
+def _split_demo(X, y, frac):
+    n = X.shape[0]
+    k = max(1, int(round(n * (1.0 - frac))))
+    return (X[:k], y[:k]), (X[k:], y[k:])
+
+
+def train_swivel_model(
+    kind: str,
+    demos: Sequence[Demonstration],
+    cfg: TrainConfig,
+    use_orientation: bool | None = None,
+):
+    """Train one model on demonstrations; the core of :func:`humanlike.learning.fit_swivel`.
+
+    Args:
+        kind: ``"dcnn"``, ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
+        demos: Training demonstrations.
+        cfg: Model config (see :mod:`humanlike.learning.models`).
+        use_orientation: 6-D inputs (True) or 3-D (False); None: 6-D when every demonstration has
+            orientations.
+
+    Returns:
+        A fitted :class:`~humanlike.learning.swivel_model.SwivelModel`.
+    """
+    from humanlike.learning.swivel_model import SwivelModel
+
+    if len(demos) == 0:
+        raise InvalidInputError("Expected at least one training demonstration, got none")
+    if use_orientation is None:
+        use_orientation = all(d.has_orientation for d in demos)
+    t0 = time.perf_counter()
+    parts = [(d.features(use_orientation), d.target_psi()) for d in demos]
+    if cfg.early_stopping:
+        split = [_split_demo(X, y, cfg.val_fraction) for X, y in parts]
+        train_parts = [s[0] for s in split]
+        val_parts = [s[1] for s in split if s[1][0].shape[0] > 0]
+    else:
+        train_parts, val_parts = parts, []
+    Xtr = np.concatenate([p[0] for p in train_parts])
+    ytr = np.concatenate([p[1] for p in train_parts])
+    mean = Xtr.mean(axis=0)
+    std = Xtr.std(axis=0)
+    std = np.where(std > 1e-9, std, 1.0)
+    center = circular_mean(ytr)
+    window = getattr(cfg, "window", 1)
+
+    def inputs(parts_):
+        if kind == "dcnn":
+            return np.concatenate([homogeneous_input(X, mean, std) for X, _ in parts_])
+        if kind == "lstm":
+            return np.concatenate([lstm_windows((X - mean) / std, window) for X, _ in parts_])
+        return np.concatenate([(X - mean) / std for X, _ in parts_])
+
+    def targets(parts_):
+        y = np.concatenate([p[1] for p in parts_])
+        if cfg.head == "angle":
+            return np.asarray(wrap_angle(y - center))[:, None]
+        return np.stack([np.sin(y), np.cos(y)], axis=1)
+
+    xt = torch.as_tensor(inputs(train_parts), dtype=torch.float32)
+    yt = torch.as_tensor(targets(train_parts), dtype=torch.float32)
+    if val_parts:
+        xv = torch.as_tensor(inputs(val_parts), dtype=torch.float32)
+        yv = torch.as_tensor(targets(val_parts), dtype=torch.float32)
+    torch.manual_seed(cfg.seed)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    d = Xtr.shape[1]
+    module = build_module(kind, d, cfg)
+    opt = torch.optim.Adam(module.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.StepLR(opt, cfg.lr_drop_period, cfg.lr_drop_factor)
+    loss_fn = wrapped_mse if cfg.head == "angle" else torch.nn.functional.mse_loss
+    n = xt.shape[0]
+    bs = int(cfg.batch_size)
+    history: list[float] = []
+    val_history: list[float] = []
+    best = (np.inf, None, 0)
+    stale = 0
+    epochs = 0
+    for _epoch in range(cfg.max_epochs):
+        module.train()
+        perm = torch.randperm(n, generator=gen)
+        total = 0.0
+        for s in range(0, n, bs):
+            idx = perm[s : s + bs]
+            if idx.numel() < 2 and kind == "dcnn":
+                continue  # BatchNorm needs two samples
+            opt.zero_grad(set_to_none=True)
+            loss = loss_fn(module(xt[idx]), yt[idx])
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * idx.numel()
+        sched.step()
+        epochs += 1
+        history.append(total / n)
+        if val_parts:
+            module.eval()
+            with torch.no_grad():
+                vl = float(loss_fn(module(xv), yv))
+            val_history.append(vl)
+            if vl < best[0] - 1e-7:
+                best = (vl, {k: v.clone() for k, v in module.state_dict().items()}, epochs)
+                stale = 0
+            else:
+                stale += 1
+                if stale >= cfg.patience:
+                    break
+    if val_parts and best[1] is not None:
+        module.load_state_dict(best[1])
+    module.eval()
+    info = {
+        "epochs": epochs,
+        "best_epoch": best[2] if val_parts else epochs,
+        "train_loss": history,
+        "val_loss": val_history,
+        "n_train": int(n),
+        "n_demos": len(demos),
+        "train_time_s": time.perf_counter() - t0,
+    }
+    return SwivelModel(kind, cfg, module, mean, std, center, info)
