@@ -95,7 +95,7 @@ def train(joint: str, models_text: str, preset_name: str, out: str, epochs: int 
     """Train the models and write report.md, results.json and plots into OUT.
 
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
-    command), small (240x426, 800 frames, 8 epochs: about 20 min), quick (seconds, tests).
+    command), small (240x426, 1200 frames, 12 epochs: about 20 min), quick (seconds, tests).
     """
     from humanlike.exceptions import HumanlikeError
     from humanlike.op3.train import preset, run_training

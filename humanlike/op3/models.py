@@ -120,7 +120,11 @@ def model_config(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **
 
 
 class Op3Net(nn.Module):
-    """One of Models 1-6: images ``(N, 3, H, W)`` in [0, 1] -> joint position [rad] ``(N,)``."""
+    """One of Models 1-6: images ``(N, 3, H, W)`` in [0, 1] -> joint position [rad] ``(N,)``.
+
+    Inside, the image is centred (``x - 0.5``) and the head's output is scaled by the training
+    labels' standard deviation and mean (:meth:`set_label_stats`); neither adds parameters.
+    """
 
     def __init__(self, cfg: Op3ModelConfig) -> None:
         super().__init__()
@@ -146,10 +150,25 @@ class Op3Net(nn.Module):
             width = n
         layers.append(nn.Linear(width, 1))
         self.head = nn.Sequential(*layers)
+        # Label normalisation (buffers, not parameters: saved with the weights, not counted).
+        self.register_buffer("label_mean", torch.zeros(()))
+        self.register_buffer("label_std", torch.ones(()))
+
+    def set_label_stats(self, mean: float, std: float) -> None:
+        """Output scaling: the head predicts ``(y - mean) / std``; ``forward`` returns ``y``.
+
+        Args:
+            mean: Mean training label [rad].
+            std: Standard deviation of the training labels [rad] (> 0).
+        """
+        if not std > 0:
+            raise InvalidInputError(f"expected a positive label std [rad], got {std}")
+        self.label_mean.fill_(float(mean))
+        self.label_std.fill_(float(std))
 
     def features(self, x: torch.Tensor) -> torch.Tensor:
         """Feature map after dropout, ``(N, 48, rows, cols)``."""
-        x = torch.relu(self.conv2(torch.relu(self.conv1(x))))
+        x = torch.relu(self.conv2(torch.relu(self.conv1(x - 0.5))))  # centre the [0, 1] input
         x = self.pool1(x)
         x = torch.relu(self.conv4(torch.relu(self.conv3(x))))
         return self.dropout(self.pool2(x))
@@ -173,7 +192,7 @@ class Op3Net(nn.Module):
             z = out[:, -1]
         else:
             z = f.flatten(1)
-        return self.head(z).squeeze(1)
+        return self.head(z).squeeze(1) * self.label_std + self.label_mean
 
     def n_params(self) -> int:
         """Number of trainable parameters."""

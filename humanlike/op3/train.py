@@ -77,7 +77,8 @@ class TrainConfig:
             whole episode).
         epochs: Training epochs (paper: 20).
         batch_size: Mini-batch size (paper: 8).
-        lr: Adam learning rate (Keras' default, the paper does not give one).
+        lr: Adam learning rate (ours: the paper does not give one; 1e-3 learnt much slower in
+            our trials at 240 x 426 px).
         seed: Seed of data generation, split, initialisation and augmentation.
         augment: Augmentation settings.
         checkpoint: Save each model after every epoch and resume from it.
@@ -94,7 +95,7 @@ class TrainConfig:
     n_test_images: int | None = None
     epochs: int = 20
     batch_size: int = 8
-    lr: float = 1e-3
+    lr: float = 3e-4
     seed: int = 0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
     checkpoint: bool = False
@@ -119,9 +120,14 @@ PRESETS: dict[str, dict[str, Any]] = {
     # The paper's resolution, data size and 20 epochs: hours on a CPU, hence checkpoints.
     "paper": {"height": 360, "width": 640, "n_images": 5102, "epochs": 20, "checkpoint": True},
     # About 20 minutes for six models on one CPU core (measured: docs/op3.md).
-    "small": {"height": 240, "width": 426, "n_images": 800, "epochs": 8, "checkpoint": True},
+    "small": {"height": 240, "width": 426, "n_images": 1200, "epochs": 12, "checkpoint": True},
     # Seconds: for tests and a first look. Not meaningful numbers.
     "quick": {"height": 160, "width": 288, "n_images": 40, "n_test_images": 16, "epochs": 2},
+}
+PRESET_NOTES = {
+    "paper": "360 x 640 px, 5102 frames, 20 epochs (paper); hours on a CPU; resumable",
+    "small": "240 x 426 px, 1200 frames, 12 epochs; about 20 min for six models on one core",
+    "quick": "160 x 288 px, 40 frames, 2 epochs; seconds; tests only",
 }
 
 
@@ -206,8 +212,7 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
                                   cfg.augment.oversample_fraction, rng)]
     torch.manual_seed(cfg.seed + m)
     net = build_model(m, (3, cfg.height, cfg.width))
-    with torch.no_grad():  # start the output at the mean label: same loss scale, faster start
-        net.head[-1].bias.fill_(float(y_all[tr_idx].mean()))
+    net.set_label_stats(float(y_all[tr_idx].mean()), float(max(y_all[tr_idx].std(), 1e-3)))
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     gen = torch.Generator().manual_seed(cfg.seed * 1000 + m)
     order_rng = np.random.default_rng(cfg.seed * 1000 + m)
@@ -268,7 +273,8 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
     if bar is not None:
         bar.close()
     return {"net": net, "hist": hist, "train_s": train_s, "n_train": int(len(over)),
-            "n_val": int(len(va_idx)), "label_mean": float(y_all[tr_idx].mean())}
+            "n_val": int(len(va_idx)), "label_mean": float(net.label_mean),
+            "label_std": float(net.label_std)}
 
 
 def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
@@ -311,7 +317,8 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
         test_s = time.perf_counter() - t0
         save_model(net, out / "models" / f"model{m}_{cfg.joint}.safetensors",
                    {"joint": cfg.joint, "resolution": [cfg.height, cfg.width],
-                    "label_mean": r["label_mean"], "preset": cfg.preset})
+                    "label_mean": r["label_mean"], "label_std": r["label_std"],
+                    "preset": cfg.preset})
         results["models"][str(m)] = {
             "kind": "CNN-LSTM" if m >= 4 else "CNN",
             "train_loss": r["hist"]["train"][-1],
