@@ -1,0 +1,150 @@
+"""``humanlike simulate``: run a control scenario and write metrics.json, plots and an animation."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+
+import click
+
+__all__ = ["simulate", "run_and_save"]
+
+log = logging.getLogger(__name__)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if hasattr(x, "item"):
+        return _jsonable(x.item())
+    return x
+
+
+def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False) -> dict:
+    """Run a scenario (:class:`~humanlike.control.scenarios.ScenarioConfig`) and save its outputs.
+
+    Writes ``metrics.json``, ``hand_error.png``, ``swivel.png``, ``torques.png``, a comparison
+    plot for the scenarios that run twice, and with ``viewer``/``html`` a meshcat animation
+    (``animation.html``).
+
+    Returns:
+        The metrics.
+    """
+    import humanlike
+    from humanlike.control.plots import plot_comparison, plot_run
+    from humanlike.control.scenarios import run_scenario
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    arm = humanlike.load_robot("kuka_lwr4")
+    result = run_scenario(arm, cfg)
+    metrics = dict(result.metrics)
+    metrics["scenario"] = cfg.name
+    metrics["seed"] = cfg.seed
+    metrics["solver"] = cfg.controller.solver
+    main = result.runs["main"]
+    plot_run(main, out, title=cfg.name)
+    others = {k: v for k, v in result.runs.items() if k != "main"}
+    if len(others) > 1:
+        plot_comparison(others, out / "hand_error_comparison.png", title=cfg.name)
+    if viewer or html:
+        try:
+            from humanlike.viz import Viewer
+
+            stride = max(1, int(round(0.02 / cfg.controller.dt)))  # 50 frames per second
+            v = Viewer(arm, enabled=True, open_browser=viewer)
+            v.animate(main.q[::stride], dt=stride * cfg.controller.dt)
+            if viewer and v.url:
+                click.echo(f"meshcat viewer: {v.url}")
+            p = v.export_html(out / "animation.html")
+            metrics["animation_html"] = str(p) if p else None
+            if not viewer:
+                v.close()
+        except Exception as exc:  # the viewer is optional: never lose the run for it
+            log.warning("animation not written: %s", exc)
+            metrics["animation_html"] = None
+            metrics["animation_error"] = str(exc)
+    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
+    return metrics
+
+
+@click.command()
+@click.option(
+    "--scenario",
+    type=click.Choice(["impedance", "nullspace", "teleop"]),
+    default="nullspace",
+    show_default=True,
+    help="Which scenario to run.",
+)
+@click.option(
+    "--swivel-model",
+    type=click.Path(exists=True, dir_okay=False),
+    default=None,
+    help="Saved swivel model (teleop psi_hat); default: the recorded psi.",
+)
+@click.option(
+    "--adaptive/--no-adaptive",
+    default=True,
+    show_default=True,
+    help="Adaptive fuzzy term tau_F on or off.",
+)
+@click.option(
+    "--force",
+    type=float,
+    default=15.0,
+    show_default=True,
+    help="Impedance scenario: unknown push on the hand [N].",
+)
+@click.option("--duration", type=float, default=None, help="Simulated time [s].")
+@click.option("--full", is_flag=True, help="Full-length run (default: the fast one).")
+@click.option("--solver", default=None, help="QP backend (daqp, proxqp, osqp, quadprog).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--viewer", is_flag=True, help="Open a meshcat viewer with the animation.")
+@click.option("--html", is_flag=True, help="Write the meshcat animation as animation.html.")
+@click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder.")
+def simulate(
+    scenario, swivel_model, adaptive, force, duration, full, solver, seed, viewer, html, out
+) -> None:
+    """Simulate the human-like controller on the LWR4 at 1 kHz and write metrics.json + plots."""
+    from humanlike.control.scenarios import ScenarioConfig
+
+    cfg = ScenarioConfig(
+        name=scenario,
+        full=full,
+        duration=duration,
+        adaptive=adaptive,
+        force=force,
+        swivel_model=swivel_model,
+        seed=seed,
+    )
+    if solver:
+        cfg.controller.solver = solver
+    m = run_and_save(cfg, out, viewer=viewer, html=html)
+    keys = (
+        "hand_pos_rmse_m",
+        "hand_rot_rmse_rad",
+        "swivel_rmse_rad",
+        "max_abs_torque_ratio",
+        "joint_limit_violations",
+        "nan_count",
+        "qp_failures",
+        "step_us_median",
+    )
+    for k in keys:
+        click.echo(f"{k:>24}: {m[k]}")
+    for k in (
+        "adaptive_on_hand_pos_rmse_m",
+        "adaptive_off_hand_pos_rmse_m",
+        "adaptive_rmse_reduction",
+        "without_swivel_hand_pos_rmse_m",
+        "hand_error_ratio_with_vs_without",
+    ):
+        if k in m:
+            click.echo(f"{k:>24}: {m[k]}")
+    click.echo(f"wrote {Path(out) / 'metrics.json'}")

@@ -1,0 +1,91 @@
+"""PNG plots of a simulation run: hand error, psi vs psi_hat, torques (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from humanlike.control.simulation import SimulationResult
+
+__all__ = ["plot_run", "plot_comparison"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> list[Path]:
+    """Write ``hand_error.png``, ``swivel.png`` and ``torques.png``; return their paths."""
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    ax[0].plot(res.t, res.hand_pos_err * 1e3)
+    ax[0].set_ylabel("position error [mm]")
+    ax[1].plot(res.t, res.hand_rot_err, color="C1")
+    ax[1].set_ylabel("orientation error [rad]")
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(f"{title} hand error".strip())
+    fig.tight_layout()
+    paths.append(out / "hand_error.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(res.t, np.unwrap(res.psi_hat), "--", label="psi_hat (target)")
+    psi = np.where(np.isfinite(res.psi), res.psi, np.nan)
+    ax.plot(res.t, np.unwrap(np.nan_to_num(psi)), label="psi (arm)")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("swivel angle [rad]")
+    ax.legend()
+    ax.set_title(f"{title} swivel angle".strip())
+    fig.tight_layout()
+    paths.append(out / "swivel.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    ratio = res.tau / res.effort_limit[None, :]
+    for j in range(ratio.shape[1]):
+        ax[0].plot(res.t, ratio[:, j], label=f"joint {j + 1}")
+        ax[1].plot(res.t, res.tau_F[:, j])
+    ax[0].axhline(1.0, color="k", lw=0.5)
+    ax[0].axhline(-1.0, color="k", lw=0.5)
+    ax[0].set_ylabel("tau / limit [-]")
+    ax[0].legend(ncol=4, fontsize=7)
+    ax[1].set_ylabel("adaptive tau_F [N m]")
+    ax[1].set_xlabel("t [s]")
+    fig.suptitle(f"{title} joint torques".strip())
+    fig.tight_layout()
+    paths.append(out / "torques.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def plot_comparison(
+    runs: dict[str, SimulationResult], out_path: str | Path, title: str = ""
+) -> Path:
+    """Hand position error of several runs on one axis (e.g. adaptive on vs off)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for name, res in runs.items():
+        ax.plot(res.t, res.hand_pos_err * 1e3, label=name)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("hand position error [mm]")
+    ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    p = Path(out_path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p

@@ -1,0 +1,347 @@
+"""The three simulation scenarios on the LWR4: ``impedance``, ``nullspace`` and ``teleop``.
+
+* ``impedance``: the hand tracks a slow circle (radius 3 cm, 0.25 Hz) while an *unknown* push
+  of ``force`` N (default 15 N, along the base y axis) acts on the hand from t = 1 s, with an
+  unmodelled 0.5 kg payload and sensor noise. Run twice, adaptive term on and off (same seed),
+  to measure what ``tau_F`` buys.
+* ``nullspace``: the hand holds its pose while psi_hat sweeps ``psi0 + 0.45 sin(2 pi 0.25 t)``
+  [rad]: the elbow must follow in the null space of the hand task without moving the hand.
+* ``teleop``: the hand follows a human wrist trajectory from the demonstrations (scaled by the
+  ratio of the arm lengths into the robot's workspace, shifted by ``teleop_offset``), with
+  psi_hat from a trained swivel model (``swivel_model``) or, without one, the swivel angle
+  measured in the recording. Run twice, with and without the swivel task, to check that the
+  human-like elbow costs the hand nothing.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from humanlike.control.controller import ControllerConfig, HumanlikeController
+from humanlike.control.metrics import compute_metrics
+from humanlike.control.simulation import SimulationConfig, StepWrench, simulate
+from humanlike.exceptions import ControlError, InvalidInputError
+
+__all__ = [
+    "SCENARIOS",
+    "ScenarioConfig",
+    "ScenarioResult",
+    "run_scenario",
+    "HumanSwivelSource",
+    "nominal_pose",
+]
+
+log = logging.getLogger(__name__)
+
+SCENARIOS = ("impedance", "nullspace", "teleop")
+
+HUMAN_ARM_LENGTH = 0.276 + 0.287
+"""Reference human upper arm + forearm [m] (the swivel models' scale)."""
+
+
+@dataclass
+class ScenarioConfig:
+    """Options of :func:`run_scenario` (``duration=None``: the scenario's fast or full length)."""
+
+    name: str = "nullspace"  # one of SCENARIOS
+    full: bool = False  # full-length run instead of the fast default
+    duration: float | None = None  # [s] overrides the fast/full length
+    adaptive: bool = True  # adaptive fuzzy term on
+    force: float = 15.0  # impedance scenario: push magnitude [N]
+    payload_mass: float = 0.5  # impedance scenario: unknown payload [kg]
+    noise_q: float = 1e-4  # position sensor noise [rad]
+    noise_v: float = 1e-3  # velocity sensor noise [rad/s]
+    swivel_model: str | None = None  # teleop: path of a saved swivel model
+    teleop_demo: str = "pour"  # teleop: task name of the demonstration
+    teleop_offset: tuple[float, float, float] = (0.1, 0.0, 0.2)  # teleop: workspace shift [m]
+    teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
+    seed: int = 0
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+
+class ScenarioResult(NamedTuple):
+    """Metrics (``metrics.json``) and the recorded runs (name -> :class:`SimulationResult`)."""
+
+    metrics: dict
+    runs: dict
+
+
+def nominal_pose() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Hand pose of the impedance and null-space scenarios: ``(p (3,) [m], R (3, 3))``."""
+    return np.array([0.55, 0.0, 0.5]), pin.utils.rpyToMatrix(0.0, math.pi / 2, 0.0)
+
+
+PSI0 = 1.25
+"""Central swivel angle of the impedance and null-space scenarios [rad] (elbow out and up,
+well inside the LWR4's joint ranges for the nominal pose)."""
+
+
+def _controller(arm, cfg: ScenarioConfig, q0, use_swivel=True, adaptive=None, source=None):
+    c = ControllerConfig(
+        **{k: getattr(cfg.controller, k) for k in cfg.controller.__dataclass_fields__}
+    )
+    c.use_swivel_task = use_swivel
+    from dataclasses import replace
+
+    c.adaptive = replace(
+        cfg.controller.adaptive, enabled=cfg.adaptive if adaptive is None else adaptive
+    )
+    return HumanlikeController(arm, c, swivel_source=source, q0=q0)
+
+
+def _sim_cfg(cfg: ScenarioConfig, duration: float, payload: float = 0.0) -> SimulationConfig:
+    return SimulationConfig(
+        dt=cfg.controller.dt,
+        duration=duration,
+        noise_q=cfg.noise_q,
+        noise_v=cfg.noise_v,
+        payload_mass=payload,
+        seed=cfg.seed,
+    )
+
+
+def _prefixed(prefix: str, m: dict) -> dict:
+    keys = ("hand_pos_rmse_m", "hand_rot_rmse_rad", "swivel_rmse_rad", "max_abs_torque_ratio")
+    return {f"{prefix}_{k}": m[k] for k in keys}
+
+
+def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
+    T = cfg.duration or (12.0 if cfg.full else 4.0)
+    p0, R0 = nominal_pose()
+    q0 = arm.ik(pin.SE3(R0, p0), PSI0)
+    r, f = 0.03, 0.25
+    w = 2 * math.pi * f
+
+    def target(t):
+        p = p0 + r * np.array([0.0, math.cos(w * t) - 1.0, math.sin(w * t)])
+        tw = np.array([0.0, -r * w * math.sin(w * t), r * w * math.cos(w * t), 0, 0, 0])
+        return p, R0, tw
+
+    wrench = StepWrench([0.0, cfg.force, 0.0], start=1.0) if cfg.force != 0.0 else None
+    runs, mets = {}, {}
+    for on in (True, False):
+        ctrl = _controller(arm, cfg, q0, adaptive=on)
+        res = simulate(ctrl, q0, target, _sim_cfg(cfg, T, cfg.payload_mass), lambda t: PSI0, wrench)
+        runs["adaptive_on" if on else "adaptive_off"] = res
+        mets[on] = compute_metrics(res)
+    main = dict(mets[cfg.adaptive])
+    main.update(_prefixed("adaptive_on", mets[True]))
+    main.update(_prefixed("adaptive_off", mets[False]))
+    off = mets[False]["hand_pos_rmse_m"]
+    main["adaptive_rmse_reduction"] = 1.0 - mets[True]["hand_pos_rmse_m"] / off if off > 0 else 0.0
+    main.update(force_n=cfg.force, payload_kg=cfg.payload_mass, adaptive=cfg.adaptive)
+    return ScenarioResult(
+        main, {"main": runs["adaptive_on" if cfg.adaptive else "adaptive_off"], **runs}
+    )
+
+
+def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
+    T = cfg.duration or (12.0 if cfg.full else 4.0)
+    p0, R0 = nominal_pose()
+    q0 = arm.ik(pin.SE3(R0, p0), PSI0)
+    amp, f = 0.45, 0.25
+    tw = np.zeros(6)
+    ctrl = _controller(arm, cfg, q0)
+    res = simulate(
+        ctrl,
+        q0,
+        lambda t: (p0, R0, tw),
+        _sim_cfg(cfg, T),
+        lambda t: PSI0 + amp * math.sin(2 * math.pi * f * t),
+    )
+    m = compute_metrics(res)
+    m.update(psi_sweep_amplitude_rad=amp, psi_sweep_frequency_hz=f, adaptive=cfg.adaptive)
+    return ScenarioResult(m, {"main": res})
+
+
+class HumanSwivelSource:
+    """psi_hat for a robot hand pose from a human swivel model (the teleop mapping inverted).
+
+    The robot's wrist target ``W = S + scale * w_h + offset`` came from a human wrist position
+    ``w_h`` (shoulder frame, human scale) and its hand orientation ``R = R_h R_off``; this maps the
+    desired *robot* hand pose back to ``(w_h, R_h)`` and asks the model.
+
+    Args:
+        model: Anything with ``predict_pose(position (3,), rotation (3, 3)) -> psi`` [rad].
+        shoulder: Robot shoulder centre S [m], shape ``(3,)``.
+        wrist_in_hand: Wrist centre in the hand frame [m], shape ``(3,)``.
+        scale: Robot arm length / human arm length [-].
+        offset: Workspace shift [m], shape ``(3,)``.
+        rotation_offset: ``R_off`` (hand frame of the human -> robot flange), shape ``(3, 3)``.
+    """
+
+    def __init__(self, model, shoulder, wrist_in_hand, scale, offset, rotation_offset) -> None:
+        if not hasattr(model, "predict_pose"):
+            raise InvalidInputError("Expected a swivel model with predict_pose(position, rotation)")
+        self.model = model
+        self.shoulder = np.asarray(shoulder, float)
+        self.wrist_in_hand = np.asarray(wrist_in_hand, float)
+        self.inv_scale = 1.0 / float(scale)
+        self.offset = np.asarray(offset, float)
+        self.rotation_offset_T = np.asarray(rotation_offset, float).T
+
+    def __call__(self, position: NDArray[np.float64], rotation: NDArray[np.float64]) -> float:
+        """psi_hat [rad] for the desired flange position [m] and rotation (base frame)."""
+        W = position + rotation @ self.wrist_in_hand
+        w_h = (W - self.shoulder - self.offset) * self.inv_scale
+        return float(self.model.predict_pose(w_h, rotation @ self.rotation_offset_T))
+
+
+def _smooth(x: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    if k <= 1:
+        return x
+    ker = np.ones(k) / k
+    pad = np.concatenate([np.repeat(x[:1], k, 0), x, np.repeat(x[-1:], k, 0)])
+    out = np.stack([np.convolve(pad[:, j], ker, mode="same") for j in range(x.shape[1])], 1)
+    return out[k:-k]
+
+
+def learning_available() -> bool:
+    """Whether the swivel-learning subpackage (and its demonstrations) is importable."""
+    return (
+        importlib.util.find_spec("humanlike.datasets") is not None
+        and importlib.util.find_spec("humanlike.learning") is not None
+    )
+
+
+def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
+    """Robot hand trajectory and recorded psi of the teleop scenario.
+
+    Returns:
+        ``(target(t) -> (p, R, twist), psi_rec(t) -> psi [rad], mapping dict)``.
+    """
+    from scipy.interpolate import CubicSpline
+
+    from humanlike.datasets import default_demonstrations
+
+    demos = default_demonstrations(seed=cfg.seed)
+    names = [getattr(d, "task", getattr(d, "name", "")) for d in demos]
+    demo = next((d for d, n in zip(demos, names, strict=True) if n == cfg.teleop_demo), None)
+    if demo is None:
+        raise ControlError(f"no demonstration {cfg.teleop_demo!r}; available: {names}")
+    pos, rot = demo.hand_pose_in_shoulder_frame()
+    if rot is None:
+        raise ControlError(f"demonstration {cfg.teleop_demo!r} has no hand orientation")
+    psi = np.asarray(demo.target_psi(), float)
+    t = np.asarray(demo.t, float) - float(demo.t[0])
+    n = int(np.searchsorted(t, duration + 0.5)) + 1
+    pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
+    S = arm.geometry.shoulder
+    scale = (arm.upper_arm_length + arm.forearm_length) / HUMAN_ARM_LENGTH
+    offset = np.asarray(cfg.teleop_offset, dtype=float)
+    R_f0 = nominal_pose()[1]
+    R_off = rot[0].T @ R_f0
+    kin_q = 0.5 * (arm.lower + arm.upper)
+    oMh = arm.fk(kin_q)
+    _, _, Wc = arm.centres(kin_q)
+    wrist_in_hand = oMh.rotation.T @ (Wc - oMh.translation)
+    rv = np.array([pin.log3(rot[0].T @ R) for R in rot])
+    k = 7  # moving average over 7 samples (0.23 s at 30 Hz): removes the Kinect-like noise
+    W = S + scale * _smooth(pos, k) + offset
+    sp_w = CubicSpline(t, W)
+    sp_rv = CubicSpline(t, _smooth(rv, k))
+    sp_psi = np.unwrap(psi)
+
+    Tr = max(cfg.teleop_ramp, 1e-6)
+
+    def warp(tt: float) -> tuple[float, float]:
+        """Recording time and its rate: tau = t^2 / (2 Tr) during the ramp, then t - Tr/2."""
+        if tt < Tr:
+            return tt * tt / (2.0 * Tr), tt / Tr
+        return tt - 0.5 * Tr, 1.0
+
+    def target(tt: float):
+        tau, rate = warp(tt)
+        R = rot[0] @ pin.exp3(sp_rv(tau)) @ R_off
+        Wt = sp_w(tau)
+        p = Wt - R @ wrist_in_hand
+        omega = rate * (rot[0] @ sp_rv(tau, 1))  # small-offset approximation, feed-forward
+        v = rate * sp_w(tau, 1) - np.cross(omega, R @ wrist_in_hand)
+        return p, R, np.concatenate([v, omega])
+
+    def psi_rec(tt: float) -> float:
+        return float(np.interp(warp(tt)[0], t, sp_psi))
+
+    mapping = dict(scale=scale, offset=offset, rotation_offset=R_off, wrist_in_hand=wrist_in_hand)
+    return target, psi_rec, mapping
+
+
+def _start_configuration(arm, p, R, psi_hat: float):
+    """IK at the first target, psi as close to psi_hat as the joint limits allow."""
+    best = None
+    for d in np.linspace(0.0, math.pi, 25):
+        for s in (1, -1):
+            try:
+                return arm.ik(pin.SE3(R, p), psi_hat + s * d)
+            except Exception as exc:  # JointLimitError, UnreachablePoseError, ...
+                best = exc
+    raise ControlError(f"no IK solution at the first teleop target: {best}")
+
+
+def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
+    if not learning_available():
+        raise ControlError("the teleop scenario needs humanlike.datasets and humanlike.learning")
+    T = cfg.duration or (30.0 if cfg.full else 6.0)
+    target, psi_rec, mp = teleop_trajectory(arm, cfg, T)
+    source: Callable | None = None
+    psi_fn: Callable[[float], float] | None = psi_rec
+    src = "recorded psi (oracle)"
+    if cfg.swivel_model:
+        import humanlike
+
+        model = humanlike.load_swivel(cfg.swivel_model)
+        source = HumanSwivelSource(
+            model,
+            arm.geometry.shoulder,
+            mp["wrist_in_hand"],
+            mp["scale"],
+            mp["offset"],
+            mp["rotation_offset"],
+        )
+        psi_fn = None
+        src = f"swivel model {Path(cfg.swivel_model).name}"
+    p0, R0, _ = target(0.0)
+    psi0 = source(p0, R0) if source is not None else psi_rec(0.0)
+    q0 = _start_configuration(arm, p0, R0, psi0)
+    runs, mets = {}, {}
+    for use in (True, False):
+        ctrl = _controller(arm, cfg, q0, use_swivel=use, source=source)
+        res = simulate(ctrl, q0, target, _sim_cfg(cfg, T), psi_fn)
+        key = "with_swivel" if use else "without_swivel"
+        runs[key] = res
+        mets[key] = compute_metrics(res)
+    main = dict(mets["with_swivel"])
+    main.update(_prefixed("without_swivel", mets["without_swivel"]))
+    base = mets["without_swivel"]["hand_pos_rmse_m"]
+    main["hand_error_ratio_with_vs_without"] = main["hand_pos_rmse_m"] / base if base > 0 else 1.0
+    main.update(
+        psi_hat_source=src,
+        demonstration=cfg.teleop_demo,
+        workspace_scale=mp["scale"],
+        workspace_offset_m=mp["offset"].tolist(),
+        adaptive=cfg.adaptive,
+    )
+    return ScenarioResult(main, {"main": runs["with_swivel"], **runs})
+
+
+def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
+    """Run one scenario on ``arm`` (the LWR4).
+
+    Raises:
+        InvalidInputError: Unknown scenario name.
+        ControlError: The teleop scenario without the learning subpackage.
+    """
+    if cfg.name not in SCENARIOS:
+        raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
+    fn = {"impedance": _impedance, "nullspace": _nullspace, "teleop": _teleop}[cfg.name]
+    return fn(arm, cfg)

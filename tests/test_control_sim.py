@@ -1,0 +1,97 @@
+"""Closed-loop behaviour of humanlike.control: the judged scenario properties, on short runs."""
+
+import json
+
+import numpy as np
+import pytest
+
+import humanlike
+from humanlike.control.scenarios import ScenarioConfig, learning_available, run_scenario
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return humanlike.load_robot("kuka_lwr4")
+
+
+def _safe(m):
+    assert m["nan_count"] == 0
+    assert m["joint_limit_violations"] == 0
+    assert m["max_abs_torque_ratio"] <= 1.0
+    assert m["qp_failures"] == 0
+
+
+def test_nullspace_hand_holds_while_elbow_sweeps(arm):
+    r = run_scenario(arm, ScenarioConfig(name="nullspace", duration=3.0))
+    m = r.metrics
+    assert m["hand_pos_rmse_m"] < 1e-3
+    assert m["swivel_rmse_rad"] < 0.05
+    # the elbow really moved: psi covered most of the +-0.45 rad sweep
+    psi = r.runs["main"].psi
+    assert np.ptp(psi) > 0.7
+    _safe(m)
+
+
+def test_adaptive_halves_error_under_unknown_push(arm):
+    r = run_scenario(arm, ScenarioConfig(name="impedance", duration=4.0, force=15.0))
+    m = r.metrics
+    assert m["adaptive_on_hand_pos_rmse_m"] <= 0.5 * m["adaptive_off_hand_pos_rmse_m"]
+    for key in ("adaptive_on", "adaptive_off"):
+        res = r.runs[key]
+        assert np.all(np.isfinite(res.tau))
+        assert np.all(np.abs(res.tau) <= res.effort_limit + 1e-9)
+    _safe(m)
+
+
+def test_adaptive_off_means_zero_tau_f(arm):
+    r = run_scenario(arm, ScenarioConfig(name="impedance", duration=0.3, adaptive=False))
+    assert np.all(r.runs["adaptive_off"].tau_F == 0.0)
+    assert r.metrics["adaptive"] is False
+
+
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets/learning not installed")
+def test_teleop_swivel_task_costs_the_hand_nothing(arm):
+    r = run_scenario(arm, ScenarioConfig(name="teleop", duration=6.0))
+    m = r.metrics
+    assert m["hand_pos_rmse_m"] <= 1.05 * m["without_swivel_hand_pos_rmse_m"]
+    assert m["swivel_rmse_rad"] < m["without_swivel_swivel_rmse_rad"]
+    _safe(m)
+
+
+@pytest.mark.parametrize("scenario", ["impedance", "nullspace", "teleop"])
+def test_cli_writes_metrics_and_plots(tmp_path, scenario):
+    if scenario == "teleop" and not learning_available():
+        pytest.skip("humanlike.datasets/learning not installed")
+    from click.testing import CliRunner
+
+    from humanlike.control.cli import simulate
+
+    out = tmp_path / scenario
+    res = CliRunner().invoke(
+        simulate, ["--scenario", scenario, "--duration", "0.3", "--out", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((out / "metrics.json").read_text())
+    for k in (
+        "hand_pos_rmse_m",
+        "hand_rot_rmse_rad",
+        "swivel_rmse_rad",
+        "max_abs_torque_ratio",
+        "joint_limit_violations",
+        "nan_count",
+        "qp_failures",
+        "step_us_median",
+    ):
+        assert k in m
+    for png in ("hand_error.png", "swivel.png", "torques.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_cli_rejects_unknown_scenario(tmp_path):
+    from click.testing import CliRunner
+
+    from humanlike.control.cli import simulate
+
+    res = CliRunner().invoke(simulate, ["--scenario", "dance", "--out", str(tmp_path)])
+    assert res.exit_code != 0
+    assert "dance" in res.output
