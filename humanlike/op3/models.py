@@ -46,7 +46,7 @@ _KERNELS = {
     2: ((3, 1), (1, 3), (3, 1), (1, 3)),
     3: ((5, 5), (3, 3), (5, 5), (3, 3)),
 }
-_FORMAT = "humanlike.op3.model/1"
+_FORMAT = "humanlike.op3.model/2"  # 2: label_mean/label_std buffers
 
 
 @dataclass

@@ -1,0 +1,47 @@
+"""Median time to render one OP3 head-camera image with the numpy ray caster.
+
+    python benchmarks/op3_render.py [--repeats 7] [--sizes 360x640,240x426,160x288]
+
+Prints, per resolution, the median over ``repeats`` renders of a grasp frame (arms, object and
+table in view) and the rays per second. Single-threaded numpy; run on an idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from humanlike.op3 import load_op3
+from humanlike.op3.render import Renderer
+from humanlike.op3.scene import place_object
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--sizes", default="360x640,240x426,160x288")
+    args = ap.parse_args()
+    robot = load_op3()
+    obj = place_object("storage_box", np.random.default_rng(0))
+    q = robot.symmetric_q(1.05, -0.9, 1.3)
+    base = None
+    for size in args.sizes.split(","):
+        h, w = (int(s) for s in size.split("x"))
+        r = Renderer(robot, h, w)
+        r.render(q, obj)  # warm-up
+        times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            r.render(q, obj)
+            times.append(time.perf_counter() - t0)
+        med = statistics.median(times)
+        base = base or med
+        print(f"{h}x{w}: median {med * 1e3:7.1f} ms/image  {h * w / med / 1e6:5.2f} Mrays/s  "
+              f"ratio to first {med / base:4.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,35 @@
+import numpy as np
+import pytest
+import torch
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.op3 import load_op3
+from humanlike.op3.closed_loop import run_closed_loop
+from humanlike.op3.models import build_model
+
+
+def test_closed_loop_model_drives_the_roll():
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    robot = load_op3()
+    net = build_model(5, (3, 160, 288)).eval()
+    net.set_label_stats(-0.9, 0.1)
+    res = run_closed_loop({"roll": net}, robot)
+    n = len(res.reference)
+    assert res.q.shape == (n, 8) and res.predicted["roll"].shape == (n,)
+    roll = robot.joint_index("r_sho_roll")
+    # after the first frame the roll follows the model's (mirrored) prediction, within the servo
+    step = np.abs(np.diff(res.q[:, roll]))
+    assert np.all(step <= 0.1 + 1e-12)
+    np.testing.assert_allclose(res.q[:, robot.joint_index("l_sho_roll")], -res.q[:, roll])
+    # joints without a model follow the teleoperated reference
+    el = robot.joint_index("r_el")
+    np.testing.assert_allclose(res.q[1:, el], res.reference[1:, el], atol=1e-12)
+    assert res.rms["el"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_closed_loop_bad_models():
+    with pytest.raises(InvalidInputError, match="at least one model"):
+        run_closed_loop({})
+    with pytest.raises(InvalidInputError, match="'roll'/'pitch'"):
+        run_closed_loop({"yaw": build_model(2, (3, 160, 288))})
