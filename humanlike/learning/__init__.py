@@ -62,7 +62,7 @@ def resolve_data(
     """Demonstrations from ``data`` (None: the embedded default), optionally split in segments.
 
     Args:
-        data: Path(s), demonstration(s), or None for :func:`humanlike.datasets.default_demonstrations`.
+        data: Path(s), demonstration(s), or None for the embedded default data
         down: Gravity direction for files that need it.
         side: Arm side to read from files.
         bad_rows: Bad-row policy of the readers.

@@ -1,0 +1,143 @@
+"""``humanlike compare`` and ``humanlike fit``."""
+
+from __future__ import annotations
+
+import click
+
+from humanlike.learning.models import MODEL_KINDS
+
+__all__ = ["compare", "fit"]
+
+
+def _models(value: str) -> list[str]:
+    names = [v.strip().lower() for v in value.split(",") if v.strip()]
+    bad = [n for n in names if n not in MODEL_KINDS]
+    if bad or not names:
+        raise click.BadParameter(
+            f"expected a comma list of {', '.join(MODEL_KINDS)}, got {value!r}"
+        )
+    return names
+
+
+@click.command()
+@click.option(
+    "--data",
+    "data",
+    multiple=True,
+    type=click.Path(exists=True),
+    help="Recording file or folder (repeatable); default: the embedded synthetic data.",
+)
+@click.option(
+    "--models",
+    default=",".join(MODEL_KINDS),
+    show_default=True,
+    help="Comma-separated models to compare.",
+)
+@click.option("--runs", default=10, show_default=True, type=int, help="Seeds per fold.")
+@click.option(
+    "--folds",
+    default=None,
+    type=int,
+    help="Segments of a single recording (default 5), or groups of recordings.",
+)
+@click.option("--quick", is_flag=True, help="About a minute: few epochs, 1 run (smoke test).")
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="Output folder for report.md, results.json, results.csv, PNG plots.",
+)
+@click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
+@click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
+@click.option(
+    "--head",
+    default=None,
+    type=click.Choice(["angle", "sincos"]),
+    help="Output head for every model (default: each config's default).",
+)
+@click.option(
+    "--position-only", is_flag=True, help="Use 3-D position inputs even with orientations."
+)
+@click.option("--jobs", "n_jobs", default=None, type=int, help="Worker processes (default: cores).")
+@click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
+def compare(
+    data, models, runs, folds, quick, out, down, side, head, position_only, n_jobs, no_progress
+) -> None:
+    """Compare DCNN, FFNN, CFNN, LSTM by leave-one-trajectory-out and write a report."""
+    from humanlike.exceptions import HumanlikeError
+    from humanlike.learning.compare import run_comparison
+
+    try:
+        res = run_comparison(
+            data=list(data) or None,
+            models=_models(models),
+            runs=runs,
+            folds=folds,
+            quick=quick,
+            out_dir=out,
+            n_jobs=n_jobs,
+            progress=not no_progress,
+            down=down,
+            side=side,
+            config={"head": head} if head else None,
+            use_orientation=False if position_only else None,
+        )
+    except HumanlikeError as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"{'model':<6} {'RMSE [rad]':>18} {'predict [us]':>14} {'total [s]':>10}")
+    for m in res["models"]:
+        r = res[m]
+        click.echo(
+            f"{m:<6} {r['rmse_mean']:>9.4f} +- {r['rmse_std']:.4f} "
+            f"{r['predict_us_mean']:>14.1f} {r['total_s_mean']:>10.2f}"
+        )
+    b = res["baseline_mean"]
+    click.echo(f"{'mean':<6} {b['rmse_mean']:>9.4f} +- {b['rmse_std']:.4f}  (training-mean floor)")
+    click.echo(f"wrote {out}/report.md, results.json, results.csv ({res['wall_s']:.0f} s)")
+
+
+@click.command()
+@click.option("--model", default="dcnn", show_default=True, type=click.Choice(list(MODEL_KINDS)))
+@click.option(
+    "--data",
+    "data",
+    multiple=True,
+    type=click.Path(exists=True),
+    help="Recording file or folder (repeatable); default: the embedded synthetic data.",
+)
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Model file to write (.safetensors).",
+)
+@click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
+@click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
+@click.option("--epochs", default=None, type=int, help="Override max_epochs.")
+@click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
+def fit(model, data, out, down, side, epochs, head, seed, early_stopping) -> None:
+    """Train one swivel-angle model and save it."""
+    from humanlike.exceptions import HumanlikeError
+    from humanlike.learning import fit_swivel
+
+    cfg = {"seed": seed}
+    if epochs:
+        cfg["max_epochs"] = epochs
+    if head:
+        cfg["head"] = head
+    if early_stopping:
+        cfg["early_stopping"] = True
+    try:
+        m = fit_swivel(list(data) or None, model, down=down, side=side, **cfg)
+        m.save(out)
+    except HumanlikeError as exc:
+        raise click.ClickException(str(exc)) from None
+    info = m.train_info_
+    click.echo(
+        f"{m!r}: {info['n_train']} samples, {info['epochs']} epochs, "
+        f"{info['train_time_s']:.1f} s -> {out}"
+    )
