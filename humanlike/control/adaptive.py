@@ -90,6 +90,7 @@ class AdaptiveFuzzyCompensator:
         self._lo, self._hi = lo, hi
         self._vmax2 = 2.0 * c.v_c
         self._zeros = np.zeros(nv)
+        self._neg_limit = -self.limit
         self._dt = None
 
     def prepare(self, dt: float) -> None:
@@ -105,14 +106,11 @@ class AdaptiveFuzzyCompensator:
     def basis(self, q_d: NDArray[np.float64], v_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Fuzzy basis ``phi`` (rows sum to 1), shape ``(nv, n_rules)``.
 
-        ``q_d`` is clipped to the joint range and ``v_d`` to ``[-2 v_c, 2 v_c]`` first (beyond,
-        the outermost rules dominate anyway), which keeps every exponent bounded, so the
-        normalisation never divides by an underflowed zero.
+        The reference is bounded (``q_d`` within the joint range, ``v_d`` within the velocity
+        limits), so every exponent stays far from underflow and the normalisation is safe.
         """
-        qc = np.minimum(np.maximum(q_d, self._lo), self._hi)
-        vc = np.minimum(np.maximum(v_d, -self._vmax2), self._vmax2)
-        dq = qc[:, None] - self.centres_q_
-        dv = vc[:, None] - self.centres_v_
+        dq = q_d[:, None] - self.centres_q_
+        dv = v_d[:, None] - self.centres_v_
         mu = np.exp(-(dq * dq * self._inv2wq_col + dv * dv * self._inv2wv))
         return mu / mu.sum(axis=1, keepdims=True)
 
@@ -147,4 +145,4 @@ class AdaptiveFuzzyCompensator:
             # W <- W + dt Gamma (phi s - sigma W)
             W *= self._leak
             W += self._dtgamma * (phi * s[:, None])
-        return np.minimum(np.maximum(tau, -self.limit), self.limit)
+        return np.minimum(np.maximum(tau, self._neg_limit), self.limit)

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
 from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, saturate
 from humanlike.control.kinematics import ArmKinematics, ArmState
-from humanlike.control.limits import LimitConfig, velocity_box
+from humanlike.control.limits import LimitConfig, VelocityBox
 from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
@@ -186,6 +186,8 @@ class HumanlikeController:
         )
         self.limit = self.impedance.limit
         self._acc_alpha = cfg.dt / (cfg.acceleration_filter + cfg.dt)
+        self._box = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt)
+        self._inv_dt = 1.0 / cfg.dt
         self.hierarchy.compute_residuals = False
         # reach: wrist-centre offset in the hand frame
         st = self.kin.compute(q_init)
@@ -284,26 +286,39 @@ class HumanlikeController:
 
     def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None) -> ControlOutput:
         """:meth:`step` without input validation (for loops whose inputs are already checked)."""
-        cfg, dt, arm = self.cfg, self.cfg.dt, self.arm
+        st, res, src_failed = self.outer_step(p_t, R_t, twist, psi_hat)
+        return self.inner_step(q, v, st, res, p_t, R_t, src_failed)
+
+    def outer_step(self, p_t, R_t, twist=None, psi_hat=None):
+        """Outer (kinematic) layer only: psi_hat, kinematics, QP, reference integration.
+
+        Returns:
+            ``(state, hierarchy_result, swivel_source_failed)``; updates ``q_d``, ``v_d``,
+            ``a_d``.
+        """
         src_failed = self._update_psi_hat(p_t, R_t, psi_hat)
         self.hand_task.set_target_trusted(p_t, R_t, twist)
         sw = self.swivel_task
         sw.target = self._psi_hat
         sw.target_rate = self._psi_rate
-        # ---- outer layer, on the reference
         q_d = self.q_d
         st = self.kin.compute(q_d)
-        lb, ub = velocity_box(q_d, arm.lower, arm.upper, arm.velocity_limit, cfg.limits, dt)
+        lb, ub = self._box(q_d)
         res: HierarchyResult = self.hierarchy.solve(st, lb, ub)
         v_new = res.v
-        self.a_d += self._acc_alpha * ((v_new - self.v_d) * (1.0 / dt) - self.a_d)
+        self.a_d += self._acc_alpha * ((v_new - self.v_d) * self._inv_dt - self.a_d)
         self.v_d = v_new
-        self.q_d = q_d = np.minimum(np.maximum(q_d + v_new * dt, arm.lower), arm.upper)
-        # ---- inner layer, on the measurement
-        tau_T, _ = self.impedance.compute(q, v, q_d, v_new, self.a_d)
-        tau_F = self.adaptive.step(q_d, v_new, q_d - q, v_new - v, dt)
+        arm = self.arm
+        self.q_d = np.minimum(np.maximum(q_d + v_new * self.cfg.dt, arm.lower), arm.upper)
+        return st, res, src_failed
+
+    def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
+        """Inner (dynamic) layer: impedance + adaptive torque on the measured ``(q, v)``."""
+        q_d, v_d = self.q_d, self.v_d
+        tau_T, _ = self.impedance.compute(q, v, q_d, v_d, self.a_d)
+        tau_F = self.adaptive.step(q_d, v_d, q_d - q, v_d - v, self.cfg.dt)
         cmd = saturate(tau_T + tau_F, self.limit)
-        # ---- flags
+        sw = self.swivel_task
         swivel_active = sw.is_active(st)
         w = p_t + R_t @ self._wrist_in_hand - st.shoulder
         unreachable = math.sqrt(float(w @ w)) > self._reach * 0.999
@@ -315,10 +330,10 @@ class HumanlikeController:
             sw.active and not swivel_active,
             src_failed,
             unreachable,
-            res.min_singular < cfg.singular_threshold,
+            res.min_singular < self.cfg.singular_threshold,
             cmd.saturated,
             self._psi_hat,
             st.psi,
             res.residuals,
         )
-        return ControlOutput(cmd.tau, q_d, v_new, tau_F, info)
+        return ControlOutput(cmd.tau, q_d, v_d, tau_F, info)

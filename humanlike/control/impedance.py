@@ -8,7 +8,8 @@ a_d)``; the inner layer makes the arm follow it compliantly::
 ``M`` (CRBA), ``C(q, v) v + g(q)`` (RNEA non-linear effects) come from Pinocchio's model of the
 arm (which does not know a payload or an external force: that is the adaptive term's job).
 ``K = diag(stiffness)`` [N m/rad]; ``D = diag(2 zeta sqrt(K_i M_ii(q)))`` [N m s/rad], i.e. the
-damping ratio ``zeta`` of each joint taken alone.
+damping ratio ``zeta`` of each joint taken alone (refreshed every ``damping_update_every``
+cycles: ``M_ii`` changes slowly).
 
 Why joint space rather than Cartesian impedance: the QP already resolves the redundancy with
 strict priority (hand first, swivel second), so ``q_d`` carries both tasks; a joint-space
@@ -42,6 +43,7 @@ class ImpedanceConfig:
     damping_ratio: float = 0.9  # zeta [-]
     inertia_feedforward: bool = True  # include M(q) a_d
     gravity_coriolis_compensation: bool = True  # include C(q, v) v + g(q)
+    damping_update_every: int = 20  # cycles between updates of D from M(q)
     torque_limit_scale: float = 1.0  # fraction of the URDF effort limit used for saturation
     extra_damping: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 7)
     # added joint damping [N m s/rad]
@@ -87,6 +89,8 @@ class ImpedanceController:
             raise ValueError(f"Expected stiffness of shape ({nv},), got {self.K.shape}")
         self.extra_D = np.asarray(self.cfg.extra_damping, dtype=float)
         self._two_zeta = 2.0 * self.cfg.damping_ratio
+        self._count = 0
+        self.D = np.zeros(nv)
         self.limit = self.cfg.torque_limit_scale * np.array(model.effortLimit, dtype=float)
 
     def compute(
@@ -108,7 +112,13 @@ class ImpedanceController:
         """
         m, d, c = self.model, self.data, self.cfg
         M = pin.crba(m, d, q)
-        D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D
+        self._count -= 1
+        if self._count <= 0:
+            self._count = self.cfg.damping_update_every
+            self.D = (
+                self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D
+            )
+        D = self.D
         tau = self.K * (q_d - q) + D * (v_d - v)
         if c.gravity_coriolis_compensation:
             tau = tau + pin.nonLinearEffects(m, d, q, v)

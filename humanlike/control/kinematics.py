@@ -34,11 +34,12 @@ def swivel_and_gradient(S, E, W, v) -> tuple[float, NDArray, NDArray, float]:
 
     The conditioning number is ``min(sin angle(u, r), sin angle(u, v))`` [-]: 0 where psi is
     undefined (elbow on the shoulder-wrist line, or reference parallel to it), 1 at best.
-    Inputs are trusted 3-vectors; ``v`` is a unit vector.
+    Inputs are trusted 3-sequences (lists are fastest); ``v`` is a unit vector.
     """
-    ax, ay, az = W[0] - S[0], W[1] - S[1], W[2] - S[2]
-    rx, ry, rz = E[0] - S[0], E[1] - S[1], E[2] - S[2]
-    vx, vy, vz = v[0], v[1], v[2]
+    sx, sy, sz = S
+    ax, ay, az = W[0] - sx, W[1] - sy, W[2] - sz
+    rx, ry, rz = E[0] - sx, E[1] - sy, E[2] - sz
+    vx, vy, vz = v
     la = math.sqrt(ax * ax + ay * ay + az * az)
     lr = math.sqrt(rx * rx + ry * ry + rz * rz)
     if la < 1e-9 or lr < 1e-9:
@@ -126,6 +127,17 @@ class ArmKinematics:
         self.elbow_id = arm.frame_id("elbow_center")
         self.wrist_id = arm.frame_id("wrist_center")
         self.reference = np.asarray(arm.swivel_reference, dtype=float)
+        self._ref = self.reference.tolist()
+        self.elbow_joint = self.model.frames[self.elbow_id].parentJoint
+        self.wrist_joint = self.model.frames[self.wrist_id].parentJoint
+        for fid in (self.elbow_id, self.wrist_id):
+            if not self.model.frames[fid].placement.isIdentity():
+                raise ValueError("Expected the elbow/wrist centre frames at their joint origins")
+        # S is fixed in the base frame on an S-R-S arm (checked by SRSArm)
+        d0 = self.model.createData()
+        pin.framesForwardKinematics(self.model, d0, pin.neutral(self.model))
+        self._shoulder = np.array(d0.oMf[self.shoulder_id].translation)
+        self._shoulder_list = self._shoulder.tolist()
 
     def compute(self, q: NDArray[np.float64]) -> ArmState:
         """Fill an :class:`ArmState` at the trusted configuration ``q`` [rad], shape ``(7,)``."""
@@ -133,21 +145,22 @@ class ArmKinematics:
         pin.computeJointJacobians(m, d, q)
         oMh = pin.updateFramePlacement(m, d, self.hand_id)
         Jh = pin.getFrameJacobian(m, d, self.hand_id, _LWA)
-        S = pin.updateFramePlacement(m, d, self.shoulder_id).translation
-        E = pin.updateFramePlacement(m, d, self.elbow_id).translation
-        W = pin.updateFramePlacement(m, d, self.wrist_id).translation
-        psi, gE, gW, cond = swivel_and_gradient(S, E, W, self.reference)
-        JE = pin.getFrameJacobian(m, d, self.elbow_id, _LWA)[:3]
-        JW = pin.getFrameJacobian(m, d, self.wrist_id, _LWA)[:3]
+        E = d.oMi[self.elbow_joint].translation.copy()  # oMi[...].translation is a view
+        W = d.oMi[self.wrist_joint].translation.copy()
+        psi, gE, gW, cond = swivel_and_gradient(
+            self._shoulder_list, E.tolist(), W.tolist(), self._ref
+        )
+        JE = pin.getJointJacobian(m, d, self.elbow_joint, _LWA)
+        JW = pin.getJointJacobian(m, d, self.wrist_joint, _LWA)
         return ArmState(
             q=q,
-            hand_position=oMh.translation.copy(),
-            hand_rotation=oMh.rotation.copy(),
+            hand_position=oMh.translation,
+            hand_rotation=oMh.rotation,
             hand_jacobian=Jh,
             psi=psi,
-            swivel_jacobian=gE @ JE + gW @ JW,
+            swivel_jacobian=gE @ JE[:3] + gW @ JW[:3],
             swivel_conditioning=cond,
-            shoulder=S.copy(),
-            elbow=E.copy(),
-            wrist=W.copy(),
+            shoulder=self._shoulder,
+            elbow=E,
+            wrist=W,
         )

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LimitConfig", "velocity_box"]
+__all__ = ["LimitConfig", "VelocityBox", "velocity_box"]
 
 
 @dataclass
@@ -27,6 +27,24 @@ class LimitConfig:
     position_gain: float = 20.0  # k [1/s]: approach rate of a position limit
     position_margin: float = 0.03  # m [rad]: kept clear of every position limit
     velocity_scale: float = 0.9  # s [-]: fraction of the URDF velocity limit allowed
+
+
+class VelocityBox:
+    """:func:`velocity_box` with the constant parts precomputed (the control-loop version)."""
+
+    def __init__(self, lower, upper, vmax, cfg: LimitConfig, dt: float) -> None:
+        self.k = min(cfg.position_gain, 1.0 / dt)
+        vm = cfg.velocity_scale * np.asarray(vmax, dtype=float)
+        self.vm, self.neg_vm = vm, -vm
+        self.lo = self.k * (np.asarray(lower, float) + cfg.position_margin)
+        self.hi = self.k * (np.asarray(upper, float) - cfg.position_margin)
+
+    def __call__(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lb, ub)`` [rad/s] at ``q`` [rad]."""
+        kq = self.k * q
+        lb = np.maximum(self.neg_vm, self.lo - kq)
+        lb = np.minimum(lb, self.vm)
+        return lb, np.maximum(np.minimum(self.vm, self.hi - kq), lb)
 
 
 def velocity_box(

@@ -98,7 +98,7 @@ class QPBackend:
         except Exception as exc:  # a solver error is a failed cycle, never a crash
             log.debug("%s raised %s", self.name, exc)
             x = None
-        if x is None or not np.all(np.isfinite(x)):
+        if x is None or not math.isfinite(float(x.sum())):
             self.failures += 1
             return None
         return x
@@ -348,7 +348,8 @@ class HierarchyResult(NamedTuple):
             solved (empty when ``compute_residuals`` is off).
         null_dims: Null-space dimension left after each level.
         min_singular: Smallest singular value of the weighted level-0 Jacobian (its ``m``-th
-            largest for ``m <= nv`` rows) [-]; small near a singularity.
+            largest for ``m <= nv`` rows) [-], or a lower bound on it (>= 0.02) where the arm
+            is far from singular; small near a singularity.
     """
 
     v: NDArray[np.float64]
@@ -395,6 +396,8 @@ class TaskHierarchy:
         self.level_weights = list(level_weights)
         self._damp: dict[int, NDArray[np.float64]] = {}
         self.compute_residuals = True
+        self.exact_below = 0.02  # below this bound on s_min, level 0 uses the exact eigh path
+        self._cof_idx: dict[int, tuple] = {}
 
     @staticmethod
     def _rows(tasks: Sequence[Task], state: ArmState):
@@ -460,12 +463,16 @@ class TaskHierarchy:
                     failed = True
                     x = self._fallback(A, b, lb, ub)
                 v = x
-                w, V = np.linalg.eigh(JtJ)
-                tol = tol2 * max(float(w[-1]), 1e-24)
-                null = int(np.count_nonzero(w <= tol))
-                m = A.shape[0]
-                smin = math.sqrt(max(float(w[n - m]), 0.0)) if m <= n else math.sqrt(max(w[0], 0))
-                N = V[:, :null]
+                N, smin = self._level0_null_space(A, JtJ, tol2)
+            elif N.shape[1] == 1 and A.shape[0] == 1:
+                # one task row in a one-dimensional null space: all scalars
+                nvec = N[:, 0]
+                a = float(A[0] @ nvec)
+                g = a * (float(A[0] @ v) - float(b[0]))
+                z = self._solve_1d(a * a + self.damping, g, nvec, v, lb, ub)
+                v = v + nvec * z
+                if a * a > tol2 * float(A[0] @ A[0]):
+                    N = N[:, :0]
             else:
                 k = N.shape[1]
                 AN = A @ N
@@ -495,6 +502,37 @@ class TaskHierarchy:
         if v is None:
             v = np.minimum(np.maximum(np.zeros(n), lb), ub)
         return HierarchyResult(v, failed, tuple(res), tuple(dims), smin)
+
+    def _level0_null_space(self, A, JtJ, tol2):
+        """Null-space basis of the level-0 rows and (a bound on) their smallest singular value.
+
+        For ``n - 1`` rows the null space is spanned by the cofactor vector
+        ``c_j = (-1)^j det(A without column j)``, and ``|c| = sqrt(det(A A^T))`` is the product of
+        the singular values (Cauchy-Binet); with ``s_1..s_{m-1} <= (|A|_F^2/(m-1))^{1/2}`` on
+        average (AM-GM), ``s_min >= |c| / (|A|_F^2 / (m-1))^((m-1)/2)``. When that bound proves
+        full rank the cheap cofactor vector is used; otherwise (near a singularity, or another
+        row count) an eigen-decomposition of ``A^T A`` gives the exact rank and null space.
+        """
+        m, n = A.shape
+        if m == n - 1 and m > 1:
+            idx = self._cof_idx.get(n)
+            if idx is None:
+                idx = self._cof_idx[n] = (
+                    np.array([[c for c in range(n) if c != j] for j in range(n)]),
+                    np.array([(-1.0) ** j for j in range(n)]),
+                )
+            cof = np.linalg.det(A[:, idx[0]].transpose(1, 0, 2)) * idx[1]
+            nc = math.sqrt(float(cof @ cof))
+            fro2 = float(JtJ.trace())
+            if fro2 > 0.0:
+                bound = nc / (fro2 / (m - 1)) ** (0.5 * (m - 1))
+                if bound > max(self.rank_tolerance * math.sqrt(fro2), self.exact_below):
+                    return (cof / nc)[:, None], bound
+        w, V = np.linalg.eigh(JtJ)
+        tol = tol2 * max(float(w[-1]), 1e-24)
+        null = int(np.count_nonzero(w <= tol))
+        smin = math.sqrt(max(float(w[n - m]), 0.0)) if m <= n else math.sqrt(max(float(w[0]), 0.0))
+        return V[:, :null], smin
 
     @staticmethod
     def _solve_1d(h: float, g: float, nvec, v, lb, ub) -> float:

@@ -14,8 +14,6 @@ from humanlike.exceptions import InvalidInputError
 
 __all__ = ["HandPoseTask", "as_target_pose"]
 
-_EYE3 = np.eye(3)
-
 
 def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Validate a hand target; return ``(position (3,) [m], rotation (3, 3))``.
@@ -48,7 +46,9 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
         - r[1] * (r[3] * r[8] - r[5] * r[6])
         + r[2] * (r[3] * r[7] - r[4] * r[6])
     )
-    if abs(det - 1.0) > 1e-5 or float(np.abs(R.T @ R - _EYE3).max()) > 1e-6:
+    g = (R.T @ R).ravel().tolist()
+    off = max(abs(g[0] - 1.0), abs(g[4] - 1.0), abs(g[8] - 1.0), abs(g[1]), abs(g[2]), abs(g[5]))
+    if abs(det - 1.0) > 1e-5 or off > 1e-6:
         raise InvalidInputError(
             f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
         )
@@ -129,17 +129,14 @@ class HandPoseTask(Task):
     def compute_task_rows(self, state: ArmState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Fused, faster version of the base method (one ``log3``/``Jlog3`` per cycle)."""
         Rd = self.target_rotation
-        rel = Rd.T @ state.hand_rotation
+        Rh = state.hand_rotation
+        rel = Rd.T @ Rh
         J = state.hand_jacobian
         w = self._sqrt_cost
-        A = np.empty_like(J)
-        A[:3] = J[:3]
-        A[3:] = (Rd @ pin.Jlog3(rel) @ state.hand_rotation.T) @ J[3:]
-        e = np.empty(6)
-        e[:3] = state.hand_position - self.target_position
-        e[3:] = Rd @ pin.log3(rel)
-        b = self.target_twist - self.gain * e
-        return A * w[:, None], b * w
+        A = J * w[:, None]
+        A[3:] = (Rd @ pin.Jlog3(rel) @ Rh.T) @ A[3:]
+        e = np.concatenate((state.hand_position - self.target_position, Rd @ pin.log3(rel)))
+        return A, (self.target_twist - self.gain * e) * w
 
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """Target twist [m/s, rad/s], shape ``(6,)``."""

@@ -71,6 +71,14 @@ class SwivelTask(Task):
         """``dpsi/dq`` [rad/rad], shape ``(1, 7)``."""
         return state.swivel_jacobian[None, :]
 
+    def compute_task_rows(self, state: ArmState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Fused version of the base method (scalar arithmetic)."""
+        w = self._sqrt_cost
+        e = wrap(state.psi - self.target)
+        return (w * state.swivel_jacobian)[None, :], np.array(
+            [w * (self.target_rate - self.gain * e)]
+        )
+
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """``psi_hat_dot`` [rad/s], shape ``(1,)``."""
         return np.array([self.target_rate])

@@ -1,0 +1,126 @@
+"""Median microseconds of one full control cycle on the LWR4, beside pink's ``solve_ik``.
+
+Ours: ``HumanlikeController.step`` (input validation, kinematics, hand and swivel Jacobians, psi
+and J_psi, swivel-model prediction, strict-priority QP, reference integration, impedance with
+gravity/Coriolis/inertia terms, adaptive fuzzy term, torque saturation).
+
+pink (``pin-pink``, ``bench`` extra, never a runtime dependency): ``FrameTask`` on the flange +
+``PostureTask``, ``solve_ik`` with the same QP solver, then ``Configuration.integrate_inplace``
+(its kinematics update), on the same URDF and the same moving target.
+
+Both run in the same process, interleaved in blocks, so machine load hits them alike. The last
+line is one JSON object ``{step_us_median, pink_us_median, ratio}`` with ratio = pink / ours.
+
+Run: ``python benchmarks/controller_step.py [--cycles N] [--swivel-model PATH]``. Without a model
+file, a small DCNN is fitted on the embedded demonstrations first (about a minute); with
+``--no-model`` the swivel source is an analytic function instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import humanlike
+from humanlike.control import ControllerConfig, HumanlikeController
+from humanlike.control.scenarios import HumanSwivelSource, nominal_pose
+
+
+def moving_target(k: int, p0, R0):
+    t = k * 1e-3
+    p = p0 + 0.05 * np.array([0.0, math.cos(2 * t) - 1.0, math.sin(2 * t)])
+    R = R0 @ pin.exp3(np.array([0.2 * math.sin(t), 0.0, 0.0]))
+    return pin.SE3(R, p)
+
+
+def make_source(arm, args):
+    if args.no_model:
+        return (lambda p, R: 1.25 + 0.3 * math.tanh(p[1])), "analytic"
+    if args.swivel_model:
+        model = humanlike.load_swivel(args.swivel_model)
+        name = args.swivel_model
+    else:
+        model = humanlike.fit_swivel(max_epochs=args.fit_epochs, seed=0)
+        name = f"dcnn fitted here ({args.fit_epochs} epochs)"
+    ctrl = HumanlikeController(arm)
+    st = ctrl.reference_state()
+    w_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
+    scale = (arm.upper_arm_length + arm.forearm_length) / (0.276 + 0.287)
+    src = HumanSwivelSource(model, arm.geometry.shoulder, w_in_hand, scale, np.zeros(3), np.eye(3))
+    return src, name
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=3000)
+    ap.add_argument("--solver", default="daqp")
+    ap.add_argument("--swivel-model", default=None)
+    ap.add_argument("--no-model", action="store_true")
+    ap.add_argument("--fit-epochs", type=int, default=5)
+    args = ap.parse_args()
+
+    import pink
+    from pink.tasks import FrameTask, PostureTask
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    p0, R0 = nominal_pose()
+    q0 = arm.ik(pin.SE3(R0, p0), 1.25)
+    source, source_name = make_source(arm, args)
+
+    cfg = ControllerConfig(solver=args.solver)
+    ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
+    q, v = q0.copy(), np.zeros(7)
+
+    pmodel = pin.buildModelFromUrdf(str(arm.urdf_path))
+    conf = pink.Configuration(pmodel, pmodel.createData(), q0.copy())
+    frame = FrameTask(arm.hand_frame, position_cost=1.0, orientation_cost=0.5)
+    posture = PostureTask(cost=1e-3)
+    posture.set_target(q0)
+    tasks = [frame, posture]
+    dt = 1e-3
+
+    ours, theirs = [], []
+    block = 100
+    k = 0
+    while k < args.cycles:
+        for _ in range(block):
+            T = moving_target(k + _, p0, R0)
+            t0 = time.perf_counter()
+            out = ctrl.step(q, v, T)
+            ours.append(time.perf_counter() - t0)
+            q, v = out.q_d, out.v_d
+        for _ in range(block):
+            T = moving_target(k + _, p0, R0)
+            t0 = time.perf_counter()
+            frame.set_target(T)
+            vel = pink.solve_ik(conf, tasks, dt, solver=args.solver)
+            conf.integrate_inplace(vel, dt)
+            theirs.append(time.perf_counter() - t0)
+        k += block
+    ours_us = np.array(ours[200:]) * 1e6  # drop warm-up
+    pink_us = np.array(theirs[200:]) * 1e6
+    med, pmed = float(np.median(ours_us)), float(np.median(pink_us))
+    print(f"LWR4, solver {args.solver}, swivel source: {source_name}, {len(ours_us)} cycles each")
+    print(f"humanlike full cycle : median {med:7.1f} us   p95 {np.percentile(ours_us, 95):7.1f} us")
+    print(
+        f"pink solve_ik step   : median {pmed:7.1f} us   p95 {np.percentile(pink_us, 95):7.1f} us"
+    )
+    print(f"ratio pink / ours    : {pmed / med:.2f}")
+    print(
+        json.dumps(
+            {
+                "step_us_median": round(med, 2),
+                "pink_us_median": round(pmed, 2),
+                "ratio": round(pmed / med, 3),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
