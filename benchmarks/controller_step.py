@@ -84,7 +84,10 @@ def main() -> None:
     tasks = [frame, posture]
     dt = 1e-3
 
-    ours, theirs = [], []
+    outer_ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
+    from humanlike.control.tasks import as_target_pose
+
+    ours, theirs, outer = [], [], []
     block = 100
     k = 0
     while k < args.cycles:
@@ -97,6 +100,12 @@ def main() -> None:
         for _ in range(block):
             T = moving_target(k + _, p0, R0)
             t0 = time.perf_counter()
+            p_t, R_t = as_target_pose(T)
+            outer_ctrl.outer_step(p_t, R_t)
+            outer.append(time.perf_counter() - t0)
+        for _ in range(block):
+            T = moving_target(k + _, p0, R0)
+            t0 = time.perf_counter()
             frame.set_target(T)
             vel = pink.solve_ik(conf, tasks, dt, solver=args.solver)
             conf.integrate_inplace(vel, dt)
@@ -104,22 +113,24 @@ def main() -> None:
         k += block
     ours_us = np.array(ours[200:]) * 1e6  # drop warm-up
     pink_us = np.array(theirs[200:]) * 1e6
+    outer_us = np.array(outer[200:]) * 1e6
     med, pmed = float(np.median(ours_us)), float(np.median(pink_us))
+    omed = float(np.median(outer_us))
     print(f"LWR4, solver {args.solver}, swivel source: {source_name}, {len(ours_us)} cycles each")
     print(f"humanlike full cycle : median {med:7.1f} us   p95 {np.percentile(ours_us, 95):7.1f} us")
     print(
         f"pink solve_ik step   : median {pmed:7.1f} us   p95 {np.percentile(pink_us, 95):7.1f} us"
     )
-    print(f"ratio pink / ours    : {pmed / med:.2f}")
-    print(
-        json.dumps(
-            {
-                "step_us_median": round(med, 2),
-                "pink_us_median": round(pmed, 2),
-                "ratio": round(pmed / med, 3),
-            }
-        )
-    )
+    print(f"humanlike outer layer: median {omed:7.1f} us   (kinematics + psi_hat + QP only)")
+    print(f"ratio pink / ours    : {pmed / med:.2f} (full cycle), {pmed / omed:.2f} (outer layer)")
+    result = {
+        "step_us_median": round(med, 2),
+        "pink_us_median": round(pmed, 2),
+        "ratio": round(pmed / med, 3),
+        "outer_us_median": round(omed, 2),
+        "outer_ratio": round(pmed / omed, 3),
+    }
+    print(json.dumps(result))
 
 
 if __name__ == "__main__":
