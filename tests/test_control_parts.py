@@ -1,0 +1,147 @@
+"""Smaller pieces of humanlike.control: mappings, wrenches, payload, options."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import humanlike
+from humanlike.control import (
+    ConstantWrench,
+    ControllerConfig,
+    HumanlikeController,
+    SinusoidWrench,
+    StepWrench,
+    available_solvers,
+)
+from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
+from humanlike.control.scenarios import HumanSwivelSource, learning_available
+from humanlike.control.simulation import add_payload
+from humanlike.control.tasks.swivel_task import wrap
+from humanlike.exceptions import InvalidInputError
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return humanlike.load_robot("kuka_lwr4")
+
+
+def _q0(arm):
+    R = pin.utils.rpyToMatrix(0, np.pi / 2, 0)
+    return arm.ik(pin.SE3(R, np.array([0.55, 0.0, 0.5])), 1.25)
+
+
+def test_wrap_matches_library():
+    for a in np.linspace(-20, 20, 401):
+        assert wrap(float(a)) == pytest.approx(float(humanlike.wrap_angle(a)), abs=1e-12)
+    assert wrap(math.pi) == pytest.approx(math.pi)
+    assert wrap(-math.pi) == pytest.approx(math.pi)
+
+
+def test_human_swivel_source_inverts_the_teleop_mapping():
+    seen = {}
+
+    class Recorder:
+        def predict_pose(self, position, rotation):
+            seen["p"], seen["R"] = position, rotation
+            return 0.3
+
+    S = np.array([0.0, 0.0, 0.31])
+    w_in_hand = np.array([0.0, 0.0, -0.078])
+    scale, offset = 1.4, np.array([0.1, 0.0, 0.2])
+    R_off = pin.utils.rpyToMatrix(0.1, 0.2, 0.3)
+    src = HumanSwivelSource(Recorder(), S, w_in_hand, scale, offset, R_off)
+    w_h = np.array([0.3, -0.1, -0.2])
+    R_h = pin.utils.rpyToMatrix(-0.4, 0.5, 0.1)
+    R = R_h @ R_off
+    W = S + scale * w_h + offset
+    p = W - R @ w_in_hand
+    assert src(p, R) == 0.3
+    np.testing.assert_allclose(seen["p"], w_h, atol=1e-12)
+    np.testing.assert_allclose(seen["R"], R_h, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="predict_pose"):
+        HumanSwivelSource(object(), S, w_in_hand, scale, offset, R_off)
+
+
+def test_wrenches():
+    assert np.allclose(ConstantWrench([1, 2, 3])(5.0), [1, 2, 3, 0, 0, 0])
+    s = StepWrench([0, 15, 0], start=1.0, stop=2.0)
+    assert s(0.5)[1] == 0 and s(1.5)[1] == 15 and s(2.5)[1] == 0
+    sn = SinusoidWrench([1, 0, 0], frequency=1.0)
+    assert sn(0.25)[0] == pytest.approx(1.0)
+    with pytest.raises(InvalidInputError, match="force"):
+        ConstantWrench([1, 2])
+
+
+def test_payload_adds_mass(arm):
+    m = add_payload(arm.model, arm.frame_id(arm.hand_frame), 0.5, (0, 0, 0.05))
+    total = sum(i.mass for i in m.inertias)
+    assert total == pytest.approx(sum(i.mass for i in arm.model.inertias) + 0.5)
+
+
+def test_adaptive_basis_is_a_partition_of_unity(arm):
+    ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, AdaptiveConfig())
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        phi = ad.basis(rng.uniform(arm.lower, arm.upper), rng.uniform(-3, 3, 7))
+        np.testing.assert_allclose(phi.sum(axis=1), 1.0)
+        assert np.all(phi >= 0)
+
+
+def test_adaptive_weights_stay_bounded_with_sigma_modification(arm):
+    ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, AdaptiveConfig())
+    q = _q0(arm)
+    e = np.full(7, 1e-3)
+    for _ in range(20000):
+        tau = ad.step(q, np.zeros(7), e, np.zeros(7), 1e-3)
+    # constant error: weights converge to phi s / sigma, never diverge; tau is clipped
+    assert np.all(np.isfinite(ad.weights_))
+    assert np.all(np.abs(tau) <= ad.limit + 1e-12)
+
+
+@pytest.mark.parametrize("solver", available_solvers())
+def test_controller_runs_with_every_solver(arm, solver):
+    ctrl = HumanlikeController(arm, ControllerConfig(solver=solver), q0=_q0(arm))
+    q, v = ctrl.q_d.copy(), np.zeros(7)
+    T = arm.fk(q)
+    T.translation += np.array([0.02, 0.01, -0.01])
+    for _ in range(200):
+        out = ctrl.step(q, v, T, psi_hat=1.4)
+        q, v = out.q_d, out.v_d
+        assert not out.info.qp_failed
+    assert np.linalg.norm(arm.fk(q).translation - T.translation) < 1e-3
+
+
+def test_weighted_priority_option(arm):
+    ctrl = HumanlikeController(arm, ControllerConfig(priority="weighted"), q0=_q0(arm))
+    out = ctrl.step(ctrl.q_d.copy(), np.zeros(7), arm.fk(ctrl.q_d), psi_hat=1.5)
+    assert np.all(np.isfinite(out.tau))
+    with pytest.raises(ValueError, match="priority"):
+        HumanlikeController(arm, ControllerConfig(priority="first"))
+
+
+def test_swivel_task_can_be_switched_off(arm):
+    ctrl = HumanlikeController(arm, ControllerConfig(use_swivel_task=False), q0=_q0(arm))
+    psi0 = arm.swivel(ctrl.q_d)
+    q, v = ctrl.q_d.copy(), np.zeros(7)
+    T = arm.fk(q)
+    for _ in range(300):
+        out = ctrl.step(q, v, T, psi_hat=psi0 + 0.5)
+        q, v = out.q_d, out.v_d
+    assert not out.info.swivel_active
+    assert abs(arm.swivel(q) - psi0) < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not learning_available(), reason="humanlike.learning not installed")
+def test_teleop_with_a_fitted_swivel_model(arm, tmp_path):
+    from humanlike.control.scenarios import ScenarioConfig, run_scenario
+
+    model = humanlike.fit_swivel(max_epochs=2, seed=0)
+    path = model.save(tmp_path / "dcnn.safetensors")
+    r = run_scenario(arm, ScenarioConfig(name="teleop", duration=4.0, swivel_model=str(path)))
+    m = r.metrics
+    assert m["nan_count"] == 0 and m["joint_limit_violations"] == 0
+    assert m["hand_pos_rmse_m"] <= 1.05 * m["without_swivel_hand_pos_rmse_m"]
+    assert m["swivel_source_failures"] == 0
