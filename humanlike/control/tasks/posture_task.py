@@ -38,6 +38,7 @@ class PostureTask(Task):
             )
         self.q_ref = q
         self._eye = np.eye(q.size)
+        self._rows_cache = None
 
     def compute_error(self, state: ArmState) -> NDArray[np.float64]:
         """``q - q_ref`` [rad]."""
@@ -46,3 +47,10 @@ class PostureTask(Task):
     def compute_jacobian(self, state: ArmState) -> NDArray[np.float64]:
         """The identity, shape ``(nv, nv)``."""
         return self._eye
+
+    def compute_task_rows(self, state: ArmState) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Fused version of the base method: ``(sqrt(w) I, sqrt(w) gain (q_ref - q))``."""
+        w = self._sqrt_cost
+        if self._rows_cache is None or self._rows_cache[0] != (w, self.gain):
+            self._rows_cache = ((w, self.gain), w * self._eye, w * self.gain)
+        return self._rows_cache[1], self._rows_cache[2] * (self.q_ref - state.q)
