@@ -69,6 +69,7 @@ class ControllerConfig:
     damping: float = 1e-6  # Tikhonov term of each QP [-]
     acceleration_filter: float = 0.01  # [s] time constant of the a_d filter
     singular_threshold: float = 1e-2  # smallest hand-Jacobian singular value flagged singular
+    conditioning_every: int = 10  # cycles between singular-value checks (the flag is held between)
     limits: LimitConfig = field(default_factory=LimitConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
     adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
@@ -213,6 +214,8 @@ class HumanlikeController:
         self._psi_rate = 0.0
         self._psi_hat_prev: float | None = None
         self.posture_task.set_target(self.q_d)
+        self._cycle = -1
+        self._min_singular = float("nan")
 
     @property
     def psi_hat(self) -> float:
@@ -304,7 +307,12 @@ class HumanlikeController:
         q_d = self.q_d
         st = self.kin.compute(q_d)
         lb, ub = self._box(q_d)
-        res: HierarchyResult = self.hierarchy.solve(st, lb, ub)
+        h = self.hierarchy
+        self._cycle += 1
+        h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
+        res: HierarchyResult = h.solve(st, lb, ub)
+        if h.compute_conditioning:
+            self._min_singular = res.min_singular
         v_new = res.v
         self.a_d += self._acc_alpha * ((v_new - self.v_d) * self._inv_dt - self.a_d)
         self.v_d = v_new
@@ -330,7 +338,7 @@ class HumanlikeController:
             sw.active and not swivel_active,
             src_failed,
             unreachable,
-            res.min_singular < self.cfg.singular_threshold,
+            self._min_singular < self.cfg.singular_threshold,
             cmd.saturated,
             self._psi_hat,
             st.psi,

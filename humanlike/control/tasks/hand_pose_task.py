@@ -84,6 +84,13 @@ class HandPoseTask(Task):
         self.target_rotation = np.eye(3)
         self.target_twist = np.zeros(6)
 
+    @property
+    def _sqrt_cost_col(self) -> NDArray[np.float64]:
+        col = getattr(self, "_col_cache", None)
+        if col is None or col[0] is not self._sqrt_cost:
+            col = self._col_cache = (self._sqrt_cost, self._sqrt_cost[:, None])
+        return col[1]
+
     def set_target(self, target, twist: ArrayLike | None = None) -> None:
         """Set the target pose (``pinocchio.SE3`` or 4x4) and optionally its twist ``(6,)``.
 
@@ -133,7 +140,7 @@ class HandPoseTask(Task):
         rel = Rd.T @ Rh
         J = state.hand_jacobian
         w = self._sqrt_cost
-        A = J * w[:, None]
+        A = J * self._sqrt_cost_col
         A[3:] = (Rd @ pin.Jlog3(rel) @ Rh.T) @ A[3:]
         e = np.concatenate((state.hand_position - self.target_position, Rd @ pin.log3(rel)))
         return A, (self.target_twist - self.gain * e) * w
