@@ -8,8 +8,11 @@ its own velocities, as the outer layer does):
 * ``position``: hand position only (3 rows) > swivel > posture: the swivel level is a 4-variable
   QP with 14 general inequality rows, so the backend solves two QPs per cycle.
 
-For each backend: median / p95 microseconds of ``TaskHierarchy.solve``, failures, and the
-largest deviation of its velocities from daqp's on the same problems [rad/s]. The last line is
+``daqp`` solves the whole hierarchy in one call of its hierarchical mode; ``daqp/levels`` and
+the others go level by level (null-space parametrisation). For each backend: median / p95
+microseconds of ``TaskHierarchy.solve``, failures, and the largest deviation of its velocities
+from the first row's on the same problems [rad/s] (the native path has no Tikhonov term at
+level 0, the level-by-level one 1e-6, hence differences up to ~1e-4). The last line is
 one JSON object. Run: ``python benchmarks/qp_solvers.py [--cycles N]``.
 """
 
@@ -31,6 +34,7 @@ from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask
 
 LICENCES = {
     "daqp": "MIT",
+    "daqp/levels": "MIT",
     "proxqp": "BSD-2-Clause",
     "osqp": "Apache-2.0",
     "quadprog": "GPL-2.0-or-later (optional, bench extra only)",
@@ -64,12 +68,14 @@ def states(arm, n: int, seed: int = 0):
 
 
 def bench(solver: str, problems, family: str, reps: int = 1):
+    native = not solver.endswith("/levels")
+    solver = solver.removesuffix("/levels")
     hand = HandPoseTask(orientation_cost=0.5 if family == "pose" else 0.0)
     if family == "position":
         hand.cost = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
     sw = SwivelTask()
     post = PostureTask(problems[0][3].q.copy())
-    h = TaskHierarchy([[hand], [sw], [post]], solver=solver)
+    h = TaskHierarchy([[hand], [sw], [post]], solver=solver, native_hierarchy=native)
     h.compute_residuals = False
     times, vs = [], []
     failures = 0
@@ -91,7 +97,8 @@ def main() -> None:
     args = ap.parse_args()
     arm = humanlike.load_robot("kuka_lwr4")
     problems = states(arm, args.cycles)
-    solvers = available_solvers() + ["qpsolvers:daqp"]
+    solvers = ["daqp", "daqp/levels"] + [s for s in available_solvers() if s != "daqp"]
+    solvers += ["qpsolvers:daqp"]
     rows = []
     summary = {}
     for family in ("pose", "position"):
@@ -106,10 +113,10 @@ def main() -> None:
                 "median_us": round(float(np.median(t)), 2),
                 "p95_us": round(float(np.percentile(t, 95)), 2),
                 "failures": int(fails),
-                "max_dev_vs_daqp": dev,
+                "max_dev_vs_first": dev,
             }
     print(f"{args.cycles} problems per family; microseconds per hierarchy solve")
-    head = "| family | solver | licence | median [us] | p95 [us] | failures | max dev vs daqp |"
+    head = "| family | solver | licence | median [us] | p95 [us] | failures | max dev vs first |"
     print(head)
     print("|---|---|---|---|---|---|---|")
     for fam, s, med, p95, fails, dev in rows:
