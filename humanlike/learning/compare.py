@@ -231,7 +231,10 @@ def run_comparison(
     else:
         import multiprocessing as mp
 
-        ctx = mp.get_context("spawn")
+        # fork where available: no re-import of the caller's __main__ (scripts without a main
+        # guard work) and no second torch start-up; workers run torch with one thread.
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        ctx = mp.get_context(method)
         with ProcessPoolExecutor(
             n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(demos,)
         ) as pool:

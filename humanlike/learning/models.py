@@ -60,6 +60,9 @@ class TrainConfig:
         patience: Epochs without validation improvement before stopping.
         weight_decay: Adam weight decay.
         seed: Seed of the initial weights, shuffling and dropout.
+        clip_inputs: At prediction, clip every input feature to the training range (widened by
+            5 % on each side): a pose outside what the model has seen gets the prediction of
+            the nearest seen one instead of an unbounded extrapolation.
     """
 
     head: str = "angle"
@@ -73,6 +76,7 @@ class TrainConfig:
     patience: int = 5
     weight_decay: float = 0.0
     seed: int = 0
+    clip_inputs: bool = True
 
     @property
     def n_outputs(self) -> int:

@@ -1,10 +1,10 @@
 """``SwivelModel``: a trained swivel-angle predictor, its fast path, and its file format.
 
 File format (one ``.safetensors`` file, nothing is unpickled): the tensors of the network's
-``state_dict`` under ``module.<name>``, the training-set input statistics ``x_mean`` and ``x_std``
-(float64), and a metadata entry ``humanlike`` holding JSON: ``format`` (``"humanlike.swivel"``),
-``format_version``, ``library_version``, ``kind``, ``config`` (the dataclass fields),
-``n_features``, ``psi_center`` and ``train_info``.
+``state_dict`` under ``module.<name>``; the training-set input statistics ``x_mean``, ``x_std``
+and the clipping bounds ``x_lo``, ``x_hi`` (float64); a metadata entry ``humanlike`` holding
+JSON: ``format`` (``"humanlike.swivel"``), ``format_version``, ``library_version``, ``kind``,
+``config`` (the dataclass fields), ``n_features``, ``psi_center`` and ``train_info``.
 """
 
 from __future__ import annotations
@@ -89,6 +89,8 @@ class SwivelModel:
         x_mean_: Training-set mean of the inputs, shape ``(n_features_,)`` (Eq. 1).
         x_std_: Training-set standard deviation of the inputs, shape ``(n_features_,)``.
         psi_center_: Circular mean of the training psi [rad] (the angle head predicts offsets).
+        x_lo_: Lower clipping bound of the inputs (training minimum less 5 % of the range).
+        x_hi_: Upper clipping bound of the inputs (used when ``config.clip_inputs``).
         train_info_: Epochs, losses, sample counts, training time [s].
         library_version_: humanlike version that trained the model.
     """
@@ -103,6 +105,7 @@ class SwivelModel:
         psi_center: float,
         train_info: dict[str, Any] | None = None,
         library_version: str | None = None,
+        x_range: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> None:
         self.kind = kind
         self.config = config
@@ -116,7 +119,13 @@ class SwivelModel:
         self._window = int(getattr(config, "window", 1))
         self._fast = compile_fast(kind, self.module, self.x_mean_, self.x_std_, self._window)
         self._x1 = np.empty(self.n_features_)
+        self._xc = np.empty(self.n_features_)
         self._sincos = config.head == "sincos"
+        if x_range is None:
+            x_range = (np.full(self.n_features_, -np.inf), np.full(self.n_features_, np.inf))
+        self.x_lo_ = np.asarray(x_range[0], dtype=np.float64)
+        self.x_hi_ = np.asarray(x_range[1], dtype=np.float64)
+        self._clip = bool(getattr(config, "clip_inputs", False))
 
     # ------------------------------------------------------------------ info
     @property
@@ -173,10 +182,12 @@ class SwivelModel:
         """
         a = self._check_x(x)
         if a.ndim == 1:
-            return self._finish_one(self._fast.predict_one(a))
+            return self.predict_one(a)
         return self._predict_rows(a)
 
     def _predict_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self._clip:
+            a = np.clip(a, self.x_lo_, self.x_hi_)
         if self.kind == "lstm":
             Z = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
             return self._finish(self._fast.predict_batch(Z))
@@ -184,6 +195,8 @@ class SwivelModel:
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
+        if self._clip:
+            x = np.clip(x, self.x_lo_, self.x_hi_, out=self._xc)
         return self._finish_one(self._fast.predict_one(x))
 
     def reset(self) -> None:
@@ -241,7 +254,7 @@ class SwivelModel:
             x[3], x[4], x[5] = _rotvec_rel_neutral(R)
         if not (math.isfinite(x.sum())):
             raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-        psi = self._finish_one(self._fast.predict_one(x))
+        psi = self.predict_one(x)
         return -psi if side == "left" else psi
 
     def predict_demo(self, demo: Demonstration) -> NDArray[np.float64]:
@@ -257,6 +270,8 @@ class SwivelModel:
     def torch_forward(self, x: ArrayLike) -> NDArray[np.float64]:
         """The same prediction through the eager PyTorch module (for checks and benchmarks)."""
         a = np.atleast_2d(self._check_x(x))
+        if self._clip:
+            a = np.clip(a, self.x_lo_, self.x_hi_)
         if self.kind == "dcnn":
             inp = homogeneous_input(a, self.x_mean_, self.x_std_)
         elif self.kind == "lstm":
@@ -282,6 +297,8 @@ class SwivelModel:
         }
         tensors["x_mean"] = torch.as_tensor(self.x_mean_, dtype=torch.float64)
         tensors["x_std"] = torch.as_tensor(self.x_std_, dtype=torch.float64)
+        tensors["x_lo"] = torch.as_tensor(self.x_lo_, dtype=torch.float64)
+        tensors["x_hi"] = torch.as_tensor(self.x_hi_, dtype=torch.float64)
         meta = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -351,9 +368,10 @@ def load_swivel(path: str | Path) -> SwivelModel:
         psi_center = float(meta["psi_center"])
         x_mean = tensors.pop("x_mean").numpy()
         x_std = tensors.pop("x_std").numpy()
+        x_range = (tensors.pop("x_lo").numpy(), tensors.pop("x_hi").numpy())
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"{p}: incomplete model file, missing or bad {exc}") from None
-    if x_mean.shape != (n_features,) or x_std.shape != (n_features,):
+    if any(a.shape != (n_features,) for a in (x_mean, x_std, *x_range)):
         raise ModelFileError(
             f"{p}: input statistics of shape {x_mean.shape}/{x_std.shape} do not match "
             f"n_features = {n_features}"
@@ -382,4 +400,5 @@ def load_swivel(path: str | Path) -> SwivelModel:
         psi_center,
         meta.get("train_info"),
         meta.get("library_version"),
+        x_range=x_range,
     )

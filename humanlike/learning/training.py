@@ -127,6 +127,8 @@ def train_swivel_model(
     std = Xtr.std(axis=0)
     std = np.where(std > 1e-9, std, 1.0)
     center = circular_mean(ytr)
+    span = Xtr.max(axis=0) - Xtr.min(axis=0)
+    x_range = (Xtr.min(axis=0) - 0.05 * span, Xtr.max(axis=0) + 0.05 * span)
     window = getattr(cfg, "window", 1)
 
     def inputs(parts_):
@@ -201,4 +203,4 @@ def train_swivel_model(
         "n_demos": len(demos),
         "train_time_s": time.perf_counter() - t0,
     }
-    return SwivelModel(kind, cfg, module, mean, std, center, info)
+    return SwivelModel(kind, cfg, module, mean, std, center, info, x_range=x_range)

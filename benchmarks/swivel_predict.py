@@ -1,0 +1,105 @@
+"""Latency of the swivel-angle prediction: the DCNN's NumPy fast path against eager PyTorch.
+
+Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000]``. Prints per-call
+medians over repeats (each repeat times ``calls`` consecutive calls) and their ratios, then the
+batch throughput. One torch thread, as in the control loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+import torch
+
+from humanlike.datasets import default_demonstrations
+from humanlike.learning import fit_swivel
+from humanlike.learning.training import homogeneous_input
+
+
+def per_call_us(fn, calls: int, repeats: int) -> float:
+    """Median over repeats of the mean time per call [us]."""
+    for _ in range(min(calls, 200)):  # warm-up
+        fn()
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        out.append((time.perf_counter() - t) / calls * 1e6)
+    return float(np.median(out))
+
+
+def throughput(fn, n: int, repeats: int) -> float:
+    """Median samples per second of a batch call on n samples."""
+    fn()
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        out.append(n / (time.perf_counter() - t))
+    return float(np.median(out))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--calls", type=int, default=5000)
+    ap.add_argument("--batch", type=int, default=10_000)
+    args = ap.parse_args()
+    warnings.filterwarnings("ignore", category=UserWarning)
+    torch.set_num_threads(1)
+    demos = default_demonstrations(0)
+    model = fit_swivel(demos, "dcnn", max_epochs=2)  # latency does not depend on the weights
+    X = np.concatenate([d.features() for d in demos])
+    x = np.ascontiguousarray(X[123])
+    pos, rot = demos[0].hand_pose_in_shoulder_frame()
+    p1, r1 = pos[50].copy(), rot[50].copy()
+    xh = torch.as_tensor(homogeneous_input(x[None], model.x_mean_, model.x_std_),
+                         dtype=torch.float32)
+    net = model.module.eval()
+
+    def eager_module():
+        with torch.no_grad():
+            return net(xh)
+
+    def eager_full():  # Eq. 1 from NumPy + forward + back to a float, as a user would write it
+        with torch.no_grad():
+            t = torch.as_tensor(homogeneous_input(x[None], model.x_mean_, model.x_std_),
+                                dtype=torch.float32)
+            return float(net(t)[0, 0])
+
+    assert abs(model.predict(x) - float(model.torch_forward(x)[0])) < 1e-5
+    c, r = args.calls, args.repeats
+    rows = [
+        ("fast predict_one(x) (trusted input)", per_call_us(lambda: model.predict_one(x), c, r)),
+        ("fast predict(x) (validated)", per_call_us(lambda: model.predict(x), c, r)),
+        ("fast predict_pose(p, R) (features + predict)",
+         per_call_us(lambda: model.predict_pose(p1, r1), c, r)),
+        ("eager torch forward, prepared tensor", per_call_us(eager_module, max(c // 5, 200), r)),
+        ("eager torch: Eq. 1 + forward + float", per_call_us(eager_full, max(c // 5, 200), r)),
+    ]
+    print(f"DCNN ({model.n_params} parameters), single sample, median of {r} repeats x {c} calls")
+    for name, us in rows:
+        print(f"  {name:<48} {us:9.2f} us")
+    fast = rows[1][1]
+    print(f"  ratio eager forward / fast predict(x)          {rows[3][1] / fast:9.1f} x")
+    print(f"  ratio eager (Eq. 1 + forward) / fast predict(x) {rows[4][1] / fast:8.1f} x")
+    print(f"  ratio eager forward / fast predict_one(x)      {rows[3][1] / rows[0][1]:9.1f} x")
+    Xb = np.ascontiguousarray(np.resize(X, (args.batch, X.shape[1])))
+    xb = torch.as_tensor(homogeneous_input(Xb, model.x_mean_, model.x_std_), dtype=torch.float32)
+
+    def torch_batch():
+        with torch.no_grad():
+            return net(xb)
+
+    tf = throughput(lambda: model.predict(Xb), args.batch, r)
+    tt = throughput(torch_batch, args.batch, r)
+    print(f"batch of {args.batch}: fast predict(X) {tf / 1e6:.2f} M samples/s, eager torch "
+          f"forward {tt / 1e6:.2f} M samples/s (ratio {tf / tt:.1f} x)")
+
+
+if __name__ == "__main__":
+    main()
