@@ -1,0 +1,191 @@
+"""``humanlike demo``: the main job on the embedded synthetic data, written as one report.
+
+1. the swivel-model comparison (DCNN, FFNN, CFNN, LSTM, leave-one-trajectory-out;
+   quick by default, ``--full`` for 10 runs with the paper's schedules);
+2. a DCNN fitted on all five default trajectories, saved as ``swivel_dcnn.safetensors``;
+3. the three controller scenarios on the LWR4: null-space psi sweep, impedance under an unknown
+   15 N push with the adaptive term on and off, and teleoperation of a demonstrated hand
+   trajectory with psi_hat from that DCNN (with and without the swivel task);
+4. ``README.md`` in the output folder: the tables of all of it, linking the sub-reports, plots
+   and (with ``--html``) the meshcat animations.
+
+Every number in the report is read from the files the steps wrote.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+__all__ = ["demo", "run_demo"]
+
+_CONTROL_KEYS = [
+    ("hand_pos_rmse_m", "hand position RMSE [m]"),
+    ("hand_rot_rmse_rad", "hand rotation RMSE [rad]"),
+    ("swivel_rmse_rad", "swivel RMSE [rad]"),
+    ("max_abs_torque_ratio", "max abs torque / limit"),
+    ("joint_limit_violations", "joint-limit violations"),
+    ("nan_count", "NaN count"),
+    ("qp_failures", "QP failures"),
+    ("step_us_median", "control cycle median [us]"),
+]
+_EXTRA_KEYS = {
+    "impedance": [
+        ("adaptive_on.hand_pos_rmse_m", "hand RMSE, adaptive on [m]"),
+        ("adaptive_off.hand_pos_rmse_m", "hand RMSE, adaptive off [m]"),
+        ("adaptive_rmse_reduction", "RMSE reduction by the adaptive term"),
+    ],
+    "teleop": [
+        ("without_swivel.hand_pos_rmse_m", "hand RMSE without the swivel task [m]"),
+        ("hand_error_ratio_with_vs_without", "hand RMSE ratio with / without swivel task"),
+        ("psi_hat_source", "psi_hat source"),
+    ],
+}
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _lookup(metrics: dict[str, Any], key: str) -> Any:
+    if key in metrics:
+        return metrics[key]
+    head, _, tail = key.partition(".")
+    sub = metrics.get(head)
+    if isinstance(sub, dict):
+        return sub.get(tail, "n/a")
+    return metrics.get(key.replace(".", "_"), "n/a")
+
+
+def run_demo(
+    out: str | Path, full: bool = False, html: bool = False, progress: bool = True
+) -> Path:
+    """Run the main job and write ``<out>/README.md``; returns its path."""
+    from humanlike.control.cli import run_and_save
+    from humanlike.control.scenarios import ScenarioConfig
+    from humanlike.learning import fit_swivel
+    from humanlike.learning.compare import run_comparison
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+
+    click.echo("[1/3] swivel-model comparison on the default synthetic data ...")
+    results = run_comparison(quick=not full, out_dir=out / "swivel", progress=progress)
+
+    click.echo("[2/3] fitting a DCNN on all five default trajectories ...")
+    model = fit_swivel(None, "dcnn")
+    model_path = model.save(out / "swivel_dcnn.safetensors")
+
+    click.echo("[3/3] controller scenarios on the LWR4 ...")
+    control: dict[str, dict[str, Any]] = {}
+    for name in ("nullspace", "impedance", "teleop"):
+        cfg = ScenarioConfig(name=name)
+        if name == "teleop":
+            cfg.swivel_model = str(model_path)
+        control[name] = run_and_save(cfg, out / "control" / name, html=html)
+
+    path = out / "README.md"
+    path.write_text(_report(results, control, out, full, html, time.perf_counter() - t0))
+    click.echo(f"wrote {path}")
+    return path
+
+
+def _report(results, control, out: Path, full: bool, html: bool, wall: float) -> str:
+    lines = [
+        "# humanlike demo report",
+        "",
+        "Produced by `humanlike demo"
+        + (" --full" if full else "")
+        + (" --html" if html else "")
+        + "` on the embedded synthetic demonstrations "
+        "(a generator owned by the project, not recordings of people).",
+        f"Wall time {wall:.0f} s. humanlike {results.get('version', '?')}.",
+        "",
+        "## 1. Swivel-angle models, leave-one-trajectory-out",
+        "",
+        f"{results.get('n_samples', '?')} samples, {results.get('folds', '?')} folds, "
+        f"{results.get('runs', '?')} run(s) per fold"
+        + (
+            ""
+            if full
+            else " (quick run: fewer epochs, a smoke test rather than a result;"
+            " `--full` for the real comparison)"
+        )
+        + ". Full report: [swivel/report.md](swivel/report.md).",
+        "",
+        "| model | RMSE [rad] | MAE [rad] | predict [us/sample] | total time [s] | parameters |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in results.get("models", []):
+        r = results[name]
+        lines.append(
+            f"| {name} | {r['rmse_mean']:.4f} +- {r['rmse_std']:.4f} | {r['mae_mean']:.4f} | "
+            f"{r['predict_us_mean']:.2f} +- {r['predict_us_std']:.2f} | {r['total_s_mean']:.1f} "
+            f"| {r['n_params']} |"
+        )
+    if "baseline_mean" in results:
+        b = results["baseline_mean"]
+        lines.append(
+            f"| training mean (baseline) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | |"
+        )
+    lines += [
+        "",
+        "## 2. Control on the LWR4",
+        "",
+        "The DCNN of step 2 (`swivel_dcnn.safetensors`) gives psi_hat in the teleop scenario.",
+        "",
+        "| metric | " + " | ".join(control) + " |",
+        "|---|" + "---|" * len(control),
+    ]
+    for key, label in _CONTROL_KEYS:
+        lines.append(
+            f"| {label} | " + " | ".join(_fmt(_lookup(m, key)) for m in control.values()) + " |"
+        )
+    for name, keys in _EXTRA_KEYS.items():
+        if name not in control:
+            continue
+        lines += [
+            "",
+            f"**{name}**: "
+            + "; ".join(f"{label} {_fmt(_lookup(control[name], key))}" for key, label in keys),
+        ]
+    lines += ["", "Plots and metrics per scenario:"]
+    for name in control:
+        folder = out / "control" / name
+        pngs = sorted(p.name for p in folder.glob("*.png"))
+        links = ", ".join(f"[{p}](control/{name}/{p})" for p in pngs)
+        extra = f", [animation](control/{name}/animation.html)" if html else ""
+        lines.append(f"- {name}: [metrics.json](control/{name}/metrics.json), {links}{extra}")
+    lines.append("")
+    return "\n".join(lines)
+
+
+@click.command()
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default="report",
+    show_default=True,
+    help="Output folder.",
+)
+@click.option(
+    "--full",
+    is_flag=True,
+    help="Full comparison (4 models x 5 folds x 10 runs, paper schedules) instead of the "
+    "quick one.",
+)
+@click.option("--html", is_flag=True, help="Also write meshcat animations of the scenarios.")
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def demo(out: str, full: bool, html: bool, no_progress: bool) -> None:
+    """Run the main job on the embedded default data and write a report."""
+    run_demo(out, full=full, html=html, progress=not no_progress)
+    data = json.loads((Path(out) / "swivel" / "results.json").read_text())
+    best = min(data["models"], key=lambda name: data[name]["rmse_mean"])
+    click.echo(f"lowest held-out RMSE: {best} ({data[best]['rmse_mean']:.4f} rad)")
