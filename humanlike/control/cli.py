@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import sys
 from pathlib import Path
 
 import click
@@ -71,6 +72,8 @@ def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False)
             metrics["animation_html"] = None
             metrics["animation_error"] = str(exc)
     (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
+    if viewer and sys.stdin.isatty():  # keep the live viewer up until the user is done
+        click.pause("viewer running; press any key to quit")
     return metrics
 
 

@@ -188,6 +188,11 @@ class HumanlikeController:
         self.limit = self.impedance.limit
         self._acc_alpha = cfg.dt / (cfg.acceleration_filter + cfg.dt)
         self._box = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt)
+        self._soft_box = (
+            VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt, True)
+            if cfg.limits.secondary_margin > 0.0
+            else None
+        )
         self._inv_dt = 1.0 / cfg.dt
         self.hierarchy.compute_residuals = False
         # reach: wrist-centre offset in the hand frame
@@ -310,7 +315,11 @@ class HumanlikeController:
         h = self.hierarchy
         self._cycle += 1
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
-        res: HierarchyResult = h.solve(st, lb, ub)
+        if self._soft_box is not None:
+            slb, sub = self._soft_box(q_d)
+            res: HierarchyResult = h.solve(st, lb, ub, slb, sub)
+        else:
+            res = h.solve(st, lb, ub)
         if h.compute_conditioning:
             self._min_singular = res.min_singular
         v_new = res.v

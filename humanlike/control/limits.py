@@ -27,17 +27,28 @@ class LimitConfig:
     position_gain: float = 20.0  # k [1/s]: approach rate of a position limit
     position_margin: float = 0.03  # m [rad]: kept clear of every position limit
     velocity_scale: float = 0.9  # s [-]: fraction of the URDF velocity limit allowed
+    secondary_margin: float = 0.5  # [rad] the tasks below the hand keep joints this far
+    # from their limits (a joint-range level right after the hand task; 0 disables it)
+    secondary_gain: float = 5.0  # [1/s] rate at which that level pushes a joint out of it
 
 
 class VelocityBox:
-    """:func:`velocity_box` with the constant parts precomputed (the control-loop version)."""
+    """:func:`velocity_box` with the constant parts precomputed (the control-loop version).
 
-    def __init__(self, lower, upper, vmax, cfg: LimitConfig, dt: float) -> None:
-        self.k = min(cfg.position_gain, 1.0 / dt)
+    With ``secondary=True`` it uses ``secondary_margin`` and ``secondary_gain``: the tighter
+    box that binds only the tasks below the hand (see ``TaskHierarchy.solve``).
+    """
+
+    def __init__(
+        self, lower, upper, vmax, cfg: LimitConfig, dt: float, secondary: bool = False
+    ) -> None:
+        gain = cfg.secondary_gain if secondary else cfg.position_gain
+        margin = cfg.secondary_margin if secondary else cfg.position_margin
+        self.k = min(gain, 1.0 / dt)
         vm = cfg.velocity_scale * np.asarray(vmax, dtype=float)
         self.vm, self.neg_vm = vm, -vm
-        self.lo = self.k * (np.asarray(lower, float) + cfg.position_margin)
-        self.hi = self.k * (np.asarray(upper, float) - cfg.position_margin)
+        self.lo = self.k * (np.asarray(lower, float) + margin)
+        self.hi = self.k * (np.asarray(upper, float) - margin)
 
     def __call__(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lb, ub)`` [rad/s] at ``q`` [rad]."""

@@ -430,9 +430,22 @@ class TaskHierarchy:
         return np.where(np.isfinite(v), v, 0.0)
 
     def solve(
-        self, state: ArmState, lb: NDArray[np.float64], ub: NDArray[np.float64]
+        self,
+        state: ArmState,
+        lb: NDArray[np.float64],
+        ub: NDArray[np.float64],
+        soft_lb: NDArray[np.float64] | None = None,
+        soft_ub: NDArray[np.float64] | None = None,
     ) -> HierarchyResult:
         """Joint velocities for this cycle.
+
+        ``(soft_lb, soft_ub)`` is an optional second, tighter box that binds the levels below
+        level 0 only: a joint-range level placed right after level 0, so that the lower tasks
+        (the swivel angle) cannot use up the joint ranges the hand will need. With daqp it is a
+        level of soft inequalities (it also pushes joints back out of the margin, inside the
+        hand's null space); level by level, each lower level gets the box
+        ``[max(lb, min(soft_lb, v)), min(ub, max(soft_ub, v))]`` around the solution ``v`` of
+        the levels above (it may not move a joint further into the margin).
 
         A failed level-0 QP falls back to damped least squares clipped into the box; a failed
         lower level keeps the solution of the levels above. Either way ``qp_failed`` is set.
@@ -446,15 +459,19 @@ class TaskHierarchy:
             state: Kinematic state of the cycle.
             lb: Lower velocity bounds [rad/s], shape ``(nv,)``.
             ub: Upper velocity bounds [rad/s], shape ``(nv,)``.
+            soft_lb: Lower bounds of the joint-range level [rad/s], shape ``(nv,)``, or None.
+            soft_ub: Upper bounds of the joint-range level [rad/s], shape ``(nv,)``, or None.
         """
         n = lb.shape[0]
         if self.priority == "weighted":
             return self._solve_weighted(state, lb, ub)
         if self._native:
-            res = self._solve_daqp_hqp(state, lb, ub)
+            res = self._solve_daqp_hqp(state, lb, ub, soft_lb, soft_ub)
             if res is not None:
                 return res
             self.native_failures += 1
+        soft = soft_lb is not None and soft_ub is not None
+        lb0, ub0 = lb, ub
         damp = self._damp.get(n)
         if damp is None:
             damp = self._damp[n] = self.damping * np.eye(n)
@@ -481,6 +498,9 @@ class TaskHierarchy:
                     x = self._fallback(A, b, lb, ub)
                 v = x
                 N, smin = self._level0_null_space(A, JtJ, tol2)
+                if soft:
+                    lb = np.maximum(lb0, np.minimum(soft_lb, v))
+                    ub = np.minimum(ub0, np.maximum(soft_ub, v))
             elif N.shape[1] == 1 and A.shape[0] == 1:
                 # one task row in a one-dimensional null space: all scalars
                 nvec = N[:, 0]
@@ -520,15 +540,23 @@ class TaskHierarchy:
             v = np.minimum(np.maximum(np.zeros(n), lb), ub)
         return HierarchyResult(v, failed, tuple(res), tuple(dims), smin)
 
-    def _solve_daqp_hqp(self, state, lb, ub) -> HierarchyResult | None:
+    def _solve_daqp_hqp(self, state, lb, ub, soft_lb=None, soft_ub=None) -> HierarchyResult | None:
         """One call of daqp's hierarchical least squares; None if daqp reports a failure."""
         n = lb.shape[0]
-        As, bs = [], []
+        As, bs, bls = [], [], []
         for tasks in self.levels:
             A, b = self._rows(tasks, state)
             if A is not None:
                 As.append(A)
                 bs.append(b)
+                bls.append(b)
+                if len(As) == 1 and soft_lb is not None and soft_ub is not None:
+                    eye = self._damp.get(("eye", n))
+                    if eye is None:
+                        eye = self._damp[("eye", n)] = np.eye(n)
+                    As.append(eye)
+                    bs.append(soft_ub)
+                    bls.append(soft_lb)
         if not As:
             return HierarchyResult(np.minimum(np.maximum(np.zeros(n), lb), ub), False, (), ())
         sizes = tuple(A.shape[0] for A in As)
@@ -547,13 +575,12 @@ class TaskHierarchy:
             self._hqp_cache[sizes] = cache
         regA, regb, sense, bps = cache
         Aall = np.concatenate((*As, *regA))
-        b = np.concatenate((*bs, *regb))
         x, _, flag, _ = self.backend._daqp.solve(
             None,
             None,
             Aall,
-            np.concatenate((ub, b)),
-            np.concatenate((lb, b)),
+            np.concatenate((ub, *bs, *regb)),
+            np.concatenate((lb, *bls, *regb)),
             sense,
             break_points=bps,
         )
@@ -564,7 +591,11 @@ class TaskHierarchy:
         smin = self._smin_bound(As[0]) if self.compute_conditioning else float("nan")
         res: tuple[float, ...] = ()
         if self.compute_residuals:
-            res = tuple(float(np.linalg.norm(A @ x - b)) for A, b in zip(As, bs, strict=True))
+            res = tuple(
+                float(np.linalg.norm(A @ x - b))
+                for A, b, bl_ in zip(As, bs, bls, strict=True)
+                if b is bl_
+            )
         return HierarchyResult(x, False, res, (), smin)
 
     def _smin_bound(self, A) -> float:

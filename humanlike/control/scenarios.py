@@ -65,6 +65,7 @@ class ScenarioConfig:
     teleop_demo: str = "pour"  # teleop: task name of the demonstration
     teleop_offset: tuple[float, float, float] = (0.1, 0.0, 0.2)  # teleop: workspace shift [m]
     teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
+    teleop_speed: float = 1.0  # teleop: playback rate of the recording [-]
     seed: int = 0
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
@@ -78,10 +79,10 @@ class ScenarioResult(NamedTuple):
 
 def nominal_pose() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Hand pose of the impedance and null-space scenarios: ``(p (3,) [m], R (3, 3))``."""
-    return np.array([0.55, 0.0, 0.5]), pin.utils.rpyToMatrix(0.0, math.pi / 2, 0.0)
+    return np.array([0.6, 0.0, 0.5]), pin.utils.rpyToMatrix(0.0, math.pi / 2, 0.0)
 
 
-PSI0 = 1.25
+PSI0 = 1.75
 """Central swivel angle of the impedance and null-space scenarios [rad] (elbow out and up,
 well inside the LWR4's joint ranges for the nominal pose)."""
 
@@ -234,7 +235,7 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
         raise ControlError(f"demonstration {cfg.teleop_demo!r} has no hand orientation")
     psi = np.asarray(demo.target_psi(), float)
     t = np.asarray(demo.t, float) - float(demo.t[0])
-    n = int(np.searchsorted(t, duration + 0.5)) + 1
+    n = int(np.searchsorted(t, duration * max(cfg.teleop_speed, 1e-6) + 0.5)) + 1
     pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
     S = arm.geometry.shoulder
     scale = (arm.upper_arm_length + arm.forearm_length) / HUMAN_ARM_LENGTH
@@ -254,11 +255,15 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
 
     Tr = max(cfg.teleop_ramp, 1e-6)
 
+    sp = float(cfg.teleop_speed)
+
     def warp(tt: float) -> tuple[float, float]:
-        """Recording time and its rate: tau = t^2 / (2 Tr) during the ramp, then t - Tr/2."""
+        """Recording time and its rate: ``sp t^2 / (2 Tr)`` during the ramp, then
+        ``sp (t - Tr/2)``.
+        """
         if tt < Tr:
-            return tt * tt / (2.0 * Tr), tt / Tr
-        return tt - 0.5 * Tr, 1.0
+            return sp * tt * tt / (2.0 * Tr), sp * tt / Tr
+        return sp * (tt - 0.5 * Tr), sp
 
     def target(tt: float):
         tau, rate = warp(tt)
