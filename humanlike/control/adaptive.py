@@ -25,7 +25,9 @@ impedance (which supplies ``-K_s s`` with ``K_s > 0``) one gets
 are uniformly ultimately bounded, the bound shrinking with larger gains; sigma keeps the weights
 from drifting under noise (no persistence of excitation needed). The law is integrated by
 forward Euler at the control rate, and ``tau_F`` is clipped to ``max_torque_fraction`` of the
-effort limit.
+effort limit. The memberships are evaluated every ``basis_every`` cycles and held in between
+(the reference moves a few mrad per cycle against widths of 0.5 rad and more); the output and
+the update always use the same ``phi``.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class AdaptiveConfig:
     # Gamma_i [N m / (rad/s) / s] per joint (same for every rule)
     sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s])
     max_torque_fraction: float = 0.5  # |tau_F,i| <= fraction * effort limit
+    basis_every: int = 4  # cycles between membership evaluations (held in between)
 
 
 class AdaptiveFuzzyCompensator:
@@ -91,6 +94,8 @@ class AdaptiveFuzzyCompensator:
         self._vmax2 = 2.0 * c.v_c
         self._zeros = np.zeros(nv)
         self._neg_limit = -self.limit
+        self._phi: NDArray[np.float64] | None = None
+        self._count = 0
         self._dt = None
 
     def prepare(self, dt: float) -> None:
@@ -102,6 +107,8 @@ class AdaptiveFuzzyCompensator:
     def reset(self) -> None:
         """Zero the weights."""
         self.weights_[:] = 0.0
+        self._phi = None
+        self._count = 0
 
     def basis(self, q_d: NDArray[np.float64], v_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Fuzzy basis ``phi`` (rows sum to 1), shape ``(nv, n_rules)``.
@@ -138,7 +145,11 @@ class AdaptiveFuzzyCompensator:
         if dt != self._dt:
             self.prepare(dt)
         s = e_dot + self.cfg.lambda_ * e
-        phi = self.basis(q_d, v_d)
+        self._count -= 1
+        if self._count <= 0 or self._phi is None:
+            self._count = self.cfg.basis_every
+            self._phi = self.basis(q_d, v_d)
+        phi = self._phi
         W = self.weights_
         tau = np.einsum("ij,ij->i", W, phi)
         if update:
