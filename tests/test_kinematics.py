@@ -217,3 +217,15 @@ def test_all_eight_branches_reach_the_pose(rng):
 def arm_centres_dh(q):
     arm = humanlike.load_robot("kuka_lwr4")
     return arm.centres(q)
+
+
+@pytest.mark.parametrize("name", SRS_ARMS)
+def test_named_frames_are_the_centres(name, rng):
+    arm = humanlike.load_robot(name)
+    q = arm.random_configuration(rng)
+    S, E, W = arm.centres(q)
+    for frame, point in zip(arm.frames[:3], (S, E, W), strict=True):
+        assert np.allclose(arm.frame_placement(q, frame).translation, point)
+    assert arm.frame_placement(q, arm.frames.hand) == arm.fk(q)
+    with pytest.raises(humanlike.HumanlikeError, match="frames are"):
+        arm.frame_id("no_such_frame")

@@ -3,10 +3,11 @@
 from humanlike.kinematics.human_arm import load_human_arm
 from humanlike.kinematics.registry import available_robots, load_robot, robot_info
 from humanlike.kinematics.robot import Robot, load_urdf
-from humanlike.kinematics.srs import SRSArm, as_pose
+from humanlike.kinematics.srs import ArmFrames, SRSArm, as_pose
 from humanlike.kinematics.srs_ik import SRSGeometry
 
 __all__ = [
+    "ArmFrames",
     "Robot",
     "SRSArm",
     "SRSGeometry",

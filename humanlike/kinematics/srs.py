@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -14,7 +15,16 @@ from humanlike.kinematics.robot import Robot
 from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
 from humanlike.swivel.geometry import DOWN, swivel_gradient_tuples, swivel_scalar
 
-__all__ = ["SRSArm", "as_pose"]
+__all__ = ["ArmFrames", "SRSArm", "as_pose"]
+
+
+class ArmFrames(NamedTuple):
+    """Names of the operational frames of an S-R-S arm (frames of ``SRSArm.model``)."""
+
+    shoulder: str
+    elbow: str
+    wrist: str
+    hand: str
 
 
 def _pose_tuples(
@@ -82,6 +92,7 @@ class SRSArm(Robot):
     operational frames of ``model``. All positions are in the model's root frame [m].
 
     Attributes:
+        frames: :class:`ArmFrames`, the names of the shoulder, elbow, wrist and hand frames.
         hand_frame: Name of the hand (flange) frame.
         swivel_reference: Unit vector defining psi = 0 (default gravity down, ``(0, 0, -1)``).
         geometry: Zero-configuration :class:`~humanlike.kinematics.srs_ik.SRSGeometry`.
@@ -117,6 +128,7 @@ class SRSArm(Robot):
                 )
         super().__init__(name, model, urdf_path, description)
         self.hand_frame = hand_frame
+        self.frames = ArmFrames("shoulder_center", "elbow_center", "wrist_center", hand_frame)
         self._hand_id = self.frame_id(hand_frame)
         self._js = model.getJointId(shoulder_joint)
         self._je = model.getJointId(elbow_joint)
