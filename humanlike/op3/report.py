@@ -95,6 +95,10 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         f"{results['torch_threads']} thread(s) (paper: Titan X GPU). Test: one held-out "
         f"{results['test_object']} manipulation of {results['n_test_images']} frames.",
         "",
+        *([f"Machine load (1-min load average) at start / after the last model: "
+           f"{results['load_avg_start']} / {results.get('load_avg_end')}; times are wall "
+           "times and include other processes' load.", ""]
+          if results.get("load_avg_start") is not None else []),
         "Losses are MSE [rad^2]; train loss is the mean over the last epoch's batches "
         "(augmented, with dropout), validation loss is on the 20 % held-out frames; "
         "train time is the wall time of all epochs (training and validation passes), test "

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -124,11 +125,6 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Seconds: for tests and a first look. Not meaningful numbers.
     "quick": {"height": 160, "width": 288, "n_images": 40, "n_test_images": 16, "epochs": 2},
 }
-PRESET_NOTES = {
-    "paper": "360 x 640 px, 5102 frames, 20 epochs (paper); hours on a CPU; resumable",
-    "small": "240 x 426 px, 1200 frames, 12 epochs; about 20 min for six models on one core",
-    "quick": "160 x 288 px, 40 frames, 2 epochs; seconds; tests only",
-}
 
 
 def preset(name: str, **overrides: Any) -> TrainConfig:
@@ -188,6 +184,14 @@ def _data(cfg: TrainConfig, out: Path) -> tuple[Op3Dataset, Op3Dataset]:
                                 progress=cfg.progress, n_episodes=1)
         save_dataset(test, test_p)
     return train, test
+
+
+def _load_avg() -> float | None:
+    """1-minute load average of the machine (timings depend on it), None where unknown."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except (AttributeError, OSError):
+        return None
 
 
 def _config_key(cfg: TrainConfig, model: int) -> str:
@@ -306,6 +310,7 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
         "test_object": TEST_OBJECT,
         "torch_threads": torch.get_num_threads(),
         "torch_version": torch.__version__,
+        "load_avg_start": _load_avg(),
         "models": {},
         "test": {"real": y_test.tolist(), "pred": {}},
     }
@@ -332,6 +337,7 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
             "n_val": r["n_val"],
         }
         results["test"]["pred"][str(m)] = pred.tolist()
+        results["load_avg_end"] = _load_avg()
         (out / "results.json").write_text(json.dumps(results, indent=1))
     write_report(results, out)
     return results
