@@ -311,7 +311,7 @@ class HumanlikeController:
         sw.target_rate = self._psi_rate
         q_d = self.q_d
         st = self.kin.compute(q_d)
-        lb, ub = self._box(q_d)
+        lb, ub = self._box(q_d, self.v_d)
         h = self.hierarchy
         self._cycle += 1
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0

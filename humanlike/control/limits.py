@@ -6,8 +6,11 @@ With ``q`` the reference configuration, ``k`` the position-limit gain [1/s] and 
     lb = max(-s v_max, k (q_min + m - q)),   ub = min(s v_max, k (q_max - m - q))
 
 so that ``q + v dt`` approaches each limit at most exponentially and never crosses it (for
-``k dt <= 1``). ``s`` scales the URDF velocity limits. Where ``q`` is already beyond a limit the
-box still contains the motion back toward the range (``lb <= ub`` always).
+``k dt <= 1``). ``s`` scales the URDF velocity limits. In the control loop the box is also
+intersected with ``v_prev +- a_max dt`` (an acceleration limit on the reference, so that a
+jump of the target or of psi_hat cannot ask for an impulsive ``M(q) a_d``). Where ``q`` is
+already beyond a limit the box still contains the motion back toward the range (``lb <= ub``
+always).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ class LimitConfig:
     secondary_margin: float = 0.5  # [rad] the tasks below the hand keep joints this far
     # from their limits (a joint-range level right after the hand task; 0 disables it)
     secondary_gain: float = 5.0  # [1/s] rate at which that level pushes a joint out of it
+    acceleration_limit: float = 30.0  # [rad/s^2] |v - v_prev| <= a_max dt (0 disables)
 
 
 class VelocityBox:
@@ -49,13 +53,29 @@ class VelocityBox:
         self.vm, self.neg_vm = vm, -vm
         self.lo = self.k * (np.asarray(lower, float) + margin)
         self.hi = self.k * (np.asarray(upper, float) - margin)
+        self.dv = 0.0 if secondary else cfg.acceleration_limit * dt
 
-    def __call__(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(lb, ub)`` [rad/s] at ``q`` [rad]."""
+    def __call__(
+        self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lb, ub)`` [rad/s] at ``q`` [rad].
+
+        With ``v_prev`` (the previous velocity [rad/s]) and a positive ``acceleration_limit``,
+        the box is also intersected with ``v_prev +- a_max dt``, joint by joint wherever that
+        intersection is not empty (the position and velocity limits win otherwise).
+        """
         kq = self.k * q
         lb = np.maximum(self.neg_vm, self.lo - kq)
         lb = np.minimum(lb, self.vm)
-        return lb, np.maximum(np.minimum(self.vm, self.hi - kq), lb)
+        ub = np.maximum(np.minimum(self.vm, self.hi - kq), lb)
+        if v_prev is None or self.dv <= 0.0:
+            return lb, ub
+        la = np.maximum(lb, v_prev - self.dv)
+        ua = np.minimum(ub, v_prev + self.dv)
+        ok = la <= ua
+        if ok.all():
+            return la, ua
+        return np.where(ok, la, lb), np.where(ok, ua, ub)
 
 
 def velocity_box(

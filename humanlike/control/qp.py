@@ -197,7 +197,7 @@ class OsqpBackend(QPBackend):
         self._ws: dict[tuple[int, int, bool], tuple] = {}
         self.eps = eps
 
-    def _solve(self, H, c, A, lower, upper):
+    def _solve(self, H, c, A, lower, upper, _retry=True):
         n, m = H.shape[0], lower.shape[0]
         box = A is None
         if box:
@@ -239,6 +239,17 @@ class OsqpBackend(QPBackend):
                 prob.update(Px=Px, Ax=np.asarray(A).ravel(order="F"), q=c, l=lower, u=upper)
         res = prob.solve(raise_error=False)
         if int(res.info.status_val) != self._solved:
+            log.debug(
+                "osqp status %s after %s iterations (prim %.1e); retrying from a fresh workspace",
+                res.info.status,
+                res.info.iter,
+                res.info.prim_res,
+            )
+            # a warm-started workspace can stall after a large change of the bounds; a fresh
+            # setup (cold start, default rho) solves those problems in ~100 iterations
+            del self._ws[key]
+            if _retry:
+                return self._solve(H, c, None if box else A, lower, upper, _retry=False)
             return None
         return np.array(res.x)
 
