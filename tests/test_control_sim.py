@@ -95,3 +95,15 @@ def test_cli_rejects_unknown_scenario(tmp_path):
     res = CliRunner().invoke(simulate, ["--scenario", "dance", "--out", str(tmp_path)])
     assert res.exit_code != 0
     assert "dance" in res.output
+
+
+def test_cli_unknown_solver_is_a_clean_error(tmp_path):
+    from click.testing import CliRunner
+
+    from humanlike.control.cli import simulate
+
+    res = CliRunner().invoke(
+        simulate, ["--duration", "0.1", "--solver", "nope", "--out", str(tmp_path)]
+    )
+    assert res.exit_code != 0
+    assert "Unknown QP solver 'nope'" in res.output

@@ -128,7 +128,12 @@ def simulate(
     )
     if solver:
         cfg.controller.solver = solver
-    m = run_and_save(cfg, out, viewer=viewer, html=html)
+    from humanlike.exceptions import HumanlikeError
+
+    try:
+        m = run_and_save(cfg, out, viewer=viewer, html=html)
+    except HumanlikeError as exc:  # a clear one-line message, not a traceback
+        raise click.ClickException(str(exc)) from exc
     keys = (
         "hand_pos_rmse_m",
         "hand_rot_rmse_rad",
