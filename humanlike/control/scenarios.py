@@ -65,7 +65,8 @@ class ScenarioConfig:
     teleop_demo: str = "pour"  # teleop: task name of the demonstration
     teleop_offset: tuple[float, float, float] = (0.1, 0.0, 0.2)  # teleop: workspace shift [m]
     teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
-    teleop_speed: float = 1.0  # teleop: playback rate of the recording [-]
+    teleop_speed: float = 0.7  # teleop: playback rate of the recording [-] (at 1.0 the
+    # x1.4 scaled human motion exceeds the LWR4 velocity limits in its fastest segments)
     seed: int = 0
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
