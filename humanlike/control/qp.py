@@ -181,7 +181,8 @@ class OsqpBackend(QPBackend):
 
     The sparsity patterns are dense (every entry stored), so the matrices can be updated without
     a new setup; OSQP warm starts from the previous solution by default. Tolerances are tight
-    (1e-7) and polishing is on, because the strict hierarchy needs accurate higher levels.
+    (1e-7) because the strict hierarchy needs accurate higher levels (polishing is off: osqp
+    1.x prints a line per polished solve even with verbose=False).
     """
 
     name = "osqp"
@@ -226,7 +227,7 @@ class OsqpBackend(QPBackend):
                 verbose=False,
                 eps_abs=self.eps,
                 eps_rel=self.eps,
-                polishing=True,
+                polishing=False,  # osqp 1.x prints a line per polish even when not verbose
                 max_iter=10000,
             )
             ws = (prob,)
@@ -507,7 +508,7 @@ class TaskHierarchy:
                 if x is None:
                     failed = True
                     x = self._fallback(A, b, lb, ub)
-                v = x
+                v = np.minimum(np.maximum(x, lb), ub)  # first-order solvers: ~eps outside
                 N, smin = self._level0_null_space(A, JtJ, tol2)
                 if soft:
                     lb = np.maximum(lb0, np.minimum(soft_lb, v))
