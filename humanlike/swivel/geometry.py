@@ -36,6 +36,7 @@ __all__ = [
     "elbow_on_circle",
     "swivel_angle",
     "swivel_gradient",
+    "swivel_gradient_conditioned",
     "swivel_gradient_tuples",
     "swivel_scalar",
 ]
@@ -212,32 +213,54 @@ def swivel_gradient_tuples(
     """``(psi, d psi/dE, d psi/dW)`` as plain floats: the control-loop form of
     :func:`swivel_gradient`, in scalar arithmetic because NumPy's per-call overhead dominates
     on 3-vectors.
+
+    Raises:
+        DegenerateGeometryError: psi is undefined (conditioning below ``tol``).
     """
-    sx, sy, sz = shoulder.tolist()
-    ex, ey, ez = elbow.tolist()
-    wx, wy, wz = wrist.tolist()
-    vx, vy, vz = reference.tolist()
-    ax, ay, az = wx - sx, wy - sy, wz - sz
-    rx, ry, rz = ex - sx, ey - sy, ez - sz
-    la = math.sqrt(ax * ax + ay * ay + az * az)
-    rr = rx * rx + ry * ry + rz * rz
-    if la < tol:
+    psi, g_e, g_w, cond = swivel_gradient_conditioned(shoulder, elbow, wrist, reference)
+    if not cond > tol:
         raise DegenerateGeometryError(
-            "swivel angle undefined: wrist on the shoulder; its Jacobian does not exist here"
+            "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, "
+            "wrist on the shoulder, or reference parallel to the axis); its Jacobian does not "
+            "exist here"
         )
+    return psi, g_e, g_w
+
+
+def swivel_gradient_conditioned(
+    shoulder: ArrayLike,
+    elbow: ArrayLike,
+    wrist: ArrayLike,
+    reference: ArrayLike = DOWN,
+) -> tuple[float, tuple[float, float, float], tuple[float, float, float], float]:
+    """``(psi, d psi/dE, d psi/dW, conditioning)``, never raising: for controllers that switch
+    the swivel task off where psi is ill-conditioned.
+
+    ``conditioning = min(sin angle(u, r), sin angle(u, v))`` [-] is 0 where psi is undefined
+    (elbow on the shoulder-wrist line, reference parallel to it, wrist on the shoulder), and the
+    returned psi and gradients are then 0. Inputs are trusted 3-sequences (float arrays or
+    lists); ``reference`` is a unit vector.
+    """
+    sx, sy, sz = shoulder[0], shoulder[1], shoulder[2]
+    ax, ay, az = wrist[0] - sx, wrist[1] - sy, wrist[2] - sz
+    rx, ry, rz = elbow[0] - sx, elbow[1] - sy, elbow[2] - sz
+    vx, vy, vz = reference[0], reference[1], reference[2]
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    lr = math.sqrt(rx * rx + ry * ry + rz * rz)
+    zero = (0.0, 0.0, 0.0)
+    if la < 1e-12 or lr < 1e-12:
+        return 0.0, zero, zero, 0.0
     ux, uy, uz = ax / la, ay / la, az / la
     uv = ux * vx + uy * vy + uz * vz
     ur = ux * rx + uy * ry + uz * rz
+    cond = min(math.sqrt(max(0.0, 1.0 - (ur / lr) ** 2)), math.sqrt(max(0.0, 1.0 - uv * uv)))
     # v x r
     cx, cy, cz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
     y = ux * cx + uy * cy + uz * cz
     x = vx * rx + vy * ry + vz * rz - uv * ur
     den = x * x + y * y
-    if not den > (tol * rr) ** 2:
-        raise DegenerateGeometryError(
-            "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, or "
-            "reference parallel to it); its Jacobian does not exist here"
-        )
+    if den <= 1e-300 or cond == 0.0:
+        return 0.0, zero, zero, 0.0
     # u x v
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     gx = (x * nx - y * (vx - uv * ux)) / den
@@ -247,11 +270,10 @@ def swivel_gradient_tuples(
     hy = (x * cy + y * (ur * vy + uv * ry)) / den
     hz = (x * cz + y * (ur * vz + uv * rz)) / den
     uh = ux * hx + uy * hy + uz * hz
-    wgx, wgy, wgz = (hx - ux * uh) / la, (hy - uy * uh) / la, (hz - uz * uh) / la
     psi = math.atan2(y, x)
     if psi <= -math.pi:
         psi = math.pi
-    return psi, (gx, gy, gz), (wgx, wgy, wgz)
+    return psi, (gx, gy, gz), ((hx - ux * uh) / la, (hy - uy * uh) / la, (hz - uz * uh) / la), cond
 
 
 def swivel_scalar(
