@@ -79,3 +79,15 @@ def test_bad_arguments(ds):
 
 def test_format_string():
     assert FORMAT == "humanlike.op3.demos/1"
+
+
+def test_lookahead_labels_stay_in_their_episode(ds):
+    y0 = ds.labels("pitch")
+    y3 = ds.labels("pitch", lookahead=3)
+    for e in np.unique(ds.episode):
+        idx = np.nonzero(ds.episode == e)[0]
+        k = min(3, len(idx) - 1)
+        np.testing.assert_array_equal(y3[idx[: len(idx) - k]], y0[idx[k:]])
+        assert y3[idx[-1]] == y0[idx[-1]]
+    with pytest.raises(InvalidInputError, match="lookahead"):
+        ds.labels("roll", lookahead=-1)

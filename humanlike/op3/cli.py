@@ -89,9 +89,11 @@ def generate(n_images: int, height: int, width: int, seed: int, test_episode: bo
 @click.option("--threads", type=int, default=None, help="torch threads (default: torch's).")
 @click.option("--seed", type=int, default=None)
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
+@click.option("--lookahead", type=int, default=None,
+              help="Label = joint position K key presses later (0, the default: the paper's).")
 def train(joint: str, models_text: str, preset_name: str, out: str, epochs: int | None,
           n_images: int | None, threads: int | None, seed: int | None,
-          no_progress: bool) -> None:
+          no_progress: bool, lookahead: int | None) -> None:
     """Train the models and write report.md, results.json and plots into OUT.
 
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
@@ -103,7 +105,7 @@ def train(joint: str, models_text: str, preset_name: str, out: str, epochs: int 
     try:
         cfg = preset(preset_name, joint=joint, models=_parse_models(models_text),
                      epochs=epochs, n_images=n_images, threads=threads, seed=seed,
-                     progress=not no_progress)
+                     progress=not no_progress, lookahead=lookahead)
         results = run_training(cfg, out)
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from exc

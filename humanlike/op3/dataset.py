@@ -83,17 +83,33 @@ class Op3Dataset:
         """``(height, width)`` of the images [px]."""
         return int(self.images.shape[1]), int(self.images.shape[2])
 
-    def labels(self, joint: str) -> NDArray[np.float64]:
+    def labels(self, joint: str, lookahead: int = 0) -> NDArray[np.float64]:
         """The regression target [rad], shape ``(N,)``.
 
         ``"roll"`` is ``r_sho_roll``, ``"pitch"`` is ``r_sho_pitch``.
 
+        Args:
+            joint: ``"roll"`` or ``"pitch"``.
+            lookahead: 0 (the paper): the position recorded with the image. ``k > 0``: the
+                position ``k`` frames (key presses) later in the same episode, the last frame's
+                at the episode's end.
+
         Raises:
-            InvalidInputError: Unknown joint.
+            InvalidInputError: Unknown joint or negative lookahead.
         """
         if joint not in LABEL_JOINTS:
             raise InvalidInputError(f"expected joint 'roll' or 'pitch', got {joint!r}")
-        return self.q[:, list(self.joint_names).index(LABEL_JOINTS[joint])].copy()
+        if int(lookahead) < 0:
+            raise InvalidInputError(f"expected lookahead >= 0 frames, got {lookahead}")
+        col = self.q[:, list(self.joint_names).index(LABEL_JOINTS[joint])]
+        if lookahead == 0:
+            return col.copy()
+        idx = np.arange(len(self))
+        last = np.zeros(len(self), dtype=int)
+        for e in np.unique(self.episode):
+            members = np.nonzero(self.episode == e)[0]
+            last[members] = members.max()
+        return col[np.minimum(idx + int(lookahead), last)].copy()
 
     def subset(self, idx: NDArray[np.intp]) -> Op3Dataset:
         """The frames ``idx`` as a new data set (arrays are copied)."""

@@ -132,6 +132,9 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         n_v = sum(p["lstm_better_val"] for p in pairs)
         lines += ["", f"In this run the CNN-LSTM model has the lower validation loss in {n_v} of "
                   f"{len(pairs)} pairs (the paper: 3 of 3)."]
+    if cfg.get("lookahead", 0):
+        lines += ["", f"Labels look {cfg['lookahead']} key presses ahead (ours, not the paper's "
+                  "setting): the losses are not comparable with the paper's columns."]
     if cfg["preset"] == "quick":
         lines += ["", "The `quick` preset checks the pipeline in seconds; its numbers say nothing "
                   "about the models."]

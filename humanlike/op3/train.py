@@ -86,6 +86,8 @@ class TrainConfig:
         threads: ``torch.set_num_threads`` for the run (None: leave torch's default).
         progress: Show tqdm progress bars.
         preset: Name of the preset this config came from (report only).
+        lookahead: 0 (the paper): label = the joint position recorded with the image; k > 0
+            (ours, for the closed loop): the position k key presses later.
     """
 
     joint: str = "roll"
@@ -103,6 +105,7 @@ class TrainConfig:
     threads: int | None = None
     progress: bool = True
     preset: str = "custom"
+    lookahead: int = 0
 
     def validate(self) -> None:
         """Raise :class:`InvalidInputError` for an impossible configuration."""
@@ -112,6 +115,8 @@ class TrainConfig:
             raise InvalidInputError(f"expected models from 1..6, got {self.models}")
         if self.n_images < 10:
             raise InvalidInputError(f"expected n_images >= 10, got {self.n_images}")
+        if self.lookahead < 0:
+            raise InvalidInputError(f"expected lookahead >= 0 frames, got {self.lookahead}")
         if self.epochs < 1 or self.batch_size < 1:
             raise InvalidInputError(f"expected epochs, batch_size >= 1, got {self.epochs}, "
                                     f"{self.batch_size}")
@@ -209,7 +214,7 @@ def _mse(net: Op3Net, x: np.ndarray, y: np.ndarray, batch_size: int = 32) -> flo
 
 def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[str, Any]:
     """Train model ``m``; resumes from ``out/checkpoints/model{m}_{joint}.pt`` if present."""
-    y_all = train.labels(cfg.joint)
+    y_all = train.labels(cfg.joint, cfg.lookahead)
     rng = np.random.default_rng(cfg.seed)
     tr_idx, va_idx = split_indices(len(train), cfg.augment.val_fraction, rng)
     over = tr_idx[oversample_rare(y_all[tr_idx], cfg.augment.oversample_bins,
@@ -300,7 +305,7 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
     train, test = _data(cfg, out)
-    y_test = test.labels(cfg.joint)
+    y_test = test.labels(cfg.joint, cfg.lookahead)
     results: dict[str, Any] = {
         "config": asdict(cfg),
         "joint": cfg.joint,
@@ -323,7 +328,7 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
         save_model(net, out / "models" / f"model{m}_{cfg.joint}.safetensors",
                    {"joint": cfg.joint, "resolution": [cfg.height, cfg.width],
                     "label_mean": r["label_mean"], "label_std": r["label_std"],
-                    "preset": cfg.preset})
+                    "preset": cfg.preset, "lookahead": cfg.lookahead})
         results["models"][str(m)] = {
             "kind": "CNN-LSTM" if m >= 4 else "CNN",
             "train_loss": r["hist"]["train"][-1],
