@@ -8,7 +8,7 @@ import humanlike
 from humanlike.control.kinematics import ArmKinematics
 from humanlike.control.limits import LimitConfig, velocity_box
 from humanlike.control.qp import TaskHierarchy, available_solvers, make_backend
-from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
+from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, Task, as_target_pose
 from humanlike.exceptions import InvalidInputError
 
 
@@ -160,3 +160,49 @@ def test_backends_agree(arm, kin):
         np.testing.assert_allclose(x, sols[0], atol=1e-4)
     with pytest.raises(humanlike.control.exceptions.UnknownSolverError, match="expected one of"):
         make_backend("nope")
+
+
+@pytest.mark.parametrize("twist", [None, np.array([0.1, -0.2, 0.05, 0.3, -0.1, 0.2])])
+@pytest.mark.parametrize("cost", [(1.0, 0.5), ([1.0, 2.0, 0.5], [0.5, 0.2, 1.0])])
+def test_in_place_rows_match_generic_rows(arm, kin, twist, cost):
+    """write_task_rows (the control loop's path) gives the rows of compute_task_rows and of
+    the generic definition sqrt(W) (J, b)."""
+    q = _q(arm, 4)
+    hand, sw, post = _tasks(arm, q)
+    hand.cost = np.concatenate([np.broadcast_to(cost[0], 3), np.broadcast_to(cost[1], 3)])
+    st = kin.compute(q)
+    p, R = as_target_pose(pin.SE3(pin.utils.rpyToMatrix(0.3, 1.0, -0.2), np.array([0.4, 0, 0.5])))
+    hand.set_target_trusted(p, R, twist)
+    for task in (hand, sw, post):
+        A, b = task.compute_task_rows(st)
+        A2, b2 = np.full_like(A, np.nan), np.full_like(b, np.nan)
+        task.write_task_rows(st, A2, b2)
+        A3, b3 = Task.compute_task_rows(task, st)
+        np.testing.assert_allclose(A, A3, atol=1e-12)
+        np.testing.assert_allclose(b, b3, atol=1e-12)
+        np.testing.assert_allclose(A2, A, atol=1e-12)
+        np.testing.assert_allclose(b2, b, atol=1e-12)
+
+
+def test_daqp_in_place_hierarchy_equals_stacked(arm, kin):
+    """The buffered daqp path gives the solution of the stacked (generic) call, with the
+    joint-range level, with the swivel task active or switched off."""
+    h = TaskHierarchy([], solver="daqp")
+    for seed in range(30):
+        q = _q(arm, seed)
+        hand, sw, post = _tasks(arm, q)
+        sw.active = seed % 3 != 0
+        sw.set_target(float(humanlike.wrap_angle(kin.compute(q).psi + 1.0)))
+        h.levels = [[hand], [sw], [post]]
+        h._hqp_cache.clear()
+        h._flat_tasks = None
+        st = kin.compute(q)
+        lb, ub = _box(arm, q)
+        slb, sub = 0.5 * lb, 0.5 * ub
+        for soft in ((None, None), (slb, sub)):
+            a = h._solve_daqp_hqp(st, lb, ub, *soft)
+            b = h._solve_daqp_hqp_generic(st, lb, ub, *soft)
+            assert a is not None and b is not None
+            np.testing.assert_allclose(a.v, b.v, atol=1e-9)
+            np.testing.assert_allclose(a.residuals, b.residuals, atol=1e-9)
+            assert a.min_singular == pytest.approx(b.min_singular, rel=1e-9)

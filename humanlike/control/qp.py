@@ -65,6 +65,7 @@ DEFAULT_SOLVER = "daqp"
 """Default backend: the fastest reliable one in ``benchmarks/qp_solvers.py`` (docs/control.md)."""
 
 _BIG = 1e20
+_DAQP_EQUALITY = 5  # daqp's sense flag of an equality row (blower ignored)
 
 
 class QPBackend:
@@ -421,6 +422,7 @@ class TaskHierarchy:
         self._native = bool(native_hierarchy) and isinstance(self.backend, DaqpBackend)
         self.native_failures = 0
         self._hqp_cache: dict[tuple, tuple] = {}
+        self._flat_tasks: list | None = None
         self._cof_idx: dict[int, tuple] = {}
 
     @staticmethod
@@ -552,8 +554,116 @@ class TaskHierarchy:
             v = np.minimum(np.maximum(np.zeros(n), lb), ub)
         return HierarchyResult(v, failed, tuple(res), tuple(dims), smin)
 
+    def _daqp_layout(self, state, n: int, soft: bool):
+        """Active tasks per level and the cached daqp buffers of that activity pattern.
+
+        Returns None when an active task does not declare its row count (generic path).
+        The buffers: ``A`` (task rows, the joint-range identity, the last regularising level),
+        ``bu``/``bl`` (the box first, then one bound per row), ``sense``, ``break_points``;
+        constant rows are written once, at creation.
+        """
+        flat = self._flat_tasks
+        if flat is None or len(flat) != sum(len(lv) for lv in self.levels):
+            flat = self._flat_tasks = [
+                (k, t, t.rows_dim(n)) for k, tasks in enumerate(self.levels) for t in tasks
+            ]
+        key = (soft, n, *[t.is_active(state) for _, t, _ in flat])
+        lay = self._hqp_cache.get(key)
+        if lay is not None:
+            return lay
+        active: list[list] = [[] for _ in self.levels]
+        for (k, t, m), on in zip(flat, key[2:], strict=True):
+            if on:
+                if m is None:
+                    return None
+                active[k].append((t, m))
+        sizes: list[int] = []
+        writes = []  # (task, row0, row1) in A
+        level_rows = []  # (row0, row1) of each task level
+        soft_rows = None
+        r = 0
+        for lv in active:
+            if not lv:
+                continue
+            r0 = r
+            for t, m in lv:
+                writes.append((t, r, r + m))
+                r += m
+            sizes.append(r - r0)
+            level_rows.append((r0, r))
+            if soft and soft_rows is None:
+                soft_rows = (r, r + n)
+                r += n
+                sizes.append(n)
+        if not sizes:
+            lay = None, (), None, None, None, None, None, ()
+            self._hqp_cache[key] = lay
+            return lay
+        reg = sizes[-1] < n  # a last level "damping * v = 0" unless the last level has n rows
+        if reg:
+            sizes.append(n)
+        A = np.zeros((r + (n if reg else 0), n))
+        bu = np.zeros(n + A.shape[0])
+        bl = np.zeros(n + A.shape[0])
+        if soft_rows is not None:
+            A[soft_rows[0] : soft_rows[1]] = np.eye(n)
+        if reg:
+            A[r:] = self.damping * np.eye(n)
+        bps = np.cumsum([n, *sizes]).astype(np.int32)
+        sense = np.zeros(bu.shape[0], np.int32)
+        for _, r0, r1 in writes:
+            sense[n + r0 : n + r1] = _DAQP_EQUALITY  # task rows: equalities (bupper only)
+        views = tuple((t, A[r0:r1], bu[n + r0 : n + r1]) for t, r0, r1 in writes)
+        soft_views = (
+            None
+            if soft_rows is None
+            else (bu[n + soft_rows[0] : n + soft_rows[1]], bl[n + soft_rows[0] : n + soft_rows[1]])
+        )
+        lay = (A, views, soft_views, bu, bl, sense, bps, tuple(level_rows))
+        self._hqp_cache[key] = lay
+        return lay
+
     def _solve_daqp_hqp(self, state, lb, ub, soft_lb=None, soft_ub=None) -> HierarchyResult | None:
-        """One call of daqp's hierarchical least squares; None if daqp reports a failure."""
+        """One call of daqp's hierarchical least squares; None if daqp reports a failure.
+
+        Task rows are written in place into buffers cached per activity pattern
+        (:meth:`_daqp_layout`); tasks without a fixed row count take the generic path.
+        """
+        n = lb.shape[0]
+        soft = soft_lb is not None and soft_ub is not None
+        lay = self._daqp_layout(state, n, soft)
+        if lay is None:
+            return self._solve_daqp_hqp_generic(state, lb, ub, soft_lb, soft_ub)
+        A, views, soft_views, bu, bl, sense, bps, level_rows = lay
+        if A is None:
+            return HierarchyResult(np.minimum(np.maximum(np.zeros(n), lb), ub), False, (), ())
+        bu[:n] = ub
+        bl[:n] = lb
+        for t, Av, buv in views:
+            t.write_task_rows(state, Av, buv)
+        if soft_views is not None:
+            soft_views[0][...] = soft_ub
+            soft_views[1][...] = soft_lb
+        x, _, flag, _ = self.backend._daqp.solve(None, None, A, bu, bl, sense, break_points=bps)
+        if flag <= 0 or not math.isfinite(sum(x.tolist())):
+            log.debug("daqp hierarchical solve failed (flag %s)", flag)
+            return None
+        x = np.minimum(np.maximum(x, lb), ub)
+        smin = float("nan")
+        if self.compute_conditioning:
+            r0, r1 = level_rows[0]
+            smin = self._smin_bound(A[r0:r1])
+        res: tuple[float, ...] = ()
+        if self.compute_residuals:
+            res = tuple(
+                float(np.linalg.norm(A[r0:r1] @ x - bu[n + r0 : n + r1])) for r0, r1 in level_rows
+            )
+        return HierarchyResult(x, False, res, (), smin)
+
+    def _solve_daqp_hqp_generic(
+        self, state, lb, ub, soft_lb=None, soft_ub=None
+    ) -> HierarchyResult | None:
+        """:meth:`_solve_daqp_hqp` for tasks without a fixed row count (stacks new arrays)."""
         n = lb.shape[0]
         As, bs, bls = [], [], []
         for tasks in self.levels:

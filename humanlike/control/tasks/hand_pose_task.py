@@ -83,6 +83,10 @@ class HandPoseTask(Task):
         self.target_position = np.zeros(3)
         self.target_rotation = np.eye(3)
         self.target_twist = np.zeros(6)
+        self._zero_twist = np.zeros(6)
+        self._twist_is_zero = False
+        self._D = np.zeros((6, 6))  # blockdiag(sqrt(w_p) I, sqrt(w_o) M) of write_task_rows
+        self._e3 = np.empty(3)
 
     @property
     def _sqrt_cost_col(self) -> NDArray[np.float64]:
@@ -108,11 +112,17 @@ class HandPoseTask(Task):
                     f"shape {tw.shape}"
                 )
         self.target_position, self.target_rotation, self.target_twist = p, R, tw
+        self._twist_is_zero = False
 
     def set_target_trusted(self, p: NDArray, R: NDArray, twist: NDArray | None = None) -> None:
         """Set an already validated target (position (3,), rotation (3, 3), twist (6,))."""
         self.target_position, self.target_rotation = p, R
-        self.target_twist = np.zeros(6) if twist is None else twist
+        if twist is None:
+            self.target_twist = self._zero_twist
+            self._twist_is_zero = True
+        else:
+            self.target_twist = twist
+            self._twist_is_zero = False
 
     def _rel(self, state: ArmState) -> NDArray[np.float64]:
         return self.target_rotation.T @ state.hand_rotation
@@ -140,10 +150,40 @@ class HandPoseTask(Task):
         rel = Rd.T @ Rh
         J = state.hand_jacobian
         w = self._sqrt_cost
-        A = J * self._sqrt_cost_col
-        A[3:] = (Rd @ pin.Jlog3(rel) @ Rh.T) @ A[3:]
+        col = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
+        A = J * col
+        A[3:] = ((Rd @ pin.Jlog3(rel) @ Rh.T) * col[3:]) @ J[3:]
         e = np.concatenate((state.hand_position - self.target_position, Rd @ pin.log3(rel)))
         return A, (self.target_twist - self.gain * e) * w
+
+    def rows_dim(self, nv: int) -> int:
+        """Six rows (position, orientation)."""
+        return 6
+
+    def write_task_rows(self, state: ArmState, A, b) -> None:
+        """In-place :meth:`compute_task_rows` (the control loop's path).
+
+        ``A = D J`` with ``D = blockdiag(sqrt(w_p), sqrt(w_o) R_d Jlog3(R_d^T R) R^T)`` and
+        ``b = sqrt(w) (v_d - gain e)``, written into the QP's buffers.
+        """
+        Rd = self.target_rotation
+        Rh = state.hand_rotation
+        rel = np.dot(Rd.T, Rh)
+        w = self._sqrt_cost
+        wc = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
+        D = self._D
+        D[0, 0], D[1, 1], D[2, 2] = wc[0, 0], wc[1, 0], wc[2, 0]
+        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc[3:], out=D[3:, 3:])
+        np.dot(D, state.hand_jacobian, out=A)
+        np.subtract(state.hand_position, self.target_position, out=b[:3])
+        np.dot(Rd, pin.log3(rel), out=self._e3)
+        b[3:] = self._e3
+        if self._twist_is_zero:
+            b *= -self.gain * w
+        else:
+            b *= -self.gain
+            b += self.target_twist
+            b *= w
 
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """Target twist [m/s, rad/s], shape ``(6,)``."""

@@ -54,3 +54,16 @@ class PostureTask(Task):
         if self._rows_cache is None or self._rows_cache[0] != (w, self.gain):
             self._rows_cache = ((w, self.gain), w * self._eye, w * self.gain)
         return self._rows_cache[1], self._rows_cache[2] * (self.q_ref - state.q)
+
+    def rows_dim(self, nv: int) -> int:
+        """``nv`` rows."""
+        return nv
+
+    def write_task_rows(self, state: ArmState, A, b) -> None:
+        """In-place :meth:`compute_task_rows`."""
+        w = self._sqrt_cost
+        if self._rows_cache is None or self._rows_cache[0] != (w, self.gain):
+            self._rows_cache = ((w, self.gain), w * self._eye, w * self.gain)
+        np.multiply(self._eye, w, out=A)
+        np.subtract(self.q_ref, state.q, out=b)
+        b *= self._rows_cache[2]

@@ -79,6 +79,16 @@ class SwivelTask(Task):
             [w * (self.target_rate - self.gain * e)]
         )
 
+    def rows_dim(self, nv: int) -> int:
+        """One row."""
+        return 1
+
+    def write_task_rows(self, state: ArmState, A, b) -> None:
+        """In-place :meth:`compute_task_rows`."""
+        w = self._sqrt_cost
+        np.multiply(state.swivel_jacobian, w, out=A[0])
+        b[0] = w * (self.target_rate - self.gain * wrap(state.psi - self.target))
+
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """``psi_hat_dot`` [rad/s], shape ``(1,)``."""
         return np.array([self.target_rate])

@@ -90,6 +90,19 @@ class Task(abc.ABC):
             return w * J, w * b
         return w[:, None] * J, w * b
 
+    def rows_dim(self, nv: int) -> int | None:
+        """Number of task rows for ``nv`` joints if it is fixed (None: unknown, generic path)."""
+        return None
+
+    def write_task_rows(
+        self, state: ArmState, A: NDArray[np.float64], b: NDArray[np.float64]
+    ) -> None:
+        """Write :meth:`compute_task_rows` into preallocated views ``A`` (m, nv), ``b`` (m,).
+
+        The control loop's path (no allocation of the QP matrices); subclasses write in place.
+        """
+        A[...], b[...] = self.compute_task_rows(state)
+
     def compute_qp_objective(self, state: ArmState) -> Objective:
         """Objective ``(H, c)`` with ``H = J^T W J`` and ``c = -J^T W b``."""
         A, b = self.compute_task_rows(state)
