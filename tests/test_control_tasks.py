@@ -206,3 +206,21 @@ def test_daqp_in_place_hierarchy_equals_stacked(arm, kin):
             np.testing.assert_allclose(a.v, b.v, atol=1e-9)
             np.testing.assert_allclose(a.residuals, b.residuals, atol=1e-9)
             assert a.min_singular == pytest.approx(b.min_singular, rel=1e-9)
+
+
+def test_box_pair_equals_two_boxes(arm):
+    from humanlike.control.limits import VelocityBox, VelocityBoxPair
+
+    cfg = LimitConfig()
+    hard = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3)
+    soft = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3, True)
+    pair = VelocityBoxPair(hard, soft)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rng.uniform(arm.lower - 0.1, arm.upper + 0.1)
+        v = rng.uniform(-2.0, 2.0, 7)
+        for vp in (None, v):
+            got = pair(q, vp)
+            want = (*hard(q, vp), *soft(q))
+            for a, b in zip(got, want, strict=True):
+                np.testing.assert_array_equal(a, b)

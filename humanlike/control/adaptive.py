@@ -28,6 +28,12 @@ forward Euler at the control rate, and ``tau_F`` is clipped to ``max_torque_frac
 effort limit. The memberships are evaluated every ``basis_every`` cycles and held in between
 (the reference moves a few mrad per cycle against widths of 0.5 rad and more); the output and
 the update always use the same ``phi``.
+
+While ``phi`` is held, the law needs no ``(nv, n_rules)`` operation per cycle: with
+``W_k = L_k W_0 + phi a_k`` (``L_k`` the leak factor to the power k) the output and the update
+are, per joint, ``tau_k = L_k W_0 . phi + a_k |phi|^2``, ``a_{k+1} = leak a_k + dt Gamma s_k``,
+``tau_{k+1} = leak tau_k + dt Gamma |phi|^2 s_k``: the same forward-Euler law, exactly; ``W``
+is formed when ``phi`` changes (or when :attr:`weights_` is read).
 """
 
 from __future__ import annotations
@@ -87,7 +93,7 @@ class AdaptiveFuzzyCompensator:
         self.width_v = 2.0 * c.v_c / max(c.velocity_rules - 1, 1)  # [rad/s]
         self.gamma = np.asarray(c.gamma, dtype=float)
         self.limit = c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
-        self.weights_ = np.zeros_like(self.centres_q_)
+        self._W = np.zeros_like(self.centres_q_)
         self._inv2wq_col = (1.0 / (2.0 * self.width_q**2))[:, None]
         self._inv2wv = 1.0 / (2.0 * self.width_v**2)
         self._lo, self._hi = lo, hi
@@ -97,16 +103,45 @@ class AdaptiveFuzzyCompensator:
         self._phi: NDArray[np.float64] | None = None
         self._count = 0
         self._dt = None
+        # held-basis state: row 0 tau = W . phi, row 1 a (see the module docstring)
+        self._x = np.zeros((2, nv))
+        self._held = 0  # updates since W was last formed
+        self._tmp = np.empty_like(self._W)
+        self._lam = float(c.lambda_)
+
+    @property
+    def weights_(self) -> NDArray[np.float64]:
+        """Current weights ``W`` [N m], shape ``(nv, n_rules)`` (formed on access)."""
+        self._flush()
+        return self._W
+
+    def _flush(self) -> None:
+        """Form ``W = leak^k W + phi a`` from the held-basis state."""
+        if self._held:
+            W = self._W
+            W *= (self._leak1**self._held)[:, None]
+            np.multiply(self._phi, self._x[1][:, None], out=self._tmp)
+            W += self._tmp
+            self._x[1] = 0.0
+            self._held = 0
 
     def prepare(self, dt: float) -> None:
         """Precompute the discrete update factors for the control period ``dt`` [s]."""
         self._dt = dt
+        self._flush()
         self._dtgamma = dt * self.gamma[:, None]
         self._leak = 1.0 - dt * self.gamma[:, None] * self.cfg.sigma
+        self._leak1 = self._leak[:, 0].copy()
+        self._dtg1 = dt * self.gamma
+        self._gain2 = np.empty((2, self.gamma.shape[0]))
+        self._gain2[1] = self._dtg1
+        self._count = 0  # re-form the held-basis gains with the new dt at the next step
 
     def reset(self) -> None:
         """Zero the weights."""
-        self.weights_[:] = 0.0
+        self._W[:] = 0.0
+        self._x[:] = 0.0
+        self._held = 0
         self._phi = None
         self._count = 0
 
@@ -144,16 +179,24 @@ class AdaptiveFuzzyCompensator:
             return self._zeros
         if dt != self._dt:
             self.prepare(dt)
-        s = e_dot + self.cfg.lambda_ * e
         self._count -= 1
+        x = self._x
         if self._count <= 0 or self._phi is None:
+            self._flush()
             self._count = self.cfg.basis_every
-            self._phi = self.basis(q_d, v_d)
-        phi = self._phi
-        W = self.weights_
-        tau = np.einsum("ij,ij->i", W, phi)
+            self._phi = phi = self.basis(q_d, v_d)
+            np.multiply(self._W, phi, out=self._tmp)
+            self._tmp.sum(axis=1, out=x[0])
+            # per joint: d tau / d s = dt Gamma |phi|^2 (row 0), d a / d s = dt Gamma (row 1)
+            g = self._gain2
+            np.multiply(phi, phi, out=self._tmp)
+            self._tmp.sum(axis=1, out=g[0])
+            g[0] *= self._dtg1
+        tau = np.minimum(np.maximum(x[0], self._neg_limit), self.limit)
         if update:
-            # W <- W + dt Gamma (phi s - sigma W)
-            W *= self._leak
-            W += self._dtgamma * (phi * s[:, None])
-        return np.minimum(np.maximum(tau, self._neg_limit), self.limit)
+            s = e * self._lam
+            s += e_dot
+            x *= self._leak1
+            x += self._gain2 * s
+            self._held += 1
+        return tau

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
 from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, saturate
 from humanlike.control.kinematics import ArmKinematics, ArmState
-from humanlike.control.limits import LimitConfig, VelocityBox
+from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
@@ -121,9 +121,13 @@ class ControlOutput(NamedTuple):
     info: StepInfo
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64]:
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):
-        if math.isfinite(float(x.sum())):
+    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,):
+        # a sum of Python floats: NaN/inf propagate (an overflow to inf takes the slow path)
+        if math.isfinite(sum(x.tolist())):
             return x
     try:
         a = np.asarray(x, dtype=float)
@@ -193,12 +197,19 @@ class HumanlikeController:
             if cfg.limits.secondary_margin > 0.0
             else None
         )
+        self._box_pair = (
+            None if self._soft_box is None else VelocityBoxPair(self._box, self._soft_box)
+        )
         self._inv_dt = 1.0 / cfg.dt
+        self._acc_keep = 1.0 - self._acc_alpha
+        self._acc_gain = self._acc_alpha / cfg.dt
+        self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
         self.hierarchy.compute_residuals = False
         # reach: wrist-centre offset in the hand frame
         st = self.kin.compute(q_init)
         self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
         self._reach = arm.upper_arm_length + arm.forearm_length
+        self._reach2 = (self._reach * 0.999) ** 2
         self.reset(q_init)
 
     # ------------------------------------------------------------------ state
@@ -311,34 +322,44 @@ class HumanlikeController:
         sw.target_rate = self._psi_rate
         q_d = self.q_d
         st = self.kin.compute(q_d)
-        lb, ub = self._box(q_d, self.v_d)
         h = self.hierarchy
         self._cycle += 1
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
-        if self._soft_box is not None:
-            slb, sub = self._soft_box(q_d)
+        if self._box_pair is not None:
+            lb, ub, slb, sub = self._box_pair(q_d, self.v_d)
             res: HierarchyResult = h.solve(st, lb, ub, slb, sub)
         else:
-            res = h.solve(st, lb, ub)
+            res = h.solve(st, *self._box(q_d, self.v_d))
         if h.compute_conditioning:
             self._min_singular = res.min_singular
         v_new = res.v
-        self.a_d += self._acc_alpha * ((v_new - self.v_d) * self._inv_dt - self.a_d)
+        # a_d <- (1 - alpha) a_d + alpha (v_new - v_d) / dt  (first-order filter)
+        dv = v_new - self.v_d
+        dv *= self._acc_gain
+        a_d = self.a_d
+        a_d *= self._acc_keep
+        a_d += dv
         self.v_d = v_new
-        arm = self.arm
-        self.q_d = np.minimum(np.maximum(q_d + v_new * self.cfg.dt, arm.lower), arm.upper)
+        qn = v_new * self.cfg.dt
+        qn += q_d
+        self.q_d = np.minimum(np.maximum(qn, self._lower, out=qn), self._upper, out=qn)
         return st, res, src_failed
 
     def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
         """Inner (dynamic) layer: impedance + adaptive torque on the measured ``(q, v)``."""
         q_d, v_d = self.q_d, self.v_d
-        tau_T, _ = self.impedance.compute(q, v, q_d, v_d, self.a_d)
-        tau_F = self.adaptive.step(q_d, v_d, q_d - q, v_d - v, self.cfg.dt)
-        cmd = saturate(tau_T + tau_F, self.limit)
+        e = q_d - q
+        e_dot = v_d - v
+        tau_T, _ = self.impedance.compute(q, v, q_d, v_d, self.a_d, e, e_dot)
+        tau_F = self.adaptive.step(q_d, v_d, e, e_dot, self.cfg.dt)
+        tau_T += tau_F
+        cmd = saturate(tau_T, self.limit)
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
-        w = p_t + R_t @ self._wrist_in_hand - st.shoulder
-        unreachable = math.sqrt(float(w @ w)) > self._reach * 0.999
+        w = np.dot(R_t, self._wrist_in_hand)
+        w += p_t
+        w -= st.shoulder
+        unreachable = float(w.dot(w)) > self._reach2
         if res.qp_failed:
             log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
         info = StepInfo(

@@ -63,7 +63,7 @@ class TorqueCommand(NamedTuple):
 
 def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
     """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated."""
-    if math.isfinite(float(tau.sum())):
+    if math.isfinite(sum(tau.tolist())):
         return TorqueCommand(np.minimum(np.maximum(tau, -limit), limit), np.abs(tau) > limit)
     finite = np.isfinite(tau)
     t = np.where(finite, tau, 0.0)
@@ -100,8 +100,14 @@ class ImpedanceController:
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
+        e: NDArray[np.float64] | None = None,
+        e_dot: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unsaturated ``tau_T`` [N m] (shape ``(nv,)``) and the damping ``D`` used [N m s/rad].
+
+        With both compensation terms on (the default), ``M(q) a_d + C(q, v) v + g(q)`` is one
+        ``pinocchio.rnea(q, v, a_d)`` call and ``M`` (CRBA) is computed only when ``D`` is
+        refreshed.
 
         Args:
             q: Measured configuration [rad].
@@ -109,19 +115,34 @@ class ImpedanceController:
             q_d: Reference configuration [rad].
             v_d: Reference velocity [rad/s].
             a_d: Reference acceleration [rad/s^2].
+            e: ``q_d - q`` [rad] if the caller has it already (else computed).
+            e_dot: ``v_d - v`` [rad/s] if the caller has it already (else computed).
         """
         m, d, c = self.model, self.data, self.cfg
-        M = pin.crba(m, d, q)
         self._count -= 1
-        if self._count <= 0:
-            self._count = self.cfg.damping_update_every
-            self.D = (
-                self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D
-            )
-        D = self.D
-        tau = self.K * (q_d - q) + D * (v_d - v)
-        if c.gravity_coriolis_compensation:
-            tau = tau + pin.nonLinearEffects(m, d, q, v)
-        if c.inertia_feedforward:
-            tau = tau + M @ a_d
-        return tau, D
+        refresh = self._count <= 0
+        if refresh:
+            self._count = c.damping_update_every
+        if c.gravity_coriolis_compensation and c.inertia_feedforward:
+            # M(q) a_d + C(q, v) v + g(q) in one recursive Newton-Euler pass; M only when D
+            # is refreshed
+            if refresh:
+                self._update_damping(pin.crba(m, d, q))
+            tau = pin.rnea(m, d, q, v, a_d)
+        else:
+            M = pin.crba(m, d, q)
+            if refresh:
+                self._update_damping(M)
+            tau = pin.nonLinearEffects(m, d, q, v) if c.gravity_coriolis_compensation else 0.0
+            if c.inertia_feedforward:
+                tau = tau + M @ a_d
+        if e is None:
+            e = q_d - q
+        if e_dot is None:
+            e_dot = v_d - v
+        tau = tau + self.K * e
+        tau += self.D * e_dot
+        return tau, self.D
+
+    def _update_damping(self, M: NDArray[np.float64]) -> None:
+        self.D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D

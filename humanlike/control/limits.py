@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LimitConfig", "VelocityBox", "velocity_box"]
+__all__ = ["LimitConfig", "VelocityBox", "VelocityBoxPair", "velocity_box"]
 
 
 @dataclass
@@ -73,7 +73,7 @@ class VelocityBox:
         la = np.maximum(lb, v_prev - self.dv)
         ua = np.minimum(ub, v_prev + self.dv)
         ok = la <= ua
-        if ok.all():
+        if all(ok.tolist()):  # cheaper than ndarray.all() on 7 entries
             return la, ua
         return np.where(ok, la, lb), np.where(ok, ua, ub)
 
@@ -94,3 +94,44 @@ def velocity_box(
     lb = np.minimum(lb, vm)
     ub = np.maximum(ub, lb)
     return lb, ub
+
+
+class VelocityBoxPair:
+    """Two :class:`VelocityBox` es (the hard box and the joint-range level's box) in one pass.
+
+    The same bounds as calling both, computed on ``(2, nv)`` arrays (half the array operations
+    of the control loop's two calls).
+
+    Args:
+        hard: The box of every level (with the acceleration limit).
+        soft: The tighter box of the levels below the hand (``secondary=True``).
+    """
+
+    def __init__(self, hard: VelocityBox, soft: VelocityBox) -> None:
+        self.hard, self.soft = hard, soft
+        self.k = np.array([[hard.k], [soft.k]])
+        self.lo = np.stack((hard.lo, soft.lo))
+        self.hi = np.stack((hard.hi, soft.hi))
+        self.vm = np.stack((hard.vm, soft.vm))
+        self.neg_vm = -self.vm
+        self.dv = hard.dv
+
+    def __call__(
+        self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], ...]:
+        """``(lb, ub, soft_lb, soft_ub)`` [rad/s] at ``q`` [rad], each shape ``(nv,)``."""
+        kq = self.k * q
+        lb = np.maximum(self.neg_vm, self.lo - kq)
+        np.minimum(lb, self.vm, out=lb)
+        ub = np.minimum(self.vm, self.hi - kq)
+        np.maximum(ub, lb, out=ub)
+        lb0, ub0 = lb[0], ub[0]
+        if v_prev is not None and self.dv > 0.0:
+            la = np.maximum(lb0, v_prev - self.dv)
+            ua = np.minimum(ub0, v_prev + self.dv)
+            ok = la <= ua
+            if all(ok.tolist()):
+                lb0, ub0 = la, ua
+            else:
+                lb0, ub0 = np.where(ok, la, lb0), np.where(ok, ua, ub0)
+        return lb0, ub0, lb[1], ub[1]

@@ -191,12 +191,18 @@ class HumanSwivelSource:
         self.inv_scale = 1.0 / float(scale)
         self.offset = np.asarray(offset, float)
         self.rotation_offset_T = np.asarray(rotation_offset, float).T
+        # w_h = p / scale + R (w_hand / scale) - (S + offset) / scale
+        self._w_hand_s = self.wrist_in_hand * self.inv_scale
+        self._c = (self.shoulder + self.offset) * self.inv_scale
+        self._identity = bool(np.array_equal(self.rotation_offset_T, np.eye(3)))
 
     def __call__(self, position: NDArray[np.float64], rotation: NDArray[np.float64]) -> float:
         """psi_hat [rad] for the desired flange position [m] and rotation (base frame)."""
-        W = position + rotation @ self.wrist_in_hand
-        w_h = (W - self.shoulder - self.offset) * self.inv_scale
-        return float(self.model.predict_pose(w_h, rotation @ self.rotation_offset_T))
+        w_h = position * self.inv_scale
+        w_h += np.dot(rotation, self._w_hand_s)
+        w_h -= self._c
+        R_h = rotation if self._identity else np.dot(rotation, self.rotation_offset_T)
+        return float(self.model.predict_pose(w_h, R_h))
 
 
 def _smooth(x: NDArray[np.float64], k: int) -> NDArray[np.float64]:

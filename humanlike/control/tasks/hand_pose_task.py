@@ -24,8 +24,8 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
         InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block.
     """
     if isinstance(target, pin.SE3):
-        R = np.array(target.rotation)
-        p = np.array(target.translation)
+        R = target.rotation.copy()  # views into the SE3: copied
+        p = target.translation.copy()
     else:
         try:
             T = np.asarray(target, dtype=float)
@@ -38,17 +38,20 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
                 f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got shape {T.shape}"
             )
         R, p = T[:3, :3].copy(), T[:3, 3].copy()
-    if not (math.isfinite(float(R.sum())) and math.isfinite(float(p.sum()))):
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R.ravel().tolist()
+    if not math.isfinite(r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7 + r8 + sum(p.tolist())):
         raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
-    r = R.ravel().tolist()
-    det = (
-        r[0] * (r[4] * r[8] - r[5] * r[7])
-        - r[1] * (r[3] * r[8] - r[5] * r[6])
-        + r[2] * (r[3] * r[7] - r[4] * r[6])
+    det = r0 * (r4 * r8 - r5 * r7) - r1 * (r3 * r8 - r5 * r6) + r2 * (r3 * r7 - r4 * r6)
+    # R^T R = I: unit columns, orthogonal to each other
+    off = max(
+        abs(r0 * r0 + r3 * r3 + r6 * r6 - 1.0),
+        abs(r1 * r1 + r4 * r4 + r7 * r7 - 1.0),
+        abs(r2 * r2 + r5 * r5 + r8 * r8 - 1.0),
+        abs(r0 * r1 + r3 * r4 + r6 * r7),
+        abs(r0 * r2 + r3 * r5 + r6 * r8),
+        abs(r1 * r2 + r4 * r5 + r7 * r8),
     )
-    g = (R.T @ R).ravel().tolist()
-    off = max(abs(g[0] - 1.0), abs(g[4] - 1.0), abs(g[8] - 1.0), abs(g[1]), abs(g[2]), abs(g[5]))
-    if abs(det - 1.0) > 1e-5 or off > 1e-6:
+    if abs(det - 1.0) > 1e-5 or off > 1e-6 or off != off:
         raise InvalidInputError(
             f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
         )
