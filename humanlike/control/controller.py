@@ -210,6 +210,8 @@ class HumanlikeController:
         self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
         self._reach = arm.upper_arm_length + arm.forearm_length
         self._reach2 = (self._reach * 0.999) ** 2
+        self._wrist_in_hand_list = self._wrist_in_hand.tolist()
+        self._shoulder_list = st.shoulder.tolist()
         self.reset(q_init)
 
     # ------------------------------------------------------------------ state
@@ -356,10 +358,14 @@ class HumanlikeController:
         cmd = saturate(tau_T, self.limit)
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
-        w = np.dot(R_t, self._wrist_in_hand)
-        w += p_t
-        w -= st.shoulder
-        unreachable = float(w.dot(w)) > self._reach2
+        # target wrist centre p + R w_hand, relative to the shoulder (scalar arithmetic)
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R_t.ravel().tolist()
+        px, py, pz = p_t.tolist()
+        hx, hy, hz = self._wrist_in_hand_list
+        wx = px + r0 * hx + r1 * hy + r2 * hz - self._shoulder_list[0]
+        wy = py + r3 * hx + r4 * hy + r5 * hz - self._shoulder_list[1]
+        wz = pz + r6 * hx + r7 * hy + r8 * hz - self._shoulder_list[2]
+        unreachable = wx * wx + wy * wy + wz * wz > self._reach2
         if res.qp_failed:
             log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
         info = StepInfo(

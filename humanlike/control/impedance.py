@@ -64,7 +64,8 @@ class TorqueCommand(NamedTuple):
 def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
     """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated."""
     if math.isfinite(sum(tau.tolist())):
-        return TorqueCommand(np.minimum(np.maximum(tau, -limit), limit), np.abs(tau) > limit)
+        clipped = np.minimum(np.maximum(tau, -limit), limit)
+        return TorqueCommand(clipped, clipped != tau)  # changed by the clip <=> |tau| > limit
     finite = np.isfinite(tau)
     t = np.where(finite, tau, 0.0)
     sat = (np.abs(t) > limit) | ~finite

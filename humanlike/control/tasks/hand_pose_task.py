@@ -88,7 +88,7 @@ class HandPoseTask(Task):
         self.target_twist = np.zeros(6)
         self._zero_twist = np.zeros(6)
         self._twist_is_zero = False
-        self._D = np.zeros((6, 6))  # blockdiag(sqrt(w_p) I, sqrt(w_o) M) of write_task_rows
+        self._M = np.zeros((3, 3))  # orientation block of write_task_rows
         self._e3 = np.empty(3)
 
     @property
@@ -166,7 +166,7 @@ class HandPoseTask(Task):
     def write_task_rows(self, state: ArmState, A, b) -> None:
         """In-place :meth:`compute_task_rows` (the control loop's path).
 
-        ``A = D J`` with ``D = blockdiag(sqrt(w_p), sqrt(w_o) R_d Jlog3(R_d^T R) R^T)`` and
+        ``A = [sqrt(w_p) J_v ; M J_w]``, ``M = sqrt(w_o) R_d Jlog3(R_d^T R) R^T``, and
         ``b = sqrt(w) (v_d - gain e)``, written into the QP's buffers.
         """
         Rd = self.target_rotation
@@ -174,10 +174,11 @@ class HandPoseTask(Task):
         rel = np.dot(Rd.T, Rh)
         w = self._sqrt_cost
         wc = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
-        D = self._D
-        D[0, 0], D[1, 1], D[2, 2] = wc[0, 0], wc[1, 0], wc[2, 0]
-        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc[3:], out=D[3:, 3:])
-        np.dot(D, state.hand_jacobian, out=A)
+        J = state.hand_jacobian
+        M = self._M
+        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc[3:], out=M)
+        np.multiply(J[:3], wc[:3], out=A[:3])
+        np.dot(M, J[3:], out=A[3:])
         np.subtract(state.hand_position, self.target_position, out=b[:3])
         np.dot(Rd, pin.log3(rel), out=self._e3)
         b[3:] = self._e3

@@ -39,6 +39,7 @@ class PostureTask(Task):
         self.q_ref = q
         self._eye = np.eye(q.size)
         self._rows_cache = None
+        self._written: tuple = (None, None)  # (last buffer written, rows written there)
 
     def compute_error(self, state: ArmState) -> NDArray[np.float64]:
         """``q - q_ref`` [rad]."""
@@ -64,6 +65,9 @@ class PostureTask(Task):
         w = self._sqrt_cost
         if self._rows_cache is None or self._rows_cache[0] != (w, self.gain):
             self._rows_cache = ((w, self.gain), w * self._eye, w * self.gain)
-        np.multiply(self._eye, w, out=A)
+        if A is not self._written[0] or self._written[1] is not self._rows_cache:
+            # A is constant: rewritten only when the cost changes or into another buffer
+            np.multiply(self._eye, w, out=A)
+            self._written = (A, self._rows_cache)
         np.subtract(self.q_ref, state.q, out=b)
         b *= self._rows_cache[2]
