@@ -241,10 +241,13 @@ def swivel_gradient_conditioned(
     returned psi and gradients are then 0. Inputs are trusted 3-sequences (float arrays or
     lists); ``reference`` is a unit vector.
     """
-    sx, sy, sz = shoulder[0], shoulder[1], shoulder[2]
-    ax, ay, az = wrist[0] - sx, wrist[1] - sy, wrist[2] - sz
-    rx, ry, rz = elbow[0] - sx, elbow[1] - sy, elbow[2] - sz
-    vx, vy, vz = reference[0], reference[1], reference[2]
+    # Python floats: NumPy scalars make every operation below several times slower.
+    sx, sy, sz = shoulder.tolist() if isinstance(shoulder, np.ndarray) else shoulder
+    ex, ey, ez = elbow.tolist() if isinstance(elbow, np.ndarray) else elbow
+    wx, wy, wz = wrist.tolist() if isinstance(wrist, np.ndarray) else wrist
+    vx, vy, vz = reference.tolist() if isinstance(reference, np.ndarray) else reference
+    ax, ay, az = wx - sx, wy - sy, wz - sz
+    rx, ry, rz = ex - sx, ey - sy, ez - sz
     la = math.sqrt(ax * ax + ay * ay + az * az)
     lr = math.sqrt(rx * rx + ry * ry + rz * rz)
     zero = (0.0, 0.0, 0.0)
