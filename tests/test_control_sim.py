@@ -107,3 +107,29 @@ def test_cli_unknown_solver_is_a_clean_error(tmp_path):
     )
     assert res.exit_code != 0
     assert "Unknown QP solver 'nope'" in res.output
+
+
+def test_mounted_arm_keeps_shoulder_gravity_and_psi(arm):
+    """A rotated base: the shoulder stays on its world point, gravity and psi are the world's."""
+    import pinocchio as pin
+
+    from humanlike.control.scenarios import TELEOP_MOUNTS, mounted_lwr4
+    from humanlike.swivel.geometry import swivel_gradient_conditioned
+
+    R_m = pin.utils.rpyToMatrix(*TELEOP_MOUNTS["ceiling"])
+    a, p_m = mounted_lwr4(arm, R_m)
+    np.testing.assert_allclose(R_m @ a.geometry.shoulder + p_m, arm.geometry.shoulder, atol=1e-12)
+    np.testing.assert_allclose(R_m @ a.model.gravity.linear, [0, 0, -9.81], atol=1e-9)
+    q = 0.5 * (a.lower + a.upper) + 0.3
+    S, E, W = (R_m @ c + p_m for c in a.centres(q))
+    psi_world = swivel_gradient_conditioned(S, E, W, [0.0, 0.0, -1.0])[0]
+    assert a.swivel(q) == pytest.approx(psi_world, abs=1e-9)
+
+
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
+def test_teleop_ceiling_mount_runs_safely(arm):
+    r = run_scenario(arm, ScenarioConfig(name="teleop", duration=1.5, teleop_mount="ceiling"))
+    m = r.metrics
+    assert m["mount"] == "ceiling"
+    assert np.isfinite(m["hand_pos_rmse_m"])
+    _safe(m)  # (the hanging arm starts near the a1/a3 alignment: see docs/control.md)

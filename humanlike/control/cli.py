@@ -104,6 +104,13 @@ def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False)
     show_default=True,
     help="Impedance scenario: unknown push on the hand [N].",
 )
+@click.option(
+    "--teleop-mount",
+    type=click.Choice(["upright", "ceiling"]),
+    default="upright",
+    show_default=True,
+    help="Teleop scenario: base mounting (ceiling: base z down, the arm hangs from the shoulder).",
+)
 @click.option("--duration", type=float, default=None, help="Simulated time [s].")
 @click.option("--full", is_flag=True, help="Full-length run (default: the fast one).")
 @click.option("--solver", default=None, help="QP backend (daqp, proxqp, osqp, quadprog).")
@@ -112,7 +119,18 @@ def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False)
 @click.option("--html", is_flag=True, help="Write the meshcat animation as animation.html.")
 @click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder.")
 def simulate(
-    scenario, swivel_model, adaptive, force, duration, full, solver, seed, viewer, html, out
+    scenario,
+    swivel_model,
+    adaptive,
+    force,
+    teleop_mount,
+    duration,
+    full,
+    solver,
+    seed,
+    viewer,
+    html,
+    out,
 ) -> None:
     """Simulate the human-like controller on the LWR4 at 1 kHz and write metrics.json + plots."""
     from humanlike.control.scenarios import ScenarioConfig
@@ -125,6 +143,7 @@ def simulate(
         force=force,
         swivel_model=swivel_model,
         seed=seed,
+        teleop_mount=teleop_mount,
     )
     if solver:
         cfg.controller.solver = solver

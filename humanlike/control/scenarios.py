@@ -45,6 +45,14 @@ log = logging.getLogger(__name__)
 
 SCENARIOS = ("impedance", "nullspace", "teleop")
 
+TELEOP_MOUNTS = {
+    "upright": (0.0, 0.0, 0.0),  # base z up (the URDF's frame is the world)
+    "ceiling": (math.pi, 0.0, 0.0),  # base z down: the arm hangs from the shoulder like a human's
+}
+"""Base mountings of the teleop scenario: roll, pitch, yaw [rad] of the base in the world. The
+shoulder centre stays on the same world point; the URDF is untouched (gravity and the swivel
+reference, gravity down, are expressed in the rotated base)."""
+
 HUMAN_ARM_LENGTH = 0.276 + 0.287
 """Reference human upper arm + forearm [m] (the swivel models' scale)."""
 
@@ -67,6 +75,7 @@ class ScenarioConfig:
     teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
     teleop_speed: float = 0.7  # teleop: playback rate of the recording [-] (at 1.0 the
     # x1.4 scaled human motion exceeds the LWR4 velocity limits in its fastest segments)
+    teleop_mount: str = "upright"  # teleop: base mounting, one of TELEOP_MOUNTS
     seed: int = 0
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
@@ -288,6 +297,37 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     return target, psi_rec, mapping
 
 
+def mounted_lwr4(arm, R_m: NDArray[np.float64]):
+    """The LWR4 of ``arm`` with its base rotated by ``R_m`` (3, 3) in the world.
+
+    Returns ``(arm_m, p_m)``: a new :class:`~humanlike.kinematics.SRSArm` on a fresh copy of the
+    URDF whose gravity and swivel reference (gravity down) are expressed in the rotated base,
+    and the base position [m] in the world that keeps the shoulder centre where the upright
+    arm has it.
+    """
+    from humanlike.kinematics.robot import load_urdf
+    from humanlike.kinematics.srs import SRSArm
+
+    R_m = np.asarray(R_m, dtype=float)
+    down = np.array([0.0, 0.0, -1.0])
+    model = load_urdf(arm.urdf_path)
+    g = np.linalg.norm(model.gravity.linear)
+    model.gravity = pin.Motion(R_m.T @ (g * down), np.zeros(3))
+    arm_m = SRSArm(
+        arm.name,
+        model,
+        shoulder_joint="lwr_a2",
+        elbow_joint="lwr_a4",
+        wrist_joint="lwr_a6",
+        hand_frame=arm.hand_frame,
+        urdf_path=arm.urdf_path,
+        description=f"{arm.name} mounted with base rotation {np.round(R_m, 3).tolist()}",
+        swivel_reference=R_m.T @ down,
+    )
+    p_m = arm.geometry.shoulder - R_m @ arm_m.geometry.shoulder
+    return arm_m, p_m
+
+
 def _start_configuration(arm, p, R, psi_hat: float):
     """IK at the first target, psi as close to psi_hat as the joint limits allow."""
     best = None
@@ -322,6 +362,26 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
         )
         psi_fn = None
         src = f"swivel model {Path(cfg.swivel_model).name}"
+    if cfg.teleop_mount not in TELEOP_MOUNTS:
+        raise InvalidInputError(
+            f"Unknown teleop mount {cfg.teleop_mount!r}; expected one of {sorted(TELEOP_MOUNTS)}"
+        )
+    if cfg.teleop_mount != "upright":
+        # world trajectory and world swivel source, seen from the rotated base
+        R_m = pin.utils.rpyToMatrix(*TELEOP_MOUNTS[cfg.teleop_mount])
+        arm, p_m = mounted_lwr4(arm, R_m)
+        R_mT = R_m.T
+        target_w, source_w = target, source
+
+        def target(tt: float):
+            p, R, tw = target_w(tt)
+            return R_mT @ (p - p_m), R_mT @ R, np.concatenate([R_mT @ tw[:3], R_mT @ tw[3:]])
+
+        if source_w is not None:
+
+            def source(p, R):
+                return source_w(R_m @ p + p_m, R_m @ R)
+
     p0, R0, _ = target(0.0)
     psi0 = source(p0, R0) if source is not None else psi_rec(0.0)
     q0 = _start_configuration(arm, p0, R0, psi0)
@@ -341,6 +401,7 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
         demonstration=cfg.teleop_demo,
         workspace_scale=mp["scale"],
         workspace_offset_m=mp["offset"].tolist(),
+        mount=cfg.teleop_mount,
         adaptive=cfg.adaptive,
     )
     return ScenarioResult(main, {"main": runs["with_swivel"], **runs})

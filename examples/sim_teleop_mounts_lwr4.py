@@ -1,0 +1,94 @@
+"""Which base mounting lets the LWR4's elbow follow the human swivel angle in the teleop task?
+
+A kinematic feasibility study (no simulation): the teleop hand trajectory of
+``humanlike simulate --scenario teleop --full`` (the ``pour`` demonstration, scaled x1.403,
+shifted by the scenario's offset) is placed in the world with the robot's shoulder centre on the
+same world point for every mount; a mount is the rotation of the robot base in the world (the
+URDF is untouched; gravity and the swivel reference are expressed in the rotated base). For
+each sample (every 0.1 s over 30 s) it asks, with the closed-form IK over all branches:
+
+* ``feasible_at_psi_hat``: is there a configuration with psi = psi_hat (the recorded human psi)
+  within the joint limits, and within the 0.5 rad margin the controller keeps below the hand
+  task (``LimitConfig.secondary_margin``)?
+* ``pose_in_margin``: is there any psi (0.02 rad grid) with a configuration within the margin?
+* ``best_swivel_rms``: over those samples, the RMS of the smallest |psi - psi_hat|: the swivel
+  error the best possible elbow could reach.
+
+Run: ``python examples/sim_teleop_mounts_lwr4.py [--offset 0.1 0 0.2]``; prints one table and
+one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+import pinocchio as pin
+
+import humanlike
+from humanlike.control.limits import LimitConfig
+from humanlike.control.scenarios import ScenarioConfig, mounted_lwr4, teleop_trajectory
+
+MOUNTS = {
+    "upright (base z up)": pin.utils.rpyToMatrix(0.0, 0.0, 0.0),
+    "ceiling (base z down)": pin.utils.rpyToMatrix(math.pi, 0.0, 0.0),
+    "wall, base z forward (+x)": pin.utils.rpyToMatrix(0.0, math.pi / 2, 0.0),
+    "wall, base z backward (-x)": pin.utils.rpyToMatrix(0.0, -math.pi / 2, 0.0),
+    "wall, base z left (+y)": pin.utils.rpyToMatrix(-math.pi / 2, 0.0, 0.0),
+    "wall, base z right (-y)": pin.utils.rpyToMatrix(math.pi / 2, 0.0, 0.0),
+}
+
+
+def _fits(arm, pose, psi: float, margin: float) -> bool:
+    """Whether some IK branch for (pose, psi) keeps every joint ``margin`` [rad] inside."""
+    lo, hi = arm.lower + margin, arm.upper - margin
+    return any(np.all(q >= lo) and np.all(q <= hi) for q in arm.ik_all(pose, psi))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--offset", type=float, nargs=3, default=(0.1, 0.0, 0.2))
+    ap.add_argument("--duration", type=float, default=30.0)
+    args = ap.parse_args()
+    arm = humanlike.load_robot("kuka_lwr4")
+    cfg = ScenarioConfig(name="teleop", full=True, teleop_offset=tuple(args.offset))
+    target, psi_rec, _ = teleop_trajectory(arm, cfg, args.duration)
+    margin = LimitConfig().secondary_margin
+    grid = np.arange(-math.pi, math.pi, 0.02)
+    ts = np.arange(0.0, args.duration, 0.1)
+    out = {}
+    print(
+        f"{'mount':28s} {'psi=psi_hat in limits':>22s} {'... in 0.5 rad margin':>22s} "
+        f"{'best swivel RMS [rad]':>22s}"
+    )
+    for name, R_m in MOUNTS.items():
+        a, p_m = mounted_lwr4(arm, R_m)
+        ok_lim = ok_mar = 0
+        best = []
+        for t in ts:
+            p, R, _ = target(float(t))
+            Rb, pb = R_m.T @ R, R_m.T @ (p - p_m)
+            pose = pin.SE3(Rb, pb)
+            psi_hat = psi_rec(float(t))
+
+            ok_lim += _fits(a, pose, psi_hat, 0.0)
+            ok_mar += _fits(a, pose, psi_hat, margin)
+            d = [abs(humanlike.wrap_angle(g - psi_hat)) for g in grid if _fits(a, pose, g, margin)]
+            if d:
+                best.append(min(d))
+        n = len(ts)
+        rms = float(np.sqrt(np.mean(np.square(best)))) if best else float("nan")
+        out[name] = dict(
+            feasible_in_limits=ok_lim / n,
+            feasible_in_margin=ok_mar / n,
+            pose_in_margin=len(best) / n,
+            best_swivel_rms=rms,
+        )
+        print(f"{name:28s} {ok_lim / n:10.2f} {ok_mar / n:10.2f} {len(best) / n:10.2f} {rms:10.3f}")
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
