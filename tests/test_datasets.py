@@ -295,3 +295,14 @@ def test_human_assembly_nan_file_policy():
         warnings.simplefilter("ignore", DroppedRowsWarning)
         demos = load_demonstrations(ASSEMBLY)
     assert len(demos) == 19  # the folder minus the unusable right arm
+
+
+def test_forward_hint_sets_the_heading_of_single_arm_files(tmp_path, demos):
+    """A recording in a camera frame (y up, subject facing the camera) with forward given."""
+    d = demos[0].select(slice(0, 200))
+    C = np.array([[0.0, -1, 0], [0, 0, 1], [-1, 0, 0]])  # x fwd, y left, z up -> camera
+    cam = Demonstration(t=d.t, shoulder=d.shoulder @ C.T, elbow=d.elbow @ C.T, wrist=d.wrist @ C.T)
+    p = write_arm_csv(cam, tmp_path / "cam.csv")
+    back = read_arm_csv(p, down="0,-1,0", forward="0,0,-1")
+    np.testing.assert_allclose(back.features(), d.features(False), atol=1e-6)
+    np.testing.assert_allclose(back.psi(), d.psi(), atol=1e-6)

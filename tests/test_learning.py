@@ -262,3 +262,16 @@ def test_early_stopping_keeps_best_validation_epoch(small):
     assert len(info["val_loss"]) == info["epochs"] <= 30
     assert info["best_epoch"] == int(np.argmin(info["val_loss"])) + 1
     assert np.all(np.abs(wrap_angle(m.predict(small[0].features()))) <= np.pi)
+
+
+def test_inputs_outside_the_training_range_are_clipped(trained, small):
+    m = trained["dcnn"]
+    assert m.config.clip_inputs
+    x = small[0].features()[0].copy()
+    far = x.copy()
+    far[0] = 50.0  # 50 m in front of the shoulder
+    edge = x.copy()
+    edge[0] = m.x_hi_[0]
+    assert m.predict(far) == m.predict(edge)
+    np.testing.assert_array_equal(m.predict(np.vstack([far, x])), [m.predict(edge), m.predict(x)])
+    assert np.all(m.x_lo_ < small[0].features().min(0)) or len(small) > 1

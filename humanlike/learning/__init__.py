@@ -58,6 +58,7 @@ def resolve_data(
     side: str = "right",
     bad_rows: str = "drop",
     segments: int | None = None,
+    forward: ArrayLike | str | None = None,
 ) -> list[Demonstration]:
     """Demonstrations from ``data`` (None: the embedded default), optionally split in segments.
 
@@ -67,11 +68,13 @@ def resolve_data(
         side: Arm side to read from files.
         bad_rows: Bad-row policy of the readers.
         segments: Split a single recording into this many contiguous segments.
+        forward: The subject's forward direction for single-arm files (arm CSV); default the
+            file's x axis made horizontal.
     """
     demos = (
         default_demonstrations()
         if data is None
-        else load_demonstrations(data, down=down, side=side, bad_rows=bad_rows)
+        else load_demonstrations(data, down=down, side=side, bad_rows=bad_rows, forward=forward)
     )
     if segments:
         if len(demos) != 1:
@@ -88,6 +91,7 @@ def fit_swivel(
     *,
     down: ArrayLike | str | None = None,
     side: str = "right",
+    forward: ArrayLike | str | None = None,
     use_orientation: bool | None = None,
     **config,
 ) -> SwivelModel:
@@ -99,6 +103,8 @@ def fit_swivel(
         model: ``"dcnn"`` (default), ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
         down: Gravity direction in the files' frame (e.g. ``"0,0,-1"``); default per format.
         side: Arm side to read from files.
+        forward: The subject's forward direction in single-arm files (arm CSV), e.g. ``"0,0,-1"``
+            for a camera the subject faces; default the file's x axis made horizontal.
         use_orientation: Force 6-D (True) or 3-D position-only (False) inputs; default 6-D when
             every demonstration has hand orientations.
         **config: Fields of the model's config dataclass (:class:`DCNNConfig`,
@@ -113,5 +119,5 @@ def fit_swivel(
         DataFormatError: A malformed recording.
     """
     cfg = make_config(model, **config)
-    demos = resolve_data(data, down=down, side=side)
+    demos = resolve_data(data, down=down, side=side, forward=forward)
     return train_swivel_model(model, demos, cfg, use_orientation)

@@ -51,6 +51,11 @@ def _models(value: str) -> list[str]:
 @click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
 @click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
 @click.option(
+    "--forward",
+    default=None,
+    help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
+)
+@click.option(
     "--head",
     default=None,
     type=click.Choice(["angle", "sincos"]),
@@ -62,7 +67,19 @@ def _models(value: str) -> list[str]:
 @click.option("--jobs", "n_jobs", default=None, type=int, help="Worker processes (default: cores).")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def compare(
-    data, models, runs, folds, quick, out, down, side, head, position_only, n_jobs, no_progress
+    data,
+    models,
+    runs,
+    folds,
+    quick,
+    out,
+    down,
+    side,
+    forward,
+    head,
+    position_only,
+    n_jobs,
+    no_progress,
 ) -> None:
     """Compare DCNN, FFNN, CFNN, LSTM by leave-one-trajectory-out and write a report."""
     from humanlike.exceptions import HumanlikeError
@@ -80,6 +97,7 @@ def compare(
             progress=not no_progress,
             down=down,
             side=side,
+            forward=forward,
             config={"head": head} if head else None,
             use_orientation=False if position_only else None,
         )
@@ -115,11 +133,16 @@ def compare(
 )
 @click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
 @click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
+@click.option(
+    "--forward",
+    default=None,
+    help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
+)
 @click.option("--epochs", default=None, type=int, help="Override max_epochs.")
 @click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
-def fit(model, data, out, down, side, epochs, head, seed, early_stopping) -> None:
+def fit(model, data, out, down, side, forward, epochs, head, seed, early_stopping) -> None:
     """Train one swivel-angle model and save it."""
     from humanlike.exceptions import HumanlikeError
     from humanlike.learning import fit_swivel
@@ -132,7 +155,7 @@ def fit(model, data, out, down, side, epochs, head, seed, early_stopping) -> Non
     if early_stopping:
         cfg["early_stopping"] = True
     try:
-        m = fit_swivel(list(data) or None, model, down=down, side=side, **cfg)
+        m = fit_swivel(list(data) or None, model, down=down, side=side, forward=forward, **cfg)
         m.save(out)
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from None

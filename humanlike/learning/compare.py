@@ -39,7 +39,7 @@ QUICK_EPOCHS = {"dcnn": 6, "ffnn": 12, "cfnn": 12, "lstm": 2}
 """Epochs per model under ``quick=True`` (about a minute for the whole comparison)."""
 
 _QUICK_TIMING_SAMPLES = 100
-_TIMING_SAMPLES = 500
+_TIMING_SAMPLES = 300
 
 PAPER_TABLE_I = {
     "dcnn": {"rmse": "0.0791 +- 0.0056", "predict_s": "0.08 +- 0.006", "total_s": "162.11 +- 2.71"},
@@ -151,6 +151,7 @@ def run_comparison(
     *,
     down: Any = None,
     side: str = "right",
+    forward: Any = None,
     config: dict[str, Any] | None = None,
     use_orientation: bool | None = None,
     plots: bool = True,
@@ -170,6 +171,7 @@ def run_comparison(
         progress: Show a tqdm progress bar.
         down: Gravity direction for files that need it.
         side: Arm side to read from files.
+        forward: The subject's forward direction in single-arm files (arm CSV).
         config: Config overrides applied to every model (e.g. ``{"head": "sincos"}``).
         use_orientation: Force 6-D / 3-D inputs (default: 6-D when all recordings have
             orientations).
@@ -187,7 +189,7 @@ def run_comparison(
     if runs < 1:
         raise InvalidInputError(f"Expected runs >= 1, got {runs}")
     t_start = time.perf_counter()
-    demos = resolve_data(data, down=down, side=side)
+    demos = resolve_data(data, down=down, side=side, forward=forward)
     if len(demos) == 1:
         demos = demos[0].split(int(folds or 5))
         folds = None

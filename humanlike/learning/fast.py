@@ -69,22 +69,38 @@ class DCNNFast:
         self.A2, self.c2 = _affine_of(layer2, self.A1.shape[0])
         self.W3 = np.ascontiguousarray(dm["fc.weight"].numpy())
         self.b3 = dm["fc.bias"].numpy().copy()
-        self._h1 = np.empty(self.A1.shape[0])
-        self._h2 = np.empty(self.A2.shape[0])
+        # single-sample path: biases folded into augmented matrices ([A | c] @ [x ; 1])
+        n1, n2 = self.A1.shape[0], self.A2.shape[0]
+        self._A1a = np.ascontiguousarray(np.hstack([self.A1, self.c1[:, None]]))
+        self._A2a = np.ascontiguousarray(np.hstack([self.A2, self.c2[:, None]]))
+        self._W3a = np.ascontiguousarray(np.hstack([self.W3, self.b3[:, None]]))
+        self._xa = np.ones(d + 1)
+        self._xv = self._xa[:d]
+        self._h1a = np.ones(n1 + 1)
+        self._h1v = self._h1a[:n1]
+        self._h2a = np.ones(n2 + 1)
+        self._h2v = self._h2a[:n2]
         self._o = np.empty(self.W3.shape[0])
+        self.lo: NDArray[np.float64] | None = None
+        self.hi: NDArray[np.float64] | None = None
+
+    def set_clip(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
+        """Clip single-sample inputs to ``[lo, hi]`` inside :meth:`predict_one`."""
+        self.lo, self.hi = np.asarray(lo, float).copy(), np.asarray(hi, float).copy()
 
     def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Raw output for one input ``(d,)`` (a view of an internal buffer)."""
-        h1, h2, o = self._h1, self._h2, self._o
-        np.dot(self.A1, x, out=h1)
-        np.add(h1, self.c1, out=h1)
-        np.maximum(h1, 0.0, out=h1)
-        np.dot(self.A2, h1, out=h2)
-        np.add(h2, self.c2, out=h2)
-        np.maximum(h2, 0.0, out=h2)
-        np.dot(self.W3, h2, out=o)
-        np.add(o, self.b3, out=o)
-        return o
+        xv, h1v, h2v = self._xv, self._h1v, self._h2v
+        np.copyto(xv, x)
+        if self.lo is not None:
+            np.minimum(xv, self.hi, out=xv)
+            np.maximum(xv, self.lo, out=xv)
+        np.dot(self._A1a, self._xa, out=h1v)
+        np.maximum(h1v, 0.0, out=h1v)
+        np.dot(self._A2a, self._h1a, out=h2v)
+        np.maximum(h2v, 0.0, out=h2v)
+        np.dot(self._W3a, self._h2a, out=self._o)
+        return self._o
 
     def predict_batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Raw outputs ``(n, k)`` for inputs ``(n, d)``."""

@@ -97,7 +97,7 @@ class DCNNConfig(TrainConfig):
     channels1: int = 5
     channels2: int = 8
     dropout: float = 0.3
-    max_epochs: int = 25
+    max_epochs: int = 15
 
 
 @dataclass
@@ -108,7 +108,7 @@ class FFNNConfig(TrainConfig):
     lr: float = 1e-2
     lr_drop_factor: float = 0.1
     lr_drop_period: int = 40
-    max_epochs: int = 40
+    max_epochs: int = 30
 
 
 @dataclass
@@ -133,7 +133,7 @@ class LSTMConfig(TrainConfig):
     lr: float = 1e-2
     lr_drop_factor: float = 0.02
     lr_drop_period: int = 5
-    max_epochs: int = 8
+    max_epochs: int = 6
 
 
 MODEL_KINDS = ("dcnn", "ffnn", "cfnn", "lstm")

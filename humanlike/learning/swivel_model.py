@@ -126,6 +126,11 @@ class SwivelModel:
         self.x_lo_ = np.asarray(x_range[0], dtype=np.float64)
         self.x_hi_ = np.asarray(x_range[1], dtype=np.float64)
         self._clip = bool(getattr(config, "clip_inputs", False))
+        self._ones = np.ones(self.n_features_)
+        self._clip_one = self._clip
+        if self._clip and hasattr(self._fast, "set_clip"):
+            self._fast.set_clip(self.x_lo_, self.x_hi_)  # clipped inside the fast path
+            self._clip_one = False
 
     # ------------------------------------------------------------------ info
     @property
@@ -180,10 +185,13 @@ class SwivelModel:
         Raises:
             InvalidInputError: Wrong shape or non-finite values.
         """
-        a = self._check_x(x)
-        if a.ndim == 1:
+        a = np.asarray(x, dtype=np.float64)
+        if a.shape == self._ones.shape:
+            # one sample: a cheap finiteness test (the sum of finite inputs is finite)
+            if not math.isfinite(a.dot(self._ones)):
+                raise InvalidInputError("Expected finite inputs x, got NaN/inf")
             return self.predict_one(a)
-        return self._predict_rows(a)
+        return self._predict_rows(self._check_x(a))
 
     def _predict_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._clip:
@@ -195,7 +203,7 @@ class SwivelModel:
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
-        if self._clip:
+        if self._clip_one:
             x = np.clip(x, self.x_lo_, self.x_hi_, out=self._xc)
         return self._finish_one(self._fast.predict_one(x))
 
