@@ -306,3 +306,14 @@ def test_forward_hint_sets_the_heading_of_single_arm_files(tmp_path, demos):
     back = read_arm_csv(p, down="0,-1,0", forward="0,0,-1")
     np.testing.assert_allclose(back.features(), d.features(False), atol=1e-6)
     np.testing.assert_allclose(back.psi(), d.psi(), atol=1e-6)
+
+
+def test_straight_arm_rows_are_dropouts_with_line_numbers(tmp_path):
+    """psi is undefined with the elbow on the shoulder-wrist line: such rows are dropouts."""
+    p = tmp_path / "straight.csv"
+    rows = [_row(i, 0.001 * i) for i in range(10)]
+    rows[4] = "4,0,0,0,0,0,-0.27,0,0,-0.55\n"  # arm hanging straight
+    p.write_text(HEADER + "".join(rows))
+    with pytest.warns(DroppedRowsWarning, match=r"straight/folded arm at line\(s\) 6"):
+        d = read_arm_csv(p)
+    assert d.dropped_lines == [6] and np.all(np.isfinite(d.psi()))

@@ -5,11 +5,12 @@
 * A *broken* row - wrong number of columns, or text that is not a number - always raises
   :class:`~humanlike.exceptions.DataFormatError` naming the file and the offending lines: a broken
   file is not a sensor dropout and is never silently repaired.
-* A *dropout* row - an empty field, ``nan``/``inf``, a zero quaternion, or (OpenPose) a joint at
-  exactly ``(0, 0, 0)`` - is dropped with ``bad_rows="drop"`` (the default): it is counted, its line
-  number stored in :attr:`Demonstration.dropped_lines`, and a :class:`DroppedRowsWarning` names
-  them. With ``bad_rows="raise"`` it raises instead. If fewer than 2 rows or less than half of the
-  rows survive, the reader raises.
+* A *dropout* row - an empty field, ``nan``/``inf``, a zero quaternion, (OpenPose) a joint at
+  exactly ``(0, 0, 0)``, or an arm whose swivel angle is undefined (elbow on the shoulder-wrist
+  line, wrist on the shoulder) - is dropped with ``bad_rows="drop"`` (the default): it is
+  counted, its line number stored in :attr:`Demonstration.dropped_lines`, and a
+  :class:`DroppedRowsWarning` names them. With ``bad_rows="raise"`` it raises instead. If fewer
+  than 2 rows or less than half of the rows survive, the reader raises.
 
 **Arm CSV** (ours): comma-separated, one header line with the column names (any order; ``#``
 lines are comments), then one row per sample::
@@ -187,6 +188,22 @@ def _apply_policy(
     return bad
 
 
+def _arm_ok(S: NDArray[np.float64], E: NDArray[np.float64], W: NDArray[np.float64]):
+    """Rows whose swivel angle is defined: finite, wrist off the shoulder, elbow off the S-W line.
+
+    The thresholds (1e-4 of the segment lengths) are above those of
+    :func:`humanlike.swivel_angle`, so a kept row never raises there.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = W - S
+        r = E - S
+        la = np.linalg.norm(a, axis=1)
+        lr = np.linalg.norm(r, axis=1)
+        rperp = np.linalg.norm(np.cross(a, r), axis=1) / np.maximum(la, 1e-300)
+        ok = np.isfinite(rperp) & (la > 1e-4 * np.maximum(lr, 1e-3)) & (rperp > 1e-4 * lr)
+    return ok
+
+
 # ---------------------------------------------------------------------- arm CSV
 def read_arm_csv(
     path: str | Path,
@@ -244,7 +261,10 @@ def read_arm_csv(
     if has_q:
         qn = np.linalg.norm(vals[:, 10:14], axis=1)
         ok &= qn > 1e-6
-    dropped = _apply_policy(p, ok, linenos, bad_rows, "missing or non-finite values")
+    ok &= _arm_ok(vals[:, 1:4], vals[:, 4:7], vals[:, 7:10])
+    dropped = _apply_policy(
+        p, ok, linenos, bad_rows, "missing or non-finite values or a straight/folded arm"
+    )
     vals = vals[ok]
     kept_lines = linenos[ok]
     dt = np.diff(vals[:, 0])
@@ -367,7 +387,10 @@ def read_kinect_csv(
     ok = np.all(np.isfinite(vals), axis=1)
     for joint in need:  # Kinect writes an untracked joint as (0, 0, 0)
         ok &= np.any(data[:, idx[joint]] != 0.0, axis=1)
-    dropped = _apply_policy(p, ok, linenos, bad_rows, "missing joints (NaN or 0,0,0)")
+    ok &= _arm_ok(*(data[:, idx[j + suffix]] for j in ("Shoulder", "Elbow", "Wrist")))
+    dropped = _apply_policy(
+        p, ok, linenos, bad_rows, "missing joints (NaN or 0,0,0) or a straight/folded arm"
+    )
     data = data[ok]
     get = {j: data[:, idx[j]] for j in need}
     if tcol is not None:
@@ -452,7 +475,10 @@ def read_human_assembly(
         return np.all(np.isfinite(b), axis=1) & np.any(b != 0.0, axis=1)
 
     ok = found(sel[0]) & found(sel[1]) & found(sel[2])
-    dropped = _apply_policy(p, ok, linenos, bad_rows, f"lost {side}-arm joints (NaN or 0,0,0)")
+    ok &= _arm_ok(*sel)
+    dropped = _apply_policy(
+        p, ok, linenos, bad_rows, f"lost {side}-arm joints (NaN or 0,0,0) or a straight arm"
+    )
     stem = p.stem
     task = stem.split("_")[0] if "_" in stem else ""
     subject = stem.split("_")[1] if stem.count("_") >= 1 else ""
