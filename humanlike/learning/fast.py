@@ -55,14 +55,16 @@ class DCNNFast:
 
         def layer1(x):
             xh = torch.stack([x, x - mean, (x - mean) / std], dim=-1)[:, None]
-            h = torch.nn.functional.conv2d(xh, dm["conv1.weight"], dm["conv1.bias"], padding="same")
+            xh = torch.nn.functional.pad(xh, (0, 1, 0, 1))  # 'same' for the 2x2 kernel
+            h = torch.nn.functional.conv2d(xh, dm["conv1.weight"], dm["conv1.bias"])
             return bn(h, "bn1")
 
         c1_ch = dm["conv1.weight"].shape[0]
 
         def layer2(h):
             h = h.reshape(-1, c1_ch, d, 3)
-            h = torch.nn.functional.conv2d(h, dm["conv2.weight"], dm["conv2.bias"], padding="same")
+            h = torch.nn.functional.pad(h, (0, 1, 0, 1))
+            h = torch.nn.functional.conv2d(h, dm["conv2.weight"], dm["conv2.bias"])
             return bn(h, "bn2")
 
         self.A1, self.c1 = _affine_of(layer1, d)
