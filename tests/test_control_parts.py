@@ -145,3 +145,26 @@ def test_teleop_with_a_fitted_swivel_model(arm, tmp_path):
     assert m["nan_count"] == 0 and m["joint_limit_violations"] == 0
     assert m["hand_pos_rmse_m"] <= 1.05 * m["without_swivel_hand_pos_rmse_m"]
     assert m["swivel_source_failures"] == 0
+
+
+def test_adaptive_held_basis_law_equals_direct_euler(arm):
+    """tau_F and W of the held-basis form equal the direct W <- W + dt Gamma (phi s - sigma W)."""
+    cfg = AdaptiveConfig()
+    ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, cfg)
+    W = np.zeros_like(ad.centres_q_)
+    gamma = np.asarray(cfg.gamma)[:, None]
+    rng = np.random.default_rng(1)
+    mid = 0.5 * (arm.lower + arm.upper)
+    dt, phi = 1e-3, None
+    for k in range(2000):
+        q_d = mid + 0.4 * np.sin(1e-3 * k * np.arange(1, 8))
+        v_d = 0.3 * np.cos(1e-3 * k * np.arange(1, 8))
+        e, e_dot = rng.normal(0, 1e-3, 7), rng.normal(0, 1e-2, 7)
+        tau = ad.step(q_d, v_d, e, e_dot, dt)
+        if k % cfg.basis_every == 0:
+            phi = ad.basis(q_d, v_d)
+        want = np.clip((W * phi).sum(axis=1), -ad.limit, ad.limit)
+        np.testing.assert_allclose(tau, want, atol=1e-12)
+        s = e_dot + cfg.lambda_ * e
+        W = W + dt * gamma * (phi * s[:, None] - cfg.sigma * W)
+    np.testing.assert_allclose(ad.weights_, W, atol=1e-12)
