@@ -89,6 +89,7 @@ class HandPoseTask(Task):
         self._zero_twist = np.zeros(6)
         self._twist_is_zero = False
         self._M = np.zeros((3, 3))  # orientation block of write_task_rows
+        self._write_cache: tuple | None = None
         self._e3 = np.empty(3)
 
     @property
@@ -173,17 +174,34 @@ class HandPoseTask(Task):
         Rh = state.hand_rotation
         rel = np.dot(Rd.T, Rh)
         w = self._sqrt_cost
-        wc = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
+        c = self._write_cache
+        if c is None or c[0] is not A or c[1] is not b or c[2] is not w or c[3] != self.gain:
+            wc = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
+            # views of the buffers and the weights, rebuilt when they change
+            c = self._write_cache = (
+                A,
+                b,
+                w,
+                self.gain,
+                A[:3],
+                A[3:],
+                b[:3],
+                b[3:],
+                wc[:3],
+                wc[3:],
+                -self.gain * w,
+            )
+        _, _, _, _, A_v, A_w, b_v, b_w, wc_v, wc_w, neg_gw = c
         J = state.hand_jacobian
         M = self._M
-        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc[3:], out=M)
-        np.multiply(J[:3], wc[:3], out=A[:3])
-        np.dot(M, J[3:], out=A[3:])
-        np.subtract(state.hand_position, self.target_position, out=b[:3])
+        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc_w, out=M)
+        np.multiply(J[:3], wc_v, out=A_v)
+        np.dot(M, J[3:], out=A_w)
+        np.subtract(state.hand_position, self.target_position, out=b_v)
         np.dot(Rd, pin.log3(rel), out=self._e3)
-        b[3:] = self._e3
+        b_w[...] = self._e3
         if self._twist_is_zero:
-            b *= -self.gain * w
+            b *= neg_gw
         else:
             b *= -self.gain
             b += self.target_twist
