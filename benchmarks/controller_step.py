@@ -11,9 +11,12 @@ pink (``pin-pink``, ``bench`` extra, never a runtime dependency): ``FrameTask`` 
 Both run in the same process, interleaved in blocks, so machine load hits them alike. The last
 line is one JSON object ``{step_us_median, pink_us_median, ratio}`` with ratio = pink / ours.
 
-Run: ``python benchmarks/controller_step.py [--cycles N] [--swivel-model PATH]``. Without a model
-file, a small DCNN is fitted on the embedded demonstrations first (about a minute); with
-``--no-model`` the swivel source is an analytic function instead.
+Run: ``python benchmarks/controller_step.py [--cycles N] [--swivel-model PATH] [--stages]``.
+Without a model file, a small DCNN is fitted on the embedded demonstrations first (about a
+minute); with ``--no-model`` the swivel source is an analytic function instead. ``--stages``
+then runs our controller alone once more with a timer around each stage of ``step`` (a wrapper
+per stage, about 0.2 us each, so the stages add up to a little more than the plain cycle) and
+prints the median of each.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ def main() -> None:
     ap.add_argument("--swivel-model", default=None)
     ap.add_argument("--no-model", action="store_true")
     ap.add_argument("--fit-epochs", type=int, default=5)
+    ap.add_argument("--stages", action="store_true", help="also time each stage of our step")
     args = ap.parse_args()
 
     import pink
@@ -130,7 +134,57 @@ def main() -> None:
         "outer_us_median": round(omed, 2),
         "outer_ratio": round(pmed / omed, 3),
     }
+    if args.stages:
+        stage_profile(arm, cfg, source, q0, p0, R0, args.cycles)
     print(json.dumps(result))
+
+
+def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
+    """Median time of each stage of ``HumanlikeController.step`` (timing wrappers)."""
+    import humanlike.control.controller as cmod
+
+    ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
+    times: dict[str, list[int]] = {}
+
+    def timed(name, fn):
+        acc = times.setdefault(name, [])
+
+        def wrapper(*a, **k):
+            t0 = time.perf_counter_ns()
+            r = fn(*a, **k)
+            acc.append(time.perf_counter_ns() - t0)
+            return r
+
+        return wrapper
+
+    # stages in the order of step(); the swivel model's own call is timed inside psi_hat
+    cmod._check_vec = timed("validate q or v (each of 2 calls)", cmod._check_vec)
+    cmod.as_target_pose = timed("validate target", cmod.as_target_pose)
+    ctrl._update_psi_hat = timed("psi_hat (source + filter)", ctrl._update_psi_hat)
+    if hasattr(source, "model"):
+        source.model.predict_pose = timed(
+            "  of which SwivelModel.predict_pose", source.model.predict_pose
+        )
+    ctrl.kin.compute = timed("kinematics", ctrl.kin.compute)
+    if ctrl._box_pair is not None:
+        ctrl._box_pair = timed("velocity boxes", ctrl._box_pair)
+    ctrl.hierarchy.solve = timed("QP hierarchy (rows + daqp)", ctrl.hierarchy.solve)
+    ctrl.impedance.compute = timed("impedance", ctrl.impedance.compute)
+    ctrl.adaptive.step = timed("adaptive term", ctrl.adaptive.step)
+    ctrl.inner_step = timed("inner layer (incl. the two above)", ctrl.inner_step)
+    full = []
+    q, v = q0.copy(), np.zeros(7)
+    for k in range(cycles):
+        T = moving_target(k, p0, R0)
+        t0 = time.perf_counter_ns()
+        out = ctrl.step(q, v, T)
+        full.append(time.perf_counter_ns() - t0)
+        q, v = out.q_d, out.v_d
+    print(f"stages of our step (medians over {cycles - 200} cycles, timing wrappers on):")
+    for name, t in times.items():
+        print(f"  {name:36s} {np.median(np.array(t[200:])) / 1e3:6.1f} us")
+    whole = np.median(np.array(full[200:])) / 1e3
+    print(f"  {'whole step (with the wrappers)':36s} {whole:6.1f} us")
 
 
 if __name__ == "__main__":
