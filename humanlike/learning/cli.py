@@ -19,6 +19,21 @@ def _models(value: str) -> list[str]:
     return names
 
 
+def _recording_options(f):
+    """The options that say how to read recordings: --down, --side, --forward."""
+    f = click.option(
+        "--forward",
+        default=None,
+        help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
+    )(f)
+    f = click.option(
+        "--side", default="right", type=click.Choice(["right", "left"]), show_default=True
+    )(f)
+    return click.option(
+        "--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1."
+    )(f)
+
+
 @click.command()
 @click.option(
     "--data",
@@ -48,13 +63,7 @@ def _models(value: str) -> list[str]:
     type=click.Path(file_okay=False),
     help="Output folder for report.md, results.json, results.csv, PNG plots.",
 )
-@click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
-@click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
-@click.option(
-    "--forward",
-    default=None,
-    help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
-)
+@_recording_options
 @click.option(
     "--head",
     default=None,
@@ -131,13 +140,7 @@ def compare(
     type=click.Path(dir_okay=False),
     help="Model file to write (.safetensors).",
 )
-@click.option("--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1.")
-@click.option("--side", default="right", type=click.Choice(["right", "left"]), show_default=True)
-@click.option(
-    "--forward",
-    default=None,
-    help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
-)
+@_recording_options
 @click.option("--epochs", default=None, type=int, help="Override max_epochs.")
 @click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
 @click.option("--seed", default=0, show_default=True, type=int)
