@@ -203,8 +203,8 @@ class SwivelModel:
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
-        if self._clip_one:
-            x = np.clip(x, self.x_lo_, self.x_hi_, out=self._xc)
+        if self._clip_one:  # maximum + minimum with out=: less than half the cost of np.clip
+            x = np.minimum(np.maximum(x, self.x_lo_, out=self._xc), self.x_hi_, out=self._xc)
         return self._finish_one(self._fast.predict_one(x))
 
     def reset(self) -> None:
@@ -260,7 +260,7 @@ class SwivelModel:
         x[2] = p[2] * s
         if R is not None:
             x[3], x[4], x[5] = _rotvec_rel_neutral(R)
-        if not (math.isfinite(x.sum())):
+        if not math.isfinite(x @ x):
             raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
         psi = self.predict_one(x)
         return -psi if side == "left" else psi
