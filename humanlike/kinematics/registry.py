@@ -8,6 +8,8 @@ from typing import Any
 
 from humanlike.exceptions import UnknownRobotError
 
+__all__ = ["available_robots", "load_robot", "module_exists", "robot_info"]
+
 
 def module_exists(module: str) -> bool:
     """Whether ``module`` can be imported (False also when a parent package is missing)."""
@@ -16,8 +18,6 @@ def module_exists(module: str) -> bool:
     except ModuleNotFoundError:  # a parent package is missing
         return False
 
-
-__all__ = ["load_robot", "available_robots", "robot_info"]
 
 # name -> (module, loader function, one-line description). Modules are imported on demand.
 _REGISTRY: dict[str, tuple[str, str, str]] = {
