@@ -39,8 +39,10 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
         med = statistics.median(times)
         base = base or med
-        print(f"{h}x{w}: median {med * 1e3:7.1f} ms/image  {h * w / med / 1e6:5.2f} Mrays/s  "
-              f"ratio to first {med / base:4.2f}")
+        print(
+            f"{h}x{w}: median {med * 1e3:7.1f} ms/image  {h * w / med / 1e6:5.2f} Mrays/s  "
+            f"ratio to first {med / base:4.2f}"
+        )
 
 
 if __name__ == "__main__":

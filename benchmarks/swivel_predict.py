@@ -57,8 +57,9 @@ def main() -> None:
     x = np.ascontiguousarray(X[123])
     pos, rot = demos[0].hand_pose_in_shoulder_frame()
     p1, r1 = pos[50].copy(), rot[50].copy()
-    xh = torch.as_tensor(homogeneous_input(x[None], model.x_mean_, model.x_std_),
-                         dtype=torch.float32)
+    xh = torch.as_tensor(
+        homogeneous_input(x[None], model.x_mean_, model.x_std_), dtype=torch.float32
+    )
     net = model.module.eval()
 
     def eager_module():
@@ -67,8 +68,9 @@ def main() -> None:
 
     def eager_full():  # Eq. 1 from NumPy + forward + back to a float, as a user would write it
         with torch.no_grad():
-            t = torch.as_tensor(homogeneous_input(x[None], model.x_mean_, model.x_std_),
-                                dtype=torch.float32)
+            t = torch.as_tensor(
+                homogeneous_input(x[None], model.x_mean_, model.x_std_), dtype=torch.float32
+            )
             return float(net(t)[0, 0])
 
     assert abs(model.predict(x) - float(model.torch_forward(x)[0])) < 1e-5
@@ -76,8 +78,10 @@ def main() -> None:
     rows = [
         ("fast predict_one(x) (trusted input)", per_call_us(lambda: model.predict_one(x), c, r)),
         ("fast predict(x) (validated)", per_call_us(lambda: model.predict(x), c, r)),
-        ("fast predict_pose(p, R) (features + predict)",
-         per_call_us(lambda: model.predict_pose(p1, r1), c, r)),
+        (
+            "fast predict_pose(p, R) (features + predict)",
+            per_call_us(lambda: model.predict_pose(p1, r1), c, r),
+        ),
         ("eager torch forward, prepared tensor", per_call_us(eager_module, max(c // 5, 200), r)),
         ("eager torch: Eq. 1 + forward + float", per_call_us(eager_full, max(c // 5, 200), r)),
     ]
@@ -97,8 +101,10 @@ def main() -> None:
 
     tf = throughput(lambda: model.predict(Xb), args.batch, r)
     tt = throughput(torch_batch, args.batch, r)
-    print(f"batch of {args.batch}: fast predict(X) {tf / 1e6:.2f} M samples/s, eager torch "
-          f"forward {tt / 1e6:.2f} M samples/s (ratio {tf / tt:.1f} x)")
+    print(
+        f"batch of {args.batch}: fast predict(X) {tf / 1e6:.2f} M samples/s, eager torch "
+        f"forward {tt / 1e6:.2f} M samples/s (ratio {tf / tt:.1f} x)"
+    )
 
 
 if __name__ == "__main__":

@@ -21,8 +21,10 @@ def main() -> None:
     print(f"{'model':<8}{'RMSE [rad]':>20}{'predict [us]':>15}{'total [s]':>11}")
     for m in res["models"]:
         r = res[m]
-        print(f"{m:<8}{r['rmse_mean']:>11.4f} +- {r['rmse_std']:.4f}"
-              f"{r['predict_us_mean']:>15.1f}{r['total_s_mean']:>11.2f}")
+        print(
+            f"{m:<8}{r['rmse_mean']:>11.4f} +- {r['rmse_std']:.4f}"
+            f"{r['predict_us_mean']:>15.1f}{r['total_s_mean']:>11.2f}"
+        )
     print(f"{'mean':<8}{res['baseline_mean']['rmse_mean']:>11.4f}  (predicting the training mean)")
     print(f"report: {args.out}/report.md")
 

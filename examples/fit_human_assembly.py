@@ -41,13 +41,16 @@ def main() -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", DroppedRowsWarning)
         demos = load_demonstrations(args.data, side="right") + load_demonstrations(
-            args.data, side="left")
+            args.data, side="left"
+        )
     for w in caught:
         print("note:", str(w.message)[:160])
     train = [d for d in demos if d.subject == "Human1"]
     test = [d for d in demos if d.subject == "Human2"]
-    print(f"{len(demos)} arm recordings ({sum(map(len, demos))} samples): train on Human1 "
-          f"({len(train)}), test on Human2 ({len(test)})")
+    print(
+        f"{len(demos)} arm recordings ({sum(map(len, demos))} samples): train on Human1 "
+        f"({len(train)}), test on Human2 ({len(test)})"
+    )
     extra = {} if args.epochs is None else {"max_epochs": args.epochs}
     y_tr = np.concatenate([d.target_psi() for d in train])
     mean = float(np.arctan2(np.sin(y_tr).mean(), np.cos(y_tr).mean()))
@@ -55,13 +58,17 @@ def main() -> None:
     print(f"  training mean          RMSE {angle_rmse(np.full_like(y_te, mean), y_te):.4f} rad")
     for kind in ("dcnn", "ffnn", "cfnn"):
         m = fit_swivel(train, kind, **extra)
-        print(f"  {kind:<6} ({m.n_params:>3} params) RMSE {evaluate(m, test):.4f} rad "
-              f"(train {evaluate(m, train):.4f})")
+        print(
+            f"  {kind:<6} ({m.n_params:>3} params) RMSE {evaluate(m, test):.4f} rad "
+            f"(train {evaluate(m, train):.4f})"
+        )
     # synthetic -> real: position-only DCNN fitted on the embedded synthetic data
     syn = fit_swivel(None, "dcnn", use_orientation=False, **extra)
-    print(f"  DCNN fitted on synthetic data only, on all real recordings: RMSE "
-          f"{evaluate(syn, demos):.4f} rad (the camera's true vertical is unknown: see "
-          "read_human_assembly)")
+    print(
+        f"  DCNN fitted on synthetic data only, on all real recordings: RMSE "
+        f"{evaluate(syn, demos):.4f} rad (the camera's true vertical is unknown: see "
+        "read_human_assembly)"
+    )
 
 
 if __name__ == "__main__":

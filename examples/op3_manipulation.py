@@ -34,8 +34,10 @@ def load_models(run: Path, model: int) -> dict:
         if p.is_file():
             models[joint] = load_model(p)[0]
     if not models:
-        raise SystemExit(f"no model{model}_roll/pitch.safetensors under {run / 'models'}; run "
-                         f"`humanlike op3 train --models {model} --out {run}` first")
+        raise SystemExit(
+            f"no model{model}_roll/pitch.safetensors under {run / 'models'}; run "
+            f"`humanlike op3 train --models {model} --out {run}` first"
+        )
     return models
 
 
@@ -46,8 +48,9 @@ def plot(result, robot, out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
-    for ax, (label, joint) in zip(axes, [("roll", "r_sho_roll"), ("pitch", "r_sho_pitch"),
-                                         (None, "r_el")], strict=True):
+    for ax, (label, joint) in zip(
+        axes, [("roll", "r_sho_roll"), ("pitch", "r_sho_pitch"), (None, "r_el")], strict=True
+    ):
         i = robot.joint_index(joint)
         ax.plot(result.reference[:, i], "k-", label="reference (teleoperated)")
         ax.plot(result.q[:, i], "b-", label="simulated (closed loop)")
@@ -76,16 +79,18 @@ def export_meshcat(result, robot, out: Path) -> Path | None:
         T = np.eye(4)
         T[:3, 3] = TABLE_CENTER
         color = int("".join(f"{int(c * 255):02x}" for c in _TABLE_COLOR), 16)
-        viewer.vis["scene"]["table"].set_object(g.Box(TABLE_SIZE),
-                                                g.MeshLambertMaterial(color=color))
+        viewer.vis["scene"]["table"].set_object(
+            g.Box(TABLE_SIZE), g.MeshLambertMaterial(color=color)
+        )
         viewer.vis["scene"]["table"].set_transform(T)
         poses = np.tile(np.eye(4), (len(result.q), 1, 1))
         poses[:, :3, 3] = result.object_center
         viewer.animate(result.q, dt=0.1, swivel=False, frames={"object": poses})
         spec = result.object.spec
         rgb = int("".join(f"{int(c * 255):02x}" for c in spec.color), 16)
-        viewer.vis["frames"]["object"].set_object(g.Sphere(spec.size[0]),
-                                                  g.MeshLambertMaterial(color=rgb))
+        viewer.vis["frames"]["object"].set_object(
+            g.Sphere(spec.size[0]), g.MeshLambertMaterial(color=rgb)
+        )
         return viewer.export_html(out / "op3_manipulation.html")
 
 
@@ -115,8 +120,10 @@ def main() -> None:
     result = run_closed_loop(models, robot, keep_images=True)
     args.out.mkdir(parents=True, exist_ok=True)
     plot(result, robot, args.out)
-    print(f"model {args.model} drives {sorted(models)}; {len(result.q)} frames; grasped: "
-          f"{result.grasped}")
+    print(
+        f"model {args.model} drives {sorted(models)}; {len(result.q)} frames; grasped: "
+        f"{result.grasped}"
+    )
     for joint, v in result.rms.items():
         print(f"  RMS deviation from the teleoperated reference, r_{joint}: {v:.4f} rad")
     if not args.no_viewer:

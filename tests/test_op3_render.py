@@ -45,7 +45,7 @@ def test_image_shows_the_arm_moving_with_the_shoulder(renderer, robot):
     diff = np.any(base != moved, axis=2)
     assert diff.sum() > 0.01 * H * W
     # the robot's right arm is on the right of its camera image (optical x = body -y)
-    assert diff[:, W // 2:].sum() > 10 * diff[:, : W // 2].sum()
+    assert diff[:, W // 2 :].sum() > 10 * diff[:, : W // 2].sum()
 
 
 def test_object_is_visible(renderer, robot):

@@ -20,8 +20,16 @@ def robot():
 def test_load_robot_op3(robot):
     assert isinstance(robot, Op3Robot)
     assert robot.nq == 8
-    assert set(robot.joint_names) == {"head_pan", "head_tilt", "r_sho_pitch", "r_sho_roll",
-                                      "r_el", "l_sho_pitch", "l_sho_roll", "l_el"}
+    assert set(robot.joint_names) == {
+        "head_pan",
+        "head_tilt",
+        "r_sho_pitch",
+        "r_sho_roll",
+        "r_el",
+        "l_sho_pitch",
+        "l_sho_roll",
+        "l_el",
+    }
     for frame in ("r_hand", "l_hand", "cam_optical"):
         robot.frame_id(frame)
 

@@ -29,8 +29,9 @@ def test_hand_ik_reaches_target(robot):
     target = np.array([0.19, -0.06, 0.03])
     arm, err = hand_ik(robot, target)
     assert err < 1e-3
-    np.testing.assert_allclose(robot.arm_points(robot.symmetric_q(*arm))["r"].hand, target,
-                               atol=1e-3)
+    np.testing.assert_allclose(
+        robot.arm_points(robot.symmetric_q(*arm))["r"].hand, target, atol=1e-3
+    )
 
 
 @pytest.mark.parametrize("name", TRAIN_OBJECTS)

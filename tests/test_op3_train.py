@@ -23,8 +23,22 @@ def one_thread():
 
 def test_train_quick_cli_writes_report(tmp_path):
     out = tmp_path / "run"
-    res = CliRunner().invoke(main, ["op3", "train", "--preset", "quick", "--joint", "pitch",
-                                    "--models", "1,4", "--out", str(out), "--no-progress"])
+    res = CliRunner().invoke(
+        main,
+        [
+            "op3",
+            "train",
+            "--preset",
+            "quick",
+            "--joint",
+            "pitch",
+            "--models",
+            "1,4",
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+    )
     assert res.exit_code == 0, res.output
     results = json.loads((out / "results.json").read_text())
     assert set(results["models"]) == {"1", "4"}

@@ -42,8 +42,9 @@ class AugmentConfig:
     val_fraction: float = 0.2
 
 
-def split_indices(n: int, val_fraction: float, rng: np.random.Generator
-                  ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+def split_indices(
+    n: int, val_fraction: float, rng: np.random.Generator
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """Random ``(train, val)`` index split of ``n`` frames, ``val`` about ``val_fraction * n``.
 
     Raises:
@@ -58,8 +59,9 @@ def split_indices(n: int, val_fraction: float, rng: np.random.Generator
     return np.sort(perm[n_val:]), np.sort(perm[:n_val])
 
 
-def oversample_rare(labels: ArrayLike, bins: int, fraction: float, rng: np.random.Generator
-                    ) -> NDArray[np.intp]:
+def oversample_rare(
+    labels: ArrayLike, bins: int, fraction: float, rng: np.random.Generator
+) -> NDArray[np.intp]:
     """Indices into ``labels`` with the rare label values repeated.
 
     The labels' histogram has ``bins`` equal bins; a non-empty bin with fewer than

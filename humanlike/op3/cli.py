@@ -14,8 +14,9 @@ def _parse_models(text: str) -> tuple[int, ...]:
     try:
         models = tuple(int(t) for t in text.split(",") if t.strip())
     except ValueError:
-        raise click.BadParameter(f"expected comma-separated model numbers like 1,4, got {text!r}"
-                                 ) from None
+        raise click.BadParameter(
+            f"expected comma-separated model numbers like 1,4, got {text!r}"
+        ) from None
     if not models or any(m not in range(1, 7) for m in models):
         raise click.BadParameter(f"expected model numbers from 1..6, got {text!r}")
     return models
@@ -37,8 +38,7 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
     from humanlike.op3.models import PAPER_PARAMS, build_model, summarize
 
     try:
-        infos = [summarize(build_model(m, (3, height, width)))
-                 for m in _parse_models(models_text)]
+        infos = [summarize(build_model(m, (3, height, width))) for m in _parse_models(models_text)]
     except InvalidInputError as exc:
         raise click.ClickException(str(exc)) from exc
     if as_json:
@@ -46,10 +46,13 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
         return
     for info in infos:
         m = info["model"]
-        paper = f" (paper at 3x360x640: {PAPER_PARAMS[m]:,})" if (height, width) == (360, 640) \
-            else ""
-        click.echo(f"Model {m} {info['kind']}  input {tuple(info['input_shape'])}  "
-                   f"parameters {info['n_params']:,}{paper}")
+        paper = (
+            f" (paper at 3x360x640: {PAPER_PARAMS[m]:,})" if (height, width) == (360, 640) else ""
+        )
+        click.echo(
+            f"Model {m} {info['kind']}  input {tuple(info['input_shape'])}  "
+            f"parameters {info['n_params']:,}{paper}"
+        )
         for row in info["layers"]:
             click.echo(f"  {row['name']:<26} {str(tuple(row['output'])):<16} {row['params']:>8,}")
 
@@ -59,41 +62,78 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
 @click.option("--height", default=360, show_default=True, help="Image height [px].")
 @click.option("--width", default=640, show_default=True, help="Image width [px].")
 @click.option("--seed", default=0, show_default=True)
-@click.option("--test", "test_episode", is_flag=True,
-              help="Record the held-out orange-ball manipulation (one episode) instead.")
-@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
-              help="Target .npz file.")
-def generate(n_images: int, height: int, width: int, seed: int, test_episode: bool,
-             out: str) -> None:
+@click.option(
+    "--test",
+    "test_episode",
+    is_flag=True,
+    help="Record the held-out orange-ball manipulation (one episode) instead.",
+)
+@click.option(
+    "--out", "out", required=True, type=click.Path(dir_okay=False), help="Target .npz file."
+)
+def generate(
+    n_images: int, height: int, width: int, seed: int, test_episode: bool, out: str
+) -> None:
     """Teleoperate and render demonstrations into an .npz file (format: docs/op3.md)."""
     from humanlike.op3.dataset import generate_dataset, save_dataset
     from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
     objects = (TEST_OBJECT,) if test_episode else TRAIN_OBJECTS
-    ds = generate_dataset(n_images, height, width, objects, seed, progress=True,
-                          n_episodes=1 if test_episode else None)
+    ds = generate_dataset(
+        n_images,
+        height,
+        width,
+        objects,
+        seed,
+        progress=True,
+        n_episodes=1 if test_episode else None,
+    )
     save_dataset(ds, out)
-    click.echo(f"wrote {len(ds)} frames ({height}x{width}, {ds.meta['n_episodes']} episodes) "
-               f"to {out}")
+    click.echo(
+        f"wrote {len(ds)} frames ({height}x{width}, {ds.meta['n_episodes']} episodes) to {out}"
+    )
 
 
 @op3.command()
 @click.option("--joint", type=click.Choice(["roll", "pitch"]), default="roll", show_default=True)
-@click.option("--models", "models_text", default="1,2,3,4,5,6", show_default=True,
-              help="Comma-separated model numbers.")
-@click.option("--preset", "preset_name", type=click.Choice(["paper", "small", "quick"]),
-              default="small", show_default=True)
+@click.option(
+    "--models",
+    "models_text",
+    default="1,2,3,4,5,6",
+    show_default=True,
+    help="Comma-separated model numbers.",
+)
+@click.option(
+    "--preset",
+    "preset_name",
+    type=click.Choice(["paper", "small", "quick"]),
+    default="small",
+    show_default=True,
+)
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False))
 @click.option("--epochs", type=int, default=None, help="Override the preset's epochs.")
 @click.option("--n-images", type=int, default=None, help="Override the preset's data size.")
 @click.option("--threads", type=int, default=None, help="torch threads (default: torch's).")
 @click.option("--seed", type=int, default=None)
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
-@click.option("--lookahead", type=int, default=None,
-              help="Label = joint position K key presses later (0, the default: the paper's).")
-def train(joint: str, models_text: str, preset_name: str, out: str, epochs: int | None,
-          n_images: int | None, threads: int | None, seed: int | None,
-          no_progress: bool, lookahead: int | None) -> None:
+@click.option(
+    "--lookahead",
+    type=int,
+    default=None,
+    help="Label = joint position K key presses later (0, the default: the paper's).",
+)
+def train(
+    joint: str,
+    models_text: str,
+    preset_name: str,
+    out: str,
+    epochs: int | None,
+    n_images: int | None,
+    threads: int | None,
+    seed: int | None,
+    no_progress: bool,
+    lookahead: int | None,
+) -> None:
     """Train the models and write report.md, results.json and plots into OUT.
 
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
@@ -103,16 +143,26 @@ def train(joint: str, models_text: str, preset_name: str, out: str, epochs: int 
     from humanlike.op3.train import preset, run_training
 
     try:
-        cfg = preset(preset_name, joint=joint, models=_parse_models(models_text),
-                     epochs=epochs, n_images=n_images, threads=threads, seed=seed,
-                     progress=not no_progress, lookahead=lookahead)
+        cfg = preset(
+            preset_name,
+            joint=joint,
+            models=_parse_models(models_text),
+            epochs=epochs,
+            n_images=n_images,
+            threads=threads,
+            seed=seed,
+            progress=not no_progress,
+            lookahead=lookahead,
+        )
         results = run_training(cfg, out)
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from exc
     for m, r in results["models"].items():
-        click.echo(f"Model {m}: train {r['train_loss']:.5f}  val {r['val_loss']:.5f}  "
-                   f"params {r['n_params']:,}  train {r['train_s']:.1f} s  "
-                   f"test {r['test_s']:.2f} s")
+        click.echo(
+            f"Model {m}: train {r['train_loss']:.5f}  val {r['val_loss']:.5f}  "
+            f"params {r['n_params']:,}  train {r['train_s']:.1f} s  "
+            f"test {r['test_s']:.2f} s"
+        )
     click.echo(f"report: {Path(out) / 'report.md'}")
 
 

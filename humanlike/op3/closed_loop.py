@@ -65,9 +65,11 @@ class ClosedLoopResult:
 def _near_sides(robot: Op3Robot, q: NDArray, obj: PlacedObject, tol: float) -> bool:
     pts = robot.arm_points(q)
     reach = obj.spec.half_width + HAND_RADIUS + tol
-    return all(np.linalg.norm((pts[s].hand - obj.center)[[0, 2]]) < max(tol, 0.5 * obj.spec.height)
-               and abs(abs(pts[s].hand[1] - obj.center[1]) - (reach - tol)) < tol
-               for s in ("r", "l"))
+    return all(
+        np.linalg.norm((pts[s].hand - obj.center)[[0, 2]]) < max(tol, 0.5 * obj.spec.height)
+        and abs(abs(pts[s].hand[1] - obj.center[1]) - (reach - tol)) < tol
+        for s in ("r", "l")
+    )
 
 
 def run_closed_loop(
@@ -146,8 +148,14 @@ def run_closed_loop(
         i = robot.joint_index("r_" + name)
         rms[name] = float(np.sqrt(np.mean((Q[:, i] - reference[:, i]) ** 2)))
     return ClosedLoopResult(
-        reference=reference, q=Q, predicted={j: np.array(v) for j, v in preds.items()},
-        object_center=np.array(centers), reference_object_center=ref_centers,
-        grasped=grasped, rms=rms, joint_names=tuple(robot.joint_names), object=obj,
+        reference=reference,
+        q=Q,
+        predicted={j: np.array(v) for j, v in preds.items()},
+        object_center=np.array(centers),
+        reference_object_center=ref_centers,
+        grasped=grasped,
+        rms=rms,
+        joint_names=tuple(robot.joint_names),
+        object=obj,
         images=np.array(images) if keep_images else None,
     )

@@ -40,13 +40,29 @@ from humanlike.op3.robot import Op3Robot, load_op3
 from humanlike.op3.scene import OBJECTS, TRAIN_OBJECTS, place_object
 from humanlike.op3.teleop import ScriptedOperator, TeleopConfig
 
-__all__ = ["Op3Dataset", "FORMAT", "LABEL_JOINTS", "generate_dataset", "save_dataset",
-           "load_dataset"]
+__all__ = [
+    "Op3Dataset",
+    "FORMAT",
+    "LABEL_JOINTS",
+    "generate_dataset",
+    "save_dataset",
+    "load_dataset",
+]
 
 FORMAT = "humanlike.op3.demos/1"
 LABEL_JOINTS = {"roll": "r_sho_roll", "pitch": "r_sho_pitch"}
-_ARRAYS = ("images", "q", "joint_names", "episode", "step", "phase", "key", "object",
-           "object_names", "object_center")
+_ARRAYS = (
+    "images",
+    "q",
+    "joint_names",
+    "episode",
+    "step",
+    "phase",
+    "key",
+    "object",
+    "object_names",
+    "object_center",
+)
 
 
 @dataclass
@@ -113,9 +129,19 @@ class Op3Dataset:
 
     def subset(self, idx: NDArray[np.intp]) -> Op3Dataset:
         """The frames ``idx`` as a new data set (arrays are copied)."""
-        return Op3Dataset(self.images[idx], self.q[idx], self.joint_names, self.episode[idx],
-                          self.step[idx], self.phase[idx], self.key[idx], self.object[idx],
-                          self.object_names, self.object_center[idx], dict(self.meta))
+        return Op3Dataset(
+            self.images[idx],
+            self.q[idx],
+            self.joint_names,
+            self.episode[idx],
+            self.step[idx],
+            self.phase[idx],
+            self.key[idx],
+            self.object[idx],
+            self.object_names,
+            self.object_center[idx],
+            dict(self.meta),
+        )
 
     def validate(self, source: str = "data set") -> None:
         """Check shapes and dtypes.
@@ -125,8 +151,9 @@ class Op3Dataset:
         """
         im = self.images
         if im.ndim != 4 or im.shape[3] != 3 or im.dtype != np.uint8:
-            raise DatasetFileError(f"{source}: expected images uint8 of shape (N, H, W, 3), got "
-                                   f"{im.dtype} {im.shape}")
+            raise DatasetFileError(
+                f"{source}: expected images uint8 of shape (N, H, W, 3), got {im.dtype} {im.shape}"
+            )
         n = im.shape[0]
         if self.q.shape != (n, len(self.joint_names)) or len(self.joint_names) != 8:
             raise DatasetFileError(f"{source}: expected q of shape ({n}, 8), got {self.q.shape}")
@@ -135,8 +162,10 @@ class Op3Dataset:
             if a.shape != (n,):
                 raise DatasetFileError(f"{source}: expected {name} of shape ({n},), got {a.shape}")
         if self.object_center.shape != (n, 3):
-            raise DatasetFileError(f"{source}: expected object_center of shape ({n}, 3), got "
-                                   f"{self.object_center.shape}")
+            raise DatasetFileError(
+                f"{source}: expected object_center of shape ({n}, 3), got "
+                f"{self.object_center.shape}"
+            )
         if n and (self.object.min() < 0 or self.object.max() >= len(self.object_names)):
             raise DatasetFileError(f"{source}: object index outside object_names")
         if not np.all(np.isfinite(self.q)):
@@ -208,8 +237,15 @@ def generate_dataset(
     if bar is not None:
         bar.close()
     images = images[: len(rows)]
-    meta = {"height": height, "width": width, "hfov": renderer.camera.hfov, "seed": seed,
-            "objects": list(objects), "teleop": asdict(teleop), "n_episodes": ep}
+    meta = {
+        "height": height,
+        "width": width,
+        "hfov": renderer.camera.hfov,
+        "seed": seed,
+        "objects": list(objects),
+        "teleop": asdict(teleop),
+        "n_episodes": ep,
+    }
     return Op3Dataset(
         images=images,
         q=np.array([r[0] for r in rows]),
@@ -234,13 +270,13 @@ def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
     arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
     arrays["object_names"] = np.array(ds.object_names, dtype=str)
     with open(p, "wb") as f:
-        np.savez_compressed(f, format=np.array(FORMAT), meta=np.array(json.dumps(ds.meta)),
-                            **arrays)
+        np.savez_compressed(
+            f, format=np.array(FORMAT), meta=np.array(json.dumps(ds.meta)), **arrays
+        )
     return p
 
 
-def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = None
-                 ) -> Op3Dataset:
+def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = None) -> Op3Dataset:
     """Read a file written by :func:`save_dataset`.
 
     Args:
@@ -267,18 +303,28 @@ def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = N
     except DatasetFileError:
         raise
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
-        raise DatasetFileError(f"cannot read OP3 demonstration file {p}: {exc}; expected a "
-                               f".npz written by humanlike.op3.save_dataset") from exc
+        raise DatasetFileError(
+            f"cannot read OP3 demonstration file {p}: {exc}; expected a "
+            f".npz written by humanlike.op3.save_dataset"
+        ) from exc
     ds = Op3Dataset(
-        images=data["images"], q=data["q"].astype(float),
+        images=data["images"],
+        q=data["q"].astype(float),
         joint_names=tuple(str(s) for s in data["joint_names"]),
-        episode=data["episode"], step=data["step"], phase=data["phase"], key=data["key"],
-        object=data["object"], object_names=tuple(str(s) for s in data["object_names"]),
-        object_center=data["object_center"].astype(float), meta=meta,
+        episode=data["episode"],
+        step=data["step"],
+        phase=data["phase"],
+        key=data["key"],
+        object=data["object"],
+        object_names=tuple(str(s) for s in data["object_names"]),
+        object_center=data["object_center"].astype(float),
+        meta=meta,
     )
     ds.validate(str(p))
     if expect_resolution is not None and ds.resolution != tuple(expect_resolution):
-        raise ImageShapeError(f"{p}: expected images of {expect_resolution[0]} x "
-                              f"{expect_resolution[1]} px, got {ds.resolution[0]} x "
-                              f"{ds.resolution[1]}")
+        raise ImageShapeError(
+            f"{p}: expected images of {expect_resolution[0]} x "
+            f"{expect_resolution[1]} px, got {ds.resolution[0]} x "
+            f"{ds.resolution[1]}"
+        )
     return ds

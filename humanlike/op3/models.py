@@ -100,8 +100,9 @@ class Op3ModelConfig:
         return self.maps[3], h, w
 
 
-def model_config(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **kw: Any
-                 ) -> Op3ModelConfig:
+def model_config(
+    model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **kw: Any
+) -> Op3ModelConfig:
     """The configuration of Model ``model`` (1-6) of the paper at ``input_shape``.
 
     Raises:
@@ -113,8 +114,9 @@ def model_config(model: int, input_shape: tuple[int, int, int] = PAPER_INPUT, **
     if len(shape) != 3 or shape[0] != 3:
         raise InvalidInputError(f"expected input_shape (3, height, width), got {input_shape!r}")
     base = (model - 1) % 3 + 1
-    cfg = Op3ModelConfig(model=model, input_shape=shape, kernels=_KERNELS[base],
-                         lstm=model >= 4, **kw)
+    cfg = Op3ModelConfig(
+        model=model, input_shape=shape, kernels=_KERNELS[base], lstm=model >= 4, **kw
+    )
     cfg.feature_shape()  # validates the size
     return cfg
 
@@ -218,8 +220,13 @@ def summarize(net: Op3Net) -> dict[str, Any]:
         mod = getattr(net, name)
 
         def hook(_m, _i, o, name=name, mod=mod):
-            rows.append({"name": name, "output": list(o.shape[1:]),
-                         "params": sum(p.numel() for p in mod.parameters())})
+            rows.append(
+                {
+                    "name": name,
+                    "output": list(o.shape[1:]),
+                    "params": sum(p.numel() for p in mod.parameters()),
+                }
+            )
 
         hooks.append(mod.register_forward_hook(hook))
     was_training = net.training
@@ -232,16 +239,31 @@ def summarize(net: Op3Net) -> dict[str, Any]:
     _, c, h, w = f.shape
     if net.lstm is not None:
         rows.append({"name": "time_distributed_flatten", "output": [h, w * c], "params": 0})
-        rows.append({"name": "lstm", "output": [net.cfg.lstm_hidden],
-                     "params": sum(p.numel() for p in net.lstm.parameters())})
+        rows.append(
+            {
+                "name": "lstm",
+                "output": [net.cfg.lstm_hidden],
+                "params": sum(p.numel() for p in net.lstm.parameters()),
+            }
+        )
     else:
         rows.append({"name": "flatten", "output": [c * h * w], "params": 0})
     dense = [m for m in net.head if isinstance(m, nn.Linear)]
     for i, lin in enumerate(dense):
-        rows.append({"name": f"dense{i + 1}", "output": [lin.out_features],
-                     "params": sum(p.numel() for p in lin.parameters())})
-    return {"model": net.cfg.model, "kind": "CNN-LSTM" if net.cfg.lstm else "CNN",
-            "input_shape": list(net.cfg.input_shape), "n_params": net.n_params(), "layers": rows}
+        rows.append(
+            {
+                "name": f"dense{i + 1}",
+                "output": [lin.out_features],
+                "params": sum(p.numel() for p in lin.parameters()),
+            }
+        )
+    return {
+        "model": net.cfg.model,
+        "kind": "CNN-LSTM" if net.cfg.lstm else "CNN",
+        "input_shape": list(net.cfg.input_shape),
+        "n_params": net.n_params(),
+        "layers": rows,
+    }
 
 
 def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None) -> Path:
@@ -256,8 +278,11 @@ def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    info = {"format": _FORMAT, "config": json.dumps(asdict(net.cfg)),
-            "meta": json.dumps(meta or {})}
+    info = {
+        "format": _FORMAT,
+        "config": json.dumps(asdict(net.cfg)),
+        "meta": json.dumps(meta or {}),
+    }
     save_file({k: v.detach().contiguous() for k, v in net.state_dict().items()}, str(p), info)
     return p
 
@@ -281,8 +306,10 @@ def load_model(path: str | Path) -> tuple[Op3Net, dict[str, Any]]:
             info = f.metadata() or {}
             tensors = {k: f.get_tensor(k) for k in f.keys()}
     except Exception as exc:
-        raise CheckpointError(f"cannot read OP3 model file {p}: {exc}; expected a safetensors "
-                              f"file written by humanlike.op3.save_model") from exc
+        raise CheckpointError(
+            f"cannot read OP3 model file {p}: {exc}; expected a safetensors "
+            f"file written by humanlike.op3.save_model"
+        ) from exc
     if info.get("format") != _FORMAT:
         raise CheckpointError(f"{p}: expected format {_FORMAT!r}, got {info.get('format')!r}")
     raw = json.loads(info["config"])

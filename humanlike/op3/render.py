@@ -174,8 +174,13 @@ class HeadCamera:
     def project(self, points: ArrayLike, pose: pin.SE3) -> NDArray[np.float64]:
         """Pixel coordinates ``(col, row)`` of body-frame points [m], shape ``(n, 2)``."""
         p = (np.asarray(points, dtype=float).reshape(-1, 3) - pose.translation) @ pose.rotation
-        return np.stack([p[:, 0] / p[:, 2] * self.focal + 0.5 * self.width,
-                         p[:, 1] / p[:, 2] * self.focal + 0.5 * self.height], axis=1)
+        return np.stack(
+            [
+                p[:, 0] / p[:, 2] * self.focal + 0.5 * self.width,
+                p[:, 1] / p[:, 2] * self.focal + 0.5 * self.height,
+            ],
+            axis=1,
+        )
 
 
 class Renderer:
@@ -193,26 +198,36 @@ class Renderer:
         img = r.render(q, placed_object)      # uint8, shape (360, 640, 3)
     """
 
-    def __init__(self, robot: Op3Robot, height: int = 360, width: int = 640,
-                 shadows: bool = True) -> None:
+    def __init__(
+        self, robot: Op3Robot, height: int = 360, width: int = 640, shadows: bool = True
+    ) -> None:
         self.robot = robot
         self.camera = HeadCamera(height, width)
         self.shadows = shadows
-        self.geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path),
-                                          pin.GeometryType.VISUAL)
+        self.geom = pin.buildGeomFromUrdf(
+            robot.model, str(robot.urdf_path), pin.GeometryType.VISUAL
+        )
         self.geom_data = pin.GeometryData(self.geom)
         # The head encloses the camera; it is never seen from inside.
-        self._visible = [i for i, g in enumerate(self.geom.geometryObjects)
-                         if not g.name.startswith("head")]
+        self._visible = [
+            i for i, g in enumerate(self.geom.geometryObjects) if not g.name.startswith("head")
+        ]
 
     def primitives(self, q: ArrayLike, obj: PlacedObject | None = None) -> list[Primitive]:
         """The solids of the scene for configuration ``q`` [rad] (table, robot, object)."""
         qa = self.robot.check_q(q)
         pin.framesForwardKinematics(self.robot.model, self.robot.data, qa)
-        pin.updateGeometryPlacements(self.robot.model, self.robot.data, self.geom,
-                                     self.geom_data)
-        prims = [Primitive("box", np.array(TABLE_CENTER), np.eye(3),
-                           tuple(0.5 * s for s in TABLE_SIZE), _TABLE_COLOR, False)]
+        pin.updateGeometryPlacements(self.robot.model, self.robot.data, self.geom, self.geom_data)
+        prims = [
+            Primitive(
+                "box",
+                np.array(TABLE_CENTER),
+                np.eye(3),
+                tuple(0.5 * s for s in TABLE_SIZE),
+                _TABLE_COLOR,
+                False,
+            )
+        ]
         for i in self._visible:
             g = self.geom.geometryObjects[i]
             placement = self.geom_data.oMg[i]
@@ -226,9 +241,15 @@ class Renderer:
                 kind, size = "sphere", (float(shape.radius),)
             else:  # pragma: no cover - the OP3 URDF has primitives only
                 continue
-            prims.append(Primitive(kind, np.array(placement.translation),
-                                   np.array(placement.rotation), size,
-                                   np.array(g.meshColor[:3], dtype=float)))
+            prims.append(
+                Primitive(
+                    kind,
+                    np.array(placement.translation),
+                    np.array(placement.rotation),
+                    size,
+                    np.array(g.meshColor[:3], dtype=float),
+                )
+            )
         if obj is not None:
             s = obj.spec
             if s.shape == "box":
@@ -237,8 +258,15 @@ class Renderer:
                 size = (s.size[0], 0.5 * s.size[1])
             else:
                 size = (s.size[0],)
-            prims.append(Primitive(s.shape, np.asarray(obj.center, dtype=float), obj.rotation,
-                                   size, np.asarray(s.color, dtype=float)))
+            prims.append(
+                Primitive(
+                    s.shape,
+                    np.asarray(obj.center, dtype=float),
+                    obj.rotation,
+                    size,
+                    np.asarray(s.color, dtype=float),
+                )
+            )
         return prims
 
     def render(self, q: ArrayLike, obj: PlacedObject | None = None) -> NDArray[np.uint8]:

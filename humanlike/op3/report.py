@@ -22,8 +22,18 @@ def lstm_vs_cnn(results: dict[str, Any]) -> list[dict[str, Any]]:
         if str(a) in ms and str(b) in ms:
             va, vb = ms[str(a)]["val_loss"], ms[str(b)]["val_loss"]
             ta, tb = ms[str(a)]["test_mse"], ms[str(b)]["test_mse"]
-            out.append({"cnn": a, "lstm": b, "cnn_val": va, "lstm_val": vb, "cnn_test": ta,
-                        "lstm_test": tb, "lstm_better_val": vb < va, "lstm_better_test": tb < ta})
+            out.append(
+                {
+                    "cnn": a,
+                    "lstm": b,
+                    "cnn_val": va,
+                    "lstm_val": vb,
+                    "cnn_test": ta,
+                    "lstm_test": tb,
+                    "lstm_better_val": vb < va,
+                    "lstm_better_test": tb < ta,
+                }
+            )
     return out
 
 
@@ -47,16 +57,19 @@ def _plots(results: dict[str, Any], out: Path) -> tuple[str, str]:
         ax.set_title(f"Model {m} ({'CNN-LSTM' if int(m) >= 4 else 'CNN'})")
         ax.set_xlabel("epoch")
         ax.set_ylabel("MSE [rad$^2$]")
-    fig.suptitle(f"OP3 shoulder {results['joint']}: loss per epoch "
-                 f"({results['resolution'][0]}x{results['resolution'][1]} px)")
+    fig.suptitle(
+        f"OP3 shoulder {results['joint']}: loss per epoch "
+        f"({results['resolution'][0]}x{results['resolution'][1]} px)"
+    )
     fig.tight_layout()
     loss_png = "loss_curves.png"
     fig.savefig(out / loss_png, dpi=90)
     plt.close(fig)
 
     real = np.asarray(results["test"]["real"])
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.9 * len(names) + 0.5), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(names), 1, figsize=(9, 1.9 * len(names) + 0.5), sharex=True, squeeze=False
+    )
     for ax, m in zip(axes[:, 0], names, strict=True):
         ax.plot(real, "k-", label="real (teleoperated)")
         ax.plot(results["test"]["pred"][m], "r.-", ms=3, label=f"Model {m}")
@@ -95,10 +108,16 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         f"{results['torch_threads']} thread(s) (paper: Titan X GPU). Test: one held-out "
         f"{results['test_object']} manipulation of {results['n_test_images']} frames.",
         "",
-        *([f"Machine load (1-min load average) at start / after the last model: "
-           f"{results['load_avg_start']} / {results.get('load_avg_end')}; times are wall "
-           "times and include other processes' load.", ""]
-          if results.get("load_avg_start") is not None else []),
+        *(
+            [
+                f"Machine load (1-min load average) at start / after the last model: "
+                f"{results['load_avg_start']} / {results.get('load_avg_end')}; times are wall "
+                "times and include other processes' load.",
+                "",
+            ]
+            if results.get("load_avg_start") is not None
+            else []
+        ),
         "Losses are MSE [rad^2]; train loss is the mean over the last epoch's batches "
         "(augmented, with dropout), validation loss is on the 20 % held-out frames; "
         "train time is the wall time of all epochs (training and validation passes), test "
@@ -130,21 +149,39 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         )
     if pairs:
         n_v = sum(p["lstm_better_val"] for p in pairs)
-        lines += ["", f"In this run the CNN-LSTM model has the lower validation loss in {n_v} of "
-                  f"{len(pairs)} pairs (the paper: 3 of 3)."]
+        lines += [
+            "",
+            f"In this run the CNN-LSTM model has the lower validation loss in {n_v} of "
+            f"{len(pairs)} pairs (the paper: 3 of 3).",
+        ]
     if cfg.get("lookahead", 0):
-        lines += ["", f"Labels look {cfg['lookahead']} key presses ahead (ours, not the paper's "
-                  "setting): the losses are not comparable with the paper's columns."]
+        lines += [
+            "",
+            f"Labels look {cfg['lookahead']} key presses ahead (ours, not the paper's "
+            "setting): the losses are not comparable with the paper's columns.",
+        ]
     if cfg["preset"] == "quick":
-        lines += ["", "The `quick` preset checks the pipeline in seconds; its numbers say nothing "
-                  "about the models."]
+        lines += [
+            "",
+            "The `quick` preset checks the pipeline in seconds; its numbers say nothing "
+            "about the models.",
+        ]
     if h != 360 or w != 640:
-        lines += ["", f"Note: at {h} x {w} px the feature map after pool 2 is smaller than the "
-                  "paper's, so the flatten width, the LSTM's number of time steps (feature-map "
-                  "rows) and the parameter counts differ from the paper's (the counts above are "
-                  "those of the models trained here)."]
-    lines += ["", f"![loss curves]({loss_png})", "", f"![predicted vs real]({pred_png})", "",
-              "Produced by `humanlike op3 train`; numbers in `results.json`."]
+        lines += [
+            "",
+            f"Note: at {h} x {w} px the feature map after pool 2 is smaller than the "
+            "paper's, so the flatten width, the LSTM's number of time steps (feature-map "
+            "rows) and the parameter counts differ from the paper's (the counts above are "
+            "those of the models trained here).",
+        ]
+    lines += [
+        "",
+        f"![loss curves]({loss_png})",
+        "",
+        f"![predicted vs real]({pred_png})",
+        "",
+        "Produced by `humanlike op3 train`; numbers in `results.json`.",
+    ]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

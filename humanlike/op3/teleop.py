@@ -35,7 +35,12 @@ from humanlike.op3.scene import PlacedObject
 __all__ = ["KEYMAP", "TeleopConfig", "Frame", "hand_ik", "ScriptedOperator"]
 
 KEYMAP: dict[str, tuple[int, int]] = {  # key -> (index in ARM_JOINTS, direction)
-    "w": (0, +1), "s": (0, -1), "d": (1, +1), "a": (1, -1), "e": (2, +1), "q": (2, -1),
+    "w": (0, +1),
+    "s": (0, -1),
+    "d": (1, +1),
+    "a": (1, -1),
+    "e": (2, +1),
+    "q": (2, -1),
 }
 REST = (0.8, -1.2, 0.5)  # right arm (pitch, roll, elbow) at the start: ready, hands in front [rad]
 
@@ -81,8 +86,13 @@ class Frame:
     object_center: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
 
-def hand_ik(robot: Op3Robot, target: NDArray[np.float64], seed=(0.9, -0.9, 0.8),
-            iters: int = 200, tol: float = 1e-4) -> tuple[NDArray[np.float64], float]:
+def hand_ik(
+    robot: Op3Robot,
+    target: NDArray[np.float64],
+    seed=(0.9, -0.9, 0.8),
+    iters: int = 200,
+    tol: float = 1e-4,
+) -> tuple[NDArray[np.float64], float]:
     """Right-arm joint positions placing the right hand centre at ``target``.
 
     Damped least squares on the hand position, clipped to the joint limits.
@@ -114,8 +124,9 @@ def hand_ik(robot: Op3Robot, target: NDArray[np.float64], seed=(0.9, -0.9, 0.8),
         err = float(np.linalg.norm(e))
         if err < tol:
             break
-        jac = pin.getFrameJacobian(robot.model, robot.data, fid,
-                                   pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3, cols]
+        jac = pin.getFrameJacobian(
+            robot.model, robot.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )[:3, cols]
         dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(3), e)
         arm = np.clip(arm + np.clip(dq, -0.2, 0.2), lo, hi)
     return arm, err
@@ -144,8 +155,9 @@ class ScriptedOperator:
         # y = 0 (the mirrored keys cannot do otherwise), so the hands close on y = 0 and an
         # object placed off-centre is pushed to the middle when grasped.
         grasp, _ = hand_ik(self.robot, np.array([x, -(side - c.squeeze), z]))
-        pre, _ = hand_ik(self.robot, np.array([x, -(side + c.pregrasp_clearance), z + 0.03]),
-                         tuple(grasp))
+        pre, _ = hand_ik(
+            self.robot, np.array([x, -(side + c.pregrasp_clearance), z + 0.03]), tuple(grasp)
+        )
         # Lifting swings both arms up about the shoulder-pitch axis (the y axis): the hands keep
         # their lateral positions, so the grasp holds while the object rises towards the body.
         lift = grasp + np.array([c.lift_pitch, 0.0, 0.0])

@@ -40,8 +40,15 @@ from humanlike.op3.exceptions import CheckpointError
 from humanlike.op3.models import Op3Net, build_model, save_model
 from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
-__all__ = ["TrainConfig", "PRESETS", "PAPER_TABLES", "preset", "run_training", "to_tensor",
-           "predict"]
+__all__ = [
+    "TrainConfig",
+    "PRESETS",
+    "PAPER_TABLES",
+    "preset",
+    "run_training",
+    "to_tensor",
+    "predict",
+]
 
 # Tables 7 (roll) and 8 (pitch) of the paper: train loss, val loss, parameters, train s, test s.
 PAPER_TABLES: dict[str, dict[int, tuple[float, float, int, float, float]]] = {
@@ -118,8 +125,9 @@ class TrainConfig:
         if self.lookahead < 0:
             raise InvalidInputError(f"expected lookahead >= 0 frames, got {self.lookahead}")
         if self.epochs < 1 or self.batch_size < 1:
-            raise InvalidInputError(f"expected epochs, batch_size >= 1, got {self.epochs}, "
-                                    f"{self.batch_size}")
+            raise InvalidInputError(
+                f"expected epochs, batch_size >= 1, got {self.epochs}, {self.batch_size}"
+            )
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -164,8 +172,10 @@ def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray
     """
     was = net.training
     net.eval()
-    out = [net(to_tensor(images[i:i + batch_size])).numpy()
-           for i in range(0, len(images), batch_size)]
+    out = [
+        net(to_tensor(images[i : i + batch_size])).numpy()
+        for i in range(0, len(images), batch_size)
+    ]
     net.train(was)
     return np.concatenate(out) if out else np.zeros(0)
 
@@ -178,15 +188,23 @@ def _data(cfg: TrainConfig, out: Path) -> tuple[Op3Dataset, Op3Dataset]:
     if train_p.is_file():
         train = load_dataset(train_p, (cfg.height, cfg.width))
     else:
-        train = generate_dataset(cfg.n_images, cfg.height, cfg.width, TRAIN_OBJECTS, cfg.seed,
-                                 progress=cfg.progress)
+        train = generate_dataset(
+            cfg.n_images, cfg.height, cfg.width, TRAIN_OBJECTS, cfg.seed, progress=cfg.progress
+        )
         save_dataset(train, train_p)
     if test_p.is_file():
         test = load_dataset(test_p, (cfg.height, cfg.width))
     else:
         cap = cfg.n_test_images or 10_000
-        test = generate_dataset(cap, cfg.height, cfg.width, (TEST_OBJECT,), cfg.seed + 10_000,
-                                progress=cfg.progress, n_episodes=1)
+        test = generate_dataset(
+            cap,
+            cfg.height,
+            cfg.width,
+            (TEST_OBJECT,),
+            cfg.seed + 10_000,
+            progress=cfg.progress,
+            n_episodes=1,
+        )
         save_dataset(test, test_p)
     return train, test
 
@@ -217,8 +235,11 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
     y_all = train.labels(cfg.joint, cfg.lookahead)
     rng = np.random.default_rng(cfg.seed)
     tr_idx, va_idx = split_indices(len(train), cfg.augment.val_fraction, rng)
-    over = tr_idx[oversample_rare(y_all[tr_idx], cfg.augment.oversample_bins,
-                                  cfg.augment.oversample_fraction, rng)]
+    over = tr_idx[
+        oversample_rare(
+            y_all[tr_idx], cfg.augment.oversample_bins, cfg.augment.oversample_fraction, rng
+        )
+    ]
     torch.manual_seed(cfg.seed + m)
     net = build_model(m, (3, cfg.height, cfg.width))
     net.set_label_stats(float(y_all[tr_idx].mean()), float(max(y_all[tr_idx].std(), 1e-3)))
@@ -233,11 +254,14 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
         try:
             state = torch.load(ckpt, weights_only=True)
         except Exception as exc:
-            raise CheckpointError(f"cannot read checkpoint {ckpt}: {exc}; delete it to start "
-                                  f"this model afresh") from exc
+            raise CheckpointError(
+                f"cannot read checkpoint {ckpt}: {exc}; delete it to start this model afresh"
+            ) from exc
         if state.get("key") != key:
-            raise CheckpointError(f"checkpoint {ckpt} belongs to another configuration; use "
-                                  f"another --out or delete it")
+            raise CheckpointError(
+                f"checkpoint {ckpt} belongs to another configuration; use "
+                f"another --out or delete it"
+            )
         net.load_state_dict(state["net"])
         opt.load_state_dict(state["opt"])
         gen.set_state(state["gen"])
@@ -248,18 +272,21 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
     if cfg.progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=cfg.epochs * n_batches, initial=start_epoch * n_batches,
-                   desc=f"model {m} [{cfg.joint}]", unit="batch")
+        bar = tqdm(
+            total=cfg.epochs * n_batches,
+            initial=start_epoch * n_batches,
+            desc=f"model {m} [{cfg.joint}]",
+            unit="batch",
+        )
     for epoch in range(start_epoch, cfg.epochs):
         t0 = time.perf_counter()
         net.train()
         perm = over[order_rng.permutation(len(over))]
         total, count = 0.0, 0
         for b in range(n_batches):
-            idx = np.sort(perm[b * cfg.batch_size:(b + 1) * cfg.batch_size])
+            idx = np.sort(perm[b * cfg.batch_size : (b + 1) * cfg.batch_size])
             x = augment_batch(to_tensor(train.images[idx]), cfg.augment, gen)
-            y = add_label_noise(torch.from_numpy(y_all[idx]).float(), cfg.augment.label_noise,
-                                gen)
+            y = add_label_noise(torch.from_numpy(y_all[idx]).float(), cfg.augment.label_noise, gen)
             opt.zero_grad()
             loss = torch.mean((net(x) - y) ** 2)
             loss.backward()
@@ -275,15 +302,31 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
         if cfg.checkpoint:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
             tmp = ckpt.with_suffix(".tmp")
-            torch.save({"key": key, "net": net.state_dict(), "opt": opt.state_dict(),
-                        "gen": gen.get_state(), "order_rng": order_rng.bit_generator.state,
-                        "hist": hist, "train_s": train_s, "epoch": epoch + 1}, tmp)
+            torch.save(
+                {
+                    "key": key,
+                    "net": net.state_dict(),
+                    "opt": opt.state_dict(),
+                    "gen": gen.get_state(),
+                    "order_rng": order_rng.bit_generator.state,
+                    "hist": hist,
+                    "train_s": train_s,
+                    "epoch": epoch + 1,
+                },
+                tmp,
+            )
             tmp.replace(ckpt)
     if bar is not None:
         bar.close()
-    return {"net": net, "hist": hist, "train_s": train_s, "n_train": int(len(over)),
-            "n_val": int(len(va_idx)), "label_mean": float(net.label_mean),
-            "label_std": float(net.label_std)}
+    return {
+        "net": net,
+        "hist": hist,
+        "train_s": train_s,
+        "n_train": int(len(over)),
+        "n_val": int(len(va_idx)),
+        "label_mean": float(net.label_mean),
+        "label_std": float(net.label_std),
+    }
 
 
 def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
@@ -325,10 +368,18 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
         t0 = time.perf_counter()
         pred = predict(net, test.images)
         test_s = time.perf_counter() - t0
-        save_model(net, out / "models" / f"model{m}_{cfg.joint}.safetensors",
-                   {"joint": cfg.joint, "resolution": [cfg.height, cfg.width],
-                    "label_mean": r["label_mean"], "label_std": r["label_std"],
-                    "preset": cfg.preset, "lookahead": cfg.lookahead})
+        save_model(
+            net,
+            out / "models" / f"model{m}_{cfg.joint}.safetensors",
+            {
+                "joint": cfg.joint,
+                "resolution": [cfg.height, cfg.width],
+                "label_mean": r["label_mean"],
+                "label_std": r["label_std"],
+                "preset": cfg.preset,
+                "lookahead": cfg.lookahead,
+            },
+        )
         results["models"][str(m)] = {
             "kind": "CNN-LSTM" if m >= 4 else "CNN",
             "train_loss": r["hist"]["train"][-1],
