@@ -133,3 +133,19 @@ def test_teleop_ceiling_mount_runs_safely(arm):
     assert m["mount"] == "ceiling"
     assert np.isfinite(m["hand_pos_rmse_m"])
     _safe(m)  # (the hanging arm starts near the a1/a3 alignment: see docs/control.md)
+
+
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
+def test_teleop_shoulder_mount_follows_the_human_elbow(arm):
+    """Base z out to the side and 45 deg down: the elbow reaches the elbow-down human psi."""
+    r = run_scenario(arm, ScenarioConfig(name="teleop", duration=2.0, teleop_mount="shoulder"))
+    m = r.metrics
+    assert m["mount"] == "shoulder"
+    assert m["swivel_rmse_rad"] < 0.1  # upright: about 1.9 rad on the same 2 s
+    assert m["swivel_rmse_rad"] < m["without_swivel_swivel_rmse_rad"]
+    assert m["hand_pos_rmse_m"] <= 1.05 * m["without_swivel_hand_pos_rmse_m"]
+    assert m["torque_saturation_steps"] == 0
+    # the start is away from the a1/a3 and a5/a7 alignments
+    q0 = r.runs["main"].q[0]
+    assert abs(q0[1]) > 0.5 and abs(q0[5]) > 0.5
+    _safe(m)

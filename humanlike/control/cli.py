@@ -106,10 +106,11 @@ def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False)
 )
 @click.option(
     "--teleop-mount",
-    type=click.Choice(["upright", "ceiling"]),
+    type=click.Choice(["upright", "ceiling", "shoulder"]),
     default="upright",
     show_default=True,
-    help="Teleop scenario: base mounting (ceiling: base z down, the arm hangs from the shoulder).",
+    help="Teleop scenario: base mounting (ceiling: base z down, the arm hangs from the shoulder; "
+    "shoulder: base z out to the side and 45 deg down, like a human shoulder).",
 )
 @click.option("--duration", type=float, default=None, help="Simulated time [s].")
 @click.option("--full", is_flag=True, help="Full-length run (default: the fast one).")

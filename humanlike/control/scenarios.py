@@ -39,6 +39,9 @@ __all__ = [
     "run_scenario",
     "HumanSwivelSource",
     "nominal_pose",
+    "TELEOP_MOUNTS",
+    "TELEOP_MOUNT_OFFSETS",
+    "TELEOP_MOUNT_HAND_RPY",
 ]
 
 log = logging.getLogger(__name__)
@@ -48,10 +51,31 @@ SCENARIOS = ("impedance", "nullspace", "teleop")
 TELEOP_MOUNTS = {
     "upright": (0.0, 0.0, 0.0),  # base z up (the URDF's frame is the world)
     "ceiling": (math.pi, 0.0, 0.0),  # base z down: the arm hangs from the shoulder like a human's
+    # base z (0, -1, -1)/sqrt(2): out to the right of the body (the demonstrations are right
+    # arms; world y is left) and 45 deg down, base x (0, -1, 1)/sqrt(2): R = Rx(3 pi/4) Rz(pi/2)
+    "shoulder": (math.pi, -math.pi / 4, -math.pi / 2),
 }
 """Base mountings of the teleop scenario: roll, pitch, yaw [rad] of the base in the world. The
 shoulder centre stays on the same world point; the URDF is untouched (gravity and the swivel
 reference, gravity down, are expressed in the rotated base)."""
+
+TELEOP_MOUNT_OFFSETS = {
+    "upright": (0.1, 0.0, 0.2),
+    "ceiling": (0.1, 0.0, 0.2),
+    "shoulder": (0.08, 0.0, 0.05),
+}
+"""Default teleop workspace shift [m] (world) per mount (``ScenarioConfig.teleop_offset=None``)."""
+
+TELEOP_MOUNT_HAND_RPY = {
+    "upright": (0.0, math.pi / 2, 0.0),  # flange z forward (world x)
+    "ceiling": (0.0, math.pi / 2, 0.0),
+    "shoulder": (0.0, math.pi / 2, math.pi / 4),  # flange z forward and 45 deg toward the body
+}
+"""Robot hand orientation at the start of the teleop trajectory (roll, pitch, yaw [rad], world)
+per mount. With the elbow down (the human psi) a flange z straight forward lies along the
+forearm for much of the ``pour`` motion: joint 6 passes 0 (axes 5 and 7 aligned, a wrist
+singularity); turned 45 deg toward the body it keeps |q6| > 0.8 rad at psi_hat
+(``examples/sim_teleop_mounts_lwr4.py``)."""
 
 HUMAN_ARM_LENGTH = 0.276 + 0.287
 """Reference human upper arm + forearm [m] (the swivel models' scale)."""
@@ -71,7 +95,8 @@ class ScenarioConfig:
     noise_v: float = 1e-3  # velocity sensor noise [rad/s]
     swivel_model: str | None = None  # teleop: path of a saved swivel model
     teleop_demo: str = "pour"  # teleop: task name of the demonstration
-    teleop_offset: tuple[float, float, float] = (0.1, 0.0, 0.2)  # teleop: workspace shift [m]
+    teleop_offset: tuple[float, float, float] | None = None  # teleop: workspace shift [m]
+    # (None: the mount's TELEOP_MOUNT_OFFSETS entry)
     teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
     teleop_speed: float = 0.7  # teleop: playback rate of the recording [-] (at 1.0 the
     # x1.4 scaled human motion exceeds the LWR4 velocity limits in its fastest segments)
@@ -255,8 +280,13 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
     S = arm.geometry.shoulder
     scale = (arm.upper_arm_length + arm.forearm_length) / HUMAN_ARM_LENGTH
-    offset = np.asarray(cfg.teleop_offset, dtype=float)
-    R_f0 = nominal_pose()[1]
+    off = cfg.teleop_offset
+    if off is None:
+        off = TELEOP_MOUNT_OFFSETS.get(cfg.teleop_mount, TELEOP_MOUNT_OFFSETS["upright"])
+    offset = np.asarray(off, dtype=float)
+    R_f0 = pin.utils.rpyToMatrix(
+        *TELEOP_MOUNT_HAND_RPY.get(cfg.teleop_mount, TELEOP_MOUNT_HAND_RPY["upright"])
+    )
     R_off = rot[0].T @ R_f0
     kin_q = 0.5 * (arm.lower + arm.upper)
     oMh = arm.fk(kin_q)
@@ -267,7 +297,7 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     W = S + scale * _smooth(pos, k) + offset
     sp_w = CubicSpline(t, W)
     sp_rv = CubicSpline(t, _smooth(rv, k))
-    sp_psi = np.unwrap(psi)
+    sp_psi = _smooth(np.unwrap(psi)[:, None], k)[:, 0]  # the same filter as the positions
 
     Tr = max(cfg.teleop_ramp, 1e-6)
 
