@@ -74,7 +74,7 @@ TELEOP_MOUNT_HAND_RPY = {
 """Robot hand orientation at the start of the teleop trajectory (roll, pitch, yaw [rad], world)
 per mount. With the elbow down (the human psi) a flange z straight forward lies along the
 forearm for much of the ``pour`` motion: joint 6 passes 0 (axes 5 and 7 aligned, a wrist
-singularity); turned 45 deg toward the body it keeps |q6| > 0.8 rad at psi_hat
+singularity); turned 45 deg toward the body it keeps |q6| >= 0.65 rad at psi_hat
 (``examples/sim_teleop_mounts_lwr4.py``)."""
 
 HUMAN_ARM_LENGTH = 0.276 + 0.287
