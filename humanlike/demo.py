@@ -5,7 +5,8 @@
 2. a DCNN fitted on all five default trajectories, saved as ``swivel_dcnn.safetensors``;
 3. the three controller scenarios on the LWR4: null-space psi sweep, impedance under an unknown
    15 N push with the adaptive term on and off, and teleoperation of a demonstrated hand
-   trajectory with psi_hat from that DCNN (with and without the swivel task);
+   trajectory with psi_hat from that DCNN (with and without the swivel task), once with the
+   robot upright and once on the human-like shoulder mount;
 4. ``README.md`` in the output folder: the tables of all of it, linking the sub-reports, plots
    and (with ``--html``) the meshcat animations.
 
@@ -85,10 +86,15 @@ def run_demo(
 
     click.echo("[3/3] controller scenarios on the LWR4 ...")
     control: dict[str, dict[str, Any]] = {}
-    for name in ("nullspace", "impedance", "teleop"):
-        cfg = ScenarioConfig(name=name)
-        if name == "teleop":
-            cfg.swivel_model = str(model_path)
+    runs = {
+        "nullspace": ScenarioConfig(name="nullspace"),
+        "impedance": ScenarioConfig(name="impedance"),
+        "teleop": ScenarioConfig(name="teleop", swivel_model=str(model_path)),
+        "teleop_shoulder": ScenarioConfig(
+            name="teleop", swivel_model=str(model_path), teleop_mount="shoulder"
+        ),
+    }
+    for name, cfg in runs.items():
         control[name] = run_and_save(cfg, out / "control" / name, html=html)
 
     path = out / "README.md"
@@ -139,7 +145,10 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         "",
         "## 2. Control on the LWR4",
         "",
-        "The DCNN of step 2 (`swivel_dcnn.safetensors`) gives psi_hat in the teleop scenario.",
+        "The DCNN of step 2 (`swivel_dcnn.safetensors`) gives psi_hat in the teleop scenario; "
+        "`teleop` has the LWR4 upright (its joint limits keep the elbow from the human's "
+        "elbow-down posture), `teleop_shoulder` on the human-like shoulder mount "
+        "(`--teleop-mount shoulder`, docs/control.md).",
         "",
         "| metric | " + " | ".join(control) + " |",
         "|---|" + "---|" * len(control),
@@ -148,8 +157,9 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         lines.append(
             f"| {label} | " + " | ".join(_fmt(_lookup(m, key)) for m in control.values()) + " |"
         )
-    for name, keys in _EXTRA_KEYS.items():
-        if name not in control:
+    for name in control:
+        keys = _EXTRA_KEYS.get(name.split("_")[0] if name.startswith("teleop") else name)
+        if not keys:
             continue
         lines += [
             "",

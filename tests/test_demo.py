@@ -17,7 +17,7 @@ def test_demo_writes_the_report(tmp_path):
     results = json.loads((out / "swivel" / "results.json").read_text())
     for name in results["models"]:
         assert f"| {name} | {results[name]['rmse_mean']:.4f}" in text
-    for scenario in ("nullspace", "impedance", "teleop"):
+    for scenario in ("nullspace", "impedance", "teleop", "teleop_shoulder"):
         metrics = json.loads((out / "control" / scenario / "metrics.json").read_text())
         assert metrics["nan_count"] == 0
     assert (out / "swivel_dcnn.safetensors").is_file()
