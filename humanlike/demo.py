@@ -126,20 +126,22 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         )
         + ". Full report: [swivel/report.md](swivel/report.md).",
         "",
-        "| model | RMSE [rad] | MAE [rad] | predict [us/sample] | total time [s] | parameters |",
-        "|---|---|---|---|---|---|",
+        "| model | RMSE [rad] | MAE [rad] | predict [us/sample] | median [us] | total time [s] "
+        "| parameters |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name in results.get("models", []):
         r = results[name]
         lines.append(
             f"| {name} | {r['rmse_mean']:.4f} +- {r['rmse_std']:.4f} | {r['mae_mean']:.4f} | "
-            f"{r['predict_us_mean']:.2f} +- {r['predict_us_std']:.2f} | {r['total_s_mean']:.1f} "
+            f"{r['predict_us_mean']:.2f} +- {r['predict_us_std']:.2f} | "
+            f"{r['predict_us_median']:.2f} | {r['total_s_mean']:.1f} "
             f"| {r['n_params']} |"
         )
     if "baseline_mean" in results:
         b = results["baseline_mean"]
         lines.append(
-            f"| training mean (baseline) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | |"
+            f"| training mean (baseline) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | |"
         )
     lines += [
         "",

@@ -117,6 +117,7 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         "max_error": float(err.max()),
         "predict_us_mean": float(times.mean() * 1e6),
         "predict_us_std": float(times.std() * 1e6),
+        "predict_us_median": float(np.median(times) * 1e6),
         "train_s": train_s,
         "total_s": train_s + float(times.mean()) * len(X),
         "n_test": int(len(X)),
@@ -291,6 +292,8 @@ def _aggregate(results, models, fold_list, demos, runs, data, quick, n_jobs, wal
             "max_error_mean": float(col("max_error").mean()),
             "predict_us_mean": float(col("predict_us_mean").mean()),
             "predict_us_std": float(np.sqrt(np.mean(col("predict_us_std") ** 2))),
+            # the mean carries the preemption of a shared machine; the median does not
+            "predict_us_median": float(np.median(col("predict_us_median"))),
             "train_s_mean": float(col("train_s").mean()),
             "total_s_mean": float(col("total_s").mean()),
             "total_s_std": float(col("total_s").std()),
@@ -333,6 +336,7 @@ def _write_outputs(out_dir: Path, out, results, demos, fold_list, models, plots)
         "max_error",
         "predict_us_mean",
         "predict_us_std",
+        "predict_us_median",
         "train_s",
         "total_s",
         "n_test",
@@ -428,24 +432,28 @@ def _report(out, fold_list, models, figs) -> str:
     L.append("## Table I (ours)\n")
     L.append(
         "| Model | RMSE [rad] | MAE [rad] | max error [rad] | online prediction / sample [us] "
-        "| total time [s] | parameters |"
+        "| median [us] | total time [s] | parameters |"
     )
-    L.append("|---|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|")
     for m in models:
         r = out[m]
         L.append(
             f"| {_NAMES[m]} | {r['rmse_mean']:.4f} +- {r['rmse_std']:.4f} | "
             f"{r['mae_mean']:.4f} | {r['max_error_mean']:.3f} | "
             f"{r['predict_us_mean']:.1f} +- {r['predict_us_std']:.1f} | "
+            f"{r['predict_us_median']:.1f} | "
             f"{r['total_s_mean']:.2f} +- {r['total_s_std']:.2f} | {r['n_params']} |"
         )
     b = out["baseline_mean"]
-    L.append(f"| training mean (floor) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | 0 |")
+    L.append(
+        f"| training mean (floor) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | | 0 |"
+    )
     L.append("")
     L.append(
         "Total time = training + online prediction of every held-out sample. Prediction "
         "time: the single-sample `SwivelModel.predict` (NumPy fast path, input validation "
-        "included).\n"
+        "included); mean +- std over all timed calls, and the median, which a busy machine's "
+        "preemptions do not inflate.\n"
     )
     L.append("## Per fold (RMSE [rad], mean +- std over runs)\n")
     L.append("| held out | " + " | ".join(_NAMES[m] for m in models) + " | training mean |")
