@@ -36,12 +36,12 @@ _CONTROL_KEYS = [
 ]
 _EXTRA_KEYS = {
     "impedance": [
-        ("adaptive_on.hand_pos_rmse_m", "hand RMSE, adaptive on [m]"),
-        ("adaptive_off.hand_pos_rmse_m", "hand RMSE, adaptive off [m]"),
+        ("adaptive_on_hand_pos_rmse_m", "hand RMSE, adaptive on [m]"),
+        ("adaptive_off_hand_pos_rmse_m", "hand RMSE, adaptive off [m]"),
         ("adaptive_rmse_reduction", "RMSE reduction by the adaptive term"),
     ],
     "teleop": [
-        ("without_swivel.hand_pos_rmse_m", "hand RMSE without the swivel task [m]"),
+        ("without_swivel_hand_pos_rmse_m", "hand RMSE without the swivel task [m]"),
         ("hand_error_ratio_with_vs_without", "hand RMSE ratio with / without swivel task"),
         ("psi_hat_source", "psi_hat source"),
     ],
@@ -52,16 +52,6 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
-
-
-def _lookup(metrics: dict[str, Any], key: str) -> Any:
-    if key in metrics:
-        return metrics[key]
-    head, _, tail = key.partition(".")
-    sub = metrics.get(head)
-    if isinstance(sub, dict):
-        return sub.get(tail, "n/a")
-    return metrics.get(key.replace(".", "_"), "n/a")
 
 
 def run_demo(
@@ -157,7 +147,7 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
     ]
     for key, label in _CONTROL_KEYS:
         lines.append(
-            f"| {label} | " + " | ".join(_fmt(_lookup(m, key)) for m in control.values()) + " |"
+            f"| {label} | " + " | ".join(_fmt(m.get(key, "n/a")) for m in control.values()) + " |"
         )
     for name in control:
         keys = _EXTRA_KEYS.get(name.split("_")[0] if name.startswith("teleop") else name)
@@ -166,7 +156,7 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         lines += [
             "",
             f"**{name}**: "
-            + "; ".join(f"{label} {_fmt(_lookup(control[name], key))}" for key, label in keys),
+            + "; ".join(f"{label} {_fmt(control[name].get(key, 'n/a'))}" for key, label in keys),
         ]
     lines += ["", "Plots and metrics per scenario:"]
     for name in control:

@@ -210,13 +210,8 @@ def test_all_eight_branches_reach_the_pose(rng):
         Tb = pin.SE3(lwr4_dh_fk(b))
         assert np.linalg.norm(Tb.translation - T.translation) < 1e-9
         assert np.linalg.norm(pin.log3(T.rotation.T @ Tb.rotation)) < 1e-9
-        assert abs(angle_diff(humanlike.swivel_angle(*arm_centres_dh(b)), psi)) < 1e-9
+        assert abs(angle_diff(humanlike.swivel_angle(*arm.centres(b)), psi)) < 1e-9
     assert len({tuple(np.round(b, 6)) for b in branches}) == 8
-
-
-def arm_centres_dh(q):
-    arm = humanlike.load_robot("kuka_lwr4")
-    return arm.centres(q)
 
 
 @pytest.mark.parametrize("name", SRS_ARMS)

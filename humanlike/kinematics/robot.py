@@ -120,8 +120,3 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, nq={self.nq})"
-
-
-def _check_model(model: pin.Model, name: str, nq: int) -> None:
-    if model.nq != nq:
-        raise RobotModelError(f"{name}: expected a model with {nq} joints, got nq={model.nq}")

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.robot import Robot
-from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
+from humanlike.kinematics.srs_ik import SRSGeometry, _cross, solve_srs_ik, srs_ik_branches
 from humanlike.swivel.geometry import DOWN, swivel_gradient_tuples, swivel_scalar
 
 __all__ = ["ArmFrames", "SRSArm", "as_pose"]
@@ -78,10 +78,6 @@ def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
     """
     R, p = _pose_tuples(hand_pose, name)
     return np.array(R).reshape(3, 3), np.array(p)
-
-
-def _cross_list(a: list[float], b: tuple[float, float, float]) -> tuple[float, float, float]:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 class SRSArm(Robot):
@@ -249,8 +245,8 @@ class SRSArm(Robot):
         # A point x carried by joint j moves with v_j + omega_j x x, so
         # g . (v_j + omega_j x x) = [g, x x g] . J[:, j] for the joints up to x's own joint.
         # S is fixed in the root frame (checked in _check_srs).
-        cE = _cross_list(E.tolist(), gE)
-        cW = _cross_list(W.tolist(), gW)
+        cE = _cross(E.tolist(), gE)
+        cW = _cross(W.tolist(), gW)
         jac = np.zeros(7)
         jac[: self._nW] = np.array([*gW, *cW]) @ J[:, : self._nW]
         jac[: self._nE] += np.array([*gE, *cE]) @ J[:, : self._nE]

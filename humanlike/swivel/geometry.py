@@ -23,12 +23,17 @@ stretched or folded) and ``v`` parallel to ``u``. The documented policy is to ra
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
+from humanlike.exceptions import (
+    DegenerateGeometryError,
+    InvalidInputError,
+    UnreachablePoseError,
+)
 
 __all__ = [
     "DOWN",
@@ -43,6 +48,9 @@ __all__ = [
 
 DOWN = np.array([0.0, 0.0, -1.0])
 """Default reference vector: gravity down in a z-up frame."""
+
+Point = Sequence[float] | NDArray[np.float64]
+"""A trusted 3-vector: a float array of shape ``(3,)`` or a sequence of three floats."""
 
 DEFAULT_TOL = 1e-6
 """Relative tolerance [-] below which the geometry counts as degenerate."""
@@ -228,10 +236,10 @@ def swivel_gradient_tuples(
 
 
 def swivel_gradient_conditioned(
-    shoulder: ArrayLike,
-    elbow: ArrayLike,
-    wrist: ArrayLike,
-    reference: ArrayLike = DOWN,
+    shoulder: Point,
+    elbow: Point,
+    wrist: Point,
+    reference: Point = DOWN,
 ) -> tuple[float, tuple[float, float, float], tuple[float, float, float], float]:
     """``(psi, d psi/dE, d psi/dW, conditioning)``, never raising: for controllers that switch
     the swivel task off where psi is ill-conditioned.
@@ -352,8 +360,6 @@ def elbow_on_circle(
         UnreachablePoseError: |W - S| is outside ``[|L1 - L2|, L1 + L2]``.
         DegenerateGeometryError: The reference is parallel to the shoulder-wrist axis.
     """
-    from humanlike.exceptions import UnreachablePoseError
-
     s = np.asarray(shoulder, dtype=float)
     w = np.asarray(wrist, dtype=float)
     v = DOWN if reference is None else np.asarray(reference, float) / np.linalg.norm(reference)

@@ -214,12 +214,9 @@ class Viewer:
         for path, T in transforms.items():
             self.vis[path].set_transform(T)
 
-    def _check(self, q: ArrayLike) -> NDArray[np.float64]:
-        return self.robot.check_q(q)
-
     def show(self, q: ArrayLike) -> None:
         """Display configuration ``q`` [rad], shape ``(nq,)``."""
-        qa = self._check(q)
+        qa = self.robot.check_q(q)
         if not self.enabled:
             return
         self._apply(self._transforms(qa, swivel=False))
@@ -228,7 +225,7 @@ class Viewer:
         """Display ``q`` with the swivel circle (blue), the arm plane S-E-W (green) and the
         reference direction (red) that defines psi = 0.
         """
-        qa = self._check(q)
+        qa = self.robot.check_q(q)
         if not self.enabled:
             return
         self._ensure_swivel_objects()
