@@ -29,19 +29,18 @@ effort limit. The memberships are evaluated every ``basis_every`` cycles and hel
 (the reference moves a few mrad per cycle against widths of 0.5 rad and more); the output and
 the update always use the same ``phi``.
 
-While ``phi`` is held, the law needs no ``(nv, n_rules)`` operation per cycle: with
-``W_k = L_k W_0 + phi a_k`` (``L_k`` the leak factor to the power k) the output and the update
-are, per joint, ``tau_k = L_k W_0 . phi + a_k |phi|^2``, ``a_{k+1} = leak a_k + dt Gamma s_k``,
-``tau_{k+1} = leak tau_k + dt Gamma |phi|^2 s_k``: the same forward-Euler law, exactly; ``W``
-is formed when ``phi`` changes (or when :attr:`weights_` is read).
+One compiled kernel per cycle evaluates the basis (when due), the output and the update.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from humanlike._jit import kernel
 
 __all__ = ["AdaptiveConfig", "AdaptiveFuzzyCompensator"]
 
@@ -60,6 +59,45 @@ class AdaptiveConfig:
     sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s])
     max_torque_fraction: float = 0.5  # |tau_F,i| <= fraction * effort limit
     basis_every: int = 4  # cycles between membership evaluations (held in between)
+
+
+@kernel
+def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
+    """Normalised memberships into ``phi`` (nv, n_rules); see the module docstring."""
+    nv, nr = phi.shape
+    for i in range(nv):
+        total = 0.0
+        for r in range(nr):
+            dq = q_d[i] - cq[i, r]
+            dv = v_d[i] - cv[r]
+            mu = math.exp(-(dq * dq * inv2wq[i] + dv * dv * inv2wv))
+            phi[i, r] = mu
+            total += mu
+        for r in range(nr):
+            phi[i, r] /= total
+
+
+@kernel
+def _adaptive_kernel(
+    q_d, v_d, e, e_dot, W, phi, cq, cv, inv2wq, inv2wv, dt_gamma, sigma, lam, limit, refresh,
+    update,
+):  # fmt: skip
+    """``tau_F = clip(W . phi)``, then ``W <- W + dt Gamma (phi s - sigma W)`` (if ``update``)."""
+    if refresh:
+        _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi)
+    nv, nr = W.shape
+    tau = np.empty(nv)
+    for i in range(nv):
+        t = 0.0
+        for r in range(nr):
+            t += W[i, r] * phi[i, r]
+        tau[i] = min(max(t, -limit[i]), limit[i])
+        if update:
+            s = e_dot[i] + lam * e[i]
+            g = dt_gamma[i]
+            for r in range(nr):
+                W[i, r] += g * (phi[i, r] * s - sigma * W[i, r])
+    return tau
 
 
 class AdaptiveFuzzyCompensator:
@@ -87,62 +125,35 @@ class AdaptiveFuzzyCompensator:
         )
         gq, gs = np.meshgrid(grid_q, grid_s, indexing="ij")
         lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-        self.centres_q_ = lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
-        self.centres_v_ = gs.ravel()
+        self.centres_q_ = np.ascontiguousarray(
+            lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
+        )
+        self.centres_v_ = np.ascontiguousarray(gs.ravel())
         self.width_q = (hi - lo) / max(c.position_rules - 1, 1)  # [rad]
         self.width_v = 2.0 * c.v_c / max(c.velocity_rules - 1, 1)  # [rad/s]
         self.gamma = np.asarray(c.gamma, dtype=float)
-        self.limit = c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
+        self.limit = np.ascontiguousarray(
+            c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
+        )
         self._W = np.zeros_like(self.centres_q_)
-        self._inv2wq_col = (1.0 / (2.0 * self.width_q**2))[:, None]
+        self._phi = np.zeros_like(self.centres_q_)
+        self._inv2wq = 1.0 / (2.0 * self.width_q**2)
         self._inv2wv = 1.0 / (2.0 * self.width_v**2)
-        self._lo, self._hi = lo, hi
-        self._vmax2 = 2.0 * c.v_c
         self._zeros = np.zeros(nv)
-        self._neg_limit = -self.limit
-        self._phi: NDArray[np.float64] | None = None
         self._count = 0
-        self._dt = None
-        # held-basis state: row 0 tau = W . phi, row 1 a (see the module docstring)
-        self._x = np.zeros((2, nv))
-        self._held = 0  # updates since W was last formed
-        self._tmp = np.empty_like(self._W)
+        self._dt: float | None = None
+        self._dt_gamma = np.zeros(nv)
+        self._sigma = float(c.sigma)
         self._lam = float(c.lambda_)
 
     @property
     def weights_(self) -> NDArray[np.float64]:
-        """Current weights ``W`` [N m], shape ``(nv, n_rules)`` (formed on access)."""
-        self._flush()
+        """Current weights ``W`` [N m], shape ``(nv, n_rules)``."""
         return self._W
-
-    def _flush(self) -> None:
-        """Form ``W = leak^k W + phi a`` from the held-basis state."""
-        if self._held:
-            W = self._W
-            W *= (self._leak1**self._held)[:, None]
-            np.multiply(self._phi, self._x[1][:, None], out=self._tmp)
-            W += self._tmp
-            self._x[1] = 0.0
-            self._held = 0
-
-    def prepare(self, dt: float) -> None:
-        """Precompute the discrete update factors for the control period ``dt`` [s]."""
-        self._dt = dt
-        self._flush()
-        self._dtgamma = dt * self.gamma[:, None]
-        self._leak = 1.0 - dt * self.gamma[:, None] * self.cfg.sigma
-        self._leak1 = self._leak[:, 0].copy()
-        self._dtg1 = dt * self.gamma
-        self._gain2 = np.empty((2, self.gamma.shape[0]))
-        self._gain2[1] = self._dtg1
-        self._count = 0  # re-form the held-basis gains with the new dt at the next step
 
     def reset(self) -> None:
         """Zero the weights."""
         self._W[:] = 0.0
-        self._x[:] = 0.0
-        self._held = 0
-        self._phi = None
         self._count = 0
 
     def basis(self, q_d: NDArray[np.float64], v_d: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -151,10 +162,17 @@ class AdaptiveFuzzyCompensator:
         The reference is bounded (``q_d`` within the joint range, ``v_d`` within the velocity
         limits), so every exponent stays far from underflow and the normalisation is safe.
         """
-        dq = q_d[:, None] - self.centres_q_
-        dv = v_d[:, None] - self.centres_v_
-        mu = np.exp(-(dq * dq * self._inv2wq_col + dv * dv * self._inv2wv))
-        return mu / mu.sum(axis=1, keepdims=True)
+        phi = np.empty_like(self.centres_q_)
+        _basis_kernel(
+            np.ascontiguousarray(q_d, dtype=float),
+            np.ascontiguousarray(v_d, dtype=float),
+            self.centres_q_,
+            self.centres_v_,
+            self._inv2wq,
+            self._inv2wv,
+            phi,
+        )
+        return phi
 
     def step(
         self,
@@ -167,6 +185,8 @@ class AdaptiveFuzzyCompensator:
     ) -> NDArray[np.float64]:
         """``tau_F`` [N m] (shape ``(nv,)``) for this cycle, then one Euler step of the weights.
 
+        The basis is evaluated every ``basis_every`` cycles and held in between.
+
         Args:
             q_d: Reference configuration [rad].
             v_d: Reference velocity [rad/s].
@@ -178,25 +198,27 @@ class AdaptiveFuzzyCompensator:
         if not self.cfg.enabled:
             return self._zeros
         if dt != self._dt:
-            self.prepare(dt)
+            self._dt = dt
+            self._dt_gamma = dt * self.gamma
         self._count -= 1
-        x = self._x
-        if self._count <= 0 or self._phi is None:
-            self._flush()
+        refresh = self._count <= 0
+        if refresh:
             self._count = self.cfg.basis_every
-            self._phi = phi = self.basis(q_d, v_d)
-            np.multiply(self._W, phi, out=self._tmp)
-            self._tmp.sum(axis=1, out=x[0])
-            # per joint: d tau / d s = dt Gamma |phi|^2 (row 0), d a / d s = dt Gamma (row 1)
-            g = self._gain2
-            np.multiply(phi, phi, out=self._tmp)
-            self._tmp.sum(axis=1, out=g[0])
-            g[0] *= self._dtg1
-        tau = np.minimum(np.maximum(x[0], self._neg_limit), self.limit)
-        if update:
-            s = e * self._lam
-            s += e_dot
-            x *= self._leak1
-            x += self._gain2 * s
-            self._held += 1
-        return tau
+        return _adaptive_kernel(
+            q_d,
+            v_d,
+            e,
+            e_dot,
+            self._W,
+            self._phi,
+            self.centres_q_,
+            self.centres_v_,
+            self._inv2wq,
+            self._inv2wv,
+            self._dt_gamma,
+            self._sigma,
+            self._lam,
+            self.limit,
+            refresh,
+            update,
+        )

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
 from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, saturate
 from humanlike.control.kinematics import ArmKinematics, ArmState
@@ -125,7 +126,7 @@ _F64 = np.dtype(np.float64)
 
 
 def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64]:
-    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,):
+    if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (n,):
         # a sum of Python floats: NaN/inf propagate (an overflow to inf takes the slow path)
         if math.isfinite(sum(x.tolist())):
             return x
@@ -140,6 +141,28 @@ def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64
     if not np.all(np.isfinite(a)):
         raise InvalidInputError(f"Expected {name} to be finite {unit}, got {a}")
     return a
+
+
+@kernel
+def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper):
+    """``a_d <- keep a_d + gain (v_new - v_d)`` in place; returns ``clip(q_d + v_new dt)``."""
+    n = q_d.shape[0]
+    q = np.empty(n)
+    for i in range(n):
+        a_d[i] = a_d[i] * keep + (v_new[i] - v_d[i]) * gain
+        q[i] = min(max(v_new[i] * dt + q_d[i], lower[i]), upper[i])
+    return q
+
+
+@kernel
+def _wrist_beyond(p, R, wrist_in_hand, shoulder, reach2):
+    """Whether the target wrist centre ``p + R w_hand`` lies beyond the reach (squared)."""
+    d2 = 0.0
+    for i in range(3):
+        w = p[i] + R[i, 0] * wrist_in_hand[0] + R[i, 1] * wrist_in_hand[1]
+        w += R[i, 2] * wrist_in_hand[2] - shoulder[i]
+        d2 += w * w
+    return d2 > reach2
 
 
 class HumanlikeController:
@@ -200,6 +223,7 @@ class HumanlikeController:
         self._box_pair = (
             None if self._soft_box is None else VelocityBoxPair(self._box, self._soft_box)
         )
+        self._box_buf = np.empty((4, self.nv))
         self._inv_dt = 1.0 / cfg.dt
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
@@ -210,8 +234,7 @@ class HumanlikeController:
         self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
         self._reach = arm.upper_arm_length + arm.forearm_length
         self._reach2 = (self._reach * 0.999) ** 2
-        self._wrist_in_hand_list = self._wrist_in_hand.tolist()
-        self._shoulder_list = st.shoulder.tolist()
+        self._shoulder = st.shoulder.copy()
         self.reset(q_init)
 
     # ------------------------------------------------------------------ state
@@ -315,7 +338,7 @@ class HumanlikeController:
 
         Returns:
             ``(state, hierarchy_result, swivel_source_failed)``; updates ``q_d``, ``v_d``,
-            ``a_d``.
+            ``a_d``. The state's arrays are reused by the next step (copy what you keep).
         """
         src_failed = self._update_psi_hat(p_t, R_t, psi_hat)
         self.hand_task.set_target_trusted(p_t, R_t, twist)
@@ -323,28 +346,23 @@ class HumanlikeController:
         sw.target = self._psi_hat
         sw.target_rate = self._psi_rate
         q_d = self.q_d
-        st = self.kin.compute(q_d)
+        st = self.kin.compute(q_d, reuse=True)
         h = self.hierarchy
         self._cycle += 1
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
         if self._box_pair is not None:
-            lb, ub, slb, sub = self._box_pair(q_d, self.v_d)
+            lb, ub, slb, sub = self._box_pair(q_d, self.v_d, self._box_buf)
             res: HierarchyResult = h.solve(st, lb, ub, slb, sub)
         else:
             res = h.solve(st, *self._box(q_d, self.v_d))
         if h.compute_conditioning:
             self._min_singular = res.min_singular
         v_new = res.v
-        # a_d <- (1 - alpha) a_d + alpha (v_new - v_d) / dt  (first-order filter)
-        dv = v_new - self.v_d
-        dv *= self._acc_gain
-        a_d = self.a_d
-        a_d *= self._acc_keep
-        a_d += dv
+        self.q_d = _integrate_reference(
+            v_new, self.v_d, self.a_d, q_d, self.cfg.dt, self._acc_keep, self._acc_gain,
+            self._lower, self._upper,
+        )  # fmt: skip
         self.v_d = v_new
-        qn = v_new * self.cfg.dt
-        qn += q_d
-        self.q_d = np.minimum(np.maximum(qn, self._lower, out=qn), self._upper, out=qn)
         return st, res, src_failed
 
     def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
@@ -358,14 +376,7 @@ class HumanlikeController:
         cmd = saturate(tau_T, self.limit)
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
-        # target wrist centre p + R w_hand, relative to the shoulder (scalar arithmetic)
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R_t.ravel().tolist()
-        px, py, pz = p_t.tolist()
-        hx, hy, hz = self._wrist_in_hand_list
-        wx = px + r0 * hx + r1 * hy + r2 * hz - self._shoulder_list[0]
-        wy = py + r3 * hx + r4 * hy + r5 * hz - self._shoulder_list[1]
-        wz = pz + r6 * hx + r7 * hy + r8 * hz - self._shoulder_list[2]
-        unreachable = wx * wx + wy * wy + wz * wz > self._reach2
+        unreachable = _wrist_beyond(p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2)
         if res.qp_failed:
             log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
         info = StepInfo(

@@ -31,6 +31,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from humanlike._jit import kernel
+
 __all__ = ["ImpedanceConfig", "ImpedanceController", "TorqueCommand", "saturate"]
 
 
@@ -63,13 +65,37 @@ class TorqueCommand(NamedTuple):
 
 def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
     """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated."""
-    if math.isfinite(sum(tau.tolist())):
-        clipped = np.minimum(np.maximum(tau, -limit), limit)
-        return TorqueCommand(clipped, clipped != tau)  # changed by the clip <=> |tau| > limit
-    finite = np.isfinite(tau)
-    t = np.where(finite, tau, 0.0)
-    sat = (np.abs(t) > limit) | ~finite
-    return TorqueCommand(np.minimum(np.maximum(t, -limit), limit), sat)
+    return TorqueCommand(*_saturate_kernel(tau, limit))
+
+
+@kernel
+def _saturate_kernel(tau, limit):
+    n = tau.shape[0]
+    out = np.empty(n)
+    sat = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        t = tau[i]
+        if not math.isfinite(t):
+            out[i] = 0.0
+            sat[i] = True
+        elif t > limit[i]:
+            out[i] = limit[i]
+            sat[i] = True
+        elif t < -limit[i]:
+            out[i] = -limit[i]
+            sat[i] = True
+        else:
+            out[i] = t
+    return out, sat
+
+
+@kernel
+def _add_impedance(tau, K, e, D, e_dot):
+    """``tau + K e + D e_dot`` (a new array)."""
+    out = np.empty(tau.shape[0])
+    for i in range(tau.shape[0]):
+        out[i] = tau[i] + K[i] * e[i] + D[i] * e_dot[i]
+    return out
 
 
 class ImpedanceController:
@@ -134,16 +160,18 @@ class ImpedanceController:
             M = pin.crba(m, d, q)
             if refresh:
                 self._update_damping(M)
-            tau = pin.nonLinearEffects(m, d, q, v) if c.gravity_coriolis_compensation else 0.0
+            tau = (
+                pin.nonLinearEffects(m, d, q, v)
+                if c.gravity_coriolis_compensation
+                else np.zeros(m.nv)
+            )
             if c.inertia_feedforward:
                 tau = tau + M @ a_d
         if e is None:
             e = q_d - q
         if e_dot is None:
             e_dot = v_d - v
-        tau = tau + self.K * e
-        tau += self.D * e_dot
-        return tau, self.D
+        return _add_impedance(tau, self.K, e, self.D, e_dot), self.D
 
     def _update_damping(self, M: NDArray[np.float64]) -> None:
         self.D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D

@@ -5,15 +5,16 @@
 forward kinematics again (the pink ``Configuration`` idea).
 
 The swivel angle and its gradient come from
-:func:`humanlike.swivel.geometry.swivel_gradient_conditioned` (psi, dpsi/dE, dpsi/dW and the
-conditioning number, on plain floats). The Jacobian uses the world-frame joint Jacobians ``J``
-of ``computeJointJacobians``: a point ``x`` carried by joint ``j`` moves with
-``v_j + omega_j x x``, so ``g . xdot = [g, x x g] . J[:, j]`` for the joints that support
-``x``, and::
+:func:`humanlike.swivel.geometry.swivel_gradient_kernel` (psi, dpsi/dE, dpsi/dW and the
+conditioning number), called inside one compiled kernel per cycle. The Jacobian uses the
+world-frame joint Jacobians ``J`` of ``computeJointJacobians``: a point ``x`` carried by
+joint ``j`` moves with ``v_j + omega_j x x``, so ``g . xdot = [g, x x g] . J[:, j]`` for the
+joints that support ``x``, and::
 
-    J_psi = ([gW, W x gW] @ J) * (j < nW) + ([gE, E x gE] @ J) * (j < nE)
+    J_psi[j] = [gW, W x gW] . J[:, j] (j < nW)  +  [gE, E x gE] . J[:, j] (j < nE)
 
-(S is fixed on an S-R-S arm). One ``(2, 6) @ (6, 7)`` product and two masks per cycle.
+(S is fixed on an S-R-S arm). Pinocchio's placements are read through views into its data taken
+once at construction (they follow every ``computeJointJacobians``).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from humanlike.swivel.geometry import swivel_gradient_conditioned
+from humanlike._jit import kernel
+from humanlike.swivel.geometry import swivel_gradient_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
 
@@ -61,6 +63,34 @@ class ArmState(NamedTuple):
     wrist: NDArray[np.float64]
 
 
+@kernel
+def _arm_state_kernel(J, shoulder, elbow_view, wrist_view, reference, n_e, n_w, E, W, jac):
+    """E, W copied from the views, and J_psi into ``jac``; returns ``(psi, conditioning)``."""
+    for i in range(3):
+        E[i] = elbow_view[i]
+        W[i] = wrist_view[i]
+    gE = np.empty(3)
+    gW = np.empty(3)
+    psi, cond = swivel_gradient_kernel(shoulder, E, W, reference, gE, gW)
+    # x x g for the points W and E: [g, x x g] . J[:, j] is g . (velocity of x) for joint j
+    cW0 = W[1] * gW[2] - W[2] * gW[1]
+    cW1 = W[2] * gW[0] - W[0] * gW[2]
+    cW2 = W[0] * gW[1] - W[1] * gW[0]
+    cE0 = E[1] * gE[2] - E[2] * gE[1]
+    cE1 = E[2] * gE[0] - E[0] * gE[2]
+    cE2 = E[0] * gE[1] - E[1] * gE[0]
+    for j in range(J.shape[1]):
+        a = 0.0
+        if j < n_w:
+            a += gW[0] * J[0, j] + gW[1] * J[1, j] + gW[2] * J[2, j]
+            a += cW0 * J[3, j] + cW1 * J[4, j] + cW2 * J[5, j]
+        if j < n_e:
+            a += gE[0] * J[0, j] + gE[1] * J[1, j] + gE[2] * J[2, j]
+            a += cE0 * J[3, j] + cE1 * J[4, j] + cE2 * J[5, j]
+        jac[j] = a
+    return psi, cond
+
+
 class ArmKinematics:
     """Computes :class:`ArmState` for an :class:`~humanlike.kinematics.SRSArm` on its own data.
 
@@ -73,52 +103,57 @@ class ArmKinematics:
     def __init__(self, arm, data: pin.Data | None = None) -> None:
         self.arm = arm
         self.model = m = arm.model
-        self.data = m.createData() if data is None else data
+        self.data = d = m.createData() if data is None else data
         self.hand_id = arm.frame_id(arm.hand_frame)
         self.shoulder_id = arm.frame_id("shoulder_center")
         self.elbow_id = arm.frame_id("elbow_center")
         self.wrist_id = arm.frame_id("wrist_center")
-        self.reference = np.asarray(arm.swivel_reference, dtype=float)
-        self._ref = self.reference.tolist()
+        self.reference = np.ascontiguousarray(arm.swivel_reference, dtype=np.float64)
         self.elbow_joint = m.frames[self.elbow_id].parentJoint
         self.wrist_joint = m.frames[self.wrist_id].parentJoint
         for fid in (self.elbow_id, self.wrist_id):
             if not m.frames[fid].placement.isIdentity():
                 raise ValueError("Expected the elbow/wrist centre frames at their joint origins")
         # columns of J that move E and W: the joints up to (and including) their parent joint
-        idx = np.arange(m.nv)
-        self._mask_w = (idx <= m.joints[self.wrist_joint].idx_v).astype(float)
-        self._mask_e = (idx <= m.joints[self.elbow_joint].idx_v).astype(float)
+        self._n_w = m.joints[self.wrist_joint].idx_v + 1
+        self._n_e = m.joints[self.elbow_joint].idx_v + 1
         # S is fixed in the base frame on an S-R-S arm (checked by SRSArm)
         d0 = m.createData()
         pin.framesForwardKinematics(m, d0, pin.neutral(m))
         self._shoulder = np.array(d0.oMf[self.shoulder_id].translation)
-        self._shoulder_list = self._shoulder.tolist()
+        # views into this data's placements (they follow every kinematics update)
+        self._elbow_view = d.oMi[self.elbow_joint].translation
+        self._wrist_view = d.oMi[self.wrist_joint].translation
+        self._buffers = (np.empty(3), np.empty(3), np.empty(m.nv))
 
-    def compute(self, q: NDArray[np.float64]) -> ArmState:
-        """Fill an :class:`ArmState` at the trusted configuration ``q`` [rad], shape ``(7,)``."""
+    def compute(self, q: NDArray[np.float64], reuse: bool = False) -> ArmState:
+        """Fill an :class:`ArmState` at the trusted configuration ``q`` [rad], shape ``(7,)``.
+
+        Args:
+            q: Configuration [rad] (kept by reference in the state).
+            reuse: Write E, W and J_psi into buffers owned by this object (the control loop's
+                path: the state is then valid until the next ``reuse=True`` call); default
+                fresh arrays.
+        """
         m, d = self.model, self.data
         J = pin.computeJointJacobians(m, d, q)  # (6, nv) world frame: [v at the origin; omega]
         oMh = pin.updateFramePlacement(m, d, self.hand_id)
-        oMi = d.oMi
-        E = oMi[self.elbow_joint].translation.copy()  # the translations are views into data
-        W = oMi[self.wrist_joint].translation.copy()
-        ex, ey, ez = El = E.tolist()
-        wx, wy, wz = Wl = W.tolist()
-        psi, gE, gW, cond = swivel_gradient_conditioned(self._shoulder_list, El, Wl, self._ref)
-        ax, ay, az = gE
-        bx, by, bz = gW
-        P = np.dot(
-            np.array(
-                (
-                    (bx, by, bz, wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx),
-                    (ax, ay, az, ey * az - ez * ay, ez * ax - ex * az, ex * ay - ey * ax),
-                )
-            ),
+        if reuse:
+            E, W, jac = self._buffers
+        else:
+            E, W, jac = np.empty(3), np.empty(3), np.empty(m.nv)
+        psi, cond = _arm_state_kernel(
             J,
+            self._shoulder,
+            self._elbow_view,
+            self._wrist_view,
+            self.reference,
+            self._n_e,
+            self._n_w,
+            E,
+            W,
+            jac,
         )
-        jac = P[0] * self._mask_w
-        jac += P[1] * self._mask_e
         return ArmState(
             q,
             oMh.translation.copy(),

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._jit import kernel
+
 __all__ = ["LimitConfig", "VelocityBox", "VelocityBoxPair", "velocity_box"]
 
 
@@ -99,8 +101,7 @@ def velocity_box(
 class VelocityBoxPair:
     """Two :class:`VelocityBox` es (the hard box and the joint-range level's box) in one pass.
 
-    The same bounds as calling both, computed on ``(2, nv)`` arrays (half the array operations
-    of the control loop's two calls).
+    The same bounds as calling both, computed in one compiled pass.
 
     Args:
         hard: The box of every level (with the acceleration limit).
@@ -109,29 +110,57 @@ class VelocityBoxPair:
 
     def __init__(self, hard: VelocityBox, soft: VelocityBox) -> None:
         self.hard, self.soft = hard, soft
-        self.k = np.array([[hard.k], [soft.k]])
-        self.lo = np.stack((hard.lo, soft.lo))
-        self.hi = np.stack((hard.hi, soft.hi))
-        self.vm = np.stack((hard.vm, soft.vm))
-        self.neg_vm = -self.vm
-        self.dv = hard.dv
 
     def __call__(
-        self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
+        self,
+        q: NDArray[np.float64],
+        v_prev: NDArray[np.float64] | None = None,
+        out: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], ...]:
-        """``(lb, ub, soft_lb, soft_ub)`` [rad/s] at ``q`` [rad], each shape ``(nv,)``."""
-        kq = self.k * q
-        lb = np.maximum(self.neg_vm, self.lo - kq)
-        np.minimum(lb, self.vm, out=lb)
-        ub = np.minimum(self.vm, self.hi - kq)
-        np.maximum(ub, lb, out=ub)
-        lb0, ub0 = lb[0], ub[0]
-        if v_prev is not None and self.dv > 0.0:
-            la = np.maximum(lb0, v_prev - self.dv)
-            ua = np.minimum(ub0, v_prev + self.dv)
-            ok = la <= ua
-            if all(ok.tolist()):
-                lb0, ub0 = la, ua
-            else:
-                lb0, ub0 = np.where(ok, la, lb0), np.where(ok, ua, ub0)
-        return lb0, ub0, lb[1], ub[1]
+        """``(lb, ub, soft_lb, soft_ub)`` [rad/s] at ``q`` [rad], each shape ``(nv,)``.
+
+        Args:
+            q: Reference configuration [rad], shape ``(nv,)``.
+            v_prev: Previous reference velocity [rad/s] (acceleration limit), or None.
+            out: Optional buffer of shape ``(4, nv)`` to write the four bounds into (the
+                control loop's path: the returned arrays are its rows); default a new one.
+        """
+        h, s = self.hard, self.soft
+        if out is None:
+            out = np.empty((4, q.shape[0]))
+        use_prev = v_prev is not None and h.dv > 0.0
+        _box_pair_kernel(
+            q,
+            q if v_prev is None else v_prev,
+            use_prev,
+            h.k,
+            h.lo,
+            h.hi,
+            h.vm,
+            h.dv,
+            s.k,
+            s.lo,
+            s.hi,
+            s.vm,
+            out,
+        )
+        return out[0], out[1], out[2], out[3]
+
+
+@kernel
+def _box_pair_kernel(q, v_prev, use_prev, k, lo, hi, vm, dv, k2, lo2, hi2, vm2, out):
+    """Both boxes of :class:`VelocityBoxPair` into the rows of ``out`` (4, nv)."""
+    for i in range(q.shape[0]):
+        lo_i = min(max(-vm[i], lo[i] - k * q[i]), vm[i])
+        hi_i = max(min(vm[i], hi[i] - k * q[i]), lo_i)
+        if use_prev:
+            # intersect with v_prev +- dv where that is not empty
+            la = max(lo_i, v_prev[i] - dv)
+            ua = min(hi_i, v_prev[i] + dv)
+            if la <= ua:
+                lo_i, hi_i = la, ua
+        out[0, i] = lo_i
+        out[1, i] = hi_i
+        s_lo = min(max(-vm2[i], lo2[i] - k2 * q[i]), vm2[i])
+        out[2, i] = s_lo
+        out[3, i] = max(min(vm2[i], hi2[i] - k2 * q[i]), s_lo)

@@ -41,6 +41,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._jit import kernel
 from humanlike.control.exceptions import QPSolverError, UnknownSolverError
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
@@ -66,6 +67,30 @@ DEFAULT_SOLVER = "daqp"
 
 _BIG = 1e20
 _DAQP_EQUALITY = 5  # daqp's sense flag of an equality row (blower ignored)
+
+
+@kernel
+def _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row):
+    """Box into ``bu[:n]``/``bl[:n]``; the joint-range level's bounds at ``soft_row`` (if >= 0)."""
+    n = lb.shape[0]
+    for i in range(n):
+        bu[i] = ub[i]
+        bl[i] = lb[i]
+    if soft_row >= 0:
+        for i in range(n):
+            bu[soft_row + i] = soft_ub[i]
+            bl[soft_row + i] = soft_lb[i]
+
+
+@kernel
+def _clip_finite(x, lb, ub):
+    """Clip ``x`` into ``[lb, ub]`` in place; False (x untouched) if an entry is not finite."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    for i in range(x.shape[0]):
+        x[i] = min(max(x[i], lb[i]), ub[i])
+    return True
 
 
 class QPBackend:
@@ -406,7 +431,7 @@ class TaskHierarchy:
     ) -> None:
         if priority not in ("strict", "weighted"):
             raise ValueError(f"Expected priority 'strict' or 'weighted', got {priority!r}")
-        self.levels = [list(lv) for lv in levels]
+        self.levels = levels
         self.backend = make_backend(solver)
         self.priority = priority
         self.damping = float(damping)
@@ -424,6 +449,17 @@ class TaskHierarchy:
         self._hqp_cache: dict[tuple, tuple] = {}
         self._flat_tasks: list | None = None
         self._cof_idx: dict[int, tuple] = {}
+
+    @property
+    def levels(self) -> tuple[tuple[Task, ...], ...]:
+        """Tasks per priority level, highest first (assign a new sequence to change them)."""
+        return self._levels
+
+    @levels.setter
+    def levels(self, levels: Sequence[Sequence[Task]]) -> None:
+        self._levels = tuple(tuple(lv) for lv in levels)
+        self._flat_tasks = None  # the daqp layouts follow the new tasks
+        self._hqp_cache = {}
 
     @staticmethod
     def _rows(tasks: Sequence[Task], state: ArmState):
@@ -563,11 +599,12 @@ class TaskHierarchy:
         constant rows are written once, at creation.
         """
         flat = self._flat_tasks
-        if flat is None or len(flat) != sum(len(lv) for lv in self.levels):
+        if flat is None:
             flat = self._flat_tasks = [
                 (k, t, t.rows_dim(n)) for k, tasks in enumerate(self.levels) for t in tasks
             ]
-        key = (soft, n, *[t.is_active(state) for _, t, _ in flat])
+            self._flat_active = [t.is_active for _, t, _ in flat]
+        key = (soft, n, *[f(state) for f in self._flat_active])
         lay = self._hqp_cache.get(key)
         if lay is not None:
             return lay
@@ -617,7 +654,11 @@ class TaskHierarchy:
         soft_views = (
             None
             if soft_rows is None
-            else (bu[n + soft_rows[0] : n + soft_rows[1]], bl[n + soft_rows[0] : n + soft_rows[1]])
+            else (
+                bu[n + soft_rows[0] : n + soft_rows[1]],
+                bl[n + soft_rows[0] : n + soft_rows[1]],
+                n + soft_rows[0],
+            )
         )
         lay = (A, views, soft_views, bu, bl, sense, bps, tuple(level_rows))
         self._hqp_cache[key] = lay
@@ -637,18 +678,16 @@ class TaskHierarchy:
         A, views, soft_views, bu, bl, sense, bps, level_rows = lay
         if A is None:
             return HierarchyResult(np.minimum(np.maximum(np.zeros(n), lb), ub), False, (), ())
-        bu[:n] = ub
-        bl[:n] = lb
+        if soft_views is None:
+            _fill_bounds(bu, bl, lb, ub, lb, ub, -1)
+        else:
+            _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_views[2])
         for t, Av, buv in views:
             t.write_task_rows(state, Av, buv)
-        if soft_views is not None:
-            soft_views[0][...] = soft_ub
-            soft_views[1][...] = soft_lb
         x, _, flag, _ = self.backend._daqp.solve(None, None, A, bu, bl, sense, break_points=bps)
-        if flag <= 0 or not math.isfinite(sum(x.tolist())):
+        if flag <= 0 or not _clip_finite(x, lb, ub):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
-        x = np.minimum(np.maximum(x, lb), ub)
         smin = float("nan")
         if self.compute_conditioning:
             r0, r1 = level_rows[0]

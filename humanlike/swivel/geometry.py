@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.exceptions import (
     DegenerateGeometryError,
     InvalidInputError,
@@ -42,6 +43,7 @@ __all__ = [
     "swivel_angle",
     "swivel_gradient",
     "swivel_gradient_conditioned",
+    "swivel_gradient_kernel",
     "swivel_gradient_tuples",
     "swivel_scalar",
 ]
@@ -235,6 +237,53 @@ def swivel_gradient_tuples(
     return psi, g_e, g_w
 
 
+@kernel
+def swivel_gradient_kernel(shoulder, elbow, wrist, reference, d_elbow, d_wrist):
+    """Kernel of :func:`swivel_gradient_conditioned` on float64 arrays ``(3,)``.
+
+    Writes dpsi/dE into ``d_elbow`` and dpsi/dW into ``d_wrist`` (both ``(3,)``) and returns
+    ``(psi, conditioning)``; psi, the gradients and the conditioning are 0 where psi is undefined.
+    """
+    sx, sy, sz = shoulder[0], shoulder[1], shoulder[2]
+    vx, vy, vz = reference[0], reference[1], reference[2]
+    ax, ay, az = wrist[0] - sx, wrist[1] - sy, wrist[2] - sz
+    rx, ry, rz = elbow[0] - sx, elbow[1] - sy, elbow[2] - sz
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    lr = math.sqrt(rx * rx + ry * ry + rz * rz)
+    for i in range(3):
+        d_elbow[i] = 0.0
+        d_wrist[i] = 0.0
+    if la < 1e-12 or lr < 1e-12:
+        return 0.0, 0.0
+    ux, uy, uz = ax / la, ay / la, az / la
+    uv = ux * vx + uy * vy + uz * vz
+    ur = ux * rx + uy * ry + uz * rz
+    cond = min(math.sqrt(max(0.0, 1.0 - (ur / lr) ** 2)), math.sqrt(max(0.0, 1.0 - uv * uv)))
+    # v x r
+    cx, cy, cz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
+    y = ux * cx + uy * cy + uz * cz
+    x = vx * rx + vy * ry + vz * rz - uv * ur
+    den = x * x + y * y
+    if den <= 1e-300 or cond == 0.0:
+        return 0.0, 0.0
+    # u x v
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    d_elbow[0] = (x * nx - y * (vx - uv * ux)) / den
+    d_elbow[1] = (x * ny - y * (vy - uv * uy)) / den
+    d_elbow[2] = (x * nz - y * (vz - uv * uz)) / den
+    hx = (x * cx + y * (ur * vx + uv * rx)) / den
+    hy = (x * cy + y * (ur * vy + uv * ry)) / den
+    hz = (x * cz + y * (ur * vz + uv * rz)) / den
+    uh = ux * hx + uy * hy + uz * hz
+    d_wrist[0] = (hx - ux * uh) / la
+    d_wrist[1] = (hy - uy * uh) / la
+    d_wrist[2] = (hz - uz * uh) / la
+    psi = math.atan2(y, x)
+    if psi <= -math.pi:
+        psi = math.pi
+    return psi, cond
+
+
 def swivel_gradient_conditioned(
     shoulder: Point,
     elbow: Point,
@@ -247,44 +296,19 @@ def swivel_gradient_conditioned(
     ``conditioning = min(sin angle(u, r), sin angle(u, v))`` [-] is 0 where psi is undefined
     (elbow on the shoulder-wrist line, reference parallel to it, wrist on the shoulder), and the
     returned psi and gradients are then 0. Inputs are trusted 3-sequences (float arrays or
-    lists); ``reference`` is a unit vector.
+    lists); ``reference`` is a unit vector. The control loop calls
+    :func:`swivel_gradient_kernel` directly.
     """
-    # Python floats: NumPy scalars make every operation below several times slower.
-    sx, sy, sz = shoulder.tolist() if isinstance(shoulder, np.ndarray) else shoulder
-    ex, ey, ez = elbow.tolist() if isinstance(elbow, np.ndarray) else elbow
-    wx, wy, wz = wrist.tolist() if isinstance(wrist, np.ndarray) else wrist
-    vx, vy, vz = reference.tolist() if isinstance(reference, np.ndarray) else reference
-    ax, ay, az = wx - sx, wy - sy, wz - sz
-    rx, ry, rz = ex - sx, ey - sy, ez - sz
-    la = math.sqrt(ax * ax + ay * ay + az * az)
-    lr = math.sqrt(rx * rx + ry * ry + rz * rz)
-    zero = (0.0, 0.0, 0.0)
-    if la < 1e-12 or lr < 1e-12:
-        return 0.0, zero, zero, 0.0
-    ux, uy, uz = ax / la, ay / la, az / la
-    uv = ux * vx + uy * vy + uz * vz
-    ur = ux * rx + uy * ry + uz * rz
-    cond = min(math.sqrt(max(0.0, 1.0 - (ur / lr) ** 2)), math.sqrt(max(0.0, 1.0 - uv * uv)))
-    # v x r
-    cx, cy, cz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
-    y = ux * cx + uy * cy + uz * cz
-    x = vx * rx + vy * ry + vz * rz - uv * ur
-    den = x * x + y * y
-    if den <= 1e-300 or cond == 0.0:
-        return 0.0, zero, zero, 0.0
-    # u x v
-    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-    gx = (x * nx - y * (vx - uv * ux)) / den
-    gy = (x * ny - y * (vy - uv * uy)) / den
-    gz = (x * nz - y * (vz - uv * uz)) / den
-    hx = (x * cx + y * (ur * vx + uv * rx)) / den
-    hy = (x * cy + y * (ur * vy + uv * ry)) / den
-    hz = (x * cz + y * (ur * vz + uv * rz)) / den
-    uh = ux * hx + uy * hy + uz * hz
-    psi = math.atan2(y, x)
-    if psi <= -math.pi:
-        psi = math.pi
-    return psi, (gx, gy, gz), ((hx - ux * uh) / la, (hy - uy * uh) / la, (hz - uz * uh) / la), cond
+    gE, gW = np.empty(3), np.empty(3)
+    psi, cond = swivel_gradient_kernel(
+        np.asarray(shoulder, dtype=np.float64),
+        np.asarray(elbow, dtype=np.float64),
+        np.asarray(wrist, dtype=np.float64),
+        np.asarray(reference, dtype=np.float64),
+        gE,
+        gW,
+    )
+    return psi, tuple(gE.tolist()), tuple(gW.tolist()), cond
 
 
 def swivel_scalar(

@@ -8,11 +8,33 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["HandPoseTask", "as_target_pose"]
+
+
+@kernel
+def _is_finite_rotation(R, p):
+    """Whether ``p`` is finite and ``R`` a rotation (R^T R = I to 1e-6, det = 1 to 1e-5)."""
+    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])):
+        return False
+    off = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            if i == j:
+                d -= 1.0
+            off = max(off, abs(d))
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    # NaN fails every comparison below
+    return abs(det - 1.0) <= 1e-5 and off <= 1e-6
 
 
 def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -38,24 +60,53 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
                 f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got shape {T.shape}"
             )
         R, p = T[:3, :3].copy(), T[:3, 3].copy()
-    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R.ravel().tolist()
-    if not math.isfinite(r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7 + r8 + sum(p.tolist())):
-        raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
-    det = r0 * (r4 * r8 - r5 * r7) - r1 * (r3 * r8 - r5 * r6) + r2 * (r3 * r7 - r4 * r6)
-    # R^T R = I: unit columns, orthogonal to each other
-    off = max(
-        abs(r0 * r0 + r3 * r3 + r6 * r6 - 1.0),
-        abs(r1 * r1 + r4 * r4 + r7 * r7 - 1.0),
-        abs(r2 * r2 + r5 * r5 + r8 * r8 - 1.0),
-        abs(r0 * r1 + r3 * r4 + r6 * r7),
-        abs(r0 * r2 + r3 * r5 + r6 * r8),
-        abs(r1 * r2 + r4 * r5 + r7 * r8),
-    )
-    if abs(det - 1.0) > 1e-5 or off > 1e-6 or off != off:
+    if not _is_finite_rotation(R, p):
+        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
+            raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
         raise InvalidInputError(
             f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
         )
     return p, R
+
+
+@kernel
+def _relative_rotation(Rd, R, out):
+    """``out = Rd^T R`` (3x3); returns ``out``."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = Rd[0, i] * R[0, j] + Rd[1, i] * R[1, j] + Rd[2, i] * R[2, j]
+    return out
+
+
+@kernel
+def _write_hand_rows(J, p, R, p_d, R_d, log_rel, jlog_rel, twist, w, gain, A, b):
+    """Rows of :meth:`HandPoseTask.write_task_rows` into ``A`` (6, nv) and ``b`` (6,)."""
+    # M = R_d Jlog3(rel) R^T, row-scaled by the orientation weights
+    T = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = (
+                R_d[i, 0] * jlog_rel[0, j]
+                + R_d[i, 1] * jlog_rel[1, j]
+                + R_d[i, 2] * (jlog_rel[2, j])
+            )
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = (T[i, 0] * R[j, 0] + T[i, 1] * R[j, 1] + T[i, 2] * R[j, 2]) * w[3 + i]
+    nv = J.shape[1]
+    for i in range(3):
+        wi = w[i]
+        for j in range(nv):
+            A[i, j] = J[i, j] * wi
+    for i in range(3):
+        for j in range(nv):
+            A[3 + i, j] = M[i, 0] * J[3, j] + M[i, 1] * J[4, j] + M[i, 2] * J[5, j]
+    for i in range(3):
+        e_p = p[i] - p_d[i]
+        e_w = R_d[i, 0] * log_rel[0] + R_d[i, 1] * log_rel[1] + R_d[i, 2] * log_rel[2]
+        b[i] = (twist[i] - gain * e_p) * w[i]
+        b[3 + i] = (twist[3 + i] - gain * e_w) * w[3 + i]
 
 
 class HandPoseTask(Task):
@@ -88,9 +139,9 @@ class HandPoseTask(Task):
         self.target_twist = np.zeros(6)
         self._zero_twist = np.zeros(6)
         self._twist_is_zero = False
-        self._M = np.zeros((3, 3))  # orientation block of write_task_rows
-        self._write_cache: tuple | None = None
-        self._e3 = np.empty(3)
+        self._rel_buf = np.empty((3, 3))  # R_d^T R of write_task_rows
+        self._wvec_src: object = None
+        self._wvec = np.empty(6)
 
     @property
     def _sqrt_cost_col(self) -> NDArray[np.float64]:
@@ -165,47 +216,33 @@ class HandPoseTask(Task):
         return 6
 
     def write_task_rows(self, state: ArmState, A, b) -> None:
-        """In-place :meth:`compute_task_rows` (the control loop's path).
+        """In-place :meth:`compute_task_rows` (the control loop's path, one compiled kernel).
 
         ``A = [sqrt(w_p) J_v ; M J_w]``, ``M = sqrt(w_o) R_d Jlog3(R_d^T R) R^T``, and
         ``b = sqrt(w) (v_d - gain e)``, written into the QP's buffers.
         """
-        Rd = self.target_rotation
-        Rh = state.hand_rotation
-        rel = np.dot(Rd.T, Rh)
         w = self._sqrt_cost
-        c = self._write_cache
-        if c is None or c[0] is not A or c[1] is not b or c[2] is not w or c[3] != self.gain:
-            wc = self._sqrt_cost_col if not isinstance(w, float) else np.full((6, 1), w)
-            # views of the buffers and the weights, rebuilt when they change
-            c = self._write_cache = (
-                A,
-                b,
-                w,
-                self.gain,
-                A[:3],
-                A[3:],
-                b[:3],
-                b[3:],
-                wc[:3],
-                wc[3:],
-                -self.gain * w,
-            )
-        _, _, _, _, A_v, A_w, b_v, b_w, wc_v, wc_w, neg_gw = c
-        J = state.hand_jacobian
-        M = self._M
-        np.multiply(np.dot(np.dot(Rd, pin.Jlog3(rel)), Rh.T), wc_w, out=M)
-        np.multiply(J[:3], wc_v, out=A_v)
-        np.dot(M, J[3:], out=A_w)
-        np.subtract(state.hand_position, self.target_position, out=b_v)
-        np.dot(Rd, pin.log3(rel), out=self._e3)
-        b_w[...] = self._e3
-        if self._twist_is_zero:
-            b *= neg_gw
-        else:
-            b *= -self.gain
-            b += self.target_twist
-            b *= w
+        wv = self._wvec if w is self._wvec_src else self._set_wvec(w)
+        rel = _relative_rotation(self.target_rotation, state.hand_rotation, self._rel_buf)
+        _write_hand_rows(
+            state.hand_jacobian,
+            state.hand_position,
+            state.hand_rotation,
+            self.target_position,
+            self.target_rotation,
+            pin.log3(rel),
+            pin.Jlog3(rel),
+            self.target_twist,
+            wv,
+            self.gain,
+            A,
+            b,
+        )
+
+    def _set_wvec(self, w) -> NDArray[np.float64]:
+        self._wvec_src = w
+        self._wvec = np.ascontiguousarray(np.broadcast_to(np.asarray(w, dtype=float), (6,)))
+        return self._wvec
 
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """Target twist [m/s, rad/s], shape ``(6,)``."""

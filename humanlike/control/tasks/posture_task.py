@@ -5,11 +5,19 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["PostureTask"]
+
+
+@kernel
+def _write_posture_rhs(q_ref, q, wg, b):
+    """``b = w gain (q_ref - q)``."""
+    for i in range(q.shape[0]):
+        b[i] = wg * (q_ref[i] - q[i])
 
 
 class PostureTask(Task):
@@ -69,5 +77,4 @@ class PostureTask(Task):
             # A is constant: rewritten only when the cost changes or into another buffer
             np.multiply(self._eye, w, out=A)
             self._written = (A, self._rows_cache)
-        np.subtract(self.q_ref, state.q, out=b)
-        b *= self._rows_cache[2]
+        _write_posture_rhs(self.q_ref, state.q, self._rows_cache[2], b)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
 from humanlike.exceptions import InvalidInputError
@@ -14,14 +15,23 @@ from humanlike.exceptions import InvalidInputError
 __all__ = ["SwivelTask", "wrap"]
 
 
+@kernel
 def wrap(a: float) -> float:
-    """Wrap a scalar angle [rad] to (-pi, pi]."""
-    w = math.pi - math.fmod(math.pi - a, 2.0 * math.pi)
+    """Wrap a scalar angle [rad] to (-pi, pi] (compiled: callable from Python and kernels)."""
+    w = math.pi - np.fmod(math.pi - a, 2.0 * math.pi)
     if w > math.pi:
         w -= 2.0 * math.pi
     elif w <= -math.pi:
         w += 2.0 * math.pi
     return w
+
+
+@kernel
+def _write_swivel_row(jac, psi, target, rate, w, gain, A, b):
+    """``A[0] = w J_psi``, ``b[0] = w (rate - gain wrap(psi - target))``."""
+    for j in range(jac.shape[0]):
+        A[0, j] = w * jac[j]
+    b[0] = w * (rate - gain * wrap(psi - target))
 
 
 class SwivelTask(Task):
@@ -84,10 +94,17 @@ class SwivelTask(Task):
         return 1
 
     def write_task_rows(self, state: ArmState, A, b) -> None:
-        """In-place :meth:`compute_task_rows`."""
-        w = self._sqrt_cost
-        np.multiply(state.swivel_jacobian, w, out=A[0])
-        b[0] = w * (self.target_rate - self.gain * wrap(state.psi - self.target))
+        """In-place :meth:`compute_task_rows` (one compiled kernel)."""
+        _write_swivel_row(
+            state.swivel_jacobian,
+            state.psi,
+            self.target,
+            self.target_rate,
+            self._sqrt_cost,
+            self.gain,
+            A,
+            b,
+        )
 
     def compute_feedforward(self, state: ArmState) -> NDArray[np.float64]:
         """``psi_hat_dot`` [rad/s], shape ``(1,)``."""
