@@ -1,8 +1,10 @@
-"""Latency of the swivel-angle prediction: the DCNN's NumPy fast path against eager PyTorch.
+"""Latency of the swivel-angle prediction: the DCNN's compiled single-sample path against torch.
 
-Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000]``. Prints per-call
-medians over repeats (each repeat times ``calls`` consecutive calls) and their ratios, then the
-batch throughput. One torch thread, as in the control loop.
+Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000] [--model FILE]``. Prints
+per-call medians over repeats (each repeat times ``calls`` consecutive calls) and their ratios,
+then the batch throughput (NumPy). The single-sample rows are one Numba kernel call each (the
+first run of a fresh install compiles them, cached on disk); ``HumanSwivelSource`` is the 1 kHz
+controller's call (robot pose -> human pose -> psi in the same kernel). One torch thread.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ import warnings
 import numpy as np
 import torch
 
+from humanlike.control.scenarios import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
-from humanlike.learning import fit_swivel
+from humanlike.learning import fit_swivel, load_swivel
 from humanlike.learning.training import homogeneous_input
 
 
@@ -48,11 +51,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--calls", type=int, default=5000)
     ap.add_argument("--batch", type=int, default=10_000)
+    ap.add_argument("--model", default=None, help="a trained .safetensors (default: fit here)")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=UserWarning)
     torch.set_num_threads(1)
     demos = default_demonstrations(0)
-    model = fit_swivel(demos, "dcnn", max_epochs=2)  # latency does not depend on the weights
+    if args.model:
+        model = load_swivel(args.model)
+    else:
+        model = fit_swivel(demos, "dcnn", max_epochs=2)  # latency does not depend on the weights
     X = np.concatenate([d.features() for d in demos])
     x = np.ascontiguousarray(X[123])
     pos, rot = demos[0].hand_pose_in_shoulder_frame()
@@ -74,6 +81,11 @@ def main() -> None:
             return float(net(t)[0, 0])
 
     assert abs(model.predict(x) - float(model.torch_forward(x)[0])) < 1e-5
+    # the controller's source: robot flange pose (scale 1.4, shifted) -> human pose -> psi
+    S, w_in_hand, scale = np.array([0.0, 0.0, 0.31]), np.array([0.0, 0.0, -0.078]), 1.4
+    src = HumanSwivelSource(model, S, w_in_hand, scale, np.zeros(3), np.eye(3))
+    pr = np.ascontiguousarray(S + scale * p1 - r1 @ w_in_hand)
+    pred = model.pose_predictor()
     c, r = args.calls, args.repeats
     rows = [
         ("fast predict_one(x) (trusted input)", per_call_us(lambda: model.predict_one(x), c, r)),
@@ -82,6 +94,8 @@ def main() -> None:
             "fast predict_pose(p, R) (features + predict)",
             per_call_us(lambda: model.predict_pose(p1, r1), c, r),
         ),
+        ("pose_predictor()(p, R) (trusted, one kernel)", per_call_us(lambda: pred(p1, r1), c, r)),
+        ("HumanSwivelSource(p, R) (controller's call)", per_call_us(lambda: src(pr, r1), c, r)),
         ("eager torch forward, prepared tensor", per_call_us(eager_module, max(c // 5, 200), r)),
         ("eager torch: Eq. 1 + forward + float", per_call_us(eager_full, max(c // 5, 200), r)),
     ]
@@ -89,9 +103,9 @@ def main() -> None:
     for name, us in rows:
         print(f"  {name:<48} {us:9.2f} us")
     fast = rows[1][1]
-    print(f"  ratio eager forward / fast predict(x)          {rows[3][1] / fast:9.1f} x")
-    print(f"  ratio eager (Eq. 1 + forward) / fast predict(x) {rows[4][1] / fast:8.1f} x")
-    print(f"  ratio eager forward / fast predict_one(x)      {rows[3][1] / rows[0][1]:9.1f} x")
+    print(f"  ratio eager forward / fast predict(x)          {rows[5][1] / fast:9.1f} x")
+    print(f"  ratio eager (Eq. 1 + forward) / fast predict(x) {rows[6][1] / fast:8.1f} x")
+    print(f"  ratio eager forward / fast predict_one(x)      {rows[5][1] / rows[0][1]:9.1f} x")
     Xb = np.ascontiguousarray(np.resize(X, (args.batch, X.shape[1])))
     xb = torch.as_tensor(homogeneous_input(Xb, model.x_mean_, model.x_std_), dtype=torch.float32)
 

@@ -229,9 +229,22 @@ class HumanSwivelSource:
         self._w_hand_s = self.wrist_in_hand * self.inv_scale
         self._c = (self.shoulder + self.offset) * self.inv_scale
         self._identity = bool(np.array_equal(self.rotation_offset_T, np.eye(3)))
+        # models with a compiled pose path (SwivelModel DCNN / FFNN / CFNN): the mapping above
+        # and the prediction in one kernel call; others (LSTM, any predict_pose) the generic path
+        make = getattr(model, "pose_predictor", None)
+        self._fast = None
+        if callable(make):
+            self._fast = make(
+                self.inv_scale,
+                self._w_hand_s,
+                self._c,
+                None if self._identity else self.rotation_offset_T,
+            )
 
     def __call__(self, position: NDArray[np.float64], rotation: NDArray[np.float64]) -> float:
         """psi_hat [rad] for the desired flange position [m] and rotation (base frame)."""
+        if self._fast is not None:
+            return self._fast(position, rotation)
         w_h = position * self.inv_scale
         w_h += np.dot(rotation, self._w_hand_s)
         w_h -= self._c

@@ -12,6 +12,10 @@ Each network is compiled once (after training or loading) into float64 arrays:
 
 ``predict_one(x)`` takes a float64 array of shape ``(d,)`` (trusted) and returns the raw network
 output in a preallocated buffer; ``predict_batch(X)`` takes ``(n, d)`` (or windows for the LSTM).
+The DCNN and FFNN / CFNN single-sample path is one Numba kernel call on the network packed by
+:class:`humanlike.learning._kernels.PackedNet` (attribute ``single``), which
+:class:`~humanlike.learning.SwivelModel` also uses for its pose -> psi kernels; the batch path and
+the LSTM stay NumPy.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 from numpy.typing import NDArray
+
+from humanlike.learning._kernels import ACT_LINEAR, ACT_RELU, ACT_TANH, PackedNet
 
 __all__ = ["DCNNFast", "FFNNFast", "LSTMFast", "compile_fast"]
 
@@ -71,38 +77,30 @@ class DCNNFast:
         self.A2, self.c2 = _affine_of(layer2, self.A1.shape[0])
         self.W3 = np.ascontiguousarray(dm["fc.weight"].numpy())
         self.b3 = dm["fc.bias"].numpy().copy()
-        # single-sample path: biases folded into augmented matrices ([A | c] @ [x ; 1])
+        # single-sample path: one kernel call; work = [x (d) | h1 (n1) | h2 (n2) | o (k)]
         n1, n2 = self.A1.shape[0], self.A2.shape[0]
-        self._A1a = np.ascontiguousarray(np.hstack([self.A1, self.c1[:, None]]))
-        self._A2a = np.ascontiguousarray(np.hstack([self.A2, self.c2[:, None]]))
-        self._W3a = np.ascontiguousarray(np.hstack([self.W3, self.b3[:, None]]))
-        self._xa = np.ones(d + 1)
-        self._xv = self._xa[:d]
-        self._h1a = np.ones(n1 + 1)
-        self._h1v = self._h1a[:n1]
-        self._h2a = np.ones(n2 + 1)
-        self._h2v = self._h2a[:n2]
-        self._o = np.empty(self.W3.shape[0])
+        self.single = PackedNet(
+            [
+                (self.A1, self.c1, ACT_RELU, None),
+                (self.A2, self.c2, ACT_RELU, None),
+                (self.W3, self.b3, ACT_LINEAR, None),
+            ],
+            d,
+            x_off=0,
+            out_offs=[d, d + n1, d + n1 + n2],
+            work_size=d + n1 + n2 + self.W3.shape[0],
+        )
         self.lo: NDArray[np.float64] | None = None
         self.hi: NDArray[np.float64] | None = None
 
     def set_clip(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
         """Clip single-sample inputs to ``[lo, hi]`` inside :meth:`predict_one`."""
         self.lo, self.hi = np.asarray(lo, float).copy(), np.asarray(hi, float).copy()
+        self.single.set_clip(self.lo, self.hi)
 
     def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Raw output for one input ``(d,)`` (a view of an internal buffer)."""
-        xv, h1v, h2v = self._xv, self._h1v, self._h2v
-        np.copyto(xv, x)
-        if self.lo is not None:
-            np.minimum(xv, self.hi, out=xv)
-            np.maximum(xv, self.lo, out=xv)
-        np.dot(self._A1a, self._xa, out=h1v)
-        np.maximum(h1v, 0.0, out=h1v)
-        np.dot(self._A2a, self._h1a, out=h2v)
-        np.maximum(h2v, 0.0, out=h2v)
-        np.dot(self._W3a, self._h2a, out=self._o)
-        return self._o
+        return self.single.raw(x)
 
     def predict_batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Raw outputs ``(n, k)`` for inputs ``(n, d)``."""
@@ -127,22 +125,25 @@ class FFNNFast:
             self.b2 = self.b2 - Wd @ x_mean
         else:
             self.Wd = None
-        self._h = np.empty(self.W1.shape[0])
-        self._o = np.empty(self.W2.shape[0])
-        self._od = np.empty(self.W2.shape[0])
+        # single-sample path: work = [h (H) | x (d) | o (k)]; the direct term is a second block of
+        # the output layer's matrix acting on x, which follows h in the work buffer
+        H, d, k = self.W1.shape[0], self.W1.shape[1], self.W2.shape[0]
+        W_out = self.W2 if self.Wd is None else np.hstack([self.W2, self.Wd])
+        self.single = PackedNet(
+            [(self.W1, self.b1, ACT_TANH, None), (W_out, self.b2, ACT_LINEAR, 0)],
+            d,
+            x_off=H,
+            out_offs=[0, H + d],
+            work_size=H + d + k,
+        )
+
+    def set_clip(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
+        """Clip single-sample inputs to ``[lo, hi]`` inside :meth:`predict_one`."""
+        self.single.set_clip(np.asarray(lo, float), np.asarray(hi, float))
 
     def predict_one(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Raw output for one input ``(d,)``."""
-        h, o = self._h, self._o
-        np.dot(self.W1, x, out=h)
-        np.add(h, self.b1, out=h)
-        np.tanh(h, out=h)
-        np.dot(self.W2, h, out=o)
-        np.add(o, self.b2, out=o)
-        if self.Wd is not None:
-            np.dot(self.Wd, x, out=self._od)
-            np.add(o, self._od, out=o)
-        return o
+        """Raw output for one input ``(d,)`` (a view of an internal buffer)."""
+        return self.single.raw(x)
 
     def predict_batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Raw outputs ``(n, k)`` for inputs ``(n, d)``."""

@@ -20,8 +20,9 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike.datasets import Demonstration
-from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH, mirror_pose
+from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH
 from humanlike.exceptions import InvalidInputError, ModelFileError
+from humanlike.learning import _kernels as K
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.models import MODEL_KINDS, TrainConfig, build_module, config_class
 from humanlike.learning.training import homogeneous_input, lstm_windows
@@ -41,34 +42,6 @@ def _library_version() -> str:
         return __version__
     except Exception:  # pragma: no cover
         return "unknown"
-
-
-def _rotvec_rel_neutral(R: NDArray[np.float64]) -> tuple[float, float, float]:
-    """Rotation vector of ``NEUTRAL_HAND^T R`` for one rotation (scalar math, no arrays)."""
-    # NEUTRAL_HAND^T = [[0,0,1],[-1,0,0],[0,-1,0]] -> rows of M = N^T R
-    m00, m01, m02 = R[2, 0], R[2, 1], R[2, 2]
-    m10, m11, m12 = -R[0, 0], -R[0, 1], -R[0, 2]
-    m20, m21, m22 = -R[1, 0], -R[1, 1], -R[1, 2]
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = math.sqrt(tr + 1.0) * 2.0
-        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
-    elif m00 > m11 and m00 > m22:
-        s = math.sqrt(1.0 + m00 - m11 - m22) * 2.0
-        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
-    elif m11 > m22:
-        s = math.sqrt(1.0 + m11 - m00 - m22) * 2.0
-        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
-    else:
-        s = math.sqrt(1.0 + m22 - m00 - m11) * 2.0
-        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
-    if w < 0.0:
-        w, x, y, z = -w, -x, -y, -z
-    n = math.sqrt(x * x + y * y + z * z)
-    if n < 1e-12:
-        return 2.0 * x, 2.0 * y, 2.0 * z
-    k = 2.0 * math.atan2(n, w) / n
-    return k * x, k * y, k * z
 
 
 assert np.allclose(NEUTRAL_HAND.T, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])
@@ -131,6 +104,11 @@ class SwivelModel:
         if self._clip and hasattr(self._fast, "set_clip"):
             self._fast.set_clip(self.x_lo_, self.x_hi_)  # clipped inside the fast path
             self._clip_one = False
+        # DCNN / FFNN / CFNN: one Numba kernel per single prediction (None: the LSTM)
+        self._net = getattr(self._fast, "single", None)
+        if self._net is not None:
+            self._net.set_head(self._sincos, self.psi_center_)
+        self._R0 = np.zeros((3, 3))  # rotation argument of 3-D models (unused by the kernel)
 
     # ------------------------------------------------------------------ info
     @property
@@ -154,7 +132,7 @@ class SwivelModel:
     def _finish_one(self, o: NDArray[np.float64]) -> float:
         if self._sincos:
             return math.atan2(o[0], o[1])
-        return _wrap(o[0] + self.psi_center_)
+        return K.wrap(o[0] + self.psi_center_)
 
     def _check_x(self, x: ArrayLike) -> NDArray[np.float64]:
         a = np.asarray(x, dtype=np.float64)
@@ -203,6 +181,9 @@ class SwivelModel:
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
+        net = self._net
+        if net is not None:
+            return K.x_psi(x, net.fpar, net.ipar, net.work)
         if self._clip_one:  # maximum + minimum with out=: less than half the cost of np.clip
             x = np.minimum(np.maximum(x, self.x_lo_, out=self._xc), self.x_hi_, out=self._xc)
         return self._finish_one(self._fast.predict_one(x))
@@ -240,7 +221,7 @@ class SwivelModel:
         p = np.asarray(position, dtype=np.float64)
         if p.shape != (3,):
             raise InvalidInputError(f"Expected position to have shape (3,), got {p.shape}")
-        R = None
+        R = self._R0
         if self.n_features_ == 6:
             if rotation is None:
                 raise InvalidInputError(
@@ -250,20 +231,77 @@ class SwivelModel:
             if R.shape != (3, 3):
                 raise InvalidInputError(f"Expected rotation to have shape (3, 3), got {R.shape}")
         if side == "left":
-            p, R = mirror_pose(p, R)
-        elif side != "right":
+            mirror = True
+        elif side == "right":
+            mirror = False
+        else:
             raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
-        x = self._x1
         s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
-        x[0] = p[0] * s
-        x[1] = p[1] * s
-        x[2] = p[2] * s
-        if R is not None:
-            x[3], x[4], x[5] = _rotvec_rel_neutral(R)
-        if not math.isfinite(x @ x):
+        # one compiled layout per kernel argument type: C-contiguous (free when it already is)
+        p = np.ascontiguousarray(p)
+        R = np.ascontiguousarray(R)
+        net = self._net
+        if net is not None:
+            psi = K.pose_psi(p, R, s, mirror, net.fpar, net.ipar, net.work)
+            if math.isnan(psi):
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+            return psi
+        x = self._x1
+        if not K.pose_features(p, R, s, mirror, x):
             raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
         psi = self.predict_one(x)
-        return -psi if side == "left" else psi
+        return -psi if mirror else psi
+
+    def pose_predictor(
+        self,
+        position_scale: float = 1.0,
+        hand_offset: ArrayLike = (0.0, 0.0, 0.0),
+        origin: ArrayLike = (0.0, 0.0, 0.0),
+        rotation_offset: ArrayLike | None = None,
+        *,
+        side: str = "right",
+        arm_length: float | None = None,
+    ):
+        """A compiled ``psi(p, R)`` for a pose mapped into the shoulder frame, or None (LSTM).
+
+        ``psi(p, R)`` is :meth:`predict_pose` of the hand pose
+        ``(position_scale * p + R @ hand_offset - origin, R @ rotation_offset)`` in one kernel
+        call (the identity map by default), for trusted inputs: float64 ``p (3,)`` and
+        ``R (3, 3)``, C-contiguous (other layouts are correct but compile once more). It raises
+        InvalidInputError for a non-finite pose. Used by
+        :class:`humanlike.control.scenarios.HumanSwivelSource` in the 1 kHz loop.
+
+        Returns:
+            The callable, or None where the model has no compiled single-sample path.
+        """
+        net = self._net
+        if net is None:
+            return None
+        if side not in ("right", "left"):
+            raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+        pre = np.zeros(K.PRE_SIZE)
+        pre[0] = float(position_scale)
+        pre[1:4] = np.asarray(hand_offset, dtype=np.float64).reshape(3)
+        pre[4:7] = np.asarray(origin, dtype=np.float64).reshape(3)
+        Q = np.eye(3) if rotation_offset is None else np.asarray(rotation_offset, np.float64)
+        if Q.shape != (3, 3):
+            raise InvalidInputError(f"Expected rotation_offset of shape (3, 3), got {Q.shape}")
+        pre[7] = float(np.array_equal(Q, np.eye(3)))
+        pre[8:17] = Q.ravel()
+        if not np.all(np.isfinite(pre)):
+            raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
+        s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
+        mirror = side == "left"
+        fpar, ipar, work = net.fpar, net.ipar, net.work
+        kern = K.mapped_pose_psi
+
+        def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+            v = kern(p, R, pre, s, mirror, fpar, ipar, work)
+            if v != v:
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+            return v
+
+        return psi
 
     def predict_demo(self, demo: Demonstration) -> NDArray[np.float64]:
         """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.
@@ -319,13 +357,6 @@ class SwivelModel:
         }
         save_file(tensors, str(p), metadata={"humanlike": json.dumps(meta)})
         return p
-
-
-def _wrap(a: float) -> float:
-    w = math.fmod(a + _PI, _TWO_PI)
-    if w <= 0.0:
-        w += _TWO_PI
-    return w - _PI
 
 
 def load_swivel(path: str | Path) -> SwivelModel:
