@@ -126,10 +126,8 @@ _F64 = np.dtype(np.float64)
 
 
 def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64]:
-    if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (n,):
-        # a sum of Python floats: NaN/inf propagate (an overflow to inf takes the slow path)
-        if math.isfinite(sum(x.tolist())):
-            return x
+    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == _F64 and _all_finite(x):
+        return x
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -152,6 +150,22 @@ def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper):
         a_d[i] = a_d[i] * keep + (v_new[i] - v_d[i]) * gain
         q[i] = min(max(v_new[i] * dt + q_d[i], lower[i]), upper[i])
     return q
+
+
+@kernel
+def _errors(q_d, q, v_d, v, e, e_dot):
+    """``e = q_d - q``, ``e_dot = v_d - v`` into the buffers."""
+    for i in range(q.shape[0]):
+        e[i] = q_d[i] - q[i]
+        e_dot[i] = v_d[i] - v[i]
+
+
+@kernel
+def _all_finite(x) -> bool:
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
 
 
 @kernel
@@ -224,6 +238,7 @@ class HumanlikeController:
             None if self._soft_box is None else VelocityBoxPair(self._box, self._soft_box)
         )
         self._box_buf = np.empty((4, self.nv))
+        self._e, self._e_dot = np.empty(self.nv), np.empty(self.nv)  # tracking errors
         self._inv_dt = 1.0 / cfg.dt
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
@@ -368,12 +383,11 @@ class HumanlikeController:
     def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
         """Inner (dynamic) layer: impedance + adaptive torque on the measured ``(q, v)``."""
         q_d, v_d = self.q_d, self.v_d
-        e = q_d - q
-        e_dot = v_d - v
+        e, e_dot = self._e, self._e_dot
+        _errors(q_d, q, v_d, v, e, e_dot)
         tau_T, _ = self.impedance.compute(q, v, q_d, v_d, self.a_d, e, e_dot)
         tau_F = self.adaptive.step(q_d, v_d, e, e_dot, self.cfg.dt)
-        tau_T += tau_F
-        cmd = saturate(tau_T, self.limit)
+        cmd = saturate(tau_T, self.limit, tau_F)
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
         unreachable = _wrist_beyond(p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2)

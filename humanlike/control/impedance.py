@@ -63,18 +63,30 @@ class TorqueCommand(NamedTuple):
     saturated: NDArray[np.bool_]
 
 
-def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
-    """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated."""
-    return TorqueCommand(*_saturate_kernel(tau, limit))
+def saturate(
+    tau: NDArray[np.float64],
+    limit: NDArray[np.float64],
+    add: NDArray[np.float64] | None = None,
+) -> TorqueCommand:
+    """Clip ``tau (+ add)`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated.
+
+    Args:
+        tau: Torque [N m], shape ``(nv,)``.
+        limit: Positive limits [N m], shape ``(nv,)``.
+        add: Optional second torque added first (the adaptive term), shape ``(nv,)``.
+    """
+    return TorqueCommand(
+        *_saturate_kernel(tau, limit, tau if add is None else add, add is not None)
+    )
 
 
 @kernel
-def _saturate_kernel(tau, limit):
+def _saturate_kernel(tau, limit, add, use_add):
     n = tau.shape[0]
     out = np.empty(n)
     sat = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        t = tau[i]
+        t = tau[i] + add[i] if use_add else tau[i]
         if not math.isfinite(t):
             out[i] = 0.0
             sat[i] = True

@@ -64,11 +64,17 @@ class ArmState(NamedTuple):
 
 
 @kernel
-def _arm_state_kernel(J, shoulder, elbow_view, wrist_view, reference, n_e, n_w, E, W, jac):
-    """E, W copied from the views, and J_psi into ``jac``; returns ``(psi, conditioning)``."""
+def _arm_state_kernel(J, views, reference, n_e, n_w, E, W, p, R, jac):
+    """E, W, the hand pose copied from ``views`` (shoulder, elbow, wrist, hand position, hand
+    rotation rows); J_psi into ``jac``; returns ``(psi, conditioning)``.
+    """
+    shoulder, elbow_view, wrist_view, hand_view, rot_view = views
     for i in range(3):
         E[i] = elbow_view[i]
         W[i] = wrist_view[i]
+        p[i] = hand_view[i]
+        for j in range(3):
+            R[i, j] = rot_view[i, j]
     gE = np.empty(3)
     gW = np.empty(3)
     psi, cond = swivel_gradient_kernel(shoulder, E, W, reference, gE, gW)
@@ -122,42 +128,45 @@ class ArmKinematics:
         pin.framesForwardKinematics(m, d0, pin.neutral(m))
         self._shoulder = np.array(d0.oMf[self.shoulder_id].translation)
         # views into this data's placements (they follow every kinematics update)
-        self._elbow_view = d.oMi[self.elbow_joint].translation
-        self._wrist_view = d.oMi[self.wrist_joint].translation
-        self._buffers = (np.empty(3), np.empty(3), np.empty(m.nv))
+        oMh = d.oMf[self.hand_id]
+        self._views = (
+            self._shoulder,
+            d.oMi[self.elbow_joint].translation,
+            d.oMi[self.wrist_joint].translation,
+            oMh.translation,
+            oMh.rotation,
+        )
+        self._buffers = (np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(m.nv))
 
     def compute(self, q: NDArray[np.float64], reuse: bool = False) -> ArmState:
         """Fill an :class:`ArmState` at the trusted configuration ``q`` [rad], shape ``(7,)``.
 
         Args:
             q: Configuration [rad] (kept by reference in the state).
-            reuse: Write E, W and J_psi into buffers owned by this object (the control loop's
+            reuse: Write the state's arrays into buffers owned by this object (the control loop's
                 path: the state is then valid until the next ``reuse=True`` call); default
                 fresh arrays.
         """
         m, d = self.model, self.data
         J = pin.computeJointJacobians(m, d, q)  # (6, nv) world frame: [v at the origin; omega]
-        oMh = pin.updateFramePlacement(m, d, self.hand_id)
+        pin.updateFramePlacement(m, d, self.hand_id)
         if reuse:
-            E, W, jac = self._buffers
+            E, W, p, R, jac = self._buffers
         else:
-            E, W, jac = np.empty(3), np.empty(3), np.empty(m.nv)
+            E, W, p, R, jac = (
+                np.empty(3),
+                np.empty(3),
+                np.empty(3),
+                np.empty((3, 3)),
+                np.empty(m.nv),
+            )
         psi, cond = _arm_state_kernel(
-            J,
-            self._shoulder,
-            self._elbow_view,
-            self._wrist_view,
-            self.reference,
-            self._n_e,
-            self._n_w,
-            E,
-            W,
-            jac,
+            J, self._views, self.reference, self._n_e, self._n_w, E, W, p, R, jac
         )
         return ArmState(
             q,
-            oMh.translation.copy(),
-            oMh.rotation.copy(),
+            p,
+            R,
             pin.getFrameJacobian(m, d, self.hand_id, _LWA),
             psi,
             jac,

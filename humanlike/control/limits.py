@@ -110,6 +110,8 @@ class VelocityBoxPair:
 
     def __init__(self, hard: VelocityBox, soft: VelocityBox) -> None:
         self.hard, self.soft = hard, soft
+        self._out: NDArray[np.float64] | None = None  # the last caller buffer and its rows
+        self._rows: tuple[NDArray[np.float64], ...] = ()
 
     def __call__(
         self,
@@ -128,6 +130,12 @@ class VelocityBoxPair:
         h, s = self.hard, self.soft
         if out is None:
             out = np.empty((4, q.shape[0]))
+            rows = out[0], out[1], out[2], out[3]
+        elif out is self._out:
+            rows = self._rows
+        else:
+            self._out, self._rows = out, (out[0], out[1], out[2], out[3])
+            rows = self._rows
         use_prev = v_prev is not None and h.dv > 0.0
         _box_pair_kernel(
             q,
@@ -144,7 +152,7 @@ class VelocityBoxPair:
             s.vm,
             out,
         )
-        return out[0], out[1], out[2], out[3]
+        return rows
 
 
 @kernel

@@ -46,8 +46,8 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
         InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block.
     """
     if isinstance(target, pin.SE3):
-        R = target.rotation.copy()  # views into the SE3: copied
-        p = target.translation.copy()
+        T = target.homogeneous  # a copy: views of it do not alias the caller's SE3
+        R, p = T[:3, :3], T[:3, 3]
     else:
         try:
             T = np.asarray(target, dtype=float)
@@ -70,25 +70,90 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
 
 
 @kernel
-def _relative_rotation(Rd, R, out):
-    """``out = Rd^T R`` (3x3); returns ``out``."""
-    for i in range(3):
+def _log3(R, w):
+    """Rotation vector of ``R`` into ``w`` (3,); returns its angle theta in [0, pi].
+
+    Same result as ``pinocchio.log3`` (tested against it): ``theta / (2 sin theta) vee(R - R^T)``,
+    its Taylor series near 0 and the axis from the symmetric part near pi.
+    """
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)  # cos(theta)
+    vx = R[2, 1] - R[1, 2]
+    vy = R[0, 2] - R[2, 0]
+    vz = R[1, 0] - R[0, 1]  # vee(R - R^T) = 2 sin(theta) a
+    nv = math.sqrt(vx * vx + vy * vy + vz * vz)
+    theta = math.atan2(0.5 * nv, c)  # accurate over [0, pi], unlike acos near 0 and pi
+    if theta < 1e-4:
+        k = 0.5 + theta * theta / 12.0  # theta / (2 sin theta) to O(theta^4)
+        w[0], w[1], w[2] = k * vx, k * vy, k * vz
+    elif theta < math.pi - 1e-3:
+        k = theta / nv
+        w[0], w[1], w[2] = k * vx, k * vy, k * vz
+    else:
+        # R + R^T = 2 c I + 2 (1 - c) a a^T: the axis from the largest diagonal entry, its sign
+        # from vee(R - R^T) = 2 sin(theta) a
+        c = min(max(c, -1.0), 1.0)
+        d = 1.0 - c
+        i = 0
+        if R[1, 1] > R[i, i]:
+            i = 1
+        if R[2, 2] > R[i, i]:
+            i = 2
+        a = np.empty(3)
+        a[i] = math.sqrt(max((R[i, i] - c) / d, 0.0))
         for j in range(3):
-            out[i, j] = Rd[0, i] * R[0, j] + Rd[1, i] * R[1, j] + Rd[2, i] * R[2, j]
-    return out
+            if j != i:
+                a[j] = (R[i, j] + R[j, i]) / (2.0 * d * a[i])
+        if a[0] * vx + a[1] * vy + a[2] * vz < 0.0:
+            a = -a
+        w[0], w[1], w[2] = theta * a[0], theta * a[1], theta * a[2]
+    return theta
 
 
 @kernel
-def _write_hand_rows(J, p, R, p_d, R_d, log_rel, jlog_rel, twist, w, gain, A, b):
+def _jlog3(theta, w, J):
+    """Jacobian of ``log3`` at the rotation of vector ``w`` (angle theta) into ``J`` (3, 3).
+
+    ``J = alpha w w^T + beta I + 1/2 [w]x`` with ``beta = theta / (2 tan(theta / 2))`` and
+    ``alpha = 1 / theta^2 - 1 / (2 theta tan(theta / 2))`` (series near 0), as
+    ``pinocchio.Jlog3``.
+    """
+    if theta < 1e-3:
+        t2 = theta * theta
+        alpha = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+        beta = 1.0 - t2 / 12.0 - t2 * t2 / 720.0
+    else:
+        cot = 1.0 / math.tan(0.5 * theta)  # sin / (1 - cos), without the cancellation
+        alpha = 1.0 / (theta * theta) - cot / (2.0 * theta)
+        beta = 0.5 * theta * cot
+    for i in range(3):
+        for j in range(3):
+            J[i, j] = alpha * w[i] * w[j]
+        J[i, i] += beta
+    J[0, 1] -= 0.5 * w[2]
+    J[1, 0] += 0.5 * w[2]
+    J[0, 2] += 0.5 * w[1]
+    J[2, 0] -= 0.5 * w[1]
+    J[1, 2] -= 0.5 * w[0]
+    J[2, 1] += 0.5 * w[0]
+
+
+@kernel
+def _write_hand_rows(J, p, R, p_d, R_d, twist, w, gain, A, b):
     """Rows of :meth:`HandPoseTask.write_task_rows` into ``A`` (6, nv) and ``b`` (6,)."""
+    rel = np.empty((3, 3))  # R_d^T R
+    for i in range(3):
+        for j in range(3):
+            rel[i, j] = R_d[0, i] * R[0, j] + R_d[1, i] * R[1, j] + R_d[2, i] * R[2, j]
+    log_rel = np.empty(3)
+    theta = _log3(rel, log_rel)
+    jlog_rel = np.empty((3, 3))
+    _jlog3(theta, log_rel, jlog_rel)
     # M = R_d Jlog3(rel) R^T, row-scaled by the orientation weights
     T = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             T[i, j] = (
-                R_d[i, 0] * jlog_rel[0, j]
-                + R_d[i, 1] * jlog_rel[1, j]
-                + R_d[i, 2] * (jlog_rel[2, j])
+                R_d[i, 0] * jlog_rel[0, j] + R_d[i, 1] * jlog_rel[1, j] + R_d[i, 2] * jlog_rel[2, j]
             )
     M = np.empty((3, 3))
     for i in range(3):
@@ -139,7 +204,6 @@ class HandPoseTask(Task):
         self.target_twist = np.zeros(6)
         self._zero_twist = np.zeros(6)
         self._twist_is_zero = False
-        self._rel_buf = np.empty((3, 3))  # R_d^T R of write_task_rows
         self._wvec_src: object = None
         self._wvec = np.empty(6)
 
@@ -223,15 +287,12 @@ class HandPoseTask(Task):
         """
         w = self._sqrt_cost
         wv = self._wvec if w is self._wvec_src else self._set_wvec(w)
-        rel = _relative_rotation(self.target_rotation, state.hand_rotation, self._rel_buf)
         _write_hand_rows(
             state.hand_jacobian,
             state.hand_position,
             state.hand_rotation,
             self.target_position,
             self.target_rotation,
-            pin.log3(rel),
-            pin.Jlog3(rel),
             self.target_twist,
             wv,
             self.gain,
