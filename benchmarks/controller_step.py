@@ -161,7 +161,9 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
     cmod._check_vec = timed("validate q or v (each of 2 calls)", cmod._check_vec)
     cmod.as_target_pose = timed("validate target", cmod.as_target_pose)
     ctrl._update_psi_hat = timed("psi_hat (source + filter)", ctrl._update_psi_hat)
-    if hasattr(source, "model"):
+    if getattr(source, "_fast", None) is not None:
+        source._fast = timed("  of which the compiled swivel model", source._fast)
+    elif hasattr(source, "model"):
         source.model.predict_pose = timed(
             "  of which SwivelModel.predict_pose", source.model.predict_pose
         )

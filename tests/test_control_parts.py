@@ -148,7 +148,8 @@ def test_teleop_with_a_fitted_swivel_model(arm, tmp_path):
 
 
 def test_adaptive_step_equals_direct_euler_law(arm):
-    """tau_F and W of step() (basis held between evaluations) equal the direct W <- W + dt Gamma (phi s - sigma W)."""
+    """tau_F and W of step() (basis held between evaluations) follow the direct Euler law
+    W <- W + dt Gamma (phi s - sigma W)."""
     cfg = AdaptiveConfig()
     ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, cfg)
     W = np.zeros_like(ad.centres_q_)

@@ -1,0 +1,148 @@
+"""The compiled (Numba) kernels of the control cycle against their references."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import humanlike
+from humanlike.control.impedance import saturate
+from humanlike.control.kinematics import ArmKinematics
+from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
+from humanlike.control.tasks import as_target_pose
+from humanlike.control.tasks.hand_pose_task import _jlog3, _log3
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return humanlike.load_robot("kuka_lwr4")
+
+
+def _angles(rng, n):
+    """Angles over the whole range and close to both ends (the delicate branches)."""
+    return np.concatenate(
+        [
+            rng.uniform(0.0, np.pi, n),
+            rng.uniform(0.0, 1e-3, n) * rng.uniform(0.0, 1.0, n),
+            np.pi - rng.uniform(0.0, 2e-3, n) * rng.uniform(0.0, 1.0, n),
+            [0.0, 1e-4, 1e-3, np.pi - 1e-3],
+        ]
+    )
+
+
+def test_log3_and_jlog3_match_pinocchio_and_the_exact_rotation_vector():
+    rng = np.random.default_rng(3)
+    w, J = np.empty(3), np.empty((3, 3))
+    for theta in _angles(rng, 500):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        R = pin.exp3(theta * axis)
+        got = _log3(R, w)
+        assert got == pytest.approx(theta, abs=1e-12)
+        np.testing.assert_allclose(w, theta * axis, atol=1e-12)
+        np.testing.assert_allclose(w, pin.log3(R), atol=1e-9)  # pinocchio: acos near the ends
+        _jlog3(got, w, J)
+        np.testing.assert_allclose(J, pin.Jlog3(R), atol=1e-8)
+
+
+def test_jlog3_is_the_derivative_of_log3():
+    rng = np.random.default_rng(4)
+    h = 1e-6
+    a, b, w, J = np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3))
+    for theta in (1e-5, 0.3, 1.7, 3.0):
+        axis = rng.normal(size=3)
+        R = pin.exp3(theta * axis / np.linalg.norm(axis))
+        _jlog3(_log3(R, w), w, J)
+        num = np.empty((3, 3))
+        for k in range(3):
+            d = np.zeros(3)
+            d[k] = h
+            _log3(R @ pin.exp3(d), a)
+            _log3(R @ pin.exp3(-d), b)
+            num[:, k] = (a - b) / (2 * h)
+        np.testing.assert_allclose(J, num, atol=1e-7)
+
+
+def test_arm_state_fresh_unless_reused(arm):
+    kin = ArmKinematics(arm)
+    q1, q2 = 0.2 * np.ones(7), -0.3 * np.ones(7)
+    s1, s2 = kin.compute(q1), kin.compute(q2)
+    for a, b in zip(s1[1:], s2[1:], strict=True):
+        if isinstance(a, np.ndarray) and a is not kin._shoulder:
+            assert not np.shares_memory(a, b)
+    np.testing.assert_allclose(s1.hand_position, arm.fk(q1).translation, atol=1e-15)
+    np.testing.assert_allclose(s1.hand_rotation, arm.fk(q1).rotation, atol=1e-15)
+    r1 = kin.compute(q1, reuse=True)
+    r2 = kin.compute(q2, reuse=True)
+    assert r1.elbow is r2.elbow and r1.swivel_jacobian is r2.swivel_jacobian
+    np.testing.assert_array_equal(r2.swivel_jacobian, s2.swivel_jacobian)
+    np.testing.assert_array_equal(r2.hand_rotation, s2.hand_rotation)
+
+
+def test_saturate_adds_clips_and_flags():
+    limit = np.array([1.0, 2.0, 3.0])
+    cmd = saturate(np.array([0.5, -5.0, np.nan]), limit, np.array([0.4, 1.0, 0.0]))
+    np.testing.assert_array_equal(cmd.tau, [0.9, -2.0, 0.0])
+    np.testing.assert_array_equal(cmd.saturated, [False, True, True])
+    cmd = saturate(np.array([1.0, np.inf, -3.0]), limit)
+    np.testing.assert_array_equal(cmd.tau, [1.0, 0.0, -3.0])
+    np.testing.assert_array_equal(cmd.saturated, [False, True, False])
+
+
+def test_target_pose_does_not_alias_the_callers_se3():
+    T = pin.SE3(pin.exp3(np.array([0.1, 0.2, 0.3])), np.array([0.4, 0.0, 0.5]))
+    p, R = as_target_pose(T)
+    T.translation = np.zeros(3)
+    T.rotation = np.eye(3)
+    np.testing.assert_allclose(p, [0.4, 0.0, 0.5])
+    assert not np.allclose(R, np.eye(3))
+
+
+def test_box_pair_into_a_buffer_equals_a_fresh_call(arm):
+    cfg = LimitConfig()
+    pair = VelocityBoxPair(
+        VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3),
+        VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3, True),
+    )
+    rng = np.random.default_rng(5)
+    buf = np.empty((4, 7))
+    for _ in range(50):
+        q = rng.uniform(arm.lower - 0.1, arm.upper + 0.1)
+        v = rng.uniform(-2.0, 2.0, 7)
+        fresh = [a.copy() for a in pair(q, v)]
+        for a, b in zip(pair(q, v, buf), fresh, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+_SCRIPT = """
+import json, numpy as np, pinocchio as pin, humanlike
+from humanlike.control import HumanlikeController
+arm = humanlike.load_robot("kuka_lwr4")
+ctrl = HumanlikeController(arm, swivel_source=lambda p, R: 1.2 + 0.1 * p[1])
+q, v = ctrl.q_d.copy(), np.zeros(7)
+T0 = arm.fk(q)
+taus = []
+for k in range(30):
+    T = pin.SE3(T0.rotation, T0.translation + 0.002 * k * np.array([0.0, 1.0, -0.5]))
+    out = ctrl.step(q, v, T)
+    q, v = out.q_d + 1e-4, out.v_d
+    taus.append(out.tau.tolist())
+print(json.dumps(taus))
+"""
+
+
+def test_kernels_give_the_same_control_as_plain_python():
+    """NUMBA_DISABLE_JIT=1 (the documented debugging switch) runs the kernels as Python."""
+    outs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        r = subprocess.run(
+            [sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, timeout=300
+        )
+        assert r.returncode == 0, r.stderr[-2000:]
+        outs.append(np.array(json.loads(r.stdout.strip().splitlines()[-1])))
+    np.testing.assert_allclose(outs[0], outs[1], rtol=1e-9, atol=1e-9)
