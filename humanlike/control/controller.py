@@ -153,6 +153,17 @@ def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper):
 
 
 @kernel
+def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
+    """``(wrap(psi_hat), rate)``, the rate low-pass filtered and clipped (prev NaN: no rate)."""
+    psi = wrap(psi_hat)
+    if prev == prev:
+        raw = wrap(psi - prev) / dt
+        rate += alpha * (raw - rate)
+        rate = min(max(rate, -rate_max), rate_max)
+    return psi, rate
+
+
+@kernel
 def _errors(q_d, q, v_d, v, e, e_dot):
     """``e = q_d - q``, ``e_dot = v_d - v`` into the buffers."""
     for i in range(q.shape[0]):
@@ -237,6 +248,7 @@ class HumanlikeController:
         self._box_pair = (
             None if self._soft_box is None else VelocityBoxPair(self._box, self._soft_box)
         )
+        self._rate_alpha = cfg.dt / (cfg.swivel_rate_filter + cfg.dt)
         self._box_buf = np.empty((4, self.nv))
         self._e, self._e_dot = np.empty(self.nv), np.empty(self.nv)  # tracking errors
         self._inv_dt = 1.0 / cfg.dt
@@ -297,16 +309,16 @@ class HumanlikeController:
                 failed = True
         if psi_hat is None:
             return failed
-        psi_hat = wrap(float(psi_hat))
-        dt = self.cfg.dt
-        if self._psi_hat_prev is not None:
-            raw = wrap(psi_hat - self._psi_hat_prev) / dt
-            a = dt / (self.cfg.swivel_rate_filter + dt)
-            self._psi_rate += a * (raw - self._psi_rate)
-            lim = self.cfg.swivel_rate_max
-            self._psi_rate = min(max(self._psi_rate, -lim), lim)
-        self._psi_hat_prev = psi_hat
-        self._psi_hat = psi_hat
+        prev = self._psi_hat_prev
+        self._psi_hat, self._psi_rate = _filter_psi_hat(
+            float(psi_hat),
+            math.nan if prev is None else prev,
+            self._psi_rate,
+            self.cfg.dt,
+            self._rate_alpha,
+            self.cfg.swivel_rate_max,
+        )
+        self._psi_hat_prev = self._psi_hat
         return failed
 
     def step(

@@ -200,21 +200,32 @@ def x_psi(x, fpar, ipar, work) -> float:
 
 
 @kernel
-def pose_psi(p, R, scale, mirror, fpar, ipar, work) -> float:
-    """Psi [rad] of a hand pose in the shoulder frame (``SwivelModel.predict_pose``).
-
-    ``p (3,)``, ``R (3, 3)`` (ignored by 3-D models), ``scale`` = reference / actual arm length,
-    ``mirror`` for a left arm (the result is negated back). NaN if the features are not finite.
-    """
+def _pose9_psi(
+    px, py, pz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror, fpar, ipar, work
+):
+    """Features, network and head of one pose given entry by entry; NaN if not finite."""
     ok = _features9(
-        p[0], p[1], p[2], R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
-        R[2, 0], R[2, 1], R[2, 2], scale, mirror, work, ipar[_I_X], ipar[_I_D],
+        px, py, pz, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+        scale, mirror, work, ipar[_I_X], ipar[_I_D],
     )  # fmt: skip
     if not ok:
         return math.nan
     _forward(fpar, ipar, work)
     psi = _head(fpar, ipar, work)
     return -psi if mirror else psi
+
+
+@kernel
+def pose_psi(p, R, scale, mirror, fpar, ipar, work) -> float:
+    """Psi [rad] of a hand pose in the shoulder frame (``SwivelModel.predict_pose``).
+
+    ``p (3,)``, ``R (3, 3)`` (ignored by 3-D models), ``scale`` = reference / actual arm length,
+    ``mirror`` for a left arm (the result is negated back). NaN if the features are not finite.
+    """
+    return _pose9_psi(
+        p[0], p[1], p[2], R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
+        R[2, 0], R[2, 1], R[2, 2], scale, mirror, fpar, ipar, work,
+    )  # fmt: skip
 
 
 @kernel
@@ -242,15 +253,9 @@ def mapped_pose_psi(p, R, pre, scale, mirror, fpar, ipar, work) -> float:
         r20 = R[2, 0] * pre[q] + R[2, 1] * pre[q + 3] + R[2, 2] * pre[q + 6]
         r21 = R[2, 0] * pre[q + 1] + R[2, 1] * pre[q + 4] + R[2, 2] * pre[q + 7]
         r22 = R[2, 0] * pre[q + 2] + R[2, 1] * pre[q + 5] + R[2, 2] * pre[q + 8]
-    ok = _features9(
-        wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22,
-        scale, mirror, work, ipar[_I_X], ipar[_I_D],
-    )  # fmt: skip
-    if not ok:
-        return math.nan
-    _forward(fpar, ipar, work)
-    psi = _head(fpar, ipar, work)
-    return -psi if mirror else psi
+    return _pose9_psi(
+        wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror, fpar, ipar, work
+    )
 
 
 class PackedNet:
