@@ -79,8 +79,8 @@ def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
 
 @kernel
 def _adaptive_kernel(
-    q_d, v_d, e, e_dot, W, phi, cq, cv, inv2wq, inv2wv, dt_gamma, sigma, lam, limit, refresh,
-    update,
+    q_d, v_d, e, e_dot, refresh, update, W, phi, cq, cv, inv2wq, inv2wv, dt_gamma, sigma, lam,
+    limit,
 ):  # fmt: skip
     """``tau_F = clip(W . phi)``, then ``W <- W + dt Gamma (phi s - sigma W)`` (if ``update``)."""
     if refresh:
@@ -145,6 +145,7 @@ class AdaptiveFuzzyCompensator:
         self._dt_gamma = np.zeros(nv)
         self._sigma = float(c.sigma)
         self._lam = float(c.lambda_)
+        self._kargs: tuple | None = None
 
     @property
     def weights_(self) -> NDArray[np.float64]:
@@ -197,28 +198,41 @@ class AdaptiveFuzzyCompensator:
         """
         if not self.cfg.enabled:
             return self._zeros
+        refresh = self.advance(dt)
+        return _adaptive_kernel(q_d, v_d, e, e_dot, refresh, update, *self.kernel_args)
+
+    def advance(self, dt: float) -> bool:
+        """Count one cycle of period ``dt`` [s]; True when the basis is due this cycle.
+
+        With :attr:`kernel_args` this is what a fused control loop needs to call
+        ``_adaptive_kernel`` itself (see ``HumanlikeController.inner_step``).
+        """
         if dt != self._dt:
             self._dt = dt
             self._dt_gamma = dt * self.gamma
+            self._kargs = None
         self._count -= 1
-        refresh = self._count <= 0
-        if refresh:
+        if self._count <= 0:
             self._count = self.cfg.basis_every
-        return _adaptive_kernel(
-            q_d,
-            v_d,
-            e,
-            e_dot,
-            self._W,
-            self._phi,
-            self.centres_q_,
-            self.centres_v_,
-            self._inv2wq,
-            self._inv2wv,
-            self._dt_gamma,
-            self._sigma,
-            self._lam,
-            self.limit,
-            refresh,
-            update,
-        )
+            return True
+        return False
+
+    @property
+    def kernel_args(self) -> tuple:
+        """The arrays and gains of ``_adaptive_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
+        update)``: weights and basis (updated in place), centres, widths, gains, limits.
+        """
+        if self._kargs is None:
+            self._kargs = (
+                self._W,
+                self._phi,
+                self.centres_q_,
+                self.centres_v_,
+                self._inv2wq,
+                self._inv2wv,
+                self._dt_gamma,
+                self._sigma,
+                self._lam,
+                self.limit,
+            )
+        return self._kargs

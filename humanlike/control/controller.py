@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._jit import kernel
-from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
-from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, saturate
+from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator, _adaptive_kernel
+from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, _clip_torque
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
@@ -164,11 +164,25 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 
 @kernel
-def _errors(q_d, q, v_d, v, e, e_dot):
-    """``e = q_d - q``, ``e_dot = v_d - v`` into the buffers."""
-    for i in range(q.shape[0]):
+def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *adaptive_args):
+    """``(tau, saturated, tau_F)`` of the inner layer from the inverse-dynamics term."""
+    n = q.shape[0]
+    e = np.empty(n)
+    e_dot = np.empty(n)
+    for i in range(n):
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
+    if adaptive_on:
+        tau_F = _adaptive_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
+    else:
+        tau_F = np.zeros(n)
+    tau = np.empty(n)
+    sat = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        tau[i], sat[i] = _clip_torque(
+            tau_id[i] + K[i] * e[i] + D[i] * e_dot[i] + tau_F[i], limit[i]
+        )
+    return tau, sat, tau_F
 
 
 @kernel
@@ -250,7 +264,6 @@ class HumanlikeController:
         )
         self._rate_alpha = cfg.dt / (cfg.swivel_rate_filter + cfg.dt)
         self._box_buf = np.empty((4, self.nv))
-        self._e, self._e_dot = np.empty(self.nv), np.empty(self.nv)  # tracking errors
         self._inv_dt = 1.0 / cfg.dt
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
@@ -395,11 +408,16 @@ class HumanlikeController:
     def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
         """Inner (dynamic) layer: impedance + adaptive torque on the measured ``(q, v)``."""
         q_d, v_d = self.q_d, self.v_d
-        e, e_dot = self._e, self._e_dot
-        _errors(q_d, q, v_d, v, e, e_dot)
-        tau_T, _ = self.impedance.compute(q, v, q_d, v_d, self.a_d, e, e_dot)
-        tau_F = self.adaptive.step(q_d, v_d, e, e_dot, self.cfg.dt)
-        cmd = saturate(tau_T, self.limit, tau_F)
+        imp, ad = self.impedance, self.adaptive
+        # one kernel: tau = sat(M a_d + C v + g + K e + D e_dot + tau_F), the same cores as
+        # ImpedanceController.compute, AdaptiveFuzzyCompensator.step and saturate
+        tau_id = imp.inverse_dynamics(q, v, self.a_d)
+        adaptive_on = ad.cfg.enabled
+        refresh = ad.advance(self.cfg.dt) if adaptive_on else False
+        tau, saturated, tau_F = _inner_kernel(
+            tau_id, q, v, q_d, v_d, imp.K, imp.D, self.limit, adaptive_on, refresh,
+            *ad.kernel_args,
+        )  # fmt: skip
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
         unreachable = _wrist_beyond(p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2)
@@ -412,9 +430,9 @@ class HumanlikeController:
             src_failed,
             unreachable,
             self._min_singular < self.cfg.singular_threshold,
-            cmd.saturated,
+            saturated,
             self._psi_hat,
             st.psi,
             res.residuals,
         )
-        return ControlOutput(cmd.tau, q_d, v_d, tau_F, info)
+        return ControlOutput(tau, q_d, v_d, tau_F, info)

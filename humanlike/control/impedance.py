@@ -86,19 +86,20 @@ def _saturate_kernel(tau, limit, add, use_add):
     out = np.empty(n)
     sat = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        t = tau[i] + add[i] if use_add else tau[i]
-        if not math.isfinite(t):
-            out[i] = 0.0
-            sat[i] = True
-        elif t > limit[i]:
-            out[i] = limit[i]
-            sat[i] = True
-        elif t < -limit[i]:
-            out[i] = -limit[i]
-            sat[i] = True
-        else:
-            out[i] = t
+        out[i], sat[i] = _clip_torque(tau[i] + add[i] if use_add else tau[i], limit[i])
     return out, sat
+
+
+@kernel
+def _clip_torque(t, limit):
+    """``(clipped torque, saturated)`` of one joint; a non-finite torque gives ``(0, True)``."""
+    if not math.isfinite(t):
+        return 0.0, True
+    if t > limit:
+        return limit, True
+    if t < -limit:
+        return -limit, True
+    return t, False
 
 
 @kernel
@@ -157,6 +158,20 @@ class ImpedanceController:
             e: ``q_d - q`` [rad] if the caller has it already (else computed).
             e_dot: ``v_d - v`` [rad/s] if the caller has it already (else computed).
         """
+        tau = self.inverse_dynamics(q, v, a_d)
+        if e is None:
+            e = q_d - q
+        if e_dot is None:
+            e_dot = v_d - v
+        return _add_impedance(tau, self.K, e, self.D, e_dot), self.D
+
+    def inverse_dynamics(
+        self, q: NDArray[np.float64], v: NDArray[np.float64], a_d: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The model terms of ``tau_T``: ``M(q) a_d + C(q, v) v + g(q)`` [N m], as configured.
+
+        Counts one cycle and refreshes ``D`` when due; :meth:`compute` adds ``K e + D e_dot``.
+        """
         m, d, c = self.model, self.data, self.cfg
         self._count -= 1
         refresh = self._count <= 0
@@ -167,23 +182,16 @@ class ImpedanceController:
             # is refreshed
             if refresh:
                 self._update_damping(pin.crba(m, d, q))
-            tau = pin.rnea(m, d, q, v, a_d)
-        else:
-            M = pin.crba(m, d, q)
-            if refresh:
-                self._update_damping(M)
-            tau = (
-                pin.nonLinearEffects(m, d, q, v)
-                if c.gravity_coriolis_compensation
-                else np.zeros(m.nv)
-            )
-            if c.inertia_feedforward:
-                tau = tau + M @ a_d
-        if e is None:
-            e = q_d - q
-        if e_dot is None:
-            e_dot = v_d - v
-        return _add_impedance(tau, self.K, e, self.D, e_dot), self.D
+            return pin.rnea(m, d, q, v, a_d)
+        M = pin.crba(m, d, q)
+        if refresh:
+            self._update_damping(M)
+        tau = (
+            pin.nonLinearEffects(m, d, q, v) if c.gravity_coriolis_compensation else np.zeros(m.nv)
+        )
+        if c.inertia_feedforward:
+            tau = tau + M @ a_d
+        return tau
 
     def _update_damping(self, M: NDArray[np.float64]) -> None:
         self.D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D

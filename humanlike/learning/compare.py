@@ -9,10 +9,11 @@ recordings are dealt round-robin into ``folds`` groups. Every (model, fold) pair
 
 Metrics per (model, fold, run), wrap-aware: RMSE ``sqrt(mean(wrap(psi_hat - psi)^2))``, MAE and
 maximum absolute error [rad] over the held-out samples; the online prediction time per sample
-[us] (the single-sample ``SwivelModel.predict`` called in a loop over held-out samples, NumPy
-fast path); the training time and the total time (training + online prediction of every held-out
-sample) [s]. The tables give mean +- std over all (fold, run) pairs. A "training mean" row (the
-circular mean of the training psi) is the floor any model must beat.
+[us] (the single-sample ``SwivelModel.predict`` called in a loop over held-out samples, the
+compiled single-sample path, after one warm-up call); the training time and the total time
+(training + online prediction of every held-out sample) [s]. The tables give mean +- std over
+all (fold, run) pairs. A "training mean" row (the circular mean of the training psi) is the
+floor any model must beat.
 """
 
 from __future__ import annotations
@@ -100,6 +101,7 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     # online prediction time: the public single-sample predict() in a loop
     X = np.concatenate([d.features(model.n_features_ == 6) for d in test])
     k = min(len(X), job["timing_samples"])
+    model.predict(X[0])  # warm-up: the first call of a process compiles (or loads) its kernels
     model.reset()
     times = np.empty(k)
     for i in range(k):
