@@ -171,8 +171,10 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
     if ctrl._box_pair is not None:
         ctrl._box_pair = timed("velocity boxes", ctrl._box_pair)
     ctrl.hierarchy.solve = timed("QP hierarchy (rows + daqp)", ctrl.hierarchy.solve)
-    ctrl.impedance.compute = timed("impedance", ctrl.impedance.compute)
-    ctrl.adaptive.step = timed("adaptive term", ctrl.adaptive.step)
+    ctrl.impedance.inverse_dynamics = timed(
+        "inverse dynamics (rnea)", ctrl.impedance.inverse_dynamics
+    )
+    cmod._inner_kernel = timed("adaptive + impedance + saturation", cmod._inner_kernel)
     ctrl.inner_step = timed("inner layer (incl. the two above)", ctrl.inner_step)
     full = []
     q, v = q0.copy(), np.zeros(7)
