@@ -78,7 +78,7 @@ def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
 
 
 @kernel
-def _adaptive_kernel(
+def adaptive_fuzzy_kernel(
     q_d, v_d, e, e_dot, refresh, update, W, phi, cq, cv, inv2wq, inv2wv, dt_gamma, sigma, lam,
     limit,
 ):  # fmt: skip
@@ -199,13 +199,13 @@ class AdaptiveFuzzyCompensator:
         if not self.cfg.enabled:
             return self._zeros
         refresh = self.advance(dt)
-        return _adaptive_kernel(q_d, v_d, e, e_dot, refresh, update, *self.kernel_args)
+        return adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, *self.kernel_args)
 
     def advance(self, dt: float) -> bool:
         """Count one cycle of period ``dt`` [s]; True when the basis is due this cycle.
 
         With :attr:`kernel_args` this is what a fused control loop needs to call
-        ``_adaptive_kernel`` itself (see ``HumanlikeController.inner_step``).
+        ``adaptive_fuzzy_kernel`` itself (see ``HumanlikeController.inner_step``).
         """
         if dt != self._dt:
             self._dt = dt
@@ -219,7 +219,7 @@ class AdaptiveFuzzyCompensator:
 
     @property
     def kernel_args(self) -> tuple:
-        """The arrays and gains of ``_adaptive_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
+        """The arrays and gains of ``adaptive_fuzzy_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
         update)``: weights and basis (updated in place), centres, widths, gains, limits.
         """
         if self._kargs is None:

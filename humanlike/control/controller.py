@@ -32,8 +32,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._jit import kernel
-from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator, _adaptive_kernel
-from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, _clip_torque
+from humanlike.control.adaptive import (
+    AdaptiveConfig,
+    AdaptiveFuzzyCompensator,
+    adaptive_fuzzy_kernel,
+)
+from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, clip_torque
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
@@ -173,15 +177,13 @@ def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *ad
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
     if adaptive_on:
-        tau_F = _adaptive_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
+        tau_F = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
     else:
         tau_F = np.zeros(n)
     tau = np.empty(n)
     sat = np.empty(n, dtype=np.bool_)
     for i in range(n):
-        tau[i], sat[i] = _clip_torque(
-            tau_id[i] + K[i] * e[i] + D[i] * e_dot[i] + tau_F[i], limit[i]
-        )
+        tau[i], sat[i] = clip_torque(tau_id[i] + K[i] * e[i] + D[i] * e_dot[i] + tau_F[i], limit[i])
     return tau, sat, tau_F
 
 

@@ -86,13 +86,17 @@ def _saturate_kernel(tau, limit, add, use_add):
     out = np.empty(n)
     sat = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        out[i], sat[i] = _clip_torque(tau[i] + add[i] if use_add else tau[i], limit[i])
+        out[i], sat[i] = clip_torque(tau[i] + add[i] if use_add else tau[i], limit[i])
     return out, sat
 
 
 @kernel
-def _clip_torque(t, limit):
-    """``(clipped torque, saturated)`` of one joint; a non-finite torque gives ``(0, True)``."""
+def clip_torque(t, limit):
+    """``(clipped torque, saturated)`` of one joint; a non-finite torque gives ``(0, True)``.
+
+    The per-joint core of :func:`saturate`, callable from other kernels (the controller's fused
+    inner layer).
+    """
     if not math.isfinite(t):
         return 0.0, True
     if t > limit:
