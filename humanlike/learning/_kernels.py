@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.swivel.angles import wrap_scalar as wrap
 
 __all__ = [
     "PackedNet",
@@ -49,15 +50,6 @@ _F_PSI, _F_LO = 0, 1
 # mapped_pose_psi's `pre`: a, b (3), c (3), identity flag, Q (3x3 row-major)
 _P_A, _P_B, _P_C, _P_ID, _P_Q = 0, 1, 4, 7, 8
 PRE_SIZE = 17
-
-
-@kernel
-def wrap(a: float) -> float:
-    """Angle wrapped to (-pi, pi]."""
-    w = np.fmod(a + _PI, _TWO_PI)  # math.fmod is not supported by Numba; same C fmod
-    if w <= 0.0:
-        w += _TWO_PI
-    return w - _PI
 
 
 @kernel

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["wrap_angle", "angle_diff", "angle_rmse", "angle_mae", "unwrap_angle"]
+from humanlike._jit import kernel
+
+__all__ = ["wrap_angle", "wrap_scalar", "angle_diff", "angle_rmse", "angle_mae", "unwrap_angle"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -22,6 +26,17 @@ def wrap_angle(a: ArrayLike) -> NDArray[np.float64] | float:
     x = np.asarray(a, dtype=float)
     w = np.pi - np.mod(np.pi - x, _TWO_PI)
     return float(w) if w.ndim == 0 else w
+
+
+@kernel
+def wrap_scalar(a: float) -> float:
+    """:func:`wrap_angle` of one float [rad], compiled: callable from Python and from kernels."""
+    w = math.pi - np.fmod(math.pi - a, 2.0 * math.pi)  # Numba has no math.fmod; same C fmod
+    if w > math.pi:
+        w -= 2.0 * math.pi
+    elif w <= -math.pi:
+        w += 2.0 * math.pi
+    return w
 
 
 def angle_diff(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64] | float:

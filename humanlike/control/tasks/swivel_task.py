@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -11,19 +9,9 @@ from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
 from humanlike.exceptions import InvalidInputError
+from humanlike.swivel.angles import wrap_scalar as wrap
 
 __all__ = ["SwivelTask", "wrap"]
-
-
-@kernel
-def wrap(a: float) -> float:
-    """Wrap a scalar angle [rad] to (-pi, pi] (compiled: callable from Python and kernels)."""
-    w = math.pi - np.fmod(math.pi - a, 2.0 * math.pi)
-    if w > math.pi:
-        w -= 2.0 * math.pi
-    elif w <= -math.pi:
-        w += 2.0 * math.pi
-    return w
 
 
 @kernel
