@@ -146,3 +146,24 @@ def test_kernels_give_the_same_control_as_plain_python():
         assert r.returncode == 0, r.stderr[-2000:]
         outs.append(np.array(json.loads(r.stdout.strip().splitlines()[-1])))
     np.testing.assert_allclose(outs[0], outs[1], rtol=1e-9, atol=1e-9)
+
+
+def test_kernels_work_without_a_writable_cache():
+    """A read-only install without a user cache directory compiles in memory instead."""
+    script = (
+        "import numba.core.caching as c\n"
+        # no cache location anywhere (numba's internal list of locators; renamed in 0.6x)
+        "impl = getattr(c, 'CacheImpl', None) or getattr(c, '_CacheImpl')\n"
+        "impl._locator_classes = []\n"
+        "import numpy as np, humanlike\n"
+        "from humanlike.control import HumanlikeController\n"
+        "arm = humanlike.load_robot('kuka_lwr4')\n"
+        "ctrl = HumanlikeController(arm)\n"
+        "q = ctrl.q_d.copy()\n"
+        "out = ctrl.step(q, np.zeros(7), arm.fk(q))\n"
+        "assert np.all(np.isfinite(out.tau))\n"
+        "print('ok')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip().endswith("ok")
