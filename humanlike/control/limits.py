@@ -128,6 +128,7 @@ class VelocityBoxPair:
                 control loop's path: the returned arrays are its rows); default a new one.
         """
         h, s = self.hard, self.soft
+        rows: tuple[NDArray[np.float64], ...]
         if out is None:
             out = np.empty((4, q.shape[0]))
             rows = out[0], out[1], out[2], out[3]

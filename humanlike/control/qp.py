@@ -35,8 +35,8 @@ import importlib
 import importlib.util
 import logging
 import math
-from collections.abc import Sequence
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,6 +67,10 @@ DEFAULT_SOLVER = "daqp"
 
 _BIG = 1e20
 _DAQP_EQUALITY = 5  # daqp's sense flag of an equality row (blower ignored)
+
+
+def _no_daqp(*args: Any, **kwargs: Any) -> Any:
+    raise RuntimeError("the native hierarchy needs the daqp backend")
 
 
 @kernel
@@ -143,8 +147,8 @@ class DaqpBackend(QPBackend):
         import daqp
 
         self._daqp = daqp
-        self._empty = {}
-        self._sense = {}
+        self._empty: dict[int, NDArray[np.float64]] = {}
+        self._sense: dict[int, NDArray[np.int32]] = {}
 
     def _solve(self, H, c, A, lower, upper):
         m = lower.shape[0]
@@ -440,11 +444,16 @@ class TaskHierarchy:
             level_weights = [10.0 ** (-2 * k) for k in range(len(self.levels))]
         self.level_weights = list(level_weights)
         self._damp: dict[int, NDArray[np.float64]] = {}
+        self._eye: dict[int, NDArray[np.float64]] = {}
         self.compute_residuals = True
         self.compute_conditioning = True  # min_singular of level 0 (the "singular" flag)
         self.exact_below = 0.02  # below this bound on s_min, level 0 uses the exact eigh path
         # daqp solves the whole lexicographic problem natively (break points between levels)
         self._native = bool(native_hierarchy) and isinstance(self.backend, DaqpBackend)
+        # daqp's solve for the native hierarchy (only reached when the backend is daqp)
+        self._daqp_solve: Callable[..., Any] = (
+            self.backend._daqp.solve if isinstance(self.backend, DaqpBackend) else _no_daqp
+        )
         self.native_failures = 0
         self._hqp_cache: dict[tuple, tuple] = {}
         self._flat_tasks: list | None = None
@@ -516,17 +525,16 @@ class TaskHierarchy:
         if self.priority == "weighted":
             return self._solve_weighted(state, lb, ub)
         if self._native:
-            res = self._solve_daqp_hqp(state, lb, ub, soft_lb, soft_ub)
-            if res is not None:
-                return res
+            native = self._solve_daqp_hqp(state, lb, ub, soft_lb, soft_ub)
+            if native is not None:
+                return native
             self.native_failures += 1
-        soft = soft_lb is not None and soft_ub is not None
         lb0, ub0 = lb, ub
         damp = self._damp.get(n)
         if damp is None:
             damp = self._damp[n] = self.damping * np.eye(n)
-        v = None
-        N = None
+        v: NDArray[np.float64] | None = None
+        N: NDArray[np.float64] | None = None
         failed = False
         smin = float("nan")
         res: list[float] = []
@@ -548,9 +556,11 @@ class TaskHierarchy:
                     x = self._fallback(A, b, lb, ub)
                 v = np.minimum(np.maximum(x, lb), ub)  # first-order solvers: ~eps outside
                 N, smin = self._level0_null_space(A, JtJ, tol2)
-                if soft:
+                if soft_lb is not None and soft_ub is not None:
                     lb = np.maximum(lb0, np.minimum(soft_lb, v))
                     ub = np.minimum(ub0, np.maximum(soft_ub, v))
+            elif v is None:  # pragma: no cover - level 0 always sets v and N
+                raise AssertionError("lower level before level 0")
             elif N.shape[1] == 1 and A.shape[0] == 1:
                 # one task row in a one-dimensional null space: all scalars
                 nvec = N[:, 0]
@@ -684,7 +694,7 @@ class TaskHierarchy:
             _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_views[2])
         for t, Av, buv in views:
             t.write_task_rows(state, Av, buv)
-        x, _, flag, _ = self.backend._daqp.solve(None, None, A, bu, bl, sense, break_points=bps)
+        x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
         if flag <= 0 or not _clip_finite(x, lb, ub):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
@@ -712,9 +722,9 @@ class TaskHierarchy:
                 bs.append(b)
                 bls.append(b)
                 if len(As) == 1 and soft_lb is not None and soft_ub is not None:
-                    eye = self._damp.get(("eye", n))
+                    eye = self._eye.get(n)
                     if eye is None:
-                        eye = self._damp[("eye", n)] = np.eye(n)
+                        eye = self._eye[n] = np.eye(n)
                     As.append(eye)
                     bs.append(soft_ub)
                     bls.append(soft_lb)
@@ -736,7 +746,7 @@ class TaskHierarchy:
             self._hqp_cache[sizes] = cache
         regA, regb, sense, bps = cache
         Aall = np.concatenate((*As, *regA))
-        x, _, flag, _ = self.backend._daqp.solve(
+        x, _, flag, _ = self._daqp_solve(
             None,
             None,
             Aall,
@@ -840,7 +850,7 @@ class TaskHierarchy:
             c = c - w * (A.T @ b)
         x = self.backend.solve(H, c, None, lb, ub)
         failed = x is None
-        if failed:
+        if x is None:
             x = np.clip(np.linalg.solve(H + 1e-4 * np.eye(n), -c), lb, ub)
             x = np.where(np.isfinite(x), x, 0.0)
         res = tuple(

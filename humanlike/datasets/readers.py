@@ -32,6 +32,7 @@ import re
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -79,7 +80,7 @@ class TooManyDropoutsError(DataFormatError):
     """Fewer than half of a recording's rows (or fewer than 2) are usable."""
 
 
-def parse_vector(text: str | Sequence[float] | NDArray[np.float64], name: str = "down"):
+def parse_vector(text: ArrayLike | str, name: str = "down") -> NDArray[np.float64]:
     """Parse ``"0,0,-1"`` (or a 3-sequence) into a unit 3-vector.
 
     Raises:
@@ -549,7 +550,9 @@ def load_demonstrations(
         DataFormatError: A file of unknown format or a malformed file.
         InvalidInputError: Nothing to load.
     """
-    items = list(data) if isinstance(data, (list, tuple)) else [data]
+    items: list[str | Path | Demonstration] = (
+        list(data) if isinstance(data, (list, tuple)) else [data]  # type: ignore[list-item]
+    )
     out: list[Demonstration] = []
     for item in items:
         if isinstance(item, Demonstration):
@@ -580,7 +583,7 @@ def load_demonstrations(
                 f"Expected a recording file or folder, got {str(p)!r} (missing)"
             )
         kind = _sniff(p)
-        kw = {} if down is None else {"down": down}
+        kw: dict[str, Any] = {} if down is None else {"down": down}
         if kind == "arm_csv":
             out.append(read_arm_csv(p, side=side, bad_rows=bad_rows, forward=forward, **kw))
         elif kind == "kinect":

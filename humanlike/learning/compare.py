@@ -201,7 +201,7 @@ def run_comparison(
         runs = 1
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
-    jobs = []
+    jobs: list[dict[str, Any]] = []
     for m in models:
         for f, (_, test) in enumerate(fold_list):
             for r in range(runs):

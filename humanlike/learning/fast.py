@@ -119,12 +119,11 @@ class FFNNFast:
         self.b1 = sd["hidden.bias"] - W1 @ x_mean
         self.W2 = np.ascontiguousarray(sd["out.weight"])
         self.b2 = sd["out.bias"].copy()
+        self.Wd: NDArray[np.float64] | None = None
         if "direct.weight" in sd:
             Wd = sd["direct.weight"] / x_std[None, :]
             self.Wd = np.ascontiguousarray(Wd)
             self.b2 = self.b2 - Wd @ x_mean
-        else:
-            self.Wd = None
         # single-sample path: work = [h (H) | x (d) | o (k)]; the direct term is a second block of
         # the output layer's matrix acting on x, which follows h in the work buffer
         H, d, k = self.W1.shape[0], self.W1.shape[1], self.W2.shape[0]

@@ -160,7 +160,7 @@ def train_swivel_model(
     bs = int(cfg.batch_size)
     history: list[float] = []
     val_history: list[float] = []
-    best = (np.inf, None, 0)
+    best: tuple[float, dict[str, torch.Tensor] | None, int] = (np.inf, None, 0)
     stale = 0
     epochs = 0
     for _epoch in range(cfg.max_epochs):

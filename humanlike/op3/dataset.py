@@ -266,13 +266,13 @@ def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
     ds.validate()
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {name: np.asarray(getattr(ds, name)) for name in _ARRAYS}
+    arrays: dict[str, Any] = {name: np.asarray(getattr(ds, name)) for name in _ARRAYS}
     arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
     arrays["object_names"] = np.array(ds.object_names, dtype=str)
     with open(p, "wb") as f:
-        np.savez_compressed(
-            f, format=np.array(FORMAT), meta=np.array(json.dumps(ds.meta)), **arrays
-        )
+        arrays["format"] = np.array(FORMAT)
+        arrays["meta"] = np.array(json.dumps(ds.meta))
+        np.savez_compressed(f, **arrays)
     return p
 
 

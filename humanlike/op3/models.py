@@ -140,11 +140,11 @@ class Op3Net(nn.Module):
         self.conv4 = nn.Conv2d(m[2], m[3], k[3], stride=s)
         self.pool2 = nn.MaxPool2d(cfg.pool, stride=cfg.pool)
         self.dropout = nn.Dropout(cfg.dropout)
+        self.lstm: nn.LSTM | None = None
         if cfg.lstm:
             self.lstm = nn.LSTM(w * c, cfg.lstm_hidden, batch_first=True)
             width = cfg.lstm_hidden
         else:
-            self.lstm = None
             width = c * h * w
         layers: list[nn.Module] = []
         for n in cfg.dense:
@@ -153,6 +153,8 @@ class Op3Net(nn.Module):
         layers.append(nn.Linear(width, 1))
         self.head = nn.Sequential(*layers)
         # Label normalisation (buffers, not parameters: saved with the weights, not counted).
+        self.label_mean: torch.Tensor
+        self.label_std: torch.Tensor
         self.register_buffer("label_mean", torch.zeros(()))
         self.register_buffer("label_std", torch.ones(()))
 

@@ -59,7 +59,7 @@ class Primitive:
         if self.kind == "box":
             return float(np.linalg.norm(self.size))
         if self.kind == "cylinder":
-            return float(np.hypot(*self.size))
+            return float(np.hypot(self.size[0], self.size[1]))
         return float(self.size[0])
 
     def intersect(self, o: NDArray, d: NDArray) -> tuple[NDArray, NDArray]:

@@ -308,7 +308,9 @@ def swivel_gradient_conditioned(
         gE,
         gW,
     )
-    return psi, tuple(gE.tolist()), tuple(gW.tolist()), cond
+    a0, a1, a2 = gE.tolist()
+    b0, b1, b2 = gW.tolist()
+    return float(psi), (a0, a1, a2), (b0, b1, b2), float(cond)
 
 
 def swivel_scalar(

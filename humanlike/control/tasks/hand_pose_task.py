@@ -203,7 +203,6 @@ class HandPoseTask(Task):
         self.target_rotation = np.eye(3)
         self.target_twist = np.zeros(6)
         self._zero_twist = np.zeros(6)
-        self._twist_is_zero = False
         self._wvec_src: object = None
         self._wvec = np.empty(6)
 
@@ -211,7 +210,8 @@ class HandPoseTask(Task):
     def _sqrt_cost_col(self) -> NDArray[np.float64]:
         col = getattr(self, "_col_cache", None)
         if col is None or col[0] is not self._sqrt_cost:
-            col = self._col_cache = (self._sqrt_cost, self._sqrt_cost[:, None])
+            w = np.asarray(self._sqrt_cost, dtype=float)
+            col = self._col_cache = (self._sqrt_cost, w[:, None])
         return col[1]
 
     def set_target(self, target, twist: ArrayLike | None = None) -> None:
@@ -231,17 +231,11 @@ class HandPoseTask(Task):
                     f"shape {tw.shape}"
                 )
         self.target_position, self.target_rotation, self.target_twist = p, R, tw
-        self._twist_is_zero = False
 
     def set_target_trusted(self, p: NDArray, R: NDArray, twist: NDArray | None = None) -> None:
         """Set an already validated target (position (3,), rotation (3, 3), twist (6,))."""
         self.target_position, self.target_rotation = p, R
-        if twist is None:
-            self.target_twist = self._zero_twist
-            self._twist_is_zero = True
-        else:
-            self.target_twist = twist
-            self._twist_is_zero = False
+        self.target_twist = self._zero_twist if twist is None else twist
 
     def _rel(self, state: ArmState) -> NDArray[np.float64]:
         return self.target_rotation.T @ state.hand_rotation

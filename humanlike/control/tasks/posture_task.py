@@ -46,7 +46,7 @@ class PostureTask(Task):
             )
         self.q_ref = q
         self._eye = np.eye(q.size)
-        self._rows_cache = None
+        self._rows_cache: tuple | None = None
         self._written: tuple = (None, None)  # (last buffer written, rows written there)
 
     def compute_error(self, state: ArmState) -> NDArray[np.float64]:
