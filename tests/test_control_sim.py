@@ -1,6 +1,7 @@
 """Closed-loop behaviour of humanlike.control: the judged scenario properties, on short runs."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -149,3 +150,58 @@ def test_teleop_shoulder_mount_follows_the_human_elbow(arm):
     q0 = r.runs["main"].q[0]
     assert abs(q0[1]) > 0.5 and abs(q0[5]) > 0.5
     _safe(m)
+
+
+ASSEMBLY = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "human_assembly"
+needs_assembly = pytest.mark.skipif(
+    not ASSEMBLY.is_dir(), reason=f"real human_assembly recordings not found at {ASSEMBLY}"
+)
+
+
+@needs_assembly
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
+def test_teleop_plays_a_real_recording(arm):
+    """A RealSense/OpenPose recording (position only) on the shoulder mount: hand and elbow."""
+    cfg = ScenarioConfig(
+        name="teleop",
+        duration=2.0,
+        teleop_mount="shoulder",
+        teleop_data=str(ASSEMBLY / "Task1_Human1_trial1.txt"),
+    )
+    m = run_scenario(arm, cfg).metrics
+    assert m["demonstration"].endswith("Task1_Human1_trial1.txt")
+    assert m["hand_pos_rmse_m"] < 1e-3
+    assert m["hand_pos_rmse_m"] <= 1.05 * m["without_swivel_hand_pos_rmse_m"]
+    assert m["swivel_rmse_rad"] < 0.1
+    assert m["swivel_rmse_rad"] < m["without_swivel_swivel_rmse_rad"]
+    _safe(m)
+
+
+@needs_assembly
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
+def test_teleop_recording_left_arm_runs_safely(arm):
+    from humanlike.control.scenarios import teleop_trajectory
+
+    f = str(ASSEMBLY / "Task4_Human1_trial2.txt")
+    right = teleop_trajectory(arm, ScenarioConfig(name="teleop", teleop_data=f), 2.0)
+    left = teleop_trajectory(
+        arm, ScenarioConfig(name="teleop", teleop_data=f, teleop_side="left"), 2.0
+    )
+    # different arms of one recording: different wrist paths, both in front of the robot
+    p_r, p_l = right[0](1.0)[0], left[0](1.0)[0]
+    assert np.linalg.norm(p_r - p_l) > 1e-3
+    assert p_r[0] > 0.2 and p_l[0] > 0.2
+    m = run_scenario(
+        arm,
+        ScenarioConfig(
+            name="teleop", duration=1.0, teleop_mount="shoulder", teleop_data=f, teleop_side="left"
+        ),
+    ).metrics
+    _safe(m)
+
+
+def test_teleop_data_must_be_one_recording(arm, tmp_path):
+    from humanlike.exceptions import HumanlikeError
+
+    with pytest.raises(HumanlikeError):
+        run_scenario(arm, ScenarioConfig(name="teleop", teleop_data=str(tmp_path / "none.csv")))

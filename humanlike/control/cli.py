@@ -112,6 +112,30 @@ def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False)
     help="Teleop scenario: base mounting (ceiling: base z down, the arm hangs from the shoulder; "
     "shoulder: base z out to the side and 45 deg down, like a human shoulder).",
 )
+@click.option(
+    "--teleop-data",
+    type=click.Path(exists=True, dir_okay=False),
+    default=None,
+    help="Teleop scenario: play this recording (arm CSV, Kinect CSV, human-assembly text) "
+    "instead of the embedded 'pour' demonstration.",
+)
+@click.option(
+    "--teleop-side",
+    type=click.Choice(["right", "left"]),
+    default="right",
+    show_default=True,
+    help="Teleop scenario: which arm of the recording to play (a left arm is mirrored).",
+)
+@click.option(
+    "--teleop-offset",
+    type=float,
+    nargs=3,
+    default=None,
+    metavar="X Y Z",
+    help="Teleop scenario: workspace shift of the scaled human wrist [m] (world frame); default "
+    "the mount's shift, or for --teleop-data the one that centres the recording where the "
+    "embedded demonstration is on average.",
+)
 @click.option("--duration", type=float, default=None, help="Simulated time [s].")
 @click.option("--full", is_flag=True, help="Full-length run (default: the fast one).")
 @click.option("--solver", default=None, help="QP backend (daqp, proxqp, osqp, quadprog).")
@@ -125,6 +149,9 @@ def simulate(
     adaptive,
     force,
     teleop_mount,
+    teleop_data,
+    teleop_side,
+    teleop_offset,
     duration,
     full,
     solver,
@@ -145,6 +172,9 @@ def simulate(
         swivel_model=swivel_model,
         seed=seed,
         teleop_mount=teleop_mount,
+        teleop_data=teleop_data,
+        teleop_side=teleop_side,
+        teleop_offset=tuple(teleop_offset) if teleop_offset else None,
     )
     if solver:
         cfg.controller.solver = solver

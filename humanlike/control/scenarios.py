@@ -31,6 +31,7 @@ from humanlike.control.controller import ControllerConfig, HumanlikeController
 from humanlike.control.metrics import compute_metrics
 from humanlike.control.simulation import SimulationConfig, StepWrench, simulate
 from humanlike.exceptions import ControlError, InvalidInputError
+from humanlike.swivel.angles import angle_rmse
 
 __all__ = [
     "SCENARIOS",
@@ -95,6 +96,10 @@ class ScenarioConfig:
     noise_v: float = 1e-3  # velocity sensor noise [rad/s]
     swivel_model: str | None = None  # teleop: path of a saved swivel model
     teleop_demo: str = "pour"  # teleop: task name of the demonstration
+    teleop_data: str | None = None  # teleop: a recording file instead (any format that
+    # humanlike.datasets.load_demonstrations reads; position-only recordings keep the start
+    # hand orientation)
+    teleop_side: str = "right"  # teleop: which arm of the recording (a left arm is mirrored)
     teleop_offset: tuple[float, float, float] | None = None  # teleop: workspace shift [m]
     # (None: the mount's TELEOP_MOUNT_OFFSETS entry)
     teleop_ramp: float = 1.0  # teleop: ease-in time [s] (the recording starts in motion)
@@ -147,8 +152,14 @@ def _sim_cfg(cfg: ScenarioConfig, duration: float, payload: float = 0.0) -> Simu
 
 
 def _prefixed(prefix: str, m: dict) -> dict:
-    keys = ("hand_pos_rmse_m", "hand_rot_rmse_rad", "swivel_rmse_rad", "max_abs_torque_ratio")
-    return {f"{prefix}_{k}": m[k] for k in keys}
+    keys = (
+        "hand_pos_rmse_m",
+        "hand_rot_rmse_rad",
+        "swivel_rmse_rad",
+        "swivel_vs_recorded_rmse_rad",
+        "max_abs_torque_ratio",
+    )
+    return {f"{prefix}_{k}": m[k] for k in keys if k in m}
 
 
 def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
@@ -269,6 +280,38 @@ def learning_available() -> bool:
     )
 
 
+def _arm_length(demo) -> float:
+    """Median upper arm + forearm length of a demonstration [m]."""
+    upper = np.linalg.norm(demo.elbow - demo.shoulder, axis=1)
+    fore = np.linalg.norm(demo.wrist - demo.elbow, axis=1)
+    return float(np.median(upper + fore))
+
+
+def _reference_wrist_mean(seed: int) -> NDArray[np.float64]:
+    """Mean wrist position of the embedded 'pour' demonstration in its shoulder frame [m]."""
+    ref = _teleop_demonstration(ScenarioConfig(name="teleop", seed=seed))
+    return ref.hand_pose_in_shoulder_frame()[0].mean(axis=0)
+
+
+def _teleop_demonstration(cfg: ScenarioConfig):
+    """The demonstration the teleop scenario plays: a recording file or an embedded task."""
+    from humanlike.datasets import default_demonstrations, load_demonstrations
+
+    if cfg.teleop_data is not None:
+        demos = load_demonstrations(cfg.teleop_data, side=cfg.teleop_side)
+        if len(demos) != 1:
+            raise InvalidInputError(
+                f"Expected one recording in teleop_data, got {len(demos)} from {cfg.teleop_data}"
+            )
+        return demos[0]
+    demos = default_demonstrations(seed=cfg.seed)
+    names = [getattr(d, "task", getattr(d, "name", "")) for d in demos]
+    demo = next((d for d, n in zip(demos, names, strict=True) if n == cfg.teleop_demo), None)
+    if demo is None:
+        raise ControlError(f"no demonstration {cfg.teleop_demo!r}; available: {names}")
+    return demo
+
+
 def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     """Robot hand trajectory and recorded psi of the teleop scenario.
 
@@ -277,25 +320,31 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     """
     from scipy.interpolate import CubicSpline
 
-    from humanlike.datasets import default_demonstrations
-
-    demos = default_demonstrations(seed=cfg.seed)
-    names = [getattr(d, "task", getattr(d, "name", "")) for d in demos]
-    demo = next((d for d, n in zip(demos, names, strict=True) if n == cfg.teleop_demo), None)
-    if demo is None:
-        raise ControlError(f"no demonstration {cfg.teleop_demo!r}; available: {names}")
+    demo = _teleop_demonstration(cfg)
     pos, rot = demo.hand_pose_in_shoulder_frame()
-    if rot is None:
-        raise ControlError(f"demonstration {cfg.teleop_demo!r} has no hand orientation")
+    if demo.side == "left":  # the LWR4 plays a right arm: mirror y (and the orientations)
+        M = np.diag([1.0, -1.0, 1.0])
+        pos = pos @ M
+        rot = None if rot is None else np.einsum("ij,njk,kl->nil", M, rot, M)
+    if rot is None:  # position-only recording: the hand keeps its start orientation
+        rot = np.repeat(np.eye(3)[None], len(pos), axis=0)
     psi = np.asarray(demo.target_psi(), float)
     t = np.asarray(demo.t, float) - float(demo.t[0])
     n = int(np.searchsorted(t, duration * max(cfg.teleop_speed, 1e-6) + 0.5)) + 1
     pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
     S = arm.geometry.shoulder
     scale = (arm.upper_arm_length + arm.forearm_length) / HUMAN_ARM_LENGTH
+    mount_offset = TELEOP_MOUNT_OFFSETS.get(cfg.teleop_mount, TELEOP_MOUNT_OFFSETS["upright"])
     off = cfg.teleop_offset
+    if cfg.teleop_data is not None:
+        # a recorded subject: positions at the reference arm length (as the swivel models see
+        # them), and by default centred where the embedded demonstration's wrist is on average
+        pos = pos * (HUMAN_ARM_LENGTH / _arm_length(demo))
+        if off is None:
+            centre = S + scale * _reference_wrist_mean(cfg.seed) + np.asarray(mount_offset)
+            off = tuple(centre - S - scale * pos.mean(axis=0))
     if off is None:
-        off = TELEOP_MOUNT_OFFSETS.get(cfg.teleop_mount, TELEOP_MOUNT_OFFSETS["upright"])
+        off = mount_offset
     offset = np.asarray(off, dtype=float)
     R_f0 = pin.utils.rpyToMatrix(
         *TELEOP_MOUNT_HAND_RPY.get(cfg.teleop_mount, TELEOP_MOUNT_HAND_RPY["upright"])
@@ -380,7 +429,11 @@ def _start_configuration(arm, p, R, psi_hat: float):
                 return arm.ik(pin.SE3(R, p), psi_hat + s * d)
             except Exception as exc:  # JointLimitError, UnreachablePoseError, ...
                 best = exc
-    raise ControlError(f"no IK solution at the first teleop target: {best}")
+    raise ControlError(
+        "no configuration within the joint limits reaches the first teleop target at any swivel "
+        f"angle (the last tried: {best}); the start of the trajectory lies outside the robot's "
+        "workspace: shift it (ScenarioConfig.teleop_offset, --teleop-offset) or use another mount"
+    )
 
 
 def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
@@ -435,13 +488,19 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
         key = "with_swivel" if use else "without_swivel"
         runs[key] = res
         mets[key] = compute_metrics(res)
+        # how close the robot's elbow is to the human's, whatever psi_hat came from
+        rec = np.array([psi_rec(float(tt)) for tt in res.t])
+        ok = np.isfinite(res.psi)
+        mets[key]["swivel_vs_recorded_rmse_rad"] = (
+            float(angle_rmse(res.psi[ok], rec[ok])) if ok.any() else float("nan")
+        )
     main = dict(mets["with_swivel"])
     main.update(_prefixed("without_swivel", mets["without_swivel"]))
     base = mets["without_swivel"]["hand_pos_rmse_m"]
     main["hand_error_ratio_with_vs_without"] = main["hand_pos_rmse_m"] / base if base > 0 else 1.0
     main.update(
         psi_hat_source=src,
-        demonstration=cfg.teleop_demo,
+        demonstration=cfg.teleop_demo if cfg.teleop_data is None else str(cfg.teleop_data),
         workspace_scale=mp["scale"],
         workspace_offset_m=mp["offset"].tolist(),
         mount=cfg.teleop_mount,

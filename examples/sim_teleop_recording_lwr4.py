@@ -1,0 +1,76 @@
+"""The LWR4 plays a real recorded human arm motion (human_assembly), elbow included.
+
+The wrist of one arm of a RealSense + OpenPose recording (position only: the hand keeps its
+start orientation) is scaled to the robot, centred in the scenario's workspace and followed by
+the hand; psi_hat is the swivel angle measured in the recording or, with --learned, the
+prediction of a position-only DCNN fitted on the *other* recordings (this one held out). The
+robot sits on the human-like shoulder mount (base z out to the side and 45 deg down), where the
+elbow can take human postures. Each run is compared with the same run without the swivel task.
+
+    python examples/sim_teleop_recording_lwr4.py [--data FILE] [--side right|left]
+        [--learned] [--full] [--html] [--out out/sim_teleop_recording_lwr4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+from pathlib import Path
+
+from humanlike.control.cli import run_and_save
+from humanlike.control.scenarios import ScenarioConfig
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "human_assembly"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DATA / "Task1_Human1_trial1.txt")
+    ap.add_argument("--side", choices=("right", "left"), default="right")
+    ap.add_argument("--mount", choices=("upright", "ceiling", "shoulder"), default="shoulder")
+    ap.add_argument("--learned", action="store_true", help="psi_hat from a DCNN (held out)")
+    ap.add_argument("--full", action="store_true", help="30 s instead of 6 s")
+    ap.add_argument("--html", action="store_true", help="write a meshcat animation")
+    ap.add_argument("--out", type=Path, default=Path("out/sim_teleop_recording_lwr4"))
+    args = ap.parse_args()
+    if not args.data.is_file():
+        raise SystemExit(f"recording not found: {args.data} (the human_assembly data set)")
+    cfg = ScenarioConfig(
+        name="teleop",
+        full=args.full,
+        teleop_data=str(args.data),
+        teleop_side=args.side,
+        teleop_mount=args.mount,
+    )
+    if args.learned:
+        from humanlike.datasets import load_demonstrations
+        from humanlike.learning import fit_swivel
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # dropped rows and unusable arms (skipped)
+            folder = load_demonstrations(args.data.parent, side=args.side)
+        train = [d for d in folder if Path(d.source).resolve() != args.data.resolve()]
+        model = fit_swivel(train, "dcnn", use_orientation=False, seed=0)
+        args.out.mkdir(parents=True, exist_ok=True)
+        cfg.swivel_model = str(model.save(args.out / "dcnn_position_only.safetensors"))
+        print(f"fitted a position-only DCNN on {len(train)} other recordings")
+    metrics = run_and_save(cfg, args.out, html=args.html)
+    keys = [
+        "demonstration",
+        "psi_hat_source",
+        "hand_pos_rmse_m",
+        "without_swivel_hand_pos_rmse_m",
+        "hand_error_ratio_with_vs_without",
+        "swivel_rmse_rad",
+        "swivel_vs_recorded_rmse_rad",
+        "without_swivel_swivel_vs_recorded_rmse_rad",
+        "max_abs_torque_ratio",
+        "joint_limit_violations",
+        "nan_count",
+    ]
+    print(json.dumps({k: metrics[k] for k in keys}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
