@@ -205,3 +205,34 @@ def test_teleop_data_must_be_one_recording(arm, tmp_path):
 
     with pytest.raises(HumanlikeError):
         run_scenario(arm, ScenarioConfig(name="teleop", teleop_data=str(tmp_path / "none.csv")))
+
+
+@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
+def test_teleop_holds_the_last_pose_of_a_short_recording(arm, tmp_path):
+    """A run longer than the recording holds its end: no spline extrapolation (it diverged)."""
+    from humanlike.control.scenarios import teleop_trajectory
+    from humanlike.datasets import default_demonstrations, write_arm_csv
+
+    pour = next(d for d in default_demonstrations(seed=0) if d.task == "pour")
+    n = 90  # 3 s at 30 Hz
+    short = type(pour)(
+        t=pour.t[:n],
+        shoulder=pour.shoulder[:n],
+        elbow=pour.elbow[:n],
+        wrist=pour.wrist[:n],
+        hand_quat=pour.hand_quat[:n],
+        side="right",
+    )
+    path = write_arm_csv(short, tmp_path / "short.csv")
+    cfg = ScenarioConfig(name="teleop", teleop_data=str(path))
+    target, psi_rec, mp = teleop_trajectory(arm, cfg, 20.0)
+    assert mp["recording_played_s"] == pytest.approx(float(short.t[-1] - short.t[0]))
+    p1, R1, tw1 = target(12.0)
+    p2, R2, tw2 = target(19.0)
+    np.testing.assert_allclose(p1, p2, atol=1e-12)
+    np.testing.assert_allclose(R1, R2, atol=1e-12)
+    np.testing.assert_array_equal(tw2, np.zeros(6))
+    assert psi_rec(12.0) == psi_rec(19.0)
+    m = run_scenario(arm, ScenarioConfig(name="teleop", teleop_data=str(path), duration=6.0))
+    assert m.metrics["hand_pos_rmse_m"] < 2e-3
+    _safe(m.metrics)

@@ -362,6 +362,13 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     sp_psi = _smooth(np.unwrap(psi)[:, None], k)[:, 0]  # the same filter as the positions
 
     Tr = max(cfg.teleop_ramp, 1e-6)
+    t_end = float(t[-1])
+    if cfg.teleop_speed * (duration - 0.5 * Tr) > t_end:
+        log.warning(
+            "the recording lasts %.1f s, the run needs %.1f s of it: the last pose is held",
+            t_end,
+            cfg.teleop_speed * (duration - 0.5 * Tr),
+        )
 
     sp = float(cfg.teleop_speed)
 
@@ -370,8 +377,12 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
         ``sp (t - Tr/2)``.
         """
         if tt < Tr:
-            return sp * tt * tt / (2.0 * Tr), sp * tt / Tr
-        return sp * (tt - 0.5 * Tr), sp
+            tau, rate = sp * tt * tt / (2.0 * Tr), sp * tt / Tr
+        else:
+            tau, rate = sp * (tt - 0.5 * Tr), sp
+        if tau >= t_end:  # past the end of the recording: hold its last pose (no extrapolation)
+            return t_end, 0.0
+        return tau, rate
 
     def target(tt: float):
         tau, rate = warp(tt)
@@ -385,7 +396,13 @@ def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
     def psi_rec(tt: float) -> float:
         return float(np.interp(warp(tt)[0], t, sp_psi))
 
-    mapping = dict(scale=scale, offset=offset, rotation_offset=R_off, wrist_in_hand=wrist_in_hand)
+    mapping = dict(
+        scale=scale,
+        offset=offset,
+        rotation_offset=R_off,
+        wrist_in_hand=wrist_in_hand,
+        recording_played_s=min(t_end, max(0.0, cfg.teleop_speed * (duration - 0.5 * Tr))),
+    )
     return target, psi_rec, mapping
 
 
@@ -502,6 +519,7 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
         psi_hat_source=src,
         demonstration=cfg.teleop_demo if cfg.teleop_data is None else str(cfg.teleop_data),
         workspace_scale=mp["scale"],
+        recording_played_s=mp["recording_played_s"],
         workspace_offset_m=mp["offset"].tolist(),
         mount=cfg.teleop_mount,
         adaptive=cfg.adaptive,
