@@ -266,7 +266,6 @@ class HumanlikeController:
         )
         self._rate_alpha = cfg.dt / (cfg.swivel_rate_filter + cfg.dt)
         self._box_buf = np.empty((4, self.nv))
-        self._inv_dt = 1.0 / cfg.dt
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
         self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
