@@ -453,9 +453,9 @@ def _report(out, fold_list, models, figs) -> str:
     L.append("")
     L.append(
         "Total time = training + online prediction of every held-out sample. Prediction "
-        "time: the single-sample `SwivelModel.predict` (NumPy fast path, input validation "
-        "included); mean +- std over all timed calls, and the median, which a busy machine's "
-        "preemptions do not inflate.\n"
+        "time: the single-sample `SwivelModel.predict` (compiled path, input validation "
+        "included, after one warm-up call); mean +- std over all timed calls, and the median, "
+        "which a busy machine's preemptions do not inflate.\n"
     )
     L.append("## Per fold (RMSE [rad], mean +- std over runs)\n")
     L.append("| held out | " + " | ".join(_NAMES[m] for m in models) + " | training mean |")
