@@ -9,17 +9,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import humanlike
 from humanlike.control.impedance import saturate
 from humanlike.control.kinematics import ArmKinematics
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.tasks import as_target_pose
 from humanlike.control.tasks.hand_pose_task import _jlog3, _log3
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return humanlike.load_robot("kuka_lwr4")
 
 
 def _angles(rng, n):
@@ -83,9 +77,9 @@ def test_arm_state_fresh_unless_reused(arm):
     np.testing.assert_array_equal(r2.hand_rotation, s2.hand_rotation)
 
 
-def test_saturate_adds_clips_and_flags():
+def test_saturate_clips_and_flags():
     limit = np.array([1.0, 2.0, 3.0])
-    cmd = saturate(np.array([0.5, -5.0, np.nan]), limit, np.array([0.4, 1.0, 0.0]))
+    cmd = saturate(np.array([0.9, -5.0, np.nan]), limit)
     np.testing.assert_array_equal(cmd.tau, [0.9, -2.0, 0.0])
     np.testing.assert_array_equal(cmd.saturated, [False, True, True])
     cmd = saturate(np.array([1.0, np.inf, -3.0]), limit)
@@ -114,7 +108,8 @@ def test_box_pair_into_a_buffer_equals_a_fresh_call(arm):
         q = rng.uniform(arm.lower - 0.1, arm.upper + 0.1)
         v = rng.uniform(-2.0, 2.0, 7)
         fresh = [a.copy() for a in pair(q, v)]
-        for a, b in zip(pair(q, v, buf), fresh, strict=True):
+        pair.write(q, v, buf)
+        for a, b in zip(buf, fresh, strict=True):
             np.testing.assert_array_equal(a, b)
 
 

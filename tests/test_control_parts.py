@@ -22,16 +22,6 @@ from humanlike.control.tasks.swivel_task import wrap
 from humanlike.exceptions import InvalidInputError
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return humanlike.load_robot("kuka_lwr4")
-
-
-def _q0(arm):
-    R = pin.utils.rpyToMatrix(0, np.pi / 2, 0)
-    return arm.ik(pin.SE3(R, np.array([0.55, 0.0, 0.5])), 1.25)
-
-
 def test_wrap_matches_library():
     for a in np.linspace(-20, 20, 401):
         assert wrap(float(a)) == pytest.approx(float(humanlike.wrap_angle(a)), abs=1e-12)
@@ -89,9 +79,9 @@ def test_adaptive_basis_is_a_partition_of_unity(arm):
         assert np.all(phi >= 0)
 
 
-def test_adaptive_weights_stay_bounded_with_sigma_modification(arm):
+def test_adaptive_weights_stay_bounded_with_sigma_modification(arm, q0):
     ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, AdaptiveConfig())
-    q = _q0(arm)
+    q = q0
     e = np.full(7, 1e-3)
     for _ in range(20000):
         tau = ad.step(q, np.zeros(7), e, np.zeros(7), 1e-3)
@@ -101,8 +91,8 @@ def test_adaptive_weights_stay_bounded_with_sigma_modification(arm):
 
 
 @pytest.mark.parametrize("solver", available_solvers())
-def test_controller_runs_with_every_solver(arm, solver):
-    ctrl = HumanlikeController(arm, ControllerConfig(solver=solver), q0=_q0(arm))
+def test_controller_runs_with_every_solver(arm, solver, q0):
+    ctrl = HumanlikeController(arm, ControllerConfig(solver=solver), q0=q0)
     q, v = ctrl.q_d.copy(), np.zeros(7)
     T = arm.fk(q)
     T.translation += np.array([0.02, 0.01, -0.01])
@@ -113,16 +103,16 @@ def test_controller_runs_with_every_solver(arm, solver):
     assert np.linalg.norm(arm.fk(q).translation - T.translation) < 1e-3
 
 
-def test_weighted_priority_option(arm):
-    ctrl = HumanlikeController(arm, ControllerConfig(priority="weighted"), q0=_q0(arm))
+def test_weighted_priority_option(arm, q0):
+    ctrl = HumanlikeController(arm, ControllerConfig(priority="weighted"), q0=q0)
     out = ctrl.step(ctrl.q_d.copy(), np.zeros(7), arm.fk(ctrl.q_d), psi_hat=1.5)
     assert np.all(np.isfinite(out.tau))
     with pytest.raises(ValueError, match="priority"):
         HumanlikeController(arm, ControllerConfig(priority="first"))
 
 
-def test_swivel_task_can_be_switched_off(arm):
-    ctrl = HumanlikeController(arm, ControllerConfig(use_swivel_task=False), q0=_q0(arm))
+def test_swivel_task_can_be_switched_off(arm, q0):
+    ctrl = HumanlikeController(arm, ControllerConfig(use_swivel_task=False), q0=q0)
     psi0 = arm.swivel(ctrl.q_d)
     q, v = ctrl.q_d.copy(), np.zeros(7)
     T = arm.fk(q)

@@ -4,20 +4,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import humanlike
 from humanlike.control import ControllerConfig, HumanlikeController
 from humanlike.control.qp import QPBackend
 from humanlike.exceptions import InvalidInputError
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return humanlike.load_robot("kuka_lwr4")
-
-
-def _q0(arm):
-    R = pin.utils.rpyToMatrix(0, np.pi / 2, 0)
-    return arm.ik(pin.SE3(R, np.array([0.55, 0.0, 0.5])), 1.25)
 
 
 def _random_pose(rng):
@@ -26,9 +15,9 @@ def _random_pose(rng):
     return pin.SE3(R, p)
 
 
-def test_thousands_of_random_targets(arm):
+def test_thousands_of_random_targets(arm, q0):
     rng = np.random.default_rng(0)
-    ctrl = HumanlikeController(arm, q0=_q0(arm), swivel_source=lambda p, R: float(p[1]))
+    ctrl = HumanlikeController(arm, q0=q0, swivel_source=lambda p, R: float(p[1]))
     q, v = ctrl.q_d.copy(), np.zeros(7)
     n_nan = n_unreach = 0
     for i in range(3000):
@@ -64,8 +53,8 @@ def test_singular_stretched_start_is_flagged_not_nan(arm):
     assert flags[0] == (True, True)
 
 
-def test_wrong_shapes_and_nans_raise_clear_errors(arm):
-    ctrl = HumanlikeController(arm, q0=_q0(arm))
+def test_wrong_shapes_and_nans_raise_clear_errors(arm, q0):
+    ctrl = HumanlikeController(arm, q0=q0)
     q, v = ctrl.q_d.copy(), np.zeros(7)
     T = arm.fk(q)
     with pytest.raises(InvalidInputError, match=r"Expected q to have shape \(7,\)"):
@@ -91,10 +80,10 @@ class _FailingBackend(QPBackend):
         return None
 
 
-def test_infeasible_qp_falls_back_and_flags(arm):
+def test_infeasible_qp_falls_back_and_flags(arm, q0):
     cfg = ControllerConfig()
     cfg.solver = _FailingBackend()
-    ctrl = HumanlikeController(arm, cfg, q0=_q0(arm))
+    ctrl = HumanlikeController(arm, cfg, q0=q0)
     q = ctrl.q_d.copy()
     T = arm.fk(q)
     T.translation += np.array([0.05, 0, 0])
@@ -104,22 +93,21 @@ def test_infeasible_qp_falls_back_and_flags(arm):
     assert np.linalg.norm(out.v_d) > 0  # the fallback still moves toward the target
 
 
-def test_failing_swivel_source_is_flagged(arm):
+def test_failing_swivel_source_is_flagged(arm, q0):
     def bad(p, R):
         raise RuntimeError("model exploded")
 
-    ctrl = HumanlikeController(arm, q0=_q0(arm), swivel_source=bad)
+    ctrl = HumanlikeController(arm, q0=q0, swivel_source=bad)
     out = ctrl.step(ctrl.q_d.copy(), np.zeros(7), arm.fk(ctrl.q_d))
     assert out.info.swivel_source_failed
     assert np.all(np.isfinite(out.tau))
-    ctrl2 = HumanlikeController(arm, q0=_q0(arm), swivel_source=lambda p, R: float("nan"))
+    ctrl2 = HumanlikeController(arm, q0=q0, swivel_source=lambda p, R: float("nan"))
     assert ctrl2.step(ctrl2.q_d.copy(), np.zeros(7), arm.fk(ctrl2.q_d)).info.swivel_source_failed
 
 
-def test_joint_limits_hold_when_pushed_toward_them(arm):
+def test_joint_limits_hold_when_pushed_toward_them(arm, q0):
     from humanlike.control.simulation import ConstantWrench, SimulationConfig, simulate
 
-    q0 = _q0(arm)
     ctrl = HumanlikeController(arm, q0=q0)
     T = arm.fk(q0)
     p, R = T.translation.copy() + np.array([0.6, 0.0, 0.0]), T.rotation.copy()  # unreachable

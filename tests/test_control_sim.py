@@ -6,13 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import humanlike
 from humanlike.control.scenarios import ScenarioConfig, learning_available, run_scenario
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return humanlike.load_robot("kuka_lwr4")
 
 
 def _safe(m):

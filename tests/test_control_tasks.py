@@ -13,11 +13,6 @@ from humanlike.exceptions import InvalidInputError
 
 
 @pytest.fixture(scope="module")
-def arm():
-    return humanlike.load_robot("kuka_lwr4")
-
-
-@pytest.fixture(scope="module")
 def kin(arm):
     return ArmKinematics(arm)
 

@@ -37,7 +37,12 @@ from humanlike.control.adaptive import (
     AdaptiveFuzzyCompensator,
     adaptive_fuzzy_kernel,
 )
-from humanlike.control.impedance import ImpedanceConfig, ImpedanceController, clip_torque
+from humanlike.control.impedance import (
+    ImpedanceConfig,
+    ImpedanceController,
+    impedance_torque,
+    saturate_kernel,
+)
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
@@ -169,7 +174,9 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 @kernel
 def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *adaptive_args):
-    """``(tau, saturated, tau_F)`` of the inner layer from the inverse-dynamics term."""
+    """``(tau, saturated, tau_F)`` of the inner layer from the inverse-dynamics term: the cores
+    of ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
+    """
     n = q.shape[0]
     e = np.empty(n)
     e_dot = np.empty(n)
@@ -180,10 +187,9 @@ def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *ad
         tau_F = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
     else:
         tau_F = np.zeros(n)
-    tau = np.empty(n)
-    sat = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        tau[i], sat[i] = clip_torque(tau_id[i] + K[i] * e[i] + D[i] * e_dot[i] + tau_F[i], limit[i])
+    tau_T = impedance_torque(tau_id, K, e, D, e_dot)
+    tau_T += tau_F
+    tau, sat = saturate_kernel(tau_T, limit)
     return tau, sat, tau_F
 
 
@@ -265,7 +271,8 @@ class HumanlikeController:
             None if self._soft_box is None else VelocityBoxPair(self._box, self._soft_box)
         )
         self._rate_alpha = cfg.dt / (cfg.swivel_rate_filter + cfg.dt)
-        self._box_buf = np.empty((4, self.nv))
+        self._box_buf = np.empty((4, self.nv))  # lb, ub, soft lb, soft ub of each cycle
+        self._box_rows = tuple(self._box_buf)
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
         self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
@@ -392,8 +399,8 @@ class HumanlikeController:
         self._cycle += 1
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
         if self._box_pair is not None:
-            lb, ub, slb, sub = self._box_pair(q_d, self.v_d, self._box_buf)
-            res: HierarchyResult = h.solve(st, lb, ub, slb, sub)
+            self._box_pair.write(q_d, self.v_d, self._box_buf)
+            res: HierarchyResult = h.solve(st, *self._box_rows)
         else:
             res = h.solve(st, *self._box(q_d, self.v_d))
         if h.compute_conditioning:

@@ -63,30 +63,24 @@ class TorqueCommand(NamedTuple):
     saturated: NDArray[np.bool_]
 
 
-def saturate(
-    tau: NDArray[np.float64],
-    limit: NDArray[np.float64],
-    add: NDArray[np.float64] | None = None,
-) -> TorqueCommand:
-    """Clip ``tau (+ add)`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated.
+def saturate(tau: NDArray[np.float64], limit: NDArray[np.float64]) -> TorqueCommand:
+    """Clip ``tau`` [N m] to ``[-limit, limit]``; a non-finite entry becomes 0, saturated.
 
     Args:
         tau: Torque [N m], shape ``(nv,)``.
         limit: Positive limits [N m], shape ``(nv,)``.
-        add: Optional second torque added first (the adaptive term), shape ``(nv,)``.
     """
-    return TorqueCommand(
-        *_saturate_kernel(tau, limit, tau if add is None else add, add is not None)
-    )
+    return TorqueCommand(*saturate_kernel(tau, limit))
 
 
 @kernel
-def _saturate_kernel(tau, limit, add, use_add):
+def saturate_kernel(tau, limit):
+    """``(clipped torque, saturated flags)`` of :func:`saturate`, callable from other kernels."""
     n = tau.shape[0]
     out = np.empty(n)
     sat = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        out[i], sat[i] = clip_torque(tau[i] + add[i] if use_add else tau[i], limit[i])
+        out[i], sat[i] = clip_torque(tau[i], limit[i])
     return out, sat
 
 
@@ -107,8 +101,8 @@ def clip_torque(t, limit):
 
 
 @kernel
-def _add_impedance(tau, K, e, D, e_dot):
-    """``tau + K e + D e_dot`` (a new array)."""
+def impedance_torque(tau, K, e, D, e_dot):
+    """``tau + K e + D e_dot`` [N m] (a new array): the impedance law on the model terms."""
     out = np.empty(tau.shape[0])
     for i in range(tau.shape[0]):
         out[i] = tau[i] + K[i] * e[i] + D[i] * e_dot[i]
@@ -167,7 +161,7 @@ class ImpedanceController:
             e = q_d - q
         if e_dot is None:
             e_dot = v_d - v
-        return _add_impedance(tau, self.K, e, self.D, e_dot), self.D
+        return impedance_torque(tau, self.K, e, self.D, e_dot), self.D
 
     def inverse_dynamics(
         self, q: NDArray[np.float64], v: NDArray[np.float64], a_d: NDArray[np.float64]

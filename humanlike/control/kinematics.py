@@ -4,17 +4,12 @@
 ``pinocchio.computeJointJacobians`` call; every task then reads from it, so that no task runs
 forward kinematics again (the pink ``Configuration`` idea).
 
-The swivel angle and its gradient come from
-:func:`humanlike.swivel.geometry.swivel_gradient_kernel` (psi, dpsi/dE, dpsi/dW and the
-conditioning number), called inside one compiled kernel per cycle. The Jacobian uses the
-world-frame joint Jacobians ``J`` of ``computeJointJacobians``: a point ``x`` carried by
-joint ``j`` moves with ``v_j + omega_j x x``, so ``g . xdot = [g, x x g] . J[:, j]`` for the
-joints that support ``x``, and::
-
-    J_psi[j] = [gW, W x gW] . J[:, j] (j < nW)  +  [gE, E x gE] . J[:, j] (j < nE)
-
-(S is fixed on an S-R-S arm). Pinocchio's placements are read through views into its data taken
-once at construction (they follow every ``computeJointJacobians``).
+psi, its conditioning and J_psi come from
+:func:`humanlike.kinematics.srs.swivel_jacobian_kernel` (the one behind
+``SRSArm.swivel_and_jacobian``) on the world-frame joint Jacobians of
+``computeJointJacobians``, inside one compiled kernel per cycle. Pinocchio's placements are
+read through views into its data taken once at construction (they follow every
+``computeJointJacobians``).
 """
 
 from __future__ import annotations
@@ -26,7 +21,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
-from humanlike.swivel.geometry import swivel_gradient_kernel
+from humanlike.kinematics.srs import swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
 
@@ -75,26 +70,7 @@ def _arm_state_kernel(J, views, reference, n_e, n_w, E, W, p, R, jac):
         p[i] = hand_view[i]
         for j in range(3):
             R[i, j] = rot_view[i, j]
-    gE = np.empty(3)
-    gW = np.empty(3)
-    psi, cond = swivel_gradient_kernel(shoulder, E, W, reference, gE, gW)
-    # x x g for the points W and E: [g, x x g] . J[:, j] is g . (velocity of x) for joint j
-    cW0 = W[1] * gW[2] - W[2] * gW[1]
-    cW1 = W[2] * gW[0] - W[0] * gW[2]
-    cW2 = W[0] * gW[1] - W[1] * gW[0]
-    cE0 = E[1] * gE[2] - E[2] * gE[1]
-    cE1 = E[2] * gE[0] - E[0] * gE[2]
-    cE2 = E[0] * gE[1] - E[1] * gE[0]
-    for j in range(J.shape[1]):
-        a = 0.0
-        if j < n_w:
-            a += gW[0] * J[0, j] + gW[1] * J[1, j] + gW[2] * J[2, j]
-            a += cW0 * J[3, j] + cW1 * J[4, j] + cW2 * J[5, j]
-        if j < n_e:
-            a += gE[0] * J[0, j] + gE[1] * J[1, j] + gE[2] * J[2, j]
-            a += cE0 * J[3, j] + cE1 * J[4, j] + cE2 * J[5, j]
-        jac[j] = a
-    return psi, cond
+    return swivel_jacobian_kernel(J, shoulder, E, W, reference, n_e, n_w, jac)
 
 
 class ArmKinematics:

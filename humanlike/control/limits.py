@@ -110,33 +110,22 @@ class VelocityBoxPair:
 
     def __init__(self, hard: VelocityBox, soft: VelocityBox) -> None:
         self.hard, self.soft = hard, soft
-        self._out: NDArray[np.float64] | None = None  # the last caller buffer and its rows
-        self._rows: tuple[NDArray[np.float64], ...] = ()
 
     def __call__(
-        self,
-        q: NDArray[np.float64],
-        v_prev: NDArray[np.float64] | None = None,
-        out: NDArray[np.float64] | None = None,
+        self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
     ) -> tuple[NDArray[np.float64], ...]:
-        """``(lb, ub, soft_lb, soft_ub)`` [rad/s] at ``q`` [rad], each shape ``(nv,)``.
+        """``(lb, ub, soft_lb, soft_ub)`` [rad/s] at ``q`` [rad], each shape ``(nv,)``."""
+        out = np.empty((4, q.shape[0]))
+        self.write(q, v_prev, out)
+        return out[0], out[1], out[2], out[3]
 
-        Args:
-            q: Reference configuration [rad], shape ``(nv,)``.
-            v_prev: Previous reference velocity [rad/s] (acceleration limit), or None.
-            out: Optional buffer of shape ``(4, nv)`` to write the four bounds into (the
-                control loop's path: the returned arrays are its rows); default a new one.
+    def write(
+        self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None, out: NDArray[np.float64]
+    ) -> None:
+        """:meth:`__call__` into the rows of a caller's buffer ``out``, shape ``(4, nv)`` (the
+        control loop's path).
         """
         h, s = self.hard, self.soft
-        rows: tuple[NDArray[np.float64], ...]
-        if out is None:
-            out = np.empty((4, q.shape[0]))
-            rows = out[0], out[1], out[2], out[3]
-        elif out is self._out:
-            rows = self._rows
-        else:
-            self._out, self._rows = out, (out[0], out[1], out[2], out[3])
-            rows = self._rows
         use_prev = v_prev is not None and h.dv > 0.0
         _box_pair_kernel(
             q,
@@ -153,7 +142,6 @@ class VelocityBoxPair:
             s.vm,
             out,
         )
-        return rows
 
 
 @kernel

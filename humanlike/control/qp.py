@@ -35,7 +35,7 @@ import importlib
 import importlib.util
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -67,10 +67,6 @@ DEFAULT_SOLVER = "daqp"
 
 _BIG = 1e20
 _DAQP_EQUALITY = 5  # daqp's sense flag of an equality row (blower ignored)
-
-
-def _no_daqp(*args: Any, **kwargs: Any) -> Any:
-    raise RuntimeError("the native hierarchy needs the daqp backend")
 
 
 @kernel
@@ -450,10 +446,9 @@ class TaskHierarchy:
         self.exact_below = 0.02  # below this bound on s_min, level 0 uses the exact eigh path
         # daqp solves the whole lexicographic problem natively (break points between levels)
         self._native = bool(native_hierarchy) and isinstance(self.backend, DaqpBackend)
-        # daqp's solve for the native hierarchy (only reached when the backend is daqp)
-        self._daqp_solve: Callable[..., Any] = (
-            self.backend._daqp.solve if isinstance(self.backend, DaqpBackend) else _no_daqp
-        )
+        # daqp's solve for the native hierarchy (only used when the backend is daqp)
+        backend = self.backend
+        self._daqp_solve: Any = backend._daqp.solve if isinstance(backend, DaqpBackend) else None
         self.native_failures = 0
         self._hqp_cache: dict[tuple, tuple] = {}
         self._flat_tasks: list | None = None

@@ -10,12 +10,51 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.robot import Robot
-from humanlike.kinematics.srs_ik import SRSGeometry, _cross, solve_srs_ik, srs_ik_branches
-from humanlike.swivel.geometry import DOWN, swivel_gradient_tuples, swivel_scalar
+from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
+from humanlike.swivel.geometry import (
+    DOWN,
+    check_swivel_conditioning,
+    swivel_gradient_kernel,
+    swivel_scalar,
+)
 
-__all__ = ["ArmFrames", "SRSArm", "as_pose"]
+__all__ = ["ArmFrames", "SRSArm", "as_pose", "swivel_jacobian_kernel"]
+
+
+@kernel
+def swivel_jacobian_kernel(J, shoulder, elbow, wrist, reference, n_e, n_w, jac):
+    """psi, its conditioning and J_psi = d psi / d q (into ``jac``, ``(nv,)``) of an S-R-S arm.
+
+    ``J`` (6, nv) are pinocchio's world-frame joint Jacobians (``computeJointJacobians``: the
+    velocity of the point at the root origin, then omega). A point ``x`` carried by joint ``j``
+    moves with ``v_j + omega_j x x``, so ``g . xdot = [g, x x g] . J[:, j]`` for the joints that
+    carry it: the first ``n_e`` columns move the elbow centre, the first ``n_w`` the wrist
+    centre; the shoulder centre is fixed. Returns ``(psi, conditioning)``; psi and ``jac`` are 0
+    where the conditioning is 0 (see :func:`~humanlike.swivel.geometry.swivel_gradient_kernel`).
+    """
+    gE = np.empty(3)
+    gW = np.empty(3)
+    psi, cond = swivel_gradient_kernel(shoulder, elbow, wrist, reference, gE, gW)
+    E, W = elbow, wrist
+    cW0 = W[1] * gW[2] - W[2] * gW[1]
+    cW1 = W[2] * gW[0] - W[0] * gW[2]
+    cW2 = W[0] * gW[1] - W[1] * gW[0]
+    cE0 = E[1] * gE[2] - E[2] * gE[1]
+    cE1 = E[2] * gE[0] - E[0] * gE[2]
+    cE2 = E[0] * gE[1] - E[1] * gE[0]
+    for j in range(J.shape[1]):
+        a = 0.0
+        if j < n_w:
+            a += gW[0] * J[0, j] + gW[1] * J[1, j] + gW[2] * J[2, j]
+            a += cW0 * J[3, j] + cW1 * J[4, j] + cW2 * J[5, j]
+        if j < n_e:
+            a += gE[0] * J[0, j] + gE[1] * J[1, j] + gE[2] * J[2, j]
+            a += cE0 * J[3, j] + cE1 * J[4, j] + cE2 * J[5, j]
+        jac[j] = a
+    return psi, cond
 
 
 class ArmFrames(NamedTuple):
@@ -239,18 +278,19 @@ class SRSArm(Robot):
         m, d = self.model, self.data
         J = pin.computeJointJacobians(m, d, q)  # (6, 7): [v at the root origin; omega]
         oMi = d.oMi
-        E = oMi[self._je].translation
-        W = oMi[self._jw].translation
-        psi, gE, gW = swivel_gradient_tuples(oMi[self._js].translation, E, W, self.swivel_reference)
-        # A point x carried by joint j moves with v_j + omega_j x x, so
-        # g . (v_j + omega_j x x) = [g, x x g] . J[:, j] for the joints up to x's own joint.
-        # S is fixed in the root frame (checked in _check_srs).
-        cE = _cross(E.tolist(), gE)
-        cW = _cross(W.tolist(), gW)
-        jac = np.zeros(7)
-        jac[: self._nW] = np.array([*gW, *cW]) @ J[:, : self._nW]
-        jac[: self._nE] += np.array([*gE, *cE]) @ J[:, : self._nE]
-        return psi, jac
+        jac = np.empty(m.nv)
+        psi, cond = swivel_jacobian_kernel(
+            J,
+            oMi[self._js].translation,
+            oMi[self._je].translation,
+            oMi[self._jw].translation,
+            self.swivel_reference,
+            self._nE,
+            self._nW,
+            jac,
+        )
+        check_swivel_conditioning(cond)
+        return float(psi), jac
 
     def ik(
         self,

@@ -1,11 +1,11 @@
 """Numba kernels of the single-sample swivel path (pose -> features -> network -> psi).
 
 One kernel call per prediction: the 1 kHz controller asks for one psi per cycle, and a Numba call
-costs about 0.07 us per array argument, so a network is packed once into two flat arrays
-(:class:`PackedNet`): ``fpar`` (float64: head constants, clipping bounds, weights, biases) and
-``ipar`` (int64: sizes, flags, per-layer offsets, column indices), plus one float64 ``work``
-buffer (input, hidden activations, output). The kernels trust their inputs: float64, shapes as
-documented; the Python classes validate at their boundary.
+costs about 0.06 us per array argument (``benchmarks/call_overheads.py``), so a network is packed
+once into two flat arrays (:class:`PackedNet`): ``fpar`` (float64: head constants, clipping
+bounds, weights, biases) and ``ipar`` (int64: sizes, flags, per-layer offsets, column indices),
+plus one float64 ``work`` buffer (input, hidden activations, output). The kernels trust their
+inputs: float64, shapes as documented; the Python classes validate at their boundary.
 
 A layer is ``act(W @ v + b)`` on a slice ``v`` of ``work`` with ``W`` stored row by row as its
 non-zero entries only (column index + value, every row padded to the same count ``K``): the
@@ -25,7 +25,6 @@ from humanlike.swivel.angles import wrap_scalar as wrap
 
 __all__ = [
     "PackedNet",
-    "wrap",
     "rotvec_rel_neutral",
     "pose_features",
     "net_output",
@@ -38,8 +37,6 @@ __all__ = [
 ]
 
 ACT_LINEAR, ACT_RELU, ACT_TANH = 0, 1, 2
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
 
 # ipar header, then _LF entries per layer, then the column indices
 _I_D, _I_K, _I_CLIP, _I_SINCOS, _I_NL, _I_X, _I_O = 0, 1, 2, 3, 4, 5, 6

@@ -26,13 +26,12 @@ from humanlike.learning import _kernels as K
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.models import MODEL_KINDS, TrainConfig, build_module, config_class
 from humanlike.learning.training import homogeneous_input, lstm_windows
+from humanlike.swivel.angles import wrap_angle, wrap_scalar
 
 __all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
 
 FORMAT = "humanlike.swivel"
 FORMAT_VERSION = 1
-_PI = math.pi
-_TWO_PI = 2.0 * math.pi
 
 
 def _library_version() -> str:
@@ -126,13 +125,12 @@ class SwivelModel:
     def _finish(self, o: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._sincos:
             return np.arctan2(o[:, 0], o[:, 1])
-        psi = o[:, 0] + self.psi_center_
-        return _PI - np.mod(_PI - psi, _TWO_PI)
+        return np.asarray(wrap_angle(o[:, 0] + self.psi_center_))
 
     def _finish_one(self, o: NDArray[np.float64]) -> float:
         if self._sincos:
             return math.atan2(o[0], o[1])
-        return K.wrap(o[0] + self.psi_center_)
+        return wrap_scalar(o[0] + self.psi_center_)
 
     def _check_x(self, x: ArrayLike) -> NDArray[np.float64]:
         a = np.asarray(x, dtype=np.float64)

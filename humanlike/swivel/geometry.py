@@ -44,7 +44,7 @@ __all__ = [
     "swivel_gradient",
     "swivel_gradient_conditioned",
     "swivel_gradient_kernel",
-    "swivel_gradient_tuples",
+    "check_swivel_conditioning",
     "swivel_scalar",
 ]
 
@@ -208,33 +208,25 @@ def swivel_gradient(
     Raises:
         DegenerateGeometryError: ``X^2 + Y^2`` vanishes (psi undefined).
     """
-    psi, gE, gW = swivel_gradient_tuples(shoulder, elbow, wrist, reference, tol)
-    gs = np.array([-gE[0] - gW[0], -gE[1] - gW[1], -gE[2] - gW[2]])
-    return SwivelGradient(psi, gs, np.array(gE), np.array(gW))
+    d_elbow, d_wrist = np.empty(3), np.empty(3)
+    psi, cond = swivel_gradient_kernel(shoulder, elbow, wrist, reference, d_elbow, d_wrist)
+    check_swivel_conditioning(cond, tol)
+    return SwivelGradient(float(psi), -(d_elbow + d_wrist), d_elbow, d_wrist)
 
 
-def swivel_gradient_tuples(
-    shoulder: NDArray[np.float64],
-    elbow: NDArray[np.float64],
-    wrist: NDArray[np.float64],
-    reference: NDArray[np.float64] = DOWN,
-    tol: float = DEFAULT_TOL,
-) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
-    """``(psi, d psi/dE, d psi/dW)`` as plain floats: the control-loop form of
-    :func:`swivel_gradient`, in scalar arithmetic because NumPy's per-call overhead dominates
-    on 3-vectors.
+def check_swivel_conditioning(conditioning: float, tol: float = DEFAULT_TOL) -> None:
+    """Raise where psi is undefined: ``conditioning`` (of :func:`swivel_gradient_kernel`) <= tol.
 
     Raises:
-        DegenerateGeometryError: psi is undefined (conditioning below ``tol``).
+        DegenerateGeometryError: Elbow on the shoulder-wrist axis, wrist on the shoulder, or
+            reference parallel to the axis (psi and its Jacobian do not exist there).
     """
-    psi, g_e, g_w, cond = swivel_gradient_conditioned(shoulder, elbow, wrist, reference)
-    if not cond > tol:
+    if not conditioning > tol:
         raise DegenerateGeometryError(
             "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, "
             "wrist on the shoulder, or reference parallel to the axis); its Jacobian does not "
             "exist here"
         )
-    return psi, g_e, g_w
 
 
 @kernel
