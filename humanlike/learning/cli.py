@@ -20,7 +20,9 @@ def _models(value: str) -> list[str]:
 
 
 def _recording_options(f):
-    """The options that say how to read recordings: --down, --side, --forward."""
+    """The options that say which recordings and how to read them: --data, --down, --side,
+    --forward.
+    """
     f = click.option(
         "--forward",
         default=None,
@@ -29,19 +31,19 @@ def _recording_options(f):
     f = click.option(
         "--side", default="right", type=click.Choice(["right", "left"]), show_default=True
     )(f)
-    return click.option(
+    f = click.option(
         "--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1."
+    )(f)
+    return click.option(
+        "--data",
+        "data",
+        multiple=True,
+        type=click.Path(exists=True),
+        help="Recording file or folder (repeatable); default: the embedded synthetic data.",
     )(f)
 
 
 @click.command()
-@click.option(
-    "--data",
-    "data",
-    multiple=True,
-    type=click.Path(exists=True),
-    help="Recording file or folder (repeatable); default: the embedded synthetic data.",
-)
 @click.option(
     "--models",
     default=",".join(MODEL_KINDS),
@@ -126,13 +128,6 @@ def compare(
 
 @click.command()
 @click.option("--model", default="dcnn", show_default=True, type=click.Choice(list(MODEL_KINDS)))
-@click.option(
-    "--data",
-    "data",
-    multiple=True,
-    type=click.Path(exists=True),
-    help="Recording file or folder (repeatable); default: the embedded synthetic data.",
-)
 @click.option(
     "--out",
     "out",
