@@ -9,7 +9,7 @@ to --out. Fast by default; --full runs the full-length scenario.
 import argparse
 import json
 
-from humanlike.control.cli import run_and_save
+from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 
 

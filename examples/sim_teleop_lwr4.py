@@ -12,7 +12,7 @@ Without --swivel-model, psi_hat is the swivel angle measured in the recording.
 import argparse
 import json
 
-from humanlike.control.cli import run_and_save
+from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 
 

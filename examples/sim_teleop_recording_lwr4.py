@@ -18,7 +18,7 @@ import json
 import warnings
 from pathlib import Path
 
-from humanlike.control.cli import run_and_save
+from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "human_assembly"

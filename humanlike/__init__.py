@@ -11,17 +11,15 @@ The short API::
 
 from __future__ import annotations
 
-from importlib import metadata as _metadata
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from humanlike._version import __version__
 from humanlike.exceptions import HumanlikeError
-from humanlike.kinematics import available_robots, load_robot
+from humanlike.robots import available_robots, load_robot
 from humanlike.swivel import angle_diff, angle_rmse, swivel_angle, wrap_angle
 
-try:
-    __version__ = _metadata.version("humanlike")
-except _metadata.PackageNotFoundError:  # running from a checkout that is not installed
-    __version__ = "0.0.0+unknown"
+if TYPE_CHECKING:  # real signatures for help(), IDEs and mypy; imported lazily at run time
+    from humanlike.learning import fit_swivel, load_swivel
 
 __all__ = [
     "HumanlikeError",
@@ -36,16 +34,19 @@ __all__ = [
     "wrap_angle",
 ]
 
-
-def fit_swivel(*args: Any, **kwargs: Any):
-    """Fit a swivel-angle model; see :func:`humanlike.learning.fit_swivel`."""
-    from humanlike.learning import fit_swivel as _fit
-
-    return _fit(*args, **kwargs)
+# Names served from a subpackage on first use, so that ``import humanlike`` loads no torch.
+_LAZY = {"fit_swivel": "humanlike.learning", "load_swivel": "humanlike.learning"}
 
 
-def load_swivel(*args: Any, **kwargs: Any):
-    """Load a saved swivel-angle model; see :func:`humanlike.learning.load_swivel`."""
-    from humanlike.learning import load_swivel as _load
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
 
-    return _load(*args, **kwargs)
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later look-ups skip this hook
+        return value
+    raise AttributeError(f"module 'humanlike' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,4 +1,4 @@
-"""``humanlike demo``: the main job on the embedded synthetic data, written as one report.
+"""The main job (``humanlike demo``) on the embedded synthetic data, written as one report.
 
 1. the swivel-model comparison (DCNN, FFNN, CFNN, LSTM, leave-one-trajectory-out;
    quick by default, ``--full`` for 10 runs with the paper's schedules);
@@ -15,14 +15,13 @@ Every number in the report is read from the files the steps wrote.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 import click
 
-__all__ = ["demo", "run_demo"]
+__all__ = ["run_demo"]
 
 _CONTROL_KEYS = [
     ("hand_pos_rmse_m", "hand position RMSE [m]"),
@@ -58,7 +57,7 @@ def run_demo(
     out: str | Path, full: bool = False, html: bool = False, progress: bool = True
 ) -> Path:
     """Run the main job and write ``<out>/README.md``; returns its path."""
-    from humanlike.control.cli import run_and_save
+    from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
     from humanlike.learning import fit_swivel
     from humanlike.learning.compare import run_comparison
@@ -167,27 +166,3 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         lines.append(f"- {name}: [metrics.json](control/{name}/metrics.json), {links}{extra}")
     lines.append("")
     return "\n".join(lines)
-
-
-@click.command()
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False),
-    default="report",
-    show_default=True,
-    help="Output folder.",
-)
-@click.option(
-    "--full",
-    is_flag=True,
-    help="Full comparison (4 models x 5 folds x 10 runs, paper schedules) instead of the "
-    "quick one.",
-)
-@click.option("--html", is_flag=True, help="Also write meshcat animations of the scenarios.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
-def demo(out: str, full: bool, html: bool, no_progress: bool) -> None:
-    """Run the main job on the embedded default data and write a report."""
-    run_demo(out, full=full, html=html, progress=not no_progress)
-    data = json.loads((Path(out) / "swivel" / "results.json").read_text())
-    best = min(data["models"], key=lambda name: data[name]["rmse_mean"])
-    click.echo(f"lowest held-out RMSE: {best} ({data[best]['rmse_mean']:.4f} rad)")

@@ -59,7 +59,7 @@ def test_cli_writes_metrics_and_plots(tmp_path, scenario):
         pytest.skip("humanlike.datasets/learning not installed")
     from click.testing import CliRunner
 
-    from humanlike.control.cli import simulate
+    from humanlike.cli.simulate import simulate
 
     out = tmp_path / scenario
     res = CliRunner().invoke(
@@ -85,7 +85,7 @@ def test_cli_writes_metrics_and_plots(tmp_path, scenario):
 def test_cli_rejects_unknown_scenario(tmp_path):
     from click.testing import CliRunner
 
-    from humanlike.control.cli import simulate
+    from humanlike.cli.simulate import simulate
 
     res = CliRunner().invoke(simulate, ["--scenario", "dance", "--out", str(tmp_path)])
     assert res.exit_code != 0
@@ -95,7 +95,7 @@ def test_cli_rejects_unknown_scenario(tmp_path):
 def test_cli_unknown_solver_is_a_clean_error(tmp_path):
     from click.testing import CliRunner
 
-    from humanlike.control.cli import simulate
+    from humanlike.cli.simulate import simulate
 
     res = CliRunner().invoke(
         simulate, ["--duration", "0.1", "--solver", "nope", "--out", str(tmp_path)]

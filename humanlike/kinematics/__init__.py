@@ -1,7 +1,6 @@
 """Robot models (Pinocchio), named frames, and closed-form S-R-S inverse kinematics."""
 
 from humanlike.kinematics.human_arm import load_human_arm
-from humanlike.kinematics.registry import available_robots, load_robot, robot_info
 from humanlike.kinematics.robot import Robot, load_urdf
 from humanlike.kinematics.srs import ArmFrames, SRSArm, as_pose
 from humanlike.kinematics.srs_ik import SRSGeometry
@@ -12,9 +11,6 @@ __all__ = [
     "SRSArm",
     "SRSGeometry",
     "as_pose",
-    "available_robots",
     "load_human_arm",
-    "load_robot",
     "load_urdf",
-    "robot_info",
 ]

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
@@ -257,8 +258,6 @@ def run_comparison(
 
 
 def _aggregate(results, models, fold_list, demos, runs, data, quick, n_jobs, wall, use_orient):
-    from humanlike import __version__
-
     out: dict[str, Any] = {
         "data": _describe(data, demos),
         "synthetic": data is None,

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH
 from humanlike.exceptions import InvalidInputError, ModelFileError
@@ -35,12 +36,7 @@ FORMAT_VERSION = 1
 
 
 def _library_version() -> str:
-    try:
-        from humanlike import __version__
-
-        return __version__
-    except Exception:  # pragma: no cover
-        return "unknown"
+    return __version__
 
 
 assert np.allclose(NEUTRAL_HAND.T, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])

@@ -2,80 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import logging
-import math
-import sys
 from pathlib import Path
 
 import click
 
-__all__ = ["simulate", "run_and_save"]
-
-log = logging.getLogger(__name__)
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if hasattr(x, "item"):
-        return _jsonable(x.item())
-    return x
-
-
-def run_and_save(cfg, out: str | Path, viewer: bool = False, html: bool = False) -> dict:
-    """Run a scenario (:class:`~humanlike.control.scenarios.ScenarioConfig`) and save its outputs.
-
-    Writes ``metrics.json``, ``hand_error.png``, ``swivel.png``, ``torques.png``, a comparison
-    plot for the scenarios that run twice, and with ``viewer``/``html`` a meshcat animation
-    (``animation.html``).
-
-    Returns:
-        The metrics.
-    """
-    import humanlike
-    from humanlike.control.plots import plot_comparison, plot_run
-    from humanlike.control.scenarios import run_scenario
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    arm = humanlike.load_robot("kuka_lwr4")
-    result = run_scenario(arm, cfg)
-    metrics = dict(result.metrics)
-    metrics["scenario"] = cfg.name
-    metrics["seed"] = cfg.seed
-    metrics["solver"] = cfg.controller.solver
-    main = result.runs["main"]
-    plot_run(main, out, title=cfg.name)
-    others = {k: v for k, v in result.runs.items() if k != "main"}
-    if len(others) > 1:
-        plot_comparison(others, out / "hand_error_comparison.png", title=cfg.name)
-    if viewer or html:
-        try:
-            from humanlike.viz import Viewer
-
-            stride = max(1, int(round(0.02 / cfg.controller.dt)))  # 50 frames per second
-            v = Viewer(arm, enabled=True, open_browser=viewer)
-            v.animate(main.q[::stride], dt=stride * cfg.controller.dt)
-            if viewer and v.url:
-                click.echo(f"meshcat viewer: {v.url}")
-            p = v.export_html(out / "animation.html")
-            metrics["animation_html"] = str(p) if p else None
-            if not viewer:
-                v.close()
-        except Exception as exc:  # the viewer is optional: never lose the run for it
-            log.warning("animation not written: %s", exc)
-            metrics["animation_html"] = None
-            metrics["animation_error"] = str(exc)
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
-    if viewer and sys.stdin.isatty():  # keep the live viewer up until the user is done
-        click.pause("viewer running; press any key to quit")
-    return metrics
-
+__all__ = ["simulate"]
 
 @click.command()
 @click.option(
@@ -161,6 +92,7 @@ def simulate(
     out,
 ) -> None:
     """Simulate the human-like controller on the LWR4 at 1 kHz and write metrics.json + plots."""
+    from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
 
     cfg = ScenarioConfig(

@@ -1,23 +1,22 @@
-"""``load_robot(name)``: the one entry point to every robot model of humanlike."""
+"""``load_robot(name)``: the one entry point to every robot model of humanlike.
+
+The registry sits above the subsystems that define robots (``kinematics`` for the arms, ``op3``
+for the humanoid), so that no lower layer names an upper one. Loader modules are imported on
+demand.
+"""
 
 from __future__ import annotations
 
 import importlib
-import importlib.util
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 from humanlike.exceptions import UnknownRobotError
 
-__all__ = ["available_robots", "load_robot", "module_exists", "robot_info"]
+if TYPE_CHECKING:  # the loaders' return types, without importing them at run time
+    from humanlike.kinematics.srs import SRSArm
+    from humanlike.op3.robot import Op3Robot
 
-
-def module_exists(module: str) -> bool:
-    """Whether ``module`` can be imported (False also when a parent package is missing)."""
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ModuleNotFoundError:  # a parent package is missing
-        return False
-
+__all__ = ["available_robots", "load_robot", "robot_info"]
 
 # name -> (module, loader function, one-line description). Modules are imported on demand.
 _REGISTRY: dict[str, tuple[str, str, str]] = {
@@ -45,15 +44,33 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
 
 
 def available_robots() -> list[str]:
-    """Names accepted by :func:`load_robot` whose implementation is installed."""
-    names = []
-    for name, (module, _, _) in _REGISTRY.items():
-        if module_exists(module):
-            names.append(name)
-    return names
+    """Names accepted by :func:`load_robot`."""
+    return list(_REGISTRY)
 
 
-def load_robot(name: str, **kwargs: Any):
+@overload
+def load_robot(name: Literal["kuka_lwr4"]) -> SRSArm: ...
+
+
+@overload
+def load_robot(
+    name: Literal["human_right_arm", "human_left_arm"],
+    *,
+    upper_arm: float = ...,
+    forearm: float = ...,
+    hand: float = ...,
+) -> SRSArm: ...
+
+
+@overload
+def load_robot(name: Literal["op3"]) -> Op3Robot: ...
+
+
+@overload
+def load_robot(name: str, **kwargs: float) -> Any: ...
+
+
+def load_robot(name: str, **kwargs: float) -> Any:
     """Load a robot model by name.
 
     Args:
@@ -69,7 +86,7 @@ def load_robot(name: str, **kwargs: Any):
     Raises:
         UnknownRobotError: ``name`` is not known; the message lists the known names.
     """
-    if name not in _REGISTRY or name not in available_robots():
+    if name not in _REGISTRY:
         raise UnknownRobotError(f"unknown robot {name!r}; expected one of {available_robots()}")
     module, attr, _ = _REGISTRY[name]
     return getattr(importlib.import_module(module), attr)(**kwargs)
