@@ -1,8 +1,11 @@
 """The exceptions of humanlike: one root, :class:`HumanlikeError`, and a subclass per failure.
 
 Every message says what was expected, what came instead and, where there is one, what to do.
-Subsystems (datasets, learning, control, op3) subclass these in their own ``exceptions`` module
-or import them from here.
+Two subsystems add subclasses of these in their own module: :mod:`humanlike.control.exceptions`
+(``QPSolverError``, ``UnknownSolverError``) and :mod:`humanlike.op3.exceptions`
+(``ImageShapeError``, ``DatasetFileError``, ``CheckpointError``); the readers add
+``TooManyDropoutsError`` (a :class:`DataFormatError`) in :mod:`humanlike.datasets.readers`. The
+others import theirs from here.
 """
 
 from __future__ import annotations
