@@ -1,7 +1,7 @@
 """Median microseconds per call of psi + J_psi and of the closed-form IK on the LWR4.
 
-Run: ``python benchmarks/swivel_ik.py [--n 5000]``. Prints one line per measurement and a JSON
-summary as the last line.
+Run: ``python benchmarks/swivel_ik.py [--n 5000 | --quick]``. Prints one line per measurement
+and a JSON summary as the last line.
 """
 
 from __future__ import annotations
@@ -28,7 +28,9 @@ def median_us(fn, args_list, repeat: int = 1) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--n", type=int, default=5000, help="calls per measurement")
-    n = parser.parse_args().n
+    parser.add_argument("--quick", action="store_true", help="200 calls (smoke test)")
+    args = parser.parse_args()
+    n = 200 if args.quick else args.n
     arm = humanlike.load_robot("kuka_lwr4")
     rng = np.random.default_rng(0)
     qs = []

@@ -1,9 +1,11 @@
 """Hand follows a human wrist trajectory (demonstrations, scaled); psi_hat from a swivel model.
 
 Writes metrics.json, hand_error.png, swivel.png and torques.png (and with --html an animation)
-to --out. Fast by default; --full runs the full-length scenario.
+to --out. Fast by default; --full runs the full-length scenario, --quick only 1 s of
+simulated time (a smoke test).
 
-    python examples/sim_teleop_lwr4.py [--full] [--html] [--out out/sim_teleop_lwr4]
+    python examples/sim_teleop_lwr4.py [--full | --quick] [--html]
+        [--out out/sim_teleop_lwr4]
     python examples/sim_teleop_lwr4.py --swivel-model dcnn.safetensors   # learned psi_hat
 
 Without --swivel-model, psi_hat is the swivel angle measured in the recording.
@@ -18,12 +20,14 @@ from humanlike.control.scenarios import ScenarioConfig
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--full", action="store_true", help="full-length run")
+    length = ap.add_mutually_exclusive_group()
+    length.add_argument("--full", action="store_true", help="full-length run")
+    length.add_argument("--quick", action="store_true", help="1 s of simulated time")
     ap.add_argument("--html", action="store_true", help="write a meshcat animation")
     ap.add_argument("--out", default="out/sim_teleop_lwr4")
     ap.add_argument("--swivel-model", default=None, help="saved swivel model file")
     args = ap.parse_args()
-    cfg = ScenarioConfig(name="teleop", full=args.full)
+    cfg = ScenarioConfig(name="teleop", full=args.full, duration=1.0 if args.quick else None)
     cfg.swivel_model = args.swivel_model
     metrics = run_and_save(cfg, args.out, html=args.html)
     print(json.dumps(metrics, indent=2))

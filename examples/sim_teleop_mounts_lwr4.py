@@ -21,8 +21,8 @@ The first six rows use ``--offset`` and the flange z forward at the start for ev
 last three use each ``--teleop-mount`` choice's own workspace shift and start hand orientation
 (``TELEOP_MOUNT_OFFSETS``, ``TELEOP_MOUNT_HAND_RPY``), as ``humanlike simulate`` does.
 
-Run: ``python examples/sim_teleop_mounts_lwr4.py [--offset 0.1 0 0.2]``; prints one table and
-one JSON line.
+Run: ``python examples/sim_teleop_mounts_lwr4.py [--offset 0.1 0 0.2] [--duration 30]``
+(``--quick``: the first second only); prints one table and one JSON line.
 """
 
 from __future__ import annotations
@@ -72,8 +72,11 @@ def _fits(arm, pose, psi: float, margin: float) -> bool:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--offset", type=float, nargs=3, default=(0.1, 0.0, 0.2))
-    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--duration", type=float, default=30.0, help="trajectory length [s]")
+    ap.add_argument("--quick", action="store_true", help="the first 1 s only (smoke test)")
     args = ap.parse_args()
+    if args.quick:
+        args.duration = 1.0
     arm = humanlike.load_robot("kuka_lwr4")
     margin = LimitConfig().secondary_margin
     grid = np.arange(-math.pi, math.pi, 0.02)

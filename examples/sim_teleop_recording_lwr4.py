@@ -8,7 +8,7 @@ robot sits on the human-like shoulder mount (base z out to the side and 45 deg d
 elbow can take human postures. Each run is compared with the same run without the swivel task.
 
     python examples/sim_teleop_recording_lwr4.py [--data FILE] [--side right|left]
-        [--learned] [--full] [--html] [--out out/sim_teleop_recording_lwr4]
+        [--learned] [--full | --quick] [--html] [--out out/sim_teleop_recording_lwr4]
 """
 
 from __future__ import annotations
@@ -30,7 +30,9 @@ def main() -> None:
     ap.add_argument("--side", choices=("right", "left"), default="right")
     ap.add_argument("--mount", choices=("upright", "ceiling", "shoulder"), default="shoulder")
     ap.add_argument("--learned", action="store_true", help="psi_hat from a DCNN (held out)")
-    ap.add_argument("--full", action="store_true", help="30 s instead of 6 s")
+    length = ap.add_mutually_exclusive_group()
+    length.add_argument("--full", action="store_true", help="30 s instead of 6 s")
+    length.add_argument("--quick", action="store_true", help="1 s instead of 6 s (smoke test)")
     ap.add_argument("--html", action="store_true", help="write a meshcat animation")
     ap.add_argument("--out", type=Path, default=Path("out/sim_teleop_recording_lwr4"))
     args = ap.parse_args()
@@ -39,6 +41,7 @@ def main() -> None:
     cfg = ScenarioConfig(
         name="teleop",
         full=args.full,
+        duration=1.0 if args.quick else None,
         teleop_data=str(args.data),
         teleop_side=args.side,
         teleop_mount=args.mount,
