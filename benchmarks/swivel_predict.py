@@ -19,7 +19,7 @@ import torch
 from humanlike.control.scenarios import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
 from humanlike.learning import fit_swivel, load_swivel
-from humanlike.learning.training import homogeneous_input
+from humanlike.learning.inputs import homogeneous_input
 
 
 def per_call_us(fn, calls: int, repeats: int) -> float:

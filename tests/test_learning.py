@@ -13,8 +13,9 @@ import humanlike
 from humanlike.datasets import Demonstration, default_demonstrations
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import DCNNConfig, SwivelModel, fit_swivel, load_swivel
+from humanlike.learning.inputs import homogeneous_input
 from humanlike.learning.models import DCNN
-from humanlike.learning.training import homogeneous_input, wrapped_mse
+from humanlike.learning.training import wrapped_mse
 from humanlike.swivel import angle_rmse, wrap_angle
 
 torch.set_num_threads(1)

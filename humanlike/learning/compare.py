@@ -184,7 +184,7 @@ def run_comparison(
     Returns:
         The content of ``results.json`` (see the module docstring and the report).
     """
-    from humanlike.learning import resolve_data
+    from humanlike.learning.training import resolve_data
 
     models = [m.strip().lower() for m in models]
     bad = [m for m in models if m not in MODEL_KINDS]

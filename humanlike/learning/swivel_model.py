@@ -25,8 +25,8 @@ from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning.fast import compile_fast
+from humanlike.learning.inputs import lstm_windows, network_input
 from humanlike.learning.models import MODEL_KINDS, TrainConfig, build_module, config_class
-from humanlike.learning.training import homogeneous_input, lstm_windows
 from humanlike.swivel.angles import wrap_angle, wrap_scalar
 
 __all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
@@ -312,12 +312,7 @@ class SwivelModel:
         a = np.atleast_2d(self._check_x(x))
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
-        if self.kind == "dcnn":
-            inp = homogeneous_input(a, self.x_mean_, self.x_std_)
-        elif self.kind == "lstm":
-            inp = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
-        else:
-            inp = (a - self.x_mean_) / self.x_std_
+        inp = network_input(self.kind, a, self.x_mean_, self.x_std_, self._window)
         with torch.no_grad():
             o = self.module(torch.as_tensor(inp, dtype=torch.float32)).double().numpy()
         return self._finish(o)

@@ -1,17 +1,19 @@
-"""Training of the swivel-angle models: inputs (Eq. 1), wrap-aware losses, the training loop."""
+"""Training of the swivel-angle models: `fit_swivel` and its parts (data, configs, loss, loop)."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from humanlike.datasets import Demonstration
+from humanlike.datasets import Demonstration, default_demonstrations, load_demonstrations
 from humanlike.exceptions import InvalidInputError
+from humanlike.learning.inputs import network_input
 from humanlike.learning.models import (
     HEADS,
     MODEL_KINDS,
@@ -19,38 +21,17 @@ from humanlike.learning.models import (
     build_module,
     config_class,
 )
+from humanlike.learning.swivel_model import SwivelModel
 from humanlike.swivel import wrap_angle
 
 __all__ = [
-    "homogeneous_input",
-    "lstm_windows",
     "circular_mean",
     "wrapped_mse",
     "make_config",
     "train_swivel_model",
+    "resolve_data",
+    "fit_swivel",
 ]
-
-
-def homogeneous_input(
-    X: NDArray[np.float64], mean: NDArray[np.float64], std: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Eq. 1: ``x* = [x ; x - mean ; (x - mean) / std]``, shape ``(n, d) -> (n, 1, d, 3)``.
-
-    ``mean`` and ``std`` are the *training-set* statistics stored with the model.
-    """
-    c = X - mean
-    return np.stack([X, c, c / std], axis=-1)[:, None]
-
-
-def lstm_windows(Z: NDArray[np.float64], window: int) -> NDArray[np.float64]:
-    """Windows of the last ``window`` rows of one recording, ``(n, d) -> (n, window, d)``.
-
-    Row ``i`` holds samples ``i - window + 1 .. i``; before the start the first sample is
-    repeated (as the online predictor does).
-    """
-    n = Z.shape[0]
-    idx = np.arange(n)[:, None] + np.arange(-window + 1, 1)[None, :]
-    return Z[np.clip(idx, 0, n - 1)]
 
 
 def circular_mean(psi: NDArray[np.float64]) -> float:
@@ -107,8 +88,6 @@ def train_swivel_model(
     Returns:
         A fitted :class:`~humanlike.learning.swivel_model.SwivelModel`.
     """
-    from humanlike.learning.swivel_model import SwivelModel
-
     if len(demos) == 0:
         raise InvalidInputError("Expected at least one training demonstration, got none")
     if use_orientation is None:
@@ -132,11 +111,7 @@ def train_swivel_model(
     window = getattr(cfg, "window", 1)
 
     def inputs(parts_):
-        if kind == "dcnn":
-            return np.concatenate([homogeneous_input(X, mean, std) for X, _ in parts_])
-        if kind == "lstm":
-            return np.concatenate([lstm_windows((X - mean) / std, window) for X, _ in parts_])
-        return np.concatenate([(X - mean) / std for X, _ in parts_])
+        return np.concatenate([network_input(kind, X, mean, std, window) for X, _ in parts_])
 
     def targets(parts_):
         y = np.concatenate([p[1] for p in parts_])
@@ -204,3 +179,75 @@ def train_swivel_model(
         "train_time_s": time.perf_counter() - t0,
     }
     return SwivelModel(kind, cfg, module, mean, std, center, info, x_range=x_range)
+
+
+def resolve_data(
+    data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None,
+    *,
+    down: ArrayLike | str | None = None,
+    side: str = "right",
+    bad_rows: str = "drop",
+    segments: int | None = None,
+    forward: ArrayLike | str | None = None,
+) -> list[Demonstration]:
+    """Demonstrations from ``data`` (None: the embedded default), optionally split in segments.
+
+    Args:
+        data: Path(s), demonstration(s), or None for the embedded default data
+        down: Gravity direction for files that need it.
+        side: Arm side to read from files.
+        bad_rows: Bad-row policy of the readers.
+        segments: Split a single recording into this many contiguous segments.
+        forward: The subject's forward direction for single-arm files (arm CSV); default the
+            file's x axis made horizontal.
+    """
+    demos = (
+        default_demonstrations()
+        if data is None
+        else load_demonstrations(data, down=down, side=side, bad_rows=bad_rows, forward=forward)
+    )
+    if segments:
+        if len(demos) != 1:
+            raise InvalidInputError(
+                f"Expected one recording to split into {segments} segments, got {len(demos)}"
+            )
+        demos = demos[0].split(int(segments))
+    return demos
+
+
+def fit_swivel(
+    data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None = None,
+    model: str = "dcnn",
+    *,
+    down: ArrayLike | str | None = None,
+    side: str = "right",
+    forward: ArrayLike | str | None = None,
+    use_orientation: bool | None = None,
+    **config,
+) -> SwivelModel:
+    """Fit a swivel-angle model on demonstrations.
+
+    Args:
+        data: A recording file, a folder, a :class:`~humanlike.datasets.Demonstration`, a list of
+            these, or None for the embedded synthetic default data (5 tasks).
+        model: ``"dcnn"`` (default), ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
+        down: Gravity direction in the files' frame (e.g. ``"0,0,-1"``); default per format.
+        side: Arm side to read from files.
+        forward: The subject's forward direction in single-arm files (arm CSV), e.g. ``"0,0,-1"``
+            for a camera the subject faces; default the file's x axis made horizontal.
+        use_orientation: Force 6-D (True) or 3-D position-only (False) inputs; default 6-D when
+            every demonstration has hand orientations.
+        **config: Fields of the model's config dataclass (:class:`DCNNConfig`,
+            :class:`FFNNConfig`, :class:`CFNNConfig`, :class:`LSTMConfig`), e.g.
+            ``max_epochs=40, head="sincos", early_stopping=True, seed=1``.
+
+    Returns:
+        The fitted :class:`SwivelModel`.
+
+    Raises:
+        InvalidInputError: Unknown model or config option, or 6-D inputs without orientations.
+        DataFormatError: A malformed recording.
+    """
+    cfg = make_config(model, **config)
+    demos = resolve_data(data, down=down, side=side, forward=forward)
+    return train_swivel_model(model, demos, cfg, use_orientation)
