@@ -27,9 +27,10 @@ import numpy as np
 import pinocchio as pin
 
 import humanlike
+from humanlike.control.hierarchy import TaskHierarchy
 from humanlike.control.kinematics import ArmKinematics
 from humanlike.control.limits import LimitConfig, velocity_box
-from humanlike.control.qp import TaskHierarchy, available_solvers
+from humanlike.control.solvers import available_solvers
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask
 
 LICENCES = {

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from humanlike.control import ControllerConfig, HumanlikeController
-from humanlike.control.qp import QPBackend
+from humanlike.control.solvers import QPBackend
 from humanlike.exceptions import InvalidInputError
 
 

@@ -5,9 +5,10 @@ import pinocchio as pin
 import pytest
 
 import humanlike
+from humanlike.control.hierarchy import TaskHierarchy
 from humanlike.control.kinematics import ArmKinematics
 from humanlike.control.limits import LimitConfig, velocity_box
-from humanlike.control.qp import TaskHierarchy, available_solvers, make_backend
+from humanlike.control.solvers import available_solvers, make_backend
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, Task, as_target_pose
 from humanlike.exceptions import InvalidInputError
 
@@ -189,7 +190,8 @@ def test_daqp_in_place_hierarchy_equals_stacked(arm, kin):
         sw.active = seed % 3 != 0
         sw.set_target(float(humanlike.wrap_angle(kin.compute(q).psi + 1.0)))
         h.levels = [[hand], [sw], [post]]
-        h._hqp_cache.clear()
+        h._layout_cache.clear()
+        h._stacked_cache.clear()
         h._flat_tasks = None
         st = kin.compute(q)
         lb, ub = _box(arm, q)

@@ -15,10 +15,10 @@ from humanlike.control.controller import (
     SwivelSource,
 )
 from humanlike.control.exceptions import QPSolverError, UnknownSolverError
+from humanlike.control.hierarchy import HierarchyResult, TaskHierarchy
 from humanlike.control.impedance import ImpedanceConfig, ImpedanceController
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig
-from humanlike.control.qp import DEFAULT_SOLVER, TaskHierarchy, available_solvers, make_backend
 from humanlike.control.simulation import (
     ConstantWrench,
     SimulationConfig,
@@ -27,6 +27,7 @@ from humanlike.control.simulation import (
     StepWrench,
     simulate,
 )
+from humanlike.control.solvers import DEFAULT_SOLVER, QPBackend, available_solvers, make_backend
 from humanlike.control.tasks import HandPoseTask, Objective, PostureTask, SwivelTask, Task
 
 __all__ = [
@@ -39,12 +40,14 @@ __all__ = [
     "ControllerConfig",
     "DEFAULT_SOLVER",
     "HandPoseTask",
+    "HierarchyResult",
     "HumanlikeController",
     "ImpedanceConfig",
     "ImpedanceController",
     "LimitConfig",
     "Objective",
     "PostureTask",
+    "QPBackend",
     "QPSolverError",
     "SimulationConfig",
     "SimulationResult",

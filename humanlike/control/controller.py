@@ -5,7 +5,7 @@ Outer layer (kinematic, human-like), every cycle on the reference configuration 
 1. kinematics of ``q_d`` (:class:`~humanlike.control.kinematics.ArmKinematics`);
 2. ``psi_hat`` from the swivel source (any callable ``(position (3,), rotation (3, 3)) -> psi``
    fed with the *desired* hand pose in the base frame) or given explicitly;
-3. the strict task hierarchy (:class:`~humanlike.control.qp.TaskHierarchy`): level 0 the hand
+3. the strict task hierarchy (:class:`~humanlike.control.hierarchy.TaskHierarchy`): level 0 the hand
    pose, level 1 the swivel angle, level 2 a weak posture regulariser; joint position and
    velocity limits as a box;
 4. ``q_d <- q_d + v_d dt``, ``a_d`` by a filtered finite difference of ``v_d``.
@@ -37,6 +37,7 @@ from humanlike.control.adaptive import (
     AdaptiveFuzzyCompensator,
     adaptive_fuzzy_kernel,
 )
+from humanlike.control.hierarchy import HierarchyResult, TaskHierarchy
 from humanlike.control.impedance import (
     ImpedanceConfig,
     ImpedanceController,
@@ -45,7 +46,7 @@ from humanlike.control.impedance import (
 )
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
-from humanlike.control.qp import DEFAULT_SOLVER, HierarchyResult, TaskHierarchy
+from humanlike.control.solvers import DEFAULT_SOLVER
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
 from humanlike.exceptions import InvalidInputError
@@ -63,7 +64,7 @@ class ControllerConfig:
     """Configuration of :class:`HumanlikeController` (defaults are the ones the scenarios use)."""
 
     dt: float = 1e-3  # control period [s] (1 kHz)
-    solver: str = DEFAULT_SOLVER  # QP backend, see humanlike.control.qp
+    solver: str = DEFAULT_SOLVER  # QP backend, see humanlike.control.solvers
     priority: str = "strict"  # "strict" (lexicographic) or "weighted"
     use_swivel_task: bool = True  # level-1 swivel task on/off
     hand_gain: float = 50.0  # [1/s]
