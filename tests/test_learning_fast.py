@@ -56,6 +56,14 @@ def _reference_psi(m, p, R, side="right", arm_length=None):
     return -psi if side == "left" else psi
 
 
+def test_kernels_spell_out_the_neutral_hand():
+    """``_kernels._rotvec9`` writes ``NEUTRAL_HAND^T`` entry by entry (no matrix argument): a
+    changed neutral hand in ``datasets.features`` must fail here, not bend every prediction."""
+    np.testing.assert_allclose(
+        NEUTRAL_HAND.T, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]], rtol=0, atol=1e-15
+    )
+
+
 def test_rotvec_kernel_matches_scipy():
     _, Rs = _poses(300, seed=3)
     for R in Rs:

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
-from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH
+from humanlike.datasets.features import REFERENCE_ARM_LENGTH
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning.fast import compile_fast
@@ -37,9 +37,6 @@ FORMAT_VERSION = 1
 
 def _library_version() -> str:
     return __version__
-
-
-assert np.allclose(NEUTRAL_HAND.T, [[0, 0, 1], [-1, 0, 0], [0, -1, 0]])
 
 
 class SwivelModel:
