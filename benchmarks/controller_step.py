@@ -31,7 +31,9 @@ import pinocchio as pin
 
 import humanlike
 from humanlike.control import ControllerConfig, HumanlikeController
-from humanlike.control.scenarios import HumanSwivelSource, nominal_pose
+from humanlike.control.scenarios import nominal_pose
+from humanlike.control.teleop import HumanSwivelSource
+from humanlike.datasets.features import REFERENCE_ARM_LENGTH
 
 
 def moving_target(k: int, p0, R0):
@@ -53,7 +55,7 @@ def make_source(arm, args):
     ctrl = HumanlikeController(arm)
     st = ctrl.reference_state()
     w_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
-    scale = (arm.upper_arm_length + arm.forearm_length) / (0.276 + 0.287)
+    scale = (arm.upper_arm_length + arm.forearm_length) / REFERENCE_ARM_LENGTH
     src = HumanSwivelSource(model, arm.geometry.shoulder, w_in_hand, scale, np.zeros(3), np.eye(3))
     return src, name
 

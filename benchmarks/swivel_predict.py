@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import torch
 
-from humanlike.control.scenarios import HumanSwivelSource
+from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
 from humanlike.learning import fit_swivel, load_swivel
 from humanlike.learning.inputs import homogeneous_input

@@ -36,10 +36,10 @@ import pinocchio as pin
 
 import humanlike
 from humanlike.control.limits import LimitConfig
-from humanlike.control.scenarios import (
+from humanlike.control.scenarios import ScenarioConfig
+from humanlike.control.teleop import (
     TELEOP_MOUNT_OFFSETS,
     TELEOP_MOUNTS,
-    ScenarioConfig,
     mounted_lwr4,
     teleop_trajectory,
 )

@@ -16,9 +16,9 @@ from humanlike.control import (
     available_solvers,
 )
 from humanlike.control.adaptive import AdaptiveConfig, AdaptiveFuzzyCompensator
-from humanlike.control.scenarios import HumanSwivelSource, learning_available
 from humanlike.control.simulation import add_payload
 from humanlike.control.tasks.swivel_task import wrap
+from humanlike.control.teleop import HumanSwivelSource
 from humanlike.exceptions import InvalidInputError
 
 
@@ -124,7 +124,6 @@ def test_swivel_task_can_be_switched_off(arm, q0):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not learning_available(), reason="humanlike.learning not installed")
 def test_teleop_with_a_fitted_swivel_model(arm, tmp_path):
     from humanlike.control.scenarios import ScenarioConfig, run_scenario
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from humanlike.control.scenarios import ScenarioConfig, learning_available, run_scenario
+from humanlike.control.scenarios import ScenarioConfig, run_scenario
 
 
 def _safe(m):
@@ -44,7 +44,6 @@ def test_adaptive_off_means_zero_tau_f(arm):
     assert r.metrics["adaptive"] is False
 
 
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets/learning not installed")
 def test_teleop_swivel_task_costs_the_hand_nothing(arm):
     r = run_scenario(arm, ScenarioConfig(name="teleop", duration=6.0))
     m = r.metrics
@@ -55,8 +54,6 @@ def test_teleop_swivel_task_costs_the_hand_nothing(arm):
 
 @pytest.mark.parametrize("scenario", ["impedance", "nullspace", "teleop"])
 def test_cli_writes_metrics_and_plots(tmp_path, scenario):
-    if scenario == "teleop" and not learning_available():
-        pytest.skip("humanlike.datasets/learning not installed")
     from click.testing import CliRunner
 
     from humanlike.cli.simulate import simulate
@@ -108,7 +105,7 @@ def test_mounted_arm_keeps_shoulder_gravity_and_psi(arm):
     """A rotated base: the shoulder stays on its world point, gravity and psi are the world's."""
     import pinocchio as pin
 
-    from humanlike.control.scenarios import TELEOP_MOUNTS, mounted_lwr4
+    from humanlike.control.teleop import TELEOP_MOUNTS, mounted_lwr4
     from humanlike.swivel.geometry import swivel_gradient_conditioned
 
     R_m = pin.utils.rpyToMatrix(*TELEOP_MOUNTS["ceiling"])
@@ -121,7 +118,6 @@ def test_mounted_arm_keeps_shoulder_gravity_and_psi(arm):
     assert a.swivel(q) == pytest.approx(psi_world, abs=1e-9)
 
 
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
 def test_teleop_ceiling_mount_runs_safely(arm):
     r = run_scenario(arm, ScenarioConfig(name="teleop", duration=1.5, teleop_mount="ceiling"))
     m = r.metrics
@@ -130,7 +126,6 @@ def test_teleop_ceiling_mount_runs_safely(arm):
     _safe(m)  # (the hanging arm starts near the a1/a3 alignment: see docs/control.md)
 
 
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
 def test_teleop_shoulder_mount_follows_the_human_elbow(arm):
     """Base z out to the side and 45 deg down: the elbow reaches the elbow-down human psi."""
     r = run_scenario(arm, ScenarioConfig(name="teleop", duration=2.0, teleop_mount="shoulder"))
@@ -153,7 +148,6 @@ needs_assembly = pytest.mark.skipif(
 
 
 @needs_assembly
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
 def test_teleop_plays_a_real_recording(arm):
     """A RealSense/OpenPose recording (position only) on the shoulder mount: hand and elbow."""
     cfg = ScenarioConfig(
@@ -172,9 +166,8 @@ def test_teleop_plays_a_real_recording(arm):
 
 
 @needs_assembly
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
 def test_teleop_recording_left_arm_runs_safely(arm):
-    from humanlike.control.scenarios import teleop_trajectory
+    from humanlike.control.teleop import teleop_trajectory
 
     f = str(ASSEMBLY / "Task4_Human1_trial2.txt")
     right = teleop_trajectory(arm, ScenarioConfig(name="teleop", teleop_data=f), 2.0)
@@ -201,10 +194,9 @@ def test_teleop_data_must_be_one_recording(arm, tmp_path):
         run_scenario(arm, ScenarioConfig(name="teleop", teleop_data=str(tmp_path / "none.csv")))
 
 
-@pytest.mark.skipif(not learning_available(), reason="humanlike.datasets not installed")
 def test_teleop_holds_the_last_pose_of_a_short_recording(arm, tmp_path):
     """A run longer than the recording holds its end: no spline extrapolation (it diverged)."""
-    from humanlike.control.scenarios import teleop_trajectory
+    from humanlike.control.teleop import teleop_trajectory
     from humanlike.datasets import default_demonstrations, write_arm_csv
 
     pour = next(d for d in default_demonstrations(seed=0) if d.task == "pour")

@@ -9,7 +9,7 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from humanlike.control.scenarios import HumanSwivelSource
+from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
 from humanlike.datasets.features import NEUTRAL_HAND, REFERENCE_ARM_LENGTH, mirror_pose
 from humanlike.exceptions import InvalidInputError

@@ -15,11 +15,9 @@
 
 from __future__ import annotations
 
-import importlib.util
-import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
 
@@ -30,7 +28,14 @@ from numpy.typing import NDArray
 from humanlike.control.controller import ControllerConfig, HumanlikeController
 from humanlike.control.metrics import compute_metrics
 from humanlike.control.simulation import SimulationConfig, StepWrench, simulate
-from humanlike.exceptions import ControlError, InvalidInputError
+from humanlike.control.teleop import (
+    TELEOP_MOUNTS,
+    HumanSwivelSource,
+    mounted_lwr4,
+    start_configuration,
+    teleop_trajectory,
+)
+from humanlike.exceptions import InvalidInputError
 from humanlike.swivel.angles import angle_rmse
 
 __all__ = [
@@ -38,48 +43,10 @@ __all__ = [
     "ScenarioConfig",
     "ScenarioResult",
     "run_scenario",
-    "HumanSwivelSource",
     "nominal_pose",
-    "TELEOP_MOUNTS",
-    "TELEOP_MOUNT_OFFSETS",
-    "TELEOP_MOUNT_HAND_RPY",
 ]
 
-log = logging.getLogger(__name__)
-
 SCENARIOS = ("impedance", "nullspace", "teleop")
-
-TELEOP_MOUNTS = {
-    "upright": (0.0, 0.0, 0.0),  # base z up (the URDF's frame is the world)
-    "ceiling": (math.pi, 0.0, 0.0),  # base z down: the arm hangs from the shoulder like a human's
-    # base z (0, -1, -1)/sqrt(2): out to the right of the body (the demonstrations are right
-    # arms; world y is left) and 45 deg down, base x (0, -1, 1)/sqrt(2): R = Rx(3 pi/4) Rz(pi/2)
-    "shoulder": (math.pi, -math.pi / 4, -math.pi / 2),
-}
-"""Base mountings of the teleop scenario: roll, pitch, yaw [rad] of the base in the world. The
-shoulder centre stays on the same world point; the URDF is untouched (gravity and the swivel
-reference, gravity down, are expressed in the rotated base)."""
-
-TELEOP_MOUNT_OFFSETS = {
-    "upright": (0.1, 0.0, 0.2),
-    "ceiling": (0.1, 0.0, 0.2),
-    "shoulder": (0.08, 0.0, 0.05),
-}
-"""Default teleop workspace shift [m] (world) per mount (``ScenarioConfig.teleop_offset=None``)."""
-
-TELEOP_MOUNT_HAND_RPY = {
-    "upright": (0.0, math.pi / 2, 0.0),  # flange z forward (world x)
-    "ceiling": (0.0, math.pi / 2, 0.0),
-    "shoulder": (0.0, math.pi / 2, math.pi / 4),  # flange z forward and 45 deg toward the body
-}
-"""Robot hand orientation at the start of the teleop trajectory (roll, pitch, yaw [rad], world)
-per mount. With the elbow down (the human psi) a flange z straight forward lies along the
-forearm for much of the ``pour`` motion: joint 6 passes 0 (axes 5 and 7 aligned, a wrist
-singularity); turned 45 deg toward the body it keeps |q6| >= 0.65 rad at psi_hat
-(``examples/sim_teleop_mounts_lwr4.py``)."""
-
-HUMAN_ARM_LENGTH = 0.276 + 0.287
-"""Reference human upper arm + forearm [m] (the swivel models' scale)."""
 
 
 @dataclass
@@ -128,14 +95,11 @@ well inside the LWR4's joint ranges for the nominal pose)."""
 
 
 def _controller(arm, cfg: ScenarioConfig, q0, use_swivel=True, adaptive=None, source=None):
-    c = ControllerConfig(
-        **{k: getattr(cfg.controller, k) for k in cfg.controller.__dataclass_fields__}
-    )
-    c.use_swivel_task = use_swivel
-    from dataclasses import replace
-
-    c.adaptive = replace(
-        cfg.controller.adaptive, enabled=cfg.adaptive if adaptive is None else adaptive
+    enabled = cfg.adaptive if adaptive is None else adaptive
+    c = replace(
+        cfg.controller,
+        use_swivel_task=use_swivel,
+        adaptive=replace(cfg.controller.adaptive, enabled=enabled),
     )
     return HumanlikeController(arm, c, swivel_source=source, q0=q0)
 
@@ -211,260 +175,16 @@ def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
     return ScenarioResult(m, {"main": res})
 
 
-class HumanSwivelSource:
-    """psi_hat for a robot hand pose from a human swivel model (the teleop mapping inverted).
-
-    The robot's wrist target ``W = S + scale * w_h + offset`` came from a human wrist position
-    ``w_h`` (shoulder frame, human scale) and its hand orientation ``R = R_h R_off``; this maps the
-    desired *robot* hand pose back to ``(w_h, R_h)`` and asks the model.
-
-    Args:
-        model: Anything with ``predict_pose(position (3,), rotation (3, 3)) -> psi`` [rad].
-        shoulder: Robot shoulder centre S [m], shape ``(3,)``.
-        wrist_in_hand: Wrist centre in the hand frame [m], shape ``(3,)``.
-        scale: Robot arm length / human arm length [-].
-        offset: Workspace shift [m], shape ``(3,)``.
-        rotation_offset: ``R_off`` (hand frame of the human -> robot flange), shape ``(3, 3)``.
-    """
-
-    def __init__(self, model, shoulder, wrist_in_hand, scale, offset, rotation_offset) -> None:
-        if not hasattr(model, "predict_pose"):
-            raise InvalidInputError("Expected a swivel model with predict_pose(position, rotation)")
-        self.model = model
-        self.shoulder = np.asarray(shoulder, float)
-        self.wrist_in_hand = np.asarray(wrist_in_hand, float)
-        self.inv_scale = 1.0 / float(scale)
-        self.offset = np.asarray(offset, float)
-        self.rotation_offset_T = np.asarray(rotation_offset, float).T
-        # w_h = p / scale + R (w_hand / scale) - (S + offset) / scale
-        self._w_hand_s = self.wrist_in_hand * self.inv_scale
-        self._c = (self.shoulder + self.offset) * self.inv_scale
-        self._identity = bool(np.array_equal(self.rotation_offset_T, np.eye(3)))
-        # models with a compiled pose path (SwivelModel DCNN / FFNN / CFNN): the mapping above
-        # and the prediction in one kernel call; others (LSTM, any predict_pose) the generic path
-        make = getattr(model, "pose_predictor", None)
-        self._fast = None
-        if callable(make):
-            self._fast = make(
-                self.inv_scale,
-                self._w_hand_s,
-                self._c,
-                None if self._identity else self.rotation_offset_T,
-            )
-
-    def __call__(self, position: NDArray[np.float64], rotation: NDArray[np.float64]) -> float:
-        """psi_hat [rad] for the desired flange position [m] and rotation (base frame)."""
-        if self._fast is not None:
-            return self._fast(position, rotation)
-        w_h = position * self.inv_scale
-        w_h += np.dot(rotation, self._w_hand_s)
-        w_h -= self._c
-        R_h = rotation if self._identity else np.dot(rotation, self.rotation_offset_T)
-        return float(self.model.predict_pose(w_h, R_h))
-
-
-def _smooth(x: NDArray[np.float64], k: int) -> NDArray[np.float64]:
-    if k <= 1:
-        return x
-    ker = np.ones(k) / k
-    pad = np.concatenate([np.repeat(x[:1], k, 0), x, np.repeat(x[-1:], k, 0)])
-    out = np.stack([np.convolve(pad[:, j], ker, mode="same") for j in range(x.shape[1])], 1)
-    return out[k:-k]
-
-
-def learning_available() -> bool:
-    """Whether the swivel-learning subpackage (and its demonstrations) is importable."""
-    return (
-        importlib.util.find_spec("humanlike.datasets") is not None
-        and importlib.util.find_spec("humanlike.learning") is not None
-    )
-
-
-def _arm_length(demo) -> float:
-    """Median upper arm + forearm length of a demonstration [m]."""
-    upper = np.linalg.norm(demo.elbow - demo.shoulder, axis=1)
-    fore = np.linalg.norm(demo.wrist - demo.elbow, axis=1)
-    return float(np.median(upper + fore))
-
-
-def _reference_wrist_mean(seed: int) -> NDArray[np.float64]:
-    """Mean wrist position of the embedded 'pour' demonstration in its shoulder frame [m]."""
-    ref = _teleop_demonstration(ScenarioConfig(name="teleop", seed=seed))
-    return ref.hand_pose_in_shoulder_frame()[0].mean(axis=0)
-
-
-def _teleop_demonstration(cfg: ScenarioConfig):
-    """The demonstration the teleop scenario plays: a recording file or an embedded task."""
-    from humanlike.datasets import default_demonstrations, load_demonstrations
-
-    if cfg.teleop_data is not None:
-        demos = load_demonstrations(cfg.teleop_data, side=cfg.teleop_side)
-        if len(demos) != 1:
-            raise InvalidInputError(
-                f"Expected one recording in teleop_data, got {len(demos)} from {cfg.teleop_data}"
-            )
-        return demos[0]
-    demos = default_demonstrations(seed=cfg.seed)
-    names = [getattr(d, "task", getattr(d, "name", "")) for d in demos]
-    demo = next((d for d, n in zip(demos, names, strict=True) if n == cfg.teleop_demo), None)
-    if demo is None:
-        raise ControlError(f"no demonstration {cfg.teleop_demo!r}; available: {names}")
-    return demo
-
-
-def teleop_trajectory(arm, cfg: ScenarioConfig, duration: float):
-    """Robot hand trajectory and recorded psi of the teleop scenario.
-
-    Returns:
-        ``(target(t) -> (p, R, twist), psi_rec(t) -> psi [rad], mapping dict)``.
-    """
-    from scipy.interpolate import CubicSpline
-
-    demo = _teleop_demonstration(cfg)
-    pos, rot = demo.hand_pose_in_shoulder_frame()
-    if demo.side == "left":  # the LWR4 plays a right arm: mirror y (and the orientations)
-        M = np.diag([1.0, -1.0, 1.0])
-        pos = pos @ M
-        rot = None if rot is None else np.einsum("ij,njk,kl->nil", M, rot, M)
-    if rot is None:  # position-only recording: the hand keeps its start orientation
-        rot = np.repeat(np.eye(3)[None], len(pos), axis=0)
-    psi = np.asarray(demo.target_psi(), float)
-    t = np.asarray(demo.t, float) - float(demo.t[0])
-    n = int(np.searchsorted(t, duration * max(cfg.teleop_speed, 1e-6) + 0.5)) + 1
-    pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
-    S = arm.geometry.shoulder
-    scale = (arm.upper_arm_length + arm.forearm_length) / HUMAN_ARM_LENGTH
-    mount_offset = TELEOP_MOUNT_OFFSETS.get(cfg.teleop_mount, TELEOP_MOUNT_OFFSETS["upright"])
-    off = cfg.teleop_offset
-    if cfg.teleop_data is not None:
-        # a recorded subject: positions at the reference arm length (as the swivel models see
-        # them), and by default centred where the embedded demonstration's wrist is on average
-        pos = pos * (HUMAN_ARM_LENGTH / _arm_length(demo))
-        if off is None:
-            centre = S + scale * _reference_wrist_mean(cfg.seed) + np.asarray(mount_offset)
-            off = tuple(centre - S - scale * pos.mean(axis=0))
-    if off is None:
-        off = mount_offset
-    offset = np.asarray(off, dtype=float)
-    R_f0 = pin.utils.rpyToMatrix(
-        *TELEOP_MOUNT_HAND_RPY.get(cfg.teleop_mount, TELEOP_MOUNT_HAND_RPY["upright"])
-    )
-    R_off = rot[0].T @ R_f0
-    kin_q = 0.5 * (arm.lower + arm.upper)
-    oMh = arm.fk(kin_q)
-    _, _, Wc = arm.centres(kin_q)
-    wrist_in_hand = oMh.rotation.T @ (Wc - oMh.translation)
-    rv = np.array([pin.log3(rot[0].T @ R) for R in rot])
-    k = 7  # moving average over 7 samples (0.23 s at 30 Hz): removes the Kinect-like noise
-    W = S + scale * _smooth(pos, k) + offset
-    sp_w = CubicSpline(t, W)
-    sp_rv = CubicSpline(t, _smooth(rv, k))
-    sp_psi = _smooth(np.unwrap(psi)[:, None], k)[:, 0]  # the same filter as the positions
-
-    Tr = max(cfg.teleop_ramp, 1e-6)
-    t_end = float(t[-1])
-    if cfg.teleop_speed * (duration - 0.5 * Tr) > t_end:
-        log.warning(
-            "the recording lasts %.1f s, the run needs %.1f s of it: the last pose is held",
-            t_end,
-            cfg.teleop_speed * (duration - 0.5 * Tr),
-        )
-
-    sp = float(cfg.teleop_speed)
-
-    def warp(tt: float) -> tuple[float, float]:
-        """Recording time and its rate: ``sp t^2 / (2 Tr)`` during the ramp, then
-        ``sp (t - Tr/2)``.
-        """
-        if tt < Tr:
-            tau, rate = sp * tt * tt / (2.0 * Tr), sp * tt / Tr
-        else:
-            tau, rate = sp * (tt - 0.5 * Tr), sp
-        if tau >= t_end:  # past the end of the recording: hold its last pose (no extrapolation)
-            return t_end, 0.0
-        return tau, rate
-
-    def target(tt: float):
-        tau, rate = warp(tt)
-        R = rot[0] @ pin.exp3(sp_rv(tau)) @ R_off
-        Wt = sp_w(tau)
-        p = Wt - R @ wrist_in_hand
-        omega = rate * (rot[0] @ sp_rv(tau, 1))  # small-offset approximation, feed-forward
-        v = rate * sp_w(tau, 1) - np.cross(omega, R @ wrist_in_hand)
-        return p, R, np.concatenate([v, omega])
-
-    def psi_rec(tt: float) -> float:
-        return float(np.interp(warp(tt)[0], t, sp_psi))
-
-    mapping = dict(
-        scale=scale,
-        offset=offset,
-        rotation_offset=R_off,
-        wrist_in_hand=wrist_in_hand,
-        recording_played_s=min(t_end, max(0.0, cfg.teleop_speed * (duration - 0.5 * Tr))),
-    )
-    return target, psi_rec, mapping
-
-
-def mounted_lwr4(arm, R_m: NDArray[np.float64]):
-    """The LWR4 of ``arm`` with its base rotated by ``R_m`` (3, 3) in the world.
-
-    Returns ``(arm_m, p_m)``: a new :class:`~humanlike.kinematics.SRSArm` on a fresh copy of the
-    URDF whose gravity and swivel reference (gravity down) are expressed in the rotated base,
-    and the base position [m] in the world that keeps the shoulder centre where the upright
-    arm has it.
-    """
-    from humanlike.kinematics.robot import load_urdf
-    from humanlike.kinematics.srs import SRSArm
-
-    R_m = np.asarray(R_m, dtype=float)
-    down = np.array([0.0, 0.0, -1.0])
-    model = load_urdf(arm.urdf_path)
-    g = np.linalg.norm(model.gravity.linear)
-    model.gravity = pin.Motion(R_m.T @ (g * down), np.zeros(3))
-    arm_m = SRSArm(
-        arm.name,
-        model,
-        shoulder_joint="lwr_a2",
-        elbow_joint="lwr_a4",
-        wrist_joint="lwr_a6",
-        hand_frame=arm.hand_frame,
-        urdf_path=arm.urdf_path,
-        description=f"{arm.name} mounted with base rotation {np.round(R_m, 3).tolist()}",
-        swivel_reference=R_m.T @ down,
-    )
-    p_m = arm.geometry.shoulder - R_m @ arm_m.geometry.shoulder
-    return arm_m, p_m
-
-
-def _start_configuration(arm, p, R, psi_hat: float):
-    """IK at the first target, psi as close to psi_hat as the joint limits allow."""
-    best = None
-    for d in np.linspace(0.0, math.pi, 25):
-        for s in (1, -1):
-            try:
-                return arm.ik(pin.SE3(R, p), psi_hat + s * d)
-            except Exception as exc:  # JointLimitError, UnreachablePoseError, ...
-                best = exc
-    raise ControlError(
-        "no configuration within the joint limits reaches the first teleop target at any swivel "
-        f"angle (the last tried: {best}); the start of the trajectory lies outside the robot's "
-        "workspace: shift it (ScenarioConfig.teleop_offset, --teleop-offset) or use another mount"
-    )
-
-
 def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
-    if not learning_available():
-        raise ControlError("the teleop scenario needs humanlike.datasets and humanlike.learning")
     T = cfg.duration or (30.0 if cfg.full else 6.0)
     target, psi_rec, mp = teleop_trajectory(arm, cfg, T)
     source: Callable | None = None
     psi_fn: Callable[[float], float] | None = psi_rec
     src = "recorded psi (oracle)"
     if cfg.swivel_model:
-        import humanlike
+        from humanlike.learning.swivel_model import load_swivel  # torch: only when asked
 
-        model = humanlike.load_swivel(cfg.swivel_model)
+        model = load_swivel(cfg.swivel_model)
         source = HumanSwivelSource(
             model,
             arm.geometry.shoulder,
@@ -497,7 +217,7 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
     p0, R0, _ = target(0.0)
     psi0 = source(p0, R0) if source is not None else psi_rec(0.0)
-    q0 = _start_configuration(arm, p0, R0, psi0)
+    q0 = start_configuration(arm, p0, R0, psi0)
     runs, mets = {}, {}
     for use in (True, False):
         ctrl = _controller(arm, cfg, q0, use_swivel=use, source=source)
@@ -532,7 +252,6 @@ def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
     Raises:
         InvalidInputError: Unknown scenario name.
-        ControlError: The teleop scenario without the learning subpackage.
     """
     if cfg.name not in SCENARIOS:
         raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")

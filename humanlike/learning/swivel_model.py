@@ -260,7 +260,7 @@ class SwivelModel:
         call (the identity map by default), for trusted inputs: float64 ``p (3,)`` and
         ``R (3, 3)``, C-contiguous (other layouts are correct but compile once more). It raises
         InvalidInputError for a non-finite pose. Used by
-        :class:`humanlike.control.scenarios.HumanSwivelSource` in the 1 kHz loop.
+        :class:`humanlike.control.teleop.HumanSwivelSource` in the 1 kHz loop.
 
         Returns:
             The callable, or None where the model has no compiled single-sample path.
