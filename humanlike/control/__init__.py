@@ -28,7 +28,7 @@ from humanlike.control.simulation import (
     simulate,
 )
 from humanlike.control.solvers import DEFAULT_SOLVER, QPBackend, available_solvers, make_backend
-from humanlike.control.tasks import HandPoseTask, Objective, PostureTask, SwivelTask, Task
+from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, Task
 
 __all__ = [
     "AdaptiveConfig",
@@ -45,7 +45,6 @@ __all__ = [
     "ImpedanceConfig",
     "ImpedanceController",
     "LimitConfig",
-    "Objective",
     "PostureTask",
     "QPBackend",
     "QPSolverError",

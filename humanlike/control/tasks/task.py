@@ -3,36 +3,23 @@
 Every task of the velocity QP has the same form. With ``v`` the joint velocities [rad/s], the task
 asks for the first-order error dynamics ``de/dt = J v = e_dot_ff - gain * e``, where
 ``e_dot_ff`` is an optional feed-forward (the target's own velocity, sign included). The
-least-squares objective of one task is written once, here::
-
-    ||J v - b||^2_W = v^T (J^T W J) v - 2 (J^T W b)^T v + const,   b = e_dot_ff - gain * e
-
-so that a task only implements :meth:`Task.compute_error` and :meth:`Task.compute_jacobian`.
+least-squares problem of one task, ``||J v - b||^2_W`` with ``b = e_dot_ff - gain * e``, is
+written once, here, as its weighted rows ``(sqrt(W) J, sqrt(W) b)``
+(:meth:`Task.compute_task_rows`), so that a task only implements :meth:`Task.compute_error` and
+:meth:`Task.compute_jacobian`; the hierarchy (:mod:`humanlike.control.hierarchy`) stacks the
+rows of each priority level.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from humanlike.control.kinematics import ArmState
 
-__all__ = ["Objective", "Task"]
-
-
-class Objective(NamedTuple):
-    """Quadratic objective ``1/2 v^T H v + c^T v`` of a task, in joint velocities [rad/s].
-
-    Attributes:
-        H: Hessian, shape ``(nv, nv)``.
-        c: Linear term, shape ``(nv,)``.
-    """
-
-    H: NDArray[np.float64]
-    c: NDArray[np.float64]
+__all__ = ["Task"]
 
 
 class Task(abc.ABC):
@@ -102,11 +89,6 @@ class Task(abc.ABC):
         The control loop's path (no allocation of the QP matrices); subclasses write in place.
         """
         A[...], b[...] = self.compute_task_rows(state)
-
-    def compute_qp_objective(self, state: ArmState) -> Objective:
-        """Objective ``(H, c)`` with ``H = J^T W J`` and ``c = -J^T W b``."""
-        A, b = self.compute_task_rows(state)
-        return Objective(A.T @ A, -(A.T @ b))
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(cost={self.cost}, gain={self.gain})"
