@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from humanlike.learning.compare import run_comparison
+from humanlike.learning import run_comparison
 
 
 def main() -> None:

@@ -59,8 +59,7 @@ def run_demo(
     """Run the main job and write ``<out>/README.md``; returns its path."""
     from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
-    from humanlike.learning import fit_swivel
-    from humanlike.learning.compare import run_comparison
+    from humanlike.learning import fit_swivel, run_comparison
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import click
 
-from humanlike.learning.models import MODEL_KINDS
+from humanlike.exceptions import HumanlikeError
+from humanlike.learning import MODEL_KINDS, fit_swivel, run_comparison
 
 __all__ = ["compare", "fit"]
 
@@ -93,9 +94,6 @@ def compare(
     no_progress,
 ) -> None:
     """Compare DCNN, FFNN, CFNN, LSTM by leave-one-trajectory-out and write a report."""
-    from humanlike.exceptions import HumanlikeError
-    from humanlike.learning.compare import run_comparison
-
     try:
         res = run_comparison(
             data=list(data) or None,
@@ -142,9 +140,6 @@ def compare(
 @click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
 def fit(model, data, out, down, side, forward, epochs, head, seed, early_stopping) -> None:
     """Train one swivel-angle model and save it."""
-    from humanlike.exceptions import HumanlikeError
-    from humanlike.learning import fit_swivel
-
     cfg = {"seed": seed}
     if epochs:
         cfg["max_epochs"] = epochs

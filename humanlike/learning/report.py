@@ -1,0 +1,233 @@
+"""The files of a swivel-model comparison: results.json, results.csv, PNG plots, report.md.
+
+Written from what :func:`humanlike.learning.evaluation.run_comparison` computed (the results
+dict and the per-job records); nothing here trains or scores a model.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from humanlike.datasets import Demonstration
+from humanlike.swivel import angle_diff, unwrap_angle
+
+__all__ = ["PAPER_TABLE_I", "write_report"]
+
+PAPER_TABLE_I = {
+    "dcnn": {"rmse": "0.0791 +- 0.0056", "predict_s": "0.08 +- 0.006", "total_s": "162.11 +- 2.71"},
+    "lstm": {
+        "rmse": "0.3114 +- 0.0835",
+        "predict_s": "0.71 +- 0.069",
+        "total_s": "1328.21 +- 9.16",
+    },
+    "ffnn": {"rmse": "0.1848 +- 0.0677", "predict_s": "0.09 +- 0.005", "total_s": "198.70 +- 3.40"},
+    "cfnn": {"rmse": "0.1948 +- 0.0913", "predict_s": "0.11 +- 0.007", "total_s": "204.81 +- 3.22"},
+}
+"""Table I of the paper (MATLAB 2018b, 2.8 GHz i5), as printed."""
+
+_NAMES = {"dcnn": "DCNN", "ffnn": "FFNN", "cfnn": "CFNN", "lstm": "LSTM"}
+
+_CSV_COLUMNS = [
+    "model",
+    "fold",
+    "test",
+    "run",
+    "rmse",
+    "mae",
+    "max_error",
+    "predict_us_mean",
+    "predict_us_std",
+    "predict_us_median",
+    "train_s",
+    "total_s",
+    "n_test",
+    "epochs",
+]
+
+# a fold as the report reads it: (name, training indices, test indices) into the demonstrations
+_Fold = tuple[str, Sequence[int], Sequence[int]]
+
+
+def write_report(
+    out: dict[str, Any],
+    records: Sequence[dict[str, Any]],
+    demos: Sequence[Demonstration],
+    folds: Sequence[_Fold],
+    out_dir: str | Path,
+    *,
+    plots: bool = True,
+) -> Path:
+    """Write ``results.json``, ``results.csv``, the PNG plots and ``report.md`` to ``out_dir``.
+
+    Args:
+        out: The results dict of :func:`~humanlike.learning.evaluation.run_comparison`.
+        records: Its per-job records (one CSV row each; run 0's predictions for the plots).
+        demos: The demonstrations the folds index.
+        folds: ``(name, train indices, test indices)`` per fold
+            (:class:`~humanlike.learning.evaluation.Fold`).
+        out_dir: Output folder (created).
+        plots: Write the RMSE bar chart and the predicted-vs-true plots.
+
+    Returns:
+        The path of ``report.md``.
+    """
+    out_dir = Path(out_dir)
+    models = list(out["models"])
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "results.json").write_text(json.dumps(out, indent=2) + "\n")
+    lines = [",".join(_CSV_COLUMNS)]
+    for r in sorted(records, key=lambda r: (models.index(r["model"]), r["fold"], r["run"])):
+        row = dict(r, test=folds[r["fold"]][0])
+        lines.append(
+            ",".join(
+                f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c]) for c in _CSV_COLUMNS
+            )
+        )
+    (out_dir / "results.csv").write_text("\n".join(lines) + "\n")
+    figs: list[str] = []
+    if plots:
+        figs = _plots(out_dir, out, records, demos, folds, models)
+    path = out_dir / "report.md"
+    path.write_text(_markdown(out, folds, models, figs))
+    return path
+
+
+def _plots(
+    out_dir: Path,
+    out: dict[str, Any],
+    records: Sequence[dict[str, Any]],
+    demos: Sequence[Demonstration],
+    folds: Sequence[_Fold],
+    models: list[str],
+) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    names = [_NAMES[m] for m in models] + ["train mean"]
+    means = [out[m]["rmse_mean"] for m in models] + [out["baseline_mean"]["rmse_mean"]]
+    stds = [out[m]["rmse_std"] for m in models] + [out["baseline_mean"]["rmse_std"]]
+    ax.bar(
+        names, means, yerr=stds, capsize=4, color=["C0", "C1", "C2", "C3"][: len(models)] + ["0.6"]
+    )
+    ax.set_ylabel("held-out RMSE [rad]")
+    ax.set_title(f"Swivel angle, leave-one-out ({out['folds']} folds x {out['runs']} runs)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "rmse.png", dpi=110)
+    plt.close(fig)
+    files.append("rmse.png")
+    for f, (_name, _train, test) in enumerate(folds):
+        fig, axes = plt.subplots(len(test), 1, figsize=(8, 2.6 * len(test)), squeeze=False)
+        for k, di in enumerate(test):
+            d = demos[di]
+            ax = axes[k, 0]
+            true = d.psi()
+            ax.plot(d.t, unwrap_angle(true), color="k", lw=1.2, label="true")
+            for m in models:
+                r = next(
+                    (x for x in records if x["model"] == m and x["fold"] == f and x["run"] == 0),
+                    None,
+                )
+                if r is None or r["preds"] is None:
+                    continue
+                p = np.asarray(r["preds"][k])
+                # plot on the same branch as the true curve
+                p = unwrap_angle(true) + np.asarray(angle_diff(p, true))
+                ax.plot(d.t, p, lw=0.8, label=_NAMES[m], alpha=0.85)
+            ax.set_ylabel("psi [rad]")
+            ax.set_title(f"held out: {d.name}", fontsize=9)
+        axes[-1, 0].set_xlabel("t [s]")
+        axes[0, 0].legend(fontsize=7, ncol=5, loc="upper right")
+        fig.tight_layout()
+        fname = f"pred_fold{f + 1}.png"
+        fig.savefig(out_dir / fname, dpi=90)
+        plt.close(fig)
+        files.append(fname)
+    return files
+
+
+def _markdown(
+    out: dict[str, Any], folds: Sequence[_Fold], models: list[str], figs: list[str]
+) -> str:
+    L = []
+    L.append("# Swivel-angle models: leave-one-out comparison\n")
+    L.append(f"Produced by `humanlike compare` (humanlike {out['version']}).\n")
+    syn = " **Synthetic data** (see `humanlike.datasets.synthetic`)." if out["synthetic"] else ""
+    L.append(
+        f"- Data: {out['data']}; {out['n_recordings']} recordings, {out['n_samples']} "
+        f"samples, {out['inputs']} inputs.{syn}"
+    )
+    L.append(
+        f"- Protocol: {out['folds']} folds (train on the others, test on the held-out one) "
+        f"x {out['runs']} runs (seeds); mean +- std over all (fold, run) pairs."
+        + (
+            " **Quick mode: few epochs, 1 run - a smoke test, not a result.**"
+            if out["quick"]
+            else ""
+        )
+    )
+    L.append(
+        f"- Machine: {out['machine']}; {out['n_jobs']} worker processes, 1 torch thread "
+        f"each; wall time {out['wall_s']:.0f} s.\n"
+    )
+    L.append("## Table I (ours)\n")
+    L.append(
+        "| Model | RMSE [rad] | MAE [rad] | max error [rad] | online prediction / sample [us] "
+        "| median [us] | total time [s] | parameters |"
+    )
+    L.append("|---|---|---|---|---|---|---|---|")
+    for m in models:
+        r = out[m]
+        L.append(
+            f"| {_NAMES[m]} | {r['rmse_mean']:.4f} +- {r['rmse_std']:.4f} | "
+            f"{r['mae_mean']:.4f} | {r['max_error_mean']:.3f} | "
+            f"{r['predict_us_mean']:.1f} +- {r['predict_us_std']:.1f} | "
+            f"{r['predict_us_median']:.1f} | "
+            f"{r['total_s_mean']:.2f} +- {r['total_s_std']:.2f} | {r['n_params']} |"
+        )
+    b = out["baseline_mean"]
+    L.append(
+        f"| training mean (floor) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | | 0 |"
+    )
+    L.append("")
+    L.append(
+        "Total time = training + online prediction of every held-out sample. Prediction "
+        "time: the single-sample `SwivelModel.predict` (compiled path, input validation "
+        "included, after one warm-up call); mean +- std over all timed calls, and the median, "
+        "which a busy machine's preemptions do not inflate.\n"
+    )
+    L.append("## Per fold (RMSE [rad], mean +- std over runs)\n")
+    L.append("| held out | " + " | ".join(_NAMES[m] for m in models) + " | training mean |")
+    L.append("|---|" + "---|" * (len(models) + 1))
+    for f, (name, _train, _test) in enumerate(folds):
+        cells = []
+        for m in models:
+            v = np.array(out[m]["folds"][f])
+            cells.append(f"{v.mean():.4f} +- {v.std():.4f}")
+        cells.append(f"{out['baseline_mean']['folds'][f][0]:.4f}")
+        L.append(f"| {name} | " + " | ".join(cells) + " |")
+    L.append("")
+    L.append("## The paper's Table I (MATLAB 2018b, 2.8 GHz i5, its own Kinect data)\n")
+    L.append("| Model | RMSE [rad] | mean prediction time [s] | total time [s] |")
+    L.append("|---|---|---|---|")
+    for m in ("dcnn", "lstm", "ffnn", "cfnn"):
+        p = PAPER_TABLE_I[m]
+        L.append(f"| {_NAMES[m]} | {p['rmse']} | {p['predict_s']} | {p['total_s']} |")
+    L.append("")
+    L.append(
+        "The paper's data are not public, so its numbers are not reproducible here; the "
+        "units of its times are as printed.\n"
+    )
+    if figs:
+        L.append("## Plots\n")
+        for f in figs:
+            L.append(f"![{f}]({f})\n")
+    return "\n".join(L) + "\n"
