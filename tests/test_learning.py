@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,13 +13,22 @@ import torch
 import humanlike
 from humanlike.datasets import Demonstration, default_demonstrations
 from humanlike.exceptions import InvalidInputError, ModelFileError
-from humanlike.learning import DCNNConfig, SwivelModel, fit_swivel, load_swivel
+from humanlike.learning import (
+    DCNNConfig,
+    FFNNConfig,
+    SwivelConfig,
+    SwivelModel,
+    fit_swivel,
+    load_swivel,
+)
 from humanlike.learning.inputs import homogeneous_input
 from humanlike.learning.models import DCNN
 from humanlike.learning.training import wrapped_mse
 from humanlike.swivel import angle_rmse, wrap_angle
 
 torch.set_num_threads(1)
+
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module")
@@ -215,6 +225,19 @@ def test_save_load_round_trip_is_exact(trained, small, kind, tmp_path):
     X = small[3].features()
     np.testing.assert_array_equal(back.predict(X), m.predict(X))
     assert back.library_version_ == humanlike.__version__
+
+
+@pytest.mark.parametrize("kind", ["dcnn", "ffnn"])
+def test_files_of_format_1_still_load(kind):
+    """Files written at commit b056777 (config class then named TrainConfig) load, predict as
+    they did then, and get today's config class: the JSON stores the kind and the fields only."""
+    expected = json.loads((DATA / "swivel_format1_expected.json").read_text())
+    m = load_swivel(DATA / f"swivel_{kind}_format1.safetensors")
+    assert m.kind == kind and m.n_params == expected[kind]["n_params"]
+    assert type(m.config) is {"dcnn": DCNNConfig, "ffnn": FFNNConfig}[kind]
+    assert isinstance(m.config, SwivelConfig) and m.config.max_epochs == 2
+    x = np.array(expected["x"])
+    np.testing.assert_allclose(m.predict(x), expected[kind]["psi"], rtol=0, atol=1e-12)
 
 
 def test_corrupt_or_mismatched_files_fail_clearly(trained, tmp_path):

@@ -28,7 +28,7 @@ from humanlike.learning.models import (
     DCNNConfig,
     FFNNConfig,
     LSTMConfig,
-    TrainConfig,
+    SwivelConfig,
 )
 from humanlike.learning.swivel_model import SwivelModel, load_swivel
 from humanlike.learning.training import fit_swivel, resolve_data
@@ -43,8 +43,8 @@ __all__ = [
     "LSTM",
     "LSTMConfig",
     "MODEL_KINDS",
+    "SwivelConfig",
     "SwivelModel",
-    "TrainConfig",
     "fit_swivel",
     "load_swivel",
     "resolve_data",

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 __all__ = [
-    "TrainConfig",
+    "SwivelConfig",
     "DCNNConfig",
     "FFNNConfig",
     "CFNNConfig",
@@ -42,8 +42,12 @@ HEADS = ("angle", "sincos")
 
 
 @dataclass
-class TrainConfig:
-    """Training settings shared by every model.
+class SwivelConfig:
+    """The settings every swivel model's config shares (the base of ``DCNNConfig`` ...).
+
+    Output head, optimiser, schedule, early stopping, seed and input clipping; each model's
+    config adds its architecture. A saved model stores these fields by name in its JSON (with
+    its ``kind``, which picks the config class), never the class name.
 
     Attributes:
         head: ``"angle"`` (one output, wrap-aware squared error) or ``"sincos"`` (two outputs,
@@ -85,7 +89,7 @@ class TrainConfig:
 
 
 @dataclass
-class DCNNConfig(TrainConfig):
+class DCNNConfig(SwivelConfig):
     """DCNN (paper Fig. 4). Defaults: Adam lr 0.001, batch 50, drop x0.001 every 500 epochs.
 
     Attributes:
@@ -101,7 +105,7 @@ class DCNNConfig(TrainConfig):
 
 
 @dataclass
-class FFNNConfig(TrainConfig):
+class FFNNConfig(SwivelConfig):
     """Feed-forward network: one hidden layer of ``hidden`` tanh units (ours: Adam lr 0.01)."""
 
     hidden: int = 20
@@ -117,7 +121,7 @@ class CFNNConfig(FFNNConfig):
 
 
 @dataclass
-class LSTMConfig(TrainConfig):
+class LSTMConfig(SwivelConfig):
     """LSTM (paper: 150 units, dropout 0.3, Adam lr 0.01, batch 50, drop x0.02 every 5 epochs).
 
     Attributes:
@@ -138,7 +142,7 @@ class LSTMConfig(TrainConfig):
 
 MODEL_KINDS = ("dcnn", "ffnn", "cfnn", "lstm")
 
-_CONFIGS: dict[str, type[TrainConfig]] = {
+_CONFIGS: dict[str, type[SwivelConfig]] = {
     "dcnn": DCNNConfig,
     "ffnn": FFNNConfig,
     "cfnn": CFNNConfig,
@@ -146,7 +150,7 @@ _CONFIGS: dict[str, type[TrainConfig]] = {
 }
 
 
-def config_class(kind: str) -> type[TrainConfig]:
+def config_class(kind: str) -> type[SwivelConfig]:
     """The config dataclass of a model kind."""
     return _CONFIGS[kind]
 
@@ -220,6 +224,6 @@ class LSTM(nn.Module):
 _MODULES: dict[str, type[nn.Module]] = {"dcnn": DCNN, "ffnn": FFNN, "cfnn": CFNN, "lstm": LSTM}
 
 
-def build_module(kind: str, n_features: int, cfg: TrainConfig) -> nn.Module:
+def build_module(kind: str, n_features: int, cfg: SwivelConfig) -> nn.Module:
     """Instantiate the network of ``kind`` for ``n_features`` inputs (3 or 6)."""
     return _MODULES[kind](n_features, cfg)

@@ -26,7 +26,7 @@ from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.inputs import lstm_windows, network_input
-from humanlike.learning.models import MODEL_KINDS, TrainConfig, build_module, config_class
+from humanlike.learning.models import MODEL_KINDS, SwivelConfig, build_module, config_class
 from humanlike.swivel.angles import wrap_angle, wrap_scalar
 
 __all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
@@ -63,7 +63,7 @@ class SwivelModel:
     def __init__(
         self,
         kind: str,
-        config: TrainConfig,
+        config: SwivelConfig,
         module: torch.nn.Module,
         x_mean: NDArray[np.float64],
         x_std: NDArray[np.float64],

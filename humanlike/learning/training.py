@@ -17,7 +17,7 @@ from humanlike.learning.inputs import network_input
 from humanlike.learning.models import (
     HEADS,
     MODEL_KINDS,
-    TrainConfig,
+    SwivelConfig,
     build_module,
     config_class,
 )
@@ -45,7 +45,7 @@ def wrapped_mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return torch.mean(torch.atan2(torch.sin(d), torch.cos(d)) ** 2)
 
 
-def make_config(kind: str, **config) -> TrainConfig:
+def make_config(kind: str, **config) -> SwivelConfig:
     """The config dataclass of ``kind`` with overrides; unknown keys raise with the valid ones."""
     if kind not in MODEL_KINDS:
         raise InvalidInputError(f"Expected model in {MODEL_KINDS}, got {kind!r}")
@@ -73,7 +73,7 @@ def _split_demo(X, y, frac):
 def train_swivel_model(
     kind: str,
     demos: Sequence[Demonstration],
-    cfg: TrainConfig,
+    cfg: SwivelConfig,
     use_orientation: bool | None = None,
 ):
     """Train one model on demonstrations; the core of :func:`humanlike.learning.fit_swivel`.
