@@ -8,13 +8,13 @@ from humanlike.cli import main
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
 from humanlike.op3.models import (
-    PAPER_PARAMS,
     build_model,
     load_model,
     model_config,
     save_model,
     summarize,
 )
+from humanlike.op3.paper import PAPER_PARAMS, PAPER_TABLES
 
 # SPEC.md section 2: feature map after pool 2, then flatten width or (steps, features).
 SPEC = {
@@ -37,6 +37,11 @@ def summaries():
 def test_paper_parameter_counts(summaries, m):
     assert summaries[m]["n_params"] == PAPER_PARAMS[m]
     assert sum(r["params"] for r in summaries[m]["layers"]) == PAPER_PARAMS[m]
+
+
+@pytest.mark.parametrize("joint", ["roll", "pitch"])
+def test_paper_tables_print_the_same_parameter_counts(joint):
+    assert {m: row[2] for m, row in PAPER_TABLES[joint].items()} == PAPER_PARAMS
 
 
 @pytest.mark.parametrize("m", range(1, 7))

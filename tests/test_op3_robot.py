@@ -7,7 +7,8 @@ import pytest
 
 import humanlike
 from humanlike.exceptions import InvalidInputError
-from humanlike.op3.robot import HEAD_TILT, Op3Robot
+from humanlike.op3.paper import HEAD_TILT
+from humanlike.op3.robot import Op3Robot
 
 OP3_DIR = Path(__file__).resolve().parents[1] / "robots" / "op3"
 

@@ -1,4 +1,8 @@
-"""``humanlike op3 ...``: model summary, demonstration generation, training and report."""
+"""``humanlike op3 ...``: model summary, demonstration generation, training and report.
+
+The model and training modules are imported inside their commands: they load torch, which
+``generate`` and ``report`` do not need.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,12 @@ import json
 from pathlib import Path
 
 import click
+
+from humanlike.exceptions import HumanlikeError, InvalidInputError
+from humanlike.op3.dataset import generate_dataset, save_dataset
+from humanlike.op3.paper import PAPER_INPUT, PAPER_N_IMAGES, PAPER_PARAMS, PAPER_RESOLUTION
+from humanlike.op3.report import write_report
+from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
 __all__ = ["op3"]
 
@@ -29,13 +39,12 @@ def op3() -> None:
 
 @op3.command()
 @click.option("--json", "as_json", is_flag=True, help="Print machine-readable JSON.")
-@click.option("--height", default=360, show_default=True, help="Input height [px].")
-@click.option("--width", default=640, show_default=True, help="Input width [px].")
+@click.option("--height", default=PAPER_RESOLUTION[0], show_default=True, help="Input height [px].")
+@click.option("--width", default=PAPER_RESOLUTION[1], show_default=True, help="Input width [px].")
 @click.option("--models", "models_text", default="1,2,3,4,5,6", show_default=True)
 def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
     """Layer output shapes and parameter counts of each model."""
-    from humanlike.exceptions import InvalidInputError
-    from humanlike.op3.models import PAPER_PARAMS, build_model, summarize
+    from humanlike.op3.models import build_model, summarize
 
     try:
         infos = [summarize(build_model(m, (3, height, width))) for m in _parse_models(models_text)]
@@ -47,7 +56,9 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
     for info in infos:
         m = info["model"]
         paper = (
-            f" (paper at 3x360x640: {PAPER_PARAMS[m]:,})" if (height, width) == (360, 640) else ""
+            f" (paper at {'x'.join(map(str, PAPER_INPUT))}: {PAPER_PARAMS[m]:,})"
+            if (height, width) == PAPER_RESOLUTION
+            else ""
         )
         click.echo(
             f"Model {m} {info['kind']}  input {tuple(info['input_shape'])}  "
@@ -58,9 +69,9 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
 
 
 @op3.command()
-@click.option("--n-images", default=5102, show_default=True, help="Frames to record.")
-@click.option("--height", default=360, show_default=True, help="Image height [px].")
-@click.option("--width", default=640, show_default=True, help="Image width [px].")
+@click.option("--n-images", default=PAPER_N_IMAGES, show_default=True, help="Frames to record.")
+@click.option("--height", default=PAPER_RESOLUTION[0], show_default=True, help="Image height [px].")
+@click.option("--width", default=PAPER_RESOLUTION[1], show_default=True, help="Image width [px].")
 @click.option("--seed", default=0, show_default=True)
 @click.option(
     "--test",
@@ -75,9 +86,6 @@ def generate(
     n_images: int, height: int, width: int, seed: int, test_episode: bool, out: str
 ) -> None:
     """Teleoperate and render demonstrations into an .npz file (format: docs/op3.md)."""
-    from humanlike.op3.dataset import generate_dataset, save_dataset
-    from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
-
     objects = (TEST_OBJECT,) if test_episode else TRAIN_OBJECTS
     ds = generate_dataset(
         n_images,
@@ -139,7 +147,6 @@ def train(
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
     command), small (240x426, 1200 frames, 12 epochs: about 20 min), quick (seconds, tests).
     """
-    from humanlike.exceptions import HumanlikeError
     from humanlike.op3.train import preset, run_training
 
     try:
@@ -170,8 +177,6 @@ def train(
 @click.argument("out", type=click.Path(file_okay=False, exists=True))
 def report(out: str) -> None:
     """Rewrite report.md and the plots of a finished run from its results.json."""
-    from humanlike.op3.report import write_report
-
     p = Path(out) / "results.json"
     if not p.is_file():
         raise click.ClickException(f"{p} not found; expected the folder of a training run")

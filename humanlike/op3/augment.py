@@ -15,6 +15,7 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import InvalidInputError
+from humanlike.op3.paper import PAPER_LABEL_NOISE, PAPER_VAL_FRACTION
 
 __all__ = ["AugmentConfig", "split_indices", "oversample_rare", "augment_batch", "add_label_noise"]
 
@@ -24,11 +25,12 @@ class AugmentConfig:
     """Augmentation settings.
 
     Attributes:
-        brightness: Images are scaled by a factor drawn from ``[1 - b, 1 + b]``.
-        max_rotation: Images are rotated by an angle drawn from ``[-r, r]`` [rad].
-        oversample_bins: Bins of the label histogram.
+        brightness: Images are scaled by a factor drawn from ``[1 - b, 1 + b]`` (ours: the
+            paper does not give the amplitude).
+        max_rotation: Images are rotated by an angle drawn from ``[-r, r]`` [rad] (ours).
+        oversample_bins: Bins of the label histogram (ours).
         oversample_fraction: Bins holding fewer than this fraction of the fullest bin are topped
-            up to it by repeating random members.
+            up to it by repeating random members (ours).
         label_noise: Standard deviation of the Gaussian noise added to training labels [rad]
             (the paper: about 0.001).
         val_fraction: Fraction of the frames held out for validation (the paper: 0.2).
@@ -38,8 +40,8 @@ class AugmentConfig:
     max_rotation: float = math.radians(5.0)
     oversample_bins: int = 20
     oversample_fraction: float = 0.5
-    label_noise: float = 0.001
-    val_fraction: float = 0.2
+    label_noise: float = PAPER_LABEL_NOISE
+    val_fraction: float = PAPER_VAL_FRACTION
 
 
 def split_indices(

@@ -36,6 +36,8 @@ from numpy.typing import NDArray
 
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import DatasetFileError, ImageShapeError
+from humanlike.op3.paper import PAPER_RESOLUTION
+from humanlike.op3.render import Renderer
 from humanlike.op3.robot import Op3Robot, load_op3
 from humanlike.op3.scene import OBJECTS, TRAIN_OBJECTS, place_object
 from humanlike.op3.teleop import ScriptedOperator, TeleopConfig
@@ -174,8 +176,8 @@ class Op3Dataset:
 
 def generate_dataset(
     n_images: int,
-    height: int = 360,
-    width: int = 640,
+    height: int = PAPER_RESOLUTION[0],
+    width: int = PAPER_RESOLUTION[1],
     objects: tuple[str, ...] = TRAIN_OBJECTS,
     seed: int = 0,
     robot: Op3Robot | None = None,
@@ -200,8 +202,6 @@ def generate_dataset(
     Raises:
         InvalidInputError: ``n_images < 1`` or an unknown object.
     """
-    from humanlike.op3.render import Renderer
-
     if int(n_images) < 1:
         raise InvalidInputError(f"expected n_images >= 1, got {n_images}")
     for o in objects:

@@ -5,8 +5,8 @@ The architecture follows the table of SPEC.md section 2 exactly: four stride-2 c
 dropout after the second pool, then either a flatten (Models 1-3) or an LSTM of 36 units over the
 rows of the last feature map (Models 4-6, "TimeDistributed flatten": each of the ``H`` rows is one
 time step of ``W * 48`` features), and the dense head 100-50-30-1 (ReLU after each hidden layer,
-linear output). Convolutions use no padding. At the paper's input 3 x 360 x 640 the parameter
-counts are 233,331 / 231,579 / 220,275 / 144,099 / 86,859 / 118,755.
+linear output). Convolutions use no padding. The numbers are those of :mod:`humanlike.op3.paper`;
+at the paper's input 3 x 360 x 640 the parameter counts equal its ``PAPER_PARAMS``.
 
 The input size is configurable (``Op3ModelConfig.input_shape``): the convolution weights do not
 depend on it, but the feature map after pool 2, hence the flatten width (Models 1-3), the LSTM's
@@ -26,12 +26,18 @@ from torch import nn
 
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
+from humanlike.op3.paper import (
+    PAPER_DENSE,
+    PAPER_INPUT,
+    PAPER_KERNELS,
+    PAPER_LSTM_HIDDEN,
+    PAPER_MAPS,
+    PAPER_PARAMS,
+)
 
 __all__ = [
     "Op3ModelConfig",
     "Op3Net",
-    "PAPER_INPUT",
-    "PAPER_PARAMS",
     "model_config",
     "build_model",
     "summarize",
@@ -39,13 +45,6 @@ __all__ = [
     "load_model",
 ]
 
-PAPER_INPUT = (3, 360, 640)  # channels, height [px], width [px]
-PAPER_PARAMS = {1: 233_331, 2: 231_579, 3: 220_275, 4: 144_099, 5: 86_859, 6: 118_755}
-_KERNELS = {
-    1: ((5, 5), (5, 5), (5, 5), (5, 5)),
-    2: ((3, 1), (1, 3), (3, 1), (1, 3)),
-    3: ((5, 5), (3, 3), (5, 5), (3, 3)),
-}
 _FORMAT = "humanlike.op3.model/2"  # 2: label_mean/label_std buffers
 
 
@@ -68,14 +67,14 @@ class Op3ModelConfig:
 
     model: int = 1
     input_shape: tuple[int, int, int] = PAPER_INPUT
-    maps: tuple[int, int, int, int] = (12, 24, 36, 48)
-    kernels: tuple[tuple[int, int], ...] = field(default_factory=lambda: _KERNELS[1])
+    maps: tuple[int, int, int, int] = PAPER_MAPS
+    kernels: tuple[tuple[int, int], ...] = field(default_factory=lambda: PAPER_KERNELS[1])
     stride: int = 2
     pool: int = 2
     dropout: float = 0.25
     lstm: bool = False
-    lstm_hidden: int = 36
-    dense: tuple[int, ...] = (100, 50, 30)
+    lstm_hidden: int = PAPER_LSTM_HIDDEN
+    dense: tuple[int, ...] = PAPER_DENSE
 
     def feature_shape(self) -> tuple[int, int, int]:
         """``(channels, rows, cols)`` after pool 2 for ``input_shape``.
@@ -115,7 +114,7 @@ def model_config(
         raise InvalidInputError(f"expected input_shape (3, height, width), got {input_shape!r}")
     base = (model - 1) % 3 + 1
     cfg = Op3ModelConfig(
-        model=model, input_shape=shape, kernels=_KERNELS[base], lstm=model >= 4, **kw
+        model=model, input_shape=shape, kernels=PAPER_KERNELS[base], lstm=model >= 4, **kw
     )
     cfg.feature_shape()  # validates the size
     return cfg

@@ -20,12 +20,13 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import InvalidInputError
+from humanlike.op3.paper import PAPER_RESOLUTION
 from humanlike.op3.robot import CAMERA_HFOV, Op3Robot
 from humanlike.op3.scene import TABLE_CENTER, TABLE_SIZE, PlacedObject
 
-__all__ = ["Primitive", "HeadCamera", "Renderer", "PAPER_RESOLUTION"]
+__all__ = ["Primitive", "HeadCamera", "Renderer"]
 
-PAPER_RESOLUTION = (360, 640)  # height, width [px] of the paper's head camera images
+_H, _W = PAPER_RESOLUTION  # default image size [px]
 _LIGHT = np.array([0.35, 0.25, 1.0]) / np.linalg.norm([0.35, 0.25, 1.0])
 _AMBIENT = 0.35
 _FLOOR_Z = -0.75  # floor below the table [m]
@@ -150,15 +151,15 @@ class HeadCamera:
     """Pinhole model of the head camera (optical frame: z forward, x right, y down).
 
     Args:
-        height: Image height [px].
-        width: Image width [px].
+        height: Image height [px] (the paper's by default).
+        width: Image width [px] (the paper's by default).
         hfov: Horizontal field of view [rad]; the vertical one follows from the aspect ratio.
 
     Raises:
         InvalidInputError: Non-positive size or field of view outside (0, pi).
     """
 
-    def __init__(self, height: int = 360, width: int = 640, hfov: float = CAMERA_HFOV) -> None:
+    def __init__(self, height: int = _H, width: int = _W, hfov: float = CAMERA_HFOV) -> None:
         if int(height) < 1 or int(width) < 1:
             raise InvalidInputError(f"expected a positive image size, got {height} x {width}")
         if not 0.0 < hfov < np.pi:
@@ -199,7 +200,7 @@ class Renderer:
     """
 
     def __init__(
-        self, robot: Op3Robot, height: int = 360, width: int = 640, shadows: bool = True
+        self, robot: Op3Robot, height: int = _H, width: int = _W, shadows: bool = True
     ) -> None:
         self.robot = robot
         self.camera = HeadCamera(height, width)

@@ -7,6 +7,13 @@ from typing import Any
 
 import numpy as np
 
+from humanlike.op3.paper import (
+    PAPER_EPOCHS,
+    PAPER_N_IMAGES,
+    PAPER_RESOLUTION,
+    PAPER_TABLES,
+)
+
 __all__ = ["write_report", "lstm_vs_cnn"]
 
 _PAIRS = ((1, 4), (2, 5), (3, 6))
@@ -88,23 +95,22 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
     """Write ``report.md``, ``loss_curves.png`` and ``test_predictions.png`` into ``out``.
 
     Every number comes from ``results`` (the run's ``results.json``); the paper's values are
-    those of its Tables 7 and 8.
+    those of its Tables 7 and 8 (:data:`~humanlike.op3.paper.PAPER_TABLES`).
     """
-    from humanlike.op3.train import PAPER_TABLES
-
     out = Path(out)
     loss_png, pred_png = _plots(results, out)
     cfg = results["config"]
     joint = results["joint"]
     table = 7 if joint == "roll" else 8
     h, w = results["resolution"]
+    ph, pw = PAPER_RESOLUTION
     lines = [
         f"# OP3 shoulder {joint}: Models 1-6 (our run beside the paper's Table {table})",
         "",
-        f"Preset `{cfg['preset']}`: images {h} x {w} px (paper 360 x 640), "
-        f"{results['n_images']} rendered demonstration frames (paper 5102 real ones), "
-        f"{cfg['epochs']} epochs (paper 20), batch {cfg['batch_size']}, Adam lr {cfg['lr']}, "
-        f"MSE loss; torch {results['torch_version']} on CPU with "
+        f"Preset `{cfg['preset']}`: images {h} x {w} px (paper {ph} x {pw}), "
+        f"{results['n_images']} rendered demonstration frames (paper {PAPER_N_IMAGES} real "
+        f"ones), {cfg['epochs']} epochs (paper {PAPER_EPOCHS}), batch {cfg['batch_size']}, "
+        f"Adam lr {cfg['lr']}, MSE loss; torch {results['torch_version']} on CPU with "
         f"{results['torch_threads']} thread(s) (paper: Titan X GPU). Test: one held-out "
         f"{results['test_object']} manipulation of {results['n_test_images']} frames.",
         "",
@@ -119,7 +125,8 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
             else []
         ),
         "Losses are MSE [rad^2]; train loss is the mean over the last epoch's batches "
-        "(augmented, with dropout), validation loss is on the 20 % held-out frames; "
+        f"(augmented, with dropout), validation loss is on the "
+        f"{100 * cfg['augment']['val_fraction']:g} % held-out frames; "
         "train time is the wall time of all epochs (training and validation passes), test "
         "time the prediction of the whole test manipulation.",
         "",
@@ -149,10 +156,12 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         )
     if pairs:
         n_v = sum(p["lstm_better_val"] for p in pairs)
+        paper = PAPER_TABLES[joint]
+        n_paper = sum(paper[p["lstm"]][1] < paper[p["cnn"]][1] for p in pairs)
         lines += [
             "",
             f"In this run the CNN-LSTM model has the lower validation loss in {n_v} of "
-            f"{len(pairs)} pairs (the paper: 3 of 3).",
+            f"{len(pairs)} pairs (the paper: {n_paper} of {len(pairs)}).",
         ]
     if cfg.get("lookahead", 0):
         lines += [
@@ -166,7 +175,7 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
             "The `quick` preset checks the pipeline in seconds; its numbers say nothing "
             "about the models.",
         ]
-    if h != 360 or w != 640:
+    if (h, w) != PAPER_RESOLUTION:
         lines += [
             "",
             f"Note: at {h} x {w} px the feature map after pool 2 is smaller than the "

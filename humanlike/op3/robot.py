@@ -17,13 +17,12 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.resources import robot_dir
 from humanlike.kinematics.robot import Robot, load_urdf
+from humanlike.op3.paper import HEAD_PAN, HEAD_TILT
 
 __all__ = [
     "Op3Robot",
     "load_op3",
     "ARM_JOINTS",
-    "HEAD_PAN",
-    "HEAD_TILT",
     "UPPER_ARM_RADIUS",
     "FOREARM_RADIUS",
     "HAND_RADIUS",
@@ -32,8 +31,6 @@ __all__ = [
 ]
 
 ARM_JOINTS = ("sho_pitch", "sho_roll", "el")
-HEAD_PAN = 0.0  # head pan during the demonstrations [rad] (SPEC.md section 2)
-HEAD_TILT = -0.95  # head tilt during the demonstrations [rad] (SPEC.md section 2)
 CAMERA_HFOV = 1.0123  # horizontal field of view of the simulated head camera [rad]
 # Render geometry [m], the same numbers as robots/op3/generate_urdf.py.
 UPPER_ARM_RADIUS = 0.018

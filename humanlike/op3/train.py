@@ -38,37 +38,23 @@ from humanlike.op3.dataset import (
 )
 from humanlike.op3.exceptions import CheckpointError
 from humanlike.op3.models import Op3Net, build_model, save_model
+from humanlike.op3.paper import (
+    PAPER_BATCH_SIZE,
+    PAPER_EPOCHS,
+    PAPER_N_IMAGES,
+    PAPER_RESOLUTION,
+)
+from humanlike.op3.report import write_report
 from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
 __all__ = [
     "TrainConfig",
     "PRESETS",
-    "PAPER_TABLES",
     "preset",
     "run_training",
     "to_tensor",
     "predict",
 ]
-
-# Tables 7 (roll) and 8 (pitch) of the paper: train loss, val loss, parameters, train s, test s.
-PAPER_TABLES: dict[str, dict[int, tuple[float, float, int, float, float]]] = {
-    "roll": {
-        1: (0.0025, 0.0017, 233_331, 551.7941, 3.3505),
-        2: (0.0033, 0.0027, 231_579, 550.3746, 3.0464),
-        3: (0.0026, 0.0028, 220_275, 549.3001, 3.0322),
-        4: (0.0011, 0.0011, 144_099, 552.8487, 3.1312),
-        5: (0.0014, 0.0014, 86_859, 530.4032, 2.9666),
-        6: (0.0011, 0.0012, 118_755, 550.7694, 3.0154),
-    },
-    "pitch": {
-        1: (0.0067, 0.0048, 233_331, 408.0813, 3.1689),
-        2: (0.0093, 0.0064, 231_579, 407.3395, 3.0765),
-        3: (0.0054, 0.0050, 220_275, 404.1772, 3.1035),
-        4: (0.0021, 0.0021, 144_099, 413.1547, 3.0936),
-        5: (0.0052, 0.0052, 86_859, 405.6232, 2.9695),
-        6: (0.0023, 0.0024, 118_755, 408.7509, 3.0060),
-    },
-}
 
 
 @dataclass
@@ -99,12 +85,12 @@ class TrainConfig:
 
     joint: str = "roll"
     models: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
-    height: int = 360
-    width: int = 640
-    n_images: int = 5102
+    height: int = PAPER_RESOLUTION[0]
+    width: int = PAPER_RESOLUTION[1]
+    n_images: int = PAPER_N_IMAGES
     n_test_images: int | None = None
-    epochs: int = 20
-    batch_size: int = 8
+    epochs: int = PAPER_EPOCHS
+    batch_size: int = PAPER_BATCH_SIZE
     lr: float = 3e-4
     seed: int = 0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -132,7 +118,13 @@ class TrainConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # The paper's resolution, data size and 20 epochs: hours on a CPU, hence checkpoints.
-    "paper": {"height": 360, "width": 640, "n_images": 5102, "epochs": 20, "checkpoint": True},
+    "paper": {
+        "height": PAPER_RESOLUTION[0],
+        "width": PAPER_RESOLUTION[1],
+        "n_images": PAPER_N_IMAGES,
+        "epochs": PAPER_EPOCHS,
+        "checkpoint": True,
+    },
     # About 20 minutes for six models on one CPU core (measured: docs/op3.md).
     "small": {"height": 240, "width": 426, "n_images": 1200, "epochs": 12, "checkpoint": True},
     # Seconds: for tests and a first look. Not meaningful numbers.
@@ -340,8 +332,6 @@ def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
         The content of ``results.json``: ``{"config", "resolution", "models": {"<m>":
         {"train_loss", "val_loss", "n_params", "train_s", "test_s", ...}}, ...}``.
     """
-    from humanlike.op3.report import write_report
-
     cfg.validate()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike.exceptions import InvalidInputError, VisualizationError
+from humanlike.kinematics import as_pose
+from humanlike.kinematics.resources import robots_dir
 
 __all__ = ["Viewer"]
 
@@ -109,8 +111,6 @@ class Viewer:
         )
 
     def _load_robot(self) -> None:
-        from humanlike.kinematics.resources import robots_dir
-
         urdf = getattr(self.robot, "urdf_path", None)
         # Our own URDFs carry primitive visuals that match the model joint for joint.
         if urdf is not None and Path(urdf).resolve().is_relative_to(robots_dir().resolve()):
@@ -233,8 +233,6 @@ class Viewer:
 
     def show_frame(self, name: str, pose: pin.SE3 | ArrayLike, scale: float = 0.1) -> None:
         """Draw a coordinate triad (x red, y green, z blue) of length ``scale`` [m] at ``pose``."""
-        from humanlike.kinematics.srs import as_pose
-
         R, p = as_pose(pose, name="pose")
         if not self.enabled:
             return
