@@ -48,7 +48,7 @@ from humanlike.op3.report import write_report
 from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
 __all__ = [
-    "TrainConfig",
+    "Op3TrainConfig",
     "PRESETS",
     "preset",
     "run_training",
@@ -58,7 +58,7 @@ __all__ = [
 
 
 @dataclass
-class TrainConfig:
+class Op3TrainConfig:
     """One training run (all listed models, one joint).
 
     Attributes:
@@ -132,8 +132,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
-def preset(name: str, **overrides: Any) -> TrainConfig:
-    """The :class:`TrainConfig` of preset ``name`` (``paper``, ``small``, ``quick``) with
+def preset(name: str, **overrides: Any) -> Op3TrainConfig:
+    """The :class:`Op3TrainConfig` of preset ``name`` (``paper``, ``small``, ``quick``) with
     ``overrides`` applied.
 
     Raises:
@@ -142,7 +142,7 @@ def preset(name: str, **overrides: Any) -> TrainConfig:
     if name not in PRESETS:
         raise InvalidInputError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
     try:
-        cfg = replace(TrainConfig(), preset=name, **PRESETS[name])
+        cfg = replace(Op3TrainConfig(), preset=name, **PRESETS[name])
         cfg = replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
     except TypeError as exc:
         raise InvalidInputError(f"bad training option: {exc}") from exc
@@ -172,7 +172,7 @@ def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def _data(cfg: TrainConfig, out: Path) -> tuple[Op3Dataset, Op3Dataset]:
+def _data(cfg: Op3TrainConfig, out: Path) -> tuple[Op3Dataset, Op3Dataset]:
     """Demonstrations and the test manipulation, generated once and cached under out/data."""
     d = out / "data"
     train_p = d / f"demos_{cfg.height}x{cfg.width}_n{cfg.n_images}_s{cfg.seed}.npz"
@@ -209,7 +209,7 @@ def _load_avg() -> float | None:
         return None
 
 
-def _config_key(cfg: TrainConfig, model: int) -> str:
+def _config_key(cfg: Op3TrainConfig, model: int) -> str:
     d = asdict(cfg)
     for k in ("models", "threads", "progress", "checkpoint"):
         d.pop(k)
@@ -222,7 +222,7 @@ def _mse(net: Op3Net, x: np.ndarray, y: np.ndarray, batch_size: int = 32) -> flo
     return float(np.mean((p - y) ** 2))
 
 
-def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[str, Any]:
+def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[str, Any]:
     """Train model ``m``; resumes from ``out/checkpoints/model{m}_{joint}.pt`` if present."""
     y_all = train.labels(cfg.joint, cfg.lookahead)
     rng = np.random.default_rng(cfg.seed)
@@ -321,7 +321,7 @@ def _train_one(cfg: TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[s
     }
 
 
-def run_training(cfg: TrainConfig, out: str | Path) -> dict[str, Any]:
+def run_training(cfg: Op3TrainConfig, out: str | Path) -> dict[str, Any]:
     """Train ``cfg.models`` and write the report into ``out``.
 
     Args:
