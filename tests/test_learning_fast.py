@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -171,3 +172,21 @@ def test_lstm_keeps_its_path(small):
     a = src(P[0], Rs[0])
     m.reset()
     assert a == pytest.approx(m.predict_pose(P[0], Rs[0]), abs=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["dcnn", "lstm"])
+def test_a_deep_copy_has_its_own_work_buffers(models, small, kind):
+    """The class docstring's advice for threads: a copy predicts the same from its own buffers."""
+    m = models["dcnn", "angle", True] if kind == "dcnn" else fit_swivel(small, "lstm", max_epochs=1)
+    c = copy.deepcopy(m)
+    if kind == "dcnn":
+        assert c._net is c._fast.single
+        assert not np.shares_memory(c._net.work, m._net.work)
+    else:
+        assert not np.shares_memory(c._fast._buf, m._fast._buf)
+    X = small[1].features()[:20]
+    m.reset()
+    c.reset()
+    mine = [m.predict(x) for x in X]
+    m.predict(X[0] * 2.0)  # the original's state moves on; the copy's does not
+    assert [c.predict(x) for x in X] == mine

@@ -46,6 +46,15 @@ class SwivelModel:
     convention of :mod:`humanlike.datasets.features` (wrist position [m, reference scale] and
     hand rotation vector [rad] in the right-arm shoulder frame).
 
+    Not thread-safe: the single-sample path (:meth:`predict` of one input, :meth:`predict_one`,
+    :meth:`predict_pose`, the callable of :meth:`pose_predictor`) writes into work buffers that
+    the model owns and allocates once (the packed network's ``work`` array, the feature and
+    clipping buffers, the LSTM's window of past inputs), so two threads predicting with one
+    model at once can silently get each other's numbers. Give each thread its own model:
+    ``copy.deepcopy(model)`` (own buffers, identical predictions) or :func:`load_swivel` per
+    thread. Batch predictions (``predict`` of ``(n, d)``, :meth:`predict_demo`) allocate their
+    arrays and share nothing.
+
     Attributes:
         kind: ``"dcnn"``, ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
         config: The model's config dataclass.
@@ -171,7 +180,10 @@ class SwivelModel:
         return self._finish(self._fast.predict_batch(a))
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
-        """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation)."""
+        """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation).
+
+        Writes into the model's work buffers: one thread per model (see the class docstring).
+        """
         net = self._net
         if net is not None:
             return K.x_psi(x, net.fpar, net.ipar, net.work)
@@ -259,7 +271,8 @@ class SwivelModel:
         ``(position_scale * p + R @ hand_offset - origin, R @ rotation_offset)`` in one kernel
         call (the identity map by default), for trusted inputs: float64 ``p (3,)`` and
         ``R (3, 3)``, C-contiguous (other layouts are correct but compile once more). It raises
-        InvalidInputError for a non-finite pose. Used by
+        InvalidInputError for a non-finite pose. The callable shares the model's work buffer:
+        use it from one thread, or build it from a copy per thread. Used by
         :class:`humanlike.control.teleop.HumanSwivelSource` in the 1 kHz loop.
 
         Returns:
