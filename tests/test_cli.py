@@ -170,7 +170,7 @@ HUMAN_ASSEMBLY = (
 
 @pytest.mark.skipif(not HUMAN_ASSEMBLY.is_file(), reason=f"{HUMAN_ASSEMBLY} not present")
 def test_simulate_teleop_data_plays_a_human_assembly_recording(tmp_path):
-    common = ["--scenario", "teleop", "--teleop-mount", "shoulder", "--duration", "2"]
+    common = ["--scenario", "teleop", "--teleop-mount", "shoulder", "--duration", "1"]
     embedded, _ = _simulate(tmp_path, "embedded", *common)
     played, _ = _simulate(tmp_path, "played", *common, "--teleop-data", str(HUMAN_ASSEMBLY))
     assert embedded["demonstration"] == "pour"
