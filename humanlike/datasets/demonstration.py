@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike.datasets.conditioning import (
+    MIN_AXIS_ANGLE,
+    MIN_ELBOW_OFFSET,
+    well_conditioned_frames,
+)
 from humanlike.datasets.features import (
     mirror_pose,
     pose_features,
@@ -36,8 +42,11 @@ class Demonstration:
         hand_quat: Hand orientations as unit quaternions ``(x, y, z, w)`` in the recording's frame,
             shape ``(n, 4)``, or None (position-only recording).
         name: Short identifier (file stem, task name...).
-        subject: Subject label.
-        task: Task label.
+        subject: Subject label, ``""`` when unknown (readers parse it from the file name, see
+            :mod:`humanlike.datasets.naming`).
+        task: Task label, ``""`` when unknown (from the file name, likewise).
+        repetition: Repetition number of the task by this subject (from the file name:
+            ``ADL001_FR3_R`` is repetition 3), None when unknown.
         down: Gravity direction in the recording's frame, shape ``(3,)``, unit.
         side: ``"right"`` or ``"left"`` arm.
         left: The subject's left direction in the recording's frame (from the shoulder line),
@@ -46,7 +55,9 @@ class Demonstration:
             None means the recording's x axis made horizontal.
         source: Where it was read from (path) or ``"synthetic"``.
         dropped_lines: Line numbers (1-based, in the source file) of bad rows that were dropped.
-        meta: Free-form extra information (generator parameters, frame notes...).
+        meta: Free-form extra information (generator parameters, frame notes; from the readers
+            ``"format"``, and ``"name_pattern"`` and ``"name_fields"`` when the file name matched
+            a pattern).
     """
 
     t: NDArray[np.float64]
@@ -57,6 +68,7 @@ class Demonstration:
     name: str = "demo"
     subject: str = ""
     task: str = ""
+    repetition: int | None = None
     down: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
     side: str = "right"
     left: NDArray[np.float64] | None = None
@@ -97,6 +109,14 @@ class Demonstration:
                 f"Expected strictly increasing times t, got t[{i + 1}] = {self.t[i + 1]} after "
                 f"t[{i}] = {self.t[i]}"
             )
+        if self.repetition is not None:
+            if isinstance(self.repetition, bool) or not isinstance(
+                self.repetition, (int, np.integer)
+            ):
+                raise InvalidInputError(
+                    f"Expected repetition as an int or None, got {self.repetition!r}"
+                )
+            self.repetition = int(self.repetition)
         if self.side not in ("right", "left"):
             raise InvalidInputError(f"Expected side 'right' or 'left', got {self.side!r}")
         d = np.asarray(self.down, dtype=float)
@@ -122,11 +142,16 @@ class Demonstration:
         """True when the hand orientation was recorded (6-D inputs available)."""
         return self.hand_quat is not None
 
+    @property
+    def source_name(self) -> str:
+        """The file name it was read from (``ADL001_FR1_R.csv``), else its :attr:`name`."""
+        return Path(self.source).name if self.source and self.source != "synthetic" else self.name
+
     def __repr__(self) -> str:
         kind = "pose" if self.has_orientation else "position-only"
         return (
             f"Demonstration(name={self.name!r}, subject={self.subject!r}, task={self.task!r}, "
-            f"side={self.side!r}, n={len(self)}, {kind})"
+            f"repetition={self.repetition!r}, side={self.side!r}, n={len(self)}, {kind})"
         )
 
     def select(self, idx: NDArray[Any] | slice, name: str | None = None) -> Demonstration:
@@ -168,6 +193,27 @@ class Demonstration:
         fwd = self.shoulder_frame()[:, 0]
         return np.asarray(
             swivel_angle(self.shoulder, self.elbow, self.wrist, self.down, fallback_reference=fwd)
+        )
+
+    def well_conditioned(
+        self,
+        min_elbow_offset: float = MIN_ELBOW_OFFSET,
+        min_axis_angle: float = MIN_AXIS_ANGLE,
+    ) -> NDArray[np.bool_]:
+        """Mask of the frames on which psi is well conditioned, shape ``(n,)``.
+
+        True where the elbow is at least ``min_elbow_offset`` [m] (default 0.03) off the
+        shoulder-wrist line and that line at least ``min_axis_angle`` [rad] (default 18 deg) from
+        the vertical ``down``; see :mod:`humanlike.datasets.conditioning`. Score swivel models on
+        these frames.
+        """
+        return well_conditioned_frames(
+            self.shoulder,
+            self.elbow,
+            self.wrist,
+            self.down,
+            min_elbow_offset=min_elbow_offset,
+            min_axis_angle=min_axis_angle,
         )
 
     def target_psi(self) -> NDArray[np.float64]:
