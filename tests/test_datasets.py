@@ -2,23 +2,33 @@
 
 from __future__ import annotations
 
+import re
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from humanlike.datasets import (
+    MIN_AXIS_ANGLE,
+    MIN_ELBOW_OFFSET,
     TASKS,
     Demonstration,
     DroppedRowsWarning,
+    InconsistentRecordingsError,
+    MissingGroupKeyError,
+    check_consistent,
     default_demonstrations,
     generate_demonstration,
+    group_folds,
     load_demonstrations,
+    parse_name,
     read_arm_csv,
     read_human_assembly,
     read_kinect_csv,
     split_segments,
+    well_conditioned_frames,
     write_arm_csv,
 )
 from humanlike.datasets.features import (
@@ -317,3 +327,331 @@ def test_straight_arm_rows_are_dropouts_with_line_numbers(tmp_path):
     with pytest.warns(DroppedRowsWarning, match=r"straight/folded arm at line\(s\) 6"):
         d = read_arm_csv(p)
     assert d.dropped_lines == [6] and np.all(np.isfinite(d.psi()))
+
+
+# ---------------------------------------------------------------- file names
+def test_builtin_name_patterns():
+    p = parse_name("ADL003_DL2_L")
+    assert (p.pattern, p.subject, p.task, p.repetition, p.side) == (
+        "ue_adl",
+        "ADL003",
+        "drinking",
+        2,
+        "left",
+    )
+    p = parse_name("ADL012_CR5_R")
+    assert (p.subject, p.task, p.repetition, p.side) == ("ADL012", "combing_hair", 5, "right")
+    p = parse_name("02_07_R")
+    assert (p.pattern, p.subject, p.task, p.repetition, p.side) == (
+        "cmu_mocap",
+        "02",
+        "",
+        None,
+        "right",
+    )
+    assert p.fields["trial"] == "07"
+    p = parse_name("Task3_Human2_trial1")
+    assert (p.pattern, p.subject, p.task, p.repetition, p.side) == (
+        "human_assembly",
+        "Human2",
+        "Task3",
+        1,
+        None,
+    )
+    assert parse_name("my_recording") is None
+    assert parse_name("ADL001_FR1_R.csv") is None  # stems, not file names
+
+
+def test_custom_name_pattern_and_its_errors():
+    pat = r"(?P<subject>P\d+)-(?P<task>[a-z]+)-(?P<rep>\d+)(?:-(?P<side>left|right))?"
+    p = parse_name("P07-reach-3-left", pat)
+    assert (p.pattern, p.subject, p.task, p.repetition, p.side) == (
+        "custom",
+        "P07",
+        "reach",
+        3,
+        "left",
+    )
+    assert parse_name("P07-reach-3", pat).side is None
+    assert parse_name("ADL001_FR1_R", pat) is None  # a custom pattern replaces the built-in ones
+    with pytest.raises(InvalidInputError, match=r"^Expected name_pattern as a regular expression"):
+        parse_name("x", "(?P<subject>")
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            "Expected name_pattern with at least one of the named groups (?P<subject>...), "
+            "(?P<task>...), (?P<rep>...), (?P<side>...), got '(\\\\w+)_(\\\\d+)'"
+        ),
+    ):
+        parse_name("a_1", r"(\w+)_(\d+)")
+    with pytest.raises(
+        DataFormatError,
+        match=re.escape(
+            "P1-x: expected the side (?P<side>...) of name pattern 'custom' as R, L, right or "
+            "left, got 'x'"
+        ),
+    ):
+        parse_name("P1-x", r"(?P<subject>P\d)-(?P<side>\w)")
+    with pytest.raises(DataFormatError, match=r"repetition .* as digits, got 'a'"):
+        parse_name("P1-a", r"(?P<subject>P\d)-(?P<rep>\w)")
+
+
+def _write_named(folder: Path, demo: Demonstration, stem: str, scale: float = 1.0) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    d = replace(
+        demo,
+        shoulder=demo.shoulder * scale,
+        elbow=demo.elbow * scale,
+        wrist=demo.wrist * scale,
+    )
+    return write_arm_csv(d, folder / f"{stem}.csv")
+
+
+def test_load_parses_names_reads_subfolders_and_filters_sides(tmp_path, demos):
+    d = demos[0].select(slice(0, 200))
+    _write_named(tmp_path / "right", d, "ADL001_FR1_R")
+    _write_named(tmp_path / "right", d, "ADL002_AR2_R")
+    _write_named(tmp_path / "left", d, "ADL001_FL3_L")
+    both = load_demonstrations(tmp_path)
+    assert [(x.name, x.subject, x.task, x.repetition, x.side) for x in both] == [
+        ("ADL001_FL3_L", "ADL001", "forward_reach", 3, "left"),
+        ("ADL001_FR1_R", "ADL001", "forward_reach", 1, "right"),
+        ("ADL002_AR2_R", "ADL002", "reach_across", 2, "right"),
+    ]
+    assert both[0].meta["name_pattern"] == "ue_adl" and both[0].meta["name_fields"]["rep"] == "3"
+    # the file says left: psi is mirrored for the model
+    np.testing.assert_allclose(both[0].target_psi(), -both[0].psi())
+    assert [x.name for x in load_demonstrations(tmp_path, side="right")] == [
+        "ADL001_FR1_R",
+        "ADL002_AR2_R",
+    ]
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            f"Expected right-arm recordings in {tmp_path / 'left'}, got only left-arm ones by "
+            "their names (ADL001_FL3_L.csv); pass side='left', or side=None for both arms"
+        ),
+    ):
+        load_demonstrations(tmp_path / "left", side="right")
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            "Expected a right-arm recording (side='right'), got ADL001_FL3_L.csv, whose name says "
+            "left (name pattern 'ue_adl'); pass side='left' or side=None"
+        ),
+    ):
+        load_demonstrations(tmp_path / "left" / "ADL001_FL3_L.csv", side="right")
+    # a name that says no side is read as the side asked for (right by default)
+    p = _write_named(tmp_path / "other", d, "session")
+    assert load_demonstrations(p)[0].side == "right"
+    assert load_demonstrations(p, side="left")[0].side == "left"
+    plain = load_demonstrations(p)[0]
+    assert plain.subject == "" and plain.repetition is None and "name_pattern" not in plain.meta
+    with pytest.raises(InvalidInputError, match=r"Expected side 'right', 'left' or None"):
+        load_demonstrations(p, side="both")
+
+
+def test_load_with_a_custom_name_pattern(tmp_path, demos):
+    d = demos[0].select(slice(0, 200))
+    for stem in ("P01-reach-1", "P01-reach-2", "P02-wipe-1"):
+        _write_named(tmp_path, d, stem)
+    got = load_demonstrations(
+        tmp_path, name_pattern=r"(?P<subject>P\d+)-(?P<task>\w+)-(?P<rep>\d+)"
+    )
+    assert [(x.subject, x.task, x.repetition) for x in got] == [
+        ("P01", "reach", 1),
+        ("P01", "reach", 2),
+        ("P02", "wipe", 1),
+    ]
+    assert [f.name for f in group_folds(got, "task")] == ["reach", "wipe"]
+    # without the pattern, these names carry no subject: a subject split says so
+    plain = load_demonstrations(tmp_path)
+    with pytest.raises(MissingGroupKeyError) as exc:
+        group_folds(plain, "subject")
+    msg = str(exc.value)
+    assert msg.startswith(
+        "Expected a subject label on every recording to split by subject, got none on 3 of 3: "
+        "P01-reach-1.csv, P01-reach-2.csv, P02-wipe-1.csv. The subject comes from the file "
+        "name: built-in patterns ue_adl: "
+    )
+    assert msg.endswith("pass name_pattern= with a (?P<subject>...) group for other names")
+    assert "(e.g. ADL001_FR1_R)" in msg and "(e.g. Task1_Human2_trial1)" in msg
+
+
+def test_demonstration_repetition_is_an_int_or_none(demos):
+    d = demos[0]
+    assert d.repetition is None
+    assert replace(d, repetition=np.int64(3)).repetition == 3
+    with pytest.raises(InvalidInputError, match=r"Expected repetition as an int or None, got '3'"):
+        replace(d, repetition="3")
+    assert d.select(slice(0, 10)).repetition is None
+    assert replace(d, repetition=2).split(2)[1].repetition == 2
+
+
+# ---------------------------------------------------------------- well-conditioned frames
+def test_well_conditioned_frames_exact_thresholds():
+    """Elbow offset and axis angle at, just above and just below the thresholds."""
+    assert MIN_ELBOW_OFFSET == 0.03 and MIN_AXIS_ANGLE == np.deg2rad(18.0)
+    down = np.array([0.0, 0.0, -1.0])
+    eps_angle = np.deg2rad(0.01)
+    rows = []
+    expect = []
+    # (axis angle from the vertical [rad], elbow offset [m]) -> kept?
+    cases = [
+        (np.deg2rad(60), 0.03, True),
+        (np.deg2rad(60), 0.03 + 1e-6, True),
+        (np.deg2rad(60), 0.03 - 1e-6, False),
+        (np.deg2rad(60), 0.0, False),
+        (MIN_AXIS_ANGLE + eps_angle, 0.10, True),
+        (MIN_AXIS_ANGLE - eps_angle, 0.10, False),
+        (np.pi - MIN_AXIS_ANGLE - eps_angle, 0.10, True),  # raised arm, 18 deg from up
+        (np.pi - MIN_AXIS_ANGLE + eps_angle, 0.10, False),
+        (0.0, 0.10, False),  # hanging straight down the vertical
+        (np.pi / 2, 0.10, True),
+    ]
+    for ang, off, keep in cases:
+        # shoulder-wrist line in the x-z plane at `ang` from down, elbow offset along y
+        u = np.array([np.sin(ang), 0.0, -np.cos(ang)])
+        rows.append((np.zeros(3), 0.3 * u + np.array([0.0, off, 0.0]), 0.5 * u))
+        expect.append(keep)
+    S, E, W = (np.array(x) for x in zip(*rows, strict=True))
+    # any recording frame: rotate everything, down included
+    Rw = _rot_x(0.7) @ _rot_z(1.1)
+    got = well_conditioned_frames(S @ Rw.T + 1.0, E @ Rw.T + 1.0, W @ Rw.T + 1.0, Rw @ down)
+    assert got.tolist() == expect
+    # the method on a recording (frames with a zero offset cannot be one: psi undefined)
+    keep = np.array([c[1] for c in cases]) > 0
+    demo = Demonstration(
+        t=np.arange(keep.sum()) * 0.01, shoulder=S[keep], elbow=E[keep], wrist=W[keep], down=down
+    )
+    assert demo.well_conditioned().tolist() == list(np.array(expect)[keep])
+    assert demo.well_conditioned(min_elbow_offset=0.0, min_axis_angle=0.0).all()
+    wrist_on_shoulder = well_conditioned_frames(np.zeros((1, 3)), E[:1], np.zeros((1, 3)))
+    assert wrist_on_shoulder.tolist() == [False]
+    with pytest.raises(InvalidInputError, match=r"Expected min_axis_angle in \[0, pi/2\] \[rad\]"):
+        well_conditioned_frames(S, E, W, min_axis_angle=2.0)
+    with pytest.raises(InvalidInputError, match=r"one shape \(n, 3\), got \(10, 3\), \(9, 3\)"):
+        well_conditioned_frames(S, E[:9], W)
+
+
+def test_synthetic_data_is_mostly_well_conditioned(demos):
+    for d in demos:
+        m = d.well_conditioned()
+        assert m.shape == (len(d),) and m.dtype == bool
+        assert m.mean() > 0.8
+
+
+# ---------------------------------------------------------------- folds
+def test_group_folds_by_trajectory_is_round_robin(demos):
+    names = [d.name for d in demos]
+    folds = group_folds(demos)
+    assert [f.name for f in folds] == names
+    assert [f.test for f in folds] == [[i] for i in range(5)]
+    assert folds[2].train == [0, 1, 3, 4]
+    folds = group_folds(demos, "trajectory", k=2)
+    assert [f.test for f in folds] == [[0, 2, 4], [1, 3]]
+    assert [f.train for f in folds] == [[1, 3], [0, 2, 4]]
+    assert [f.name for f in folds] == [f"{names[0]}+2", f"{names[1]}+{names[3]}"]
+    with pytest.raises(InvalidInputError, match=r"^Expected 2 <= k <= 5 recordings, got 6$"):
+        group_folds(demos, k=6)
+    with pytest.raises(InvalidInputError, match=r"Expected by among \('trajectory', 'subject'"):
+        group_folds(demos, "side")
+
+
+def test_group_folds_by_subject_and_task(demos):
+    ds = [
+        replace(demos[0], subject=s, task=t, name=f"{s}{t}")
+        for s, t in [("b", "x"), ("a", "x"), ("c", "y"), ("a", "y"), ("d", "x")]
+    ]
+    folds = group_folds(ds, "subject")
+    assert [(f.name, f.test) for f in folds] == [("a", [1, 3]), ("b", [0]), ("c", [2]), ("d", [4])]
+    assert folds[0].train == [0, 2, 4]
+    folds = group_folds(ds, "subject", k=3)  # sorted labels dealt round-robin
+    assert [(f.name, f.test) for f in folds] == [("a+d", [1, 3, 4]), ("b", [0]), ("c", [2])]
+    assert [(f.name, f.test) for f in group_folds(ds, "task")] == [
+        ("x", [0, 1, 4]),
+        ("y", [2, 3]),
+    ]
+    with pytest.raises(
+        InvalidInputError, match=re.escape("Expected 2 <= k <= 2 tasks (x, y), got 3")
+    ):
+        group_folds(ds, "task", k=3)
+    with pytest.raises(
+        InvalidInputError, match=re.escape("Expected at least 2 tasks (x) to leave one out, got 1")
+    ):
+        group_folds(ds[:2], "task")
+
+
+# ---------------------------------------------------------------- consistent sets
+def test_legit_sets_pass_the_consistency_check(demos):
+    check_consistent(demos)
+    # people of other sizes (x0.8 and x1.25) are one unit
+    sized = [
+        replace(d, shoulder=s * d.shoulder, elbow=s * d.elbow, wrist=s * d.wrist)
+        for d, s in zip(demos, [0.8, 1.0, 1.25, 1.0, 1.1], strict=True)
+    ]
+    check_consistent(sized)
+    # recordings of different frames, each with its own down, combine as objects
+    Rw = _rot_x(0.7)
+    cam = replace(
+        demos[0],
+        shoulder=demos[0].shoulder @ Rw.T,
+        elbow=demos[0].elbow @ Rw.T,
+        wrist=demos[0].wrist @ Rw.T,
+        down=Rw @ demos[0].down,
+    )
+    assert len(load_demonstrations([cam, *demos[1:]])) == 5
+    with pytest.raises(InconsistentRecordingsError, match="one frame"):
+        check_consistent([cam, *demos[1:]])
+    check_consistent([cam, *demos[1:]], frames=False)
+
+
+def test_a_unit_mix_is_refused_naming_the_file(tmp_path, demos):
+    d = demos[0].select(slice(0, 200))
+    for i in range(3):
+        _write_named(tmp_path, d, f"trial{i}")
+    _write_named(tmp_path, d, "trial_mm", scale=1000.0)
+    L = sum(d.arm_lengths())
+    with pytest.raises(InconsistentRecordingsError) as exc:
+        load_demonstrations(tmp_path)
+    assert str(exc.value) == (
+        "Expected one length unit (metres) for all recordings: upper arm + forearm within a "
+        f"factor 4 of the set's median {L:.3g} m, got trial_mm.csv ({1000 * L:.4g} m, x1e+03) "
+        "(about x1000: millimetres?)"
+    )
+    (tmp_path / "trial_mm.csv").unlink()
+    _write_named(tmp_path, d, "trial_cm", scale=100.0)
+    with pytest.raises(InconsistentRecordingsError, match=r"trial_cm\.csv .*centimetres\?\)$"):
+        load_demonstrations(tmp_path)
+    assert len(load_demonstrations(tmp_path, check=False)) == 4
+    # a set entirely in millimetres is not metres either
+    for f in tmp_path.iterdir():
+        f.unlink()
+    for i in range(2):
+        _write_named(tmp_path, d, f"mm{i}", scale=1000.0)
+    with pytest.raises(
+        InconsistentRecordingsError,
+        match=r"^Expected positions in metres: upper arm \+ forearm between 0.1 and 3 m, got "
+        r"mm0.csv \(\d+\.?\d*\), mm1.csv .*\(about x1000: millimetres\?\)$",
+    ):
+        load_demonstrations(tmp_path)
+
+
+def test_a_frame_mix_is_refused_naming_the_files(tmp_path, demos):
+    """Files read under their formats' default frames: a z-up arm CSV and y-down OpenPose."""
+    d = demos[0].select(slice(0, 200))
+    for i in range(2):
+        _write_named(tmp_path, d, f"mocap{i}")
+    table = np.hstack(
+        [d.wrist + 0.3, d.wrist, d.elbow + 0.3, d.elbow, d.shoulder + 0.3, d.shoulder]
+    )
+    np.savetxt(tmp_path / "camera.txt", table, fmt="%.6f")
+    with pytest.raises(InconsistentRecordingsError) as exc:
+        load_demonstrations(tmp_path)
+    assert str(exc.value) == (
+        "Expected the recordings of one set to share one frame (one down direction), got 2: "
+        "down = (0, 0, -1) for 2 (mocap0.csv, mocap1.csv); down = (0, 1, 0) for 1 (camera.txt). "
+        "Read each setup with its own down= and combine the Demonstration lists"
+    )
+    # one down for all files: the caller says they share a frame
+    assert len(load_demonstrations(tmp_path, down="0,0,-1")) == 3

@@ -37,8 +37,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike.datasets.checks import check_consistent
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat
+from humanlike.datasets.naming import (
+    NAME_PATTERNS,
+    NamePattern,
+    ParsedName,
+    PatternLike,
+    parse_name,
+    resolve_name_patterns,
+)
 from humanlike.exceptions import DataFormatError, InvalidInputError
 
 __all__ = [
@@ -447,7 +456,8 @@ def read_human_assembly(
     assumed).
 
     Args:
-        path: ``Task{t}_Human{h}_trial{r}.txt``.
+        path: ``Task{t}_Human{h}_trial{r}.txt`` (task ``Task{t}``, subject ``Human{h}`` and
+            repetition ``r`` are parsed from that name).
         side: Which arm becomes the demonstration, ``"right"`` or ``"left"``.
         down: Gravity direction in the camera frame.
         rate: Frame rate [Hz].
@@ -481,8 +491,7 @@ def read_human_assembly(
         p, ok, linenos, bad_rows, f"lost {side}-arm joints (NaN or 0,0,0) or a straight arm"
     )
     stem = p.stem
-    task = stem.split("_")[0] if "_" in stem else ""
-    subject = stem.split("_")[1] if stem.count("_") >= 1 else ""
+    parsed = parse_name(stem, NAME_PATTERNS["human_assembly"])
     both = ok & found(ls) & found(rs)
     left = np.median((ls - rs)[both], axis=0) if both.any() else None
     return Demonstration(
@@ -492,14 +501,15 @@ def read_human_assembly(
         wrist=sel[2][ok],
         hand_quat=None,
         name=name or (stem if side == "right" else f"{stem}_left"),
-        subject=subject,
-        task=task,
+        subject="" if parsed is None else parsed.subject,
+        task="" if parsed is None else parsed.task,
+        repetition=None if parsed is None else parsed.repetition,
         down=down_v,
         side=side,
         left=left,
         source=str(p),
         dropped_lines=dropped,
-        meta={"format": "human_assembly", "rate_hz": rate},
+        meta={"format": "human_assembly", "rate_hz": rate, **_name_meta(parsed)},
     )
 
 
@@ -524,72 +534,180 @@ def _sniff(path: Path) -> str:
     )
 
 
+def _name_meta(parsed: ParsedName | None) -> dict[str, Any]:
+    """The ``meta`` entries of a parsed file name (none when the name matched no pattern)."""
+    if parsed is None:
+        return {}
+    return {"name_pattern": parsed.pattern, "name_fields": dict(parsed.fields)}
+
+
+def _folder_files(folder: Path) -> list[Path]:
+    """Every ``*.csv`` / ``*.txt`` under ``folder`` (subfolders too), sorted by relative path."""
+    out = []
+    for f in folder.rglob("*"):
+        rel = f.relative_to(folder)
+        if any(part.startswith(".") for part in rel.parts):
+            continue
+        if (
+            f.is_file()
+            and f.suffix.lower() in (".csv", ".txt")
+            and not f.name.lower().startswith(("readme", "license"))
+        ):
+            out.append(f)
+    return sorted(out, key=lambda f: f.relative_to(folder).parts)
+
+
+def _read_one(
+    p: Path,
+    *,
+    down: ArrayLike | str | None,
+    side: str | None,
+    bad_rows: str,
+    forward: ArrayLike | str | None,
+    patterns: tuple[NamePattern, ...],
+    in_folder: bool,
+) -> Demonstration | None:
+    """Read one file, with the fields of its name; None when ``side`` filters it out."""
+    parsed = parse_name(p.stem, patterns)
+    named_side = None if parsed is None else parsed.side
+    if side is not None and named_side is not None and named_side != side:
+        if in_folder:
+            return None
+        raise InvalidInputError(
+            f"Expected a {side}-arm recording (side={side!r}), got {p.name}, whose name says "
+            f"{named_side} (name pattern {parsed.pattern if parsed else ''!r}); pass "
+            f"side={named_side!r} or side=None"
+        )
+    use_side = side or named_side or "right"
+    kind = _sniff(p)
+    kw: dict[str, Any] = {} if down is None else {"down": down}
+    if kind == "arm_csv":
+        d = read_arm_csv(p, side=use_side, bad_rows=bad_rows, forward=forward, **kw)
+    elif kind == "kinect":
+        d = read_kinect_csv(p, side=use_side, bad_rows=bad_rows, **kw)
+    else:
+        d = read_human_assembly(p, side=use_side, bad_rows=bad_rows, **kw)
+    if parsed is not None:
+        d.subject = parsed.subject or d.subject
+        d.task = parsed.task or d.task
+        d.repetition = parsed.repetition if parsed.repetition is not None else d.repetition
+        d.meta.update(_name_meta(parsed))
+    return d
+
+
 def load_demonstrations(
     data: str | Path | Demonstration | Sequence[str | Path | Demonstration],
     *,
     down: ArrayLike | str | None = None,
-    side: str = "right",
+    side: str | None = None,
     bad_rows: str = "drop",
     forward: ArrayLike | str | None = None,
+    name_pattern: PatternLike | Sequence[PatternLike] | None = None,
+    check: bool = True,
 ) -> list[Demonstration]:
     """Load demonstrations from files, folders or objects, detecting each file's format.
 
+    **Names.** Each file's stem is matched against ``name_pattern`` (default: the built-in
+    patterns of ue_adl ``ADL001_FR1_R``, cmu_mocap ``01_02_R`` and human_assembly
+    ``Task1_Human1_trial1``; see :mod:`humanlike.datasets.naming`), which sets ``subject``,
+    ``task``, ``repetition`` and the arm ``side`` of the demonstration. A name that matches no
+    pattern leaves them unknown (a split by subject or task then refuses the recording).
+
+    **Sides.** With ``side=None`` each file gives the arm its name says (``_L``: a left arm,
+    mirrored onto a right arm by the features), and the right arm when it says none (for
+    Kinect and human_assembly files, which hold both arms, the right one). ``side="right"`` or
+    ``"left"`` asks for that arm: files holding both arms give it; a single-arm file whose name
+    says the other arm is skipped when found in a folder (so ``ue_adl/`` with ``side="left"``
+    reads ``ue_adl/left/``) and refused when named directly; a name that says no side is read
+    as ``side``.
+
+    **Checks.** With ``check=True`` the loaded set goes through
+    :func:`humanlike.datasets.check_consistent`: the files read here share one ``down``, and
+    every recording (objects too) has arm lengths in one unit, metres. Demonstration objects keep
+    their own ``down``: combine recordings of different frames as objects.
+
     Args:
-        data: A file, a folder (every ``*.csv`` and ``*.txt`` in it, sorted), a
+        data: A file, a folder (every ``*.csv`` and ``*.txt`` in it and its subfolders, sorted by
+            relative path; ``README*``, ``LICENSE*`` and hidden entries skipped), a
             :class:`Demonstration`, or a list of these.
         down: Gravity direction for the files (default: per format, ``(0, 0, -1)`` for arm CSV,
             ``(0, -1, 0)`` for Kinect, ``(0, 1, 0)`` for human_assembly).
-        side: Arm side to read.
+        side: Arm side to read, ``"right"``, ``"left"`` or None (see Sides).
         bad_rows: Bad-row policy.
         forward: Forward hint for arm CSV files.
+        name_pattern: A regex (text or compiled) with named groups ``subject``, ``task``,
+            ``rep``, ``side``, a :class:`~humanlike.datasets.naming.NamePattern`, a list of
+            them, or None for the built-in patterns.
+        check: Run :func:`~humanlike.datasets.check_consistent` on the result.
 
     Returns:
-        A list of demonstrations.
+        A list of demonstrations, in the order given (a folder's files in sorted order).
 
     Raises:
         DataFormatError: A file of unknown format or a malformed file.
-        InvalidInputError: Nothing to load.
+        InconsistentRecordingsError: The files mix frames, or the recordings mix length units
+            (``check=True``); the message names the odd files.
+        InvalidInputError: Nothing to load, a bad ``side`` or ``name_pattern``, a folder with no
+            recording of the arm ``side``, or a named file of the other arm.
     """
+    if side not in (None, "right", "left"):
+        raise InvalidInputError(f"Expected side 'right', 'left' or None, got {side!r}")
+    patterns = resolve_name_patterns(name_pattern)
     items: list[str | Path | Demonstration] = (
         list(data) if isinstance(data, (list, tuple)) else [data]  # type: ignore[list-item]
     )
     out: list[Demonstration] = []
+    from_files: list[Demonstration] = []
+    opts: dict[str, Any] = {
+        "down": down,
+        "side": side,
+        "bad_rows": bad_rows,
+        "forward": forward,
+        "patterns": patterns,
+    }
     for item in items:
         if isinstance(item, Demonstration):
             out.append(item)
             continue
         p = Path(item)
         if p.is_dir():
-            files = sorted(
-                f
-                for f in p.iterdir()
-                if f.suffix.lower() in (".csv", ".txt")
-                and not f.name.lower().startswith(("readme", "license"))
-            )
+            files = _folder_files(p)
             if not files:
                 raise InvalidInputError(f"Expected recordings (*.csv, *.txt) in {p}, found none")
+            got: list[Demonstration] = []
+            filtered: list[Path] = []
             for f in files:
                 try:
-                    out.extend(
-                        load_demonstrations(
-                            f, down=down, side=side, bad_rows=bad_rows, forward=forward
-                        )
-                    )
+                    d = _read_one(f, in_folder=True, **opts)
                 except TooManyDropoutsError as exc:
                     warnings.warn(f"skipped {f.name}: {exc}", DroppedRowsWarning, stacklevel=2)
+                    continue
+                if d is None:
+                    filtered.append(f)
+                else:
+                    got.append(d)
+            if not got and filtered:
+                other = "left" if side == "right" else "right"
+                raise InvalidInputError(
+                    f"Expected {side}-arm recordings in {p}, got only {other}-arm ones by their "
+                    f"names ({', '.join(f.name for f in filtered[:3])}"
+                    f"{' ...' if len(filtered) > 3 else ''}); pass side={other!r}, or side=None "
+                    "for both arms"
+                )
+            out.extend(got)
+            from_files.extend(got)
             continue
         if not p.is_file():
             raise InvalidInputError(
                 f"Expected a recording file or folder, got {str(p)!r} (missing)"
             )
-        kind = _sniff(p)
-        kw: dict[str, Any] = {} if down is None else {"down": down}
-        if kind == "arm_csv":
-            out.append(read_arm_csv(p, side=side, bad_rows=bad_rows, forward=forward, **kw))
-        elif kind == "kinect":
-            out.append(read_kinect_csv(p, side=side, bad_rows=bad_rows, **kw))
-        else:
-            out.append(read_human_assembly(p, side=side, bad_rows=bad_rows, **kw))
+        d = _read_one(p, in_folder=False, **opts)
+        assert d is not None  # a named file is refused rather than filtered
+        out.append(d)
+        from_files.append(d)
     if not out:
         raise InvalidInputError("Expected at least one demonstration, got none")
+    if check:
+        check_consistent(from_files, frames=True, units=False)
+        check_consistent(out, frames=False, units=True)
     return out
