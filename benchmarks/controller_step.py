@@ -160,7 +160,7 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
         return wrapper
 
     # stages in the order of step(); the swivel model's own call is timed inside psi_hat
-    cmod._check_vec = timed("validate q or v (each of 2 calls)", cmod._check_vec)
+    cmod.check_vector = timed("validate q or v (each of 2 calls)", cmod.check_vector)
     cmod.as_target_pose = timed("validate target", cmod.as_target_pose)
     ctrl._update_psi_hat = timed("psi_hat (source + filter)", ctrl._update_psi_hat)
     if getattr(source, "_fast", None) is not None:

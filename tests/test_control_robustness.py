@@ -1,5 +1,7 @@
 """The controller never crashes nor outputs NaN: random, unreachable, singular and NaN inputs."""
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -57,16 +59,26 @@ def test_wrong_shapes_and_nans_raise_clear_errors(arm, q0):
     ctrl = HumanlikeController(arm, q0=q0)
     q, v = ctrl.q_d.copy(), np.zeros(7)
     T = arm.fk(q)
-    with pytest.raises(InvalidInputError, match=r"Expected q to have shape \(7,\)"):
+
+    def exactly(message: str):
+        return pytest.raises(InvalidInputError, match=f"^{re.escape(message)}$")
+
+    with exactly("Expected q to have shape (7,) [rad], got shape (6,)"):
         ctrl.step(np.zeros(6), v, T)
-    with pytest.raises(InvalidInputError, match=r"Expected v to be finite"):
+    with exactly(f"Expected v to be finite [rad/s], got {np.full(7, np.nan)}"):
         ctrl.step(q, np.full(7, np.nan), T)
-    with pytest.raises(InvalidInputError, match=r"Expected target to have shape \(4, 4\)"):
+    with exactly("Expected q to be a numeric array of shape (7,) [rad], got str"):
+        ctrl.step("q", v, T)
+    with exactly(
+        "Expected target to be a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape (3, 3)"
+    ):
         ctrl.step(q, v, np.eye(3))
-    with pytest.raises(InvalidInputError, match="twist"):
+    with exactly("Expected twist to have shape (6,) [m/s, rad/s], got shape (3,)"):
         ctrl.step(q, v, T, twist=np.zeros(3))
-    with pytest.raises(InvalidInputError, match="psi_hat"):
+    with exactly("Expected psi_hat to be a finite scalar [rad], got nan"):
         ctrl.step(q, v, T, psi_hat=float("nan"))
+    with exactly("Expected psi_hat to be a finite scalar [rad], got '1.0'"):
+        ctrl.step(q, v, T, psi_hat="1.0")
     with pytest.raises(InvalidInputError, match="swivel_source"):
         HumanlikeController(arm, swivel_source=3.0)
     out = ctrl.step(q, v, T)  # still works after the errors

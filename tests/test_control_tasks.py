@@ -1,5 +1,7 @@
 """Tasks, kinematics and the strict QP hierarchy of humanlike.control."""
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -69,21 +71,33 @@ def test_hand_rows_fused_equal_generic(arm, kin):
     np.testing.assert_allclose(b, w * hand.compute_velocity_target(st), atol=1e-12)
 
 
+def _exactly(message: str):
+    return pytest.raises(InvalidInputError, match=f"^{re.escape(message)}$")
+
+
 def test_target_validation_messages():
-    with pytest.raises(InvalidInputError, match=r"Expected target to have shape \(4, 4\)"):
+    with _exactly(
+        "Expected target to be a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape (3, 3)"
+    ):
         as_target_pose(np.eye(3))
     T = np.eye(4)
     T[0, 3] = np.nan
-    with pytest.raises(InvalidInputError, match="finite"):
+    with _exactly("Expected target to be finite, got NaN/inf entries"):
         as_target_pose(T)
     T = np.eye(4)
     T[:3, :3] *= 2
-    with pytest.raises(InvalidInputError, match="rotation matrix"):
+    with _exactly(
+        "Expected the rotation block of target to be a rotation matrix (R^T R = I, det = +1)"
+    ):
         as_target_pose(T)
-    with pytest.raises(InvalidInputError, match="psi_hat"):
+    with _exactly("Expected psi_hat to be a finite scalar [rad], got nan"):
         SwivelTask().set_target(float("nan"))
-    with pytest.raises(InvalidInputError, match="target posture"):
+    with _exactly("Expected psi_hat rate to be a finite scalar [rad/s], got inf"):
+        SwivelTask().set_target(0.0, float("inf"))
+    with _exactly("Expected target posture to have shape (n,) [rad], got shape (2, 2)"):
         PostureTask(np.zeros((2, 2)))
+    with _exactly("Expected twist to have shape (6,) [m/s, rad/s], got shape (3,)"):
+        HandPoseTask().set_target(np.eye(4), np.zeros(3))
 
 
 def _box(arm, q):

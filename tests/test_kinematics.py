@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -141,29 +143,64 @@ def _raises(arm, T, psi):
     return False
 
 
+def _exactly(message: str):
+    return pytest.raises(InvalidInputError, match=f"^{re.escape(message)}$")
+
+
 @pytest.mark.parametrize(
-    "pose, match",
+    "pose, message",
     [
-        (np.eye(3), "4x4 homogeneous matrix"),
-        (np.full((4, 4), np.nan), "finite hand_pose"),
-        (np.diag([1.0, 1.0, -1.0, 1.0]), "rotation matrix"),
+        (
+            np.eye(3),
+            "Expected hand_pose to be a pinocchio.SE3 or a 4x4 homogeneous matrix, "
+            "got shape (3, 3)",
+        ),
+        (np.full((4, 4), np.nan), "Expected hand_pose to be finite, got NaN/inf entries"),
+        (
+            np.diag([1.0, 1.0, -1.0, 1.0]),
+            "Expected the rotation block of hand_pose to be a rotation matrix "
+            "(R^T R = I, det = +1)",
+        ),
+        (
+            "pose",
+            "Expected hand_pose to be a pinocchio.SE3 or a 4x4 homogeneous matrix, got str",
+        ),
     ],
 )
-def test_bad_hand_pose(pose, match):
+def test_bad_hand_pose(pose, message):
     arm = humanlike.load_robot("kuka_lwr4")
-    with pytest.raises(InvalidInputError, match=match):
+    with _exactly(message):
         arm.ik(pose, 0.0)
+    with _exactly(message):
+        arm.ik_all(pose, 0.0)
 
 
 def test_bad_psi_and_q():
     arm = humanlike.load_robot("kuka_lwr4")
     T = arm.fk(np.full(7, 0.3))
-    with pytest.raises(InvalidInputError, match="finite scalar"):
+    with _exactly("Expected psi to be a finite scalar [rad], got nan"):
         arm.ik(T, np.nan)
-    with pytest.raises(InvalidInputError, match=r"Expected q to have shape \(7,\)"):
+    with _exactly("Expected psi to be a finite scalar [rad], got array([0., 0.])"):
+        arm.ik_all(T, np.zeros(2))
+    with _exactly("Expected q to have shape (7,) [rad] for kuka_lwr4, got shape (6,)"):
         arm.swivel(np.zeros(6))
-    with pytest.raises(InvalidInputError, match="finite"):
+    with _exactly(f"Expected q to be finite [rad] for kuka_lwr4, got {np.full(7, np.nan)}"):
         arm.swivel_jacobian(np.full(7, np.nan))
+    with _exactly(f"Expected q_seed to be finite [rad] for kuka_lwr4, got {np.full(7, np.inf)}"):
+        arm.ik(T, 0.3, q_seed=np.full(7, np.inf))
+    # a huge but finite configuration is finite (a @ a would overflow to inf)
+    assert np.all(arm.check_q(np.full(7, 1e200)) == 1e200)
+
+
+def test_mounted_lwr4_checks_its_rotation():
+    from humanlike.kinematics.lwr4 import load_kuka_lwr4
+
+    with _exactly("Expected base_rotation to be a rotation matrix (R^T R = I, det = +1)"):
+        load_kuka_lwr4(base_rotation=2.0 * np.eye(3))
+    with _exactly(
+        "Expected base_rotation to be a rotation matrix of shape (3, 3), got shape (4, 4)"
+    ):
+        load_kuka_lwr4(base_rotation=np.eye(4))
 
 
 def test_degenerate_configuration_raises():

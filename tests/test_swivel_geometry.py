@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -88,22 +90,53 @@ def test_fallback_reference_is_used_only_where_needed():
     assert np.all(np.isfinite(psi))
 
 
+_NAN_ROW = np.zeros((4, 3))
+_NAN_ROW[2, 1] = np.nan
+
+
 @pytest.mark.parametrize(
-    "args, match",
+    "args, message",
     [
-        ((np.zeros(3), np.zeros(2), np.ones(3)), "elbow: expected a point of shape"),
-        ((np.zeros((4, 3)), np.zeros((5, 3)), np.ones((4, 3))), "expected equal shapes"),
-        ((np.zeros(3), [np.nan, 0, 0], np.ones(3)), "elbow: expected finite coordinates"),
+        (
+            (np.zeros(3), np.zeros(2), np.ones(3)),
+            "Expected elbow to have shape (3,) or (n, 3) [m], got shape (2,)",
+        ),
+        (
+            (np.zeros((4, 3)), np.zeros((5, 3)), np.ones((4, 3))),
+            "Expected shoulder, elbow and wrist to have equal shapes (3,) or (n, 3), got "
+            "(4, 3), (5, 3), (4, 3)",
+        ),
+        (
+            (np.zeros(3), [np.nan, 0, 0], np.ones(3)),
+            f"Expected elbow to be finite [m], got {np.array([np.nan, 0.0, 0.0])}",
+        ),
+        (
+            (np.zeros((4, 3)), np.ones((4, 3)), _NAN_ROW),
+            "Expected wrist to be finite [m], got NaN/inf at sample(s) [2]",
+        ),
     ],
 )
-def test_bad_inputs(args, match):
-    with pytest.raises(InvalidInputError, match=match):
+def test_bad_inputs(args, message):
+    with pytest.raises(InvalidInputError, match=f"^{re.escape(message)}$"):
         swivel_angle(*args)
 
 
 def test_zero_reference_is_rejected():
-    with pytest.raises(InvalidInputError, match="non-zero vector"):
+    msg = "Expected reference to be a non-zero vector, got [0. 0. 0.]"
+    with pytest.raises(InvalidInputError, match=f"^{re.escape(msg)}$"):
         swivel_angle(np.zeros(3), [0.1, 0, -0.2], [0.3, 0, 0], reference=[0, 0, 0])
+    msg = "Expected reference to have shape (3,) or (2, 3) (one per sample), got shape (3, 3)"
+    with pytest.raises(InvalidInputError, match=f"^{re.escape(msg)}$"):
+        swivel_angle(np.zeros((2, 3)), np.ones((2, 3)), np.eye(3)[:2], reference=np.ones((3, 3)))
+
+
+def test_elbow_on_circle_checks_its_inputs():
+    msg = "Expected wrist to have shape (3,) [m], got shape (2,)"
+    with pytest.raises(InvalidInputError, match=f"^{re.escape(msg)}$"):
+        elbow_on_circle(np.zeros(3), np.zeros(2), 0.3, 0.3, 0.0)
+    msg = "Expected psi to be a finite scalar [rad], got nan"
+    with pytest.raises(InvalidInputError, match=f"^{re.escape(msg)}$"):
+        elbow_on_circle(np.zeros(3), [0.4, 0.0, 0.0], 0.3, 0.3, float("nan"))
 
 
 def test_wrap_helpers_across_pi():

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_scalar, check_vector
 from humanlike._jit import kernel
 from humanlike.control.adaptive import (
     AdaptiveConfig,
@@ -132,25 +133,6 @@ class ControlOutput(NamedTuple):
     info: StepInfo
 
 
-_F64 = np.dtype(np.float64)
-
-
-def _check_vec(x: ArrayLike, n: int, name: str, unit: str) -> NDArray[np.float64]:
-    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == _F64 and _all_finite(x):
-        return x
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"Expected {name} to be an array of shape ({n},), got {x!r}"
-        ) from exc
-    if a.shape != (n,):
-        raise InvalidInputError(f"Expected {name} to have shape ({n},) {unit}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InvalidInputError(f"Expected {name} to be finite {unit}, got {a}")
-    return a
-
-
 @kernel
 def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper):
     """``a_d <- keep a_d + gain (v_new - v_d)`` in place; returns ``clip(q_d + v_new dt)``."""
@@ -192,14 +174,6 @@ def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *ad
     tau_T += tau_F
     tau, sat = saturate_kernel(tau_T, limit)
     return tau, sat, tau_F
-
-
-@kernel
-def _all_finite(x) -> bool:
-    for i in range(x.shape[0]):
-        if not math.isfinite(x[i]):
-            return False
-    return True
 
 
 @kernel
@@ -369,13 +343,12 @@ class HumanlikeController:
                 or ``psi_hat``.
         """
         nv = self.nv
-        qa = _check_vec(q, nv, "q", "[rad]")
-        va = _check_vec(v, nv, "v", "[rad/s]")
+        qa = check_vector(q, nv, "q", "[rad]")
+        va = check_vector(v, nv, "v", "[rad/s]")
         p_t, R_t = as_target_pose(target)
-        tw = None if twist is None else _check_vec(twist, 6, "twist", "[m/s, rad/s]")
-        if psi_hat is not None and (np.ndim(psi_hat) != 0 or not np.isfinite(psi_hat)):
-            raise InvalidInputError(f"Expected psi_hat as a finite scalar [rad], got {psi_hat!r}")
-        return self.step_trusted(qa, va, p_t, R_t, tw, psi_hat)
+        tw = None if twist is None else check_vector(twist, 6, "twist", "[m/s, rad/s]")
+        psi = None if psi_hat is None else check_scalar(psi_hat, "psi_hat", "[rad]")
+        return self.step_trusted(qa, va, p_t, R_t, tw, psi)
 
     def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None) -> ControlOutput:
         """:meth:`step` without input validation (for loops whose inputs are already checked)."""

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from humanlike._checks import check_rotation
 from humanlike.kinematics.resources import robot_dir
 from humanlike.kinematics.robot import load_urdf
 from humanlike.kinematics.srs import SRSArm
@@ -24,13 +25,16 @@ def load_kuka_lwr4(base_rotation: ArrayLike | None = None) -> SRSArm:
             than upright (None: upright, the URDF's frame is the world). The URDF is untouched;
             the model's gravity and the swivel reference (gravity down) are expressed in the
             rotated base: ``R_m^T (0, 0, -g)`` and ``R_m^T (0, 0, -1)``.
+
+    Raises:
+        InvalidInputError: ``base_rotation`` is not a rotation matrix.
     """
     path = robot_dir("kuka_lwr4") / "kuka_lwr4.urdf"
     model = load_urdf(path)
     reference = DOWN
     description = "KUKA LWR4+-like 7-DoF S-R-S arm"
     if base_rotation is not None:
-        R_m = np.asarray(base_rotation, dtype=float)
+        R_m = check_rotation(base_rotation, "base_rotation")
         g = np.linalg.norm(model.gravity.linear)
         model.gravity = pin.Motion(R_m.T @ (g * DOWN), np.zeros(3))
         reference = R_m.T @ DOWN

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike.exceptions import FrameNotFoundError, InvalidInputError, RobotModelError
+from humanlike._checks import check_vector
+from humanlike.exceptions import FrameNotFoundError, RobotModelError
 
 __all__ = ["Robot", "load_urdf"]
 
@@ -90,16 +90,10 @@ class Robot:
         """Validate a configuration at the public boundary: shape ``(nq,)``, finite.
 
         Raises:
-            InvalidInputError: Wrong shape or non-finite entries.
+            InvalidInputError: Not numeric, wrong shape or non-finite entries
+                (:func:`humanlike._checks.check_vector`).
         """
-        a = np.asarray(q, dtype=float)
-        if a.shape != (self.nq,):
-            raise InvalidInputError(
-                f"Expected {name} to have shape ({self.nq},) for {self.name}, got {a.shape}"
-            )
-        if not math.isfinite(a @ a):  # one dot product: cheaper than isfinite().all()
-            raise InvalidInputError(f"Expected {name} to be finite [rad], got {a}")
-        return a
+        return check_vector(q, self.nq, name, "[rad]", owner=self.name)
 
     def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether ``q`` lies within the joint position limits (with tolerance ``tol`` [rad])."""

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import NamedTuple
 
@@ -10,8 +9,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_pose, check_scalar
 from humanlike._jit import kernel
-from humanlike.exceptions import InvalidInputError, RobotModelError
+from humanlike.exceptions import RobotModelError
 from humanlike.kinematics.robot import Robot
 from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
 from humanlike.swivel.geometry import (
@@ -66,57 +66,16 @@ class ArmFrames(NamedTuple):
     hand: str
 
 
-def _pose_tuples(
-    hand_pose: pin.SE3 | ArrayLike, name: str
-) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Validated hand pose as (9 row-major rotation floats, 3 position floats)."""
-    if isinstance(hand_pose, pin.SE3):
-        R = tuple(hand_pose.rotation.ravel().tolist())
-        p = tuple(hand_pose.translation.tolist())
-    else:
-        T = np.asarray(hand_pose, dtype=float)
-        if T.shape != (4, 4):
-            raise InvalidInputError(
-                f"Expected {name} as a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape "
-                f"{T.shape}"
-            )
-        rows = T.tolist()
-        R = (*rows[0][:3], *rows[1][:3], *rows[2][:3])
-        p = (rows[0][3], rows[1][3], rows[2][3])
-    if not math.isfinite(sum(R) + sum(p)):
-        raise InvalidInputError(f"Expected a finite {name}, got NaN/inf entries")
-    r0, r1, r2 = R[0:3], R[3:6], R[6:9]
-    # columns c_j; orthonormality of rows is equivalent for a square matrix
-    err = max(
-        abs(r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2] - 1.0),
-        abs(r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2] - 1.0),
-        abs(r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2] - 1.0),
-        abs(r0[0] * r1[0] + r0[1] * r1[1] + r0[2] * r1[2]),
-        abs(r0[0] * r2[0] + r0[1] * r2[1] + r0[2] * r2[2]),
-        abs(r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2]),
-    )
-    det = (
-        r0[0] * (r1[1] * r2[2] - r1[2] * r2[1])
-        - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-        + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0])
-    )
-    if err > 1e-6 or det < 0.0:
-        raise InvalidInputError(
-            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
-        )
-    return R, p
-
-
 def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
     """Validate a hand pose and return ``(R, p)``: rotation ``(3, 3)`` and position [m] ``(3,)``.
 
-    Accepts a ``pinocchio.SE3`` or a homogeneous 4x4 matrix whose rotation block is orthonormal.
+    Accepts a ``pinocchio.SE3`` or a homogeneous 4x4 matrix whose rotation block is a rotation.
 
     Raises:
-        InvalidInputError: Wrong type or shape, non-finite entries, or a non-rotation block.
+        InvalidInputError: Wrong type or shape, non-finite entries, or a non-rotation block
+            (:func:`humanlike._checks.check_pose`).
     """
-    R, p = _pose_tuples(hand_pose, name)
-    return np.array(R).reshape(3, 3), np.array(p)
+    return check_pose(hand_pose, name)
 
 
 class SRSArm(Robot):
@@ -315,13 +274,12 @@ class SRSArm(Robot):
             JointLimitError: Every branch violates a joint limit.
             DegenerateGeometryError: psi undefined (reference parallel to shoulder-wrist axis).
         """
-        R, p = _pose_tuples(hand_pose, "hand_pose")
-        if np.ndim(psi) != 0 or not math.isfinite(psi):
-            raise InvalidInputError(f"Expected psi as a finite scalar [rad], got {psi!r}")
+        R, p = check_pose(hand_pose, "hand_pose")
+        psi = check_scalar(psi, "psi", "[rad]")
         seed = 0.5 * (self.lower + self.upper) if q_seed is None else self.check_q(q_seed, "q_seed")
-        return solve_srs_ik(self.geometry, R, p, float(psi), seed)
+        return solve_srs_ik(self.geometry, R, p, psi, seed)
 
     def ik_all(self, hand_pose: pin.SE3 | ArrayLike, psi: float) -> list[NDArray[np.float64]]:
         """Every IK branch (up to 8) for the pose and psi, ignoring joint limits."""
-        R, p = _pose_tuples(hand_pose, "hand_pose")
-        return srs_ik_branches(self.geometry, R, p, float(psi))
+        R, p = check_pose(hand_pose, "hand_pose")
+        return srs_ik_branches(self.geometry, R, p, check_scalar(psi, "psi", "[rad]"))

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_scalar, check_vector
 from humanlike._jit import kernel
 from humanlike.exceptions import (
     DegenerateGeometryError,
@@ -58,32 +59,18 @@ DEFAULT_TOL = 1e-6
 """Relative tolerance [-] below which the geometry counts as degenerate."""
 
 
-def _as_points(name: str, x: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(x, dtype=float)
-    if a.ndim not in (1, 2) or a.shape[-1] != 3:
-        raise InvalidInputError(
-            f"{name}: expected a point of shape (3,) or an array of shape (n, 3), "
-            f"got shape {a.shape}"
-        )
-    if not np.all(np.isfinite(a)):
-        bad = np.flatnonzero(~np.all(np.isfinite(a.reshape(-1, 3)), axis=1))
-        raise InvalidInputError(
-            f"{name}: expected finite coordinates [m], got NaN/inf at sample(s) {bad[:10].tolist()}"
-        )
-    return a
-
-
 def _as_reference(name: str, v: ArrayLike | None, n: int | None) -> NDArray[np.float64]:
+    """A unit reference vector (3,), or (n, 3) when there are ``n`` samples."""
     if v is None:
         return DOWN
-    a = np.asarray(v, dtype=float)
-    if a.shape != (3,) and not (n is not None and a.shape == (n, 3)):
-        raise InvalidInputError(f"{name}: expected a vector of shape (3,), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InvalidInputError(f"{name}: expected a finite vector, got {a}")
+    a = check_vector(v, 3, name, batch=n is not None)
+    if a.ndim == 2 and a.shape[0] != n:
+        raise InvalidInputError(
+            f"Expected {name} to have shape (3,) or ({n}, 3) (one per sample), got shape {a.shape}"
+        )
     norm = np.linalg.norm(a, axis=-1, keepdims=True)
     if np.any(norm < 1e-12):
-        raise InvalidInputError(f"{name}: expected a non-zero vector, got {a}")
+        raise InvalidInputError(f"Expected {name} to be a non-zero vector, got {a}")
     return a / norm
 
 
@@ -156,12 +143,12 @@ def swivel_angle(
         InvalidInputError: Wrong shapes or non-finite values.
         DegenerateGeometryError: psi is undefined for some sample (see module docstring).
     """
-    s = _as_points("shoulder", shoulder)
-    e = _as_points("elbow", elbow)
-    w = _as_points("wrist", wrist)
+    s = check_vector(shoulder, 3, "shoulder", "[m]", batch=True)
+    e = check_vector(elbow, 3, "elbow", "[m]", batch=True)
+    w = check_vector(wrist, 3, "wrist", "[m]", batch=True)
     if not (s.shape == e.shape == w.shape):
         raise InvalidInputError(
-            "shoulder, elbow, wrist: expected equal shapes (3,) or (n, 3), got "
+            "Expected shoulder, elbow and wrist to have equal shapes (3,) or (n, 3), got "
             f"{s.shape}, {e.shape}, {w.shape}"
         )
     n = s.shape[0] if s.ndim == 2 else None
@@ -375,12 +362,13 @@ def elbow_on_circle(
         Elbow centre(s) [m], shape ``(3,)`` or ``(k, 3)``.
 
     Raises:
+        InvalidInputError: Wrong shapes or non-finite values.
         UnreachablePoseError: |W - S| is outside ``[|L1 - L2|, L1 + L2]``.
         DegenerateGeometryError: The reference is parallel to the shoulder-wrist axis.
     """
-    s = np.asarray(shoulder, dtype=float)
-    w = np.asarray(wrist, dtype=float)
-    v = DOWN if reference is None else np.asarray(reference, float) / np.linalg.norm(reference)
+    s = check_vector(shoulder, 3, "shoulder", "[m]")
+    w = check_vector(wrist, 3, "wrist", "[m]")
+    v = _as_reference("reference", reference, None)
     a = w - s
     d = float(np.linalg.norm(a))
     if not (abs(upper_arm - forearm) < d < upper_arm + forearm):
@@ -397,6 +385,10 @@ def elbow_on_circle(
         raise DegenerateGeometryError("reference vector parallel to the shoulder-wrist axis")
     e1 /= n1
     e2 = np.cross(u, e1)
-    p = np.asarray(psi, dtype=float)
+    p = (
+        check_scalar(psi, "psi", "[rad]")
+        if np.ndim(psi) == 0
+        else check_vector(psi, None, "psi", "[rad]")
+    )
     c = s + along * u
     return c + radius * (np.cos(p)[..., None] * e1 + np.sin(p)[..., None] * e2)

@@ -8,33 +8,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_pose, check_vector
 from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
-from humanlike.exceptions import InvalidInputError
 
 __all__ = ["HandPoseTask", "as_target_pose"]
-
-
-@kernel
-def _is_finite_rotation(R, p):
-    """Whether ``p`` is finite and ``R`` a rotation (R^T R = I to 1e-6, det = 1 to 1e-5)."""
-    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])):
-        return False
-    off = 0.0
-    for i in range(3):
-        for j in range(i, 3):
-            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
-            if i == j:
-                d -= 1.0
-            off = max(off, abs(d))
-    det = (
-        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
-        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
-        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
-    )
-    # NaN fails every comparison below
-    return abs(det - 1.0) <= 1e-5 and off <= 1e-6
 
 
 def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -43,29 +22,10 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
     Accepts a ``pinocchio.SE3`` or a 4x4 homogeneous matrix.
 
     Raises:
-        InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block.
+        InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block
+            (:func:`humanlike._checks.check_pose`).
     """
-    if isinstance(target, pin.SE3):
-        T = target.homogeneous  # a copy: views of it do not alias the caller's SE3
-        R, p = T[:3, :3], T[:3, 3]
-    else:
-        try:
-            T = np.asarray(target, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(
-                f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got {type(target)}"
-            ) from exc
-        if T.shape != (4, 4):
-            raise InvalidInputError(
-                f"Expected {name} to have shape (4, 4) or be a pinocchio.SE3, got shape {T.shape}"
-            )
-        R, p = T[:3, :3].copy(), T[:3, 3].copy()
-    if not _is_finite_rotation(R, p):
-        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
-            raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
-        raise InvalidInputError(
-            f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
-        )
+    R, p = check_pose(target, name)
     return p, R
 
 
@@ -221,15 +181,7 @@ class HandPoseTask(Task):
             InvalidInputError: Malformed pose or twist.
         """
         p, R = as_target_pose(target)
-        if twist is None:
-            tw = np.zeros(6)
-        else:
-            tw = np.asarray(twist, dtype=float)
-            if tw.shape != (6,) or not np.all(np.isfinite(tw)):
-                raise InvalidInputError(
-                    "Expected target twist to be a finite array of shape (6,) [m/s, rad/s], got "
-                    f"shape {tw.shape}"
-                )
+        tw = np.zeros(6) if twist is None else check_vector(twist, 6, "twist", "[m/s, rad/s]")
         self.target_position, self.target_rotation, self.target_twist = p, R, tw
 
     def set_target_trusted(self, p: NDArray, R: NDArray, twist: NDArray | None = None) -> None:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_vector
 from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
-from humanlike.exceptions import InvalidInputError
 
 __all__ = ["PostureTask"]
 
@@ -39,11 +39,7 @@ class PostureTask(Task):
         Raises:
             InvalidInputError: Not a finite 1-D array.
         """
-        q = np.asarray(q_ref, dtype=float)
-        if q.ndim != 1 or not np.all(np.isfinite(q)):
-            raise InvalidInputError(
-                f"Expected target posture to be a finite array of shape (nv,), got shape {q.shape}"
-            )
+        q = check_vector(q_ref, None, "target posture", "[rad]")
         self.q_ref = q
         self._eye = np.eye(q.size)
         self._rows_cache: tuple | None = None

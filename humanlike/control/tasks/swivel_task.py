@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_scalar
 from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
-from humanlike.exceptions import InvalidInputError
 from humanlike.swivel.angles import wrap_scalar as wrap
 
 __all__ = ["SwivelTask", "wrap"]
@@ -48,14 +48,8 @@ class SwivelTask(Task):
         Raises:
             InvalidInputError: Non-finite or non-scalar values.
         """
-        if np.ndim(psi_hat) != 0 or not np.isfinite(psi_hat):
-            raise InvalidInputError(f"Expected psi_hat as a finite scalar [rad], got {psi_hat!r}")
-        if np.ndim(rate) != 0 or not np.isfinite(rate):
-            raise InvalidInputError(
-                f"Expected psi_hat rate as a finite scalar [rad/s], got {rate!r}"
-            )
-        self.target = wrap(float(psi_hat))
-        self.target_rate = float(rate)
+        self.target = wrap(check_scalar(psi_hat, "psi_hat", "[rad]"))
+        self.target_rate = check_scalar(rate, "psi_hat rate", "[rad/s]")
 
     def is_active(self, state: ArmState) -> bool:
         """Off where psi is ill-conditioned."""
