@@ -5,10 +5,13 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from humanlike.cli import main
+from humanlike.datasets import default_demonstrations
+from humanlike.swivel import angle_rmse
 
 MODEL_KEYS = {
     "rmse_mean",
@@ -37,18 +40,41 @@ def test_compare_quick_writes_report_files_with_keys(quick_report):
     res = json.loads((out / "results.json").read_text())
     assert TOP_KEYS <= set(res)
     assert res["runs"] == 1 and res["folds"] == 5 and res["n_samples"] > 10_000
+    base = res["baseline_mean"]["rmse_mean"]
     for m in ("dcnn", "ffnn", "cfnn", "lstm"):
         assert MODEL_KEYS <= set(res[m]), m
         assert len(res[m]["folds"]) == 5 and all(len(f) == 1 for f in res[m]["folds"])
-        assert 0 < res[m]["rmse_mean"] < 3.2
+        # even a few epochs learn: every model clearly beats predicting the training mean
+        # (quick run on this data: 0.28-0.33 rad against 0.51)
+        assert res[m]["rmse_mean"] < 0.8 * base, (m, res[m]["rmse_mean"], base)
     assert res["dcnn"]["n_params"] == 364
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert len(rows) == 4 * 5 and {"model", "fold", "run", "rmse"} <= set(rows[0])
+    for r in rows:  # per held-out fold: MAE <= RMSE <= maximum error
+        mae, rmse, top = float(r["mae"]), float(r["rmse"]), float(r["max_error"])
+        assert 0 < mae <= rmse <= top, r
+    for m in ("dcnn", "ffnn", "cfnn", "lstm"):  # the summary is the mean of the CSV rows
+        rm = [float(r["rmse"]) for r in rows if r["model"] == m]
+        assert res[m]["rmse_mean"] == pytest.approx(np.mean(rm), rel=1e-5)
     report = (out / "report.md").read_text()
     assert "Table I" in report and "| DCNN |" in report and "0.0791" in report
     pngs = {p.name for p in out.glob("*.png")}
     assert "rmse.png" in pngs and {f"pred_fold{i}.png" for i in range(1, 6)} <= pngs
     assert "![rmse.png](rmse.png)" in report
+
+
+def test_compare_training_mean_floor_is_leave_one_out(quick_report):
+    """The baseline row, recomputed here: the circular mean of the other four recordings'
+    psi, scored on the held-out one."""
+    out, _ = quick_report
+    res = json.loads((out / "results.json").read_text())
+    demos = default_demonstrations(0)
+    assert res["fold_names"] == [d.name for d in demos]
+    for k, d in enumerate(demos):
+        y_tr = np.concatenate([o.target_psi() for o in demos if o is not d])
+        c = np.arctan2(np.sin(y_tr).sum(), np.cos(y_tr).sum())
+        want = angle_rmse(np.full(len(d), c), d.target_psi())
+        assert res["baseline_mean"]["folds"][k] == [pytest.approx(want, rel=1e-12)]
 
 
 def test_compare_rejects_unknown_model(tmp_path):

@@ -21,7 +21,7 @@ from humanlike.learning import (
     fit_swivel,
     load_swivel,
 )
-from humanlike.learning.inputs import homogeneous_input
+from humanlike.learning.inputs import homogeneous_input, network_input
 from humanlike.learning.models import DCNN
 from humanlike.learning.training import wrapped_mse
 from humanlike.swivel import angle_rmse, wrap_angle
@@ -280,12 +280,30 @@ def test_corrupt_or_mismatched_files_fail_clearly(trained, tmp_path):
         load_swivel(write("nostd.safetensors", meta, t2))
 
 
+def _validation_loss(m: SwivelModel, demos: list[Demonstration], frac: float = 0.15) -> float:
+    """The angle head's loss on the last ``frac`` of every demonstration, with m's weights."""
+    xs, ys = [], []
+    for d in demos:
+        X, y = d.features(), d.target_psi()
+        k = int(round(len(X) * (1.0 - frac)))
+        xs.append(network_input(m.kind, X[k:], m.x_mean_, m.x_std_))
+        ys.append(np.asarray(wrap_angle(y[k:] - m.psi_center_)))
+    xv = torch.as_tensor(np.concatenate(xs), dtype=torch.float32)
+    yv = torch.as_tensor(np.concatenate(ys)[:, None], dtype=torch.float32)
+    with torch.no_grad():
+        return float(wrapped_mse(m.module(xv), yv))
+
+
 def test_early_stopping_keeps_best_validation_epoch(small):
     m = fit_swivel(small, "ffnn", early_stopping=True, max_epochs=30, patience=3)
     info = m.train_info_
-    assert len(info["val_loss"]) == info["epochs"] <= 30
-    assert info["best_epoch"] == int(np.argmin(info["val_loss"])) + 1
-    assert np.all(np.abs(wrap_angle(m.predict(small[0].features()))) <= np.pi)
+    v = np.array(info["val_loss"])
+    assert len(v) == info["epochs"] < 30  # it stopped early ...
+    assert info["best_epoch"] == int(np.argmin(v)) + 1
+    assert info["epochs"] == info["best_epoch"] + 3  # ... after `patience` epochs without gain
+    # the weights are the best epoch's, not the last one's (whose loss is clearly higher)
+    assert v[-1] > 1.02 * v.min()
+    assert _validation_loss(m, small) == pytest.approx(v.min(), rel=1e-5)
 
 
 def test_inputs_outside_the_training_range_are_clipped(trained, small):
@@ -298,4 +316,9 @@ def test_inputs_outside_the_training_range_are_clipped(trained, small):
     edge[0] = m.x_hi_[0]
     assert m.predict(far) == m.predict(edge)
     np.testing.assert_array_equal(m.predict(np.vstack([far, x])), [m.predict(edge), m.predict(x)])
-    assert np.all(m.x_lo_ < small[0].features().min(0)) or len(small) > 1
+    # the bounds: the range of every training feature, widened by 5 % of it on each side
+    X = np.concatenate([d.features() for d in small])
+    span = X.max(0) - X.min(0)
+    assert np.all(span > 0)
+    np.testing.assert_allclose(m.x_lo_, X.min(0) - 0.05 * span, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m.x_hi_, X.max(0) + 0.05 * span, rtol=0, atol=1e-12)
