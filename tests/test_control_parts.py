@@ -104,9 +104,51 @@ def test_controller_runs_with_every_solver(arm, solver, q0):
 
 
 def test_weighted_priority_option(arm, q0):
+    """``priority="weighted"``: one bounded least squares on every level's rows, level k weighted
+    by ``level_weights[k]`` (default ``100^-k``), plus the damping term. It equals that problem
+    solved here by scipy's bounded least squares, and, against the strict hierarchy on a
+    conflict (the swivel target 1 rad away, the velocity box active), it gives up some hand
+    accuracy for the swivel task and reaches a lower weighted objective.
+    """
+    from scipy.optimize import lsq_linear
+
+    from humanlike.control import TaskHierarchy
+
     ctrl = HumanlikeController(arm, ControllerConfig(priority="weighted"), q0=q0)
-    out = ctrl.step(ctrl.q_d.copy(), np.zeros(7), arm.fk(ctrl.q_d), psi_hat=1.5)
-    assert np.all(np.isfinite(out.tau))
+    q_d, v_d = ctrl.q_d.copy(), ctrl.v_d.copy()
+    st = ctrl.kin.compute(q_d.copy())
+    lb, ub = ctrl._box(q_d, v_d)
+    out = ctrl.step(q_d, np.zeros(7), arm.fk(q_d), psi_hat=arm.swivel(q_d) + 1.0)
+    h = ctrl.hierarchy
+    assert h.level_weights == [1.0, 1e-2, 1e-4]
+    rows, rhs = [], []
+    for w, tasks in zip(h.level_weights, h.levels, strict=True):
+        for t in tasks:
+            A, b = t.compute_task_rows(st)
+            rows.append(np.sqrt(w) * A)
+            rhs.append(np.sqrt(w) * b)
+    rows.append(np.sqrt(h.damping) * np.eye(7))
+    rhs.append(np.zeros(7))
+    A_all, b_all = np.vstack(rows), np.concatenate(rhs)
+    ref = lsq_linear(A_all, b_all, bounds=(lb, ub), method="bvls", tol=1e-14).x
+    np.testing.assert_allclose(out.v_d, ref, atol=1e-9)
+    assert np.count_nonzero((ref <= lb + 1e-9) | (ref >= ub - 1e-9)) >= 2  # the box binds
+
+    # the strict hierarchy (level by level: the exact lexicographic optimum) on the same rows
+    strict = TaskHierarchy(h.levels, solver="daqp", damping=h.damping, native_hierarchy=False)
+    v_s = strict.solve(st, lb, ub).v
+
+    def residual(task, v):
+        A, b = task.compute_task_rows(st)
+        return float(np.linalg.norm(A @ v - b))
+
+    def objective(v):
+        return float(np.sum((A_all @ v - b_all) ** 2))
+
+    hand_s, hand_w = residual(ctrl.hand_task, v_s), residual(ctrl.hand_task, out.v_d)
+    assert hand_s < 1e-9 < 1e-3 < hand_w  # strict keeps the hand exact, weighted trades it
+    assert residual(ctrl.swivel_task, out.v_d) < residual(ctrl.swivel_task, v_s) - 1e-3
+    assert objective(out.v_d) < objective(v_s) - 1e-4
     with pytest.raises(ValueError, match="priority"):
         HumanlikeController(arm, ControllerConfig(priority="first"))
 
