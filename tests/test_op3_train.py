@@ -1,16 +1,39 @@
-import json
+"""OP3 training: it learns, what it saves is what it trained, the report says what results.json
+says, and a resume gives the run an interruption broke off.
 
+The demonstrations of the ``quick`` preset (40 frames at 160 x 288 px and 16 test frames) are
+rendered once per module and copied into every run folder, where ``run_training`` reuses them.
+"""
+
+import json
+import shutil
+
+import numpy as np
 import pytest
 import torch
 from click.testing import CliRunner
 
 from humanlike.cli import main
 from humanlike.exceptions import InvalidInputError
+from humanlike.op3 import train as train_module
+from humanlike.op3.augment import AugmentConfig, split_indices
+from humanlike.op3.dataset import load_dataset
 from humanlike.op3.exceptions import CheckpointError
-from humanlike.op3.models import load_model
-from humanlike.op3.train import preset, run_training
+from humanlike.op3.models import build_model, load_model
+from humanlike.op3.train import predict, preset, run_training
 
-KEYS = {"train_loss", "val_loss", "n_params", "train_s", "test_s"}
+KEYS = {"train_loss", "val_loss", "n_params", "train_s", "test_s", "test_mse"}
+# Enough optimiser steps to learn on 32 frames: batch 2, 8 epochs, no augmentation (chosen so
+# that seeds 0-5 all learn with a wide margin: last/first train loss <= 0.46, training-frame
+# MSE <= 0.48 of the constant prediction's).
+LEARN = {
+    "models": (1,),
+    "epochs": 8,
+    "batch_size": 2,
+    "lr": 1e-3,
+    "augment": AugmentConfig(brightness=0.0, max_rotation=0.0, label_noise=0.0),
+    "progress": False,
+}
 
 
 @pytest.fixture(autouse=True)
@@ -21,50 +44,155 @@ def one_thread():
     torch.set_num_threads(n)
 
 
-def test_train_quick_cli_writes_report(tmp_path):
-    out = tmp_path / "run"
-    res = CliRunner().invoke(
-        main,
-        [
-            "op3",
-            "train",
-            "--preset",
-            "quick",
-            "--joint",
-            "pitch",
-            "--models",
-            "1,4",
-            "--out",
-            str(out),
-            "--no-progress",
-        ],
-    )
+@pytest.fixture(scope="module")
+def quick_data(tmp_path_factory):
+    """The quick preset's rendered demonstrations (``data/`` of a run folder)."""
+    out = tmp_path_factory.mktemp("quick_data")
+    train_module._data(preset("quick", progress=False), out)
+    return out / "data"
+
+
+def _folder(tmp_path, quick_data, name):
+    out = tmp_path / name
+    shutil.copytree(quick_data, out / "data")
+    return out
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory, quick_data):
+    """``(cfg, results, out)`` of Model 1 trained long enough to learn."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    out = _folder(tmp_path_factory.mktemp("learned"), quick_data, "run")
+    cfg = preset("quick", **LEARN)
+    yield cfg, run_training(cfg, out), out
+    torch.set_num_threads(n)
+
+
+def _datasets(cfg, out):
+    train = load_dataset(next((out / "data").glob("demos_*.npz")), (cfg.height, cfg.width))
+    test = load_dataset(next((out / "data").glob("test_*.npz")), (cfg.height, cfg.width))
+    return train, test
+
+
+def test_training_loss_falls_and_the_model_beats_the_training_mean(learned):
+    cfg, results, out = learned
+    r = results["models"]["1"]
+    train_loss = r["history"]["train"]
+    assert len(train_loss) == cfg.epochs == len(r["history"]["val"])
+    assert train_loss[-1] < 0.7 * train_loss[0]
+    train, _ = _datasets(cfg, out)
+    y = train.labels(cfg.joint)
+    tr, va = split_indices(len(train), cfg.augment.val_fraction, np.random.default_rng(cfg.seed))
+    assert (r["n_val"], len(tr) + len(va)) == (len(va), len(train))
+    net, meta = load_model(out / "models" / "model1_roll.safetensors")
+    mse = float(np.mean((predict(net, train.images[tr]) - y[tr]) ** 2))
+    constant = float(np.mean((y[tr] - y[tr].mean()) ** 2))
+    assert mse < 0.7 * constant
+    # the label normalisation is the training frames' (never the validation frames')
+    assert meta["label_mean"] == pytest.approx(y[tr].mean(), rel=1e-6)
+    # the recorded validation loss is the saved model's MSE on the held-out frames
+    val = float(np.mean((predict(net, train.images[va]) - y[va]) ** 2))
+    assert val == pytest.approx(r["history"]["val"][-1], rel=1e-5)
+    assert r["val_loss"] == r["history"]["val"][-1] and r["train_loss"] == train_loss[-1]
+
+
+def test_saved_model_predicts_what_the_run_recorded(learned):
+    cfg, results, out = learned
+    _, test = _datasets(cfg, out)
+    net, meta = load_model(out / "models" / "model1_roll.safetensors")
+    assert meta["joint"] == "roll" and meta["resolution"] == [cfg.height, cfg.width]
+    assert net.n_params() == build_model(1, (3, cfg.height, cfg.width)).n_params()
+    assert results["models"]["1"]["n_params"] == net.n_params()
+    pred = predict(net, test.images)
+    np.testing.assert_allclose(pred, results["test"]["pred"]["1"], rtol=0, atol=1e-6)
+    real = test.labels(cfg.joint)
+    np.testing.assert_array_equal(real, results["test"]["real"])
+    assert results["models"]["1"]["test_mse"] == pytest.approx(np.mean((pred - real) ** 2))
+    assert json.loads((out / "results.json").read_text()) == json.loads(json.dumps(results))
+
+
+def _report_rows(report):
+    rows = {}
+    for line in report.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 13 and cells[0].isdigit():
+            rows[cells[0]] = cells
+    return rows
+
+
+def test_report_states_the_numbers_of_results_json(learned):
+    _, results, out = learned
+    rows = _report_rows((out / "report.md").read_text())
+    assert set(rows) == {"1"}
+    r, cells = results["models"]["1"], rows["1"]
+    assert float(cells[2]) == pytest.approx(r["train_loss"], abs=5e-5)
+    assert float(cells[4]) == pytest.approx(r["val_loss"], abs=5e-5)
+    assert float(cells[6]) == pytest.approx(r["test_mse"], abs=5e-5)
+    assert int(cells[7].replace(",", "")) == r["n_params"]
+    assert float(cells[9]) == pytest.approx(r["train_s"], abs=0.05)
+    assert float(cells[11]) == pytest.approx(r["test_s"], abs=0.005)
+    # the paper's columns are Table 7 (roll)
+    assert (cells[3], cells[5], cells[8]) == ("0.0025", "0.0017", "233,331")
+
+
+def test_train_cli_writes_report_and_models(tmp_path, quick_data):
+    out = _folder(tmp_path, quick_data, "run")
+    args = ["op3", "train", "--preset", "quick", "--joint", "pitch", "--models", "1,4"]
+    res = CliRunner().invoke(main, [*args, "--epochs", "1", "--out", str(out), "--no-progress"])
     assert res.exit_code == 0, res.output
     results = json.loads((out / "results.json").read_text())
-    assert set(results["models"]) == {"1", "4"}
-    for r in results["models"].values():
+    assert set(results["models"]) == {"1", "4"} and results["config"]["epochs"] == 1
+    for m, r in results["models"].items():
         assert KEYS <= set(r)
-        assert r["train_loss"] > 0 and r["val_loss"] > 0 and r["train_s"] > 0
+        assert f"Model {m}: train {r['train_loss']:.5f}  val {r['val_loss']:.5f}" in res.output
+        net, meta = load_model(out / "models" / f"model{m}_pitch.safetensors")
+        assert meta["joint"] == "pitch" and net.cfg.lstm == (m == "4")
     report = (out / "report.md").read_text()
-    assert "Table 8" in report
-    for col in ("train loss", "val loss", "parameters", "train time", "test time"):
-        assert col in report
-    assert "CNN-LSTM" in report and "Model 4 (CNN-LSTM) vs Model 1 (CNN)" in report
-    assert (out / "loss_curves.png").stat().st_size > 0
-    assert (out / "test_predictions.png").stat().st_size > 0
-    net, meta = load_model(out / "models" / "model4_pitch.safetensors")
-    assert meta["joint"] == "pitch" and net.cfg.lstm
+    assert "Table 8" in report and set(_report_rows(report)) == {"1", "4"}
+    v1, v4 = results["models"]["1"]["val_loss"], results["models"]["4"]["val_loss"]
+    assert (
+        f"- Model 4 (CNN-LSTM) vs Model 1 (CNN): validation {v4:.5f} vs {v1:.5f} "
+        f"(CNN-LSTM better: {'yes' if v4 < v1 else 'no'})" in report
+    )
+    assert "(the paper: 1 of 1)" in report
+    # `op3 report` rewrites the same report from results.json alone
+    (out / "report.md").unlink()
+    res = CliRunner().invoke(main, ["op3", "report", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (out / "report.md").read_text() == report
 
 
-def test_resume_from_checkpoint(tmp_path):
+class _Interrupted(Exception):
+    pass
+
+
+def test_an_interrupted_run_resumes_to_the_uninterrupted_one(tmp_path, quick_data, monkeypatch):
     cfg = preset("quick", models=(2,), checkpoint=True, progress=False)
-    first = run_training(cfg, tmp_path)
-    assert (tmp_path / "checkpoints" / "model2_roll.pt").is_file()
-    again = run_training(cfg, tmp_path)  # finds the finished checkpoint: no new epochs
-    assert again["models"]["2"]["history"] == first["models"]["2"]["history"]
+    whole = run_training(cfg, _folder(tmp_path, quick_data, "whole"))
+    out = _folder(tmp_path, quick_data, "broken")
+    ckpt = out / "checkpoints" / "model2_roll.pt"
+    real_augment = train_module.augment_batch
+
+    def augment_until_the_first_checkpoint(*args):
+        if ckpt.is_file():  # epoch 1 is saved: break off in epoch 2
+            raise _Interrupted
+        return real_augment(*args)
+
+    monkeypatch.setattr(train_module, "augment_batch", augment_until_the_first_checkpoint)
+    with pytest.raises(_Interrupted):
+        run_training(cfg, out)
+    assert torch.load(ckpt, weights_only=True)["epoch"] == 1
+    monkeypatch.undo()
+    resumed = run_training(cfg, out)
+    assert resumed["models"]["2"]["history"] == whole["models"]["2"]["history"]
+    assert resumed["test"]["pred"] == whole["test"]["pred"]
+    again = run_training(cfg, out)  # finds the finished checkpoint: no new epochs
+    assert again["models"]["2"]["history"] == whole["models"]["2"]["history"]
+    assert again["models"]["2"]["train_s"] == resumed["models"]["2"]["train_s"]
     other = preset("quick", models=(2,), checkpoint=True, progress=False, lr=0.01)
     with pytest.raises(CheckpointError, match="another configuration"):
-        run_training(other, tmp_path)
+        run_training(other, out)
 
 
 def test_bad_training_options():

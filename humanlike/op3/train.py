@@ -4,7 +4,8 @@
 and the held-out orange-ball test manipulation, trains each model with Adam on the MSE loss
 (batch 8), and writes ``results.json``, ``report.md``, ``loss_curves.png`` and
 ``test_predictions.png`` (see :mod:`humanlike.op3.report`). With ``checkpoint=True`` each model's
-state is saved after every epoch and a rerun of the same command resumes where it stopped.
+state is saved after every epoch (weights, optimiser, and every random generator's state) and
+a rerun of the same command resumes where it stopped, to the numbers an uninterrupted run gives.
 
 Losses are mean squared errors of the joint position [rad^2], the unit of the paper's tables.
 """
@@ -259,6 +260,8 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
         gen.set_state(state["gen"])
         order_rng.bit_generator.state = state["order_rng"]
         hist, train_s, start_epoch = state["hist"], state["train_s"], state["epoch"]
+        if "torch_rng" in state:  # dropout draws from torch's global generator
+            torch.set_rng_state(state["torch_rng"])
     n_batches = math.ceil(len(over) / cfg.batch_size)
     bar = None
     if cfg.progress:
@@ -301,6 +304,7 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
                     "opt": opt.state_dict(),
                     "gen": gen.get_state(),
                     "order_rng": order_rng.bit_generator.state,
+                    "torch_rng": torch.get_rng_state(),
                     "hist": hist,
                     "train_s": train_s,
                     "epoch": epoch + 1,
