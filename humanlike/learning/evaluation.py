@@ -15,8 +15,9 @@ compiled single-sample path, after one warm-up call); the training time and the 
 all (fold, run) pairs. A "training mean" row (the circular mean of the training psi) is the
 floor any model must beat.
 
-The parts, in the order :func:`run_comparison` uses them: :func:`make_folds` (the
-:class:`Fold` list: name, training and test indices into the demonstrations), :func:`make_jobs`
+The parts, in the order :func:`run_comparison` uses them:
+:func:`humanlike.datasets.group_folds` (the :class:`~humanlike.datasets.Fold` list: name,
+training and test indices into the demonstrations), :func:`make_jobs`
 (one job per model, fold and seed), :func:`run_jobs` (the process pool; one record per job),
 :func:`aggregate` (per-model summaries) and :func:`baselines` (the predictors without learning,
 per fold). :mod:`humanlike.learning.report` writes the files.
@@ -32,13 +33,13 @@ import warnings
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import torch
 
 from humanlike._version import __version__
-from humanlike.datasets import Demonstration
+from humanlike.datasets import Demonstration, Fold, group_folds
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
@@ -51,11 +52,9 @@ from humanlike.learning.training import (
 from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
-    "Fold",
     "QUICK_EPOCHS",
     "aggregate",
     "baselines",
-    "make_folds",
     "make_jobs",
     "run_comparison",
     "run_jobs",
@@ -66,45 +65,6 @@ QUICK_EPOCHS = {"dcnn": 6, "ffnn": 12, "cfnn": 12, "lstm": 2}
 
 _QUICK_TIMING_SAMPLES = 100
 _TIMING_SAMPLES = 300
-
-
-class Fold(NamedTuple):
-    """One train/test split of a comparison.
-
-    Attributes:
-        name: Names of the held-out recordings (``"reach"``, ``"a+b"``, ``"a+3"``).
-        train: Indices of the training demonstrations.
-        test: Indices of the held-out demonstrations.
-    """
-
-    name: str
-    train: list[int]
-    test: list[int]
-
-
-def make_folds(demos: Sequence[Demonstration], folds: int | None) -> list[Fold]:
-    """Leave-one-group-out folds over ``demos``: ``folds`` groups (None: one per recording).
-
-    Recordings are dealt round-robin into the groups; each fold tests on one group and trains on
-    the others.
-
-    Raises:
-        InvalidInputError: ``folds`` outside ``2 .. len(demos)``.
-    """
-    n = len(demos)
-    k = n if folds is None else int(folds)
-    if k < 2 or k > n:
-        raise InvalidInputError(f"Expected 2 <= folds <= {n} recordings, got {folds!r}")
-    out = []
-    for i in range(k):
-        test = list(range(i, n, k))
-        name = (
-            "+".join(demos[j].name for j in test)
-            if len(test) <= 2
-            else f"{demos[test[0]].name}+{len(test) - 1}"
-        )
-        out.append(Fold(name, [j for j in range(n) if j not in test], test))
-    return out
 
 
 def baselines(demos: Sequence[Demonstration], folds: Sequence[Fold]) -> dict[str, dict[str, Any]]:
@@ -364,7 +324,7 @@ def run_comparison(
     if len(demos) == 1:
         demos = demos[0].split(int(folds or 5))
         folds = None
-    fold_list = make_folds(demos, folds)
+    fold_list = group_folds(demos, "trajectory", folds)
     if quick:
         runs = 1
     if use_orientation is None:

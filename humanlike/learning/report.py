@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from humanlike.datasets import Demonstration
+from humanlike.datasets import Demonstration, Fold
 from humanlike.swivel import angle_diff, unwrap_angle
 
 __all__ = ["PAPER_TABLE_I", "write_report"]
@@ -49,15 +49,12 @@ _CSV_COLUMNS = [
     "epochs",
 ]
 
-# a fold as the report reads it: (name, training indices, test indices) into the demonstrations
-_Fold = tuple[str, Sequence[int], Sequence[int]]
-
 
 def write_report(
     out: dict[str, Any],
     records: Sequence[dict[str, Any]],
     demos: Sequence[Demonstration],
-    folds: Sequence[_Fold],
+    folds: Sequence[Fold],
     out_dir: str | Path,
     *,
     plots: bool = True,
@@ -68,8 +65,7 @@ def write_report(
         out: The results dict of :func:`~humanlike.learning.evaluation.run_comparison`.
         records: Its per-job records (one CSV row each; run 0's predictions for the plots).
         demos: The demonstrations the folds index.
-        folds: ``(name, train indices, test indices)`` per fold
-            (:class:`~humanlike.learning.evaluation.Fold`).
+        folds: The folds, :class:`~humanlike.datasets.Fold` ``(name, train, test)``.
         out_dir: Output folder (created).
         plots: Write the RMSE bar chart and the predicted-vs-true plots.
 
@@ -82,7 +78,7 @@ def write_report(
     (out_dir / "results.json").write_text(json.dumps(out, indent=2) + "\n")
     lines = [",".join(_CSV_COLUMNS)]
     for r in sorted(records, key=lambda r: (models.index(r["model"]), r["fold"], r["run"])):
-        row = dict(r, test=folds[r["fold"]][0])
+        row = dict(r, test=folds[r["fold"]].name)
         lines.append(
             ",".join(
                 f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c]) for c in _CSV_COLUMNS
@@ -102,7 +98,7 @@ def _plots(
     out: dict[str, Any],
     records: Sequence[dict[str, Any]],
     demos: Sequence[Demonstration],
-    folds: Sequence[_Fold],
+    folds: Sequence[Fold],
     models: list[str],
 ) -> list[str]:
     import matplotlib
@@ -124,7 +120,8 @@ def _plots(
     fig.savefig(out_dir / "rmse.png", dpi=110)
     plt.close(fig)
     files.append("rmse.png")
-    for f, (_name, _train, test) in enumerate(folds):
+    for f, fold in enumerate(folds):
+        test = fold.test
         fig, axes = plt.subplots(len(test), 1, figsize=(8, 2.6 * len(test)), squeeze=False)
         for k, di in enumerate(test):
             d = demos[di]
@@ -155,7 +152,7 @@ def _plots(
 
 
 def _markdown(
-    out: dict[str, Any], folds: Sequence[_Fold], models: list[str], figs: list[str]
+    out: dict[str, Any], folds: Sequence[Fold], models: list[str], figs: list[str]
 ) -> str:
     L = []
     L.append("# Swivel-angle models: leave-one-out comparison\n")
@@ -207,13 +204,13 @@ def _markdown(
     L.append("## Per fold (RMSE [rad], mean +- std over runs)\n")
     L.append("| held out | " + " | ".join(_NAMES[m] for m in models) + " | training mean |")
     L.append("|---|" + "---|" * (len(models) + 1))
-    for f, (name, _train, _test) in enumerate(folds):
+    for f, fold in enumerate(folds):
         cells = []
         for m in models:
             v = np.array(out[m]["folds"][f])
             cells.append(f"{v.mean():.4f} +- {v.std():.4f}")
         cells.append(f"{out['baseline_mean']['folds'][f][0]:.4f}")
-        L.append(f"| {name} | " + " | ".join(cells) + " |")
+        L.append(f"| {fold.name} | " + " | ".join(cells) + " |")
     L.append("")
     L.append("## The paper's Table I (MATLAB 2018b, 2.8 GHz i5, its own Kinect data)\n")
     L.append("| Model | RMSE [rad] | mean prediction time [s] | total time [s] |")
