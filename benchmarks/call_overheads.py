@@ -7,7 +7,8 @@ daqp's hierarchical solve of the controller's own problem (the buffers of one cy
 addition of two 7-vectors; and an empty Numba kernel with 1, 4 and 16 array arguments and with
 1 or 2 returned arrays.
 
-Run: ``python benchmarks/call_overheads.py [--n 20000]``. The last line is one JSON object.
+Run: ``python benchmarks/call_overheads.py [--n 20000]``; ``--quick`` (500 calls per block, 3
+blocks) checks that it runs, in a few seconds. The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -58,7 +59,9 @@ def median_us(fn, n: int, repeat: int = 7) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000, help="calls per block")
-    n = ap.parse_args().n
+    ap.add_argument("--quick", action="store_true", help="500 calls per block, 3 blocks")
+    args = ap.parse_args()
+    n, repeat = (500, 3) if args.quick else (args.n, 7)
 
     arm = humanlike.load_robot("kuka_lwr4")
     m, d = arm.model, arm.model.createData()
@@ -98,7 +101,7 @@ def main() -> None:
     }
     result = {}
     for name, fn in rows.items():
-        us = median_us(fn, n)
+        us = median_us(fn, n, repeat)
         result[name] = round(us, 3)
         print(f"{name:40s} {us:7.2f} us")
     print(json.dumps(result))

@@ -13,7 +13,9 @@ line is one JSON object ``{step_us_median, pink_us_median, ratio}`` with ratio =
 
 Run: ``python benchmarks/controller_step.py [--cycles N] [--swivel-model PATH] [--stages]``.
 Without a model file, a small DCNN is fitted on the embedded demonstrations first (about a
-minute); with ``--no-model`` the swivel source is an analytic function instead. ``--stages``
+minute); with ``--no-model`` the swivel source is an analytic function instead. ``--quick``
+(400 cycles, the first 200 of them warm-up, and ``--no-model`` unless a model file is given)
+checks that it runs, in well under 30 s. ``--stages``
 then runs our controller alone once more with a timer around each stage of ``step`` (a wrapper
 per stage, about 0.2 us each, so the stages add up to a little more than the plain cycle) and
 prints the median of each.
@@ -68,7 +70,11 @@ def main() -> None:
     ap.add_argument("--no-model", action="store_true")
     ap.add_argument("--fit-epochs", type=int, default=5)
     ap.add_argument("--stages", action="store_true", help="also time each stage of our step")
+    ap.add_argument("--quick", action="store_true", help="400 cycles, analytic psi_hat source")
     args = ap.parse_args()
+    if args.quick:
+        args.cycles = 400
+        args.no_model = args.no_model or args.swivel_model is None
 
     import pink
     from pink.tasks import FrameTask, PostureTask
@@ -170,8 +176,8 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
             "  of which SwivelModel.predict_pose", source.model.predict_pose
         )
     ctrl.kin.compute = timed("kinematics", ctrl.kin.compute)
-    if ctrl._box_pair is not None:
-        ctrl._box_pair = timed("velocity boxes", ctrl._box_pair)
+    if ctrl._box_pair is not None:  # the loop calls VelocityBoxPair.write
+        ctrl._box_pair.write = timed("velocity boxes", ctrl._box_pair.write)  # type: ignore[method-assign]
     ctrl.hierarchy.solve = timed("QP hierarchy (rows + daqp)", ctrl.hierarchy.solve)
     ctrl.impedance.inverse_dynamics = timed(
         "inverse dynamics (rnea)", ctrl.impedance.inverse_dynamics

@@ -1,19 +1,33 @@
 """Benchmark the QP backends of humanlike.control inside the strict task hierarchy.
 
-Two problem families, taken from a moving-target loop on the LWR4 (the reference integrates
+Three problem families, taken from a moving-target loop on the LWR4 (the reference integrates
 its own velocities, as the outer layer does):
 
 * ``pose``: hand pose (6 rows) > swivel > posture: the backend solves the level-0 QP (7
   variables, 14 bounds); the 1-D swivel level is closed form.
 * ``position``: hand position only (3 rows) > swivel > posture: the swivel level is a 4-variable
   QP with 14 general inequality rows, so the backend solves two QPs per cycle.
+* ``far``: the ``pose`` problems with the hand target moved 0.15-0.4 m away (seeded): the
+  velocity box binds and the hand level cannot be met, the regime where a solver that does not
+  solve the documented problem shows it.
 
 ``daqp`` solves the whole hierarchy in one call of its hierarchical mode; ``daqp/levels`` and
-the others go level by level (null-space parametrisation). For each backend: median / p95
-microseconds of ``TaskHierarchy.solve``, failures, and the largest deviation of its velocities
-from the first row's on the same problems [rad/s] (the native path has no Tikhonov term at
-level 0, the level-by-level one 1e-6, hence differences up to ~1e-4). The last line is
-one JSON object. Run: ``python benchmarks/qp_solvers.py [--cycles N]``.
+the others go level by level (null-space parametrisation).
+
+Every backend is measured against one independent reference, the lexicographic bounded least
+squares on the same weighted task rows: level k minimises ``||A_k v - b_k||`` over the box and
+the optima of the levels above (``scipy.optimize.lsq_linear``, BVLS, the higher levels' fitted
+values ``A_j v = A_j v_j*`` held as rows weighted by 1e5), a last level picking the smallest
+``||v||``. Columns: median / p95 microseconds of ``TaskHierarchy.solve`` (after a warm-up pass
+over every problem, which also compiles the kernels), failures over every timed call
+(``qp_failed``; for ``daqp`` also the hierarchical solves that fell back to the level-by-level
+method), the largest gap of the level-0 and level-1 residuals to the reference's (positive: the
+backend's level is worse than the optimum; the level-by-level method's 1e-6 Tikhonov term alone
+accounts for about 1e-5), and the largest velocity deviation from the reference [rad/s].
+The last line is one JSON object.
+
+Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]``; ``--quick`` (60 problems
+per family, one timed pass) checks that it runs, in well under 30 s.
 """
 
 from __future__ import annotations
@@ -25,6 +39,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import lsq_linear
 
 import humanlike
 from humanlike.control.hierarchy import TaskHierarchy
@@ -42,9 +57,12 @@ LICENCES = {
     "qpsolvers:daqp": "LGPL-3.0 (qpsolvers) + MIT",
 }
 
+FAMILIES = ("pose", "position", "far")
+HELD_WEIGHT = 1e5  # weight of the higher levels' rows in the reference's lower-level problems
+
 
 def states(arm, n: int, seed: int = 0):
-    """Kinematic states and velocity boxes along a moving-target loop."""
+    """Kinematic states, velocity boxes and targets along a moving-target loop."""
     kin = ArmKinematics(arm)
     R0 = pin.utils.rpyToMatrix(0, math.pi / 2, 0)
     p0 = np.array([0.55, 0.0, 0.5])
@@ -53,6 +71,7 @@ def states(arm, n: int, seed: int = 0):
     sw = SwivelTask()
     post = PostureTask(q.copy())
     h = TaskHierarchy([[hand], [sw], [post]], solver="daqp")
+    rng = np.random.default_rng(seed)
     out = []
     dt = 1e-3
     for k in range(n):
@@ -63,66 +82,128 @@ def states(arm, n: int, seed: int = 0):
         sw.set_target(1.25 + 0.5 * math.sin(1.5 * t))
         st = kin.compute(q.copy())
         lb, ub = velocity_box(q, arm.lower, arm.upper, arm.velocity_limit, LimitConfig(), dt)
-        out.append((p, R, sw.target, st, lb, ub))
+        d = rng.normal(size=3)
+        far = p + rng.uniform(0.15, 0.4) * d / np.linalg.norm(d)
+        out.append((p, far, R, sw.target, st, lb, ub))
         q = q + h.solve(st, lb, ub).v * dt
     return out
 
 
-def bench(solver: str, problems, family: str, reps: int = 1):
-    native = not solver.endswith("/levels")
-    solver = solver.removesuffix("/levels")
-    hand = HandPoseTask(orientation_cost=0.5 if family == "pose" else 0.0)
+def make_tasks(family: str, q_ref):
+    hand = HandPoseTask(orientation_cost=0.0 if family == "position" else 0.5)
     if family == "position":
         hand.cost = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
-    sw = SwivelTask()
-    post = PostureTask(problems[0][3].q.copy())
-    h = TaskHierarchy([[hand], [sw], [post]], solver=solver, native_hierarchy=native)
+    return hand, SwivelTask(), PostureTask(q_ref)
+
+
+def set_targets(family: str, tasks, problem) -> None:
+    p, far, R, psi = problem[:4]
+    hand, sw, _ = tasks
+    hand.set_target_trusted(far if family == "far" else p, R)
+    sw.target = psi
+
+
+def level_rows(tasks, st):
+    """Weighted rows ``(A_k, b_k)`` of each priority level with an active task."""
+    out = []
+    for t in tasks:
+        if t.is_active(st):
+            out.append(t.compute_task_rows(st))
+    return out
+
+
+def reference(rows, lb, ub):
+    """Lexicographic bounded least squares: ``(v, residual of each level)``."""
+    n = lb.shape[0]
+    held_A, held_b = np.zeros((0, n)), np.zeros(0)
+    v = np.clip(np.zeros(n), lb, ub)
+    for A, b in [*rows, (np.eye(n), np.zeros(n))]:  # last: the smallest velocity
+        M = np.vstack([A, HELD_WEIGHT * held_A])
+        y = np.concatenate([b, HELD_WEIGHT * held_b])
+        v = lsq_linear(M, y, bounds=(lb, ub), method="bvls", tol=1e-13, lsmr_tol=None).x
+        held_A, held_b = np.vstack([held_A, A]), np.concatenate([held_b, A @ v])
+    return v, [float(np.linalg.norm(A @ v - b)) for A, b in rows]
+
+
+def bench(solver: str, problems, family: str, refs, repeats: int):
+    native = not solver.endswith("/levels")
+    name = solver.removesuffix("/levels")
+    tasks = make_tasks(family, problems[0][4].q.copy())
+    h = TaskHierarchy([[t] for t in tasks], solver=name, native_hierarchy=native)
     h.compute_residuals = False
-    times, vs = [], []
-    failures = 0
-    for p, R, psi, st, lb, ub in problems:
-        hand.set_target_trusted(p, R)
-        sw.target = psi
-        for _ in range(reps):
+    for pr in problems:  # warm-up: kernels compiled, workspaces set up, caches filled
+        set_targets(family, tasks, pr)
+        h.solve(pr[4], pr[5], pr[6])
+    native_before = h.native_failures
+    times, failures = [], 0
+    gap0 = gap1 = dev = 0.0
+    for _ in range(repeats):
+        for pr, (v_ref, r_ref) in zip(problems, refs, strict=True):
+            set_targets(family, tasks, pr)
+            st, lb, ub = pr[4], pr[5], pr[6]
             t0 = time.perf_counter()
             res = h.solve(st, lb, ub)
             times.append(time.perf_counter() - t0)
-        failures += res.qp_failed
-        vs.append(res.v)
-    return np.array(times) * 1e6, failures, np.array(vs)
+            failures += int(res.qp_failed)
+            rows = level_rows(tasks, st)
+            r = [float(np.linalg.norm(A @ res.v - b)) for A, b in rows]
+            gap0 = max(gap0, r[0] - r_ref[0])
+            if len(r) > 1 and len(r_ref) > 1:
+                gap1 = max(gap1, r[1] - r_ref[1])
+            dev = max(dev, float(np.max(np.abs(res.v - v_ref))))
+    fallbacks = h.native_failures - native_before
+    return np.array(times) * 1e6, failures, fallbacks, gap0, gap1, dev
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=1000, help="problems per family")
+    ap.add_argument("--repeats", type=int, default=3, help="timed passes over the problems")
+    ap.add_argument("--quick", action="store_true", help="60 problems, one timed pass")
     args = ap.parse_args()
+    cycles, repeats = (60, 1) if args.quick else (args.cycles, args.repeats)
     arm = humanlike.load_robot("kuka_lwr4")
-    problems = states(arm, args.cycles)
+    problems = states(arm, cycles)
     solvers = ["daqp", "daqp/levels"] + [s for s in available_solvers() if s != "daqp"]
     solvers += ["qpsolvers:daqp"]
     rows = []
     summary = {}
-    for family in ("pose", "position"):
-        ref = None
+    for family in FAMILIES:
+        tasks = make_tasks(family, problems[0][4].q.copy())
+        refs = []
+        for pr in problems:
+            set_targets(family, tasks, pr)
+            refs.append(reference(level_rows(tasks, pr[4]), pr[5], pr[6]))
         for s in solvers:
-            t, fails, v = bench(s, problems, family)
-            if ref is None:
-                ref = v
-            dev = float(np.max(np.abs(v - ref)))
-            rows.append((family, s, np.median(t), np.percentile(t, 95), fails, dev))
+            t, fails, fallbacks, gap0, gap1, dev = bench(s, problems, family, refs, repeats)
+            rows.append((family, s, np.median(t), np.percentile(t, 95), fails, fallbacks))
+            rows[-1] += (gap0, gap1, dev)
             summary[f"{family}:{s}"] = {
                 "median_us": round(float(np.median(t)), 2),
                 "p95_us": round(float(np.percentile(t, 95)), 2),
                 "failures": int(fails),
-                "max_dev_vs_first": dev,
+                "native_fallbacks": int(fallbacks),
+                "max_level0_gap": gap0,
+                "max_level1_gap": gap1,
+                "max_dev_vs_reference": dev,
             }
-    print(f"{args.cycles} problems per family; microseconds per hierarchy solve")
-    head = "| family | solver | licence | median [us] | p95 [us] | failures | max dev vs first |"
+    print(
+        f"{cycles} problems per family, {repeats} timed pass(es) after a warm-up pass; "
+        "microseconds per hierarchy solve; gaps and deviations against the reference"
+    )
+    head = (
+        "| family | solver | licence | median [us] | p95 [us] | failures | level-0 gap "
+        "| level-1 gap | max dev [rad/s] |"
+    )
     print(head)
-    print("|---|---|---|---|---|---|---|")
-    for fam, s, med, p95, fails, dev in rows:
+    print("|---|---|---|---|---|---|---|---|---|")
+    for fam, s, med, p95, fails, fallbacks, gap0, gap1, dev in rows:
         lic = LICENCES.get(s, "?")
-        print(f"| {fam} | {s} | {lic} | {med:.1f} | {p95:.1f} | {fails} | {dev:.1e} |")
+        f = f"{fails}" + (f" (+{fallbacks} fallbacks)" if fallbacks else "")
+        print(
+            f"| {fam} | {s} | {lic} | {med:.1f} | {p95:.1f} | {f} | {gap0:.1e} | {gap1:.1e} "
+            f"| {dev:.1e} |"
+        )
     print(json.dumps(summary))
 
 
