@@ -6,6 +6,8 @@ from humanlike.exceptions import InvalidInputError
 from humanlike.op3 import load_op3
 from humanlike.op3.closed_loop import run_closed_loop
 from humanlike.op3.models import build_model
+from humanlike.op3.scene import TEST_OBJECT, place_object
+from humanlike.op3.teleop import ScriptedOperator
 
 
 def test_closed_loop_model_drives_the_roll():
@@ -14,8 +16,17 @@ def test_closed_loop_model_drives_the_roll():
     robot = load_op3()
     net = build_model(5, (3, 160, 288)).eval()
     net.set_label_stats(-0.9, 0.1)
-    res = run_closed_loop({"roll": net}, robot)
+    res = run_closed_loop({"roll": net}, robot, max_frames=30)
     n = len(res.reference)
+    # the reference is the scripted operator's test manipulation (seed 10000), cut to 30 frames
+    rng = np.random.default_rng(10_000)
+    episode = ScriptedOperator(robot).run(place_object(TEST_OBJECT, rng), rng)
+    assert n == 30 < len(episode)
+    np.testing.assert_array_equal(res.reference, [f.q for f in episode[:n]])
+    # a shorter cut is the same run's beginning
+    short = run_closed_loop({"roll": net}, robot, max_frames=10)
+    np.testing.assert_array_equal(short.q, res.q[:10])
+    np.testing.assert_array_equal(short.predicted["roll"], res.predicted["roll"][:10])
     assert res.q.shape == (n, 8) and res.predicted["roll"].shape == (n,)
     roll = robot.joint_index("r_sho_roll")
     # after the first frame the roll follows the model's (mirrored) prediction, within the servo
@@ -33,3 +44,5 @@ def test_closed_loop_bad_models():
         run_closed_loop({})
     with pytest.raises(InvalidInputError, match="'roll'/'pitch'"):
         run_closed_loop({"yaw": build_model(2, (3, 160, 288))})
+    with pytest.raises(InvalidInputError, match=r"expected max_frames >= 1 or None, got 0"):
+        run_closed_loop({"roll": build_model(2, (3, 160, 288))}, max_frames=0)

@@ -80,6 +80,7 @@ def run_closed_loop(
     grasp_tolerance: float = 0.02,
     keep_images: bool = False,
     object_name: str = TEST_OBJECT,
+    max_frames: int | None = None,
 ) -> ClosedLoopResult:
     """Drive the OP3 shoulders with trained models on the test manipulation.
 
@@ -92,9 +93,12 @@ def run_closed_loop(
         grasp_tolerance: How far [m] the hands may be from the object's sides to grasp it.
         keep_images: Keep every rendered frame in the result.
         object_name: The object (default: the held-out orange ball).
+        max_frames: Run only the first ``max_frames`` frames of the manipulation (None: all
+            of it; a cut run ends before the lift, so nothing is grasped).
 
     Raises:
-        InvalidInputError: No model, an unknown joint, or models of different input sizes.
+        InvalidInputError: No model, an unknown joint, models of different input sizes, or
+            ``max_frames < 1``.
     """
     if not models:
         raise InvalidInputError("expected at least one model: {'roll': net} and/or {'pitch': net}")
@@ -104,13 +108,15 @@ def run_closed_loop(
     shapes = {tuple(net.cfg.input_shape) for net in models.values()}
     if len(shapes) != 1:
         raise InvalidInputError(f"expected models of one input size, got {sorted(shapes)}")
+    if max_frames is not None and max_frames < 1:
+        raise InvalidInputError(f"expected max_frames >= 1 or None, got {max_frames}")
     _, h, w = shapes.pop()
     robot = robot or load_op3()
     renderer = Renderer(robot, h, w)
     rng = np.random.default_rng(seed)
     ref_obj = place_object(object_name, rng)
     start_center = ref_obj.center.copy()
-    frames = ScriptedOperator(robot).run(ref_obj, rng)
+    frames = ScriptedOperator(robot).run(ref_obj, rng)[:max_frames]
     reference = np.array([f.q for f in frames])
     ref_centers = np.array([f.object_center for f in frames])
     phases = np.array([f.phase for f in frames])
