@@ -5,9 +5,11 @@ Outer layer (kinematic, human-like), every cycle on the reference configuration 
 1. kinematics of ``q_d`` (:class:`~humanlike.control.kinematics.ArmKinematics`);
 2. ``psi_hat`` from the swivel source (any callable ``(position (3,), rotation (3, 3)) -> psi``
    fed with the *desired* hand pose in the base frame) or given explicitly;
-3. the strict task hierarchy (:class:`~humanlike.control.hierarchy.TaskHierarchy`): level 0 the hand
-   pose, level 1 the swivel angle, level 2 a weak posture regulariser; joint position and
-   velocity limits as a box;
+3. the strict task hierarchy (:class:`~humanlike.control.hierarchy.TaskHierarchy`): level 0 the
+   hand pose; then the joint-range level, on by default (``LimitConfig.secondary_margin``,
+   0.5 rad; 0 turns it off), which keeps the levels below the hand that far inside the joint
+   limits; level 1 the swivel angle; level 2 a weak posture regulariser; joint position and
+   velocity limits as a hard box at every level;
 4. ``q_d <- q_d + v_d dt``, ``a_d`` by a filtered finite difference of ``v_d``.
 
 Inner layer (dynamic): joint impedance with gravity/Coriolis compensation

@@ -185,7 +185,8 @@ class TaskHierarchy:
         level of soft inequalities (it also pushes joints back out of the margin, inside the
         hand's null space); level by level, each lower level gets the box
         ``[max(lb, min(soft_lb, v)), min(ub, max(soft_ub, v))]`` around the solution ``v`` of
-        the levels above (it may not move a joint further into the margin).
+        the levels above (it may not move a joint further into the margin). With
+        ``priority="weighted"`` the joint-range level is not used.
 
         A failed level-0 QP falls back to damped least squares clipped into the box; a failed
         lower level keeps the solution of the levels above. Either way ``qp_failed`` is set.
