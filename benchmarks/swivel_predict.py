@@ -1,6 +1,8 @@
 """Latency of the swivel-angle prediction: the DCNN's compiled single-sample path against torch.
 
-Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000] [--model FILE]``. Prints
+Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000] [--batch 10000]
+[--model FILE]``; ``--quick`` (a check that it runs, about 10 s, numbers not worth quoting)
+times 3 repeats x 500 calls and a batch of 1000 on a DCNN trained for one epoch. Prints
 per-call medians over repeats (each repeat times ``calls`` consecutive calls) and their ratios,
 then the batch throughput (NumPy). The single-sample rows are one Numba kernel call each (the
 first run of a fresh install compiles them, cached on disk); ``HumanSwivelSource`` is the 1 kHz
@@ -48,18 +50,27 @@ def throughput(fn, n: int, repeats: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--calls", type=int, default=5000)
-    ap.add_argument("--batch", type=int, default=10_000)
+    ap.add_argument("--repeats", type=int, default=None, help="timed repeats (default 7)")
+    ap.add_argument("--calls", type=int, default=None, help="calls per repeat (default 5000)")
+    ap.add_argument("--batch", type=int, default=None, help="batch size (default 10000)")
     ap.add_argument("--model", default=None, help="a trained .safetensors (default: fit here)")
+    ap.add_argument(
+        "--quick", action="store_true", help="small setting: 3 x 500 calls, batch 1000, 1 epoch"
+    )
     args = ap.parse_args()
+    small = {"repeats": 3, "calls": 500, "batch": 1000} if args.quick else {}
+    full = {"repeats": 7, "calls": 5000, "batch": 10_000}
+    for key, value in full.items():
+        if getattr(args, key) is None:
+            setattr(args, key, small.get(key, value))
     warnings.filterwarnings("ignore", category=UserWarning)
     torch.set_num_threads(1)
     demos = default_demonstrations(0)
     if args.model:
         model = load_swivel(args.model)
     else:
-        model = fit_swivel(demos, "dcnn", max_epochs=2)  # latency does not depend on the weights
+        # latency does not depend on the weights
+        model = fit_swivel(demos, "dcnn", max_epochs=1 if args.quick else 2)
     X = np.concatenate([d.features() for d in demos])
     x = np.ascontiguousarray(X[123])
     pos, rot = demos[0].hand_pose_in_shoulder_frame()

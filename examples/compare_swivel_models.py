@@ -1,7 +1,9 @@
 """Compare DCNN, FFNN, CFNN and LSTM on the embedded synthetic data; writes a report folder.
 
-Run: ``python examples/compare_swivel_models.py`` (quick, about a minute) or with ``--full``
-(5 folds x 10 runs, a few minutes on 2 cores). Same as ``humanlike compare [--quick] --out DIR``.
+Run: ``python examples/compare_swivel_models.py`` (the quick comparison: four models, 5 folds,
+few epochs, 1 run; about a minute on 2 cores), with ``--full`` (5 folds x 10 runs, a few minutes)
+or with ``--quick`` (a check that it runs: DCNN and FFNN only, 2 folds, about 15 s). The default
+and ``--full`` are ``humanlike compare [--quick] --out DIR``.
 """
 
 from __future__ import annotations
@@ -16,8 +18,14 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="the full 5 folds x 10 runs comparison")
     ap.add_argument("--out", default="swivel_report", help="output folder")
     ap.add_argument("--data", default=None, help="recording file/folder (default: synthetic)")
+    ap.add_argument(
+        "--quick", action="store_true", help="smallest setting: DCNN and FFNN, 2 folds, few epochs"
+    )
     args = ap.parse_args()
-    res = run_comparison(data=args.data, quick=not args.full, runs=10, out_dir=args.out)
+    if args.quick and args.full:
+        ap.error("--quick and --full exclude each other")
+    small = {"models": ("dcnn", "ffnn"), "folds": 2} if args.quick else {}
+    res = run_comparison(data=args.data, quick=not args.full, runs=10, out_dir=args.out, **small)
     print(f"{'model':<8}{'RMSE [rad]':>20}{'predict [us]':>15}{'total [s]':>11}")
     for m in res["models"]:
         r = res[m]

@@ -4,7 +4,8 @@ Position-only inputs (the recordings have no hand orientation). Trains on subjec
 tests on subject Human2 (an unseen person, other sessions), for both arms, and compares with
 predicting the training mean; then checks how a model trained on the synthetic default data
 transfers to these real recordings. Run: ``python examples/fit_human_assembly.py [--data DIR]``
-(``--epochs`` for longer training).
+(``--epochs N`` overrides every model's default ``max_epochs``; ``--quick``, a check that it
+runs in about 10 s, trains 2 epochs).
 """
 
 from __future__ import annotations
@@ -32,8 +33,11 @@ def evaluate(model, demos) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DEFAULT)
-    ap.add_argument("--epochs", type=int, default=None)
+    ap.add_argument("--epochs", type=int, default=None, help="max_epochs of every model")
+    ap.add_argument("--quick", action="store_true", help="small setting: 2 epochs per model")
     args = ap.parse_args()
+    if args.quick and args.epochs is None:
+        args.epochs = 2
     if not args.data.is_dir():
         raise SystemExit(f"human_assembly recordings not found at {args.data}")
     torch.set_num_threads(1)
