@@ -60,8 +60,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000, help="calls per block")
     ap.add_argument("--quick", action="store_true", help="500 calls per block, 3 blocks")
-    args = ap.parse_args()
-    n, repeat = (500, 3) if args.quick else (args.n, 7)
+    opts = ap.parse_args()
+    n, repeat = (500, 3) if opts.quick else (opts.n, 7)
 
     arm = humanlike.load_robot("kuka_lwr4")
     m, d = arm.model, arm.model.createData()
@@ -70,6 +70,7 @@ def main() -> None:
     # one cycle's daqp problem, as the controller builds it
     ctrl = HumanlikeController(arm, q0=q)
     st = ctrl.kin.compute(ctrl.q_d)
+    assert ctrl._box_pair is not None  # the joint-range level is on by default
     lb, ub, slb, sub = ctrl._box_pair(ctrl.q_d, ctrl.v_d)
     h = ctrl.hierarchy
     h.solve(st, lb, ub, slb, sub)

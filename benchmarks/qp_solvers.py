@@ -176,11 +176,11 @@ def main() -> None:
             refs.append(reference(level_rows(tasks, pr[4]), pr[5], pr[6]))
         for s in solvers:
             t, fails, fallbacks, gap0, gap1, dev = bench(s, problems, family, refs, repeats)
-            rows.append((family, s, np.median(t), np.percentile(t, 95), fails, fallbacks))
-            rows[-1] += (gap0, gap1, dev)
+            med, p95 = float(np.median(t)), float(np.percentile(t, 95))
+            rows.append((family, s, med, p95, fails, fallbacks, gap0, gap1, dev))
             summary[f"{family}:{s}"] = {
-                "median_us": round(float(np.median(t)), 2),
-                "p95_us": round(float(np.percentile(t, 95)), 2),
+                "median_us": round(med, 2),
+                "p95_us": round(p95, 2),
                 "failures": int(fails),
                 "native_fallbacks": int(fallbacks),
                 "max_level0_gap": gap0,

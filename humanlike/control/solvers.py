@@ -29,6 +29,7 @@ from __future__ import annotations
 import importlib.util
 import logging
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -134,7 +135,7 @@ class ProxqpBackend(QPBackend):
         from proxsuite import proxqp
 
         self._proxqp = proxqp
-        self._qps: dict[tuple[int, int], object] = {}
+        self._qps: dict[tuple[int, int], Any]  # proxqp.dense.QP (untyped) = {}
         self._eye: dict[int, NDArray] = {}
         self.eps_abs = eps_abs
 
