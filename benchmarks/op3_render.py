@@ -1,9 +1,11 @@
 """Median time to render one OP3 head-camera image with the numpy ray caster.
 
     python benchmarks/op3_render.py [--repeats 7] [--sizes 360x640,240x426,160x288]
+    python benchmarks/op3_render.py --quick     # 160x288 only, 2 repeats: a second or two
 
 Prints, per resolution, the median over ``repeats`` renders of a grasp frame (arms, object and
 table in view) and the rays per second. Single-threaded numpy; run on an idle machine.
+``--quick`` checks that the benchmark runs; its one size and two repeats measure little.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--sizes", default="360x640,240x426,160x288")
+    ap.add_argument("--quick", action="store_true", help="--sizes 160x288 --repeats 2")
     args = ap.parse_args()
+    if args.quick:
+        args.sizes, args.repeats = "160x288", 2
     robot = load_op3()
     obj = place_object("storage_box", np.random.default_rng(0))
     q = robot.symmetric_q(1.05, -0.9, 1.3)

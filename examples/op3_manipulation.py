@@ -1,6 +1,7 @@
 """Closed loop: a trained model drives the OP3 shoulders from head-camera images (simulation).
 
     python examples/op3_manipulation.py                       # trains the `quick` preset first
+    python examples/op3_manipulation.py --quick               # the same, smaller: seconds
     python examples/op3_manipulation.py --run RUN_DIR --model 4 --out out/op3_manipulation
 
 ``RUN_DIR`` is the ``--out`` folder of ``humanlike op3 train`` (its ``models/`` holds one file
@@ -13,7 +14,10 @@ from the teleoperated reference), and writes
 - ``op3_camera.png``: a strip of the head-camera frames the model saw.
 
 Without ``--run`` it first trains the `quick` preset (seconds, a poor model: it checks the
-pipeline, it does not show skill). ``--no-viewer`` skips meshcat (HTML) and writes the plots.
+pipeline, it does not show skill). ``--quick`` trains that preset on 20 frames for one epoch
+and runs the first 30 frames of the manipulation (it ends before the lift: nothing is
+grasped); for checking that the script works. ``--no-viewer`` skips meshcat (HTML) and writes
+the plots.
 """
 
 from __future__ import annotations
@@ -100,6 +104,9 @@ def main() -> None:
     ap.add_argument("--model", type=int, default=4, help="model number 1-6")
     ap.add_argument("--out", type=Path, default=Path("out/op3_manipulation"))
     ap.add_argument("--no-viewer", action="store_true", help="no meshcat / HTML export")
+    ap.add_argument(
+        "--quick", action="store_true", help="train 1 epoch on 20 frames, run 30 frames"
+    )
     args = ap.parse_args()
 
     import torch
@@ -114,10 +121,12 @@ def main() -> None:
 
         run = Path(tempfile.mkdtemp(prefix="op3_quick_"))
         print(f"no --run given: training the quick preset into {run} (a poor model)")
-        run_training(preset("quick", models=(args.model,), progress=False), run)
+        small = {"epochs": 1, "n_images": 20, "n_test_images": 8} if args.quick else {}
+        run_training(preset("quick", models=(args.model,), progress=False, **small), run)
     models = load_models(run, args.model)
     robot = load_op3()
-    result = run_closed_loop(models, robot, keep_images=True)
+    max_frames = 30 if args.quick else None
+    result = run_closed_loop(models, robot, keep_images=True, max_frames=max_frames)
     args.out.mkdir(parents=True, exist_ok=True)
     plot(result, robot, args.out)
     print(

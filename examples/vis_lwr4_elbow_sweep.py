@@ -3,10 +3,12 @@
 Writes a self-contained HTML animation (meshcat's static export) that opens in any browser:
 
     python examples/vis_lwr4_elbow_sweep.py --out out/lwr4_elbow_sweep.html [--frames 120]
+    python examples/vis_lwr4_elbow_sweep.py --quick     # 24 frames, a coarser psi grid
 
 The hand pose is that of a bent reaching posture; psi is swept over the part of the circle that
 the joint limits allow, there and back. The script prints the psi range and the worst hand
-error over the sweep.
+error over the sweep. ``--quick`` sweeps 24 frames and searches the feasible range on a 5 deg
+grid instead of a 1 deg one (for checking that the script works).
 """
 
 from __future__ import annotations
@@ -38,21 +40,24 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("out/lwr4_elbow_sweep.html"))
     parser.add_argument("--frames", type=int, default=120, help="animation frames")
     parser.add_argument("--no-viewer", action="store_true", help="compute only, write no HTML")
+    parser.add_argument("--quick", action="store_true", help="24 frames, a 5 deg psi grid")
     args = parser.parse_args()
+    frames, n_grid = (24, 73) if args.quick else (args.frames, 361)
 
     arm = humanlike.load_robot("kuka_lwr4")
     q0 = np.array([0.0, 0.7, 0.0, -1.3, 0.0, 0.9, 0.0])
     pose = arm.fk(q0)
-    psis = feasible_psi(arm, pose, q0)
-    # the largest contiguous feasible interval around the start posture
+    psis = feasible_psi(arm, pose, q0, n=n_grid)
     psi0 = arm.swivel(q0)
-    gaps = np.flatnonzero(np.diff(psis) > 0.05)
+    # the largest contiguous feasible interval around the start posture; a gap is at least one
+    # infeasible grid point (the grid spacing is 2 pi / (n_grid - 1))
+    gaps = np.flatnonzero(np.diff(psis) > max(0.05, 3 * np.pi / (n_grid - 1)))
     chunks = np.split(psis, gaps + 1)
     if len(chunks) > 1 and chunks[0][0] <= -np.pi + 1e-9 and chunks[-1][-1] >= np.pi - 1e-9:
         chunks = [np.concatenate([chunks[-1], chunks[0] + 2 * np.pi])] + chunks[1:-1]
     chunk = min(chunks, key=lambda c: 0.0 if c[0] <= psi0 <= c[-1] else np.abs(c - psi0).min())
     lo, hi = chunk[0], chunk[-1]
-    half = args.frames // 2
+    half = frames // 2
     if not lo <= psi0 <= hi:
         psi0 += 2 * np.pi
     sweep = np.concatenate(
