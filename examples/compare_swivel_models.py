@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from humanlike.learning import run_comparison
+from humanlike.learning import MODEL_KINDS, run_comparison
 
 
 def main() -> None:
@@ -24,8 +24,14 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick and args.full:
         ap.error("--quick and --full exclude each other")
-    small = {"models": ("dcnn", "ffnn"), "folds": 2} if args.quick else {}
-    res = run_comparison(data=args.data, quick=not args.full, runs=10, out_dir=args.out, **small)
+    res = run_comparison(
+        data=args.data,
+        models=("dcnn", "ffnn") if args.quick else MODEL_KINDS,
+        folds=2 if args.quick else None,
+        quick=not args.full,
+        runs=10,
+        out_dir=args.out,
+    )
     print(f"{'model':<8}{'RMSE [rad]':>20}{'predict [us]':>15}{'total [s]':>11}")
     for m in res["models"]:
         r = res[m]

@@ -225,6 +225,6 @@ def _markdown(
     )
     if figs:
         L.append("## Plots\n")
-        for f in figs:
-            L.append(f"![{f}]({f})\n")
+        for fig in figs:
+            L.append(f"![{fig}]({fig})\n")
     return "\n".join(L) + "\n"
