@@ -135,7 +135,7 @@ class ProxqpBackend(QPBackend):
         from proxsuite import proxqp
 
         self._proxqp = proxqp
-        self._qps: dict[tuple[int, int], Any]  # proxqp.dense.QP (untyped) = {}
+        self._qps: dict[tuple[int, int], Any] = {}  # proxqp.dense.QP objects (untyped)
         self._eye: dict[int, NDArray] = {}
         self.eps_abs = eps_abs
 
