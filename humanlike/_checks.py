@@ -63,6 +63,14 @@ def _is_finite_rotation(R, p) -> bool:
     return abs(det - 1.0) <= _DET_TOL and off <= _ORTHONORMAL_TOL
 
 
+def _as_array(x: object, expected: str) -> NDArray[np.float64]:
+    """``x`` as a float array, or ``Expected <expected>, got <type>`` if it is not numeric."""
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"Expected {expected}, got {type(x).__name__}") from exc
+
+
 def _suffix(unit: str, owner: str | None) -> str:
     return (f" {unit}" if unit else "") + (f" for {owner}" if owner else "")
 
@@ -111,12 +119,7 @@ def check_vector(
     sfx = _suffix(unit, owner)
     k = "n" if n is None else str(n)
     shape = f"({k},) or (n, {k})" if batch else f"({k},)"
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"Expected {name} to be a numeric array of shape {shape}{sfx}, got {type(x).__name__}"
-        ) from exc
+    a = _as_array(x, f"{name} to be a numeric array of shape {shape}{sfx}")
     ok = a.ndim == 1 or (batch and a.ndim == 2)
     if not ok or (n is not None and a.shape[-1] != n):
         raise InvalidInputError(f"Expected {name} to have shape {shape}{sfx}, got shape {a.shape}")
@@ -173,10 +176,7 @@ def check_pose(pose: object, name: str) -> tuple[NDArray[np.float64], NDArray[np
         R, p = T[:3, :3], T[:3, 3]
     else:
         what = f"{name} to be a pinocchio.SE3 or a 4x4 homogeneous matrix"
-        try:
-            T = np.asarray(pose, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"Expected {what}, got {type(pose).__name__}") from exc
+        T = _as_array(pose, what)
         if T.shape != (4, 4):
             raise InvalidInputError(f"Expected {what}, got shape {T.shape}")
         R, p = T[:3, :3].copy(), T[:3, 3].copy()
@@ -199,16 +199,10 @@ def check_rotation(R: ArrayLike, name: str) -> NDArray[np.float64]:
         InvalidInputError: Wrong shape, NaN/inf, or not a rotation:
             ``Expected base_rotation to be a rotation matrix (R^T R = I, det = +1)``.
     """
-    try:
-        a = np.asarray(R, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"Expected {name} to be a rotation matrix of shape (3, 3), got {type(R).__name__}"
-        ) from exc
+    what = f"{name} to be a rotation matrix of shape (3, 3)"
+    a = _as_array(R, what)
     if a.shape != (3, 3):
-        raise InvalidInputError(
-            f"Expected {name} to be a rotation matrix of shape (3, 3), got shape {a.shape}"
-        )
+        raise InvalidInputError(f"Expected {what}, got shape {a.shape}")
     if not _is_finite_rotation(a, _ZERO3):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
