@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -129,6 +131,17 @@ def test_fit_swivel_none_means_default_data_and_validates():
         fit_swivel(None, "svm")
     m = humanlike.fit_swivel(model="ffnn", max_epochs=1)
     assert m.train_info_["n_demos"] == 5 and m.n_features_ == 6
+
+
+def test_import_humanlike_loads_torch_only_when_a_learning_name_is_used():
+    code = (
+        "import sys, humanlike\n"
+        "before = 'torch' in sys.modules\n"
+        "humanlike.load_swivel\n"
+        "print(before, 'torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True"]
 
 
 # ---------------------------------------------------------------- wrap awareness
