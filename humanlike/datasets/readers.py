@@ -23,6 +23,10 @@ lines are comments), then one row per sample::
 that same frame. Gravity is given with ``down=`` (``(0, 0, -1)`` for a z-up frame, ``(0, -1, 0)``
 for a y-up camera); the subject's forward direction with ``forward=`` (default: the file's x axis
 made horizontal).
+
+**Sets** (:func:`load_demonstrations`): folders are read with their subfolders; each file's name
+gives its subject, task, repetition and arm side (:mod:`humanlike.datasets.naming`); the set is
+checked for one frame and one length unit (:func:`humanlike.datasets.check_consistent`).
 """
 
 from __future__ import annotations
