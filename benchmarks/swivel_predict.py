@@ -74,6 +74,8 @@ def main() -> None:
     X = np.concatenate([d.features() for d in demos])
     x = np.ascontiguousarray(X[123])
     pos, rot = demos[0].hand_pose_in_shoulder_frame()
+    if rot is None:
+        raise SystemExit("expected hand orientations in the default data, got none")
     p1, r1 = pos[50].copy(), rot[50].copy()
     xh = torch.as_tensor(
         homogeneous_input(x[None], model.x_mean_, model.x_std_), dtype=torch.float32
@@ -91,7 +93,7 @@ def main() -> None:
             )
             return float(net(t)[0, 0])
 
-    assert abs(model.predict(x) - float(model.torch_forward(x)[0])) < 1e-5
+    assert abs(float(model.predict(x)) - float(model.torch_forward(x)[0])) < 1e-5
     # the controller's source: robot flange pose (scale 1.4, shifted) -> human pose -> psi
     S, w_in_hand, scale = np.array([0.0, 0.0, 0.31]), np.array([0.0, 0.0, -0.078]), 1.4
     src = HumanSwivelSource(model, S, w_in_hand, scale, np.zeros(3), np.eye(3))
