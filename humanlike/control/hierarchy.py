@@ -24,6 +24,7 @@ from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.solvers import DEFAULT_SOLVER, DaqpBackend, QPBackend, make_backend
 from humanlike.control.tasks.task import Task
+from humanlike.exceptions import InvalidInputError
 
 __all__ = ["TaskHierarchy", "HierarchyResult"]
 
@@ -111,7 +112,7 @@ class TaskHierarchy:
         native_hierarchy: bool = True,
     ) -> None:
         if priority not in ("strict", "weighted"):
-            raise ValueError(f"Expected priority 'strict' or 'weighted', got {priority!r}")
+            raise InvalidInputError(f"Expected priority 'strict' or 'weighted', got {priority!r}")
         self.levels = levels
         self.backend = make_backend(solver)
         self.priority = priority

@@ -32,6 +32,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.exceptions import InvalidInputError
 
 __all__ = ["ImpedanceConfig", "ImpedanceController", "TorqueCommand", "saturate"]
 
@@ -124,7 +125,7 @@ class ImpedanceController:
         nv = model.nv
         self.K = np.asarray(self.cfg.stiffness, dtype=float)
         if self.K.shape != (nv,):
-            raise ValueError(f"Expected stiffness of shape ({nv},), got {self.K.shape}")
+            raise InvalidInputError(f"Expected stiffness of shape ({nv},), got {self.K.shape}")
         self.extra_D = np.asarray(self.cfg.extra_damping, dtype=float)
         self._two_zeta = 2.0 * self.cfg.damping_ratio
         self._count = 0

@@ -21,6 +21,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.exceptions import RobotModelError
 from humanlike.kinematics.srs import swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
@@ -95,7 +96,9 @@ class ArmKinematics:
         self.wrist_joint = m.frames[self.wrist_id].parentJoint
         for fid in (self.elbow_id, self.wrist_id):
             if not m.frames[fid].placement.isIdentity():
-                raise ValueError("Expected the elbow/wrist centre frames at their joint origins")
+                raise RobotModelError(
+                    "Expected the elbow/wrist centre frames at their joint origins"
+                )
         # columns of J that move E and W: the joints up to (and including) their parent joint
         self._n_w = m.joints[self.wrist_joint].idx_v + 1
         self._n_e = m.joints[self.elbow_joint].idx_v + 1

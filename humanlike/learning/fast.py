@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from humanlike.exceptions import InvalidInputError
 from humanlike.learning._kernels import ACT_LINEAR, ACT_RELU, ACT_TANH, PackedNet
 
 __all__ = ["DCNNFast", "FFNNFast", "LSTMFast", "compile_fast"]
@@ -250,4 +251,4 @@ def compile_fast(kind: str, module, x_mean, x_std, window: int = 1):
         return FFNNFast(module, x_mean, x_std)
     if kind == "lstm":
         return LSTMFast(module, x_mean, x_std, window)
-    raise ValueError(kind)
+    raise InvalidInputError(f"Expected a model kind of dcnn, ffnn, cfnn or lstm, got {kind!r}")

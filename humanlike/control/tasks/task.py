@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike.control.kinematics import ArmState
+from humanlike.exceptions import InvalidInputError
 
 __all__ = ["Task"]
 
@@ -44,7 +45,7 @@ class Task(abc.ABC):
     def cost(self, value: float | NDArray[np.float64]) -> None:
         w = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(w)) or np.any(w < 0.0):
-            raise ValueError(f"Expected finite non-negative task cost, got {value!r}")
+            raise InvalidInputError(f"Expected finite non-negative task cost, got {value!r}")
         self._cost = value
         self._sqrt_cost = float(np.sqrt(w)) if w.ndim == 0 else np.sqrt(w)
 
