@@ -33,7 +33,7 @@ def main() -> None:
     n = 200 if args.quick else args.n
     arm = humanlike.load_robot("kuka_lwr4")
     rng = np.random.default_rng(0)
-    qs = []
+    qs: list[np.ndarray] = []
     while len(qs) < n:
         q = arm.random_configuration(rng)
         try:

@@ -100,7 +100,9 @@ def main() -> None:
         target, psi_rec = trajectories[key]
         a, p_m = mounted_lwr4(arm, R_m)
         ok_lim = ok_mar = 0
-        best, q2, q6 = [], [], []
+        best: list[float] = []
+        q2: list[float] = []
+        q6: list[float] = []
         for t in ts:
             p, R, _ = target(float(t))
             pose = pin.SE3(R_m.T @ R, R_m.T @ (p - p_m))
@@ -113,7 +115,11 @@ def main() -> None:
                 q = max(good, key=lambda q: min(abs(q[1]), abs(q[5])))
                 q2.append(abs(q[1]))
                 q6.append(abs(q[5]))
-            d = [abs(humanlike.wrap_angle(g - psi_hat)) for g in grid if _fits(a, pose, g, margin)]
+            d = [
+                abs(float(humanlike.wrap_angle(g - psi_hat)))
+                for g in grid
+                if _fits(a, pose, g, margin)
+            ]
             if d:
                 best.append(min(d))
         n = len(ts)
