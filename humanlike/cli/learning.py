@@ -30,7 +30,11 @@ def _recording_options(f):
         help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
     )(f)
     f = click.option(
-        "--side", default="right", type=click.Choice(["right", "left"]), show_default=True
+        "--side",
+        default="right",
+        type=click.Choice(["right", "left", "both"]),
+        show_default=True,
+        help="Arm to read; both: each file's arm from its name (left arms mirrored).",
     )(f)
     f = click.option(
         "--down", default=None, help="Gravity direction in the files' frame, e.g. 0,0,-1."
@@ -76,6 +80,24 @@ def _recording_options(f):
 @click.option(
     "--position-only", is_flag=True, help="Use 3-D position inputs even with orientations."
 )
+@click.option(
+    "--split",
+    default="trajectory",
+    show_default=True,
+    type=click.Choice(["trajectory", "subject", "task"]),
+    help="What one fold leaves out (subject and task come from the file names).",
+)
+@click.option(
+    "--test-data",
+    multiple=True,
+    type=click.Path(exists=True),
+    help="Train on --data, test on this file or folder (repeatable) instead of folds.",
+)
+@click.option(
+    "--all-frames",
+    is_flag=True,
+    help="Score every held-out frame (default: only well-conditioned ones).",
+)
 @click.option("--jobs", "n_jobs", default=None, type=int, help="Worker processes (default: cores).")
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def compare(
@@ -90,10 +112,13 @@ def compare(
     forward,
     head,
     position_only,
+    split,
+    test_data,
+    all_frames,
     n_jobs,
     no_progress,
 ) -> None:
-    """Compare DCNN, FFNN, CFNN, LSTM by leave-one-trajectory-out and write a report."""
+    """Compare DCNN, FFNN, CFNN, LSTM by leave-one-group-out and write a report."""
     try:
         res = run_comparison(
             data=list(data) or None,
@@ -105,10 +130,13 @@ def compare(
             n_jobs=n_jobs,
             progress=not no_progress,
             down=down,
-            side=side,
+            side=None if side == "both" else side,
             forward=forward,
             config={"head": head} if head else None,
             use_orientation=False if position_only else None,
+            split=split,
+            test_data=list(test_data) or None,
+            score_all=all_frames,
         )
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from None
@@ -121,6 +149,12 @@ def compare(
         )
     b = res["baseline_mean"]
     click.echo(f"{'mean':<6} {b['rmse_mean']:>9.4f} +- {b['rmse_std']:.4f}  (training-mean floor)")
+    click.echo(f"pooled over {res['n_scored']} scored frames [rad]:")
+    for name in [*res["models"], "baseline_mean", "baseline_task_mean", "baseline_knn"]:
+        r = res.get(name)
+        if r and "rmse_pooled" in r:
+            lo, hi = r["rmse_ci95"]
+            click.echo(f"  {name:<20} {r['rmse_pooled']:.4f}  (95 % {lo:.4f} - {hi:.4f})")
     click.echo(f"wrote {out}/report.md, results.json, results.csv ({res['wall_s']:.0f} s)")
 
 
@@ -148,7 +182,14 @@ def fit(model, data, out, down, side, forward, epochs, head, seed, early_stoppin
     if early_stopping:
         cfg["early_stopping"] = True
     try:
-        m = fit_swivel(list(data) or None, model, down=down, side=side, forward=forward, **cfg)
+        m = fit_swivel(
+            list(data) or None,
+            model,
+            down=down,
+            side=None if side == "both" else side,
+            forward=forward,
+            **cfg,
+        )
         m.save(out)
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from None

@@ -1,19 +1,36 @@
-"""The model comparison: leave-one-trajectory-out x runs, in parallel, aggregated into results.
+"""The model comparison: leave-one-group-out x runs, in parallel, aggregated into results.
 
-Protocol. Fold ``k`` trains on every demonstration but the ``k``-th and tests on it (the paper's
-leave-one-out over its 5 trajectories). With a single recording it is first split into ``folds``
-contiguous segments (default 5); with ``folds`` smaller than the number of recordings the
-recordings are dealt round-robin into ``folds`` groups. Every (model, fold) pair is trained
-``runs`` times with seeds ``0 .. runs-1`` (initial weights, shuffling, dropout). Input statistics
-(Eq. 1) come from the training folds only.
+Protocols (``split``):
+
+* ``"trajectory"`` (default; the paper's): fold ``k`` trains on every recording but the
+  ``k``-th and tests on it. A single recording is first split into ``folds`` contiguous segments
+  (default 5); with ``folds`` smaller than the number of recordings they are dealt round-robin.
+* ``"subject"`` / ``"task"``: leave one subject (task) out, the labels parsed from the file names
+  (:func:`humanlike.datasets.group_folds`); ``folds`` deals the labels into K groups.
+* ``test_data`` given: one fold that trains on all of ``data`` and tests on ``test_data``.
+
+Every (model, fold) pair is trained ``runs`` times with seeds ``0 .. runs-1`` (initial weights,
+shuffling, dropout). Input statistics (Eq. 1) come from the training folds only.
+
+Scoring. Only well-conditioned held-out frames are scored
+(:meth:`humanlike.datasets.Demonstration.well_conditioned`: elbow >= 3 cm off the
+shoulder-wrist line, that line >= 18 deg from vertical); the counts scored and skipped are in
+the results. ``score_all=True`` scores every frame. Errors are grouped by the held-out group
+(subject, task, or recording; for ``test_data`` the test set's subjects where every recording
+has one): per-group RMSE and MAE, the pooled RMSE over all scored frames, and a 95 % bootstrap
+interval of the pooled RMSE over groups (groups resampled with replacement, 2000 draws, seed 0).
+
+Baselines without learning, on the same folds and frames (:func:`baselines`): the circular mean
+of the training psi (the floor any model must beat), the per-task circular mean where every
+recording has a task (a held-out task falls back to the overall mean), and k-nearest neighbours
+on the standardised model inputs (the circular mean of the neighbours' psi).
 
 Metrics per (model, fold, run), wrap-aware: RMSE ``sqrt(mean(wrap(psi_hat - psi)^2))``, MAE and
-maximum absolute error [rad] over the held-out samples; the online prediction time per sample
+maximum absolute error [rad] over the scored held-out samples; the online prediction time per sample
 [us] (the single-sample ``SwivelModel.predict`` called in a loop over held-out samples, the
 compiled single-sample path, after one warm-up call); the training time and the total time
 (training + online prediction of every held-out sample) [s]. The tables give mean +- std over
-all (fold, run) pairs. A "training mean" row (the circular mean of the training psi) is the
-floor any model must beat.
+all (fold, run) pairs.
 
 The parts, in the order :func:`run_comparison` uses them:
 :func:`humanlike.datasets.group_folds` (the :class:`~humanlike.datasets.Fold` list: name,
@@ -37,6 +54,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration, Fold, group_folds
@@ -52,7 +70,9 @@ from humanlike.learning.training import (
 from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
+    "KNN_K",
     "QUICK_EPOCHS",
+    "SPLITS",
     "aggregate",
     "baselines",
     "make_jobs",
@@ -63,30 +83,173 @@ __all__ = [
 QUICK_EPOCHS = {"dcnn": 6, "ffnn": 12, "cfnn": 12, "lstm": 2}
 """Epochs per model under ``quick=True`` (about a minute for the whole comparison)."""
 
+SPLITS = ("trajectory", "subject", "task")
+"""The split protocols of :func:`run_comparison`."""
+
+KNN_K = 200
+"""Neighbours of the k-nearest-neighbours baseline."""
+
+_KNN_MAX_TRAIN = 20000  # training frames kept for the kNN baseline (evenly strided)
+_BOOTSTRAP_DRAWS = 2000
+
 _QUICK_TIMING_SAMPLES = 100
 _TIMING_SAMPLES = 300
 
 
-def baselines(demos: Sequence[Demonstration], folds: Sequence[Fold]) -> dict[str, dict[str, Any]]:
-    """The predictors without learning, scored on every fold like the models.
+def group_label(demo: Demonstration, by: str) -> str:
+    """The label of ``demo``'s held-out group under split ``by`` (the recording name by default)."""
+    if by in ("subject", "task"):
+        return str(getattr(demo, by)) or demo.name
+    return demo.name
+
+
+def score_mask(demo: Demonstration, score_all: bool = False) -> NDArray[np.bool_]:
+    """The frames of ``demo`` that are scored, shape ``(n,)``: well conditioned, or all."""
+    if score_all:
+        return np.ones(len(demo), dtype=bool)
+    return demo.well_conditioned()
+
+
+def group_errors(
+    pred: Sequence[NDArray[np.float64]],
+    true: Sequence[NDArray[np.float64]],
+    masks: Sequence[NDArray[np.bool_]],
+    labels: Sequence[str],
+) -> dict[str, list[float]]:
+    """Error sums of scored frames per group: ``{label: [sum sq. error, sum abs. error, n]}``.
+
+    Args:
+        pred: Predicted psi per recording [rad], each shape ``(n_i,)``.
+        true: Recorded psi per recording [rad], same shapes.
+        masks: Scored frames per recording, same shapes.
+        labels: Group label per recording.
+    """
+    out: dict[str, list[float]] = {}
+    for p, y, m, lab in zip(pred, true, masks, labels, strict=True):
+        e = np.asarray(angle_diff(np.asarray(p)[m], np.asarray(y)[m]), dtype=float)
+        acc = out.setdefault(lab, [0.0, 0.0, 0.0])
+        acc[0] += float(np.sum(e * e))
+        acc[1] += float(np.sum(np.abs(e)))
+        acc[2] += float(e.size)
+    return out
+
+
+def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any]:
+    """Pooled and per-group metrics of grouped error sums, one dict per run (all folds merged).
 
     Returns:
-        ``{"baseline_mean": {"rmse_mean", "rmse_std", "folds"}}``: the circular mean of the
-        training psi predicted for every held-out sample; ``folds`` holds one RMSE [rad] per
-        fold (in a list, like the models' per-run lists).
+        ``rmse_pooled`` (RMSE over every scored frame, mean over runs) [rad], ``mae_pooled``,
+        ``rmse_group_mean`` (mean over groups of the group RMSE), ``rmse_ci95`` (the 2.5 and
+        97.5 percentiles of the pooled RMSE with groups resampled), ``groups``
+        (``{label: {"rmse", "mae", "n"}}``) and ``n_scored``.
     """
-    base = []
-    for fold in folds:
-        c = circular_mean(np.concatenate([demos[i].target_psi() for i in fold.train]))
-        yte = np.concatenate([demos[i].target_psi() for i in fold.test])
-        base.append(angle_rmse(np.full_like(yte, c), yte))
+    labels = sorted(set().union(*[set(r) for r in per_run]))
+    if not labels:
+        return {}
+    sums = np.array([[r.get(lab, [0.0, 0.0, 0.0]) for lab in labels] for r in per_run])
+    mean = sums.mean(axis=0)  # (groups, 3): average over runs
+    n = np.maximum(mean[:, 2], 1.0)
+    rmse_g, mae_g = np.sqrt(mean[:, 0] / n), mean[:, 1] / n
+    pooled = np.sqrt(sums[:, :, 0].sum(axis=1) / np.maximum(sums[:, :, 2].sum(axis=1), 1.0))
+    rng = np.random.default_rng(0)
+    draws = rng.integers(0, len(labels), size=(_BOOTSTRAP_DRAWS, len(labels)))
+    boot = np.sqrt(mean[draws, 0].sum(axis=1) / np.maximum(mean[draws, 2].sum(axis=1), 1.0))
     return {
-        "baseline_mean": {
-            "rmse_mean": float(np.mean(base)),
-            "rmse_std": float(np.std(base)),
-            "folds": [[b] for b in base],
-        }
+        "rmse_pooled": float(pooled.mean()),
+        "mae_pooled": float(mean[:, 1].sum() / max(mean[:, 2].sum(), 1.0)),
+        "rmse_group_mean": float(rmse_g.mean()),
+        "rmse_ci95": [float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))],
+        "groups": {
+            lab: {"rmse": float(rmse_g[i]), "mae": float(mae_g[i]), "n": int(mean[i, 2])}
+            for i, lab in enumerate(labels)
+        },
+        "n_scored": int(mean[:, 2].sum()),
     }
+
+
+def _knn_predict(
+    Xtr: NDArray[np.float64], ytr: NDArray[np.float64], Xte: NDArray[np.float64], k: int
+) -> NDArray[np.float64]:
+    from scipy.spatial import cKDTree
+
+    if len(Xtr) > _KNN_MAX_TRAIN:
+        step = int(np.ceil(len(Xtr) / _KNN_MAX_TRAIN))
+        Xtr, ytr = Xtr[::step], ytr[::step]
+    mu, sd = Xtr.mean(axis=0), Xtr.std(axis=0) + 1e-9
+    k = int(min(k, len(Xtr)))
+    _, idx = cKDTree((Xtr - mu) / sd).query((Xte - mu) / sd, k=k)
+    idx = np.asarray(idx).reshape(len(Xte), k)
+    nb = ytr[idx]
+    return np.arctan2(np.sin(nb).mean(axis=1), np.cos(nb).mean(axis=1))
+
+
+def baselines(
+    demos: Sequence[Demonstration],
+    folds: Sequence[Fold],
+    *,
+    by: str = "trajectory",
+    score_all: bool = False,
+    use_orientation: bool = True,
+    knn_k: int = KNN_K,
+) -> dict[str, dict[str, Any]]:
+    """The predictors without learning, scored on every fold and frame like the models.
+
+    Training statistics use the training recordings' scored frames only.
+
+    Returns:
+        ``{"baseline_mean": ..., "baseline_task_mean": ..., "baseline_knn": ...}`` (the task
+        mean only where every recording has a task), each with ``rmse_mean`` and ``rmse_std``
+        over folds, ``folds`` (one RMSE [rad] per fold, in a list like the models' per-run
+        lists) and the grouped metrics of :func:`summarise_groups`.
+    """
+    masks = [score_mask(d, score_all) for d in demos]
+    psis = [d.target_psi() for d in demos]
+    labels = [group_label(d, by) for d in demos]
+    kinds = ["mean", "knn"]
+    if all(d.task for d in demos):
+        kinds.insert(1, "task_mean")
+    feats: list[NDArray[np.float64]] = [d.features(use_orientation) for d in demos]
+    fold_rmse: dict[str, list[float]] = {k: [] for k in kinds}
+    grouped: dict[str, dict[str, list[float]]] = {k: {} for k in kinds}
+    for fold in folds:
+        ytr = np.concatenate([psis[i][masks[i]] for i in fold.train])
+        c = circular_mean(ytr)
+        task_mean = {}
+        if "task_mean" in kinds:
+            for t in {demos[i].task for i in fold.train}:
+                task_mean[t] = circular_mean(
+                    np.concatenate([psis[i][masks[i]] for i in fold.train if demos[i].task == t])
+                )
+        Xtr = np.concatenate([feats[i][masks[i]] for i in fold.train])
+        true = [psis[i] for i in fold.test]
+        tmask = [masks[i] for i in fold.test]
+        tlab = [labels[i] for i in fold.test]
+        for kind in kinds:
+            if kind == "mean":
+                pred = [np.full(len(psis[i]), c) for i in fold.test]
+            elif kind == "task_mean":
+                pred = [np.full(len(psis[i]), task_mean.get(demos[i].task, c)) for i in fold.test]
+            else:
+                pred = [_knn_predict(Xtr, ytr, feats[i], knn_k) for i in fold.test]
+            ge = group_errors(pred, true, tmask, tlab)
+            for lab, v in ge.items():
+                grouped[kind][lab] = v
+            sse = sum(v[0] for v in ge.values())
+            nn = sum(v[2] for v in ge.values())
+            fold_rmse[kind].append(float(np.sqrt(sse / max(nn, 1.0))))
+    out: dict[str, dict[str, Any]] = {}
+    for kind in kinds:
+        b = np.array(fold_rmse[kind])
+        entry: dict[str, Any] = {
+            "rmse_mean": float(b.mean()),
+            "rmse_std": float(b.std()),
+            "folds": [[v] for v in b.tolist()],
+        }
+        if kind == "knn":
+            entry["k"] = knn_k
+        entry.update(summarise_groups([grouped[kind]]))
+        out[f"baseline_{kind}"] = entry
+    return out
 
 
 def make_jobs(
@@ -97,6 +260,8 @@ def make_jobs(
     quick: bool = False,
     config: dict[str, Any] | None = None,
     use_orientation: bool = True,
+    by: str = "trajectory",
+    score_all: bool = False,
 ) -> list[dict[str, Any]]:
     """One job per (model, fold, seed ``0 .. runs-1``), the longest models first."""
     jobs: list[dict[str, Any]] = []
@@ -116,6 +281,8 @@ def make_jobs(
                         "test": fold.test,
                         "config": cfg,
                         "use_orientation": use_orientation,
+                        "by": by,
+                        "score_all": score_all,
                         "timing_samples": _QUICK_TIMING_SAMPLES if quick else _TIMING_SAMPLES,
                     }
                 )
@@ -147,7 +314,10 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     train_s = time.perf_counter() - t0
     preds = [model.predict_demo(d) for d in test]
     true = [d.psi() for d in test]
-    p_all, y_all = np.concatenate(preds), np.concatenate(true)
+    masks = [score_mask(d, job["score_all"]) for d in test]
+    p_all = np.concatenate([p[m] for p, m in zip(preds, masks, strict=True)])
+    y_all = np.concatenate([y[m] for y, m in zip(true, masks, strict=True)])
+    groups = group_errors(preds, true, masks, [group_label(d, job["by"]) for d in test])
     # online prediction time: the public single-sample predict() in a loop
     X = np.concatenate([d.features(model.n_features_ == 6) for d in test])
     k = min(len(X), job["timing_samples"])
@@ -159,13 +329,13 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         t = time.perf_counter()
         model.predict(xi)
         times[i] = time.perf_counter() - t
-    err = np.abs(np.asarray(angle_diff(p_all, y_all)))
+    err = np.abs(np.asarray(angle_diff(p_all, y_all))) if len(p_all) else np.zeros(1)
     return {
         "model": job["model"],
         "fold": job["fold"],
         "run": job["run"],
-        "rmse": angle_rmse(p_all, y_all),
-        "mae": angle_mae(p_all, y_all),
+        "rmse": angle_rmse(p_all, y_all) if len(p_all) else float("nan"),
+        "mae": angle_mae(p_all, y_all) if len(p_all) else float("nan"),
         "max_error": float(err.max()),
         "predict_us_mean": float(times.mean() * 1e6),
         "predict_us_std": float(times.std() * 1e6),
@@ -173,6 +343,8 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         "train_s": train_s,
         "total_s": train_s + float(times.mean()) * len(X),
         "n_test": int(len(X)),
+        "n_scored": int(len(p_all)),
+        "groups": groups,
         "n_params": model.n_params,
         "epochs": model.train_info_.get("epochs"),
         "head": model.config.head,
@@ -255,6 +427,15 @@ def aggregate(
             "epochs": rs[0]["epochs"],
             "folds": per_fold,
         }
+        runs = sorted({r["run"] for r in rs})
+        per_run: list[dict[str, list[float]]] = []
+        for run in runs:
+            merged: dict[str, list[float]] = {}
+            for r in rs:
+                if r["run"] == run:
+                    merged.update(r.get("groups") or {})
+            per_run.append(merged)
+        out[m].update(summarise_groups(per_run))
     return out
 
 
@@ -266,7 +447,27 @@ def _describe(data: Any, demos: list[Demonstration]) -> str:
         return str(data)
     if isinstance(data, Demonstration):
         return data.source or data.name
+    if isinstance(data, Sequence) and all(isinstance(x, (str, Path)) for x in data):
+        shown = ", ".join(str(x) for x in list(data)[:3])
+        return shown + (" ..." if len(data) > 3 else "")
     return ", ".join(d.source or d.name for d in demos[:5]) + (" ..." if len(demos) > 5 else "")
+
+
+def _check_test_inputs(
+    train: Sequence[Demonstration], test: Sequence[Demonstration], use_orientation: bool | None
+) -> None:
+    """A test set must give the inputs the training set gives (6-D pose or 3-D position)."""
+    if use_orientation is False:
+        return
+    tr6 = all(d.has_orientation for d in train)
+    te6 = all(d.has_orientation for d in test)
+    if tr6 and not te6:
+        missing = [d.source_name for d in test if not d.has_orientation][:5]
+        raise InvalidInputError(
+            "Expected test recordings with hand orientations, as the training recordings have "
+            f"(6-D pose inputs), got position-only recordings: {', '.join(missing)}. Pass "
+            "use_orientation=False (--position-only) to compare on 3-D position inputs"
+        )
 
 
 def run_comparison(
@@ -280,20 +481,23 @@ def run_comparison(
     progress: bool = True,
     *,
     down: Any = None,
-    side: str = "right",
+    side: str | None = "right",
     forward: Any = None,
     config: dict[str, Any] | None = None,
     use_orientation: bool | None = None,
     plots: bool = True,
+    split: str = "trajectory",
+    test_data: Any = None,
+    score_all: bool = False,
 ) -> dict[str, Any]:
-    """Compare swivel-angle models by leave-one-trajectory-out and write a report.
+    """Compare swivel-angle models by leave-one-group-out and write a report.
 
     Args:
         data: Recording path(s), demonstration(s), or None for the embedded default data.
         models: Model kinds to compare (subset of ``dcnn, ffnn, cfnn, lstm``).
         runs: Seeds per (model, fold).
         folds: Number of folds: segments of a single recording (default 5), or groups of
-            recordings (default: one per recording).
+            recordings, subjects or tasks (default: one per group).
         quick: Fewer epochs (:data:`QUICK_EPOCHS`), 1 run and shorter timing loops (about a
             minute): a smoke run, not a result.
         out_dir: Folder for ``report.md``, ``results.json``, ``results.csv`` and the PNG plots.
@@ -306,12 +510,19 @@ def run_comparison(
         use_orientation: Force 6-D / 3-D inputs (default: 6-D when all recordings have
             orientations).
         plots: Write the PNG plots.
+        split: ``"trajectory"``, ``"subject"`` or ``"task"``: what one fold leaves out.
+        test_data: Recordings to test on (read like ``data``); then one fold trains on all of
+            ``data`` and tests on these, and ``split`` only names the groups of the test set.
+        score_all: Score every held-out frame, not only the well-conditioned ones.
 
     Returns:
         The content of ``results.json`` (see the module docstring and the report).
 
     Raises:
-        InvalidInputError: Unknown models, ``runs < 1`` or an impossible number of folds.
+        InvalidInputError: Unknown models or split, ``runs < 1``, an impossible number of
+            folds, or a test set whose inputs differ from the training set's (6-D / 3-D).
+        MissingGroupKeyError: ``split`` is subject or task and some file names carry no such
+            label.
     """
     models = [m.strip().lower() for m in models]
     bad = [m for m in models if m not in MODEL_KINDS]
@@ -319,18 +530,41 @@ def run_comparison(
         raise InvalidInputError(f"Expected models among {MODEL_KINDS}, got {list(models)}")
     if runs < 1:
         raise InvalidInputError(f"Expected runs >= 1, got {runs}")
+    if split not in SPLITS:
+        raise InvalidInputError(f"Expected split among {SPLITS}, got {split!r}")
     t_start = time.perf_counter()
     demos = resolve_data(data, down=down, side=side, forward=forward)
-    if len(demos) == 1:
-        demos = demos[0].split(int(folds or 5))
-        folds = None
-    fold_list = group_folds(demos, "trajectory", folds)
+    if test_data is not None:
+        test = resolve_data(test_data, down=down, side=side, forward=forward)
+        _check_test_inputs(demos, test, use_orientation)
+        by = "subject" if split != "trajectory" or all(d.subject for d in test) else split
+        fold_list = [
+            Fold(
+                _describe(test_data, test),
+                list(range(len(demos))),
+                list(range(len(demos), len(demos) + len(test))),
+            )
+        ]
+        demos = demos + test
+    else:
+        by = split
+        if len(demos) == 1 and split == "trajectory":
+            demos = demos[0].split(int(folds or 5))
+            folds = None
+        fold_list = group_folds(demos, split, folds)
     if quick:
         runs = 1
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     jobs = make_jobs(
-        models, fold_list, runs, quick=quick, config=config, use_orientation=use_orientation
+        models,
+        fold_list,
+        runs,
+        quick=quick,
+        config=config,
+        use_orientation=use_orientation,
+        by=by,
+        score_all=score_all,
     )
     n_jobs = int(n_jobs or os.cpu_count() or 1)
     records = run_jobs(jobs, demos, n_jobs, progress)
@@ -343,6 +577,14 @@ def run_comparison(
         "runs": runs,
         "folds": len(fold_list),
         "fold_names": [f.name for f in fold_list],
+        "split": split,
+        "test_data": None if test_data is None else _describe(test_data, demos[-1:]),
+        "group_by": by,
+        "scored": "all frames" if score_all else "well-conditioned frames",
+        "n_scored": int(
+            sum(int(score_mask(demos[i], score_all).sum()) for f in fold_list for i in f.test)
+        ),
+        "n_test_frames": int(sum(len(demos[i]) for f in fold_list for i in f.test)),
         "version": __version__,
         "quick": bool(quick),
         "n_jobs": n_jobs,
@@ -352,7 +594,11 @@ def run_comparison(
         "models": list(models),
     }
     out.update(aggregate(records, models, len(fold_list)))
-    out.update(baselines(demos, fold_list))
+    out.update(
+        baselines(
+            demos, fold_list, by=by, score_all=score_all, use_orientation=bool(use_orientation)
+        )
+    )
     out["paper_table_i"] = PAPER_TABLE_I
     write_report(out, records, demos, fold_list, out_dir, plots=plots)
     return out

@@ -46,8 +46,17 @@ _CSV_COLUMNS = [
     "train_s",
     "total_s",
     "n_test",
+    "n_scored",
     "epochs",
 ]
+
+_BASELINES = {
+    "baseline_mean": "training mean (floor)",
+    "baseline_task_mean": "per-task training mean",
+    "baseline_knn": "k-nearest neighbours",
+}
+_PLOT_FOLDS = 6  # prediction plots for at most this many folds ...
+_PLOT_RECORDINGS = 4  # ... and this many held-out recordings each
 
 
 def write_report(
@@ -79,6 +88,7 @@ def write_report(
     lines = [",".join(_CSV_COLUMNS)]
     for r in sorted(records, key=lambda r: (models.index(r["model"]), r["fold"], r["run"])):
         row = dict(r, test=folds[r["fold"]].name)
+        row.setdefault("n_scored", row["n_test"])
         lines.append(
             ",".join(
                 f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c]) for c in _CSV_COLUMNS
@@ -120,14 +130,14 @@ def _plots(
     fig.savefig(out_dir / "rmse.png", dpi=110)
     plt.close(fig)
     files.append("rmse.png")
-    for f, fold in enumerate(folds):
-        test = fold.test
+    for f, fold in enumerate(folds[:_PLOT_FOLDS]):
+        test = fold.test[:_PLOT_RECORDINGS]
         fig, axes = plt.subplots(len(test), 1, figsize=(8, 2.6 * len(test)), squeeze=False)
         for k, di in enumerate(test):
             d = demos[di]
             ax = axes[k, 0]
             true = d.psi()
-            ax.plot(d.t, unwrap_angle(true), color="k", lw=1.2, label="true")
+            ax.plot(d.t, unwrap_angle(true), color="k", lw=1.2, label="recorded")
             for m in models:
                 r = next(
                     (x for x in records if x["model"] == m and x["fold"] == f and x["run"] == 0),
@@ -155,7 +165,14 @@ def _markdown(
     out: dict[str, Any], folds: Sequence[Fold], models: list[str], figs: list[str]
 ) -> str:
     L = []
-    L.append("# Swivel-angle models: leave-one-out comparison\n")
+    split = out.get("split", "trajectory")
+    what = {"trajectory": "trajectory", "subject": "subject", "task": "task"}[split]
+    title = (
+        f"train on the data, test on {out['test_data']}"
+        if out.get("test_data")
+        else f"leave-one-{what}-out comparison"
+    )
+    L.append(f"# Swivel-angle models: {title}\n")
     L.append(f"Produced by `humanlike compare` (humanlike {out['version']}).\n")
     syn = " **Synthetic data** (see `humanlike.datasets.synthetic`)." if out["synthetic"] else ""
     L.append(
@@ -163,8 +180,9 @@ def _markdown(
         f"samples, {out['inputs']} inputs.{syn}"
     )
     L.append(
-        f"- Protocol: {out['folds']} folds (train on the others, test on the held-out one) "
-        f"x {out['runs']} runs (seeds); mean +- std over all (fold, run) pairs."
+        f"- Protocol: {out['folds']} folds (train on the others, test on the held-out "
+        f"{what} group) x {out['runs']} runs (seeds); the Table I columns are mean +- std over "
+        "all (fold, run) pairs."
         + (
             " **Quick mode: few epochs, 1 run - a smoke test, not a result.**"
             if out["quick"]
@@ -175,6 +193,15 @@ def _markdown(
         f"- Machine: {out['machine']}; {out['n_jobs']} worker processes, 1 torch thread "
         f"each; wall time {out['wall_s']:.0f} s.\n"
     )
+    if "n_scored" in out:
+        n_all = out["n_test_frames"]
+        L.append(
+            f"- Scored: {out['scored']}, {out['n_scored']} of {n_all} held-out frames "
+            f"({n_all - out['n_scored']} skipped: elbow within 3 cm of the shoulder-wrist line "
+            "or that line within 18 deg of vertical).\n"
+            if out["scored"] != "all frames"
+            else f"- Scored: all {n_all} held-out frames.\n"
+        )
     L.append("## Table I (ours)\n")
     L.append(
         "| Model | RMSE [rad] | MAE [rad] | max error [rad] | online prediction / sample [us] "
@@ -190,11 +217,13 @@ def _markdown(
             f"{r['predict_us_median']:.1f} | "
             f"{r['total_s_mean']:.2f} +- {r['total_s_std']:.2f} | {r['n_params']} |"
         )
-    b = out["baseline_mean"]
-    L.append(
-        f"| training mean (floor) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | | 0 |"
-    )
+    for key, label in _BASELINES.items():
+        if key in out:
+            b = out[key]
+            name = f"{label} (k={b['k']})" if "k" in b else label
+            L.append(f"| {name} | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | | 0 |")
     L.append("")
+    L += _pooled_table(out, models)
     L.append(
         "Total time = training + online prediction of every held-out sample. Prediction "
         "time: the single-sample `SwivelModel.predict` (compiled path, input validation "
@@ -211,6 +240,7 @@ def _markdown(
             cells.append(f"{v.mean():.4f} +- {v.std():.4f}")
         cells.append(f"{out['baseline_mean']['folds'][f][0]:.4f}")
         L.append(f"| {fold.name} | " + " | ".join(cells) + " |")
+    L += _group_table(out, models)
     L.append("")
     L.append("## The paper's Table I (MATLAB 2018b, 2.8 GHz i5, its own Kinect data)\n")
     L.append("| Model | RMSE [rad] | mean prediction time [s] | total time [s] |")
@@ -228,3 +258,55 @@ def _markdown(
         for fig in figs:
             L.append(f"![{fig}]({fig})\n")
     return "\n".join(L) + "\n"
+
+
+def _rows(out: dict[str, Any], models: list[str]) -> list[tuple[str, dict[str, Any]]]:
+    rows = [(_NAMES[m], out[m]) for m in models]
+    rows += [(label, out[key]) for key, label in _BASELINES.items() if key in out]
+    return [(name, r) for name, r in rows if "rmse_pooled" in r]
+
+
+def _pooled_table(out: dict[str, Any], models: list[str]) -> list[str]:
+    rows = _rows(out, models)
+    if not rows:
+        return []
+    floor = out["baseline_mean"].get("rmse_pooled")
+    L = [
+        "## Pooled over every scored frame, with a 95 % interval over groups\n",
+        "| Model | RMSE [rad] | 95 % interval [rad] | MAE [rad] | mean of group RMSEs [rad] "
+        "| vs training mean |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in rows:
+        lo, hi = r["rmse_ci95"]
+        rel = f"{100 * (r['rmse_pooled'] / floor - 1):+.0f} %" if floor else ""
+        L.append(
+            f"| {name} | {r['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} | {r['mae_pooled']:.4f} "
+            f"| {r['rmse_group_mean']:.4f} | {rel} |"
+        )
+    L += [
+        "",
+        "The interval resamples the held-out groups with replacement (2000 draws): it says how "
+        "much the number depends on which people (tasks, recordings) happened to be held out.\n",
+    ]
+    return L
+
+
+def _group_table(out: dict[str, Any], models: list[str]) -> list[str]:
+    rows = _rows(out, models)
+    if not rows:
+        return []
+    groups = list(rows[0][1]["groups"])
+    L = [
+        "",
+        f"## Per held-out {out.get('group_by', 'group')} (RMSE [rad] on scored frames, "
+        "mean over runs)\n",
+        "| group | frames | " + " | ".join(name for name, _ in rows) + " |",
+        "|---|---|" + "---|" * len(rows),
+    ]
+    for g in groups:
+        n = rows[0][1]["groups"][g]["n"]
+        cells = [f"{r['groups'][g]['rmse']:.4f}" if g in r["groups"] else "" for _, r in rows]
+        L.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L

@@ -1,0 +1,185 @@
+"""The comparison's split protocols, scoring mask, grouped metrics and baselines."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from humanlike.cli import main
+from humanlike.datasets import MissingGroupKeyError, default_demonstrations
+from humanlike.exceptions import InvalidInputError
+from humanlike.learning.evaluation import (
+    baselines,
+    group_errors,
+    run_comparison,
+    summarise_groups,
+)
+from humanlike.swivel import angle_rmse
+
+UE_ADL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl" / "right"
+
+
+def _labelled(n_subjects: int = 3):
+    """The five synthetic trajectories, relabelled as subjects s0.. doing tasks t0.."""
+    demos = default_demonstrations(0)
+    return [
+        replace(d, subject=f"s{i % n_subjects}", task=f"t{i // n_subjects}")
+        for i, d in enumerate(demos)
+    ]
+
+
+def test_group_errors_and_summary_match_a_direct_computation(rng):
+    pred = [rng.normal(size=50), rng.normal(size=30), rng.normal(size=40)]
+    true = [rng.normal(size=50), rng.normal(size=30), rng.normal(size=40)]
+    masks = [rng.random(50) > 0.3, np.ones(30, bool), rng.random(40) > 0.5]
+    labels = ["a", "b", "a"]
+    ge = group_errors(pred, true, masks, labels)
+    assert set(ge) == {"a", "b"}
+    pa = np.concatenate([pred[0][masks[0]], pred[2][masks[2]]])
+    ya = np.concatenate([true[0][masks[0]], true[2][masks[2]]])
+    s = summarise_groups([ge])
+    assert s["groups"]["a"]["rmse"] == pytest.approx(angle_rmse(pa, ya), rel=1e-12)
+    assert s["groups"]["a"]["n"] == int(masks[0].sum() + masks[2].sum())
+    p_all = np.concatenate([pa, pred[1]])
+    y_all = np.concatenate([ya, true[1]])
+    assert s["rmse_pooled"] == pytest.approx(angle_rmse(p_all, y_all), rel=1e-12)
+    assert s["n_scored"] == len(p_all)
+    lo, hi = s["rmse_ci95"]
+    assert lo <= s["rmse_pooled"] <= hi and lo < hi
+    mean_g = np.mean([s["groups"][g]["rmse"] for g in ("a", "b")])
+    assert s["rmse_group_mean"] == pytest.approx(mean_g)
+
+
+def test_baselines_task_mean_is_exact_when_the_task_decides_psi():
+    """Psi constant per task: the per-task mean is exact on held-out subjects, the overall
+    mean is not, and kNN on inputs that carry no task information is no better than it."""
+    demos = _labelled(3)
+    const = {"t0": -0.6, "t1": 0.2}
+    fixed = []
+    for d in demos:
+        # a recording whose psi is exactly the task's constant: rotate the elbow about S-W
+        psi = d.target_psi()
+        fixed.append((d, const[d.task] - psi))
+    from humanlike.datasets import Demonstration
+
+    def rotate(d, dpsi):
+        u = d.wrist - d.shoulder
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        r = d.elbow - d.shoulder
+        c, s = np.cos(dpsi)[:, None], np.sin(dpsi)[:, None]
+        ur = np.sum(u * r, axis=1, keepdims=True)
+        rot = r * c + np.cross(u, r) * s + u * ur * (1 - c)
+        return Demonstration(
+            t=d.t,
+            shoulder=d.shoulder,
+            elbow=d.shoulder + rot,
+            wrist=d.wrist,
+            hand_quat=d.hand_quat,
+            name=d.name,
+            subject=d.subject,
+            task=d.task,
+        )
+
+    demos = [rotate(d, dp) for d, dp in fixed]
+    for d in demos:
+        np.testing.assert_allclose(d.target_psi(), const[d.task], atol=1e-9)
+    from humanlike.datasets import group_folds
+
+    folds = group_folds(demos, "subject")
+    b = baselines(demos, folds, by="subject")
+    assert b["baseline_task_mean"]["rmse_pooled"] < 1e-9
+    assert b["baseline_mean"]["rmse_pooled"] > 0.3
+    assert set(b["baseline_task_mean"]["groups"]) == {"s0", "s1", "s2"}
+    assert b["baseline_knn"]["k"] > 0
+
+
+def test_split_subject_without_labels_is_refused_before_any_work(tmp_path):
+    with pytest.raises(MissingGroupKeyError, match="Expected a subject label on every"):
+        run_comparison(
+            [replace(d, subject="") for d in default_demonstrations(0)],
+            models=["ffnn"],
+            split="subject",
+            out_dir=tmp_path / "r",
+            progress=False,
+        )
+    assert not (tmp_path / "r").exists()
+
+
+def test_unknown_split_is_refused(tmp_path):
+    with pytest.raises(InvalidInputError, match="Expected split among"):
+        run_comparison(models=["ffnn"], split="person", out_dir=tmp_path, progress=False)
+
+
+def test_position_only_test_set_for_a_6d_training_set_is_refused(tmp_path):
+    demos = default_demonstrations(0)
+    test = [replace(demos[0], hand_quat=None, name="blind")]
+    with pytest.raises(InvalidInputError, match="Expected test recordings with hand orient"):
+        run_comparison(demos[1:], models=["ffnn"], test_data=test, out_dir=tmp_path / "r")
+    assert not (tmp_path / "r").exists()
+
+
+def test_split_subject_end_to_end_groups_scores_and_baselines(tmp_path):
+    demos = _labelled(3)
+    res = run_comparison(
+        demos,
+        models=["ffnn"],
+        split="subject",
+        quick=True,
+        out_dir=tmp_path,
+        n_jobs=1,
+        progress=False,
+        plots=False,
+    )
+    assert res["split"] == "subject" and res["folds"] == 3
+    assert res["fold_names"] == ["s0", "s1", "s2"]
+    assert set(res["ffnn"]["groups"]) == {"s0", "s1", "s2"}
+    assert res["n_scored"] == sum(int(d.well_conditioned().sum()) for d in demos)
+    assert {"baseline_mean", "baseline_task_mean", "baseline_knn"} <= set(res)
+    # the model's pooled RMSE is the frame-weighted combination of its group RMSEs
+    g = res["ffnn"]["groups"]
+    pooled = np.sqrt(sum(v["rmse"] ** 2 * v["n"] for v in g.values()) / res["n_scored"])
+    assert res["ffnn"]["rmse_pooled"] == pytest.approx(pooled, rel=1e-9)
+    report = (tmp_path / "report.md").read_text()
+    assert "leave-one-subject-out" in report and "95 % interval" in report
+    assert "| s1 |" in report and "per-task training mean" in report
+
+
+def test_test_data_trains_on_data_and_tests_on_the_other_set(tmp_path):
+    demos = default_demonstrations(0)
+    res = run_comparison(
+        demos[:3],
+        models=["ffnn"],
+        test_data=demos[3:],
+        quick=True,
+        out_dir=tmp_path,
+        n_jobs=1,
+        progress=False,
+        plots=False,
+    )
+    assert res["folds"] == 1 and res["test_data"]
+    # one group per held-out recording (their subject label is shared: grouped by subject)
+    assert res["group_by"] == "subject"
+    y = np.concatenate([d.target_psi() for d in demos[:3]])
+    c = np.arctan2(np.sin(y).mean(), np.cos(y).mean())
+    yt = np.concatenate([d.target_psi() for d in demos[3:]])
+    want = angle_rmse(np.full(len(yt), c), yt)
+    assert res["baseline_mean"]["rmse_pooled"] == pytest.approx(want, rel=1e-9)
+
+
+@pytest.mark.skipif(not UE_ADL.is_dir(), reason=f"real recordings not found at {UE_ADL}")
+def test_cli_split_subject_on_real_recordings_scores_only_well_conditioned_frames(tmp_path):
+    files = sorted(UE_ADL.glob("ADL00[1-3]_DR[12]_R.csv"))
+    args = ["compare", "--models", "ffnn", "--quick", "--split", "subject", "--no-progress"]
+    for f in files:
+        args += ["--data", str(f)]
+    res = CliRunner().invoke(main, [*args, "--jobs", "1", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    out = json.loads((tmp_path / "results.json").read_text())
+    assert out["fold_names"] == ["ADL001", "ADL002", "ADL003"]
+    assert out["n_scored"] <= out["n_test_frames"]
+    assert "pooled over" in res.output and "baseline_knn" in res.output
