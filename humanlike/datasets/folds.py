@@ -5,7 +5,7 @@ on?" for the split protocols of an evaluation:
 
 * ``by="trajectory"``: each recording is a group (the paper's leave-one-trajectory-out); with
   ``k`` groups fewer than recordings, the recordings are dealt round-robin (recording ``i`` goes
-  to fold ``i mod k``), the order the comparison (:mod:`humanlike.learning.evaluation`) has always used;
+  to fold ``i mod k``), the order :mod:`humanlike.learning.evaluation` has always used;
 * ``by="subject"`` / ``by="task"``: the recordings of one :attr:`~Demonstration.subject`
   (:attr:`~Demonstration.task`) form a group; the groups are sorted by label, and with ``k``
   given the sorted labels are dealt round-robin into ``k`` folds (label ``j`` to fold
