@@ -9,8 +9,14 @@ their boundary; the kernels trust their inputs (float64, shapes documented).
 :func:`kernel` is the one decorator used for them: ``error_model="numpy"`` (a division by zero
 gives inf/NaN like NumPy, which the callers' finiteness checks catch, instead of raising) and an
 on-disk cache, so that only the first use after an install compiles (a few seconds). The cache
-goes beside the module, else to Numba's user cache directory, else to ``NUMBA_CACHE_DIR`` if
-set; where none is writable the kernels are compiled in memory in every process instead.
+goes to ``NUMBA_CACHE_DIR`` if set, else beside the module (its ``__pycache__``), else to
+Numba's user cache directory; where none is writable the kernels are compiled in memory in every
+process instead.
+
+Numba keys a cached kernel on its own source file only: a kernel that calls a kernel of another
+module keeps its compiled copy of the callee when the callee's file changes. After editing a
+kernel in a checkout, delete the caches (``find humanlike -name '*.nb[ic]' -delete``); an
+installed release is not affected (docs/kernels.md lists the kernels).
 
 Set ``NUMBA_DISABLE_JIT=1`` to run the kernels as plain Python (for debugging; slow).
 """
