@@ -67,6 +67,14 @@ class SwivelConfig:
         clip_inputs: At prediction, clip every input feature to the training range (widened by
             5 % on each side): a pose outside what the model has seen gets the prediction of
             the nearest seen one instead of an unbounded extrapolation.
+        train_rate_hz: Train on at most this many frames per second of each recording (every
+            k-th frame, k from the recording's median sample period; the LSTM's windows keep the
+            recording's own rate); None trains on every frame. Psi changes slowly: a 100 Hz
+            recording is very redundant, and thinning it costs nothing in accuracy and saves
+            the time of the epochs.
+        train_well_conditioned: Train only on frames where psi is well conditioned
+            (:meth:`humanlike.datasets.Demonstration.well_conditioned`); the others carry
+            noise, not information.
     """
 
     head: str = "angle"
@@ -81,6 +89,8 @@ class SwivelConfig:
     weight_decay: float = 0.0
     seed: int = 0
     clip_inputs: bool = True
+    train_rate_hz: float | None = None
+    train_well_conditioned: bool = True
 
     @property
     def n_outputs(self) -> int:

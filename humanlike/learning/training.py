@@ -64,10 +64,28 @@ def make_config(kind: str, **config) -> SwivelConfig:
     return cfg
 
 
-def _split_demo(X, y, frac):
+def _split_demo(X, y, sel, frac):
     n = X.shape[0]
     k = max(1, int(round(n * (1.0 - frac))))
-    return (X[:k], y[:k]), (X[k:], y[k:])
+    return (X[:k], y[:k], sel[:k]), (X[k:], y[k:], sel[k:])
+
+
+def training_rows(demo: Demonstration, cfg: SwivelConfig) -> NDArray[np.bool_]:
+    """The frames of ``demo`` that training uses, shape ``(n,)``.
+
+    Well-conditioned frames (with ``cfg.train_well_conditioned``), thinned to at most
+    ``cfg.train_rate_hz`` frames per second (every k-th frame of the recording).
+    """
+    n = len(demo)
+    sel = demo.well_conditioned() if cfg.train_well_conditioned else np.ones(n, dtype=bool)
+    rate = cfg.train_rate_hz
+    if rate is not None and n > 1:
+        if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+            raise InvalidInputError(f"Expected train_rate_hz > 0 [Hz] or None, got {rate!r}")
+        dt = float(np.median(np.diff(demo.t)))
+        step = max(1, int(round(1.0 / (dt * rate)))) if dt > 0 else 1
+        sel = sel & (np.arange(n) % step == 0)
+    return sel
 
 
 def train_swivel_model(
@@ -93,15 +111,21 @@ def train_swivel_model(
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
-    parts = [(d.features(use_orientation), d.target_psi()) for d in demos]
+    parts = [(d.features(use_orientation), d.target_psi(), training_rows(d, cfg)) for d in demos]
     if cfg.early_stopping:
-        split = [_split_demo(X, y, cfg.val_fraction) for X, y in parts]
+        split = [_split_demo(X, y, sel, cfg.val_fraction) for X, y, sel in parts]
         train_parts = [s[0] for s in split]
-        val_parts = [s[1] for s in split if s[1][0].shape[0] > 0]
+        val_parts = [s[1] for s in split if s[1][2].any()]
     else:
         train_parts, val_parts = parts, []
-    Xtr = np.concatenate([p[0] for p in train_parts])
-    ytr = np.concatenate([p[1] for p in train_parts])
+    if not any(p[2].any() for p in train_parts):
+        raise InvalidInputError(
+            f"Expected well-conditioned training frames in {len(demos)} demonstration(s), got "
+            "none (every frame has the arm straight or the shoulder-wrist line near vertical); "
+            "pass train_well_conditioned=False to train on them anyway"
+        )
+    Xtr = np.concatenate([p[0][p[2]] for p in train_parts])
+    ytr = np.concatenate([p[1][p[2]] for p in train_parts])
     mean = Xtr.mean(axis=0)
     std = Xtr.std(axis=0)
     std = np.where(std > 1e-9, std, 1.0)
@@ -111,10 +135,12 @@ def train_swivel_model(
     window = getattr(cfg, "window", 1)
 
     def inputs(parts_):
-        return np.concatenate([network_input(kind, X, mean, std, window) for X, _ in parts_])
+        return np.concatenate(
+            [network_input(kind, X, mean, std, window)[sel] for X, _, sel in parts_]
+        )
 
     def targets(parts_):
-        y = np.concatenate([p[1] for p in parts_])
+        y = np.concatenate([p[1][p[2]] for p in parts_])
         if cfg.head == "angle":
             return np.asarray(wrap_angle(y - center))[:, None]
         return np.stack([np.sin(y), np.cos(y)], axis=1)
