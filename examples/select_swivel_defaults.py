@@ -1,0 +1,119 @@
+"""Choose the swivel models' defaults on real people: a grid of settings, leave-one-subject-out.
+
+Runs :func:`humanlike.run_comparison`-style comparisons (``humanlike.learning.run_comparison``)
+on the ue_adl recordings (12 people x 4 daily tasks x both arms, ``../shared/data/ue_adl``; left
+arms mirrored), one per setting, and prints one table row per setting: the pooled RMSE over the
+well-conditioned held-out frames with its 95 % interval over people, and the training-mean floor
+of the same folds. docs/learning.md ("Defaults, chosen on real people") quotes its output.
+
+    python examples/select_swivel_defaults.py                 # the full grid (about 20 min)
+    python examples/select_swivel_defaults.py --quick         # 2 settings, 3 folds, 1 task
+    python examples/select_swivel_defaults.py --split task    # leave-one-task-out instead
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from humanlike.learning import run_comparison
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
+
+# (label, model, config overrides, position only)
+GRID = [
+    ("dcnn angle 15 ep 5 Hz", "dcnn", {"head": "angle", "max_epochs": 15, "train_rate_hz": 5}, 0),
+    ("dcnn sincos 15 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5}, 0),
+    ("dcnn sincos 5 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 5, "train_rate_hz": 5}, 0),
+    ("dcnn sincos 45 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 45, "train_rate_hz": 5}, 0),
+    ("dcnn sincos 3 ep 25 Hz", "dcnn", {"head": "sincos", "max_epochs": 3, "train_rate_hz": 25}, 0),
+    (
+        "dcnn sincos 15 ep 5 Hz no clip",
+        "dcnn",
+        {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5, "clip_inputs": False},
+        0,
+    ),
+    (
+        "dcnn sincos 15 ep 5 Hz pos3",
+        "dcnn",
+        {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5},
+        1,
+    ),
+    ("ffnn angle 10 ep 5 Hz", "ffnn", {"head": "angle", "max_epochs": 10, "train_rate_hz": 5}, 0),
+    ("ffnn sincos 10 ep 5 Hz", "ffnn", {"head": "sincos", "max_epochs": 10, "train_rate_hz": 5}, 0),
+    ("ffnn sincos 30 ep 5 Hz", "ffnn", {"head": "sincos", "max_epochs": 30, "train_rate_hz": 5}, 0),
+    ("cfnn sincos 10 ep 5 Hz", "cfnn", {"head": "sincos", "max_epochs": 10, "train_rate_hz": 5}, 0),
+    ("lstm sincos 6 ep 5 Hz", "lstm", {"head": "sincos", "max_epochs": 6, "train_rate_hz": 5}, 0),
+]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="2 settings, 3 folds, drinking only")
+    ap.add_argument("--split", default="subject", choices=["subject", "task"])
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    ap.add_argument("--only", default=None, help="run only settings whose label contains this")
+    ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    args = ap.parse_args()
+    if not DATA.is_dir():
+        raise SystemExit(f"needs the ue_adl recordings at {DATA}")
+    grid = GRID[:2] if args.quick else GRID
+    if args.only:
+        grid = [g for g in grid if args.only in g[0]]
+    if args.quick:
+        data = sorted(DATA.glob("*/ADL00[1-3]_D*.csv"))
+        folds = 3 if args.split == "subject" else None
+    else:
+        data, folds = [DATA], None
+    rows = []
+    print("| setting | RMSE [rad] | 95 % interval | training mean | vs mean | wall [s] |")
+    print("|---|---|---|---|---|---|")
+    for label, model, cfg, pos3 in grid:
+        t0 = time.perf_counter()
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_comparison(
+                data,
+                models=[model],
+                runs=1,
+                folds=folds,
+                out_dir=tmp,
+                n_jobs=args.jobs,
+                progress=False,
+                side=None,
+                config=cfg,
+                use_orientation=False if pos3 else None,
+                split=args.split,
+                plots=False,
+            )
+        r, b = res[model], res["baseline_mean"]
+        wall = time.perf_counter() - t0
+        lo, hi = r["rmse_ci95"]
+        rel = 100 * (r["rmse_pooled"] / b["rmse_pooled"] - 1)
+        rows.append(
+            {
+                "setting": label,
+                **{k: r[k] for k in ("rmse_pooled", "rmse_ci95")},
+                "baseline_mean": b["rmse_pooled"],
+                "wall_s": wall,
+                "groups": {g: v["rmse"] for g, v in r["groups"].items()},
+            }
+        )
+        print(
+            f"| {label} | {r['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} | "
+            f"{b['rmse_pooled']:.4f} | {rel:+.0f} % | {wall:.0f} |",
+            flush=True,
+        )
+    print(
+        f"baselines of the last run: task mean "
+        f"{res.get('baseline_task_mean', {}).get('rmse_pooled', float('nan')):.4f}, "
+        f"kNN {res['baseline_knn']['rmse_pooled']:.4f} (pooled RMSE [rad])"
+    )
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
