@@ -183,3 +183,54 @@ def test_cli_split_subject_on_real_recordings_scores_only_well_conditioned_frame
     assert out["fold_names"] == ["ADL001", "ADL002", "ADL003"]
     assert out["n_scored"] <= out["n_test_frames"]
     assert "pooled over" in res.output and "baseline_knn" in res.output
+
+
+def test_nested_selection_picks_on_inner_folds_and_reports_it(tmp_path):
+    """A learning rate that learns against one that cannot (1e-9: the initial net, about the
+    training mean, which every trained model beats on this data): the inner folds must pick
+    the one that learns, in every outer fold."""
+    demos = default_demonstrations(0)
+    res = run_comparison(
+        demos[:4],
+        models=["ffnn"],
+        runs=1,
+        folds=2,
+        out_dir=tmp_path,
+        n_jobs=1,
+        progress=False,
+        plots=False,
+        config={"max_epochs": 5},
+        select={"lr": [1e-9, 1e-2]},
+    )
+    picks = res["ffnn"]["picked"]
+    assert len(picks) == 2 and all(p["lr"] == 1e-2 for p in picks)
+    assert res["select"] == {"lr": [1e-9, 1e-2]}
+    report = (tmp_path / "report.md").read_text()
+    assert "Nested model selection" in report and "0.01 (2x)" in report
+
+
+def test_select_config_never_sees_the_outer_test_set(monkeypatch):
+    from humanlike.learning import evaluation
+
+    demos = default_demonstrations(0)
+    seen: list[str] = []
+    real = evaluation.train_swivel_model
+
+    def spy(kind, train, cfg, use_orientation=None):
+        seen.extend(d.name for d in train)
+        return real(kind, train, cfg, use_orientation)
+
+    monkeypatch.setattr(evaluation, "train_swivel_model", spy)
+    picked, scores = evaluation.select_config(
+        "ffnn", demos[1:], {"max_epochs": 1}, {"head": ["angle", "sincos"]}, "trajectory", True
+    )
+    assert demos[0].name not in seen and set(seen) == {d.name for d in demos[1:]}
+    assert picked["head"] in ("angle", "sincos") and set(scores) == {"head=angle", "head=sincos"}
+    assert scores[f"head={picked['head']}"] == min(scores.values())
+
+
+def test_cli_select_parses_and_refuses_bad_text(tmp_path):
+    res = CliRunner().invoke(
+        main, ["compare", "--quick", "--models", "ffnn", "--select", "head", "--out", str(tmp_path)]
+    )
+    assert res.exit_code != 0 and "expected KEY=V1,V2" in res.output

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import click
 
 from humanlike.exceptions import HumanlikeError
@@ -18,6 +21,29 @@ def _models(value: str) -> list[str]:
             f"expected a comma list of {', '.join(MODEL_KINDS)}, got {value!r}"
         )
     return names
+
+
+def _value(text: str) -> Any:
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False, "none": None}.get(text.lower(), text)
+
+
+def _parse_select(items: tuple[str, ...]) -> dict[str, Sequence[Any]] | None:
+    out: dict[str, Sequence[Any]] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        vals = [v.strip() for v in values.split(",") if v.strip()]
+        if not sep or not key.strip() or not vals:
+            raise click.BadParameter(
+                f"expected KEY=V1,V2 (for example head=angle,sincos), got {item!r}",
+                param_hint="--select",
+            )
+        out[key.strip()] = [_value(v) for v in vals]
+    return out or None
 
 
 def _recording_options(f):
@@ -94,6 +120,14 @@ def _recording_options(f):
     help="Train on --data, test on this file or folder (repeatable) instead of folds.",
 )
 @click.option(
+    "--select",
+    "select",
+    multiple=True,
+    metavar="KEY=V1,V2",
+    help="Nested model selection of a config field, e.g. head=angle,sincos (repeatable): "
+    "picked per fold on inner folds of the training set only.",
+)
+@click.option(
     "--all-frames",
     is_flag=True,
     help="Score every held-out frame (default: only well-conditioned ones).",
@@ -114,6 +148,7 @@ def compare(
     position_only,
     split,
     test_data,
+    select,
     all_frames,
     n_jobs,
     no_progress,
@@ -137,6 +172,7 @@ def compare(
             split=split,
             test_data=list(test_data) or None,
             score_all=all_frames,
+            select=_parse_select(select),
         )
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from None

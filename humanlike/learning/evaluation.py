@@ -71,6 +71,8 @@ from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
     "KNN_K",
+    "candidate_configs",
+    "select_config",
     "QUICK_EPOCHS",
     "SPLITS",
     "aggregate",
@@ -262,6 +264,7 @@ def make_jobs(
     use_orientation: bool = True,
     by: str = "trajectory",
     score_all: bool = False,
+    select: dict[str, Sequence[Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """One job per (model, fold, seed ``0 .. runs-1``), the longest models first."""
     jobs: list[dict[str, Any]] = []
@@ -283,6 +286,7 @@ def make_jobs(
                         "use_orientation": use_orientation,
                         "by": by,
                         "score_all": score_all,
+                        "select": dict(select) if select else None,
                         "timing_samples": _QUICK_TIMING_SAMPLES if quick else _TIMING_SAMPLES,
                     }
                 )
@@ -290,6 +294,69 @@ def make_jobs(
     order = {"lstm": 0, "dcnn": 1, "cfnn": 2, "ffnn": 3}
     jobs.sort(key=lambda j: order[j["model"]])
     return jobs
+
+
+def candidate_configs(select: dict[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """Every combination of the ``select`` choices, e.g. ``{"head": ["angle", "sincos"]}``."""
+    out: list[dict[str, Any]] = [{}]
+    for key, values in select.items():
+        if not values:
+            raise InvalidInputError(f"Expected at least one value to select {key!r} from, got none")
+        out = [dict(c, **{key: v}) for c in out for v in values]
+    return out
+
+
+def select_config(
+    kind: str,
+    train: Sequence[Demonstration],
+    config: dict[str, Any],
+    select: dict[str, Sequence[Any]],
+    by: str,
+    use_orientation: bool,
+    inner_folds: int = 3,
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Nested model selection: pick the ``select`` choice best on folds of the training set.
+
+    The training recordings are split by ``by`` (their subjects, tasks or recordings) into
+    ``inner_folds`` groups (fewer where there are fewer); each candidate is trained on the
+    others and scored on the held-out group's well-conditioned frames; the candidate with the
+    lowest pooled RMSE wins. The outer fold's test recordings are never seen.
+
+    Returns:
+        The picked choice (``{key: value}``) and the inner pooled RMSE [rad] of every candidate
+        (keyed by its description).
+    """
+    train = list(train)
+    n_groups = len({group_label(d, by) for d in train}) if by != "trajectory" else len(train)
+    k = min(inner_folds, n_groups)
+    if k < 2:
+        raise InvalidInputError(
+            f"Expected at least 2 training {by} groups for nested selection, got {n_groups}"
+        )
+    folds = group_folds(train, by, k)
+    scores: dict[str, float] = {}
+    best: tuple[float, dict[str, Any]] = (np.inf, {})
+    for cand in candidate_configs(select):
+        cfg = make_config(kind, **dict(config, **cand))
+        sums: dict[str, list[float]] = {}
+        for fold in folds:
+            model = train_swivel_model(kind, [train[i] for i in fold.train], cfg, use_orientation)
+            held = [train[i] for i in fold.test]
+            sums.update(
+                group_errors(
+                    [model.predict_demo(d) for d in held],
+                    [d.psi() for d in held],
+                    [score_mask(d) for d in held],
+                    [f"{fold.name}/{d.name}" for d in held],
+                )
+            )
+        sse = sum(v[0] for v in sums.values())
+        n = sum(v[2] for v in sums.values())
+        rmse = float(np.sqrt(sse / max(n, 1.0)))
+        scores[", ".join(f"{k_}={v}" for k_, v in cand.items())] = rmse
+        if rmse < best[0]:
+            best = (rmse, cand)
+    return best[1], scores
 
 
 # ---------------------------------------------------------------------- worker side
@@ -309,7 +376,14 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     test = [demos[i] for i in job["test"]]
     train = [demos[i] for i in job["train"]]
-    cfg = make_config(job["model"], **job["config"])
+    config = dict(job["config"])
+    picked, inner = None, None
+    if job.get("select"):
+        picked, inner = select_config(
+            job["model"], train, config, job["select"], job["by"], job["use_orientation"]
+        )
+        config.update(picked)
+    cfg = make_config(job["model"], **config)
     model = train_swivel_model(job["model"], train, cfg, job["use_orientation"])
     train_s = time.perf_counter() - t0
     preds = [model.predict_demo(d) for d in test]
@@ -349,6 +423,8 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         "epochs": model.train_info_.get("epochs"),
         "head": model.config.head,
         "psi_center": model.psi_center_,
+        "picked": picked,
+        "inner_rmse": inner,
         "preds": [p.tolist() for p in preds] if job["run"] == 0 else None,
     }
 
@@ -489,6 +565,7 @@ def run_comparison(
     split: str = "trajectory",
     test_data: Any = None,
     score_all: bool = False,
+    select: dict[str, Sequence[Any]] | None = None,
 ) -> dict[str, Any]:
     """Compare swivel-angle models by leave-one-group-out and write a report.
 
@@ -514,6 +591,10 @@ def run_comparison(
         test_data: Recordings to test on (read like ``data``); then one fold trains on all of
             ``data`` and tests on these, and ``split`` only names the groups of the test set.
         score_all: Score every held-out frame, not only the well-conditioned ones.
+        select: Nested model selection, e.g. ``{"head": ["angle", "sincos"],
+            "max_epochs": [5, 15]}``: in every outer fold each combination is scored on inner
+            folds of the training set only (:func:`select_config`) and the best one trained;
+            the results say what each fold picked.
 
     Returns:
         The content of ``results.json`` (see the module docstring and the report).
@@ -565,7 +646,10 @@ def run_comparison(
         use_orientation=use_orientation,
         by=by,
         score_all=score_all,
+        select=select,
     )
+    if select:
+        candidate_configs(select)  # refuse an empty choice before any work
     n_jobs = int(n_jobs or os.cpu_count() or 1)
     records = run_jobs(jobs, demos, n_jobs, progress)
     out: dict[str, Any] = {
@@ -594,6 +678,14 @@ def run_comparison(
         "models": list(models),
     }
     out.update(aggregate(records, models, len(fold_list)))
+    if select:
+        out["select"] = {k: list(v) for k, v in select.items()}
+        for m in models:
+            out[m]["picked"] = [
+                {"fold": fold_list[r["fold"]].name, "run": r["run"], **(r["picked"] or {})}
+                for r in sorted(records, key=lambda r: (r["fold"], r["run"]))
+                if r["model"] == m
+            ]
     out.update(
         baselines(
             demos, fold_list, by=by, score_all=score_all, use_orientation=bool(use_orientation)

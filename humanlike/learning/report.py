@@ -224,6 +224,7 @@ def _markdown(
             L.append(f"| {name} | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | | 0 |")
     L.append("")
     L += _pooled_table(out, models)
+    L += _picked(out, models)
     L.append(
         "Total time = training + online prediction of every held-out sample. Prediction "
         "time: the single-sample `SwivelModel.predict` (compiled path, input validation "
@@ -308,5 +309,28 @@ def _group_table(out: dict[str, Any], models: list[str]) -> list[str]:
         n = rows[0][1]["groups"][g]["n"]
         cells = [f"{r['groups'][g]['rmse']:.4f}" if g in r["groups"] else "" for _, r in rows]
         L.append(f"| {g} | {n} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L
+
+
+def _picked(out: dict[str, Any], models: list[str]) -> list[str]:
+    if not out.get("select"):
+        return []
+    keys = list(out["select"])
+    L = [
+        "## Nested model selection\n",
+        "Chosen in every outer fold on inner folds of its training set only (the held-out "
+        "group never seen): " + "; ".join(f"`{k}` from {out['select'][k]}" for k in keys) + ".\n",
+        "| Model | " + " | ".join(f"picked {k}" for k in keys) + " |",
+        "|---|" + "---|" * len(keys),
+    ]
+    for m in models:
+        picks = out[m].get("picked", [])
+        cells = []
+        for k in keys:
+            vals = [str(p.get(k)) for p in picks]
+            counts = {v: vals.count(v) for v in dict.fromkeys(vals)}
+            cells.append(", ".join(f"{v} ({c}x)" for v, c in counts.items()))
+        L.append(f"| {_NAMES[m]} | " + " | ".join(cells) + " |")
     L.append("")
     return L
