@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import click
 
 from humanlike.exceptions import HumanlikeError
 from humanlike.learning import MODEL_KINDS, fit_swivel, run_comparison
+from humanlike.learning.card import write_model_card
 
 __all__ = ["compare", "fit"]
 
@@ -120,6 +122,13 @@ def _recording_options(f):
     help="Train on --data, test on this file or folder (repeatable) instead of folds.",
 )
 @click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Any config field for every model, e.g. train_rate_hz=5 (repeatable).",
+)
+@click.option(
     "--select",
     "select",
     multiple=True,
@@ -148,6 +157,7 @@ def compare(
     position_only,
     split,
     test_data,
+    settings,
     select,
     all_frames,
     n_jobs,
@@ -167,7 +177,7 @@ def compare(
             down=down,
             side=None if side == "both" else side,
             forward=forward,
-            config={"head": head} if head else None,
+            config={**_parse_set(settings), **({"head": head} if head else {})} or None,
             use_orientation=False if position_only else None,
             split=split,
             test_data=list(test_data) or None,
@@ -194,6 +204,19 @@ def compare(
     click.echo(f"wrote {out}/report.md, results.json, results.csv ({res['wall_s']:.0f} s)")
 
 
+def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise click.BadParameter(
+                f"expected KEY=VALUE (for example train_rate_hz=5), got {item!r}",
+                param_hint="--set",
+            )
+        out[key.strip()] = _value(value.strip())
+    return out
+
+
 @click.command()
 @click.option("--model", default="dcnn", show_default=True, type=click.Choice(list(MODEL_KINDS)))
 @click.option(
@@ -208,25 +231,73 @@ def compare(
 @click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
-def fit(model, data, out, down, side, forward, epochs, head, seed, early_stopping) -> None:
+@click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Any config field, e.g. train_rate_hz=5 (repeatable).",
+)
+@click.option(
+    "--card",
+    is_flag=True,
+    help="Also write a model card (OUT with .md): data, licences, config, training run.",
+)
+@click.option(
+    "--card-eval",
+    default=None,
+    type=click.Choice(["trajectory", "subject", "task"]),
+    help="With --card: evaluate the same recipe leave-one-X-out first and put it in the card.",
+)
+def fit(
+    model,
+    data,
+    out,
+    down,
+    side,
+    forward,
+    epochs,
+    head,
+    seed,
+    early_stopping,
+    settings,
+    card,
+    card_eval,
+) -> None:
     """Train one swivel-angle model and save it."""
-    cfg = {"seed": seed}
+    cfg: dict[str, Any] = {"seed": seed, **_parse_set(settings)}
     if epochs:
         cfg["max_epochs"] = epochs
     if head:
         cfg["head"] = head
     if early_stopping:
         cfg["early_stopping"] = True
+    sides = None if side == "both" else side
     try:
-        m = fit_swivel(
-            list(data) or None,
-            model,
-            down=down,
-            side=None if side == "both" else side,
-            forward=forward,
-            **cfg,
-        )
+        evaluation = None
+        if card and card_eval:
+            import tempfile
+
+            with tempfile.TemporaryDirectory() as tmp:
+                evaluation = run_comparison(
+                    list(data) or None,
+                    models=[model],
+                    runs=1,
+                    out_dir=tmp,
+                    progress=True,
+                    down=down,
+                    side=sides,
+                    forward=forward,
+                    config=cfg,
+                    split=card_eval,
+                    plots=False,
+                )
+        m = fit_swivel(list(data) or None, model, down=down, side=sides, forward=forward, **cfg)
         m.save(out)
+        if card:
+            card_path = write_model_card(
+                m, Path(out).with_suffix(".md"), data=list(data) or None, evaluation=evaluation
+            )
     except HumanlikeError as exc:
         raise click.ClickException(str(exc)) from None
     info = m.train_info_
@@ -234,3 +305,5 @@ def fit(model, data, out, down, side, forward, epochs, head, seed, early_stoppin
         f"{m!r}: {info['n_train']} samples, {info['epochs']} epochs, "
         f"{info['train_time_s']:.1f} s -> {out}"
     )
+    if card:
+        click.echo(f"model card -> {card_path}")

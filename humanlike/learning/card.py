@@ -1,0 +1,160 @@
+"""Model cards: what a saved swivel model was trained on, under which licences, how well it does.
+
+:func:`write_model_card` writes a Markdown file beside a model file (``humanlike fit --card``):
+the training data and the licence notices found beside it (a model trained on recordings keeps
+their notices with it), the config, the training run, and, when given, a held-out evaluation of
+the same recipe (:func:`humanlike.learning.run_comparison`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from humanlike._version import __version__
+from humanlike.learning.swivel_model import SwivelModel
+
+__all__ = ["find_licences", "write_model_card"]
+
+_LICENCE_NAMES = ("LICENSE", "LICENSE.txt", "LICENSE.md", "LICENCE", "COPYING")
+
+
+def find_licences(paths: Sequence[str | Path], levels: int = 3) -> dict[Path, str]:
+    """Licence files of the data: in each path (a folder) or beside it, and up to ``levels`` up.
+
+    Returns:
+        ``{licence path: its text}``, each file once, in the order found.
+    """
+    out: dict[Path, str] = {}
+    for p in paths:
+        here = Path(p).resolve()
+        folder = here if here.is_dir() else here.parent
+        for _ in range(levels + 1):
+            for name in _LICENCE_NAMES:
+                f = folder / name
+                if f.is_file() and f not in out:
+                    out[f] = f.read_text(errors="replace")
+            if any((folder / n).is_file() for n in _LICENCE_NAMES) or folder.parent == folder:
+                break
+            folder = folder.parent
+    return out
+
+
+def write_model_card(
+    model: SwivelModel,
+    path: str | Path,
+    *,
+    data: Sequence[str | Path] | None,
+    evaluation: dict[str, Any] | None = None,
+    title: str | None = None,
+    notes: Sequence[str] = (),
+) -> Path:
+    """Write the model card of ``model`` to ``path`` (Markdown).
+
+    Args:
+        model: The fitted model.
+        path: Card file to write.
+        data: The recording files or folders it was trained on (None: the embedded synthetic
+            data).
+        evaluation: A :func:`~humanlike.learning.run_comparison` result of the same recipe
+            (its protocol, pooled RMSE with interval, baselines and per-group numbers go in).
+        title: Heading (default from the model kind).
+        notes: Extra paragraphs (limits, intended use).
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    info = model.train_info_
+    L = [f"# {title or f'Swivel-angle model ({model.kind.upper()})'}", ""]
+    L += [
+        f"Written by humanlike {__version__}. Model file: safetensors weights + JSON metadata "
+        f"(`humanlike.load_swivel`). Kind `{model.kind}`, {model.n_params} parameters, "
+        f"{model.n_features_}-D inputs "
+        + (
+            "(wrist position and hand orientation in the shoulder frame)."
+            if model.n_features_ == 6
+            else "(wrist position in the shoulder frame)."
+        ),
+        "",
+        "## Training data",
+        "",
+    ]
+    if data is None:
+        L.append("The embedded **synthetic** demonstrations (`humanlike.datasets.synthetic`).")
+    else:
+        L += [f"- `{Path(d).as_posix()}`" for d in data]
+    L += [
+        "",
+        f"{info.get('n_demos', '?')} recordings, {info.get('n_train', '?')} training frames "
+        f"(well-conditioned frames only: {model.config.train_well_conditioned}; at most "
+        f"{model.config.train_rate_hz or 'all'} frames per second), {info.get('epochs', '?')} "
+        f"epochs, {info.get('train_time_s', 0.0):.0f} s.",
+        "",
+        "## Config",
+        "",
+        "| field | value |",
+        "|---|---|",
+    ]
+    for k, v in sorted(vars(model.config).items()):
+        L.append(f"| `{k}` | {v} |")
+    L.append("")
+    if evaluation is not None:
+        L += _evaluation(evaluation, model.kind)
+    if notes:
+        L += ["## Notes", "", *[f"{n}\n" for n in notes]]
+    lic = find_licences(list(data or []))
+    L += ["## Licences of the training data", ""]
+    if not lic:
+        L.append("No licence file was found beside the training data.")
+    for f, text in lic.items():
+        L += [
+            f"From `{f.parent.name}/{f.name}` (kept with this model because the model is "
+            "derived from those recordings):",
+            "",
+            "```",
+            text.strip(),
+            "```",
+            "",
+        ]
+    path.write_text("\n".join(L).rstrip() + "\n")
+    return path
+
+
+def _evaluation(res: dict[str, Any], kind: str) -> list[str]:
+    r = res.get(kind, {})
+    split = res.get("split", "trajectory")
+    L = [
+        f"## Held-out evaluation (leave-one-{split}-out, {res.get('folds')} folds)",
+        "",
+        f"The same recipe, retrained {res.get('folds')} times, each time without the held-out "
+        f"{split}; scored on {res.get('n_scored')} {res.get('scored', 'frames')} "
+        f"(`humanlike compare --split {split}`).",
+        "",
+        "| predictor | RMSE [rad] | 95 % interval over groups [rad] |",
+        "|---|---|---|",
+    ]
+    rows = [(kind.upper(), r)] + [
+        (name, res[key])
+        for key, name in (
+            ("baseline_mean", "training mean"),
+            ("baseline_task_mean", "per-task training mean"),
+            ("baseline_knn", "k-nearest neighbours"),
+        )
+        if key in res
+    ]
+    for name, v in rows:
+        if "rmse_pooled" in v:
+            lo, hi = v["rmse_ci95"]
+            L.append(f"| {name} | {v['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} |")
+    groups = r.get("groups", {})
+    if groups:
+        L += [
+            "",
+            f"Per held-out {res.get('group_by', split)}: "
+            + ", ".join(f"{g} {v['rmse']:.3f}" for g, v in groups.items())
+            + " rad.",
+            "",
+        ]
+    return L
