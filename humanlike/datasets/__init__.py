@@ -15,6 +15,8 @@
   :func:`load_demonstrations`);
 * folds - :func:`group_folds`, leave-one-group-out by trajectory, subject or task;
 * :func:`default_demonstrations` - the embedded SYNTHETIC data of five everyday tasks;
+* :class:`ComfortPrior` (:mod:`~humanlike.datasets.prior`) - the generator's comfort law as a
+  prior of the swivel angle, fitted to recordings by inverse optimisation; :func:`load_prior`;
 * :func:`split_segments` - K contiguous segments of one recording (leave-one-segment-out).
 
 The real recordings (ue_adl, cmu_mocap, human_assembly) are not shipped; see the data README of
@@ -43,6 +45,7 @@ from humanlike.datasets.features import (
 )
 from humanlike.datasets.folds import GROUP_KEYS, Fold, group_folds
 from humanlike.datasets.naming import NAME_PATTERNS, NamePattern, ParsedName, parse_name
+from humanlike.datasets.prior import ComfortPrior, load_prior
 from humanlike.datasets.readers import (
     ARM_CSV_COLUMNS,
     ARM_CSV_QUAT_COLUMNS,
@@ -75,6 +78,7 @@ __all__ = [
     "NEUTRAL_HAND",
     "REFERENCE_ARM_LENGTH",
     "TASKS",
+    "ComfortPrior",
     "Demonstration",
     "DroppedRowsWarning",
     "Fold",
@@ -89,6 +93,7 @@ __all__ = [
     "generate_demonstration",
     "group_folds",
     "load_demonstrations",
+    "load_prior",
     "mirror_pose",
     "parse_name",
     "parse_vector",

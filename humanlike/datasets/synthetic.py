@@ -90,6 +90,7 @@ class SubjectParams:
         w_back: Weight of the elbow-behind-the-back term.
         w_smooth: Weight of the smoothness term.
         phi0: Most comfortable forearm rotation [rad] (0 = thumb towards the shoulder side).
+        psi_offset: Constant added to the cost's arg-min [rad] (negative: elbow turned out).
         noise_pos: Band-limited joint noise [m] (1 sigma).
         noise_rot: Hand orientation noise [rad] (1 sigma).
     """
@@ -104,6 +105,7 @@ class SubjectParams:
     w_back: float = 2.0
     w_smooth: float = 0.5
     phi0: float = -0.3
+    psi_offset: float = 0.0
     noise_pos: float = 0.006
     noise_rot: float = 0.09
 
@@ -288,8 +290,10 @@ def elbow_law(
         subject: Lengths and weights.
 
     Returns:
-        ``(psi, cost)``: chosen swivel angles [rad], shape ``(n,)``, and the cost on the grid
-        ``_GRID`` without the smoothness term, shape ``(n, 72)``.
+        ``(psi, cost)``: chosen swivel angles [rad], shape ``(n,)`` (the sequential arg-min plus
+        ``subject.psi_offset``), and the cost on the grid ``_GRID`` without the smoothness term
+        and the offset, shape ``(n, 72)`` (entry ``k`` is the cost of the elbow at
+        ``_GRID[k]``; the law then places it at ``_GRID[k] + psi_offset``).
     """
     L1, L2, sp = subject.upper_arm, subject.forearm, subject
     c, r, e1, e2 = _circle(W, L1, L2)
@@ -321,7 +325,7 @@ def elbow_law(
         off = 0.5 * (jm - jp) / den if den > 1e-12 else 0.0
         prev = _GRID[k] + float(np.clip(off, -1.0, 1.0)) * step
         psi[i] = prev
-    return np.angle(np.exp(1j * psi)), cost
+    return np.angle(np.exp(1j * (psi + sp.psi_offset))), cost
 
 
 @lru_cache(maxsize=16)
@@ -351,11 +355,12 @@ def _ik_correct(W, R, psi, cost, subject: SubjectParams) -> tuple[NDArray[np.flo
         except IKError:
             pass
         for k in np.argsort(cost[i])[:12]:
+            cand = float(_GRID[k]) + subject.psi_offset
             try:
-                q = arm.ik(T, float(_GRID[k]), q_seed=q)
+                q = arm.ik(T, cand, q_seed=q)
             except IKError:
                 continue
-            delta[j] = np.angle(np.exp(1j * (_GRID[k] - psi[i])))
+            delta[j] = np.angle(np.exp(1j * (cand - psi[i])))
             corrected += 1
             break
         else:
