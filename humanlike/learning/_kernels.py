@@ -11,6 +11,12 @@ A layer is ``act(W @ v + b)`` on a slice ``v`` of ``work`` with ``W`` stored row
 non-zero entries only (column index + value, every row padded to the same count ``K``): the
 BN-folded DCNN matrices are exactly zero wherever a 2x2 convolution does not connect an input to
 an output (about 5x fewer products than dense); dense layers (FFNN) keep all columns.
+
+An ensemble (:class:`PackedEnsemble`) is its members' packed arrays laid end to end, with a table
+of where each member starts; one kernel call runs every member and returns the circular mean of
+their psi and, for the ``*_std`` kernels, the calibrated standard deviation
+``sqrt((a s)^2 + b^2)`` of their circular spread ``s = sqrt(-2 ln R)`` (``R`` the mean resultant
+length, ``a, b`` the calibration in ``cal``).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.exceptions import InvalidInputError
 from humanlike.swivel.angles import wrap_scalar as wrap
 
 __all__ = [
@@ -31,6 +38,11 @@ __all__ = [
     "x_psi",
     "pose_psi",
     "mapped_pose_psi",
+    "PackedEnsemble",
+    "ens_x_psi",
+    "ens_x_psi_std",
+    "ens_pose_psi_std",
+    "ens_mapped_pose_psi_std",
     "ACT_LINEAR",
     "ACT_RELU",
     "ACT_TANH",
@@ -218,11 +230,8 @@ def pose_psi(p, R, scale, mirror, fpar, ipar, work) -> float:
 
 
 @kernel
-def mapped_pose_psi(p, R, pre, scale, mirror, fpar, ipar, work) -> float:
-    """:func:`pose_psi` of the pose ``(a p + R b - c, R Q)`` (``Q = I`` when ``pre[7] != 0``).
-
-    ``pre`` ``(17,)``: ``a, b (3), c (3), identity flag, Q (3x3 row-major)``.
-    """
+def _map_pose9(p, R, pre):
+    """The pose ``(a p + R b - c, R Q)`` of ``pre`` (:func:`mapped_pose_psi`), entry by entry."""
     a = pre[_P_A]
     wx = p[0] * a + (R[0, 0] * pre[1] + R[0, 1] * pre[2] + R[0, 2] * pre[3]) - pre[4]
     wy = p[1] * a + (R[1, 0] * pre[1] + R[1, 1] * pre[2] + R[1, 2] * pre[3]) - pre[5]
@@ -242,9 +251,103 @@ def mapped_pose_psi(p, R, pre, scale, mirror, fpar, ipar, work) -> float:
         r20 = R[2, 0] * pre[q] + R[2, 1] * pre[q + 3] + R[2, 2] * pre[q + 6]
         r21 = R[2, 0] * pre[q + 1] + R[2, 1] * pre[q + 4] + R[2, 2] * pre[q + 7]
         r22 = R[2, 0] * pre[q + 2] + R[2, 1] * pre[q + 5] + R[2, 2] * pre[q + 8]
+    return wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22
+
+
+@kernel
+def mapped_pose_psi(p, R, pre, scale, mirror, fpar, ipar, work) -> float:
+    """:func:`pose_psi` of the pose ``(a p + R b - c, R Q)`` (``Q = I`` when ``pre[7] != 0``).
+
+    ``pre`` ``(17,)``: ``a, b (3), c (3), identity flag, Q (3x3 row-major)``.
+    """
+    wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = _map_pose9(p, R, pre)
     return _pose9_psi(
         wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror, fpar, ipar, work
     )
+
+
+# ---------------------------------------------------------------------- ensembles
+@kernel
+def _ens_sum(x, fpar, ipar, work, eo):
+    """Sums of ``sin psi_m`` and ``cos psi_m`` over the members ``m`` of a packed ensemble.
+
+    ``eo`` ``(M + 1, 3)``: the start of member ``m`` in ``fpar``, ``ipar`` and ``work``.
+    """
+    s = 0.0
+    c = 0.0
+    for m in range(eo.shape[0] - 1):
+        p = x_psi(
+            x,
+            fpar[eo[m, 0] : eo[m + 1, 0]],
+            ipar[eo[m, 1] : eo[m + 1, 1]],
+            work[eo[m, 2] : eo[m + 1, 2]],
+        )
+        s += math.sin(p)
+        c += math.cos(p)
+    return s, c
+
+
+@kernel
+def _spread(s, c, n, cal) -> float:
+    """Calibrated std ``sqrt((a sd)^2 + b^2)`` from the sums of ``n`` unit vectors ``(s, c)``."""
+    r = math.sqrt(s * s + c * c) / n
+    if r > 1.0:
+        r = 1.0
+    sd = math.sqrt(-2.0 * math.log(r)) if r > 0.0 else math.inf
+    a = cal[0] * sd
+    return math.sqrt(a * a + cal[1] * cal[1])
+
+
+@kernel
+def ens_x_psi(x, fpar, ipar, work, eo) -> float:
+    """Circular mean psi [rad] of the members of a packed ensemble for one input ``x (d,)``."""
+    s, c = _ens_sum(x, fpar, ipar, work, eo)
+    return math.atan2(s, c)
+
+
+@kernel
+def ens_x_psi_std(x, fpar, ipar, work, eo, cal):
+    """``(psi, std)`` [rad] of one input ``x (d,)``: circular mean and calibrated spread."""
+    s, c = _ens_sum(x, fpar, ipar, work, eo)
+    return math.atan2(s, c), _spread(s, c, eo.shape[0] - 1, cal)
+
+
+@kernel
+def _ens_pose9(
+    px, py, pz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror,
+    fpar, ipar, work, eo, cal, xbuf,
+):  # fmt: skip
+    ok = _features9(
+        px, py, pz, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+        scale, mirror, xbuf, 0, xbuf.shape[0],
+    )  # fmt: skip
+    if not ok:
+        return math.nan, math.nan
+    s, c = _ens_sum(xbuf, fpar, ipar, work, eo)
+    psi = math.atan2(s, c)
+    return (-psi if mirror else psi), _spread(s, c, eo.shape[0] - 1, cal)
+
+
+@kernel
+def ens_pose_psi_std(p, R, scale, mirror, fpar, ipar, work, eo, cal, xbuf):
+    """``(psi, std)`` [rad] of a hand pose (:func:`pose_psi` for a packed ensemble).
+
+    ``xbuf`` ``(d,)`` receives the features; ``(nan, nan)`` if they are not finite.
+    """
+    return _ens_pose9(
+        p[0], p[1], p[2], R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
+        R[2, 0], R[2, 1], R[2, 2], scale, mirror, fpar, ipar, work, eo, cal, xbuf,
+    )  # fmt: skip
+
+
+@kernel
+def ens_mapped_pose_psi_std(p, R, pre, scale, mirror, fpar, ipar, work, eo, cal, xbuf):
+    """``(psi, std)`` [rad] of the mapped pose of :func:`mapped_pose_psi`, for an ensemble."""
+    wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = _map_pose9(p, R, pre)
+    return _ens_pose9(
+        wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror,
+        fpar, ipar, work, eo, cal, xbuf,
+    )  # fmt: skip
 
 
 class PackedNet:
@@ -321,3 +424,35 @@ class PackedNet:
         """Raw output of one input ``x (d,)`` (a view of the work buffer)."""
         net_output(x, self.fpar, self.ipar, self.work)
         return self.out
+
+
+class PackedEnsemble:
+    """The members of an ensemble packed end to end for the ``ens_*`` kernels.
+
+    Args:
+        nets: The members' :class:`PackedNet` (same input size and head; their clipping and
+            head settings are copied as they are now).
+        cal: Calibration ``(a, b)`` of the standard deviation ``sqrt((a s)^2 + b^2)`` [-, rad].
+
+    Attributes:
+        fpar, ipar, work: The members' arrays concatenated (copies: the members keep theirs).
+        eo: ``(M + 1, 3)`` int64, where member ``m`` starts in ``fpar``, ``ipar``, ``work``.
+        cal: ``(2,)`` float64 ``[a, b]`` (change it in place to recalibrate).
+        xbuf: ``(d,)`` feature buffer of the pose kernels.
+    """
+
+    def __init__(self, nets, cal=(1.0, 0.0)) -> None:
+        if not nets or len({n.d for n in nets}) != 1:
+            raise InvalidInputError(
+                f"Expected ensemble members of one input size, got {[n.d for n in nets]}"
+            )
+        eo = np.zeros((len(nets) + 1, 3), np.int64)
+        for m, n in enumerate(nets):
+            eo[m + 1] = eo[m] + (n.fpar.size, n.ipar.size, n.work.size)
+        self.eo = eo
+        self.fpar = np.ascontiguousarray(np.concatenate([n.fpar for n in nets]))
+        self.ipar = np.ascontiguousarray(np.concatenate([n.ipar for n in nets]))
+        self.work = np.zeros(int(eo[-1, 2]))
+        self.cal = np.asarray(cal, dtype=np.float64).reshape(2).copy()
+        self.xbuf = np.zeros(nets[0].d)
+        self.n_members = len(nets)

@@ -5,15 +5,23 @@ File format (one ``.safetensors`` file, nothing is unpickled): the tensors of th
 and the clipping bounds ``x_lo``, ``x_hi`` (float64); a metadata entry ``humanlike`` holding
 JSON: ``format`` (``"humanlike.swivel"``), ``format_version``, ``library_version``, ``kind``,
 ``config`` (the dataclass fields), ``n_features``, ``psi_center`` and ``train_info``.
+
+Format version 2 adds ensembles: the weights of member ``k >= 1`` under ``member{k}.<name>``
+(member 0 keeps ``module.<name>``) and ``ensemble`` in the JSON (``n_members``, ``seeds``). The
+JSON may also hold ``uncertainty`` (the calibration ``a``, ``b`` of the standard deviation and
+how it was fitted) and ``adaptation`` (what :meth:`SwivelModel.adapt` used). A model with one
+member is written as version 1 (older humanlike versions read it); version 1 files load.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 import torch
@@ -24,15 +32,17 @@ from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
+from humanlike.learning import ensemble as E
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.inputs import lstm_windows, network_input
 from humanlike.learning.models import MODEL_KINDS, SwivelConfig, build_module, config_class
-from humanlike.swivel.angles import wrap_angle, wrap_scalar
+from humanlike.swivel.angles import angle_diff, wrap_angle, wrap_scalar
 
 __all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
 
 FORMAT = "humanlike.swivel"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+_READ_VERSIONS = (1, 2)
 
 
 def _library_version() -> str:
@@ -46,26 +56,42 @@ class SwivelModel:
     convention of :mod:`humanlike.datasets.features` (wrist position [m, reference scale] and
     hand rotation vector [rad] in the right-arm shoulder frame).
 
+    An *ensemble* (``fit_swivel(..., ensemble=M)``) holds ``M`` networks of one kind and config
+    that differ by their seed and share the input normalisation; it predicts the circular mean of
+    their psi. With ``return_std=True`` a prediction also gives a standard deviation [rad]:
+    ``sqrt((a s)^2 + b^2)`` of the members' circular spread ``s``, ``a`` and ``b`` fitted out of
+    fold (:mod:`humanlike.learning.ensemble`; ``uncertainty_``). A calibrated single network
+    (``ensemble=1, calibrate=True``) reports the constant ``b``; an uncalibrated ensemble
+    reports the raw spread (``a = 1, b = 0``), which is over-confident on new people.
+
     Not thread-safe: the single-sample path (:meth:`predict` of one input, :meth:`predict_one`,
-    :meth:`predict_pose`, the callable of :meth:`pose_predictor`) writes into work buffers that
-    the model owns and allocates once (the packed network's ``work`` array, the feature and
-    clipping buffers, the LSTM's window of past inputs), so two threads predicting with one
-    model at once can silently get each other's numbers. Give each thread its own model:
-    ``copy.deepcopy(model)`` (own buffers, identical predictions) or :func:`load_swivel` per
-    thread. Batch predictions (``predict`` of ``(n, d)``, :meth:`predict_demo`) allocate their
-    arrays and share nothing.
+    :meth:`predict_one_std`, :meth:`predict_pose`, the callable of :meth:`pose_predictor`)
+    writes into work buffers that the model owns and allocates once (the packed network's and
+    the packed ensemble's ``work`` arrays, the feature and clipping buffers, the LSTM's window of
+    past inputs), so two threads predicting with one model at once can silently get each other's
+    numbers. Give each thread its own model: ``copy.deepcopy(model)`` (own buffers, identical
+    predictions) or :func:`load_swivel` per thread. Batch predictions (``predict`` of ``(n, d)``,
+    :meth:`predict_demo`) allocate their arrays and share nothing. :meth:`adapt` returns a new
+    model and reads this one only.
 
     Attributes:
         kind: ``"dcnn"``, ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
-        config: The model's config dataclass.
-        module: The trained ``torch.nn.Module`` (eval mode).
+        config: The model's config dataclass (member 0's seed).
+        module: The trained ``torch.nn.Module`` of member 0 (eval mode).
+        members: Every member's module, ``[module, ...]`` (length 1 for a single network).
         n_features_: 6 (pose) or 3 (position only).
         x_mean_: Training-set mean of the inputs, shape ``(n_features_,)`` (Eq. 1).
         x_std_: Training-set standard deviation of the inputs, shape ``(n_features_,)``.
         psi_center_: Circular mean of the training psi [rad] (the angle head predicts offsets).
         x_lo_: Lower clipping bound of the inputs (training minimum less 5 % of the range).
         x_hi_: Upper clipping bound of the inputs (used when ``config.clip_inputs``).
-        train_info_: Epochs, losses, sample counts, training time [s].
+        train_info_: Epochs, losses, sample counts, training time [s] (member 0; the other
+            members' under ``"members"``).
+        seeds_: The members' seeds.
+        uncertainty_: None, or the calibration of the standard deviation: ``a`` [-], ``b``
+            [rad] and how they were fitted (``source``, ``by``, ``n_folds``, ``n_frames``, the
+            out-of-fold ``rmse`` and ``coverage_1sd`` / ``coverage_2sd``).
+        adaptation_: None, or what :meth:`adapt` used (method, seconds, recordings, offset).
         library_version_: humanlike version that trained the model.
     """
 
@@ -80,18 +106,37 @@ class SwivelModel:
         train_info: dict[str, Any] | None = None,
         library_version: str | None = None,
         x_range: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        *,
+        extra_members: Sequence[torch.nn.Module] = (),
+        seeds: Sequence[int] | None = None,
+        uncertainty: dict[str, Any] | None = None,
+        adaptation: dict[str, Any] | None = None,
     ) -> None:
         self.kind = kind
         self.config = config
         self.module = module.eval()
+        self.members: list[torch.nn.Module] = [self.module] + [m.eval() for m in extra_members]
+        n_members = len(self.members)
+        self.seeds_ = (
+            [int(config.seed) + k for k in range(n_members)] if seeds is None else list(seeds)
+        )
+        if len(self.seeds_) != n_members:
+            raise InvalidInputError(
+                f"Expected one seed per member ({n_members}), got {len(self.seeds_)}"
+            )
         self.x_mean_ = np.asarray(x_mean, dtype=np.float64)
         self.x_std_ = np.asarray(x_std, dtype=np.float64)
         self.n_features_ = int(self.x_mean_.shape[0])
         self.psi_center_ = float(psi_center)
         self.train_info_ = dict(train_info or {})
         self.library_version_ = library_version or _library_version()
+        self.uncertainty_ = None if uncertainty is None else dict(uncertainty)
+        self.adaptation_ = None if adaptation is None else dict(adaptation)
         self._window = int(getattr(config, "window", 1))
-        self._fast = compile_fast(kind, self.module, self.x_mean_, self.x_std_, self._window)
+        self._fasts = [
+            compile_fast(kind, m, self.x_mean_, self.x_std_, self._window) for m in self.members
+        ]
+        self._fast = self._fasts[0]
         self._x1 = np.empty(self.n_features_)
         self._xc = np.empty(self.n_features_)
         self._sincos = config.head == "sincos"
@@ -103,24 +148,130 @@ class SwivelModel:
         self._ones = np.ones(self.n_features_)
         self._clip_one = self._clip
         if self._clip and hasattr(self._fast, "set_clip"):
-            self._fast.set_clip(self.x_lo_, self.x_hi_)  # clipped inside the fast path
+            for f in self._fasts:
+                f.set_clip(self.x_lo_, self.x_hi_)  # clipped inside the fast path
             self._clip_one = False
         # DCNN / FFNN / CFNN: one Numba kernel per single prediction (None: the LSTM)
         self._net = getattr(self._fast, "single", None)
         if self._net is not None:
-            self._net.set_head(self._sincos, self.psi_center_)
+            for f in self._fasts:
+                f.single.set_head(self._sincos, self.psi_center_)
+        if self.uncertainty_ is not None:
+            a, b = float(self.uncertainty_["a"]), float(self.uncertainty_["b"])
+            if not (math.isfinite(a) and math.isfinite(b) and a >= 0.0 and b >= 0.0):
+                raise InvalidInputError(
+                    f"Expected a calibration with finite a >= 0 and b >= 0, got a={a!r}, b={b!r}"
+                )
+        else:
+            a, b = 1.0, 0.0
+        self._a, self._b = a, b
+        self._has_std = n_members > 1 or self.uncertainty_ is not None
+        # ensembles of packed networks: every member in one kernel call
+        self._ens: K.PackedEnsemble | None = None
+        if n_members > 1 and self._net is not None:
+            self._ens = K.PackedEnsemble([f.single for f in self._fasts], (a, b))
         self._R0 = np.zeros((3, 3))  # rotation argument of 3-D models (unused by the kernel)
+
+    @classmethod
+    def from_members(
+        cls, models: Sequence[SwivelModel], uncertainty: dict[str, Any] | None = None
+    ) -> SwivelModel:
+        """An ensemble of trained single models of one kind, config and input normalisation.
+
+        Args:
+            models: The members (:class:`SwivelModel` of one network each), e.g. trained on the
+                same data with seeds ``seed .. seed + M - 1``.
+            uncertainty: The calibration (see ``uncertainty_``), or None.
+
+        Raises:
+            InvalidInputError: No models, ensembles among them, or members that differ in kind,
+                config (other than the seed), inputs or normalisation.
+        """
+        models = list(models)
+        if not models or any(m.n_members != 1 for m in models):
+            raise InvalidInputError(
+                f"Expected one or more single-network models, got members "
+                f"{[m.n_members for m in models]}"
+            )
+        m0 = models[0]
+        ref = dict(asdict(m0.config), seed=0)
+        for m in models[1:]:
+            same = (
+                m.kind == m0.kind
+                and type(m.config) is type(m0.config)
+                and dict(asdict(m.config), seed=0) == ref
+                and np.array_equal(m.x_mean_, m0.x_mean_)
+                and np.array_equal(m.x_std_, m0.x_std_)
+                and np.array_equal(m.x_lo_, m0.x_lo_)
+                and np.array_equal(m.x_hi_, m0.x_hi_)
+                and m.psi_center_ == m0.psi_center_
+            )
+            if not same:
+                raise InvalidInputError(
+                    "Expected ensemble members of one kind, config (but the seed), input "
+                    f"normalisation and psi centre; member {m!r} differs from {m0!r}"
+                )
+        info = dict(m0.train_info_)
+        if len(models) > 1:
+            info["members"] = [m.train_info_ for m in models[1:]]
+        return cls(
+            m0.kind,
+            m0.config,
+            m0.module,
+            m0.x_mean_,
+            m0.x_std_,
+            m0.psi_center_,
+            info,
+            m0.library_version_,
+            x_range=(m0.x_lo_, m0.x_hi_),
+            extra_members=[m.module for m in models[1:]],
+            seeds=[m.config.seed for m in models],
+            uncertainty=uncertainty,
+        )
+
+    def _replace(self, members: Sequence[torch.nn.Module], **changes: Any) -> SwivelModel:
+        """A new model with other member networks (and other uncertainty/adaptation)."""
+        kw: dict[str, Any] = {
+            "seeds": self.seeds_,
+            "uncertainty": self.uncertainty_,
+            "adaptation": self.adaptation_,
+        }
+        kw.update(changes)
+        return SwivelModel(
+            self.kind,
+            self.config,
+            members[0],
+            self.x_mean_,
+            self.x_std_,
+            self.psi_center_,
+            self.train_info_,
+            self.library_version_,
+            x_range=(self.x_lo_, self.x_hi_),
+            extra_members=list(members[1:]),
+            **kw,
+        )
 
     # ------------------------------------------------------------------ info
     @property
     def n_params(self) -> int:
-        """Number of trainable parameters of the network."""
+        """Number of trainable parameters of the network (of one member)."""
         return int(sum(p.numel() for p in self.module.parameters() if p.requires_grad))
 
+    @property
+    def n_members(self) -> int:
+        """Number of networks (1 for a single model)."""
+        return len(self.members)
+
+    @property
+    def has_std(self) -> bool:
+        """Whether ``return_std=True`` is available (an ensemble or a calibrated model)."""
+        return self._has_std
+
     def __repr__(self) -> str:
+        extra = f", n_members={self.n_members}" if self.n_members > 1 else ""
         return (
             f"SwivelModel(kind={self.kind!r}, n_features={self.n_features_}, "
-            f"head={self.config.head!r}, n_params={self.n_params})"
+            f"head={self.config.head!r}, n_params={self.n_params}{extra})"
         )
 
     # ------------------------------------------------------------------ prediction
@@ -147,7 +298,25 @@ class SwivelModel:
             raise InvalidInputError("Expected finite inputs x, got NaN/inf")
         return a
 
-    def predict(self, x: ArrayLike) -> NDArray[np.float64] | float:
+    def _need_std(self) -> None:
+        if not self._has_std:
+            raise InvalidInputError(
+                "Expected a model with an uncertainty estimate for return_std=True (an "
+                "ensemble, fit_swivel(..., ensemble=5), or a calibrated model, calibrate=True), "
+                "got a single uncalibrated network"
+            )
+
+    @overload
+    def predict(
+        self, x: ArrayLike, *, return_std: Literal[False] = ...
+    ) -> NDArray[np.float64] | float: ...
+
+    @overload
+    def predict(
+        self, x: ArrayLike, *, return_std: Literal[True]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | tuple[float, float]: ...
+
+    def predict(self, x: ArrayLike, *, return_std: bool = False) -> Any:
         """Predict psi [rad] in (-pi, pi] from model inputs.
 
         Args:
@@ -156,22 +325,44 @@ class SwivelModel:
                 convention of :mod:`humanlike.datasets.features`. For the LSTM the rows of a batch
                 are consecutive samples of one recording; a single input is appended to the
                 online history (see :meth:`reset`).
+            return_std: Also return the standard deviation of each prediction [rad] (see the
+                class docstring; needs :attr:`has_std`).
 
         Returns:
-            A float for one input, shape ``(n,)`` for a batch.
+            A float for one input, shape ``(n,)`` for a batch; with ``return_std`` the pair
+            ``(psi, std)`` of two floats or two ``(n,)`` arrays.
 
         Raises:
-            InvalidInputError: Wrong shape or non-finite values.
+            InvalidInputError: Wrong shape or non-finite values; ``return_std`` of a model
+                without an uncertainty estimate.
         """
         a = np.asarray(x, dtype=np.float64)
         if a.shape == self._ones.shape:
             # one sample: a cheap finiteness test (the sum of finite inputs is finite)
             if not math.isfinite(a.dot(self._ones)):
                 raise InvalidInputError("Expected finite inputs x, got NaN/inf")
+            if return_std:
+                self._need_std()
+                return self.predict_one_std(a)
             return self.predict_one(a)
-        return self._predict_rows(self._check_x(a))
+        a = self._check_x(a)
+        if return_std:
+            self._need_std()
+            return self._predict_rows_std(a)
+        return self._predict_rows(a)
+
+    def _member_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Every member's psi [rad] for the rows ``a (n, d)``, shape ``(M, n)``."""
+        if self._clip:
+            a = np.clip(a, self.x_lo_, self.x_hi_)
+        if self.kind == "lstm":
+            Z = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
+            return np.stack([self._finish(f.predict_batch(Z)) for f in self._fasts])
+        return np.stack([self._finish(f.predict_batch(a)) for f in self._fasts])
 
     def _predict_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        if len(self._fasts) > 1:
+            return E.circular_stats(self._member_rows(a))[0]
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
         if self.kind == "lstm":
@@ -179,22 +370,64 @@ class SwivelModel:
             return self._finish(self._fast.predict_batch(Z))
         return self._finish(self._fast.predict_batch(a))
 
+    def _predict_rows_std(
+        self, a: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if len(self._fasts) == 1:
+            psi = self._predict_rows(a)
+            return psi, np.full(psi.shape, self._b)
+        mu, spread = E.circular_stats(self._member_rows(a))
+        return mu, E.calibrated_std(spread, self._a, self._b)
+
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation).
 
-        Writes into the model's work buffers: one thread per model (see the class docstring).
+        An ensemble gives the circular mean of its members (one kernel call for all). Writes
+        into the model's work buffers: one thread per model (see the class docstring).
         """
+        e = self._ens
+        if e is not None:
+            return K.ens_x_psi(x, e.fpar, e.ipar, e.work, e.eo)
         net = self._net
         if net is not None:
             return K.x_psi(x, net.fpar, net.ipar, net.work)
         if self._clip_one:  # maximum + minimum with out=: less than half the cost of np.clip
             x = np.minimum(np.maximum(x, self.x_lo_, out=self._xc), self.x_hi_, out=self._xc)
-        return self._finish_one(self._fast.predict_one(x))
+        if len(self._fasts) == 1:
+            return self._finish_one(self._fast.predict_one(x))
+        return self._lstm_members_one(x)[0]
+
+    def _lstm_members_one(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        """(psi, calibrated std) of an ensemble without packed networks (LSTM), one sample."""
+        P = np.array([[self._finish_one(f.predict_one(x))] for f in self._fasts])
+        mu, spread = E.circular_stats(P)
+        return float(mu[0]), float(E.calibrated_std(spread, self._a, self._b)[0])
+
+    def predict_one_std(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        """:meth:`predict_one` and the standard deviation [rad]: ``(psi, std)``.
+
+        ``x`` a float64 array ``(d,)``, trusted; one kernel call for a packed ensemble. Same
+        thread rule as :meth:`predict_one`.
+
+        Raises:
+            InvalidInputError: The model has no uncertainty estimate (:attr:`has_std`).
+        """
+        e = self._ens
+        if e is not None:
+            return K.ens_x_psi_std(x, e.fpar, e.ipar, e.work, e.eo, e.cal)
+        if not self._has_std:
+            self._need_std()
+        if len(self._fasts) == 1:
+            return self.predict_one(x), self._b
+        if self._clip_one:
+            x = np.minimum(np.maximum(x, self.x_lo_, out=self._xc), self.x_hi_, out=self._xc)
+        return self._lstm_members_one(x)
 
     def reset(self) -> None:
         """Forget the online history (LSTM); a no-op for the other models."""
-        if hasattr(self._fast, "reset"):
-            self._fast.reset()
+        for f in self._fasts:
+            if hasattr(f, "reset"):
+                f.reset()
 
     def predict_pose(
         self,
@@ -203,7 +436,8 @@ class SwivelModel:
         *,
         side: str = "right",
         arm_length: float | None = None,
-    ) -> float:
+        return_std: bool = False,
+    ) -> Any:
         """Predict psi [rad] from a hand pose in the shoulder frame (the control loop's path).
 
         Args:
@@ -214,12 +448,15 @@ class SwivelModel:
             side: ``"right"`` or ``"left"`` arm (left poses are mirrored, psi negated).
             arm_length: Upper arm + forearm [m] of the arm; default the reference human arm
                 (0.563 m, no scaling).
+            return_std: Return ``(psi, std)`` [rad] (needs :attr:`has_std`).
 
         Returns:
-            psi [rad] in (-pi, pi] (gravity-down reference, right-hand rule about S -> W).
+            psi [rad] in (-pi, pi] (gravity-down reference, right-hand rule about S -> W), a
+            float; with ``return_std`` the pair ``(psi, std)``.
 
         Raises:
-            InvalidInputError: Wrong shapes, non-finite values, or a missing rotation.
+            InvalidInputError: Wrong shapes, non-finite values, or a missing rotation;
+                ``return_std`` of a model without an uncertainty estimate.
         """
         p = np.asarray(position, dtype=np.float64)
         if p.shape != (3,):
@@ -239,19 +476,32 @@ class SwivelModel:
             mirror = False
         else:
             raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+        if return_std:
+            self._need_std()
         s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
         # one compiled layout per kernel argument type: C-contiguous (free when it already is)
         p = np.ascontiguousarray(p)
         R = np.ascontiguousarray(R)
+        e = self._ens
+        if e is not None:
+            psi, sd = K.ens_pose_psi_std(
+                p, R, s, mirror, e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
+            )
+            if math.isnan(psi):
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+            return (psi, sd) if return_std else psi
         net = self._net
         if net is not None:
             psi = K.pose_psi(p, R, s, mirror, net.fpar, net.ipar, net.work)
             if math.isnan(psi):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-            return psi
+            return (psi, self._b) if return_std else psi
         x = self._x1
         if not K.pose_features(p, R, s, mirror, x):
             raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+        if return_std:
+            psi, sd = self.predict_one_std(x)
+            return (-psi if mirror else psi), sd
         psi = self.predict_one(x)
         return -psi if mirror else psi
 
@@ -264,6 +514,7 @@ class SwivelModel:
         *,
         side: str = "right",
         arm_length: float | None = None,
+        return_std: bool = False,
     ):
         """A compiled ``psi(p, R)`` for a pose mapped into the shoulder frame, or None (LSTM).
 
@@ -271,7 +522,8 @@ class SwivelModel:
         ``(position_scale * p + R @ hand_offset - origin, R @ rotation_offset)`` in one kernel
         call (the identity map by default), for trusted inputs: float64 ``p (3,)`` and
         ``R (3, 3)``, C-contiguous (other layouts are correct but compile once more). It raises
-        InvalidInputError for a non-finite pose. The callable shares the model's work buffer:
+        InvalidInputError for a non-finite pose. With ``return_std`` it returns ``(psi, std)``
+        [rad] (needs :attr:`has_std`). The callable shares the model's work buffer:
         use it from one thread, or build it from a copy per thread. Used by
         :class:`humanlike.control.teleop.HumanSwivelSource` in the 1 kHz loop.
 
@@ -283,6 +535,8 @@ class SwivelModel:
             return None
         if side not in ("right", "left"):
             raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+        if return_std:
+            self._need_std()
         pre = np.zeros(K.PRE_SIZE)
         pre[0] = float(position_scale)
         pre[1:4] = np.asarray(hand_offset, dtype=np.float64).reshape(3)
@@ -296,8 +550,27 @@ class SwivelModel:
             raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
         s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
         mirror = side == "left"
+        e = self._ens
+        if e is not None:
+            efpar, eipar, ework, eo, cal, xbuf = e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
+            ekern = K.ens_mapped_pose_psi_std
+
+            def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+                v = ekern(p, R, pre, s, mirror, efpar, eipar, ework, eo, cal, xbuf)
+                if v[0] != v[0]:
+                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                return v
+
+            def psi_mean(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+                v = ekern(p, R, pre, s, mirror, efpar, eipar, ework, eo, cal, xbuf)[0]
+                if v != v:
+                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                return v
+
+            return psi_std if return_std else psi_mean
         fpar, ipar, work = net.fpar, net.ipar, net.work
         kern = K.mapped_pose_psi
+        b = self._b
 
         def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
             v = kern(p, R, pre, s, mirror, fpar, ipar, work)
@@ -305,27 +578,221 @@ class SwivelModel:
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             return v
 
-        return psi
+        def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+            return psi(p, R), b
 
-    def predict_demo(self, demo: Demonstration) -> NDArray[np.float64]:
+        return psi_b if return_std else psi
+
+    def predict_demo(self, demo: Demonstration, *, return_std: bool = False) -> Any:
         """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.
 
         Computes the demonstration's features; for a left arm the mirrored prediction is
-        negated back, so the result compares directly with ``demo.psi()``.
+        negated back, so the result compares directly with ``demo.psi()``. With
+        ``return_std`` the pair ``(psi, std)`` of ``(n,)`` arrays [rad].
         """
         X = demo.features(self.n_features_ == 6)
+        if return_std:
+            self._need_std()
+            psi, sd = self._predict_rows_std(X)
+            return (-psi if demo.side == "left" else psi), sd
         psi = self._predict_rows(X)
         return -psi if demo.side == "left" else psi
 
     def torch_forward(self, x: ArrayLike) -> NDArray[np.float64]:
-        """The same prediction through the eager PyTorch module (for checks and benchmarks)."""
+        """The same prediction through the eager PyTorch modules (for checks and benchmarks)."""
         a = np.atleast_2d(self._check_x(x))
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
-        inp = network_input(self.kind, a, self.x_mean_, self.x_std_, self._window)
+        inp = torch.as_tensor(
+            network_input(self.kind, a, self.x_mean_, self.x_std_, self._window),
+            dtype=torch.float32,
+        )
         with torch.no_grad():
-            o = self.module(torch.as_tensor(inp, dtype=torch.float32)).double().numpy()
-        return self._finish(o)
+            P = [self._finish(m(inp).double().numpy()) for m in self.members]
+        return P[0] if len(P) == 1 else E.circular_stats(np.stack(P))[0]
+
+    # ------------------------------------------------------------------ adaptation
+    def _adapt_blocks(
+        self, blocks: Sequence[E.AdaptationBlock]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Network inputs, target psi [rad] and current predictions [rad] of the frames."""
+        use6 = self.n_features_ == 6
+        inputs, ys, preds = [], [], []
+        for blk in blocks:
+            X = blk.demo.features(use6)[: blk.n_window]
+            y = blk.demo.target_psi()[: blk.n_window][blk.idx]
+            preds.append(self._predict_rows(X)[blk.idx])
+            if self._clip:
+                X = np.clip(X, self.x_lo_, self.x_hi_)
+            inputs.append(
+                network_input(self.kind, X, self.x_mean_, self.x_std_, self._window)[blk.idx]
+            )
+            ys.append(y)
+        return np.concatenate(inputs), np.concatenate(ys), np.concatenate(preds)
+
+    def _adapted_members(
+        self,
+        data: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        opts: tuple[Any, ...],
+    ) -> tuple[list[torch.nn.Module], float]:
+        """Adapted copies of the members and the offset added [rad] (see :meth:`adapt`)."""
+        inputs, y, pred = data
+        method, epochs, lr, anchor, layers, seed = opts
+        members = [copy.deepcopy(m) for m in self.members]
+        offset = 0.0
+        if method in ("offset", "offset+finetune"):
+            r = np.asarray(angle_diff(y, pred))
+            offset = float(np.arctan2(np.sin(r).mean(), np.cos(r).mean()))
+            for m in members:
+                E.shift_output(m, self.kind, self.config.head, offset)
+        if method in ("finetune", "offset+finetune"):
+            if self._sincos:
+                t = np.stack([np.sin(y), np.cos(y)], axis=1)
+            else:
+                t = np.asarray(wrap_angle(y - self.psi_center_))[:, None]
+            members = [
+                E.finetune(
+                    m,
+                    self.kind,
+                    inputs,
+                    t,
+                    self.config.head,
+                    epochs=epochs,
+                    lr=lr,
+                    anchor=anchor,
+                    layers=layers,
+                    batch_size=int(self.config.batch_size),
+                    seed=seed + k,
+                )
+                for k, m in enumerate(members)
+            ]
+        return members, offset
+
+    def adapt(
+        self,
+        demos: Demonstration | Sequence[Demonstration],
+        *,
+        seconds: float = 30.0,
+        method: str = "finetune",
+        epochs: int = 30,
+        lr: float = 1e-3,
+        anchor: float = 0.0,
+        layers: str = "all",
+        rate: float = 25.0,
+        min_seconds: float = 3.0,
+        recalibrate: bool | str = True,
+        seed: int = 0,
+    ) -> SwivelModel:
+        """A copy of this model adapted to a new person from a little of their motion.
+
+        Uses the first ``seconds`` of ``demos`` (in the order given; their well-conditioned
+        frames at most ``rate`` Hz, :func:`humanlike.learning.ensemble.adaptation_frames`).
+        ``method``: ``"offset"`` adds the circular mean of the residual psi (a person's constant
+        offset) to every member; ``"finetune"`` trains a copy of every member for ``epochs``
+        passes (Adam ``lr``, eval mode, ``anchor`` pulling toward the original weights,
+        ``layers`` ``"all"`` or ``"last"``); ``"offset+finetune"`` does both in that order. The
+        input normalisation and clipping range stay the original ones. This model is not changed.
+
+        With ``recalibrate`` (and an uncertainty estimate), ``b`` of the standard deviation is
+        refitted (``a`` kept) on the adaptation's own out-of-fold errors: the adaptation is
+        repeated with part of its frames held out, and the held-out frames' errors are the
+        sample. ``"recording"`` holds out each recording in turn (at most 5 folds; pessimistic
+        when the recordings are different tasks), ``"halves"`` the first and the second half of
+        every recording (also used for a single recording).
+
+        Args:
+            demos: One or more demonstrations of the new person (any side; left arms are
+                mirrored as in training). 6-D models need hand orientations.
+            seconds: Motion budget [s] (at most this much of the recordings is read).
+            method: ``"offset"``, ``"finetune"`` or ``"offset+finetune"``.
+            epochs: Fine-tuning passes over the adaptation frames.
+            lr: Fine-tuning learning rate (Adam).
+            anchor: Weight of ``sum ||w - w_0||^2`` in the fine-tuning loss.
+            layers: ``"all"`` or ``"last"`` (output layer(s)) weights fine-tuned.
+            rate: Highest frame rate used [Hz].
+            min_seconds: Least well-conditioned motion [s] accepted.
+            recalibrate: Refit the standard deviation's floor ``b`` (see above): False,
+                ``"halves"``, ``"recording"``; True means ``"halves"``.
+            seed: Seed of the fine-tuning's shuffling (member ``k``: ``seed + k``).
+
+        Returns:
+            The adapted :class:`SwivelModel` (``adaptation_`` says what was used).
+
+        Raises:
+            InvalidInputError: Bad options, data that is not demonstrations, position-only
+                recordings for a 6-D model, or fewer than ``min_seconds`` of well-conditioned
+                motion in the first ``seconds``.
+        """
+        if method not in E.ADAPT_METHODS:
+            raise InvalidInputError(f"Expected method in {E.ADAPT_METHODS}, got {method!r}")
+        if layers not in ("all", "last"):
+            raise InvalidInputError(f"Expected layers 'all' or 'last', got {layers!r}")
+        if not (isinstance(epochs, int) and epochs >= 0):
+            raise InvalidInputError(f"Expected epochs as an int >= 0, got {epochs!r}")
+        if not (math.isfinite(lr) and lr > 0 and math.isfinite(anchor) and anchor >= 0):
+            raise InvalidInputError(f"Expected lr > 0 and anchor >= 0, got {lr!r}, {anchor!r}")
+        blocks, info = E.adaptation_frames(
+            demos, seconds=seconds, min_seconds=min_seconds, rate=rate
+        )
+        opts = (method, epochs, lr, anchor, layers, seed)
+        members, offset = self._adapted_members(self._adapt_blocks(blocks), opts)
+        info.update(
+            method=method, offset=offset, epochs=epochs, lr=lr, anchor=anchor, layers=layers,
+            rate=rate,
+        )  # fmt: skip
+        if recalibrate not in (True, False, "halves", "recording"):
+            raise InvalidInputError(
+                f"Expected recalibrate True, False, 'halves' or 'recording', got {recalibrate!r}"
+            )
+        unc = self.uncertainty_
+        if recalibrate and self._has_std:
+            split = "halves" if recalibrate is True else str(recalibrate)
+            unc = self._adaptation_calibration(blocks, opts, split)
+        return self._replace(members, uncertainty=unc, adaptation=info)
+
+    def _adaptation_calibration(
+        self, blocks: list[E.AdaptationBlock], opts: tuple[Any, ...], split: str
+    ) -> dict[str, Any]:
+        """``uncertainty_`` refitted on out-of-fold errors of the adaptation (``a`` kept)."""
+        if split == "recording" and len(blocks) >= 2:
+            k = min(5, len(blocks))
+            parts = [[b for i, b in enumerate(blocks) if i % k == f] for f in range(k)]
+        else:  # the first and the second half of every recording
+            split = "halves"
+            parts = [[], []]
+            for b in blocks:
+                n = max(1, b.idx.size // 2)
+                parts[0].append(E.AdaptationBlock(b.demo, b.n_window, b.idx[:n]))
+                parts[1].append(E.AdaptationBlock(b.demo, b.n_window, b.idx[n:]))
+        use6 = self.n_features_ == 6
+        errs, spreads = [], []
+        for f, held in enumerate(parts):
+            rest = [b for g, p in enumerate(parts) if g != f for b in p if b.idx.size]
+            held = [b for b in held if b.idx.size]
+            if not rest or not held:
+                continue
+            members, _ = self._adapted_members(self._adapt_blocks(rest), opts)
+            fold = self._replace(members, uncertainty=None, adaptation=None)
+            y = np.concatenate([b.demo.target_psi()[: b.n_window][b.idx] for b in held])
+            P = np.concatenate(
+                [fold._member_rows(b.demo.features(use6)[: b.n_window])[:, b.idx] for b in held],
+                axis=1,
+            )
+            mu, sp = E.circular_stats(P)
+            errs.append(np.asarray(angle_diff(mu, y)))
+            spreads.append(sp)
+        e, s = np.concatenate(errs), np.concatenate(spreads)
+        method = (self.uncertainty_ or {}).get("method", "coverage")
+        return E.uncertainty_info(
+            e,
+            np.where(np.isfinite(s), s, np.pi),
+            a=self._a,
+            method=method,
+            source="adaptation out-of-fold",
+            by=split,
+            n_folds=len(parts),
+            before=self.uncertainty_,
+        )
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
@@ -340,13 +807,17 @@ class SwivelModel:
         tensors = {
             f"module.{k}": v.detach().contiguous() for k, v in self.module.state_dict().items()
         }
+        for i, m in enumerate(self.members[1:], start=1):
+            tensors.update(
+                {f"member{i}.{k}": v.detach().contiguous() for k, v in m.state_dict().items()}
+            )
         tensors["x_mean"] = torch.as_tensor(self.x_mean_, dtype=torch.float64)
         tensors["x_std"] = torch.as_tensor(self.x_std_, dtype=torch.float64)
         tensors["x_lo"] = torch.as_tensor(self.x_lo_, dtype=torch.float64)
         tensors["x_hi"] = torch.as_tensor(self.x_hi_, dtype=torch.float64)
-        meta = {
+        meta: dict[str, Any] = {
             "format": FORMAT,
-            "format_version": FORMAT_VERSION,
+            "format_version": FORMAT_VERSION if self.n_members > 1 else 1,
             "library_version": self.library_version_,
             "kind": self.kind,
             "config": asdict(self.config),
@@ -354,16 +825,42 @@ class SwivelModel:
             "psi_center": self.psi_center_,
             "train_info": self.train_info_,
         }
+        if self.n_members > 1:
+            meta["ensemble"] = {"n_members": self.n_members, "seeds": self.seeds_}
+        if self.uncertainty_ is not None:
+            meta["uncertainty"] = self.uncertainty_
+        if self.adaptation_ is not None:
+            meta["adaptation"] = self.adaptation_
         save_file(tensors, str(p), metadata={"humanlike": json.dumps(meta)})
         return p
 
 
+def _member_module(p: Path, kind: str, n_features: int, cfg: SwivelConfig, state, label: str):
+    """A network of ``kind`` with the weights ``state``, or ModelFileError saying what is off."""
+    module = build_module(kind, n_features, cfg)
+    expected = module.state_dict()
+    if set(state) != set(expected):
+        raise ModelFileError(
+            f"{p}: weights{label} do not match a {kind} network: missing "
+            f"{sorted(set(expected) - set(state))}, unexpected {sorted(set(state) - set(expected))}"
+        )
+    bad = [k for k in expected if tuple(expected[k].shape) != tuple(state[k].shape)]
+    if bad:
+        raise ModelFileError(
+            f"{p}: weight shapes{label} do not match the stored config for {bad[:5]} (e.g. "
+            f"{bad[0]}: expected {tuple(expected[bad[0]].shape)}, got {tuple(state[bad[0]].shape)})"
+        )
+    module.load_state_dict(state)
+    return module
+
+
 def load_swivel(path: str | Path) -> SwivelModel:
-    """Load a model written by :meth:`SwivelModel.save`.
+    """Load a model written by :meth:`SwivelModel.save` (format version 1 or 2).
 
     Raises:
         ModelFileError: Missing, truncated or corrupt file, not a humanlike swivel model, an
-            unsupported format version, or weights that do not match the stored config.
+            unsupported format version, weights that do not match the stored config, ensemble
+            members missing, or a bad uncertainty calibration.
     """
     from safetensors import safe_open
 
@@ -389,11 +886,11 @@ def load_swivel(path: str | Path) -> SwivelModel:
         raise ModelFileError(f"{p}: corrupt humanlike metadata ({exc})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ModelFileError(f"{p}: expected format {FORMAT!r}, got {meta.get('format')!r}")
-    if meta.get("format_version") != FORMAT_VERSION:
+    if meta.get("format_version") not in _READ_VERSIONS:
         raise ModelFileError(
-            f"{p}: format version {meta.get('format_version')!r}, this humanlike reads version "
-            f"{FORMAT_VERSION}; re-train or upgrade humanlike (file written by humanlike "
-            f"{meta.get('library_version')})"
+            f"{p}: format version {meta.get('format_version')!r}, this humanlike reads versions "
+            f"{', '.join(map(str, _READ_VERSIONS))}; re-train or upgrade humanlike (file written "
+            f"by humanlike {meta.get('library_version')})"
         )
     kind = meta.get("kind")
     if kind not in MODEL_KINDS:
@@ -407,6 +904,9 @@ def load_swivel(path: str | Path) -> SwivelModel:
         x_mean = tensors.pop("x_mean").numpy()
         x_std = tensors.pop("x_std").numpy()
         x_range = (tensors.pop("x_lo").numpy(), tensors.pop("x_hi").numpy())
+        ens = meta.get("ensemble") or {"n_members": 1}
+        n_members = int(ens["n_members"])
+        seeds = [int(s) for s in ens["seeds"]] if "seeds" in ens else None
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"{p}: incomplete model file, missing or bad {exc}") from None
     if any(a.shape != (n_features,) for a in (x_mean, x_std, *x_range)):
@@ -414,29 +914,32 @@ def load_swivel(path: str | Path) -> SwivelModel:
             f"{p}: input statistics of shape {x_mean.shape}/{x_std.shape} do not match "
             f"n_features = {n_features}"
         )
-    module = build_module(kind, n_features, cfg)
-    state = {k[len("module.") :]: v for k, v in tensors.items() if k.startswith("module.")}
-    expected = module.state_dict()
-    if set(state) != set(expected):
+    prefixes = ["module."] + [f"member{i}." for i in range(1, max(n_members, 1))]
+    found = sorted({k.split(".", 1)[0] for k in tensors if k.startswith("member")})
+    if n_members < 1 or found != sorted(q[:-1] for q in prefixes[1:]):
         raise ModelFileError(
-            f"{p}: weights do not match a {kind} network: missing "
-            f"{sorted(set(expected) - set(state))}, unexpected {sorted(set(state) - set(expected))}"
+            f"{p}: an ensemble of {n_members} member(s) needs weights under "
+            f"{[q[:-1] for q in prefixes[1:]]}, found {found}"
         )
-    bad = [k for k in expected if tuple(expected[k].shape) != tuple(state[k].shape)]
-    if bad:
-        raise ModelFileError(
-            f"{p}: weight shapes do not match the stored config for {bad[:5]} (e.g. {bad[0]}: "
-            f"expected {tuple(expected[bad[0]].shape)}, got {tuple(state[bad[0]].shape)})"
+    modules = []
+    for i, q in enumerate(prefixes):
+        state = {k[len(q) :]: v for k, v in tensors.items() if k.startswith(q)}
+        modules.append(_member_module(p, kind, n_features, cfg, state, f" of member {i}" * (i > 0)))
+    try:
+        return SwivelModel(
+            kind,
+            cfg,
+            modules[0],
+            x_mean,
+            x_std,
+            psi_center,
+            meta.get("train_info"),
+            meta.get("library_version"),
+            x_range=x_range,
+            extra_members=modules[1:],
+            seeds=seeds,
+            uncertainty=meta.get("uncertainty"),
+            adaptation=meta.get("adaptation"),
         )
-    module.load_state_dict(state)
-    return SwivelModel(
-        kind,
-        cfg,
-        module,
-        x_mean,
-        x_std,
-        psi_center,
-        meta.get("train_info"),
-        meta.get("library_version"),
-        x_range=x_range,
-    )
+    except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"{p}: bad ensemble or uncertainty metadata ({exc})") from None

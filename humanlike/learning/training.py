@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike.datasets import Demonstration, default_demonstrations, load_demonstrations
 from humanlike.exceptions import InvalidInputError
+from humanlike.learning.ensemble import fit_members
 from humanlike.learning.inputs import network_input
 from humanlike.learning.models import (
     HEADS,
@@ -31,6 +32,7 @@ __all__ = [
     "train_swivel_model",
     "resolve_data",
     "fit_swivel",
+    "fit_ensemble",
 ]
 
 
@@ -207,6 +209,37 @@ def train_swivel_model(
     return SwivelModel(kind, cfg, module, mean, std, center, info, x_range=x_range)
 
 
+def fit_ensemble(
+    kind: str,
+    demos: Sequence[Demonstration],
+    cfg: SwivelConfig,
+    n_members: int = 5,
+    *,
+    use_orientation: bool | None = None,
+    calibrate: bool = True,
+    folds: int = 5,
+) -> SwivelModel:
+    """Train ``n_members`` models with seeds ``cfg.seed ..`` and calibrate their std.
+
+    The members share the data and so the input normalisation; see
+    :func:`humanlike.learning.ensemble.fit_members` for the out-of-fold calibration (``folds``
+    more ensembles, grouped by subject where every recording has one, else by recording).
+
+    Returns:
+        A :class:`~humanlike.learning.swivel_model.SwivelModel` of ``n_members`` networks.
+    """
+    if use_orientation is None:
+        use_orientation = all(d.has_orientation for d in demos)
+
+    def train(ds: list[Demonstration], seed: int) -> SwivelModel:
+        return train_swivel_model(kind, ds, replace(cfg, seed=seed), use_orientation)
+
+    members, unc = fit_members(
+        train, demos, n_members, seed=cfg.seed, calibrate=calibrate, folds=folds
+    )
+    return SwivelModel.from_members(members, unc)
+
+
 def resolve_data(
     data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None,
     *,
@@ -249,6 +282,9 @@ def fit_swivel(
     side: str | None = "right",
     forward: ArrayLike | str | None = None,
     use_orientation: bool | None = None,
+    ensemble: int = 1,
+    calibrate: bool | None = None,
+    calibration_folds: int = 5,
     **config,
 ) -> SwivelModel:
     """Fit a swivel-angle model on demonstrations.
@@ -263,6 +299,11 @@ def fit_swivel(
             for a camera the subject faces; default the file's x axis made horizontal.
         use_orientation: Force 6-D (True) or 3-D position-only (False) inputs; default 6-D when
             every demonstration has hand orientations.
+        ensemble: Number of networks (seeds ``seed .. seed + ensemble - 1``); more than 1 gives
+            an ensemble whose ``predict(..., return_std=True)`` reports a standard deviation.
+        calibrate: Fit that standard deviation on out-of-fold errors (:func:`fit_ensemble`);
+            default True for an ensemble, False for one network (True: a constant std).
+        calibration_folds: Most folds of that calibration (each trains one more ensemble).
         **config: Fields of the model's config dataclass (:class:`DCNNConfig`,
             :class:`FFNNConfig`, :class:`CFNNConfig`, :class:`LSTMConfig`), e.g.
             ``max_epochs=40, head="sincos", early_stopping=True, seed=1``.
@@ -276,4 +317,11 @@ def fit_swivel(
     """
     cfg = make_config(model, **config)
     demos = resolve_data(data, down=down, side=side, forward=forward)
-    return train_swivel_model(model, demos, cfg, use_orientation)
+    if calibrate is None:
+        calibrate = ensemble > 1
+    if ensemble == 1 and not calibrate:
+        return train_swivel_model(model, demos, cfg, use_orientation)
+    return fit_ensemble(
+        model, demos, cfg, ensemble, use_orientation=use_orientation, calibrate=calibrate,
+        folds=calibration_folds,
+    )  # fmt: skip
