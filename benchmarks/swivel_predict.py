@@ -1,12 +1,14 @@
 """Latency of the swivel-angle prediction: the DCNN's compiled single-sample path against torch.
 
 Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000] [--batch 10000]
-[--model FILE]``; ``--quick`` (a check that it runs, about 10 s, numbers not worth quoting)
-times 3 repeats x 500 calls and a batch of 1000 on a DCNN trained for one epoch. Prints
-per-call medians over repeats (each repeat times ``calls`` consecutive calls) and their ratios,
-then the batch throughput (NumPy). The single-sample rows are one Numba kernel call each (the
-first run of a fresh install compiles them, cached on disk); ``HumanSwivelSource`` is the 1 kHz
-controller's call (robot pose -> human pose -> psi in the same kernel). One torch thread.
+[--model FILE] [--members 5]``; ``--quick`` (a check that it runs, about 10 s, numbers not
+worth quoting) times 3 repeats x 500 calls and a batch of 1000 on a DCNN trained for one epoch.
+Prints per-call medians over repeats (each repeat times ``calls`` consecutive calls) and their
+ratios, then the batch throughput (NumPy). The single-sample rows are one Numba kernel call each
+(the first run of a fresh install compiles them, cached on disk); ``HumanSwivelSource`` is the
+1 kHz controller's call (robot pose -> human pose -> psi in the same kernel). The ensemble rows
+time the same calls on ensembles of ``--members`` DCNNs and FFNNs (every member in one kernel
+call; ``return_std`` adds the calibrated standard deviation). One torch thread.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import torch
 
 from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
-from humanlike.learning import fit_swivel, load_swivel
+from humanlike.learning import SwivelModel, fit_swivel, load_swivel
 from humanlike.learning.inputs import homogeneous_input
 
 
@@ -48,12 +50,30 @@ def throughput(fn, n: int, repeats: int) -> float:
     return float(np.median(out))
 
 
+def ensemble_rows(ens, x, p, R, calls: int, repeats: int) -> list[tuple[str, float]]:
+    """Per-call medians [us] of the single-sample calls of an ensemble."""
+    pred = ens.pose_predictor(return_std=True)
+    return [
+        ("predict_one(x) (mean)", per_call_us(lambda: ens.predict_one(x), calls, repeats)),
+        (
+            "predict(x, return_std=True)",
+            per_call_us(lambda: ens.predict(x, return_std=True), calls, repeats),
+        ),
+        (
+            "predict_one_std(x) (trusted)",
+            per_call_us(lambda: ens.predict_one_std(x), calls, repeats),
+        ),
+        ("pose_predictor(return_std=True)", per_call_us(lambda: pred(p, R), calls, repeats)),
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=None, help="timed repeats (default 7)")
     ap.add_argument("--calls", type=int, default=None, help="calls per repeat (default 5000)")
     ap.add_argument("--batch", type=int, default=None, help="batch size (default 10000)")
     ap.add_argument("--model", default=None, help="a trained .safetensors (default: fit here)")
+    ap.add_argument("--members", type=int, default=5, help="ensemble size of the ensemble rows")
     ap.add_argument(
         "--quick", action="store_true", help="small setting: 3 x 500 calls, batch 1000, 1 epoch"
     )
@@ -126,6 +146,16 @@ def main() -> None:
         with torch.no_grad():
             return net(xb)
 
+    # ensembles: every member in one kernel call (weights do not change the latency)
+    part = [d.select(slice(0, 300)) for d in demos]
+    unc = {"a": 1.5, "b": 0.15}
+    for kind in ("dcnn", "ffnn"):
+        members = [fit_swivel(part, kind, max_epochs=1, seed=k) for k in range(args.members)]
+        ens = SwivelModel.from_members(members, unc)
+        if args.model and model.n_members > 1 and model.kind == kind:
+            ens = model
+        for name, us in ensemble_rows(ens, x, p1, r1, c, r):
+            print(f"  {kind} ensemble of {ens.n_members}: {name:<34} {us:9.2f} us")
     tf = throughput(lambda: model.predict(Xb), args.batch, r)
     tt = throughput(torch_batch, args.batch, r)
     print(
