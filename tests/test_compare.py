@@ -47,7 +47,7 @@ def test_compare_quick_writes_report_files_with_keys(quick_report):
         # even a few epochs learn: every model clearly beats predicting the training mean
         # (quick run on this data: 0.28-0.33 rad against 0.51)
         assert res[m]["rmse_mean"] < 0.8 * base, (m, res[m]["rmse_mean"], base)
-    assert res["dcnn"]["n_params"] == 364
+    assert res["dcnn"]["n_params"] == 509  # the default sin/cos head (364 with head="angle")
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert len(rows) == 4 * 5 and {"model", "fold", "run", "rmse"} <= set(rows[0])
     for r in rows:  # per held-out fold: MAE <= RMSE <= maximum error

@@ -51,8 +51,12 @@ def trained(small):
 
 # ---------------------------------------------------------------- the DCNN of SPEC.md
 def test_dcnn_has_364_parameters_and_spec_shapes():
-    net = DCNN(6, DCNNConfig())
+    """The paper's DCNN (one angle output): 364 parameters; the default sin/cos head adds the
+    second output's 144 weights and bias."""
+    net = DCNN(6, DCNNConfig(head="angle"))
     assert sum(p.numel() for p in net.parameters() if p.requires_grad) == 364
+    two = DCNN(6, DCNNConfig())
+    assert sum(p.numel() for p in two.parameters() if p.requires_grad) == 364 + 145
     x = torch.zeros(7, 1, 6, 3)
     net.eval()
     h1 = torch.relu(net.bn1(net.conv1(torch.nn.functional.pad(x, (0, 1, 0, 1)))))
@@ -116,7 +120,7 @@ def test_fit_swivel_default_data_beats_training_mean(demos):
     train = [d.select(slice(0, c)) for d, c in zip(demos, cut, strict=True)]
     test = [d.select(slice(c, None)) for d, c in zip(demos, cut, strict=True)]
     m = fit_swivel(train, "dcnn")
-    assert m.n_params == 364
+    assert m.n_params == 509  # the default sin/cos head
     y = np.concatenate([d.psi() for d in test])
     p = np.concatenate([m.predict_demo(d) for d in test])
     rmse = angle_rmse(p, y)

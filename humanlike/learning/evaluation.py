@@ -82,7 +82,7 @@ __all__ = [
     "run_jobs",
 ]
 
-QUICK_EPOCHS = {"dcnn": 6, "ffnn": 12, "cfnn": 12, "lstm": 2}
+QUICK_EPOCHS = {"dcnn": 15, "ffnn": 10, "cfnn": 10, "lstm": 3}
 """Epochs per model under ``quick=True`` (about a minute for the whole comparison)."""
 
 SPLITS = ("trajectory", "subject", "task")

@@ -9,7 +9,13 @@
   current one last), dropout 0.3, linear output.
 
 Every model maps standardised inputs to either one angle offset (``head="angle"``: psi =
-wrap(output + psi_center)) or ``(sin psi, cos psi)`` (``head="sincos"``: psi = atan2).
+wrap(output + psi_center), the paper's single output) or ``(sin psi, cos psi)``
+(``head="sincos"``: psi = atan2; the DCNN then has 509 parameters instead of 364).
+
+Defaults chosen on real people (docs/learning.md, "Defaults, chosen on real people";
+``examples/select_swivel_defaults.py``, leave-one-subject-out on ue_adl): the sin/cos head, at
+most 5 training frames per second of each recording, well-conditioned frames only, DCNN 15 and
+FFNN/CFNN 10 epochs. ``head="angle"`` with every frame is the paper's set-up.
 Optimiser defaults follow the paper: Adam, mini-batch 50; DCNN lr 0.001 with a x0.001 drop
 every 500 epochs; LSTM lr 0.01 with a x0.02 drop every 5 epochs (MATLAB piecewise schedules, in
 epochs). The paper gives no settings for FFNN/CFNN (MATLAB trains them with Levenberg-Marquardt);
@@ -50,8 +56,9 @@ class SwivelConfig:
     its ``kind``, which picks the config class), never the class name.
 
     Attributes:
-        head: ``"angle"`` (one output, wrap-aware squared error) or ``"sincos"`` (two outputs,
-            squared error on ``(sin psi, cos psi)``).
+        head: ``"sincos"`` (two outputs, squared error on ``(sin psi, cos psi)``; the default,
+            better on real people, most on new tasks) or ``"angle"`` (one output, wrap-aware
+            squared error; the paper's).
         lr: Adam learning rate.
         batch_size: Mini-batch size.
         lr_drop_factor: Multiply the learning rate by this every ``lr_drop_period`` epochs.
@@ -77,7 +84,7 @@ class SwivelConfig:
             noise, not information.
     """
 
-    head: str = "angle"
+    head: str = "sincos"
     lr: float = 1e-3
     batch_size: int = 50
     lr_drop_factor: float = 0.001
@@ -89,7 +96,7 @@ class SwivelConfig:
     weight_decay: float = 0.0
     seed: int = 0
     clip_inputs: bool = True
-    train_rate_hz: float | None = None
+    train_rate_hz: float | None = 5.0
     train_well_conditioned: bool = True
 
     @property
@@ -122,7 +129,7 @@ class FFNNConfig(SwivelConfig):
     lr: float = 1e-2
     lr_drop_factor: float = 0.1
     lr_drop_period: int = 40
-    max_epochs: int = 30
+    max_epochs: int = 10
 
 
 @dataclass
