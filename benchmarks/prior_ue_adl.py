@@ -13,6 +13,13 @@ frame of the held-out recordings against the circular mean of the training recor
 well-conditioned psi (right-arm convention, left arms mirrored), the floor any model must beat.
 RMSE [rad], wrap-aware: per held-out group, pooled over all held-out frames, and per side.
 Prints Markdown tables, then the results as one JSON line (also written to ``--out``).
+
+``--calibrate`` fits the prior on every recording instead (same start and settings) and prints
+the weights as the constants of the synthetic generator (``SubjectParams``' defaults), with the
+in-sample RMSE (and that of the hand-chosen start) and the spread of the offset between
+people: the standard deviation over subject x side of the circular mean of the residual (the
+generator's ``random_subject`` draws ``psi_offset`` with it), and how often the arm model's joint
+limits move the elbow of the default synthetic data away from the law.
 """
 
 from __future__ import annotations
@@ -28,7 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from humanlike.datasets import Demonstration, group_folds, load_demonstrations
+from humanlike.datasets import (
+    Demonstration,
+    default_demonstrations,
+    group_folds,
+    load_demonstrations,
+)
 from humanlike.datasets.prior import WEIGHT_NAMES, ComfortPrior
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -170,6 +182,52 @@ def print_tables(res: dict[str, Any]) -> None:
     )
 
 
+def calibrate(fit_kw: dict[str, Any]) -> dict[str, Any]:
+    t = time.perf_counter()
+    prior = ComfortPrior.hand_chosen().fit(_DEMOS, **fit_kw)
+    fit_s = time.perf_counter() - t
+    res: dict[str, list[float]] = {}
+    sq, n = 0.0, 0
+    for d in _DEMOS:
+        m = d.well_conditioned()
+        r = _wrap(d.psi()[m] - prior.predict_demo(d)[m])
+        sq += float(np.sum(r * r))
+        n += int(m.sum())
+        if d.side == "left":
+            r = -r  # right-arm convention: the offset adds to the mirrored psi
+        res.setdefault(f"{d.subject} {d.side}", []).extend(r.tolist())
+    offsets = np.array([_circ_mean(np.array(v)) for v in res.values()])
+    out = {
+        "weights": prior.weights(),
+        "fit_info": prior.fit_info,
+        "fit_s": fit_s,
+        "rmse_in_sample": math.sqrt(sq / n),
+        "n_scored": n,
+        "offset_sd_between_subject_sides": float(np.std(offsets)),
+        "n_subject_sides": len(offsets),
+        "rmse_hand_chosen": ComfortPrior.hand_chosen().rmse(_DEMOS),
+    }
+    syn = default_demonstrations(0)  # the generator with its current (calibrated) defaults
+    knots = sum(d.meta["ik_knots"] for d in syn)
+    out["synthetic_ik_corrected"] = sum(d.meta["ik_corrected"] for d in syn) / knots
+    out["synthetic_ik_infeasible"] = sum(d.meta["ik_infeasible"] for d in syn) / knots
+    print("\n### calibration on every recording\n")
+    for k, v in prior.weights().items():
+        print(f"    {k}: float = {v:.6g}")
+    print(
+        f"in-sample RMSE {out['rmse_in_sample']:.4f} rad on {n} well-conditioned frames; "
+        f"offset sd between {len(offsets)} subject x side: "
+        f"{out['offset_sd_between_subject_sides']:.4f} rad; fit {fit_s:.0f} s; the hand-chosen "
+        f"weights (the start): {out['rmse_hand_chosen']:.4f} rad"
+    )
+    print(
+        f"default synthetic data (seed 0, the generator's current defaults): IK knots moved to a "
+        f"feasible angle {100 * out['synthetic_ik_corrected']:.0f} %, left infeasible "
+        f"{100 * out['synthetic_ik_infeasible']:.0f} %"
+    )
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(DEFAULT_DATA), help="the ue_adl folder")
@@ -178,6 +236,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1, help="folds fitted in parallel (processes)")
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     ap.add_argument("--quick", action="store_true", help="right arm, 3 subject folds, small fits")
+    ap.add_argument(
+        "--calibrate", action="store_true", help="fit on every recording: the generator's weights"
+    )
     args = ap.parse_args()
     data = Path(args.data)
     if not data.is_dir():
@@ -195,6 +256,13 @@ def main() -> None:
         fit_kw = {"max_frames": 500, "maxiter": 60, "n_random_starts": 0}
         k, splits = 3, ["subject"]
     results: dict[str, Any] = {"data": str(data / sub), "fit": fit_kw or "defaults"}
+    if args.calibrate:
+        results["calibration"] = calibrate(fit_kw)
+        if args.out:
+            Path(args.out).write_text(json.dumps(results, indent=1) + "\n")
+        cal = results["calibration"]
+        print(json.dumps({"rmse_in_sample": cal["rmse_in_sample"], **cal["weights"]}))
+        return
     for by in splits:
         t = time.perf_counter()
         res = evaluate(by, k, fit_kw, args.jobs)

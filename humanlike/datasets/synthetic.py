@@ -10,7 +10,8 @@ lift, carry, put down), ``drink`` (cup from the table to the mouth, tilt, back) 
 (hold a jug over a glass and pronate to pour). Hand paths are minimum-jerk segments between
 random waypoints (Flash & Hogan 1985), at 30 Hz.
 
-**Elbow law.** For every hand pose the elbow takes the swivel angle that minimises
+**Elbow law.** For every hand pose the elbow takes the swivel angle ``psi* + psi_offset``, where
+``psi*`` minimises
 
 ``J(psi) = w_h * elbow height / L1                               (potential energy)
 + w_w * (1 - f . a)                                               (wrist deviation)
@@ -21,8 +22,35 @@ random waypoints (Flash & Hogan 1985), at 30 Hz.
 with ``f`` the forearm direction, ``a`` the wrist-to-fingers direction and ``phi`` the forearm
 rotation needed to bring the thumb where the task wants it. It is minimised on a 5-degree grid
 refined by a parabola, and the result is solved through the arm's analytic IK
-(:meth:`SRSArm.ik`) every ``IK_STRIDE`` samples: where the optimum violates a joint limit the next
-best feasible angle of the grid is used and the correction is interpolated in between.
+(:meth:`SRSArm.ik`) every ``IK_STRIDE`` samples: where the optimum violates a joint limit the
+cheapest feasible angle among the 12 cheapest of the grid is used (none found: the optimum is
+kept) and the correction is interpolated in between.
+
+**Calibrated on real people.** The default weights (:class:`SubjectParams`) are those of
+:class:`humanlike.datasets.prior.ComfortPrior` fitted by inverse optimisation to all 481 ue_adl
+recordings (12 adults, 4 daily activities, both arms; the data README of ``../shared/data``)::
+
+    python benchmarks/prior_ue_adl.py --calibrate     # ~15 s; constants rounded to 4 digits
+
+What the real arms said: the elbow stays as low as it can, pulled towards keeping the forearm in
+line with the hand (``w_wrist`` 0.34), turned out by a constant 0.48 rad (``psi_offset``); the
+forearm-rotation term is nearly off (``w_pronation`` 0.017, so ``phi0`` hardly matters) and so are
+the joint-range terms (``w_torso`` 0.15, ``w_back`` 0.002: the weight decay of the fit switches
+off what the data does not ask for). How far from real people the law stays, measured by
+``python benchmarks/prior_ue_adl.py`` (the same fit, leave-one-subject-out, well-conditioned
+frames of both arms): 0.185 rad RMS on people it did not see, against 0.228 for the training
+mean of the same folds; 0.175 rad in sample. The smoothness weight and the noise were not
+calibrated (the real recordings are Vicon, not Kinect). Before this calibration the weights were
+chosen by hand (``humanlike.datasets.prior.HAND_CHOSEN``) and the law was 0.45 rad off real people
+(in sample, the same command).
+
+The task hand paths were designed with the hand-chosen law, whose strong forearm-rotation term
+kept the elbow low for thumb-up hands. With the elbow turned out as real people turn it, many of
+those hand orientations ask the arm model for a shoulder rotation beyond its range: on the default
+data (seed 0) the IK moves the elbow to a feasible grid angle at 41 % of the knots and finds none
+among the 12 cheapest at 19 % (which keep the law's angle; the same command prints both),
+against 7 % and 1.5 % with the hand-chosen weights (the generator of commit dd91999). The
+generated psi departs from the law wherever these limits bind.
 
 Why this law is plausible: the elbow stays low unless the task demands otherwise (minimum
 potential energy / effort: Soechting et al., J. Neurosci. 15(9), 1995; Kim et al., IEEE TBME
@@ -31,8 +59,10 @@ Zanchettin et al., IEEE RAM 20(4), 2013, who find the human swivel angle mostly 
 elbow posture with task-dependent departures); the hand orientation shifts the swivel angle
 through wrist and forearm comfort (Wang, Biol. Cybern. 80, 1999; Cruse, Biol. Cybern. 54, 1986,
 posture as a minimum of joint-range "cost"). Subjects differ in segment lengths (within adult
-anthropometric ranges: upper arm 0.26-0.33 m, forearm 0.24-0.30 m) and in their cost weights
-(log-normal, +-30 %), as people choose different postures for the same hand pose.
+anthropometric ranges: upper arm 0.26-0.33 m, forearm 0.24-0.30 m), in their cost weights
+(log-normal, +-30 %) and in their offset (normal, sd 0.128 rad: the spread of the fitted law's
+mean residual over the 24 arms of ue_adl), as people choose different postures for the same
+hand pose.
 
 **Noise** (Kinect V2-like): a slow trunk sway of the whole arm (about 1.5 cm), per-joint
 measurement noise (band-limited 5-8 mm plus 2 mm white), and a hand-orientation noise of about 5
@@ -79,6 +109,10 @@ _WORLD_SHOULDER = np.array([0.0, -0.18, 1.35])  # standing subject, world origin
 class SubjectParams:
     """A synthetic subject: segment lengths [m], cost weights [-], comfort angle, noise [m].
 
+    The default cost weights, ``phi0`` and ``psi_offset`` were fitted to the ue_adl recordings
+    (see the module doc: ``python benchmarks/prior_ue_adl.py --calibrate``, rounded to 4
+    significant digits); the lengths, ``w_smooth`` and the noise were not.
+
     Attributes:
         upper_arm: Shoulder to elbow centre [m].
         forearm: Elbow to wrist centre [m].
@@ -99,15 +133,22 @@ class SubjectParams:
     forearm: float = 0.27
     hand: float = 0.08
     w_height: float = 1.0
-    w_wrist: float = 1.5
-    w_pronation: float = 0.8
-    w_torso: float = 4.0
-    w_back: float = 2.0
+    w_wrist: float = 0.3367
+    w_pronation: float = 0.01664
+    w_torso: float = 0.1511
+    w_back: float = 0.001902
     w_smooth: float = 0.5
-    phi0: float = -0.3
-    psi_offset: float = 0.0
+    phi0: float = 2.274
+    psi_offset: float = -0.4767
     noise_pos: float = 0.006
     noise_rot: float = 0.09
+
+
+_DEFAULT = SubjectParams()
+
+OFFSET_SD = 0.128
+"""Spread of ``psi_offset`` between synthetic subjects [rad]: the standard deviation over the 24
+arms (subject x side) of ue_adl of the calibrated law's mean residual."""
 
 
 def random_subject(rng: np.random.Generator) -> SubjectParams:
@@ -120,13 +161,14 @@ def random_subject(rng: np.random.Generator) -> SubjectParams:
         upper_arm=float(rng.uniform(0.26, 0.33)),
         forearm=float(rng.uniform(0.24, 0.30)),
         hand=float(rng.uniform(0.07, 0.09)),
-        w_height=ln(1.0),
-        w_wrist=ln(1.5),
-        w_pronation=ln(0.8),
-        w_torso=ln(4.0),
-        w_back=ln(2.0),
-        w_smooth=ln(0.5),
-        phi0=float(rng.normal(-0.3, 0.15)),
+        w_height=ln(_DEFAULT.w_height),
+        w_wrist=ln(_DEFAULT.w_wrist),
+        w_pronation=ln(_DEFAULT.w_pronation),
+        w_torso=ln(_DEFAULT.w_torso),
+        w_back=ln(_DEFAULT.w_back),
+        w_smooth=ln(_DEFAULT.w_smooth),
+        phi0=float(rng.normal(_DEFAULT.phi0, 0.15)),
+        psi_offset=float(rng.normal(_DEFAULT.psi_offset, OFFSET_SD)),
         noise_pos=float(rng.uniform(0.005, 0.008)),
         noise_rot=float(rng.uniform(0.07, 0.10)),
     )
