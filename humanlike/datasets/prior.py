@@ -18,19 +18,20 @@ refined by a parabola through the minimum and its two neighbours, exactly as ``e
 
 **The offset.** Real people do not keep the elbow where the cost alone puts it: on the ue_adl
 recordings the fitted law is, in effect, "elbow as low as it can go, pulled towards keeping the
-forearm in line with the hand, then turned out by about 0.4 rad"; without the constant
-``psi_offset`` no weights of the cost come closer than about 0.33 rad RMS (leave-one-subject-out,
-right arm). Docs: ``docs/learning.md``, section "The comfort prior".
+forearm in line with the hand, then turned out by 0.48 rad" (``psi_offset`` -0.48). Docs and
+measurements: ``docs/learning.md``, section "The comfort prior" (in "The embedded default data").
 
 **Fitting** (:meth:`ComfortPrior.fit`): inverse optimisation. The cost terms are computed once
 on the elbow circle of every fitted frame; Nelder-Mead (SciPy, with bounds) then searches the
 log-weights of the four cost terms (each bounded to ``[1e-4, 1e4]``) and ``phi0``, minimising the
 wrap-aware RMSE between the arg-min psi and the recorded psi of well-conditioned frames
-(:meth:`Demonstration.well_conditioned`, :meth:`Demonstration.target_psi`). The offset is not
-searched: for given weights the RMSE-optimal offset has a closed form (the circular mean of the
-residuals, refined by the mean of the wrapped residuals about it), so each cost evaluation fits
-it exactly. One evaluation costs one pass over the frames' ``(n, 72)`` cost grid (about 2 ms for
-4000 frames on one core); a fit is a few hundred evaluations per start.
+(:meth:`Demonstration.well_conditioned`, :meth:`Demonstration.target_psi`) plus a weight decay
+(``weight_decay`` times the sum of the four weights: a term the frames do not ask for is switched
+off instead of drifting to a bound). The offset is not searched: for given weights the
+RMSE-optimal offset has a closed form (the circular mean of the residuals, refined by the mean
+of the wrapped residuals about it), so each cost evaluation fits it exactly. One evaluation is
+one pass over the frames' ``(n, 72)`` cost grid; a fit is a few hundred evaluations per start
+(``fit_info`` records the count and the time).
 
 **Inputs.** The prior needs the hand orientation (6-D inputs) and the arm's segment lengths:
 :meth:`~ComfortPrior.predict_demo` takes them from the recording (median lengths),
@@ -230,7 +231,7 @@ class ComfortPrior:
         side: str = "right",
         lengths: tuple[float, float] | None = None,
     ) -> float:
-        """The prior's psi [rad] for one hand pose in the shoulder frame (compiled, ~1-2 us).
+        """The prior's psi [rad] for one hand pose in the shoulder frame (one compiled call).
 
         Args:
             position: Wrist centre relative to the shoulder centre in the shoulder frame (x
