@@ -101,6 +101,8 @@ def test_argmin_equals_elbow_law_without_smoothing():
     left = _mirrored(d)
     np.testing.assert_allclose(left.psi(), -d.psi(), atol=1e-9)
     assert _wrapped(prior.predict_demo(left) + law).max() < 1e-5
+    np.testing.assert_array_equal(prior.predict_target(left), -prior.predict_demo(left))
+    np.testing.assert_array_equal(prior.predict_target(d), prior.predict_demo(d))
     # model features: with the subject's lengths, predict(X) is predict_demo of the right arm
     X = d.features()
     np.testing.assert_allclose(prior.predict(X, lengths=d.arm_lengths()), law, atol=1e-5)
@@ -239,6 +241,8 @@ def test_bad_inputs_say_what_was_expected(law_demos):
         InvalidInputError, match=r"^Expected psi_offset as a finite number, got nan$"
     ):
         ComfortPrior(psi_offset=float("nan"))
+    with pytest.raises(InvalidInputError, match=r"^Expected a JSON-able fit_info, got one that"):
+        ComfortPrior(fit_info={"x": np.zeros(2)})
     with pytest.raises(InvalidInputError, match=r"needs the hand orientation\), got \(4, 3\)$"):
         prior.predict(np.zeros((4, 3)))
     with pytest.raises(InvalidInputError, match=r"^Expected finite inputs x, got NaN/inf$"):

@@ -175,6 +175,12 @@ class ComfortPrior:
             object.__setattr__(self, name, v)
         if not isinstance(self.fit_info, dict):
             raise InvalidInputError(f"Expected fit_info as a dict, got {type(self.fit_info)}")
+        try:
+            json.dumps(self.fit_info)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"Expected a JSON-able fit_info, got one that is not ({exc})"
+            ) from None
         self._params()  # the kernel's parameter vector, cached
 
     # ------------------------------------------------------------------ construction
@@ -324,9 +330,20 @@ class ComfortPrior:
             InvalidInputError: Not a Demonstration, or a position-only recording.
             DegenerateGeometryError: A sample with the wrist on the shoulder.
         """
-        P, R, L1, L2 = _demo_pose(demo)
-        psi = self._predict_batch(P, R, np.full(len(P), L1), np.full(len(P), L2))
+        psi = self.predict_target(demo)
         return -psi if demo.side == "left" else psi
+
+    def predict_target(self, demo: Demonstration) -> NDArray[np.float64]:
+        """The prior's right-arm (mirrored) psi [rad] of a recording, shape ``(n,)``.
+
+        It compares with ``demo.target_psi()``, what the learned models fit: the base of a
+        residual model. For a right arm it is :meth:`predict_demo`; for a left arm its negative.
+
+        Raises:
+            As :meth:`predict_demo`.
+        """
+        P, R, L1, L2 = _demo_pose(demo)
+        return self._predict_batch(P, R, np.full(len(P), L1), np.full(len(P), L2))
 
     def _predict_batch(
         self,
