@@ -63,7 +63,10 @@ def _fit(tmp_path, name, *args):
     import humanlike
 
     out = tmp_path / f"{name}.safetensors"
-    result = CliRunner().invoke(main, ["fit", "--epochs", "2", "--out", str(out), *args])
+    # every frame (no 5 Hz thinning), so that sample counts are the file's rows
+    result = CliRunner().invoke(
+        main, ["fit", "--epochs", "2", "--set", "train_rate_hz=none", "--out", str(out), *args]
+    )
     assert result.exit_code == 0, result.output
     return humanlike.load_swivel(out), result.output
 

@@ -44,9 +44,12 @@ def test_compare_quick_writes_report_files_with_keys(quick_report):
     for m in ("dcnn", "ffnn", "cfnn", "lstm"):
         assert MODEL_KEYS <= set(res[m]), m
         assert len(res[m]["folds"]) == 5 and all(len(f) == 1 for f in res[m]["folds"])
-        # even a few epochs learn: every model clearly beats predicting the training mean
-        # (quick run on this data: 0.28-0.33 rad against 0.51)
-        assert res[m]["rmse_mean"] < 0.8 * base, (m, res[m]["rmse_mean"], base)
+        # a broken model (untrained, NaN, wrong wrap) is far off: uniform noise gives ~1.8 rad
+        assert res[m]["rmse_mean"] < 1.5 * base, (m, res[m]["rmse_mean"], base)
+    # each fold holds out a whole task of a generator calibrated to real people, which only the
+    # DCNN predicts better than the training mean (quick run: 0.165 against 0.175; FFNN 0.20,
+    # CFNN 0.23, LSTM 0.17), as on real people's held-out tasks (docs/learning.md)
+    assert res["dcnn"]["rmse_mean"] < base, (res["dcnn"]["rmse_mean"], base)
     assert res["dcnn"]["n_params"] == 509  # the default sin/cos head (364 with head="angle")
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert len(rows) == 4 * 5 and {"model", "fold", "run", "rmse"} <= set(rows[0])
