@@ -53,4 +53,3 @@ def robots(as_json: bool) -> None:
         return
     for info in infos:
         click.echo(f"{info['name']:<18} {info['dof']} DoF  {info['description']}")
-

@@ -196,7 +196,13 @@ def compare(
     b = res["baseline_mean"]
     click.echo(f"{'mean':<6} {b['rmse_mean']:>9.4f} +- {b['rmse_std']:.4f}  (training-mean floor)")
     click.echo(f"pooled over {res['n_scored']} scored frames [rad]:")
-    for name in [*res["models"], "baseline_mean", "baseline_task_mean", "baseline_knn"]:
+    for name in [
+        *res["models"],
+        "baseline_mean",
+        "baseline_task_mean",
+        "baseline_knn",
+        "baseline_prior",
+    ]:
         r = res.get(name)
         if r and "rmse_pooled" in r:
             lo, hi = r["rmse_ci95"]

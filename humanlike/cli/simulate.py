@@ -8,6 +8,7 @@ import click
 
 __all__ = ["simulate"]
 
+
 @click.command()
 @click.option(
     "--scenario",

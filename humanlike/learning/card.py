@@ -141,6 +141,7 @@ def _evaluation(res: dict[str, Any], kind: str) -> list[str]:
             ("baseline_mean", "training mean"),
             ("baseline_task_mean", "per-task training mean"),
             ("baseline_knn", "k-nearest neighbours"),
+            ("baseline_prior", "comfort prior"),
         )
         if key in res
     ]

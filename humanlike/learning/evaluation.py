@@ -22,8 +22,9 @@ interval of the pooled RMSE over groups (groups resampled with replacement, 2000
 
 Baselines without learning, on the same folds and frames (:func:`baselines`): the circular mean
 of the training psi (the floor any model must beat), the per-task circular mean where every
-recording has a task (a held-out task falls back to the overall mean), and k-nearest neighbours
-on the standardised model inputs (the circular mean of the neighbours' psi).
+recording has a task (a held-out task falls back to the overall mean), k-nearest neighbours
+on the standardised model inputs (the circular mean of the neighbours' psi), and the comfort
+prior fitted on the training recordings (:class:`humanlike.datasets.ComfortPrior`).
 
 Metrics per (model, fold, run), wrap-aware: RMSE ``sqrt(mean(wrap(psi_hat - psi)^2))``, MAE and
 maximum absolute error [rad] over the scored held-out samples; the online prediction time per sample
@@ -57,7 +58,7 @@ import torch
 from numpy.typing import NDArray
 
 from humanlike._version import __version__
-from humanlike.datasets import Demonstration, Fold, group_folds
+from humanlike.datasets import ComfortPrior, Demonstration, Fold, group_folds
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
@@ -193,10 +194,15 @@ def baselines(
     score_all: bool = False,
     use_orientation: bool = True,
     knn_k: int = KNN_K,
+    prior: bool = True,
+    prior_frames: int = 4000,
 ) -> dict[str, dict[str, Any]]:
     """The predictors without learning, scored on every fold and frame like the models.
 
-    Training statistics use the training recordings' scored frames only.
+    Training statistics use the training recordings' scored frames only. The comfort prior
+    (:class:`humanlike.datasets.ComfortPrior`, only where every recording has hand
+    orientations) is fitted on each fold's training recordings, starting from the hand-chosen
+    weights: its shipped defaults were fitted on ue_adl and would leak the held-out people.
 
     Returns:
         ``{"baseline_mean": ..., "baseline_task_mean": ..., "baseline_knn": ...}`` (the task
@@ -210,6 +216,8 @@ def baselines(
     kinds = ["mean", "knn"]
     if all(d.task for d in demos):
         kinds.insert(1, "task_mean")
+    if prior and use_orientation and all(d.has_orientation for d in demos):
+        kinds.append("prior")
     feats: list[NDArray[np.float64]] = [d.features(use_orientation) for d in demos]
     fold_rmse: dict[str, list[float]] = {k: [] for k in kinds}
     grouped: dict[str, dict[str, list[float]]] = {k: {} for k in kinds}
@@ -231,6 +239,11 @@ def baselines(
                 pred = [np.full(len(psis[i]), c) for i in fold.test]
             elif kind == "task_mean":
                 pred = [np.full(len(psis[i]), task_mean.get(demos[i].task, c)) for i in fold.test]
+            elif kind == "prior":
+                fitted = ComfortPrior.hand_chosen().fit(
+                    [demos[i] for i in fold.train], max_frames=prior_frames
+                )
+                pred = [fitted.predict_target(demos[i]) for i in fold.test]
             else:
                 pred = [_knn_predict(Xtr, ytr, feats[i], knn_k) for i in fold.test]
             ge = group_errors(pred, true, tmask, tlab)
@@ -688,7 +701,12 @@ def run_comparison(
             ]
     out.update(
         baselines(
-            demos, fold_list, by=by, score_all=score_all, use_orientation=bool(use_orientation)
+            demos,
+            fold_list,
+            by=by,
+            score_all=score_all,
+            use_orientation=bool(use_orientation),
+            prior_frames=1000 if quick else 4000,
         )
     )
     out["paper_table_i"] = PAPER_TABLE_I

@@ -54,6 +54,7 @@ _BASELINES = {
     "baseline_mean": "training mean (floor)",
     "baseline_task_mean": "per-task training mean",
     "baseline_knn": "k-nearest neighbours",
+    "baseline_prior": "comfort prior (fitted per fold)",
 }
 _PLOT_FOLDS = 6  # prediction plots for at most this many folds ...
 _PLOT_RECORDINGS = 4  # ... and this many held-out recordings each
