@@ -63,7 +63,9 @@ def test_the_new_person_is_offset(person, demos):
 @pytest.mark.parametrize("method", ["offset", "finetune", "offset+finetune"])
 def test_adapt_reduces_the_error_on_the_rest_of_the_person(base, person, method):
     # adapt on the first 10 s of the first task; score on the person's other tasks
-    adapted = base.adapt(person[:1], seconds=10.0, method=method)
+    # 10 s of one task: the brief default fine-tune alone needs more steps for a 20 deg offset
+    more = {"epochs": 30, "lr": 1e-3} if method == "finetune" else {}
+    adapted = base.adapt(person[:1], seconds=10.0, method=method, **more)
     before, after = _rmse(base, person[1:]), _rmse(adapted, person[1:])
     assert before > 0.25  # the offset dominates before ...
     assert after < 0.6 * before  # ... and is mostly gone after

@@ -327,3 +327,34 @@ def test_corrupt_ensemble_files_fail_clearly(ens, tmp_path):
     ):
         load_swivel(write("v3.safetensors", dict(meta, format_version=3)))
     assert humanlike.load_swivel(good).n_members == 3
+
+
+def test_ensemble_kernels_equal_their_python_source(ens, small):
+    """The compiled ensemble kernels against their own source run as Python (py_func)."""
+    from humanlike.learning import _kernels as K
+
+    e = ens._ens
+    x = np.ascontiguousarray(small[0].features()[11])
+    pos, rot = small[0].hand_pose_in_shoulder_frame()
+    p, R = pos[11].copy(), np.ascontiguousarray(rot[11])
+    args = (e.fpar, e.ipar, e.work, e.eo)
+    assert K._ens_sum(x, *args) == pytest.approx(K._ens_sum.py_func(x, *args), abs=1e-14)
+    assert K.ens_x_psi(x, *args) == pytest.approx(K.ens_x_psi.py_func(x, *args), abs=1e-14)
+    assert K.ens_x_psi_std(x, *args, e.cal) == pytest.approx(
+        K.ens_x_psi_std.py_func(x, *args, e.cal), abs=1e-14
+    )
+    for s_, c_, n in ((0.3, 2.9, 3), (0.0, 0.0, 2), (0.0, 3.0, 3)):
+        assert K._spread(s_, c_, n, e.cal) == K._spread.py_func(s_, c_, n, e.cal)
+    for mirror in (False, True):
+        pose = (p, R, 1.1, mirror, *args, e.cal, e.xbuf)
+        assert K.ens_pose_psi_std(*pose) == pytest.approx(
+            K.ens_pose_psi_std.py_func(*pose), abs=1e-14
+        )
+    pre = np.zeros(K.PRE_SIZE)
+    pre[0], pre[1:4], pre[7] = 1.3, (0.0, 0.0, -0.08), 0.0
+    pre[8:17] = np.eye(3)[[1, 0, 2]].ravel()
+    mapped = (p, R, pre, 1.0, False, *args, e.cal, e.xbuf)
+    assert K.ens_mapped_pose_psi_std(*mapped) == pytest.approx(
+        K.ens_mapped_pose_psi_std.py_func(*mapped), abs=1e-14
+    )
+    assert K._map_pose9(p, R, pre) == pytest.approx(K._map_pose9.py_func(p, R, pre), abs=1e-15)

@@ -36,6 +36,7 @@ from humanlike.learning import ensemble as E
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.inputs import lstm_windows, network_input
 from humanlike.learning.models import MODEL_KINDS, SwivelConfig, build_module, config_class
+from humanlike.learning.shipped import SHIPPED, shipped_path
 from humanlike.swivel.angles import angle_diff, wrap_angle, wrap_scalar
 
 __all__ = ["SwivelModel", "load_swivel", "FORMAT", "FORMAT_VERSION"]
@@ -673,9 +674,9 @@ class SwivelModel:
         demos: Demonstration | Sequence[Demonstration],
         *,
         seconds: float = 30.0,
-        method: str = "finetune",
-        epochs: int = 30,
-        lr: float = 1e-3,
+        method: str = "offset+finetune",
+        epochs: int = 10,
+        lr: float = 3e-4,
         anchor: float = 0.0,
         layers: str = "all",
         rate: float = 25.0,
@@ -690,8 +691,12 @@ class SwivelModel:
         ``method``: ``"offset"`` adds the circular mean of the residual psi (a person's constant
         offset) to every member; ``"finetune"`` trains a copy of every member for ``epochs``
         passes (Adam ``lr``, eval mode, ``anchor`` pulling toward the original weights,
-        ``layers`` ``"all"`` or ``"last"``); ``"offset+finetune"`` does both in that order. The
-        input normalisation and clipping range stay the original ones. This model is not changed.
+        ``layers`` ``"all"`` or ``"last"``); ``"offset+finetune"`` (default) does both in that
+        order. The input normalisation and clipping range stay the original ones. This model is
+        not changed. The defaults (offset, then 10 gentle epochs at lr 3e-4 on every layer) are
+        what measured best on ue_adl, leave-one-subject-out (``benchmarks/swivel_people.py``):
+        longer fine-tuning (30 epochs at 1e-3) was as good on most people but doubled the error
+        of one, on poses outside the adaptation data.
 
         With ``recalibrate`` (and an uncertainty estimate), ``b`` of the standard deviation is
         refitted (``a`` kept) on the adaptation's own out-of-fold errors: the adaptation is
@@ -855,7 +860,12 @@ def _member_module(p: Path, kind: str, n_features: int, cfg: SwivelConfig, state
 
 
 def load_swivel(path: str | Path) -> SwivelModel:
-    """Load a model written by :meth:`SwivelModel.save` (format version 1 or 2).
+    """Load a model written by :meth:`SwivelModel.save` (format version 1 or 2), or a shipped one.
+
+    Args:
+        path: A model file, or the name of a model that ships with humanlike
+            (:data:`humanlike.learning.shipped.SHIPPED`: ``"human"``, trained on real people;
+            its model card ``human.md`` lies beside it). An existing file of that name wins.
 
     Raises:
         ModelFileError: Missing, truncated or corrupt file, not a humanlike swivel model, an
@@ -865,8 +875,11 @@ def load_swivel(path: str | Path) -> SwivelModel:
     from safetensors import safe_open
 
     p = Path(path)
+    if not p.is_file() and isinstance(path, str):
+        p = shipped_path(path) or p
     if not p.is_file():
-        raise ModelFileError(f"{p}: no such model file")
+        known = ", ".join(repr(n) for n in SHIPPED)
+        raise ModelFileError(f"{p}: no such model file (shipped models by name: {known})")
     try:
         with safe_open(str(p), framework="pt") as fh:
             meta_raw = fh.metadata() or {}
