@@ -31,6 +31,7 @@ import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -45,7 +46,7 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
 ORDER = ("forward_reach", "reach_across", "drinking", "combing_hair")
 SCENARIOS = {"all-tasks": ORDER, "reaches": ORDER[:2]}
 # adaptation variants compared (the first is SwivelModel.adapt's default)
-VARIANTS = {
+VARIANTS: dict[str, dict[str, Any]] = {
     "offset+finetune": {"method": "offset+finetune", "epochs": 10, "lr": 3e-4},
     "finetune": {"method": "finetune", "epochs": 10, "lr": 3e-4},
     "offset": {"method": "offset"},
@@ -157,7 +158,8 @@ def main() -> None:
             e_all, s_all = score(mdl, mine)
             row[f"loso_within_1sd_{m}"] = coverage(e_all, s_all, 1)
             row[f"loso_within_2sd_{m}"] = coverage(e_all, s_all, 2)
-            row[f"a_{m}"], row[f"b_{m}"] = mdl.uncertainty_["a"], mdl.uncertainty_["b"]
+            unc = mdl.uncertainty_ or {}
+            row[f"a_{m}"], row[f"b_{m}"] = unc["a"], unc["b"]
             add(f"loso_{m}", e_all, s_all)
         row["loso_rmse"] = rmse(e_all)
         e_b, s_b = score(model, test)
@@ -171,14 +173,14 @@ def main() -> None:
             row[v] = rmse(e_a)
             add(v, e_a, s_a)
             if v == main_v:
-                info = adapted.adaptation_
+                info = adapted.adaptation_ or {}
                 row["adapt_seconds"] = info["seconds_used"]
                 row["adapt_wc_seconds"] = info["well_conditioned_seconds"]
                 row["adapt_recordings"] = info["recordings"]
         for split in RECALIBRATIONS:
             adapted = model.adapt(ad, seconds=args.seconds, recalibrate=split, **VARIANTS[main_v])
             e_a, s_a = score(adapted, test)
-            row[f"b_after_{split}"] = adapted.uncertainty_["b"]
+            row[f"b_after_{split}"] = (adapted.uncertainty_ or {})["b"]
             add(f"{main_v}_recal_{split}", e_a, s_a)
         rows.append(row)
         c0 = CALIBRATIONS[0]
@@ -193,7 +195,7 @@ def main() -> None:
             flush=True,
         )
     cat = {k: np.concatenate(v) for k, v in pooled.items()}
-    out: dict[str, float | int | str] = {
+    out: dict[str, Any] = {
         "side": args.side,
         "model": f"{args.model}_{args.head}_{args.epochs}x{args.members}",
         "scenario": args.scenario,
@@ -220,10 +222,10 @@ def main() -> None:
     print(f"adaptation test frames {cat['before'].size}; RMSE [rad] pooled, mean over subjects:")
     print(f"  {'before':<18} {out['before_rmse_pooled']:.4f}  {out['before_rmse_mean']:.4f}")
     for v in variants:
-        p, m = rmse(cat[v]), float(np.mean([r[v] for r in rows]))
-        out[f"{v}_rmse_pooled"], out[f"{v}_rmse_mean"] = p, m
-        out[f"{v}_change_pooled"] = p / out["before_rmse_pooled"] - 1.0
-        print(f"  {v:<18} {p:.4f}  {m:.4f}  ({100 * (p / out['before_rmse_pooled'] - 1):+.0f} %)")
+        pv, mv = rmse(cat[v]), float(np.mean([r[v] for r in rows]))
+        out[f"{v}_rmse_pooled"], out[f"{v}_rmse_mean"] = pv, mv
+        out[f"{v}_change_pooled"] = pv / out["before_rmse_pooled"] - 1.0
+        print(f"  {v:<18} {pv:.4f}  {mv:.4f}  ({100 * out[f'{v}_change_pooled']:+.0f} %)")
     print(f"std within 1 / 2 sd on the adaptation test frames ({main_v}):")
     cases = [("before", "before adaptation"), (main_v, "adapted, base calibration")] + [
         (f"{main_v}_recal_{sp}", f"adapted, recalibrated ({sp})") for sp in RECALIBRATIONS
