@@ -736,6 +736,10 @@ class SwivelModel:
             raise InvalidInputError(f"Expected epochs as an int >= 0, got {epochs!r}")
         if not (math.isfinite(lr) and lr > 0 and math.isfinite(anchor) and anchor >= 0):
             raise InvalidInputError(f"Expected lr > 0 and anchor >= 0, got {lr!r}, {anchor!r}")
+        if recalibrate not in (True, False, "halves", "recording"):
+            raise InvalidInputError(
+                f"Expected recalibrate True, False, 'halves' or 'recording', got {recalibrate!r}"
+            )
         blocks, info = E.adaptation_frames(
             demos, seconds=seconds, min_seconds=min_seconds, rate=rate
         )
@@ -745,20 +749,16 @@ class SwivelModel:
             method=method, offset=offset, epochs=epochs, lr=lr, anchor=anchor, layers=layers,
             rate=rate,
         )  # fmt: skip
-        if recalibrate not in (True, False, "halves", "recording"):
-            raise InvalidInputError(
-                f"Expected recalibrate True, False, 'halves' or 'recording', got {recalibrate!r}"
-            )
         unc = self.uncertainty_
         if recalibrate and self._has_std:
-            split = "halves" if recalibrate is True else str(recalibrate)
-            unc = self._adaptation_calibration(blocks, opts, split)
+            split = recalibrate if isinstance(recalibrate, str) else "halves"
+            unc = self._adaptation_calibration(self._adaptation_oof(blocks, opts, split))
         return self._replace(members, uncertainty=unc, adaptation=info)
 
-    def _adaptation_calibration(
+    def _adaptation_oof(
         self, blocks: list[E.AdaptationBlock], opts: tuple[Any, ...], split: str
-    ) -> dict[str, Any]:
-        """``uncertainty_`` refitted on out-of-fold errors of the adaptation (``a`` kept)."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], str, int]:
+        """Out-of-fold errors [rad] and spreads [rad] of an adaptation, the split, n folds."""
         if split == "recording" and len(blocks) >= 2:
             k = min(5, len(blocks))
             parts = [[b for i, b in enumerate(blocks) if i % k == f] for f in range(k)]
@@ -786,16 +786,22 @@ class SwivelModel:
             mu, sp = E.circular_stats(P)
             errs.append(np.asarray(angle_diff(mu, y)))
             spreads.append(sp)
-        e, s = np.concatenate(errs), np.concatenate(spreads)
-        method = (self.uncertainty_ or {}).get("method", "coverage")
+        s = np.concatenate(spreads)
+        return np.concatenate(errs), np.where(np.isfinite(s), s, np.pi), split, len(parts)
+
+    def _adaptation_calibration(
+        self, oof: tuple[NDArray[np.float64], NDArray[np.float64], str, int]
+    ) -> dict[str, Any]:
+        """``uncertainty_`` refitted on out-of-fold errors of the adaptation (``a`` kept)."""
+        e, s, split, n_folds = oof
         return E.uncertainty_info(
             e,
-            np.where(np.isfinite(s), s, np.pi),
+            s,
             a=self._a,
-            method=method,
+            method=(self.uncertainty_ or {}).get("method", "coverage"),
             source="adaptation out-of-fold",
             by=split,
-            n_folds=len(parts),
+            n_folds=n_folds,
             before=self.uncertainty_,
         )
 
