@@ -171,15 +171,16 @@ def test_fit_calibration_validates():
 
 def test_calibrated_std_covers_new_people_on_a_constructed_problem(small):
     """Every 'person' (a 25-frame piece of a recording) has its own psi offset, drawn from
-    N(0, 0.2 rad): an ensemble trained on 40 people does not know a new person's offset, and
-    the out-of-fold calibration has to widen its raw spread to cover it (seeds 0-3 of this
-    construction give 0.58-0.87 within 1 std and 0.89-0.99 within 2)."""
+    N(0, 0.3 rad): an ensemble trained on 40 people does not know a new person's offset, and
+    the out-of-fold calibration has to widen its raw spread to cover it. (Seeds 0-3 of this
+    construction: the raw spread covers 23-42 % of the errors within 2 std; the calibrated std
+    75-91 % within 1 and 95-100 % within 2, wide like on real people with few folds.)"""
     rng = np.random.default_rng(0)
     people = []
     for i, d in enumerate(small):
         for k in range(12):
             piece = d.select(slice(25 * k, 25 * (k + 1)), name=f"{d.name}{k}")
-            person = rotate_elbow(piece, float(rng.normal(0.0, 0.2)), piece.name)
+            person = rotate_elbow(piece, float(rng.normal(0.0, 0.3)), piece.name)
             person.subject = f"p{i}{k}"
             people.append(person)
     order = rng.permutation(len(people))
@@ -194,8 +195,8 @@ def test_calibrated_std_covers_new_people_on_a_constructed_problem(small):
         rs.append(circular_stats(m._member_rows(d.features()))[1])  # the raw spread
     e, s, r = np.concatenate(es), np.concatenate(ss), np.concatenate(rs)
     assert coverage(e, r, 2) < 0.5  # the members' spread alone is over-confident ...
-    assert 0.5 <= coverage(e, s, 1) <= 0.9  # ... the calibrated std is not
-    assert coverage(e, s, 2) >= 0.85
+    assert 0.5 <= coverage(e, s, 1) <= 0.95  # ... the calibrated std is not
+    assert coverage(e, s, 2) >= 0.9
 
 
 def test_a_calibrated_single_network_reports_its_floor(small):
@@ -203,7 +204,8 @@ def test_a_calibrated_single_network_reports_its_floor(small):
     assert m.n_members == 1 and m.has_std and m.uncertainty_["n_folds"] == 2
     psi, sd = m.predict(small[0].features(), return_std=True)
     np.testing.assert_array_equal(sd, m.uncertainty_["b"])
-    assert 0.0 < m.uncertainty_["b"] < 1.0
+    u = m.uncertainty_
+    assert 0.3 * u["rmse"] < u["b"] < 2.0 * u["rmse"]  # the held-out error scale
     p, R = (a[5] for a in small[0].hand_pose_in_shoulder_frame())
     assert m.predict_pose(p, R, return_std=True) == (m.predict_pose(p, R), m.uncertainty_["b"])
     assert m.pose_predictor(return_std=True)(p, np.ascontiguousarray(R))[1] == m.uncertainty_["b"]
