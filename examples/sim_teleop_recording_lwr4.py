@@ -45,6 +45,7 @@ def main() -> None:
         teleop_data=str(args.data),
         teleop_side=args.side,
         teleop_mount=args.mount,
+        swivel_model="recorded",  # position-only recordings: the 6-D human model cannot serve
     )
     if args.learned:
         from humanlike.datasets import load_demonstrations

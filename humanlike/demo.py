@@ -5,8 +5,9 @@
 2. a DCNN fitted on all five default trajectories, saved as ``swivel_dcnn.safetensors``;
 3. the three controller scenarios on the LWR4: null-space psi sweep, impedance under an unknown
    15 N push with the adaptive term on and off, and teleoperation of a demonstrated hand
-   trajectory with psi_hat from that DCNN (with and without the swivel task), once with the
-   robot upright and once on the human-like shoulder mount;
+   trajectory with psi_hat from the shipped human model (``load_swivel("human")``, trained on
+   real people; with and without the swivel task), once with the robot upright and once on the
+   human-like shoulder mount;
 4. ``README.md`` in the output folder: the tables of all of it, linking the sub-reports, plots
    and (with ``--html``) the meshcat animations.
 
@@ -70,16 +71,16 @@ def run_demo(
 
     click.echo("[2/3] fitting a DCNN on all five default trajectories ...")
     model = fit_swivel(None, "dcnn")
-    model_path = model.save(out / "swivel_dcnn.safetensors")
+    model.save(out / "swivel_dcnn.safetensors")
 
     click.echo("[3/3] controller scenarios on the LWR4 ...")
     control: dict[str, dict[str, Any]] = {}
     runs = {
         "nullspace": ScenarioConfig(name="nullspace"),
         "impedance": ScenarioConfig(name="impedance"),
-        "teleop": ScenarioConfig(name="teleop", swivel_model=str(model_path)),
+        "teleop": ScenarioConfig(name="teleop", swivel_model="human"),
         "teleop_shoulder": ScenarioConfig(
-            name="teleop", swivel_model=str(model_path), teleop_mount="shoulder"
+            name="teleop", swivel_model="human", teleop_mount="shoulder"
         ),
     }
     for name, cfg in runs.items():
@@ -135,7 +136,9 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         "",
         "## 2. Control on the LWR4",
         "",
-        "The DCNN of step 2 (`swivel_dcnn.safetensors`) gives psi_hat in the teleop scenario; "
+        'The shipped human model (`humanlike.load_swivel("human")`, a DCNN ensemble trained '
+        "on 12 real people, model card `humanlike/learning/shipped/human.md`) gives psi_hat in "
+        "the teleop scenario; "
         "`teleop` has the LWR4 upright (its joint limits keep the elbow from the human's "
         "elbow-down posture), `teleop_shoulder` on the human-like shoulder mount "
         "(`--teleop-mount shoulder`, docs/control.md).",

@@ -172,10 +172,33 @@ HUMAN_ASSEMBLY = (
 
 
 @pytest.mark.skipif(not HUMAN_ASSEMBLY.is_file(), reason=f"{HUMAN_ASSEMBLY} not present")
+def test_simulate_refuses_the_6d_human_model_on_a_position_only_recording(tmp_path):
+    res = CliRunner().invoke(
+        main,
+        ["simulate", "--scenario", "teleop", "--duration", "0.5", "--teleop-data",
+         str(HUMAN_ASSEMBLY), "--out", str(tmp_path / "r")],
+    )  # fmt: skip
+    assert res.exit_code != 0
+    assert "Expected a recording with hand orientations for the 6-D swivel model 'human'" in (
+        res.output
+    )
+    assert "--swivel-model recorded" in res.output
+
+
+@pytest.mark.skipif(not HUMAN_ASSEMBLY.is_file(), reason=f"{HUMAN_ASSEMBLY} not present")
 def test_simulate_teleop_data_plays_a_human_assembly_recording(tmp_path):
     common = ["--scenario", "teleop", "--teleop-mount", "shoulder", "--duration", "1"]
     embedded, _ = _simulate(tmp_path, "embedded", *common)
-    played, _ = _simulate(tmp_path, "played", *common, "--teleop-data", str(HUMAN_ASSEMBLY))
+    # position only: the recording's own psi as psi_hat (the 6-D human model is refused, below)
+    played, _ = _simulate(
+        tmp_path,
+        "played",
+        *common,
+        "--swivel-model",
+        "recorded",
+        "--teleop-data",
+        str(HUMAN_ASSEMBLY),
+    )
     assert embedded["demonstration"] == "pour"
     assert played["demonstration"] == str(HUMAN_ASSEMBLY)
     # a recording is centred where the embedded demonstration is on average: another shift

@@ -157,6 +157,7 @@ def test_teleop_plays_a_real_recording(arm):
         duration=2.0,
         teleop_mount="shoulder",
         teleop_data=str(ASSEMBLY / "Task1_Human1_trial1.txt"),
+        swivel_model="recorded",  # position only: the 6-D human model is refused
     )
     m = run_scenario(arm, cfg).metrics
     assert m["demonstration"].endswith("Task1_Human1_trial1.txt")
@@ -183,7 +184,12 @@ def test_teleop_recording_left_arm_runs_safely(arm):
     m = run_scenario(
         arm,
         ScenarioConfig(
-            name="teleop", duration=1.0, teleop_mount="shoulder", teleop_data=f, teleop_side="left"
+            name="teleop",
+            duration=1.0,
+            teleop_mount="shoulder",
+            teleop_data=f,
+            teleop_side="left",
+            swivel_model="recorded",
         ),
     ).metrics
     _safe(m)

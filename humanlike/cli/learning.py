@@ -9,8 +9,9 @@ from typing import Any
 import click
 
 from humanlike.exceptions import HumanlikeError
-from humanlike.learning import MODEL_KINDS, fit_swivel, run_comparison
+from humanlike.learning import MODEL_KINDS, fit_swivel, load_swivel, run_comparison
 from humanlike.learning.card import write_model_card
+from humanlike.learning.training import resolve_data
 
 __all__ = ["compare", "fit"]
 
@@ -245,6 +246,27 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
     help="Any config field, e.g. train_rate_hz=5 (repeatable).",
 )
 @click.option(
+    "--ensemble",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Networks in the model (seeds SEED..); more than 1 gives a calibrated std.",
+)
+@click.option(
+    "--init",
+    "init",
+    default=None,
+    help="Adapt this saved model (a path, or 'human' for the shipped one) to --data instead "
+    "of training from scratch (SwivelModel.adapt: the first --seconds of the recordings).",
+)
+@click.option(
+    "--seconds",
+    default=30.0,
+    show_default=True,
+    type=float,
+    help="With --init: seconds of the new person's motion to adapt on.",
+)
+@click.option(
     "--card",
     is_flag=True,
     help="Also write a model card (OUT with .md): data, licences, config, training run.",
@@ -267,10 +289,13 @@ def fit(
     seed,
     early_stopping,
     settings,
+    ensemble,
+    init,
+    seconds,
     card,
     card_eval,
 ) -> None:
-    """Train one swivel-angle model and save it."""
+    """Train one swivel-angle model (or adapt one with --init) and save it."""
     cfg: dict[str, Any] = {"seed": seed, **_parse_set(settings)}
     if epochs:
         cfg["max_epochs"] = epochs
@@ -280,6 +305,16 @@ def fit(
         cfg["early_stopping"] = True
     sides = None if side == "both" else side
     try:
+        if init is not None:
+            if not data:
+                raise click.UsageError("--init adapts a model to --data: give the recordings")
+            base = load_swivel(init)
+            demos = resolve_data(list(data), down=down, side=sides, forward=forward)
+            adapted = base.adapt(demos, seconds=seconds, seed=seed)
+            adapted.save(out)
+            info = adapted.adaptation_ or {}
+            click.echo(f"{adapted!r} adapted from {init}: {info} -> {out}")
+            return
         evaluation = None
         if card and card_eval:
             import tempfile
@@ -298,7 +333,15 @@ def fit(
                     split=card_eval,
                     plots=False,
                 )
-        m = fit_swivel(list(data) or None, model, down=down, side=sides, forward=forward, **cfg)
+        m = fit_swivel(
+            list(data) or None,
+            model,
+            down=down,
+            side=sides,
+            forward=forward,
+            ensemble=ensemble,
+            **cfg,
+        )
         m.save(out)
         if card:
             card_path = write_model_card(

@@ -19,9 +19,10 @@ __all__ = ["simulate"]
 )
 @click.option(
     "--swivel-model",
-    type=click.Path(exists=True, dir_okay=False),
-    default=None,
-    help="Saved swivel model (teleop psi_hat); default: the recorded psi.",
+    default="human",
+    show_default=True,
+    help="Teleop psi_hat: 'human' (the shipped model trained on real people), a saved "
+    "model's path, or 'recorded' (the recording's own psi, an oracle).",
 )
 @click.option(
     "--adaptive/--no-adaptive",

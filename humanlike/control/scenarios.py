@@ -8,9 +8,10 @@
   [rad]: the elbow must follow in the null space of the hand task without moving the hand.
 * ``teleop``: the hand follows a human wrist trajectory from the demonstrations (scaled by the
   ratio of the arm lengths into the robot's workspace, shifted by ``teleop_offset``), with
-  psi_hat from a trained swivel model (``swivel_model``) or, without one, the swivel angle
-  measured in the recording. Run twice, with and without the swivel task, to check that the
-  human-like elbow costs the hand nothing.
+  psi_hat from a swivel model (``swivel_model``: by default ``"human"``, the model trained on
+  real people that ships with humanlike; a path of a saved model; or ``"recorded"`` for the
+  swivel angle measured in the recording, an oracle). Run twice, with and without the swivel
+  task, to check that the human-like elbow costs the hand nothing.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ class ScenarioConfig:
     payload_mass: float = 0.5  # impedance scenario: unknown payload [kg]
     noise_q: float = 1e-4  # position sensor noise [rad]
     noise_v: float = 1e-3  # velocity sensor noise [rad/s]
-    swivel_model: str | None = None  # teleop: path of a saved swivel model
+    swivel_model: str | None = "human"  # teleop: psi_hat source: "human" (the shipped model
+    # trained on real people), a saved model's path, or "recorded" / None (the recording's psi)
     teleop_demo: str = "pour"  # teleop: task name of the demonstration
     teleop_data: str | None = None  # teleop: a recording file instead (any format that
     # humanlike.datasets.load_demonstrations reads; position-only recordings keep the start
@@ -181,10 +183,18 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
     source: Callable | None = None
     psi_fn: Callable[[float], float] | None = psi_rec
     src = "recorded psi (oracle)"
-    if cfg.swivel_model:
+    if cfg.swivel_model and cfg.swivel_model != "recorded":
         from humanlike.learning.swivel_model import load_swivel  # torch: only when asked
 
         model = load_swivel(cfg.swivel_model)
+        if model.n_features_ == 6 and mp["position_only"]:
+            raise InvalidInputError(
+                f"Expected a recording with hand orientations for the 6-D swivel model "
+                f"{cfg.swivel_model!r}, got the position-only recording {cfg.teleop_data}: its "
+                "hand keeps one orientation, so the model's psi_hat would be meaningless. Pass "
+                "swivel_model='recorded' (--swivel-model recorded) to follow the recording's own "
+                "psi, or a position-only (3-D) model"
+            )
         source = HumanSwivelSource(
             model,
             arm.geometry.shoulder,

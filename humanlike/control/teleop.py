@@ -194,6 +194,7 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
         M = np.diag([1.0, -1.0, 1.0])
         pos = pos @ M
         rot = None if rot is None else np.einsum("ij,njk,kl->nil", M, rot, M)
+    position_only = rot is None
     if rot is None:  # position-only recording: the hand keeps its start orientation
         rot = np.repeat(np.eye(3)[None], len(pos), axis=0)
     psi = np.asarray(demo.target_psi(), float)
@@ -270,6 +271,7 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
         rotation_offset=R_off,
         wrist_in_hand=wrist_in_hand,
         recording_played_s=min(t_end, max(0.0, cfg.teleop_speed * (duration - 0.5 * Tr))),
+        position_only=position_only,
     )
     return target, psi_rec, mapping
 

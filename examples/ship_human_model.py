@@ -1,0 +1,82 @@
+"""Train the human swivel model that ships with humanlike, and write its model card.
+
+The recipe: a DCNN ensemble (5 members, seeds 0-4, standard deviation calibrated out of fold
+by subject) with the library's defaults, on all of ue_adl (12 adults x 4 daily activities x
+both arms, left arms mirrored; ``../shared/data/ue_adl``, MIT). The card quotes the held-out
+numbers of the same recipe (one network per fold) from a leave-one-subject-out comparison
+(default ``docs/swivel_report/people/results.json``, produced by the command in
+docs/learning.md) and keeps the recordings' licence notice.
+
+    python examples/ship_human_model.py                      # writes humanlike/learning/shipped/
+    python examples/ship_human_model.py --quick --out /tmp/h # 2 members on 3 recordings
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+from humanlike.learning import fit_swivel
+from humanlike.learning.card import write_model_card
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data" / "ue_adl"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--out", default=str(ROOT / "humanlike" / "learning" / "shipped"))
+    ap.add_argument(
+        "--results", default=str(ROOT / "docs" / "swivel_report" / "people" / "results.json")
+    )
+    ap.add_argument("--quick", action="store_true", help="2 members on 3 recordings (a check)")
+    args = ap.parse_args()
+    if not DATA.is_dir():
+        raise SystemExit(f"needs the ue_adl recordings at {DATA}")
+    torch.set_num_threads(1)  # small batches: one thread is faster than two
+    data = sorted(DATA.glob("right/ADL00[1-3]_DR1_R.csv")) if args.quick else [DATA]
+    t0 = time.perf_counter()
+    model = fit_swivel(
+        data,
+        "dcnn",
+        side=None,
+        ensemble=2 if args.quick else 5,
+        calibration_folds=2 if args.quick else 5,
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = model.save(out / "human.safetensors")
+    evaluation = (
+        json.loads(Path(args.results).read_text()) if Path(args.results).is_file() else None
+    )
+    card = write_model_card(
+        model,
+        out / "human.md",
+        data=[Path("../shared/data/ue_adl")] if not args.quick else data,
+        evaluation=evaluation,
+        title='humanlike\'s human swivel model (load_swivel("human"))',
+        notes=[
+            "Made by `python examples/ship_human_model.py` "
+            f"({time.perf_counter() - t0:.0f} s on the 2-core development machine). "
+            "The held-out table above is the same recipe with one network per fold "
+            "(`humanlike compare --data ../shared/data/ue_adl --side both --split subject`); "
+            "the ensemble's five networks differ only in their seeds.",
+            "Inputs: the wrist position (scaled to a reference arm) and hand orientation in the "
+            "shoulder frame (x forward, y left, z up), right arm; a left arm is mirrored. Output: "
+            "the swivel angle psi [rad] with gravity down as reference, and with "
+            "`return_std=True` a calibrated standard deviation [rad].",
+            "Limits: trained on four daily activities of 12 healthy adults; on other kinds of "
+            "motion (for example cmu_mocap climbing or walking) it is not better than a "
+            "constant. A person's own offset dominates its error on a new person: adapt it "
+            "with `SwivelModel.adapt` (or `humanlike fit --init human --data NEW`).",
+        ],
+    )
+    print(f"{model!r}: {model.train_info_.get('n_train')} frames -> {path}, card {card}")
+
+
+if __name__ == "__main__":
+    main()
