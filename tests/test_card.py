@@ -52,3 +52,39 @@ def test_set_refuses_text_without_a_value(tmp_path):
         main, ["fit", "--set", "train_rate_hz", "--out", str(tmp_path / "m.safetensors")]
     )
     assert res.exit_code != 0 and "expected KEY=VALUE" in res.output
+
+
+def test_fit_init_human_adapts_the_shipped_model_to_new_recordings(tmp_path):
+    """`humanlike fit --init human --data NEW`: a new person whose elbow sits 0.4 rad further
+    out than the shipped model expects; the adapted file predicts them better."""
+    import numpy as np
+
+    import humanlike
+    from humanlike.swivel import angle_rmse
+
+    d = default_demonstrations(0)[0].select(slice(0, 900))  # 30 s at 30 Hz
+    u = d.wrist - d.shoulder
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = d.elbow - d.shoulder
+    c, s = np.cos(0.4), np.sin(0.4)
+    rot = r * c + np.cross(u, r) * s + u * np.sum(u * r, axis=1, keepdims=True) * (1 - c)
+    new = d.select(slice(None), name="new_person")
+    new.elbow = d.shoulder + rot
+    path = write_arm_csv(new, tmp_path / "new_person.csv")
+    out = tmp_path / "adapted.safetensors"
+    res = CliRunner().invoke(
+        main, ["fit", "--init", "human", "--data", str(path), "--seconds", "20", "--out", str(out)]
+    )
+    assert res.exit_code == 0, res.output
+    base, adapted = humanlike.load_swivel("human"), humanlike.load_swivel(out)
+    assert adapted.adaptation_ is not None and adapted.n_members == base.n_members
+    test = humanlike.datasets.read_arm_csv(path).select(slice(600, 900))  # the last 10 s
+    y = test.psi()
+    before = angle_rmse(base.predict_demo(test), y)
+    after = angle_rmse(adapted.predict_demo(test), y)
+    assert after < 0.8 * before, (before, after)
+
+
+def test_fit_init_without_data_is_refused(tmp_path):
+    res = CliRunner().invoke(main, ["fit", "--init", "human", "--out", str(tmp_path / "a.st")])
+    assert res.exit_code != 0 and "--init adapts a model to --data" in res.output
