@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers import rotate_elbow
 
 from humanlike.datasets import Demonstration, default_demonstrations, load_demonstrations
 from humanlike.exceptions import InvalidInputError
@@ -19,18 +20,6 @@ torch.set_num_threads(1)
 
 UE_ADL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
 OFFSET = 0.35  # the new person's elbow sits 0.35 rad (20 deg) further round than the data's
-
-
-def rotate_elbow(d: Demonstration, delta: float, name: str) -> Demonstration:
-    """The demonstration with the elbow turned by ``delta`` [rad] about S -> W (psi + delta)."""
-    u = d.wrist - d.shoulder
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    r = d.elbow - d.shoulder
-    c, s = np.cos(delta), np.sin(delta)
-    rot = r * c + np.cross(u, r) * s + u * np.sum(u * r, axis=1, keepdims=True) * (1 - c)
-    out = d.select(slice(None), name=name)
-    out.elbow = d.shoulder + rot
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -57,19 +57,13 @@ def test_set_refuses_text_without_a_value(tmp_path):
 def test_fit_init_human_adapts_the_shipped_model_to_new_recordings(tmp_path):
     """`humanlike fit --init human --data NEW`: a new person whose elbow sits 0.4 rad further
     out than the shipped model expects; the adapted file predicts them better."""
-    import numpy as np
+    from helpers import rotate_elbow
 
     import humanlike
     from humanlike.swivel import angle_rmse
 
     d = default_demonstrations(0)[0].select(slice(0, 900))  # 30 s at 30 Hz
-    u = d.wrist - d.shoulder
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    r = d.elbow - d.shoulder
-    c, s = np.cos(0.4), np.sin(0.4)
-    rot = r * c + np.cross(u, r) * s + u * np.sum(u * r, axis=1, keepdims=True) * (1 - c)
-    new = d.select(slice(None), name="new_person")
-    new.elbow = d.shoulder + rot
+    new = rotate_elbow(d, 0.4, "new_person")
     path = write_arm_csv(new, tmp_path / "new_person.csv")
     out = tmp_path / "adapted.safetensors"
     res = CliRunner().invoke(

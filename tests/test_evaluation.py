@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from helpers import rotate_elbow
 
 from humanlike.cli import main
 from humanlike.datasets import MissingGroupKeyError, default_demonstrations
@@ -65,27 +66,7 @@ def test_baselines_task_mean_is_exact_when_the_task_decides_psi():
         # a recording whose psi is exactly the task's constant: rotate the elbow about S-W
         psi = d.target_psi()
         fixed.append((d, const[d.task] - psi))
-    from humanlike.datasets import Demonstration
-
-    def rotate(d, dpsi):
-        u = d.wrist - d.shoulder
-        u /= np.linalg.norm(u, axis=1, keepdims=True)
-        r = d.elbow - d.shoulder
-        c, s = np.cos(dpsi)[:, None], np.sin(dpsi)[:, None]
-        ur = np.sum(u * r, axis=1, keepdims=True)
-        rot = r * c + np.cross(u, r) * s + u * ur * (1 - c)
-        return Demonstration(
-            t=d.t,
-            shoulder=d.shoulder,
-            elbow=d.shoulder + rot,
-            wrist=d.wrist,
-            hand_quat=d.hand_quat,
-            name=d.name,
-            subject=d.subject,
-            task=d.task,
-        )
-
-    demos = [rotate(d, dp) for d, dp in fixed]
+    demos = [rotate_elbow(d, dp, d.name) for d, dp in fixed]
     for d in demos:
         np.testing.assert_allclose(d.target_psi(), const[d.task], atol=1e-9)
     from humanlike.datasets import group_folds

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers import rotate_elbow
 
 import humanlike
-from humanlike.datasets import Demonstration, default_demonstrations
+from humanlike.datasets import default_demonstrations
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import SwivelModel, fit_swivel, load_swivel
 from humanlike.learning.ensemble import (
@@ -30,19 +31,6 @@ NO_STD = (
     "fit_swivel(..., ensemble=5), or a calibrated model, calibrate=True), got a single "
     "uncalibrated network"
 )
-
-
-def rotate_elbow(d: Demonstration, delta: np.ndarray | float, name: str) -> Demonstration:
-    """The demonstration with the elbow turned by ``delta`` [rad] about S -> W (psi + delta)."""
-    u = d.wrist - d.shoulder
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    r = d.elbow - d.shoulder
-    c = np.cos(delta)[:, None] if np.ndim(delta) else np.cos(delta)
-    s = np.sin(delta)[:, None] if np.ndim(delta) else np.sin(delta)
-    rot = r * c + np.cross(u, r) * s + u * np.sum(u * r, axis=1, keepdims=True) * (1 - c)
-    out = d.select(slice(None), name=name)
-    out.elbow = d.shoulder + rot
-    return out
 
 
 @pytest.fixture(scope="module")
