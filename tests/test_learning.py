@@ -100,9 +100,10 @@ def test_eq1_uses_training_statistics_only(demos):
     """x_mean_/x_std_ are the training features' statistics; test data cannot move them."""
     train, test = demos[:4], demos[4]
     m = fit_swivel(train, "dcnn", max_epochs=1)
-    # the statistics of the frames trained on (well conditioned, at most 5 per second)
-    X = np.concatenate([d.features()[training_rows(d, m.config)] for d in train])
-    assert len(X) == m.train_info_["n_train"] < sum(len(d) for d in train) / 5
+    # the statistics of the frames trained on (well conditioned, thinned: training_rows)
+    rows = training_rows(train, m.config)
+    X = np.concatenate([d.features()[r] for d, r in zip(train, rows, strict=True)])
+    assert len(X) == m.train_info_["n_train"]
     np.testing.assert_allclose(m.x_mean_, X.mean(0), rtol=0, atol=1e-12)
     np.testing.assert_allclose(m.x_std_, X.std(0), rtol=0, atol=1e-12)
     Xt = test.features()
@@ -350,8 +351,24 @@ def test_inputs_outside_the_training_range_are_clipped(trained, small):
         m.predict(np.vstack([far, x])), [m.predict(edge), m.predict(x)], rtol=0, atol=1e-12
     )
     # the bounds: the range of every training feature, widened by 5 % of it on each side
-    X = np.concatenate([d.features()[training_rows(d, m.config)] for d in small])
+    rows = training_rows(small, m.config)
+    X = np.concatenate([d.features()[r] for d, r in zip(small, rows, strict=True)])
     span = X.max(0) - X.min(0)
     assert np.all(span > 0)
     np.testing.assert_allclose(m.x_lo_, X.min(0) - 0.05 * span, rtol=0, atol=1e-12)
     np.testing.assert_allclose(m.x_hi_, X.max(0) + 0.05 * span, rtol=0, atol=1e-12)
+
+
+def test_training_rows_thin_to_the_rate_but_keep_a_floor(demos):
+    """5 Hz of 30 Hz recordings is every 6th frame, unless fewer than train_min_frames would
+    remain: then the step shrinks so that at least that many are kept."""
+    from humanlike.learning.models import FFNNConfig
+
+    n = sum(len(d) for d in demos)  # every frame is well conditioned in these data
+    rows = training_rows(demos, FFNNConfig(train_rate_hz=5.0, train_min_frames=1))
+    assert sum(int(r.sum()) for r in rows) == sum(-(-len(d) // 6) for d in demos)
+    rows = training_rows(demos, FFNNConfig(train_rate_hz=5.0, train_min_frames=n // 3))
+    kept = sum(int(r.sum()) for r in rows)
+    assert kept >= n // 3 and all(np.all(np.flatnonzero(r) % 3 == 0) for r in rows)
+    rows = training_rows(demos, FFNNConfig(train_rate_hz=None))
+    assert sum(int(r.sum()) for r in rows) == n

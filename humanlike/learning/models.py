@@ -14,7 +14,8 @@ wrap(output + psi_center), the paper's single output) or ``(sin psi, cos psi)``
 
 Defaults chosen on real people (docs/learning.md, "Defaults, chosen on real people";
 ``examples/select_swivel_defaults.py``, leave-one-subject-out on ue_adl): the sin/cos head, at
-most 5 training frames per second of each recording, well-conditioned frames only, DCNN 15 and
+most 5 training frames per second of each recording (but at least 5000 frames in all),
+well-conditioned frames only, DCNN 15 and
 FFNN/CFNN 10 epochs. ``head="angle"`` with every frame is the paper's set-up.
 Optimiser defaults follow the paper: Adam, mini-batch 50; DCNN lr 0.001 with a x0.001 drop
 every 500 epochs; LSTM lr 0.01 with a x0.02 drop every 5 epochs (MATLAB piecewise schedules, in
@@ -79,6 +80,9 @@ class SwivelConfig:
             recording's own rate); None trains on every frame. Psi changes slowly: a 100 Hz
             recording is very redundant, and thinning it costs nothing in accuracy and saves
             the time of the epochs.
+        train_min_frames: The thinning keeps at least this many training frames in all (a
+            single short recording at 5 Hz would leave a network too few): the step is capped
+            at ``n_well_conditioned // train_min_frames``.
         train_well_conditioned: Train only on frames where psi is well conditioned
             (:meth:`humanlike.datasets.Demonstration.well_conditioned`); the others carry
             noise, not information.
@@ -97,6 +101,7 @@ class SwivelConfig:
     seed: int = 0
     clip_inputs: bool = True
     train_rate_hz: float | None = 5.0
+    train_min_frames: int = 5000
     train_well_conditioned: bool = True
 
     @property

@@ -72,22 +72,33 @@ def _split_demo(X, y, sel, frac):
     return (X[:k], y[:k], sel[:k]), (X[k:], y[k:], sel[k:])
 
 
-def training_rows(demo: Demonstration, cfg: SwivelConfig) -> NDArray[np.bool_]:
-    """The frames of ``demo`` that training uses, shape ``(n,)``.
+def training_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDArray[np.bool_]]:
+    """The frames of each demonstration that training uses, one mask of shape ``(n_i,)`` each.
 
     Well-conditioned frames (with ``cfg.train_well_conditioned``), thinned to at most
-    ``cfg.train_rate_hz`` frames per second (every k-th frame of the recording).
+    ``cfg.train_rate_hz`` frames per second (every k-th frame of each recording), but never to
+    fewer than ``cfg.train_min_frames`` in all: a small set (one short recording) keeps more.
     """
-    n = len(demo)
-    sel = demo.well_conditioned() if cfg.train_well_conditioned else np.ones(n, dtype=bool)
     rate = cfg.train_rate_hz
-    if rate is not None and n > 1:
-        if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
-            raise InvalidInputError(f"Expected train_rate_hz > 0 [Hz] or None, got {rate!r}")
-        dt = float(np.median(np.diff(demo.t)))
-        step = max(1, int(round(1.0 / (dt * rate)))) if dt > 0 else 1
-        sel = sel & (np.arange(n) % step == 0)
-    return sel
+    if rate is not None and not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"Expected train_rate_hz > 0 [Hz] or None, got {rate!r}")
+    wc = [
+        d.well_conditioned() if cfg.train_well_conditioned else np.ones(len(d), dtype=bool)
+        for d in demos
+    ]
+    if rate is None:
+        return wc
+    steps = []
+    for d in demos:
+        dt = float(np.median(np.diff(d.t))) if len(d) > 1 else 0.0
+        steps.append(max(1, int(round(1.0 / (dt * rate)))) if dt > 0 else 1)
+    total = int(sum(int(m.sum()) for m in wc))
+    floor = max(1, int(cfg.train_min_frames))
+    # the largest step that keeps train_min_frames of the well-conditioned frames
+    cap = max(1, total // floor)
+    return [
+        m & (np.arange(len(m)) % min(step, cap) == 0) for m, step in zip(wc, steps, strict=True)
+    ]
 
 
 def train_swivel_model(
@@ -113,7 +124,10 @@ def train_swivel_model(
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
-    parts = [(d.features(use_orientation), d.target_psi(), training_rows(d, cfg)) for d in demos]
+    rows = training_rows(demos, cfg)
+    parts = [
+        (d.features(use_orientation), d.target_psi(), r) for d, r in zip(demos, rows, strict=True)
+    ]
     if cfg.early_stopping:
         split = [_split_demo(X, y, sel, cfg.val_fraction) for X, y, sel in parts]
         train_parts = [s[0] for s in split]
