@@ -8,13 +8,14 @@ numbers of the same recipe (one network per fold) from a leave-one-subject-out c
 docs/learning.md) and keeps the recordings' licence notice.
 
     python examples/ship_human_model.py                      # writes humanlike/learning/shipped/
-    python examples/ship_human_model.py --quick --out /tmp/h # 2 members on 3 recordings
+    python examples/ship_human_model.py --quick   # 2 members on 3 recordings, in a temp folder
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,7 +30,11 @@ DATA = ROOT.parent / "shared" / "data" / "ue_adl"
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--out", default=str(ROOT / "humanlike" / "learning" / "shipped"))
+    ap.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default: humanlike/learning/shipped/; with --quick a temporary one)",
+    )
     ap.add_argument(
         "--results", default=str(ROOT / "docs" / "swivel_report" / "people" / "results.json")
     )
@@ -47,7 +52,12 @@ def main() -> None:
         ensemble=2 if args.quick else 5,
         calibration_folds=2 if args.quick else 5,
     )
-    out = Path(args.out)
+    if args.out is None:  # a quick check must never overwrite the shipped model
+        out = (
+            Path(tempfile.mkdtemp()) if args.quick else ROOT / "humanlike" / "learning" / "shipped"
+        )
+    else:
+        out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = model.save(out / "human.safetensors")
     evaluation = (
