@@ -82,3 +82,11 @@ def test_fit_init_human_adapts_the_shipped_model_to_new_recordings(tmp_path):
 def test_fit_init_without_data_is_refused(tmp_path):
     res = CliRunner().invoke(main, ["fit", "--init", "human", "--out", str(tmp_path / "a.st")])
     assert res.exit_code != 0 and "--init adapts a model to --data" in res.output
+
+
+def test_fit_init_refuses_options_it_would_ignore(tmp_path):
+    res = CliRunner().invoke(
+        main,
+        ["fit", "--init", "human", "--data", str(tmp_path), "--card", "--out", str(tmp_path / "a")],
+    )
+    assert res.exit_code != 0 and "--card would be ignored" in res.output

@@ -308,6 +308,12 @@ def fit(
         if init is not None:
             if not data:
                 raise click.UsageError("--init adapts a model to --data: give the recordings")
+            ignored = [f for f, on in (("--card", card), ("--ensemble", ensemble > 1)) if on]
+            if ignored:
+                raise click.UsageError(
+                    f"--init adapts the given model as it is; {', '.join(ignored)} would be "
+                    "ignored: leave them out"
+                )
             base = load_swivel(init)
             demos = resolve_data(list(data), down=down, side=sides, forward=forward)
             adapted = base.adapt(demos, seconds=seconds, seed=seed)
