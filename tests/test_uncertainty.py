@@ -348,3 +348,14 @@ def test_ensemble_kernels_equal_their_python_source(ens, small):
         K.ens_mapped_pose_psi_std.py_func(*mapped), abs=1e-14
     )
     assert K._map_pose9(p, R, pre) == pytest.approx(K._map_pose9.py_func(p, R, pre), abs=1e-15)
+
+
+def test_members_that_cancel_give_the_floor_not_nan_when_a_is_zero():
+    """R = 0 (members exactly opposed) makes the spread infinite; with a = 0 the calibrated
+    std is the constant b on both paths, never 0 * inf = NaN."""
+    from humanlike.learning import _kernels as K
+
+    cal = np.array([0.0, 0.2])
+    assert K._spread(0.0, 0.0, 2, cal) == pytest.approx(0.2)
+    assert calibrated_std(np.array([np.inf, 0.1]), 0.0, 0.2) == pytest.approx([0.2, 0.2])
+    assert np.isinf(K._spread(0.0, 0.0, 2, np.array([1.0, 0.2])))

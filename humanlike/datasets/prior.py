@@ -66,7 +66,6 @@ from humanlike._jit import kernel
 from humanlike._version import __version__
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import (
-    MIRROR,
     NEUTRAL_HAND,
     REFERENCE_ARM_LENGTH,
     mirror_pose,
@@ -74,7 +73,7 @@ from humanlike.datasets.features import (
 )
 from humanlike.datasets.synthetic import SubjectParams
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError, ModelFileError
-from humanlike.swivel.angles import wrap_scalar
+from humanlike.swivel.angles import wrap_angle, wrap_scalar
 
 __all__ = [
     "HAND_CHOSEN",
@@ -120,7 +119,6 @@ _SIN = np.sin(_GRID)
 _REACH_MARGIN = 1e-3  # [m]: an unreachable wrist is moved this far inside the reachable shell
 _LOG_BOUND = math.log(1e4)  # log-weights are searched in [-_LOG_BOUND, _LOG_BOUND]
 _CHUNK = 20000  # frames per block of the batch arg-min (memory: 72 x 3 floats per frame)
-_TWO_PI = 2.0 * np.pi
 
 
 def _default(name: str) -> float:
@@ -130,10 +128,6 @@ def _default(name: str) -> float:
     if name == "phi0":
         return float(sp.phi0)
     return float(getattr(sp, name)) / float(sp.w_height)
-
-
-def _wrap(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.pi - np.mod(np.pi - a, _TWO_PI)
 
 
 @dataclass(frozen=True)
@@ -265,8 +259,8 @@ class ComfortPrior:
         mirror = _check_side(side)
         L1, L2 = _check_lengths(lengths)
         if mirror:
-            p = p @ MIRROR
-            R = MIRROR @ R @ np.diag([1.0, 1.0, -1.0])
+            p, R_m = mirror_pose(p, R)
+            R = R if R_m is None else R_m
         psi = _pose_psi(np.ascontiguousarray(p), np.ascontiguousarray(R), L1, L2, self._params())
         if math.isnan(psi):
             if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
@@ -485,7 +479,7 @@ class ComfortPrior:
         sq, n = 0.0, 0
         for d in demos:
             m = d.well_conditioned()
-            e = _wrap(self.predict_demo(d)[m] - d.psi()[m])
+            e = wrap_angle(self.predict_demo(d)[m] - d.psi()[m])
             sq += float(np.sum(e * e))
             n += int(m.sum())
         if n == 0:
@@ -705,7 +699,7 @@ def _cost_terms(
 
 def _cost(terms: _Terms, w: NDArray[np.float64]) -> NDArray[np.float64]:
     """The cost ``(n, GRID_SIZE)`` for the parameter vector ``w`` (:data:`WEIGHT_NAMES`)."""
-    pr = _wrap(terms.phi - w[4]) / (np.pi / 2)
+    pr = wrap_angle(terms.phi - w[4]) / (np.pi / 2)
     return (
         terms.height + w[0] * terms.wrist + w[1] * pr * pr + w[2] * terms.torso + w[3] * terms.back
     )
@@ -719,7 +713,7 @@ def _argmin_psi(J: NDArray[np.float64], offset: float = 0.0) -> NDArray[np.float
     den = jm - 2.0 * j0 + jp
     ok = den > 1e-12
     off = np.where(ok, 0.5 * (jm - jp) / np.where(ok, den, 1.0), 0.0)
-    return _wrap(_GRID[k] + np.clip(off, -1.0, 1.0) * _STEP + offset)
+    return np.asarray(wrap_angle(_GRID[k] + np.clip(off, -1.0, 1.0) * _STEP + offset))
 
 
 # ---------------------------------------------------------------------- inverse optimisation
@@ -733,7 +727,7 @@ class _FitResult(NamedTuple):
 def _best_offset(r: NDArray[np.float64]) -> float:
     """The constant c minimising the RMSE of wrap(r - c) (circular mean, then one LS step)."""
     c = math.atan2(float(np.mean(np.sin(r))), float(np.mean(np.cos(r))))
-    return float(_wrap(np.array(c + np.mean(_wrap(r - c)))))
+    return float(wrap_angle(np.array(c + np.mean(wrap_angle(r - c)))))
 
 
 def _nelder_mead_fit(
@@ -760,9 +754,9 @@ def _nelder_mead_fit(
     def residuals(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
         nonlocal n_evals
         n_evals += 1
-        r = _wrap(y - _argmin_psi(_cost(terms, unpack(z))))
+        r = np.asarray(wrap_angle(y - _argmin_psi(_cost(terms, unpack(z)))))
         c = _best_offset(r)
-        return _wrap(r - c), c
+        return np.asarray(wrap_angle(r - c)), c
 
     def objective(z: NDArray[np.float64]) -> float:
         e, _ = residuals(z)
@@ -825,7 +819,7 @@ def _nelder_mead_fit(
         "w_pronation": float(w[1]),
         "w_torso": float(w[2]),
         "w_back": float(w[3]),
-        "phi0": float(_wrap(np.array(w[4]))),
+        "phi0": float(wrap_angle(np.array(w[4]))),
         "psi_offset": c,
     }
     return _FitResult(weights, float(np.sqrt(np.mean(e * e))), log, n_evals)

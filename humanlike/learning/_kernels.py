@@ -294,7 +294,7 @@ def _spread(s, c, n, cal) -> float:
     if r > 1.0:
         r = 1.0
     sd = math.sqrt(-2.0 * math.log(r)) if r > 0.0 else math.inf
-    a = cal[0] * sd
+    a = cal[0] * sd if cal[0] > 0.0 else 0.0  # a = 0: the constant b, even for sd = inf
     return math.sqrt(a * a + cal[1] * cal[1])
 
 

@@ -78,6 +78,8 @@ def circular_stats(P: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float6
 def calibrated_std(spread: ArrayLike, a: float, b: float) -> NDArray[np.float64]:
     """``sqrt((a spread)^2 + b^2)`` [rad], the shape of ``spread``."""
     s = np.asarray(spread, dtype=np.float64)
+    if a == 0.0:  # the constant b, also where members cancel exactly (spread inf)
+        return np.full(s.shape, abs(b))
     return np.sqrt((a * s) ** 2 + b * b)
 
 
