@@ -41,6 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.control._bounds import (
+    check_bool,
+    check_count,
+    check_fields,
+    check_number,
+    check_numbers,
+)
 
 __all__ = ["AdaptiveConfig", "AdaptiveFuzzyCompensator"]
 
@@ -59,6 +66,28 @@ class AdaptiveConfig:
     sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s])
     max_torque_fraction: float = 0.5  # |tau_F,i| <= fraction * effort limit
     basis_every: int = 4  # cycles between membership evaluations (held in between)
+
+    def __post_init__(self) -> None:
+        """Validate every field (also after ``dataclasses.replace``).
+
+        Raises:
+            InvalidInputError: A field out of its range, naming it
+                (``Expected AdaptiveConfig.v_c to be > 0 [rad/s], got 0.0``).
+        """
+        check_fields(
+            self,
+            {
+                "enabled": check_bool,
+                "position_rules": check_count,
+                "velocity_rules": check_count,
+                "v_c": lambda x, n: check_number(x, n, "[rad/s]", low=0.0, strict=True),
+                "lambda_": lambda x, n: check_number(x, n, "[1/s]", low=0.0),
+                "gamma": lambda x, n: check_numbers(x, n, "[N m / (rad/s) / s]", low=0.0),
+                "sigma": lambda x, n: check_number(x, n, "[-]", low=0.0),
+                "max_torque_fraction": lambda x, n: check_number(x, n, "[-]", low=0.0, high=1.0),
+                "basis_every": check_count,
+            },
+        )
 
 
 @kernel

@@ -4,7 +4,9 @@ Outer layer (kinematic, human-like), every cycle on the reference configuration 
 
 1. kinematics of ``q_d`` (:class:`~humanlike.control.kinematics.ArmKinematics`);
 2. ``psi_hat`` from the swivel source (any callable ``(position (3,), rotation (3, 3)) -> psi``
-   fed with the *desired* hand pose in the base frame) or given explicitly;
+   or ``-> (psi, std)``, fed with the *desired* hand pose in the base frame) or given
+   explicitly; with a standard deviation the swivel task is weighted by its confidence
+   (:func:`swivel_confidence_weight`);
 3. the strict task hierarchy (:class:`~humanlike.control.hierarchy.TaskHierarchy`): level 0 the
    hand pose; then the joint-range level, on by default (``LimitConfig.secondary_margin``,
    0.5 rad; 0 turns it off), which keeps the levels below the hand that far inside the joint
@@ -35,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import check_scalar, check_vector
 from humanlike._jit import kernel
+from humanlike.control._bounds import check_bool, check_count, check_fields, check_number
 from humanlike.control.adaptive import (
     AdaptiveConfig,
     AdaptiveFuzzyCompensator,
@@ -54,12 +57,37 @@ from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_ta
 from humanlike.control.tasks.swivel_task import wrap
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["ControllerConfig", "HumanlikeController", "StepInfo", "ControlOutput", "SwivelSource"]
+__all__ = [
+    "ControllerConfig",
+    "HumanlikeController",
+    "StepInfo",
+    "ControlOutput",
+    "SwivelSource",
+    "swivel_confidence_weight",
+]
 
 log = logging.getLogger(__name__)
 
-SwivelSource = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
-"""psi_hat [rad] from the desired hand position (3,) [m] and rotation (3, 3), base frame."""
+SwivelSource = Callable[[NDArray[np.float64], NDArray[np.float64]], float | tuple[float, float]]
+"""psi_hat [rad], or ``(psi_hat, std)`` [rad, rad], from the desired hand position (3,) [m]
+and rotation (3, 3), base frame."""
+
+
+def swivel_confidence_weight(std: float, std_min: float, std0: float) -> float:
+    """Weight [0, 1] of the swivel task for a psi_hat of standard deviation ``std`` [rad].
+
+    ``w = 1 / (1 + (max(std - std_min, 0) / std0)^2)``: 1 up to ``std_min`` (a confident
+    model), 1/2 at ``std_min + std0``, falling as ``(std0 / std)^2`` beyond; smooth (its first
+    derivative is continuous). ``std0 = inf`` gives 1 for every std (scaling off). A non-finite
+    ``std`` gives 0 (no confidence).
+    """
+    if not std >= 0.0 or std == math.inf:  # NaN, negative, inf: no confidence
+        return 0.0
+    excess = std - std_min
+    if excess <= 0.0 or std0 == math.inf:
+        return 1.0
+    r = excess / std0
+    return 1.0 / (1.0 + r * r)
 
 
 @dataclass
@@ -78,6 +106,10 @@ class ControllerConfig:
     swivel_min_conditioning: float = 0.05  # [-] below: swivel task off this cycle
     swivel_rate_filter: float = 0.05  # [s] time constant of the psi_hat rate filter
     swivel_rate_max: float = 2.0  # [rad/s] clip of the psi_hat rate feed-forward
+    swivel_std_min: float = 0.19  # [rad] psi_hat std up to which the swivel task has full
+    # weight (a source returning (psi, std); docs/control.md "Confidence-scaled swivel task")
+    swivel_std0: float = 0.05  # [rad] weight 1/2 at std = swivel_std_min + swivel_std0
+    # (math.inf: no scaling)
     posture_cost: float = 1e-3  # [-] level-2 regulariser toward the initial posture
     posture_gain: float = 1.0  # [1/s]
     damping: float = 1e-6  # Tikhonov term of each QP [-]
@@ -87,6 +119,71 @@ class ControllerConfig:
     limits: LimitConfig = field(default_factory=LimitConfig)
     impedance: ImpedanceConfig = field(default_factory=ImpedanceConfig)
     adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Check every field (run at construction, by ``dataclasses.replace`` and again by
+        :class:`HumanlikeController`, since a field may be assigned after construction).
+
+        Raises:
+            InvalidInputError: A field out of its range, naming it
+                (``Expected ControllerConfig.conditioning_every to be an integer >= 1, got 0``).
+        """
+
+        def nonneg(unit: str):
+            return lambda x, n: check_number(x, n, unit, low=0.0)
+
+        def positive(unit: str, allow_inf: bool = False):
+            return lambda x, n: check_number(x, n, unit, low=0.0, strict=True, allow_inf=allow_inf)
+
+        def one_of(*choices: str):
+            def rule(x, n):
+                if x not in choices:
+                    raise InvalidInputError(f"Expected {n} to be one of {choices}, got {x!r}")
+
+            return rule
+
+        def instance(cls):
+            def rule(x, n):
+                if not isinstance(x, cls):
+                    raise InvalidInputError(
+                        f"Expected {n} to be a {cls.__name__}, got {type(x).__name__}"
+                    )
+
+            return rule
+
+        check_fields(
+            self,
+            {
+                "dt": positive("[s]"),
+                "solver": None,  # a name or a QPBackend: make_backend checks it
+                "priority": one_of("strict", "weighted"),
+                "use_swivel_task": check_bool,
+                "hand_gain": positive("[1/s]"),
+                "hand_position_cost": nonneg("[-]"),
+                "hand_orientation_cost": nonneg("[-]"),
+                "swivel_gain": nonneg("[1/s]"),
+                "swivel_cost": nonneg("[-]"),
+                "swivel_min_conditioning": lambda x, n: check_number(
+                    x, n, "[-]", low=0.0, high=1.0
+                ),
+                "swivel_rate_filter": nonneg("[s]"),
+                "swivel_rate_max": nonneg("[rad/s]"),
+                "swivel_std_min": nonneg("[rad]"),
+                "swivel_std0": positive("[rad]", allow_inf=True),
+                "posture_cost": nonneg("[-]"),
+                "posture_gain": nonneg("[1/s]"),
+                "damping": nonneg("[-]"),
+                "acceleration_filter": nonneg("[s]"),
+                "singular_threshold": nonneg("[-]"),
+                "conditioning_every": check_count,
+                "limits": instance(LimitConfig),
+                "impedance": instance(ImpedanceConfig),
+                "adaptive": instance(AdaptiveConfig),
+            },
+        )
 
 
 class StepInfo(NamedTuple):
@@ -103,6 +200,9 @@ class StepInfo(NamedTuple):
         psi_hat: psi_hat used [rad].
         psi_ref: psi of the reference ``q_d`` [rad].
         residuals: Residual norm per hierarchy level.
+        psi_std: Standard deviation of psi_hat [rad] (NaN: the source gave none).
+        swivel_weight: Confidence weight of the swivel task [0, 1]
+            (:func:`swivel_confidence_weight`; 1 without a std).
     """
 
     qp_failed: bool
@@ -115,6 +215,8 @@ class StepInfo(NamedTuple):
     psi_hat: float
     psi_ref: float
     residuals: tuple[float, ...]
+    psi_std: float = math.nan
+    swivel_weight: float = 1.0
 
 
 class ControlOutput(NamedTuple):
@@ -195,8 +297,10 @@ class HumanlikeController:
     Args:
         arm: An :class:`~humanlike.kinematics.SRSArm` (its model is the controller's model).
         config: :class:`ControllerConfig`.
-        swivel_source: Callable giving psi_hat [rad] from the desired hand pose (base frame);
-            None: psi_hat must be passed to :meth:`step` (or the current psi is held).
+        swivel_source: Callable giving psi_hat [rad], or ``(psi_hat, std)`` [rad], from the
+            desired hand pose (base frame); None: psi_hat must be passed to :meth:`step` (or
+            the current psi is held). With a std, the swivel task is weighted by
+            :func:`swivel_confidence_weight` (see :meth:`outer_step`).
         q0: Initial configuration [rad], shape ``(7,)``; default the middle of the joint ranges.
     """
 
@@ -209,8 +313,13 @@ class HumanlikeController:
     ) -> None:
         self.arm = arm
         self.cfg = cfg = config or ControllerConfig()
-        if not (cfg.dt > 0.0 and math.isfinite(cfg.dt)):
-            raise InvalidInputError(f"Expected a positive control period dt [s], got {cfg.dt}")
+        if not isinstance(cfg, ControllerConfig):
+            raise InvalidInputError(
+                f"Expected config to be a ControllerConfig, got {type(cfg).__name__}"
+            )
+        cfg.validate()  # fields may have been assigned since construction
+        for sub in (cfg.limits, cfg.impedance, cfg.adaptive):
+            sub.__post_init__()
         if swivel_source is not None and not callable(swivel_source):
             raise InvalidInputError(
                 f"Expected swivel_source to be a callable (position, rotation) -> psi, got "
@@ -277,6 +386,8 @@ class HumanlikeController:
         st = self.kin.compute(self.q_d)
         self.hand_task.set_target_trusted(st.hand_position, st.hand_rotation)
         self._psi_hat = st.psi
+        self._psi_std = math.nan
+        self._swivel_weight = 1.0
         self._psi_rate = 0.0
         self._psi_hat_prev: float | None = None
         self.posture_task.set_target(self.q_d)
@@ -288,25 +399,43 @@ class HumanlikeController:
         """The psi_hat of the last step [rad]."""
         return self._psi_hat
 
+    @property
+    def swivel_weight(self) -> float:
+        """The confidence weight of the swivel task in the last step [0, 1]."""
+        return self._swivel_weight
+
     def reference_state(self) -> ArmState:
         """Kinematic state of the reference configuration ``q_d``."""
         return self.kin.compute(self.q_d.copy())
 
     # ------------------------------------------------------------------ step
-    def _update_psi_hat(self, p, R, psi_hat) -> bool:
+    def _update_psi_hat(self, p, R, psi_hat, psi_std=None) -> bool:
         failed = False
         if psi_hat is None and self.swivel_source is not None:
+            sd = None
             try:
-                val = float(self.swivel_source(p, R))
+                out = self.swivel_source(p, R)
+                if isinstance(out, tuple):  # (psi, std)
+                    val, sd = float(out[0]), float(out[1])
+                else:
+                    val = float(out)
             except Exception as exc:  # a model failure must not stop the arm
                 log.warning("swivel source failed (%s); holding psi_hat", exc)
                 val = float("nan")
-            if math.isfinite(val):
-                psi_hat = val
+            if math.isfinite(val) and (sd is None or (math.isfinite(sd) and sd >= 0.0)):
+                psi_hat, psi_std = val, sd
             else:
                 failed = True
         if psi_hat is None:
             return failed
+        if psi_std is None:
+            self._psi_std, self._swivel_weight = math.nan, 1.0
+        else:
+            cfg = self.cfg
+            self._psi_std = psi_std
+            self._swivel_weight = swivel_confidence_weight(
+                psi_std, cfg.swivel_std_min, cfg.swivel_std0
+            )
         prev = self._psi_hat_prev
         self._psi_hat, self._psi_rate = _filter_psi_hat(
             float(psi_hat),
@@ -326,6 +455,7 @@ class HumanlikeController:
         target,
         twist: ArrayLike | None = None,
         psi_hat: float | None = None,
+        psi_std: float | None = None,
     ) -> ControlOutput:
         """One control cycle.
 
@@ -336,13 +466,15 @@ class HumanlikeController:
             twist: Desired hand twist (linear [m/s], angular [rad/s]; world-aligned), shape
                 ``(6,)``; default zero.
             psi_hat: Desired swivel angle [rad]; default: from ``swivel_source`` (or held).
+            psi_std: Standard deviation of ``psi_hat`` [rad] (>= 0), or None (full weight).
 
         Returns:
             :class:`ControlOutput` with finite torques within the limits.
 
         Raises:
             InvalidInputError: Wrong shapes or non-finite ``q``, ``v``, ``target``, ``twist``
-                or ``psi_hat``.
+                or ``psi_hat``; a negative or non-finite ``psi_std``, or one without
+                ``psi_hat``.
         """
         nv = self.nv
         qa = check_vector(q, nv, "q", "[rad]")
@@ -350,21 +482,34 @@ class HumanlikeController:
         p_t, R_t = as_target_pose(target)
         tw = None if twist is None else check_vector(twist, 6, "twist", "[m/s, rad/s]")
         psi = None if psi_hat is None else check_scalar(psi_hat, "psi_hat", "[rad]")
-        return self.step_trusted(qa, va, p_t, R_t, tw, psi)
+        sd = None
+        if psi_std is not None:
+            if psi is None:
+                raise InvalidInputError("Expected psi_hat together with psi_std, got psi_std alone")
+            sd = check_number(psi_std, "psi_std", "[rad]", low=0.0)
+        return self.step_trusted(qa, va, p_t, R_t, tw, psi, sd)
 
-    def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None) -> ControlOutput:
+    def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None, psi_std=None) -> ControlOutput:
         """:meth:`step` without input validation (for loops whose inputs are already checked)."""
-        st, res, src_failed = self.outer_step(p_t, R_t, twist, psi_hat)
+        st, res, src_failed = self.outer_step(p_t, R_t, twist, psi_hat, psi_std)
         return self.inner_step(q, v, st, res, p_t, R_t, src_failed)
 
-    def outer_step(self, p_t, R_t, twist=None, psi_hat=None):
+    def outer_step(self, p_t, R_t, twist=None, psi_hat=None, psi_std=None):
         """Outer (kinematic) layer only: psi_hat, kinematics, QP, reference integration.
+
+        With a confidence weight ``w < 1`` (a psi_hat with a std above
+        ``ControllerConfig.swivel_std_min``) the hierarchy is solved a second time without the
+        swivel task (the posture task then takes the hand's null space) and the velocity is
+        ``v = w v_swivel + (1 - w) v_posture``: both solutions satisfy the hand level and the
+        box, so their blend does too, and the elbow relaxes toward the posture task as the
+        model grows unsure. ``w = 1`` (no std, or a confident one) is one solve, as without
+        a std.
 
         Returns:
             ``(state, hierarchy_result, swivel_source_failed)``; updates ``q_d``, ``v_d``,
             ``a_d``. The state's arrays are reused by the next step (copy what you keep).
         """
-        src_failed = self._update_psi_hat(p_t, R_t, psi_hat)
+        src_failed = self._update_psi_hat(p_t, R_t, psi_hat, psi_std)
         self.hand_task.set_target_trusted(p_t, R_t, twist)
         sw = self.swivel_task
         sw.target = self._psi_hat
@@ -376,11 +521,15 @@ class HumanlikeController:
         h.compute_conditioning = self._cycle % self.cfg.conditioning_every == 0
         if self._box_pair is not None:
             self._box_pair.write(q_d, self.v_d, self._box_buf)
-            res: HierarchyResult = h.solve(st, *self._box_rows)
+            boxes = self._box_rows
         else:
-            res = h.solve(st, *self._box(q_d, self.v_d))
+            boxes = self._box(q_d, self.v_d)
+        res: HierarchyResult = h.solve(st, *boxes)
         if h.compute_conditioning:
             self._min_singular = res.min_singular
+        w = self._swivel_weight
+        if w < 1.0 and sw.is_active(st):
+            res = self._relax_toward_posture(st, res, boxes, w)
         v_new = res.v
         self.q_d = _integrate_reference(
             v_new, self.v_d, self.a_d, q_d, self.cfg.dt, self._acc_keep, self._acc_gain,
@@ -388,6 +537,21 @@ class HumanlikeController:
         )  # fmt: skip
         self.v_d = v_new
         return st, res, src_failed
+
+    def _relax_toward_posture(self, st, res: HierarchyResult, boxes, w: float) -> HierarchyResult:
+        """``w v + (1 - w) v_posture``, ``v_posture`` the solution without the swivel task."""
+        h, sw = self.hierarchy, self.swivel_task
+        v_swivel = res.v.copy()  # the next solve may reuse the result's buffer
+        keep_cond = h.compute_conditioning
+        h.compute_conditioning = False
+        sw.active = False
+        try:
+            res0 = h.solve(st, *boxes)
+        finally:
+            sw.active = True
+            h.compute_conditioning = keep_cond
+        v = w * v_swivel + (1.0 - w) * res0.v
+        return res._replace(v=v, qp_failed=res.qp_failed or res0.qp_failed)
 
     def inner_step(self, q, v, st, res, p_t, R_t, src_failed=False) -> ControlOutput:
         """Inner (dynamic) layer: impedance + adaptive torque on the measured ``(q, v)``."""
@@ -418,5 +582,7 @@ class HumanlikeController:
             self._psi_hat,
             st.psi,
             res.residuals,
+            self._psi_std,
+            self._swivel_weight,
         )
         return ControlOutput(tau, q_d, v_d, tau_F, info)

@@ -32,6 +32,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.control._bounds import (
+    check_bool,
+    check_count,
+    check_fields,
+    check_number,
+    check_numbers,
+)
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["ImpedanceConfig", "ImpedanceController", "TorqueCommand", "saturate"]
@@ -50,6 +57,28 @@ class ImpedanceConfig:
     torque_limit_scale: float = 1.0  # fraction of the URDF effort limit used for saturation
     extra_damping: tuple[float, ...] = field(default_factory=lambda: (0.0,) * 7)
     # added joint damping [N m s/rad]
+
+    def __post_init__(self) -> None:
+        """Validate every field (also after ``dataclasses.replace``).
+
+        Raises:
+            InvalidInputError: A field out of its range, naming it
+                (``Expected ImpedanceConfig.damping_ratio to be >= 0 [-], got nan``).
+        """
+        check_fields(
+            self,
+            {
+                "stiffness": lambda x, n: check_numbers(x, n, "[N m/rad]", low=0.0),
+                "damping_ratio": lambda x, n: check_number(x, n, "[-]", low=0.0),
+                "inertia_feedforward": check_bool,
+                "gravity_coriolis_compensation": check_bool,
+                "damping_update_every": check_count,
+                "torque_limit_scale": lambda x, n: check_number(
+                    x, n, "[-]", low=0.0, high=1.0, strict=True
+                ),
+                "extra_damping": lambda x, n: check_numbers(x, n, "[N m s/rad]", low=0.0),
+            },
+        )
 
 
 class TorqueCommand(NamedTuple):

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.control._bounds import check_fields, check_number
 
 __all__ = ["LimitConfig", "VelocityBox", "VelocityBoxPair", "velocity_box"]
 
@@ -36,6 +37,27 @@ class LimitConfig:
     # from their limits (a joint-range level right after the hand task; 0 disables it)
     secondary_gain: float = 5.0  # [1/s] rate at which that level pushes a joint out of it
     acceleration_limit: float = 30.0  # [rad/s^2] |v - v_prev| <= a_max dt (0 disables)
+
+    def __post_init__(self) -> None:
+        """Validate every field (also after ``dataclasses.replace``).
+
+        Raises:
+            InvalidInputError: A field out of its range, naming it
+                (``Expected LimitConfig.velocity_scale to be <= 1 [-], got 1.5``).
+        """
+        check_fields(
+            self,
+            {
+                "position_gain": lambda x, n: check_number(x, n, "[1/s]", low=0.0, strict=True),
+                "position_margin": lambda x, n: check_number(x, n, "[rad]", low=0.0),
+                "velocity_scale": lambda x, n: check_number(
+                    x, n, "[-]", low=0.0, high=1.0, strict=True
+                ),
+                "secondary_margin": lambda x, n: check_number(x, n, "[rad]", low=0.0),
+                "secondary_gain": lambda x, n: check_number(x, n, "[1/s]", low=0.0),
+                "acceleration_limit": lambda x, n: check_number(x, n, "[rad/s^2]", low=0.0),
+            },
+        )
 
 
 class VelocityBox:
