@@ -10,6 +10,12 @@ the controller's compensation does not know it). Each step::
 
 Joint limits are enforced as hard stops: a joint beyond a limit is put back on it and its
 outward velocity zeroed; each such event counts as a joint-limit violation.
+
+The boundary is validated: the configuration (:class:`SimulationConfig`, the wrench
+parameters) at construction, and what the callables return at every step (a finite target
+position, a rotation, a finite twist, a finite psi_hat and a std >= 0, a finite wrench): a bad
+value raises :class:`~humanlike.exceptions.InvalidInputError` naming it and the time, instead of
+running on as QP failures, a ``LinAlgError`` or an empty record.
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from humanlike._checks import check_rotation, check_scalar, check_vector
+from humanlike.control._bounds import check_count, check_fields, check_number
 from humanlike.exceptions import InvalidInputError
 
 __all__ = [
@@ -52,12 +60,12 @@ class Wrench:
 
 
 def _vec6(x, name: str) -> NDArray[np.float64]:
-    a = np.asarray(x, dtype=float)
+    a = check_vector(x, None, name, "[N] or [N, N m]")
     if a.shape == (3,):
         a = np.concatenate([a, np.zeros(3)])
-    if a.shape != (6,) or not np.all(np.isfinite(a)):
+    if a.shape != (6,):
         raise InvalidInputError(
-            f"Expected {name} as a finite force (3,) [N] or wrench (6,) [N, N m], got {a.shape}"
+            f"Expected {name} as a force (3,) [N] or wrench (6,) [N, N m], got shape {a.shape}"
         )
     return a
 
@@ -78,7 +86,8 @@ class StepWrench(Wrench):
 
     def __init__(self, wrench, start: float = 1.0, stop: float = math.inf) -> None:
         self.w = _vec6(wrench, "wrench")
-        self.start, self.stop = float(start), float(stop)
+        self.start = check_number(start, "StepWrench start", "[s]")
+        self.stop = check_number(stop, "StepWrench stop", "[s]", low=self.start, allow_inf=True)
         self._zero = np.zeros(6)
 
     def __call__(self, t: float) -> NDArray[np.float64]:
@@ -92,7 +101,8 @@ class SinusoidWrench(Wrench):
     def __init__(self, amplitude, frequency: float, phase: float = 0.0, offset=None) -> None:
         self.a = _vec6(amplitude, "amplitude")
         self.o = np.zeros(6) if offset is None else _vec6(offset, "offset")
-        self.f, self.phase = float(frequency), float(phase)
+        self.f = check_number(frequency, "SinusoidWrench frequency", "[Hz]", low=0.0)
+        self.phase = check_scalar(phase, "SinusoidWrench phase", "[rad]")
 
     def __call__(self, t: float) -> NDArray[np.float64]:
         """Wrench at ``t`` [s]."""
@@ -112,6 +122,28 @@ class SimulationConfig:
     seed: int = 0  # noise seed
     record_every: int = 1  # keep every n-th sample
 
+    def __post_init__(self) -> None:
+        """Validate every field (also after ``dataclasses.replace``; :func:`simulate` checks
+        again, a field may be assigned later).
+
+        Raises:
+            InvalidInputError: A field out of its range, naming it
+                (``Expected SimulationConfig.duration to be > 0 [s], got -1.0``).
+        """
+        check_fields(
+            self,
+            {
+                "dt": lambda x, n: check_number(x, n, "[s]", low=0.0, strict=True),
+                "duration": lambda x, n: check_number(x, n, "[s]", low=0.0, strict=True),
+                "noise_q": lambda x, n: check_number(x, n, "[rad]", low=0.0),
+                "noise_v": lambda x, n: check_number(x, n, "[rad/s]", low=0.0),
+                "payload_mass": lambda x, n: check_number(x, n, "[kg]", low=0.0),
+                "payload_offset": lambda x, n: check_vector(x, 3, n, "[m]"),
+                "seed": lambda x, n: check_count(x, n, low=0),
+                "record_every": check_count,
+            },
+        )
+
 
 class SimulationResult(NamedTuple):
     """Everything recorded (``T`` samples).
@@ -129,6 +161,8 @@ class SimulationResult(NamedTuple):
         hand_rot_err: ``|log3(R_d^T R)|`` [rad], ``(T,)``.
         psi: Swivel angle of the true configuration [rad], ``(T,)`` (NaN where undefined).
         psi_hat: psi_hat used by the controller [rad], ``(T,)``.
+        psi_std: Its standard deviation [rad], ``(T,)`` (NaN where the source gave none).
+        swivel_weight: Confidence weight of the swivel task [0, 1], ``(T,)``.
         wrench: External wrench [N, N m], ``(T, 6)``.
         qp_failed, swivel_active, swivel_degenerate, unreachable, singular, source_failed:
             Flags, ``(T,)`` bool.
@@ -150,6 +184,8 @@ class SimulationResult(NamedTuple):
     hand_rot_err: NDArray
     psi: NDArray
     psi_hat: NDArray
+    psi_std: NDArray
+    swivel_weight: NDArray
     wrench: NDArray
     qp_failed: NDArray
     swivel_active: NDArray
@@ -179,6 +215,35 @@ TargetFn = Callable[[float], tuple[NDArray[np.float64], NDArray[np.float64], NDA
 """``t -> (position (3,) [m], rotation (3, 3), twist (6,) [m/s, rad/s])``."""
 
 
+def _target_at(target: TargetFn, t: float):
+    """``target(t)`` validated: ``(p (3,), R (3, 3), twist (6,))``."""
+    out = target(t)
+    if not (isinstance(out, tuple) and len(out) == 3):
+        raise InvalidInputError(
+            f"Expected target(t) to return (position (3,), rotation (3, 3), twist (6,)), got "
+            f"{type(out).__name__} at t={t:g} s"
+        )
+    p = check_vector(out[0], 3, f"target position at t={t:g} s", "[m]")
+    R = check_rotation(out[1], f"target rotation at t={t:g} s")
+    tw = check_vector(out[2], 6, f"target twist at t={t:g} s", "[m/s, rad/s]")
+    return p, R, tw
+
+
+def _psi_hat_at(psi_hat: Callable, t: float) -> tuple[float, float | None]:
+    """``psi_hat(t)`` validated: ``(psi [rad], std [rad] or None)``."""
+    out = psi_hat(t)
+    if isinstance(out, tuple):
+        if len(out) != 2:
+            raise InvalidInputError(
+                f"Expected psi_hat(t) to return psi or (psi, std), got a tuple of {len(out)} "
+                f"at t={t:g} s"
+            )
+        psi = check_scalar(out[0], f"psi_hat at t={t:g} s", "[rad]")
+        sd = check_number(out[1], f"psi_hat std at t={t:g} s", "[rad]", low=0.0)
+        return psi, sd
+    return check_scalar(out, f"psi_hat at t={t:g} s", "[rad]"), None
+
+
 def simulate(
     controller,
     q0: NDArray[np.float64],
@@ -196,14 +261,35 @@ def simulate(
         q0: Initial configuration [rad], shape ``(7,)``.
         target: Desired hand trajectory ``t -> (p, R, twist)``.
         config: :class:`SimulationConfig`.
-        psi_hat: Optional ``t -> psi_hat`` [rad]; default the controller's swivel source.
-        wrench: Optional external wrench on the hand.
+        psi_hat: Optional ``t -> psi_hat`` [rad] or ``t -> (psi_hat, std)`` [rad, rad];
+            default the controller's swivel source.
+        wrench: Optional external wrench on the hand (``t -> (6,)`` [N, N m]).
         progress: Show a tqdm progress bar.
 
     Returns:
         :class:`SimulationResult`.
+
+    Raises:
+        InvalidInputError: A bad configuration field, a callable that is not callable, or a
+            callable returning a bad value (non-finite, not a rotation, a negative std, wrong
+            shape), named with the time it came.
     """
     cfg = config or SimulationConfig()
+    if not isinstance(cfg, SimulationConfig):
+        raise InvalidInputError(
+            f"Expected config to be a SimulationConfig, got {type(cfg).__name__}"
+        )
+    cfg.__post_init__()  # fields may have been assigned since construction
+    for name, fn, optional in (
+        ("target", target, False),
+        ("psi_hat", psi_hat, True),
+        ("wrench", wrench, True),
+    ):
+        if not callable(fn) and not (optional and fn is None):
+            raise InvalidInputError(
+                f"Expected {name} to be a callable of t [s]{' or None' if optional else ''}, "
+                f"got {type(fn).__name__}"
+            )
     arm = controller.arm
     q = arm.check_q(q0, "q0").copy()
     if abs(cfg.dt - controller.cfg.dt) > 1e-12:
@@ -233,6 +319,8 @@ def simulate(
     rot_err = np.zeros(T)
     psi_arr = np.zeros(T)
     psi_hat_arr = np.zeros(T)
+    psi_std_arr = np.full(T, np.nan)
+    weight_arr = np.ones(T)
     wr_arr = np.zeros((T, 6))
     flags = {
         k: np.zeros(T, dtype=bool)
@@ -258,16 +346,16 @@ def simulate(
     j = 0
     for i in it:
         t = i * dt
-        p_d, R_d, tw = target(t)
-        ph = None if psi_hat is None else float(psi_hat(t))
+        p_d, R_d, tw = _target_at(target, t)
+        ph, sd = (None, None) if psi_hat is None else _psi_hat_at(psi_hat, t)
         q_m = q + rng.normal(0.0, cfg.noise_q, 7) if cfg.noise_q > 0 else q
         v_m = v + rng.normal(0.0, cfg.noise_v, 7) if cfg.noise_v > 0 else v
         t0 = time.perf_counter()
-        out = controller.step_trusted(q_m, v_m, p_d, R_d, tw, ph)
+        out = controller.step_trusted(q_m, v_m, p_d, R_d, tw, ph, sd)
         dt_us = (time.perf_counter() - t0) * 1e6
         tau = out.tau
         # plant
-        w = zero6 if wrench is None else wrench(t)
+        w = zero6 if wrench is None else check_vector(wrench(t), 6, f"wrench at t={t:g} s")
         st = kin.compute(q)  # true kinematics (for the external wrench and the records)
         tau_ext = st.hand_jacobian.T @ w if wrench is not None else 0.0
         a = pin.aba(model, data, q, v, tau + tau_ext)
@@ -284,8 +372,10 @@ def simulate(
             target_pos[j] = p_d
             pos_err[j] = np.linalg.norm(st.hand_position - p_d)
             rot_err[j] = np.linalg.norm(pin.log3(R_d.T @ st.hand_rotation))
-            psi_arr[j] = st.psi if st.swivel_conditioning > 1e-6 else np.nan
+            psi_arr[j] = st.psi if st.swivel_conditioning > 0.0 else np.nan
             psi_hat_arr[j] = out.info.psi_hat
+            psi_std_arr[j] = out.info.psi_std
+            weight_arr[j] = out.info.swivel_weight
             wr_arr[j] = w
             flags["qp_failed"][j] = out.info.qp_failed
             flags["swivel_active"][j] = out.info.swivel_active
@@ -324,6 +414,8 @@ def simulate(
         hand_rot_err=rot_err[s],
         psi=psi_arr[s],
         psi_hat=psi_hat_arr[s],
+        psi_std=psi_std_arr[s],
+        swivel_weight=weight_arr[s],
         wrench=wr_arr[s],
         qp_failed=flags["qp_failed"][s],
         swivel_active=flags["swivel_active"][s],
