@@ -1,4 +1,6 @@
-"""PNG plots of a simulation run: hand error, psi vs psi_hat, torques (matplotlib, Agg)."""
+"""PNG plots of a simulation run: hand error, psi vs psi_hat (with its std band and the swivel
+task's confidence weight when the source gave a std), torques (matplotlib, Agg).
+"""
 
 from __future__ import annotations
 
@@ -21,7 +23,11 @@ def _plt():
 
 
 def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> list[Path]:
-    """Write ``hand_error.png``, ``swivel.png`` and ``torques.png``; return their paths."""
+    """Write ``hand_error.png``, ``swivel.png`` and ``torques.png``; return their paths.
+
+    ``swivel.png``: psi_hat, the arm's psi and, where the psi_hat source gave a standard
+    deviation, the band ``psi_hat +- std`` and the swivel weight below it.
+    """
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -39,14 +45,35 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(res.t, np.unwrap(res.psi_hat), "--", label="psi_hat (target)")
+    std = getattr(res, "psi_std", None)
+    has_std = std is not None and bool(np.any(np.isfinite(std)))
+    if has_std:
+        fig, axs = plt.subplots(
+            2, 1, figsize=(8, 5), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+        )
+        ax = axs[0]
+    else:
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+    psi_hat = np.unwrap(res.psi_hat)
+    ax.plot(res.t, psi_hat, "--", label="psi_hat (target)")
+    if has_std:
+        ax.fill_between(
+            res.t, psi_hat - std, psi_hat + std, alpha=0.25, color="C0", label="psi_hat +- std"
+        )
     psi = np.where(np.isfinite(res.psi), res.psi, np.nan)
-    ax.plot(res.t, np.unwrap(np.nan_to_num(psi)), label="psi (arm)")
-    ax.set_xlabel("t [s]")
+    # the arm's psi on the same 2 pi branch as psi_hat
+    psi_arm = psi_hat + np.unwrap(np.nan_to_num(psi) - res.psi_hat)
+    ax.plot(res.t, np.where(np.isfinite(psi), psi_arm, np.nan), label="psi (arm)")
     ax.set_ylabel("swivel angle [rad]")
     ax.legend()
     ax.set_title(f"{title} swivel angle".strip())
+    if has_std:
+        axs[1].plot(res.t, res.swivel_weight, color="C2")
+        axs[1].set_ylim(-0.05, 1.05)
+        axs[1].set_ylabel("swivel weight w")
+        axs[1].set_xlabel("t [s]")
+    else:
+        ax.set_xlabel("t [s]")
     fig.tight_layout()
     paths.append(out / "swivel.png")
     fig.savefig(paths[-1], dpi=110)

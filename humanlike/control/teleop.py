@@ -92,18 +92,43 @@ class HumanSwivelSource:
     ``w_h`` (shoulder frame, human scale) and its hand orientation ``R = R_h R_off``; this maps the
     desired *robot* hand pose back to ``(w_h, R_h)`` and asks the model.
 
+    With ``return_std`` it returns ``(psi, std)`` [rad, rad], the model's calibrated standard
+    deviation, and the controller weights its swivel task by that confidence
+    (:func:`~humanlike.control.controller.swivel_confidence_weight`).
+
     Args:
-        model: Anything with ``predict_pose(position (3,), rotation (3, 3)) -> psi`` [rad].
+        model: Anything with ``predict_pose(position (3,), rotation (3, 3)) -> psi`` [rad]
+            (and ``predict_pose(..., return_std=True) -> (psi, std)`` for ``return_std``).
         shoulder: Robot shoulder centre S [m], shape ``(3,)``.
         wrist_in_hand: Wrist centre in the hand frame [m], shape ``(3,)``.
         scale: Robot arm length / human arm length [-].
         offset: Workspace shift [m], shape ``(3,)``.
         rotation_offset: ``R_off`` (hand frame of the human -> robot flange), shape ``(3, 3)``.
+        return_std: Return ``(psi, std)``; None (default): whenever the model has an
+            uncertainty estimate (its ``has_std``, true for the shipped ``"human"`` ensemble).
     """
 
-    def __init__(self, model, shoulder, wrist_in_hand, scale, offset, rotation_offset) -> None:
+    def __init__(
+        self,
+        model,
+        shoulder,
+        wrist_in_hand,
+        scale,
+        offset,
+        rotation_offset,
+        return_std: bool | None = None,
+    ) -> None:
         if not hasattr(model, "predict_pose"):
             raise InvalidInputError("Expected a swivel model with predict_pose(position, rotation)")
+        has_std = bool(getattr(model, "has_std", False))
+        if return_std is None:
+            return_std = has_std
+        elif return_std and not has_std:
+            raise InvalidInputError(
+                "Expected a swivel model with an uncertainty estimate (has_std) for "
+                f"return_std=True, got {type(model).__name__} without one"
+            )
+        self.return_std = bool(return_std)
         self.model = model
         self.shoulder = np.asarray(shoulder, float)
         self.wrist_in_hand = np.asarray(wrist_in_hand, float)
@@ -124,16 +149,24 @@ class HumanSwivelSource:
                 self._w_hand_s,
                 self._c,
                 None if self._identity else self.rotation_offset_T,
+                **({"return_std": True} if self.return_std else {}),
             )
 
-    def __call__(self, position: NDArray[np.float64], rotation: NDArray[np.float64]) -> float:
-        """psi_hat [rad] for the desired flange position [m] and rotation (base frame)."""
+    def __call__(
+        self, position: NDArray[np.float64], rotation: NDArray[np.float64]
+    ) -> float | tuple[float, float]:
+        """psi_hat [rad] (with ``return_std``: ``(psi_hat, std)``) for the desired flange
+        position [m] and rotation (base frame).
+        """
         if self._fast is not None:
             return self._fast(position, rotation)
         w_h = position * self.inv_scale
         w_h += np.dot(rotation, self._w_hand_s)
         w_h -= self._c
         R_h = rotation if self._identity else np.dot(rotation, self.rotation_offset_T)
+        if self.return_std:
+            psi, sd = self.model.predict_pose(w_h, R_h, return_std=True)
+            return float(psi), float(sd)
         return float(self.model.predict_pose(w_h, R_h))
 
 
@@ -290,8 +323,13 @@ def mounted_lwr4(arm, R_m: NDArray[np.float64]):
     return arm_m, p_m
 
 
-def start_configuration(arm, p, R, psi_hat: float):
-    """IK at the first target, psi as close to psi_hat as the joint limits allow."""
+def start_configuration(arm, p, R, psi_hat: float | tuple[float, float]):
+    """IK at the first target, psi as close to psi_hat [rad] as the joint limits allow.
+
+    ``psi_hat`` may be a source's ``(psi, std)`` pair (the std is not used here).
+    """
+    if isinstance(psi_hat, tuple):
+        psi_hat = psi_hat[0]
     best = None
     for d in np.linspace(0.0, math.pi, 25):
         for s in (1, -1):
