@@ -1,0 +1,194 @@
+"""Files that are written whole or not at all, and output locations checked before the work.
+
+* :func:`atomic_path`: a context manager that yields a temporary path in the target's folder
+  for a writer that wants a file name (``savefig``, ``safetensors``, ``numpy.savez``); on
+  success the temporary file replaces the target (:func:`os.replace`, atomic on POSIX and
+  Windows), on an exception it is removed and the target is left as it was.
+* :func:`atomic_write_text` / :func:`atomic_write_bytes`: the same for content in memory.
+* :func:`check_output_dir` / :func:`check_output_file`: refuse an output location that cannot be
+  written (missing parent folder, a file where a folder belongs, a read-only folder) with an
+  :class:`~humanlike.exceptions.InvalidInputError` naming the option, *before* a long
+  computation starts. Writability is probed by creating and removing a temporary file (a
+  permission check would pass for root on a read-only file system).
+
+This module imports only the standard library and the exceptions.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import stat
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from humanlike.exceptions import InvalidInputError
+
+__all__ = [
+    "atomic_path",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_output_dir",
+    "check_output_file",
+    "check_regular_file",
+    "memory_bytes",
+]
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary file name beside ``path``; it becomes ``path`` when the block succeeds.
+
+    The temporary name keeps the suffix of ``path`` (writers such as ``savefig`` choose the
+    format by it). The parent folder must exist.
+
+    Raises:
+        OSError: The folder cannot be written (from :func:`tempfile.mkstemp`).
+    """
+    p = Path(path)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=f".tmp{p.suffix}", dir=p.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a written file gets the usual mode
+        yield tmp
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    p = Path(path)
+    with atomic_path(p) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    return p
+
+
+def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> Path:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode(encoding))
+
+
+def _probe_writable(folder: Path, what: str) -> None:
+    try:
+        fd, name = tempfile.mkstemp(prefix=".humanlike-probe-", dir=folder)
+    except OSError as exc:
+        raise InvalidInputError(
+            f"Expected {what} in a writable folder, got {str(folder)!r}, which cannot be "
+            f"written ({exc.strerror or exc})"
+        ) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+
+
+def check_output_dir(path: str | Path, name: str = "--out") -> Path:
+    """Check that the output folder ``path`` can be created or written; create it.
+
+    The folder may be missing (it is then created), but its parent folder must exist.
+
+    Args:
+        path: The output folder.
+        name: The option or argument named in the messages.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`; the folder exists afterwards.
+
+    Raises:
+        InvalidInputError: ``path`` is a file, its parent folder is missing or a file, or the
+            folder is not writable. The messages::
+
+                Expected --out to be a folder, got 'x.txt', an existing file
+                Expected the parent folder of --out 'a/b/c' to exist, got no folder 'a/b'
+                Expected --out in a writable folder, got 'ro', which cannot be written (...)
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InvalidInputError(f"Expected {name} to be a folder, got {str(p)!r}, an existing file")
+    if not p.exists():
+        parent = p.absolute().parent
+        if not parent.is_dir():
+            raise InvalidInputError(
+                f"Expected the parent folder of {name} {str(p)!r} to exist, got no folder "
+                f"{str(p.parent)!r}"
+            )
+        _probe_writable(parent, name)
+        try:
+            p.mkdir()
+        except OSError as exc:
+            raise InvalidInputError(
+                f"Expected {name} {str(p)!r} to be creatable, got {exc.strerror or exc}"
+            ) from None
+    _probe_writable(p, name)
+    return p
+
+
+def check_output_file(path: str | Path, name: str = "--out") -> Path:
+    """Check that the output file ``path`` can be written (atomically, beside its final name).
+
+    Args:
+        path: The file to be written (it may exist: it will be replaced).
+        name: The option or argument named in the messages.
+
+    Raises:
+        InvalidInputError: ``path`` is a folder, its parent folder is missing, or that folder
+            is not writable (same messages as :func:`check_output_dir`).
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise InvalidInputError(f"Expected {name} to be a file name, got {str(p)!r}, a folder")
+    parent = p.absolute().parent
+    if not parent.is_dir():
+        raise InvalidInputError(
+            f"Expected the parent folder of {name} {str(p)!r} to exist, got no folder "
+            f"{str(p.parent)!r}"
+        )
+    _probe_writable(parent, name)
+    return p
+
+
+def check_regular_file(
+    path: str | Path, what: str, error: type[Exception] = InvalidInputError
+) -> os.stat_result:
+    """Check that ``path`` is an existing regular file before it is opened; return its stat.
+
+    A FIFO would block the reader forever and a device such as ``/dev/zero`` would fill the
+    memory, so anything but a regular file (after following symlinks) is refused.
+
+    Args:
+        path: The file.
+        what: What it should be, for the message (``"OP3 model file"``).
+        error: The exception class to raise (a :class:`~humanlike.HumanlikeError` subclass).
+
+    Raises:
+        error: ``<what> not found: <path>``, or ``expected <what> ..., got a folder / FIFO /
+            device / a symlink loop``.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise error(f"{what} not found: {path}") from None
+    except OSError as exc:
+        raise error(f"expected {what} at {path}, got {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (FIFO, device)"
+        raise error(f"expected {what} at {path}, got {kind}")
+    return st
+
+
+def memory_bytes() -> int | None:
+    """Physical memory of this machine [bytes], or None where the platform does not say."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
