@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike._jit import kernel
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["check_pose", "check_rotation", "check_scalar", "check_vector"]
+__all__ = ["as_real_array", "check_pose", "check_rotation", "check_scalar", "check_vector"]
 
 _F64 = np.dtype(np.float64)
 _ORTHONORMAL_TOL = 1e-6  # max |R^T R - I| of a rotation block
@@ -64,11 +64,51 @@ def _is_finite_rotation(R, p) -> bool:
 
 
 def _as_array(x: object, expected: str) -> NDArray[np.float64]:
-    """``x`` as a float array, or ``Expected <expected>, got <type>`` if it is not numeric."""
+    """``x`` as a float array, or ``Expected <expected>, got <what>`` if it is not real numbers.
+
+    Refused: text, complex numbers (a cast would drop the imaginary part), ragged nesting,
+    dicts and other objects that are not numbers, and numbers too large for a float.
+    """
+    return as_real_array(x, expected)
+
+
+_REAL_KINDS = frozenset("biuf")
+
+
+def as_real_array(x: object, expected: str) -> NDArray[np.float64]:
+    """``x`` as a float64 array of real numbers, for the public boundary of every layer.
+
+    Args:
+        x: The argument.
+        expected: What was expected, for the message (``"t to be real numbers [s]"``).
+
+    Raises:
+        InvalidInputError: ``Expected <expected>, got <what came>``: text, complex values,
+            a ragged or non-numeric object, or an integer too large for a float.
+    """
+    if isinstance(x, (str, bytes, dict, set)):
+        raise InvalidInputError(f"Expected {expected}, got {type(x).__name__}")
     try:
-        return np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"Expected {expected}, got {type(x).__name__}") from exc
+        a = np.asarray(x)
+        if a.dtype.kind == "c":
+            raise InvalidInputError(
+                f"Expected {expected}, got complex values (the imaginary part would be lost)"
+            )
+        if a.dtype.kind not in _REAL_KINDS:
+            if a.dtype.kind != "O":
+                raise InvalidInputError(f"Expected {expected}, got an array of {a.dtype}")
+            if any(isinstance(v, complex) for v in a.flat):
+                raise InvalidInputError(
+                    f"Expected {expected}, got complex values (the imaginary part would be lost)"
+                )
+            if any(isinstance(v, (str, bytes)) for v in a.flat):
+                raise InvalidInputError(f"Expected {expected}, got text entries")
+        return np.asarray(a, dtype=float)
+    except InvalidInputError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        why = "an integer too large for a float" if isinstance(exc, OverflowError) else None
+        raise InvalidInputError(f"Expected {expected}, got {why or type(x).__name__}") from None
 
 
 def _suffix(unit: str, owner: str | None) -> str:
