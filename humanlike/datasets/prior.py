@@ -313,6 +313,85 @@ class ComfortPrior:
         n = len(rows)
         return self._predict_batch(P, R, np.full(n, L1), np.full(n, L2))
 
+    def predict_one(self, x: NDArray[np.float64]) -> float:
+        """Fast single-sample :meth:`predict`: ``x`` a float64 array ``(6,)``, trusted.
+
+        One compiled call on the reference arm (no validation; NaN for a non-finite input or a
+        wrist on the shoulder). The path of a residual model's base in the control loop. Writes
+        into work buffers the prior owns: one thread per prior (``copy.deepcopy`` for another).
+        """
+        buf = self.__dict__.get("_work")
+        if buf is None:
+            buf = (np.empty(3), np.empty((3, 3)))
+            object.__setattr__(self, "_work", buf)
+        return _feature_psi(x, REFERENCE_LENGTHS[0], REFERENCE_LENGTHS[1], self._params(), *buf)
+
+    def pose_predictor(
+        self,
+        position_scale: float = 1.0,
+        hand_offset: ArrayLike = (0.0, 0.0, 0.0),
+        origin: ArrayLike = (0.0, 0.0, 0.0),
+        rotation_offset: ArrayLike | None = None,
+        *,
+        side: str = "right",
+        arm_length: float | None = None,
+        return_std: bool = False,
+    ):
+        """A ``psi(p, R)`` for a pose mapped into the shoulder frame (the control loop's path).
+
+        The call protocol of :meth:`humanlike.learning.SwivelModel.pose_predictor`, so the prior
+        can drive the controller's swivel task on its own: ``psi(p, R)`` is :meth:`predict_pose`
+        of ``(position_scale * p + R @ hand_offset - origin, R @ rotation_offset)`` for trusted
+        float64 ``p (3,)``, ``R (3, 3)``; it raises InvalidInputError for a non-finite pose or
+        a wrist on the shoulder. ``arm_length`` [m] scales the reference arm's segments (default
+        :data:`REFERENCE_LENGTHS`). The callable owns its work buffers: one thread each.
+
+        Raises:
+            InvalidInputError: A bad side, arm length or mapping, or ``return_std`` (the prior
+                has no uncertainty estimate).
+        """
+        if return_std:
+            raise InvalidInputError(
+                "Expected return_std=False: the comfort prior has no uncertainty estimate"
+            )
+        mirror = _check_side(side)
+        L1, L2 = REFERENCE_LENGTHS
+        if arm_length is not None:
+            k = float(arm_length) / (L1 + L2)
+            if not (math.isfinite(k) and k > 0.0):
+                raise InvalidInputError(f"Expected arm_length > 0 [m], got {arm_length!r}")
+            L1, L2 = L1 * k, L2 * k
+        c = float(position_scale)
+        off = np.asarray(hand_offset, dtype=np.float64).reshape(3).copy()
+        o = np.asarray(origin, dtype=np.float64).reshape(3).copy()
+        Q = np.eye(3) if rotation_offset is None else np.asarray(rotation_offset, np.float64)
+        if Q.shape != (3, 3):
+            raise InvalidInputError(f"Expected rotation_offset of shape (3, 3), got {Q.shape}")
+        if not (math.isfinite(c) and np.all(np.isfinite(off)) and np.all(np.isfinite(o))
+                and np.all(np.isfinite(Q))):  # fmt: skip
+            raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
+        w = self._params()
+        pm = np.empty(3)
+        Rm = np.empty((3, 3))
+
+        def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+            np.dot(R, off, out=pm)
+            pm[:] = pm + c * p - o
+            np.matmul(R, Q, out=Rm)
+            if mirror:
+                p_r, R_r = mirror_pose(pm, Rm)
+                v = -_pose_psi(p_r, np.ascontiguousarray(R_r), L1, L2, w)
+            else:
+                v = _pose_psi(pm, Rm, L1, L2, w)
+            if v != v:
+                raise InvalidInputError(
+                    "Expected a finite hand pose with the wrist off the shoulder, got "
+                    f"position {np.asarray(p).tolist()}"
+                )
+            return v
+
+        return psi
+
     def predict_demo(self, demo: Demonstration) -> NDArray[np.float64]:
         """The prior's geometric psi [rad] for every sample of a recording, shape ``(n,)``.
 
@@ -826,6 +905,39 @@ def _nelder_mead_fit(
 
 
 # ---------------------------------------------------------------------- the compiled path
+_REF_LENGTH = float(REFERENCE_ARM_LENGTH)
+
+
+@kernel
+def _feature_psi(x, L1, L2, w, p, R) -> float:
+    """Psi of one model input ``x (6,)`` (:mod:`humanlike.datasets.features`) on an arm of
+    segments ``L1, L2``: the position unscaled, ``R = NEUTRAL_HAND @ rotvec(x[3:])``, then
+    :func:`_pose_psi`; ``p (3,)`` and ``R (3, 3)`` are work buffers.
+    """
+    scale = (L1 + L2) / _REF_LENGTH
+    for i in range(3):
+        p[i] = x[i] * scale
+    vx, vy, vz = x[3], x[4], x[5]
+    th = math.sqrt(vx * vx + vy * vy + vz * vz)
+    # unit quaternion of the rotation vector (as rotvec_to_rotation), then its matrix Q
+    sh = math.sin(0.5 * th) / th if th > 1e-12 else 0.5
+    qx, qy, qz, qw = vx * sh, vy * sh, vz * sh, math.cos(0.5 * th)
+    q00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    q01 = 2.0 * (qx * qy - qz * qw)
+    q02 = 2.0 * (qx * qz + qy * qw)
+    q10 = 2.0 * (qx * qy + qz * qw)
+    q11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    q12 = 2.0 * (qy * qz - qx * qw)
+    q20 = 2.0 * (qx * qz - qy * qw)
+    q21 = 2.0 * (qy * qz + qx * qw)
+    q22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    # NEUTRAL_HAND = [[0, -1, 0], [0, 0, -1], [1, 0, 0]]: rows -Q[1], -Q[2], Q[0]
+    R[0, 0], R[0, 1], R[0, 2] = -q10, -q11, -q12
+    R[1, 0], R[1, 1], R[1, 2] = -q20, -q21, -q22
+    R[2, 0], R[2, 1], R[2, 2] = q00, q01, q02
+    return _pose_psi(p, R, L1, L2, w)
+
+
 @kernel
 def _pose_psi(p, R, L1, L2, w) -> float:
     """Psi of one right-arm pose: the grid arg-min of the cost, parabola, offset; NaN if the

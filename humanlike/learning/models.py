@@ -46,6 +46,7 @@ __all__ = [
 ]
 
 HEADS = ("angle", "sincos")
+BASES = ("none", "prior")
 
 
 @dataclass
@@ -86,6 +87,10 @@ class SwivelConfig:
         train_well_conditioned: Train only on frames where psi is well conditioned
             (:meth:`humanlike.datasets.Demonstration.well_conditioned`); the others carry
             noise, not information.
+        base: ``"none"`` (the network predicts psi) or ``"prior"`` (a residual model: a
+            :class:`~humanlike.datasets.ComfortPrior` is fitted to the training recordings,
+            from :meth:`~humanlike.datasets.ComfortPrior.hand_chosen`, and the network learns
+            ``psi - prior(x)``; 6-D inputs only).
     """
 
     head: str = "sincos"
@@ -103,6 +108,7 @@ class SwivelConfig:
     train_rate_hz: float | None = 5.0
     train_min_frames: int = 5000
     train_well_conditioned: bool = True
+    base: str = "none"
 
     @property
     def n_outputs(self) -> int:

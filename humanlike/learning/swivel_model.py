@@ -11,6 +11,10 @@ Format version 2 adds ensembles: the weights of member ``k >= 1`` under ``member
 JSON may also hold ``uncertainty`` (the calibration ``a``, ``b`` of the standard deviation and
 how it was fitted) and ``adaptation`` (what :meth:`SwivelModel.adapt` used). A model with one
 member is written as version 1 (older humanlike versions read it); version 1 files load.
+
+A residual model (``config.base == "prior"``) also stores its comfort prior in the JSON under
+``base`` (:meth:`humanlike.datasets.ComfortPrior.to_dict`); a file without ``base`` is a model
+of the network alone (``base = "none"``, whatever the config default).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
+from humanlike.datasets.prior import ComfortPrior
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning import ensemble as E
@@ -65,6 +70,12 @@ class SwivelModel:
     (``ensemble=1, calibrate=True``) reports the constant ``b``; an uncalibrated ensemble
     reports the raw spread (``a = 1, b = 0``), which is over-confident on new people.
 
+    A *residual* model (``config.base == "prior"``, :attr:`base_` a fitted
+    :class:`~humanlike.datasets.ComfortPrior`) predicts ``wrap(prior(x) + network(x))``: the
+    networks learn what the comfort prior leaves, and every path (batch, single sample, pose,
+    standard deviation, adaptation) adds the prior's psi of the same input. The standard
+    deviation is the networks' (the prior is deterministic).
+
     Not thread-safe: the single-sample path (:meth:`predict` of one input, :meth:`predict_one`,
     :meth:`predict_one_std`, :meth:`predict_pose`, the callable of :meth:`pose_predictor`)
     writes into work buffers that the model owns and allocates once (the packed network's and
@@ -93,6 +104,7 @@ class SwivelModel:
             [rad] and how they were fitted (``source``, ``by``, ``n_folds``, ``n_frames``, the
             out-of-fold ``rmse`` and ``coverage_1sd`` / ``coverage_2sd``).
         adaptation_: None, or what :meth:`adapt` used (method, seconds, recordings, offset).
+        base_: The comfort prior a residual model adds (``config.base == "prior"``), else None.
         library_version_: humanlike version that trained the model.
     """
 
@@ -112,7 +124,20 @@ class SwivelModel:
         seeds: Sequence[int] | None = None,
         uncertainty: dict[str, Any] | None = None,
         adaptation: dict[str, Any] | None = None,
+        base: ComfortPrior | None = None,
     ) -> None:
+        want = getattr(config, "base", "none")
+        if (want == "prior") != (base is not None):
+            raise InvalidInputError(
+                f"Expected a ComfortPrior base exactly when config.base == 'prior', got "
+                f"config.base={want!r} and base={type(base).__name__}"
+            )
+        if base is not None and (not isinstance(base, ComfortPrior) or len(x_mean) != 6):
+            raise InvalidInputError(
+                "Expected a ComfortPrior base on 6-D pose inputs (the prior needs the hand "
+                f"orientation), got {type(base).__name__} with {len(x_mean)} inputs"
+            )
+        self.base_ = base
         self.kind = kind
         self.config = config
         self.module = module.eval()
@@ -206,6 +231,7 @@ class SwivelModel:
                 and np.array_equal(m.x_lo_, m0.x_lo_)
                 and np.array_equal(m.x_hi_, m0.x_hi_)
                 and m.psi_center_ == m0.psi_center_
+                and m.base_ == m0.base_
             )
             if not same:
                 raise InvalidInputError(
@@ -228,6 +254,7 @@ class SwivelModel:
             extra_members=[m.module for m in models[1:]],
             seeds=[m.config.seed for m in models],
             uncertainty=uncertainty,
+            base=m0.base_,
         )
 
     def _replace(self, members: Sequence[torch.nn.Module], **changes: Any) -> SwivelModel:
@@ -236,6 +263,7 @@ class SwivelModel:
             "seeds": self.seeds_,
             "uncertainty": self.uncertainty_,
             "adaptation": self.adaptation_,
+            "base": self.base_,
         }
         kw.update(changes)
         return SwivelModel(
@@ -270,6 +298,8 @@ class SwivelModel:
 
     def __repr__(self) -> str:
         extra = f", n_members={self.n_members}" if self.n_members > 1 else ""
+        if self.base_ is not None:
+            extra += ", base='prior'"
         return (
             f"SwivelModel(kind={self.kind!r}, n_features={self.n_features_}, "
             f"head={self.config.head!r}, n_params={self.n_params}{extra})"
@@ -352,24 +382,36 @@ class SwivelModel:
             return self._predict_rows_std(a)
         return self._predict_rows(a)
 
+    def _base_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64] | float:
+        """The base prior's psi [rad] of the rows ``a (n, d)`` (0.0 without a base)."""
+        if self.base_ is None:
+            return 0.0
+        return np.asarray(self.base_.predict(a), dtype=np.float64)
+
     def _member_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
         """Every member's psi [rad] for the rows ``a (n, d)``, shape ``(M, n)``."""
+        base = self._base_rows(a)
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
         if self.kind == "lstm":
             Z = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
-            return np.stack([self._finish(f.predict_batch(Z)) for f in self._fasts])
-        return np.stack([self._finish(f.predict_batch(a)) for f in self._fasts])
+            P = np.stack([self._finish(f.predict_batch(Z)) for f in self._fasts])
+        else:
+            P = np.stack([self._finish(f.predict_batch(a)) for f in self._fasts])
+        return P if self.base_ is None else np.asarray(wrap_angle(P + base))
 
     def _predict_rows(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
         if len(self._fasts) > 1:
             return E.circular_stats(self._member_rows(a))[0]
+        base = self._base_rows(a)
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
         if self.kind == "lstm":
             Z = lstm_windows((a - self.x_mean_) / self.x_std_, self._window)
-            return self._finish(self._fast.predict_batch(Z))
-        return self._finish(self._fast.predict_batch(a))
+            psi = self._finish(self._fast.predict_batch(Z))
+        else:
+            psi = self._finish(self._fast.predict_batch(a))
+        return psi if self.base_ is None else np.asarray(wrap_angle(psi + base))
 
     def _predict_rows_std(
         self, a: NDArray[np.float64]
@@ -383,9 +425,16 @@ class SwivelModel:
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample path: ``x`` a float64 array ``(d,)``, trusted (no validation).
 
-        An ensemble gives the circular mean of its members (one kernel call for all). Writes
-        into the model's work buffers: one thread per model (see the class docstring).
+        An ensemble gives the circular mean of its members (one kernel call for all); a
+        residual model adds its prior's psi (one more compiled call). Writes into the model's
+        work buffers: one thread per model (see the class docstring).
         """
+        if self.base_ is not None:
+            return wrap_scalar(self._net_one(x) + self.base_.predict_one(x))
+        return self._net_one(x)
+
+    def _net_one(self, x: NDArray[np.float64]) -> float:
+        """:meth:`predict_one` of the networks alone (without a residual model's base)."""
         e = self._ens
         if e is not None:
             return K.ens_x_psi(x, e.fpar, e.ipar, e.work, e.eo)
@@ -413,13 +462,20 @@ class SwivelModel:
         Raises:
             InvalidInputError: The model has no uncertainty estimate (:attr:`has_std`).
         """
+        if self.base_ is not None:
+            psi, sd = self._net_one_std(x)
+            return wrap_scalar(psi + self.base_.predict_one(x)), sd
+        return self._net_one_std(x)
+
+    def _net_one_std(self, x: NDArray[np.float64]) -> tuple[float, float]:
+        """:meth:`predict_one_std` of the networks alone."""
         e = self._ens
         if e is not None:
             return K.ens_x_psi_std(x, e.fpar, e.ipar, e.work, e.eo, e.cal)
         if not self._has_std:
             self._need_std()
         if len(self._fasts) == 1:
-            return self.predict_one(x), self._b
+            return self._net_one(x), self._b
         if self._clip_one:
             x = np.minimum(np.maximum(x, self.x_lo_, out=self._xc), self.x_hi_, out=self._xc)
         return self._lstm_members_one(x)
@@ -483,7 +539,7 @@ class SwivelModel:
         # one compiled layout per kernel argument type: C-contiguous (free when it already is)
         p = np.ascontiguousarray(p)
         R = np.ascontiguousarray(R)
-        e = self._ens
+        e = None if self.base_ is not None else self._ens
         if e is not None:
             psi, sd = K.ens_pose_psi_std(
                 p, R, s, mirror, e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
@@ -491,7 +547,7 @@ class SwivelModel:
             if math.isnan(psi):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             return (psi, sd) if return_std else psi
-        net = self._net
+        net = None if self.base_ is not None else self._net
         if net is not None:
             psi = K.pose_psi(p, R, s, mirror, net.fpar, net.ipar, net.work)
             if math.isnan(psi):
@@ -551,6 +607,8 @@ class SwivelModel:
             raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
         s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
         mirror = side == "left"
+        if self.base_ is not None:
+            return self._residual_pose_predictor(pre, Q, s, mirror, return_std)
         e = self._ens
         if e is not None:
             efpar, eipar, ework, eo, cal, xbuf = e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
@@ -584,6 +642,35 @@ class SwivelModel:
 
         return psi_b if return_std else psi
 
+    def _residual_pose_predictor(self, pre, Q, s, mirror, return_std):
+        """:meth:`pose_predictor` of a residual model: the mapped pose's features, then
+        :meth:`predict_one` (networks + prior); about one prior call slower.
+        """
+        c, off, origin = pre[0], pre[1:4].copy(), pre[4:7].copy()
+        x = np.empty(self.n_features_)
+        pm = np.empty(3)
+        Rm = np.empty((3, 3))
+        one, one_std = self.predict_one, self.predict_one_std
+
+        def features(p: NDArray[np.float64], R: NDArray[np.float64]) -> None:
+            np.dot(R, off, out=pm)
+            pm[:] = pm + c * p - origin
+            np.matmul(R, Q, out=Rm)
+            if not K.pose_features(pm, Rm, s, mirror, x):
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+
+        def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+            features(p, R)
+            v = one(x)
+            return -v if mirror else v
+
+        def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+            features(p, R)
+            v, sd = one_std(x)
+            return (-v if mirror else v), sd
+
+        return psi_std if return_std else psi
+
     def predict_demo(self, demo: Demonstration, *, return_std: bool = False) -> Any:
         """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.
 
@@ -602,6 +689,7 @@ class SwivelModel:
     def torch_forward(self, x: ArrayLike) -> NDArray[np.float64]:
         """The same prediction through the eager PyTorch modules (for checks and benchmarks)."""
         a = np.atleast_2d(self._check_x(x))
+        base = self._base_rows(a)
         if self._clip:
             a = np.clip(a, self.x_lo_, self.x_hi_)
         inp = torch.as_tensor(
@@ -610,19 +698,28 @@ class SwivelModel:
         )
         with torch.no_grad():
             P = [self._finish(m(inp).double().numpy()) for m in self.members]
+        if self.base_ is not None:
+            P = [np.asarray(wrap_angle(q + base)) for q in P]
         return P[0] if len(P) == 1 else E.circular_stats(np.stack(P))[0]
 
     # ------------------------------------------------------------------ adaptation
     def _adapt_blocks(
         self, blocks: Sequence[E.AdaptationBlock]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Network inputs, target psi [rad] and current predictions [rad] of the frames."""
+        """Network inputs, the networks' target psi [rad] (less a residual model's base) and
+        the networks' current predictions [rad] of the frames.
+        """
         use6 = self.n_features_ == 6
         inputs, ys, preds = [], [], []
         for blk in blocks:
             X = blk.demo.features(use6)[: blk.n_window]
             y = blk.demo.target_psi()[: blk.n_window][blk.idx]
-            preds.append(self._predict_rows(X)[blk.idx])
+            pred = self._predict_rows(X)[blk.idx]
+            if self.base_ is not None:  # the networks adapt to the residual
+                b = np.asarray(self.base_.predict(X[blk.idx]), dtype=np.float64)
+                y = np.asarray(wrap_angle(y - b))
+                pred = np.asarray(wrap_angle(pred - b))
+            preds.append(pred)
             if self._clip:
                 X = np.clip(X, self.x_lo_, self.x_hi_)
             inputs.append(
@@ -842,6 +939,8 @@ class SwivelModel:
             meta["uncertainty"] = self.uncertainty_
         if self.adaptation_ is not None:
             meta["adaptation"] = self.adaptation_
+        if self.base_ is not None:
+            meta["base"] = self.base_.to_dict()
         save_file(tensors, str(p), metadata={"humanlike": json.dumps(meta)})
         return p
 
@@ -917,7 +1016,9 @@ def load_swivel(path: str | Path) -> SwivelModel:
     try:
         cls = config_class(kind)
         names = {f.name for f in fields(cls)}
-        cfg = cls(**{k: v for k, v in meta["config"].items() if k in names})
+        stored = dict(meta["config"])
+        stored.setdefault("base", "none")  # files from before residual models
+        cfg = cls(**{k: v for k, v in stored.items() if k in names})
         n_features = int(meta["n_features"])
         psi_center = float(meta["psi_center"])
         x_mean = tensors.pop("x_mean").numpy()
@@ -940,6 +1041,14 @@ def load_swivel(path: str | Path) -> SwivelModel:
             f"{p}: an ensemble of {n_members} member(s) needs weights under "
             f"{[q[:-1] for q in prefixes[1:]]}, found {found}"
         )
+    base = None
+    if "base" in meta:
+        base = ComfortPrior.from_dict(meta["base"], where=f"{p}: base")
+    if (base is not None) != (getattr(cfg, "base", "none") == "prior"):
+        raise ModelFileError(
+            f"{p}: config.base is {getattr(cfg, 'base', 'none')!r} but the file "
+            f"{'holds' if base is not None else 'holds no'} base prior"
+        )
     modules = []
     for i, q in enumerate(prefixes):
         state = {k[len(q) :]: v for k, v in tensors.items() if k.startswith(q)}
@@ -959,6 +1068,7 @@ def load_swivel(path: str | Path) -> SwivelModel:
             seeds=seeds,
             uncertainty=meta.get("uncertainty"),
             adaptation=meta.get("adaptation"),
+            base=base,
         )
     except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"{p}: bad ensemble or uncertainty metadata ({exc})") from None

@@ -6,16 +6,23 @@ import time
 from collections.abc import Sequence
 from dataclasses import fields, replace
 from pathlib import Path
+from typing import Any, Literal, overload
 
 import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike.datasets import Demonstration, default_demonstrations, load_demonstrations
+from humanlike.datasets import (
+    ComfortPrior,
+    Demonstration,
+    default_demonstrations,
+    load_demonstrations,
+)
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.ensemble import fit_members
 from humanlike.learning.inputs import network_input
 from humanlike.learning.models import (
+    BASES,
     HEADS,
     MODEL_KINDS,
     SwivelConfig,
@@ -33,6 +40,7 @@ __all__ = [
     "resolve_data",
     "fit_swivel",
     "fit_ensemble",
+    "fit_base_prior",
 ]
 
 
@@ -61,6 +69,8 @@ def make_config(kind: str, **config) -> SwivelConfig:
     cfg = cls(**config)
     if cfg.head not in HEADS:
         raise InvalidInputError(f"Expected head in {HEADS}, got {cfg.head!r}")
+    if cfg.base not in BASES:
+        raise InvalidInputError(f"Expected base in {BASES}, got {cfg.base!r}")
     if cfg.batch_size < 1 or cfg.max_epochs < 1:
         raise InvalidInputError("Expected batch_size >= 1 and max_epochs >= 1")
     return cfg
@@ -101,11 +111,23 @@ def training_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDA
     ]
 
 
+def fit_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior:
+    """The comfort prior of a residual model, fitted to its training recordings.
+
+    Starts from :meth:`ComfortPrior.hand_chosen` (no data behind it), so that a model tested on
+    people or tasks outside ``demos`` owes nothing to them; the fit's defaults (4000 frames,
+    one random start). About 10 s on all of ue_adl.
+    """
+    return ComfortPrior.hand_chosen().fit(demos)
+
+
 def train_swivel_model(
     kind: str,
     demos: Sequence[Demonstration],
     cfg: SwivelConfig,
     use_orientation: bool | None = None,
+    *,
+    base: ComfortPrior | None = None,
 ):
     """Train one model on demonstrations; the core of :func:`humanlike.learning.fit_swivel`.
 
@@ -115,6 +137,9 @@ def train_swivel_model(
         cfg: Model config (see :mod:`humanlike.learning.models`).
         use_orientation: 6-D inputs (True) or 3-D (False); None: 6-D when every demonstration has
             orientations.
+        base: The comfort prior of a residual model (``cfg.base == "prior"``), already fitted;
+            None fits one on ``demos`` (:func:`fit_base_prior`). Ignored when ``cfg.base`` is
+            ``"none"``.
 
     Returns:
         A fitted :class:`~humanlike.learning.swivel_model.SwivelModel`.
@@ -124,10 +149,23 @@ def train_swivel_model(
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
+    if cfg.base == "prior":
+        if not use_orientation:
+            raise InvalidInputError(
+                "Expected 6-D pose inputs for base='prior' (the comfort prior needs the hand "
+                "orientation), got position-only inputs"
+            )
+        if base is None:
+            base = fit_base_prior(demos)
+    else:
+        base = None
     rows = training_rows(demos, cfg)
-    parts = [
-        (d.features(use_orientation), d.target_psi(), r) for d, r in zip(demos, rows, strict=True)
-    ]
+    parts = []
+    for d, r in zip(demos, rows, strict=True):
+        X, y = d.features(use_orientation), d.target_psi()
+        if base is not None:  # the network learns what the prior leaves
+            y = np.asarray(wrap_angle(y - base.predict(X)))
+        parts.append((X, y, r))
     if cfg.early_stopping:
         split = [_split_demo(X, y, sel, cfg.val_fraction) for X, y, sel in parts]
         train_parts = [s[0] for s in split]
@@ -220,7 +258,7 @@ def train_swivel_model(
         "n_demos": len(demos),
         "train_time_s": time.perf_counter() - t0,
     }
-    return SwivelModel(kind, cfg, module, mean, std, center, info, x_range=x_range)
+    return SwivelModel(kind, cfg, module, mean, std, center, info, x_range=x_range, base=base)
 
 
 def fit_ensemble(
@@ -244,9 +282,16 @@ def fit_ensemble(
     """
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
+    bases: dict[tuple[int, ...], ComfortPrior] = {}  # one prior per training set, not per seed
 
     def train(ds: list[Demonstration], seed: int) -> SwivelModel:
-        return train_swivel_model(kind, ds, replace(cfg, seed=seed), use_orientation)
+        base = None
+        if cfg.base == "prior" and use_orientation:
+            key = tuple(id(d) for d in ds)
+            if key not in bases:
+                bases[key] = fit_base_prior(ds)
+            base = bases[key]
+        return train_swivel_model(kind, ds, replace(cfg, seed=seed), use_orientation, base=base)
 
     members, unc = fit_members(
         train, demos, n_members, seed=cfg.seed, calibrate=calibrate, folds=folds
@@ -288,7 +333,26 @@ def resolve_data(
     return demos
 
 
+_PRIOR_OPTIONS = ("max_frames", "n_random_starts", "maxiter", "weight_decay", "seed", "progress")
+
+
+@overload
 def fit_swivel(
+    data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None = ...,
+    model: Literal["prior"] = ...,
+    **kwargs: Any,
+) -> ComfortPrior: ...
+
+
+@overload
+def fit_swivel(
+    data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None = ...,
+    model: str = ...,
+    **kwargs: Any,
+) -> SwivelModel: ...
+
+
+def fit_swivel(  # type: ignore[misc]
     data: str | Path | Demonstration | Sequence[str | Path | Demonstration] | None = None,
     model: str = "dcnn",
     *,
@@ -300,13 +364,20 @@ def fit_swivel(
     calibrate: bool | None = None,
     calibration_folds: int = 5,
     **config,
-) -> SwivelModel:
+) -> SwivelModel | ComfortPrior:
     """Fit a swivel-angle model on demonstrations.
+
+    ``model="prior"`` fits the comfort prior alone (:class:`~humanlike.datasets.ComfortPrior`,
+    no network: six numbers by inverse optimisation, starting from the default prior fitted on
+    ue_adl) and returns it; it has the same ``predict`` / ``predict_pose`` / ``pose_predictor``
+    calls and needs hand orientations. ``config`` then takes the fit's options
+    (``max_frames``, ``n_random_starts``, ``maxiter``, ``weight_decay``, ``seed``,
+    ``progress``; see :meth:`ComfortPrior.fit`).
 
     Args:
         data: A recording file, a folder, a :class:`~humanlike.datasets.Demonstration`, a list of
             these, or None for the embedded synthetic default data (5 tasks).
-        model: ``"dcnn"`` (default), ``"ffnn"``, ``"cfnn"`` or ``"lstm"``.
+        model: ``"dcnn"`` (default), ``"ffnn"``, ``"cfnn"``, ``"lstm"`` or ``"prior"``.
         down: Gravity direction in the files' frame (e.g. ``"0,0,-1"``); default per format.
         side: Arm side to read from files.
         forward: The subject's forward direction in single-arm files (arm CSV), e.g. ``"0,0,-1"``
@@ -320,15 +391,30 @@ def fit_swivel(
         calibration_folds: Most folds of that calibration (each trains one more ensemble).
         **config: Fields of the model's config dataclass (:class:`DCNNConfig`,
             :class:`FFNNConfig`, :class:`CFNNConfig`, :class:`LSTMConfig`), e.g.
-            ``max_epochs=40, head="sincos", early_stopping=True, seed=1``.
+            ``max_epochs=40, head="sincos", early_stopping=True, seed=1``; ``base="prior"``
+            makes a residual model on the comfort prior.
 
     Returns:
-        The fitted :class:`SwivelModel`.
+        The fitted :class:`SwivelModel` (a :class:`ComfortPrior` for ``model="prior"``).
 
     Raises:
         InvalidInputError: Unknown model or config option, or 6-D inputs without orientations.
         DataFormatError: A malformed recording.
     """
+    if model == "prior":
+        unknown = sorted(set(config) - set(_PRIOR_OPTIONS))
+        if unknown:
+            raise InvalidInputError(
+                f"Unknown prior option(s) {unknown}; expected some of {list(_PRIOR_OPTIONS)}"
+            )
+        if ensemble != 1 or calibrate or use_orientation is False:
+            raise InvalidInputError(
+                "Expected ensemble=1, no calibration and 6-D inputs for model='prior' (one "
+                f"deterministic prior), got ensemble={ensemble!r}, calibrate={calibrate!r}, "
+                f"use_orientation={use_orientation!r}"
+            )
+        demos = resolve_data(data, down=down, side=side, forward=forward)
+        return ComfortPrior().fit(demos, **config)
     cfg = make_config(model, **config)
     demos = resolve_data(data, down=down, side=side, forward=forward)
     if calibrate is None:
