@@ -2,14 +2,43 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
 
+from humanlike.robots import available_robots
+
 __all__ = ["simulate"]
 
 
+def _number(low: float | None = None, strict: bool = False, allow_inf: bool = False):
+    """A click callback: the value (each of a tuple) finite and in range, else a one-line error."""
+
+    def check(ctx, param, value):
+        if value is None:
+            return value
+        for x in value if isinstance(value, tuple) else (value,):
+            ok = math.isfinite(x) or (allow_inf and x == math.inf)
+            if ok and low is not None:
+                ok = x > low if strict else x >= low
+            if not ok:
+                bound = "" if low is None else f" {'>' if strict else '>='} {low:g}"
+                what = f"a number{bound} or inf" if allow_inf else f"a finite number{bound}"
+                raise click.BadParameter(f"expected {what}, got {x}")
+        return value
+
+    return check
+
+
 @click.command()
+@click.option(
+    "--robot",
+    type=click.Choice(available_robots()),
+    default="kuka_lwr4",
+    show_default=True,
+    help="The arm to control (humanlike.load_robot(NAME); a 7-DoF arm).",
+)
 @click.option(
     "--scenario",
     type=click.Choice(["impedance", "nullspace", "teleop"]),
@@ -31,10 +60,27 @@ __all__ = ["simulate"]
     help="Adaptive fuzzy term tau_F on or off.",
 )
 @click.option(
+    "--swivel-std-min",
+    type=float,
+    default=None,
+    callback=_number(low=0.0),
+    help="psi_hat std [rad] up to which the swivel task keeps full weight (a model with an "
+    "uncertainty estimate); default ControllerConfig.swivel_std_min.",
+)
+@click.option(
+    "--swivel-std0",
+    type=float,
+    default=None,
+    callback=_number(low=0.0, strict=True, allow_inf=True),
+    help="Swivel weight 1/2 at std = swivel-std-min + this [rad]; 'inf' turns the confidence "
+    "scaling off; default ControllerConfig.swivel_std0.",
+)
+@click.option(
     "--force",
     type=float,
     default=15.0,
     show_default=True,
+    callback=_number(),
     help="Impedance scenario: unknown push on the hand [N].",
 )
 @click.option(
@@ -65,21 +111,31 @@ __all__ = ["simulate"]
     nargs=3,
     default=None,
     metavar="X Y Z",
+    callback=_number(),
     help="Teleop scenario: workspace shift of the scaled human wrist [m] (world frame); default "
     "the mount's shift, or for --teleop-data the one that centres the recording where the "
     "embedded demonstration is on average.",
 )
-@click.option("--duration", type=float, default=None, help="Simulated time [s].")
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    callback=_number(low=0.0, strict=True),
+    help="Simulated time [s].",
+)
 @click.option("--full", is_flag=True, help="Full-length run (default: the fast one).")
 @click.option("--solver", default=None, help="QP backend (daqp, proxqp, osqp, quadprog).")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--viewer", is_flag=True, help="Open a meshcat viewer with the animation.")
 @click.option("--html", is_flag=True, help="Write the meshcat animation as animation.html.")
 @click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder.")
 def simulate(
+    robot,
     scenario,
     swivel_model,
     adaptive,
+    swivel_std_min,
+    swivel_std0,
     force,
     teleop_mount,
     teleop_data,
@@ -93,9 +149,13 @@ def simulate(
     html,
     out,
 ) -> None:
-    """Simulate the human-like controller on the LWR4 at 1 kHz and write metrics.json + plots."""
+    """Simulate the human-like controller on a 7-DoF arm at 1 kHz; write metrics.json + plots."""
+    from dataclasses import replace
+
     from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
+    from humanlike.exceptions import HumanlikeError
+    from humanlike.robots import load_robot
 
     cfg = ScenarioConfig(
         name=scenario,
@@ -110,12 +170,17 @@ def simulate(
         teleop_side=teleop_side,
         teleop_offset=tuple(teleop_offset) if teleop_offset else None,
     )
-    if solver:
-        cfg.controller.solver = solver
-    from humanlike.exceptions import HumanlikeError
-
     try:
-        m = run_and_save(cfg, out, viewer=viewer, html=html)
+        ctrl = {}
+        if solver:
+            ctrl["solver"] = solver
+        if swivel_std_min is not None:
+            ctrl["swivel_std_min"] = swivel_std_min
+        if swivel_std0 is not None:
+            ctrl["swivel_std0"] = swivel_std0
+        if ctrl:
+            cfg.controller = replace(cfg.controller, **ctrl)  # validated
+        m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
     except HumanlikeError as exc:  # a clear one-line message, not a traceback
         raise click.ClickException(str(exc)) from exc
     keys = (
@@ -136,6 +201,10 @@ def simulate(
         "adaptive_rmse_reduction",
         "without_swivel_hand_pos_rmse_m",
         "hand_error_ratio_with_vs_without",
+        "swivel_weight_mean",
+        "swivel_vs_recorded_rmse_rad",
+        "with_swivel_swivel_vs_recorded_confident_rmse_rad",
+        "with_swivel_swivel_vs_recorded_unsure_rmse_rad",
     ):
         if k in m:
             click.echo(f"{k:>24}: {m[k]}")

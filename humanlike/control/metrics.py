@@ -23,11 +23,14 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
     ``max_abs_torque_ratio`` (max |tau| / limit), ``torque_saturation_steps``,
     ``joint_limit_violations``, ``nan_count``, ``qp_failures``,
     ``swivel_degenerate_steps``, ``unreachable_steps``, ``singular_steps``,
-    ``swivel_source_failures``, ``step_us_median``, ``step_us_p95``, ``n_steps``, ``duration_s``.
+    ``swivel_source_failures``, ``step_us_median``, ``step_us_p95``, ``n_steps``, ``duration_s``,
+    ``swivel_weight_mean`` (mean confidence weight of the swivel task, 1 without a psi_hat std)
+    and ``psi_std_median_rad`` (median std of psi_hat, None without one).
     """
     m = res.t >= settle
     psi_ok = m & np.isfinite(res.psi)
     ratio = np.abs(res.tau) / res.effort_limit[None, :]
+    std = res.psi_std[m & np.isfinite(res.psi_std)]
     nan_count = int(
         sum(int(np.count_nonzero(~np.isfinite(a))) for a in (res.q, res.v, res.tau, res.q_d))
     )
@@ -49,4 +52,6 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
         "step_us_p95": float(np.percentile(res.step_us, 95)) if res.step_us.size else float("nan"),
         "n_steps": int(res.t.size),
         "duration_s": float(res.t[-1] + (res.t[1] - res.t[0])) if res.t.size > 1 else 0.0,
+        "swivel_weight_mean": float(np.mean(res.swivel_weight[m])) if m.any() else float("nan"),
+        "psi_std_median_rad": float(np.median(std)) if std.size else float("nan"),
     }

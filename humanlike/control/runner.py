@@ -8,9 +8,14 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from humanlike.control.plots import plot_comparison, plot_run
 from humanlike.control.scenarios import ScenarioConfig, run_scenario
+from humanlike.control.teleop import teleop_trajectory
+from humanlike.exceptions import ControlError
 from humanlike.kinematics.lwr4 import load_kuka_lwr4
+from humanlike.swivel.angles import angle_rmse
 
 __all__ = ["run_and_save"]
 
@@ -29,23 +34,75 @@ def _jsonable(x):
     return x
 
 
+def _confidence_metrics(arm, cfg: ScenarioConfig, runs: dict) -> dict:
+    """Teleop with a psi_hat std: the robot's psi against the human's where the model is
+    confident (``psi_std <= swivel_std_min``) and where it is not, per run.
+    """
+    main = runs["main"]
+    std = main.psi_std
+    if cfg.name != "teleop" or main.t.size < 2 or not np.any(np.isfinite(std)):
+        return {}
+    dt = float(main.t[1] - main.t[0])
+    _, psi_rec, _ = teleop_trajectory(arm, cfg, float(main.t[-1]) + dt)
+    out: dict = {"swivel_std_min_rad": cfg.controller.swivel_std_min}
+    out["swivel_std0_rad"] = cfg.controller.swivel_std0
+    for key, res in runs.items():
+        if key == "main":
+            continue
+        rec = np.array([psi_rec(float(t)) for t in res.t])
+        ok = np.isfinite(res.psi)
+        confident = ok & (res.psi_std <= cfg.controller.swivel_std_min)
+        unsure = ok & ~(res.psi_std <= cfg.controller.swivel_std_min)
+        out[f"{key}_confident_fraction"] = float(np.mean(confident[ok])) if ok.any() else None
+        for name, mask in (("confident", confident), ("unsure", unsure)):
+            out[f"{key}_swivel_vs_recorded_{name}_rmse_rad"] = (
+                float(angle_rmse(res.psi[mask], rec[mask])) if mask.any() else None
+            )
+    return out
+
+
 def run_and_save(
-    cfg: ScenarioConfig, out: str | Path, viewer: bool = False, html: bool = False
+    cfg: ScenarioConfig,
+    out: str | Path,
+    viewer: bool = False,
+    html: bool = False,
+    arm=None,
 ) -> dict:
     """Run a scenario (:class:`~humanlike.control.scenarios.ScenarioConfig`) and save its outputs.
 
     Writes ``metrics.json``, ``hand_error.png``, ``swivel.png``, ``torques.png``, a comparison
     plot for the scenarios that run twice, and with ``viewer``/``html`` a meshcat animation
-    (``animation.html``).
+    (``animation.html``). For teleop with a psi_hat std it adds the robot's psi against the
+    human's where the model is confident and where it is not (``*_confident_*``,
+    ``*_unsure_*``).
+
+    Args:
+        cfg: The scenario.
+        out: Output folder.
+        viewer: Open a meshcat viewer.
+        html: Write ``animation.html``.
+        arm: The arm (``humanlike.load_robot(name)``); default the LWR4.
 
     Returns:
         The metrics.
+
+    Raises:
+        ControlError: ``arm`` is not a 7-DoF arm with a swivel angle.
     """
+    if arm is None:
+        arm = load_kuka_lwr4()
+    name = getattr(arm, "name", type(arm).__name__)
+    if not callable(getattr(arm, "swivel", None)) or getattr(arm, "nv", None) != 7:
+        raise ControlError(
+            f"Expected a 7-DoF arm with a swivel angle for the controller, got {name!r} "
+            f"({type(arm).__name__})"
+        )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    arm = load_kuka_lwr4()
     result = run_scenario(arm, cfg)
     metrics = dict(result.metrics)
+    metrics.update(_confidence_metrics(arm, cfg, result.runs))
+    metrics["robot"] = name
     metrics["scenario"] = cfg.name
     metrics["seed"] = cfg.seed
     metrics["solver"] = cfg.controller.solver
