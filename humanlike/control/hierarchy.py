@@ -6,8 +6,9 @@ the full joint velocity ``v`` with the box ``lb <= v <= ub``. A lower level k is
 higher-level Jacobian stacked, subject to ``lb - v_{k-1} <= N_{k-1} z <= ub - v_{k-1}``. The
 higher levels' task velocities ``J v`` are therefore *exactly* those they had alone (strict
 priority), and the limits hold at every level. With daqp the whole hierarchy is one call of its
-hierarchical mode instead (:class:`TaskHierarchy`, ``native_hierarchy``). The QP backends are in
-:mod:`humanlike.control.solvers`.
+hierarchical mode instead (:class:`TaskHierarchy`, ``native_hierarchy``), with the rows of each
+level rotated to equal norms so that daqp's row normalisation keeps the task costs. The QP
+backends are in :mod:`humanlike.control.solvers`.
 """
 
 from __future__ import annotations
@@ -47,6 +48,95 @@ def _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row):
 
 
 @kernel
+def _equalise_rows(A, b, r0, r1):
+    """Rotate rows ``r0:r1`` of ``(A, b)`` in place until every row has the same norm.
+
+    A sequence of at most ``m - 1`` Givens rotations (the constructive Schur-Horn step): the
+    shortest remaining row is rotated with the longest until its squared norm is the mean,
+    which the others keep. An orthogonal change of the rows, so ``||A x - b||`` is unchanged for
+    every ``x``; daqp's hierarchical mode scales each row to unit norm, which with equal norms
+    scales the whole level by one factor and leaves its least-squares minimisers unchanged.
+    """
+    m = r1 - r0
+    if m < 2:
+        return
+    n = A.shape[1]
+    d = np.empty(m)
+    done = np.zeros(m, np.bool_)
+    tot = 0.0
+    for i in range(m):
+        acc = 0.0
+        for c in range(n):
+            acc += A[r0 + i, c] * A[r0 + i, c]
+        d[i] = acc
+        tot += acc
+    mu = tot / m
+    if not mu > 0.0:
+        return
+    for _ in range(m - 1):
+        i = -1
+        j = -1
+        for k in range(m):
+            if not done[k]:
+                if i < 0 or d[k] < d[i]:
+                    i = k
+                if j < 0 or d[k] > d[j]:
+                    j = k
+        if d[j] - d[i] <= 1e-13 * mu:
+            return
+        g = 0.0
+        for c in range(n):
+            g += A[r0 + i, c] * A[r0 + j, c]
+        # tan(theta) solves (d_j - mu) t^2 + 2 g t + (d_i - mu) = 0 (real: d_i <= mu <= d_j)
+        a2 = d[j] - mu
+        a1 = 2.0 * g
+        a0 = d[i] - mu
+        disc = math.sqrt(max(a1 * a1 - 4.0 * a2 * a0, 0.0))
+        qq = -0.5 * (a1 + disc) if a1 >= 0.0 else -0.5 * (a1 - disc)
+        t = a0 / qq if qq != 0.0 else 0.0
+        cs = 1.0 / math.sqrt(1.0 + t * t)
+        sn = t * cs
+        for c in range(n):
+            ai = A[r0 + i, c]
+            aj = A[r0 + j, c]
+            A[r0 + i, c] = cs * ai + sn * aj
+            A[r0 + j, c] = cs * aj - sn * ai
+        bi = b[r0 + i]
+        bj = b[r0 + j]
+        b[r0 + i] = cs * bi + sn * bj
+        b[r0 + j] = cs * bj - sn * bi
+        d[j] = d[i] + d[j] - mu
+        d[i] = mu
+        done[i] = True
+
+
+@kernel
+def _levels_to_daqp(A_raw, b_raw, A, bu, n, level_rows):
+    """Copy each task level's rows into daqp's buffers (``b`` after the box) and equalise them."""
+    for k in range(level_rows.shape[0]):
+        r0 = level_rows[k, 1]
+        r1 = level_rows[k, 2]
+        for r in range(r0, r1):
+            for c in range(A.shape[1]):
+                A[r, c] = A_raw[r, c]
+            bu[n + r] = b_raw[r]
+        _equalise_rows(A, bu[n:], r0, r1)
+
+
+@kernel
+def _level_residuals(A, b, x, level_rows, out):
+    """``out[k] = ||A[r0:r1] x - b[r0:r1]||`` for each row ``(k, r0, r1)`` of ``level_rows``."""
+    for k in range(level_rows.shape[0]):
+        acc = 0.0
+        for r in range(level_rows[k, 1], level_rows[k, 2]):
+            e = -b[r]
+            for c in range(x.shape[0]):
+                e += A[r, c] * x[c]
+            acc += e * e
+        out[level_rows[k, 0]] = math.sqrt(acc)
+
+
+@kernel
 def _clip_finite(x, lb, ub):
     """Clip ``x`` into ``[lb, ub]`` in place; False (x untouched) if an entry is not finite."""
     for i in range(x.shape[0]):
@@ -64,41 +154,58 @@ class HierarchyResult(NamedTuple):
         v: Joint velocities [rad/s], shape ``(nv,)``; always finite and within the box.
         qp_failed: Whether any level's QP failed (the cycle then fell back, see
             :meth:`TaskHierarchy.solve`).
-        residuals: Weighted residual norm ``||sqrt(W)(J v - b)||`` of each level that was
-            solved (empty when ``compute_residuals`` is off).
-        null_dims: Null-space dimension left after each level.
+        residuals: Weighted residual norm ``||sqrt(W)(J v - b)||`` of each task level at ``v``,
+            one entry per entry of :attr:`TaskHierarchy.levels` (NaN for a level without an
+            active task; the joint-range level is not counted); empty when
+            ``TaskHierarchy.compute_residuals`` is off.
         min_singular: Smallest singular value of the weighted level-0 Jacobian (its ``m``-th
             largest for ``m <= nv`` rows) [-], or a lower bound on it (>= 0.02) where the arm
-            is far from singular; small near a singularity.
+            is far from singular; small near a singularity. NaN on the cycles where
+            ``TaskHierarchy.compute_conditioning`` is off.
     """
 
     v: NDArray[np.float64]
     qp_failed: bool
     residuals: tuple[float, ...]
-    null_dims: tuple[int, ...]
     min_singular: float = float("nan")
 
 
 class TaskHierarchy:
     """Tasks in priority levels, solved as a lexicographic sequence of QPs (or weighted).
 
+    The problem (``priority="strict"``): level k minimises its cost-weighted least squares
+    ``||sqrt(W_k)(J_k v - b_k)||^2`` (the tasks of one level stacked, each row weighted by its
+    task's ``cost``) subject to the hard box ``lb <= v <= ub`` and to every level above keeping
+    its optimum; the optional joint-range level right after level 0 minimises
+    ``dist(v, [soft_lb, soft_ub])^2`` (see :meth:`solve`). Both implementations return that
+    solution: ``tests/test_qp_reference.py`` checks every backend and mode against a dense
+    reference (``scipy.optimize.lsq_linear`` level by level) on random problems with a binding
+    box, unequal costs and rank-deficient levels: each level's objective within 1e-6 of the
+    reference's, relative to ``1 + f_ref`` (measured: 1.2e-9 for daqp's hierarchical mode,
+    6e-7 level by level, where the 1e-6 Tikhonov term is the gap).
+
     Args:
         levels: ``levels[0]`` holds the highest-priority tasks (tasks of one level are weighted
             by their ``cost``).
         solver: Backend name or instance (default :data:`DEFAULT_SOLVER`).
         priority: ``"strict"`` (lexicographic, default) or ``"weighted"`` (one QP, every task
-            weighted by its cost and by ``level_weights``).
+            weighted by its cost and by ``level_weights``, the joint-range level not used).
         damping: Tikhonov regularisation ``damping * ||v||^2`` (level 0) or ``||z||^2`` (lower
-            levels) [-], keeps every QP strictly convex near singularities.
+            levels) [-] of the level-by-level method, keeps every QP strictly convex near
+            singularities; daqp's hierarchical mode uses it as a last level
+            ``damping * v = 0`` instead.
         rank_tolerance: Relative singular-value threshold [-] below which a direction of the
             stacked Jacobian counts as part of the null space.
         level_weights: Multipliers of the levels in ``"weighted"`` mode.
         native_hierarchy: With daqp, solve all levels in one call of daqp's hierarchical mode
-            (each level a block of soft equality rows, ``break_points`` between the blocks, the
-            box hard), followed by a last level ``damping * v = 0`` that picks the smallest
-            velocity among the remaining optima. Same lexicographic solution as the level-by-level
-            method without Tikhonov damping, about 8x faster; if daqp reports a failure the
-            level-by-level method runs instead.
+            (each level a block of soft rows, ``break_points`` between the blocks, the box
+            hard, a last level ``damping * v = 0`` that picks the smallest velocity among the
+            remaining optima). daqp scales every soft row to unit norm, which alone would weight
+            each row by ``1 / |row|^2`` and cancel the task costs; the rows of each level are
+            therefore first rotated to equal norms (:func:`_equalise_rows`, an orthogonal
+            change that leaves the level's least squares unchanged). About 2x faster than the
+            level-by-level method with daqp (docs/control.md, "QP solvers"); if daqp reports a
+            failure the level-by-level method runs instead.
     """
 
     def __init__(
@@ -126,6 +233,11 @@ class TaskHierarchy:
         self.compute_residuals = True
         self.compute_conditioning = True  # min_singular of level 0 (the "singular" flag)
         self.exact_below = 0.02  # below this bound on s_min, level 0 uses the exact eigh path
+        # [rad/s] the lower levels' QPs see the box widened by this much (their result is then
+        # clipped into the box): where a level starts on a degenerate vertex (more bounds
+        # active than null-space directions) the exact box made ProxQP and OSQP stall and
+        # quadprog report "inconsistent constraints" in tests/test_qp_reference.py
+        self.bound_slack = 1e-9
         # daqp solves the whole lexicographic problem natively (break points between levels)
         self._native = bool(native_hierarchy) and isinstance(self.backend, DaqpBackend)
         # daqp's solve for the native hierarchy (only used when the backend is daqp)
@@ -182,12 +294,12 @@ class TaskHierarchy:
 
         ``(soft_lb, soft_ub)`` is an optional second, tighter box that binds the levels below
         level 0 only: a joint-range level placed right after level 0, so that the lower tasks
-        (the swivel angle) cannot use up the joint ranges the hand will need. With daqp it is a
-        level of soft inequalities (it also pushes joints back out of the margin, inside the
-        hand's null space); level by level, each lower level gets the box
-        ``[max(lb, min(soft_lb, v)), min(ub, max(soft_ub, v))]`` around the solution ``v`` of
-        the levels above (it may not move a joint further into the margin). With
-        ``priority="weighted"`` the joint-range level is not used.
+        (the swivel angle) cannot use up the joint ranges the hand will need. Its objective is
+        the squared violation ``dist(v, [soft_lb, soft_ub])^2``, minimised among the optima of
+        level 0 (it also pushes joints back out of the margin, inside the hand's null space);
+        the levels below keep its optimum. With daqp it is a level of soft inequalities; level
+        by level it is :meth:`_joint_range_level`. With ``priority="weighted"`` the joint-range
+        level is not used.
 
         A failed level-0 QP falls back to damped least squares clipped into the box; a failed
         lower level keeps the solution of the levels above. Either way ``qp_failed`` is set.
@@ -204,7 +316,6 @@ class TaskHierarchy:
             soft_lb: Lower bounds of the joint-range level [rad/s], shape ``(nv,)``, or None.
             soft_ub: Upper bounds of the joint-range level [rad/s], shape ``(nv,)``, or None.
         """
-        n = lb.shape[0]
         if self.priority == "weighted":
             return self._solve_weighted(state, lb, ub)
         if self._native:
@@ -212,7 +323,11 @@ class TaskHierarchy:
             if native is not None:
                 return native
             self.native_failures += 1
-        lb0, ub0 = lb, ub
+        return self._solve_levels(state, lb, ub, soft_lb, soft_ub)
+
+    def _solve_levels(self, state, lb, ub, soft_lb=None, soft_ub=None) -> HierarchyResult:
+        """The level-by-level method (null-space parametrisation), see :meth:`solve`."""
+        n = lb.shape[0]
         damp = self._damp.get(n)
         if damp is None:
             damp = self._damp[n] = self.damping * np.eye(n)
@@ -220,16 +335,10 @@ class TaskHierarchy:
         N: NDArray[np.float64] | None = None
         failed = False
         smin = float("nan")
-        res: list[float] = []
-        dims: list[int] = []
         tol2 = self.rank_tolerance**2
-        for tasks in self.levels:
-            if N is not None and N.shape[1] == 0:
-                dims.append(0)
-                continue
-            A, b = self._rows(tasks, state)
-            if A is None:
-                dims.append(n if N is None else N.shape[1])
+        rows = [self._rows(tasks, state) for tasks in self.levels]
+        for A, b in rows:
+            if A is None or (N is not None and N.shape[1] == 0):
                 continue
             if N is None:
                 JtJ = A.T @ A
@@ -240,8 +349,8 @@ class TaskHierarchy:
                 v = np.minimum(np.maximum(x, lb), ub)  # first-order solvers: ~eps outside
                 N, smin = self._level0_null_space(A, JtJ, tol2)
                 if soft_lb is not None and soft_ub is not None:
-                    lb = np.maximum(lb0, np.minimum(soft_lb, v))
-                    ub = np.minimum(ub0, np.maximum(soft_ub, v))
+                    v, lb, ub, jr_failed = self._joint_range_level(v, N, lb, ub, soft_lb, soft_ub)
+                    failed = failed or jr_failed
             elif v is None:  # pragma: no cover - level 0 always sets v and N
                 raise AssertionError("lower level before level 0")
             elif N.shape[1] == 1 and A.shape[0] == 1:
@@ -264,7 +373,8 @@ class TaskHierarchy:
                     )
                     v = v + N[:, 0] * z
                 else:
-                    zs = self.backend.solve(G + damp[:k, :k], g, N, lb - v, ub - v)
+                    eps = self.bound_slack
+                    zs = self.backend.solve(G + damp[:k, :k], g, N, lb - v - eps, ub - v + eps)
                     if zs is None:
                         failed = True
                     else:
@@ -275,21 +385,65 @@ class TaskHierarchy:
                 else:
                     w, V = np.linalg.eigh(G)
                     N = N @ V[:, : int(np.count_nonzero(w <= tol2 * scale))]
-            if self.compute_residuals:
-                r = A @ v - b
-                res.append(math.sqrt(float(r @ r)))
-            dims.append(N.shape[1])
         if v is None:
-            v = np.minimum(np.maximum(np.zeros(n), lb), ub)
-        return HierarchyResult(v, failed, tuple(res), tuple(dims), smin)
+            return self._empty_result(lb, ub)
+        res: tuple[float, ...] = ()
+        if self.compute_residuals:
+            res = tuple(
+                math.nan if A is None else float(np.linalg.norm(A @ v - b)) for A, b in rows
+            )
+        return HierarchyResult(v, failed, res, smin)
+
+    def _joint_range_level(self, v, N, lb, ub, soft_lb, soft_ub):
+        """The joint-range level of the level-by-level method, and the box of the levels below.
+
+        Minimises ``dist(v + N z, [soft_lb, soft_ub])^2`` (the squared violations of the
+        joint-range box, the same objective as daqp's soft inequality rows) subject to the hard
+        box, as a QP over ``(z, s)``: ``min 1/2 ||s||^2 + 1/2 damping ||z||^2`` with
+        ``soft_lb <= v + N z - s <= soft_ub``. Its optimal violation ``s*`` is unique, so the
+        optima of this level are the velocities with ``soft_lb + s* <= v <= soft_ub + s*``: that
+        box, intersected with the hard one, binds the levels below.
+
+        Returns:
+            ``(v, lb, ub, failed)``: the velocity after this level and the box of the levels
+            below (it contains ``v``).
+        """
+        n, k = N.shape
+        failed = False
+        viol = v - np.minimum(np.maximum(v, soft_lb), soft_ub)
+        if k > 0 and np.any(viol != 0.0):
+            eye = self._eye.get(n)
+            if eye is None:
+                eye = self._eye[n] = np.eye(n)
+            H = np.zeros((k + n, k + n))
+            H[:k, :k] = self.damping * eye[:k, :k]
+            H[k:, k:] = eye
+            A = np.zeros((2 * n, k + n))
+            A[:n, :k] = N
+            A[n:, :k] = N
+            A[n:, k:] = -eye
+            eps = self.bound_slack
+            lower = np.concatenate((lb - v - eps, soft_lb - v))
+            upper = np.concatenate((ub - v + eps, soft_ub - v))
+            x = self.backend.solve(H, np.zeros(k + n), A, lower, upper)
+            if x is None:
+                failed = True
+            else:
+                v = np.minimum(np.maximum(v + N @ x[:k], lb), ub)
+                viol = v - np.minimum(np.maximum(v, soft_lb), soft_ub)
+        lb2 = np.minimum(v, np.maximum(lb, soft_lb + viol))
+        ub2 = np.maximum(v, np.minimum(ub, soft_ub + viol))
+        return v, lb2, ub2, failed
 
     def _daqp_layout(self, state, n: int, soft: bool):
         """Active tasks per level and the cached daqp buffers of that activity pattern.
 
         Returns None when an active task does not declare its row count (generic path).
-        The buffers: ``A`` (task rows, the joint-range identity, the last regularising level),
-        ``bu``/``bl`` (the box first, then one bound per row), ``sense``, ``break_points``;
-        constant rows are written once, at creation.
+        The tasks write their rows into ``A_raw``/``b_raw`` (constant rows once); each cycle
+        :func:`_levels_to_daqp` copies them into daqp's ``A``/``bu`` and equalises the row norms
+        of each level. ``A`` also holds the joint-range identity and the last regularising
+        level (written once); ``bu``/``bl`` hold the box first, then one bound per row;
+        ``level_rows`` is ``(level index, row0, row1)`` of each active task level.
         """
         flat = self._flat_tasks
         if flat is None:
@@ -309,10 +463,10 @@ class TaskHierarchy:
                 active[k].append((t, m))
         sizes: list[int] = []
         writes = []  # (task, row0, row1) in A
-        level_rows = []  # (row0, row1) of each task level
+        level_rows = []  # (level, row0, row1) of each task level
         soft_rows = None
         r = 0
-        for lv in active:
+        for k, lv in enumerate(active):
             if not lv:
                 continue
             r0 = r
@@ -320,19 +474,21 @@ class TaskHierarchy:
                 writes.append((t, r, r + m))
                 r += m
             sizes.append(r - r0)
-            level_rows.append((r0, r))
+            level_rows.append((k, r0, r))
             if soft and soft_rows is None:
                 soft_rows = (r, r + n)
                 r += n
                 sizes.append(n)
         if not sizes:
-            lay = None, (), None, None, None, None, None, ()
+            lay = None, (), None, None, None, None, None, None, None, None
             self._layout_cache[key] = lay
             return lay
         reg = sizes[-1] < n  # a last level "damping * v = 0" unless the last level has n rows
         if reg:
             sizes.append(n)
         A = np.zeros((r + (n if reg else 0), n))
+        A_raw = np.zeros_like(A)
+        b_raw = np.zeros(A.shape[0])
         bu = np.zeros(n + A.shape[0])
         bl = np.zeros(n + A.shape[0])
         if soft_rows is not None:
@@ -343,17 +499,10 @@ class TaskHierarchy:
         sense = np.zeros(bu.shape[0], np.int32)
         for _, r0, r1 in writes:
             sense[n + r0 : n + r1] = _DAQP_EQUALITY  # task rows: equalities (bupper only)
-        views = tuple((t, A[r0:r1], bu[n + r0 : n + r1]) for t, r0, r1 in writes)
-        soft_views = (
-            None
-            if soft_rows is None
-            else (
-                bu[n + soft_rows[0] : n + soft_rows[1]],
-                bl[n + soft_rows[0] : n + soft_rows[1]],
-                n + soft_rows[0],
-            )
-        )
-        lay = (A, views, soft_views, bu, bl, sense, bps, tuple(level_rows))
+        views = tuple((t, A_raw[r0:r1], b_raw[r0:r1]) for t, r0, r1 in writes)
+        soft_views = None if soft_rows is None else n + soft_rows[0]
+        rows_arr = np.array(level_rows, dtype=np.int64).reshape(-1, 3)
+        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw)
         self._layout_cache[key] = lay
         return lay
 
@@ -361,36 +510,46 @@ class TaskHierarchy:
         """One call of daqp's hierarchical least squares; None if daqp reports a failure.
 
         Task rows are written in place into buffers cached per activity pattern
-        (:meth:`_daqp_layout`); tasks without a fixed row count take the generic path.
+        (:meth:`_daqp_layout`), then copied into daqp's buffers with the row norms of each level
+        equalised (:func:`_equalise_rows`: daqp scales every row to unit norm, which would
+        otherwise weight each row by ``1 / |row|^2`` instead of by its task's cost); tasks
+        without a fixed row count take the generic path.
         """
         n = lb.shape[0]
         soft = soft_lb is not None and soft_ub is not None
         lay = self._daqp_layout(state, n, soft)
         if lay is None:
             return self._solve_daqp_hqp_generic(state, lb, ub, soft_lb, soft_ub)
-        A, views, soft_views, bu, bl, sense, bps, level_rows = lay
+        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw = lay
         if A is None:
-            return HierarchyResult(np.minimum(np.maximum(np.zeros(n), lb), ub), False, (), ())
-        if soft_views is None:
+            return self._empty_result(lb, ub)
+        if soft_row is None:
             _fill_bounds(bu, bl, lb, ub, lb, ub, -1)
         else:
-            _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_views[2])
-        for t, Av, buv in views:
-            t.write_task_rows(state, Av, buv)
+            _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row)
+        for t, Av, bv in views:
+            t.write_task_rows(state, Av, bv)
+        _levels_to_daqp(A_raw, b_raw, A, bu, n, level_rows)
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
         if flag <= 0 or not _clip_finite(x, lb, ub):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
         smin = float("nan")
         if self.compute_conditioning:
-            r0, r1 = level_rows[0]
-            smin = self._smin_bound(A[r0:r1])
+            _, r0, r1 = level_rows[0]
+            smin = self._smin_bound(A_raw[r0:r1])
         res: tuple[float, ...] = ()
         if self.compute_residuals:
-            res = tuple(
-                float(np.linalg.norm(A[r0:r1] @ x - bu[n + r0 : n + r1])) for r0, r1 in level_rows
-            )
-        return HierarchyResult(x, False, res, (), smin)
+            out = np.full(len(self.levels), np.nan)
+            _level_residuals(A_raw, b_raw, x, level_rows, out)
+            res = tuple(out.tolist())
+        return HierarchyResult(x, False, res, smin)
+
+    def _empty_result(self, lb, ub) -> HierarchyResult:
+        """No active task: the smallest velocity in the box."""
+        v = np.minimum(np.maximum(np.zeros(lb.shape[0]), lb), ub)
+        res = tuple(math.nan for _ in self.levels) if self.compute_residuals else ()
+        return HierarchyResult(v, False, res)
 
     def _solve_daqp_hqp_generic(
         self, state, lb, ub, soft_lb=None, soft_ub=None
@@ -398,9 +557,17 @@ class TaskHierarchy:
         """:meth:`_solve_daqp_hqp` for tasks without a fixed row count (stacks new arrays)."""
         n = lb.shape[0]
         As, bs, bls = [], [], []
-        for tasks in self.levels:
+        level_rows = []
+        raw = []
+        r = 0
+        for k, tasks in enumerate(self.levels):
             A, b = self._rows(tasks, state)
             if A is not None:
+                raw.append((A, b))
+                A, b = A.copy(), b.copy()
+                _equalise_rows(A, b, 0, A.shape[0])
+                level_rows.append((k, r, r + A.shape[0]))
+                r += A.shape[0]
                 As.append(A)
                 bs.append(b)
                 bls.append(b)
@@ -411,8 +578,9 @@ class TaskHierarchy:
                     As.append(eye)
                     bs.append(soft_ub)
                     bls.append(soft_lb)
+                    r += n
         if not As:
-            return HierarchyResult(np.minimum(np.maximum(np.zeros(n), lb), ub), False, (), ())
+            return self._empty_result(lb, ub)
         sizes = tuple(A.shape[0] for A in As)
         cache = self._stacked_cache.get(sizes)
         if cache is None:
@@ -442,15 +610,14 @@ class TaskHierarchy:
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
         x = np.minimum(np.maximum(x, lb), ub)
-        smin = self._smin_bound(As[0]) if self.compute_conditioning else float("nan")
+        smin = self._smin_bound(raw[0][0]) if self.compute_conditioning else float("nan")
         res: tuple[float, ...] = ()
         if self.compute_residuals:
-            res = tuple(
-                float(np.linalg.norm(A @ x - b))
-                for A, b, bl_ in zip(As, bs, bls, strict=True)
-                if b is bl_
-            )
-        return HierarchyResult(x, False, res, (), smin)
+            out = [math.nan] * len(self.levels)
+            for (k, _, _), (A, b) in zip(level_rows, raw, strict=True):
+                out[k] = float(np.linalg.norm(A @ x - b))
+            res = tuple(out)
+        return HierarchyResult(x, False, res, smin)
 
     def _smin_bound(self, A) -> float:
         """Lower bound on the smallest singular value of ``A`` (``m <= n`` rows), exact if small.
@@ -536,7 +703,9 @@ class TaskHierarchy:
         if x is None:
             x = np.clip(np.linalg.solve(H + 1e-4 * np.eye(n), -c), lb, ub)
             x = np.where(np.isfinite(x), x, 0.0)
-        res = tuple(
-            float("nan") if A is None else float(np.linalg.norm(A @ x - b)) for A, b in per_level
-        )
-        return HierarchyResult(x, failed, res, tuple(n for _ in per_level))
+        res: tuple[float, ...] = ()
+        if self.compute_residuals:
+            res = tuple(
+                math.nan if A is None else float(np.linalg.norm(A @ x - b)) for A, b in per_level
+            )
+        return HierarchyResult(x, failed, res)

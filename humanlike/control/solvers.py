@@ -130,7 +130,7 @@ class ProxqpBackend(QPBackend):
 
     name = "proxqp"
 
-    def __init__(self, eps_abs: float = 1e-9) -> None:
+    def __init__(self, eps_abs: float = 1e-9, eps_infeasible: float = 1e-12) -> None:
         super().__init__()
         from proxsuite import proxqp
 
@@ -138,6 +138,7 @@ class ProxqpBackend(QPBackend):
         self._qps: dict[tuple[int, int], Any] = {}  # proxqp.dense.QP objects (untyped)
         self._eye: dict[int, NDArray] = {}
         self.eps_abs = eps_abs
+        self.eps_infeasible = eps_infeasible
 
     def _solve(self, H, c, A, lower, upper):
         n, m = H.shape[0], lower.shape[0]
@@ -151,6 +152,11 @@ class ProxqpBackend(QPBackend):
             qp = self._proxqp.dense.QP(n, 0, m)
             qp.settings.eps_abs = self.eps_abs
             qp.settings.eps_rel = 0.0
+            # the hierarchy's QPs are feasible by construction: proxsuite's default
+            # infeasibility tolerances (1e-4) declared feasible degenerate problems infeasible
+            # (tests/test_qp_reference.py)
+            qp.settings.eps_primal_inf = self.eps_infeasible
+            qp.settings.eps_dual_inf = self.eps_infeasible
             qp.settings.verbose = False
             qp.init(H, c, None, None, A, lower, upper)
             qp.solve()
@@ -160,8 +166,13 @@ class ProxqpBackend(QPBackend):
         else:
             qp.update(H, c, None, None, A, lower, upper)
             qp.solve()
-        if qp.results.info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
-            return None
+        info = qp.results.info
+        if info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
+            # on degenerate vertices proxsuite can stop with a premature infeasibility verdict
+            # although its iterate meets both residuals to 10 eps_abs: that iterate is used
+            tol = 10.0 * self.eps_abs
+            if not (info.pri_res <= tol and info.dua_res <= tol):
+                return None
         return np.array(qp.results.x)
 
 
@@ -228,7 +239,10 @@ class OsqpBackend(QPBackend):
             else:
                 prob.update(Px=Px, Ax=np.asarray(A).ravel(order="F"), q=c, l=lower, u=upper)
         res = prob.solve(raise_error=False)
-        if int(res.info.status_val) != self._solved:
+        tol = 10.0 * self.eps
+        if int(res.info.status_val) != self._solved and not (
+            res.info.prim_res <= tol and res.info.dual_res <= tol
+        ):
             log.debug(
                 "osqp status %s after %s iterations (prim %.1e); retrying from a fresh workspace",
                 res.info.status,
