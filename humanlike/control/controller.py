@@ -199,7 +199,8 @@ class StepInfo(NamedTuple):
         saturated: Per joint, torque saturated this cycle, shape ``(nv,)``.
         psi_hat: psi_hat used [rad].
         psi_ref: psi of the reference ``q_d`` [rad].
-        residuals: Residual norm per hierarchy level.
+        residuals: Weighted residual norm of each task level (hand, swivel, posture) at
+            ``v_d``; NaN for a level whose task is off this cycle.
         psi_std: Standard deviation of psi_hat [rad] (NaN: the source gave none).
         swivel_weight: Confidence weight of the swivel task [0, 1]
             (:func:`swivel_confidence_weight`; 1 without a std).
@@ -362,7 +363,6 @@ class HumanlikeController:
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
         self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
-        self.hierarchy.compute_residuals = False
         # reach: wrist-centre offset in the hand frame
         st = self.kin.compute(q_init)
         self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
