@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -9,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import as_real_array
 from humanlike.datasets.conditioning import (
     MIN_AXIS_ANGLE,
     MIN_ELBOW_OFFSET,
@@ -58,6 +60,12 @@ class Demonstration:
         meta: Free-form extra information (generator parameters, frame notes; from the readers
             ``"format"``, and ``"name_pattern"`` and ``"name_fields"`` when the file name matched
             a pattern).
+
+    Raises:
+        InvalidInputError: At construction: an array that is not real numbers (text, complex
+            values, ragged), of the wrong shape, with NaN/inf entries (``t`` too), times not
+            strictly increasing, fewer than 2 samples, a bad ``side``, ``repetition``, or a
+            zero/non-finite ``down``, ``left`` or ``forward``. The message names the field.
     """
 
     t: NDArray[np.float64]
@@ -78,10 +86,18 @@ class Demonstration:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.t = np.asarray(self.t, dtype=float).reshape(-1)
+        t = as_real_array(self.t, "t to be real sample times [s]")
+        if t.ndim != 1:
+            raise InvalidInputError(f"Expected t to have shape (n,) [s], got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            bad = np.flatnonzero(~np.isfinite(t))
+            raise InvalidInputError(
+                f"Expected finite times t [s], got NaN/inf at samples {bad[:10].tolist()}"
+            )
+        self.t = t
         n = self.t.shape[0]
         for name in ("shoulder", "elbow", "wrist"):
-            a = np.asarray(getattr(self, name), dtype=float)
+            a = as_real_array(getattr(self, name), f"{name} to be real positions [m]")
             if a.shape != (n, 3):
                 raise InvalidInputError(
                     f"Expected {name} to have shape ({n}, 3) to match t, got {a.shape}"
@@ -94,11 +110,12 @@ class Demonstration:
                 )
             setattr(self, name, a)
         if self.hand_quat is not None:
-            q = np.asarray(self.hand_quat, dtype=float)
+            q = as_real_array(self.hand_quat, "hand_quat to be real quaternions (x, y, z, w)")
             if q.shape != (n, 4):
                 raise InvalidInputError(f"Expected hand_quat to have shape ({n}, 4), got {q.shape}")
-            norm = np.linalg.norm(q, axis=1)
-            if not np.all(np.isfinite(q)) or np.any(norm < 1e-9):
+            with np.errstate(over="ignore", invalid="ignore"):
+                norm = np.linalg.norm(q, axis=1)
+            if not np.all(np.isfinite(norm)) or np.any(norm < 1e-9):
                 raise InvalidInputError("Expected finite non-zero hand quaternions (x, y, z, w)")
             self.hand_quat = q / norm[:, None]
         if n < 2:
@@ -119,14 +136,11 @@ class Demonstration:
             self.repetition = int(self.repetition)
         if self.side not in ("right", "left"):
             raise InvalidInputError(f"Expected side 'right' or 'left', got {self.side!r}")
-        d = np.asarray(self.down, dtype=float)
-        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
-            raise InvalidInputError(f"Expected down as a non-zero 3-vector, got {self.down!r}")
-        self.down = d / np.linalg.norm(d)
+        self.down = _direction(self.down, "down")
         for name in ("left", "forward"):
             v = getattr(self, name)
             if v is not None:
-                setattr(self, name, np.asarray(v, dtype=float).reshape(3))
+                setattr(self, name, _direction(v, name, unit=False))
 
     # ------------------------------------------------------------------ basics
     def __len__(self) -> int:
@@ -252,7 +266,8 @@ class Demonstration:
                 ``[x, y, z]``; None means 6-D when the recording has orientations.
 
         Raises:
-            InvalidInputError: 6-D features were asked of a position-only recording.
+            InvalidInputError: 6-D features were asked of a position-only recording, or the
+                median arm length is zero (shoulder, elbow and wrist on one point).
         """
         if use_orientation is None:
             use_orientation = self.has_orientation
@@ -265,11 +280,28 @@ class Demonstration:
         if self.side == "left":
             pos, rot = mirror_pose(pos, rot)
         l1, l2 = self.arm_lengths()
+        if not (math.isfinite(l1 + l2) and l1 + l2 > 1e-6):
+            raise InvalidInputError(
+                f"Expected an arm of positive length to scale the features of {self.name!r}, "
+                f"got median upper arm {l1:.3g} m and forearm {l2:.3g} m (shoulder, elbow and "
+                "wrist on one point)"
+            )
         return pose_features(pos, rot if use_orientation else None, arm_length=l1 + l2)
 
     def split(self, k: int) -> list[Demonstration]:
         """K contiguous segments of (nearly) equal length; see :func:`split_segments`."""
         return split_segments(self, k)
+
+
+def _direction(v: object, name: str, unit: bool = True) -> NDArray[np.float64]:
+    """A finite non-zero real 3-vector (any array of 3 entries), made unit length if ``unit``."""
+    d = as_real_array(v, f"{name} as a real 3-vector")
+    d = d.reshape(3) if d.size == 3 else d
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = float(np.linalg.norm(d)) if d.shape == (3,) else math.nan
+    if not (math.isfinite(norm) and norm >= 1e-12):
+        raise InvalidInputError(f"Expected {name} as a finite non-zero 3-vector, got {v!r}")
+    return d / norm if unit else d
 
 
 def split_segments(demo: Demonstration, k: int) -> list[Demonstration]:
@@ -283,12 +315,19 @@ def split_segments(demo: Demonstration, k: int) -> list[Demonstration]:
         ``k`` demonstrations named ``<name>[i/k]``, in time order.
 
     Raises:
-        InvalidInputError: ``k`` out of range.
+        InvalidInputError: ``k`` not an integer or out of range, or a recording of fewer
+            than 20 samples.
     """
     n = len(demo)
-    if not isinstance(k, (int, np.integer)) or k < 1 or k > max(1, n // 10):
+    k_max = n // 10
+    if k_max < 2:
         raise InvalidInputError(
-            f"Expected k segments with 1 <= k <= {max(1, n // 10)} (10 samples each at least) "
+            f"Expected a recording of at least 20 samples to split into segments (2 or more, "
+            f"10 samples each at least), got {demo.name!r} of {n} samples"
+        )
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 2 <= k <= k_max:
+        raise InvalidInputError(
+            f"Expected k segments with 2 <= k <= {k_max} (10 samples each at least) "
             f"for {demo.name!r} of {n} samples, got {k!r}"
         )
     edges = np.linspace(0, n, int(k) + 1).round().astype(int)

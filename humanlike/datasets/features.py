@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import as_real_array, check_scalar
 from humanlike.exceptions import InvalidInputError
 
 __all__ = [
@@ -219,7 +220,7 @@ def shoulder_frame(
 
 
 def _unit(name: str, v: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(v, dtype=float)
+    a = as_real_array(v, f"{name} as a finite non-zero 3-vector")
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) < 1e-12:
         raise InvalidInputError(f"Expected {name} as a finite non-zero 3-vector, got {v!r}")
     return a / np.linalg.norm(a)
@@ -257,14 +258,34 @@ def pose_features(
     Returns:
         ``(n, 6)`` ``[x, y, z, theta_x, theta_y, theta_z]`` ([m] at reference scale, [rad]) or
         ``(n, 3)`` without rotations (a 1-D array for a single pose).
+
+    Raises:
+        InvalidInputError: Arrays that are not real numbers or of the wrong shape, or an
+            ``arm_length`` that is not a finite positive number.
     """
-    p = np.asarray(positions, dtype=float)
+    p = as_real_array(positions, "positions to be real wrist positions [m]")
+    if p.ndim not in (1, 2) or p.shape[-1] != 3:
+        raise InvalidInputError(
+            f"Expected positions to have shape (n, 3) or (3,) [m], got shape {p.shape}"
+        )
     single = p.ndim == 1
     p = np.atleast_2d(p)
-    scale = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
+    if arm_length is None:
+        scale = 1.0
+    else:
+        length = check_scalar(arm_length, "arm_length", "[m]")
+        if not length > 0.0:
+            raise InvalidInputError(f"Expected arm_length > 0 [m], got {arm_length!r}")
+        scale = REFERENCE_ARM_LENGTH / length
     feats = p * scale
     if rotations is not None:
-        R = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+        R = as_real_array(rotations, "rotations to be real rotation matrices")
+        if R.shape[-2:] != (3, 3) or R.size != 9 * p.shape[0]:
+            raise InvalidInputError(
+                f"Expected rotations to have shape ({p.shape[0]}, 3, 3) to match positions, got "
+                f"shape {R.shape}"
+            )
+        R = R.reshape(-1, 3, 3)
         rel = np.einsum("ji,njk->nik", NEUTRAL_HAND, R)
         feats = np.concatenate([feats, rotation_to_rotvec(rel)], axis=1)
     return feats[0] if single else feats

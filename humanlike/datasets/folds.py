@@ -64,9 +64,16 @@ def group_folds(
         MissingGroupKeyError: ``by`` is ``"subject"`` or ``"task"`` and some recordings have no
             such label (their file names matched no pattern with that group); the message names
             them and the patterns expected.
-        InvalidInputError: An unknown ``by``, fewer than 2 groups, or ``k`` out of range.
+        InvalidInputError: An item that is not a Demonstration, an unknown ``by``, fewer than 2
+            groups, or ``k`` out of range.
     """
     demos = list(demos)
+    odd = [i for i, d in enumerate(demos) if not isinstance(d, Demonstration)]
+    if odd:
+        raise InvalidInputError(
+            f"Expected demos as Demonstration objects, got {type(demos[odd[0]]).__name__} at "
+            f"index {odd[0]}"
+        )
     if by not in GROUP_KEYS:
         raise InvalidInputError(f"Expected by among {GROUP_KEYS}, got {by!r}")
     n = len(demos)

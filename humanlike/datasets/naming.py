@@ -199,8 +199,11 @@ def parse_name(
     Raises:
         DataFormatError: A ``rep`` group that is not digits or a ``side`` group that is not
             R/L/right/left.
-        InvalidInputError: A bad pattern (see :func:`resolve_name_patterns`).
+        InvalidInputError: ``stem`` is not text, or a bad pattern (see
+            :func:`resolve_name_patterns`).
     """
+    if not isinstance(stem, str):
+        raise InvalidInputError(f"Expected stem as a file name (str), got {type(stem).__name__}")
     for pat in resolve_name_patterns(patterns):
         m = pat.regex.fullmatch(stem)
         if m is None:

@@ -32,7 +32,9 @@ checked for one frame and one length unit (:func:`humanlike.datasets.check_consi
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,6 +43,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import as_real_array
+from humanlike._io import atomic_path
 from humanlike.datasets.checks import check_consistent
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat
@@ -57,6 +61,7 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
 __all__ = [
     "ARM_CSV_COLUMNS",
     "ARM_CSV_QUAT_COLUMNS",
+    "MAX_FILE_BYTES",
     "DroppedRowsWarning",
     "TooManyDropoutsError",
     "read_arm_csv",
@@ -106,7 +111,7 @@ def parse_vector(text: ArrayLike | str, name: str = "down") -> NDArray[np.float6
         except ValueError:
             vals = []
     else:
-        vals = list(np.asarray(text, dtype=float).reshape(-1))
+        vals = list(as_real_array(text, f"{name} as three numbers like '0,0,-1'").reshape(-1))
     v = np.asarray(vals, dtype=float)
     if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) < 1e-12:
         raise InvalidInputError(f"Expected {name} as three numbers like '0,0,-1', got {text!r}")
@@ -123,6 +128,100 @@ def _fmt_lines(lines: list[int]) -> str:
     return shown + (f" ... ({len(lines)} in all)" if len(lines) > 10 else "")
 
 
+MAX_FILE_BYTES = 1 << 30
+"""Largest recording file the readers read [bytes] (1 GiB; the largest recording we know of, a
+ue_adl arm CSV, is under 2 MB): a bigger one is refused before it fills the memory."""
+
+
+def _read_text(path: Path, errors: str = "strict") -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_BYTES`, decoded as UTF-8.
+
+    The file is opened without blocking and checked on its open descriptor (no race between the
+    check and the read): a FIFO, a device (``/dev/zero``), a folder or a socket is refused
+    instead of blocking forever or filling the memory.
+
+    Raises:
+        InvalidInputError: Missing, a folder, a symlink loop, not a regular file, unreadable.
+        DataFormatError: Larger than :data:`MAX_FILE_BYTES`, or not UTF-8 text.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise InvalidInputError(f"Expected a recording file, got {str(path)!r} (missing)") from None
+    except IsADirectoryError:
+        raise InvalidInputError(
+            f"Expected a recording file, got {str(path)!r}, a folder (pass it to "
+            "load_demonstrations to read every recording in it)"
+        ) from None
+    except OSError as exc:
+        raise InvalidInputError(
+            f"Expected a readable recording file, got {str(path)!r}: {exc.strerror or exc}"
+        ) from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise InvalidInputError(
+                f"Expected a recording file, got {str(path)!r}, a folder (pass it to "
+                "load_demonstrations to read every recording in it)"
+            )
+        if not stat.S_ISREG(st.st_mode):
+            raise InvalidInputError(
+                f"Expected a regular recording file, got {str(path)!r}, a {_file_kind(st.st_mode)}"
+            )
+        if st.st_size > MAX_FILE_BYTES:
+            raise DataFormatError(
+                f"{path}: expected a recording of at most {MAX_FILE_BYTES >> 20} MiB, got "
+                f"{st.st_size / 2**20:.0f} MiB"
+            )
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InvalidInputError(
+            f"Expected a readable recording file, got {str(path)!r}: {exc.strerror or exc}"
+        ) from None
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_FILE_BYTES:  # grew while read
+        raise DataFormatError(f"{path}: expected a recording of at most {MAX_FILE_BYTES >> 20} MiB")
+    try:
+        return raw.decode("utf-8-sig", errors=errors)
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(
+            f"{path}: expected a UTF-8 text file, got binary data ({exc})"
+        ) from None
+
+
+def _file_kind(mode: int) -> str:
+    for test, kind in (
+        (stat.S_ISFIFO, "FIFO (named pipe)"),
+        (stat.S_ISCHR, "character device"),
+        (stat.S_ISBLK, "block device"),
+        (stat.S_ISSOCK, "socket"),
+    ):
+        if test(mode):
+            return kind
+    return "special file"
+
+
+def _columns(path: Path, header: list[str]) -> dict[str, int]:
+    """Column name (stripped, lower case) -> index; a name given twice is refused.
+
+    Raises:
+        DataFormatError: A duplicated column name (which of the two holds the data is unknown).
+    """
+    cols: dict[str, int] = {}
+    for i, h in enumerate(header):
+        key = h.strip().lower()
+        if key in cols and key:
+            raise DataFormatError(
+                f"{path}: line 1: expected each column name once, got {h.strip()!r} twice "
+                f"(columns {cols[key] + 1} and {i + 1})"
+            )
+        cols[key] = i
+    return cols
+
+
 def _read_table(
     path: Path, sep: str | None
 ) -> tuple[list[str] | None, NDArray[np.float64], NDArray[np.int64], list[str]]:
@@ -130,12 +229,7 @@ def _read_table(
 
     ``sep=None`` means whitespace and no header. Broken rows raise DataFormatError.
     """
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(
-            f"{path}: expected a UTF-8 text file, got binary data ({exc})"
-        ) from None
+    text = _read_text(path)
     header: list[str] | None = None
     rows: list[list[float]] = []
     linenos: list[int] = []
@@ -246,8 +340,10 @@ def read_arm_csv(
         The :class:`Demonstration` (with ``hand_quat`` when the quaternion columns are present).
 
     Raises:
-        DataFormatError: Missing columns, malformed rows (with their line numbers), or too many
-            dropouts.
+        InvalidInputError: ``path`` is missing, a folder, a symlink loop or not a regular file
+            (a FIFO, a device), or a bad ``down``, ``forward`` or ``bad_rows``.
+        DataFormatError: Missing or duplicated columns, malformed rows (with their line
+            numbers), too many dropouts, or a file over :data:`MAX_FILE_BYTES`.
     """
     _check_policy(bad_rows)
     p = Path(path)
@@ -255,7 +351,7 @@ def read_arm_csv(
     fwd = None if forward is None else parse_vector(forward, "forward")
     header, data, linenos, _ = _read_table(p, ",")
     assert header is not None
-    cols = {h.strip().lower(): i for i, h in enumerate(header)}
+    cols = _columns(p, header)
     missing = [c for c in ARM_CSV_COLUMNS if c not in cols]
     if missing:
         raise DataFormatError(
@@ -316,7 +412,7 @@ def read_arm_csv(
 
 
 def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
-    """Write a demonstration in the arm CSV format (positions in its own frame).
+    """Write a demonstration in the arm CSV format (positions in its own frame), atomically.
 
     The ``down`` direction and arm side are written as ``#`` comment lines for the reader of the
     file; pass them again to :func:`read_arm_csv`.
@@ -329,7 +425,7 @@ def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
         parts.append(demo.hand_quat)
     table = np.hstack(parts)
     d = ",".join(f"{x:g}" for x in demo.down)
-    with p.open("w", encoding="utf-8") as fh:
+    with atomic_path(p) as tmp, tmp.open("w", encoding="utf-8") as fh:
         fh.write(f"# humanlike arm CSV: {demo.name}; down = {d}; side = {demo.side}\n")
         fh.write(",".join(cols) + "\n")
         np.savetxt(fh, table, delimiter=",", fmt="%.9g")
@@ -369,7 +465,8 @@ def read_kinect_csv(
     the default ``down`` is ``(0, -1, 0)`` (pass the sensor's tilt-corrected value if known).
 
     Raises:
-        DataFormatError: Missing joint columns, malformed rows, too many dropouts.
+        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`).
+        DataFormatError: Missing or duplicated joint columns, malformed rows, too many dropouts.
     """
     _check_policy(bad_rows)
     if side not in ("right", "left"):
@@ -378,7 +475,7 @@ def read_kinect_csv(
     down_v = parse_vector(down, "down")
     header, data, linenos, _ = _read_table(p, ",")
     assert header is not None
-    cols = {h.strip().lower(): i for i, h in enumerate(header)}
+    cols = _columns(p, header)
     suffix = "Right" if side == "right" else "Left"
     other = "Left" if side == "right" else "Right"
     need = [(j + suffix) for j in _KINECT_JOINTS] + ["Shoulder" + other]
@@ -469,6 +566,7 @@ def read_human_assembly(
         name: Demonstration name; default the file stem (plus ``_left`` for the left arm).
 
     Raises:
+        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`).
         DataFormatError: Not 18 columns, malformed rows, or too many dropouts.
     """
     _check_policy(bad_rows)
@@ -519,18 +617,17 @@ def read_human_assembly(
 
 # ---------------------------------------------------------------------- dispatch
 def _sniff(path: Path) -> str:
-    with path.open("r", encoding="utf-8-sig", errors="replace") as fh:
-        for line in fh:
-            s = line.strip()
-            if s and not s.startswith("#"):
-                low = s.lower()
-                if "shoulder_x" in low:
-                    return "arm_csv"
-                if "shoulderright" in low or "shoulderleft" in low:
-                    return "kinect"
-                if len(s.split()) == 18 and "," not in s:
-                    return "human_assembly"
-                break
+    for line in _read_text(path, errors="replace").splitlines():
+        s = line.strip()
+        if s and not s.startswith("#"):
+            low = s.lower()
+            if "shoulder_x" in low:
+                return "arm_csv"
+            if "shoulderright" in low or "shoulderleft" in low:
+                return "kinect"
+            if len(s.split()) == 18 and "," not in s:
+                return "human_assembly"
+            break
     raise DataFormatError(
         f"{path}: cannot tell the format: expected an arm CSV header (t,shoulder_x,...), a "
         "Kinect v2 CSV header (ShoulderRight.x,...) or 18 whitespace-separated columns "
@@ -701,7 +798,7 @@ def load_demonstrations(
             out.extend(got)
             from_files.extend(got)
             continue
-        if not p.is_file():
+        if not p.exists() and not p.is_symlink():
             raise InvalidInputError(
                 f"Expected a recording file or folder, got {str(p)!r} (missing)"
             )
