@@ -1,4 +1,4 @@
-"""Median microseconds of one full control cycle on the LWR4, beside pink's ``solve_ik``.
+"""Median and p99 microseconds of one full control cycle, beside pink's ``solve_ik``.
 
 Ours: ``HumanlikeController.step`` (input validation, kinematics, hand and swivel Jacobians, psi
 and J_psi, swivel-model prediction, strict-priority QP, reference integration, impedance with
@@ -9,9 +9,11 @@ pink (``pin-pink``, ``bench`` extra, never a runtime dependency): ``FrameTask`` 
 (its kinematics update), on the same URDF and the same moving target.
 
 Both run in the same process, interleaved in blocks, so machine load hits them alike. The last
-line is one JSON object ``{step_us_median, pink_us_median, ratio}`` with ratio = pink / ours.
+line is one JSON object (``step_us_median``, ``step_us_p99``, ``pink_us_median``,
+``pink_us_p99``, ``ratio`` = pink / ours of the medians, and the outer layer's).
 
-Run: ``python benchmarks/controller_step.py [--cycles N] [--swivel-model PATH] [--stages]``.
+Run: ``python benchmarks/controller_step.py [--robot NAME] [--cycles N] [--swivel-model PATH]
+[--stages]``; ``--robot`` is any name ``humanlike.load_robot`` knows (default ``kuka_lwr4``).
 Without a model file, a small DCNN is fitted on the embedded demonstrations first (about a
 minute); with ``--no-model`` the swivel source is an analytic function instead. ``--quick``
 (400 cycles, the first 200 of them warm-up, and ``--no-model`` unless a model file is given)
@@ -33,7 +35,7 @@ import pinocchio as pin
 
 import humanlike
 from humanlike.control import ControllerConfig, HumanlikeController
-from humanlike.control.scenarios import nominal_pose
+from humanlike.control.scenarios import nominal_pose, scenario_start
 from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
 
@@ -64,6 +66,7 @@ def make_source(arm, args):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="kuka_lwr4", help="humanlike.load_robot name")
     ap.add_argument("--cycles", type=int, default=3000)
     ap.add_argument("--solver", default="daqp")
     ap.add_argument("--swivel-model", default=None)
@@ -79,16 +82,19 @@ def main() -> None:
     import pink
     from pink.tasks import FrameTask, PostureTask
 
-    arm = humanlike.load_robot("kuka_lwr4")
-    p0, R0 = nominal_pose()
-    q0 = arm.ik(pin.SE3(R0, p0), 1.25)
+    arm = humanlike.load_robot(args.robot)
+    if args.robot == "kuka_lwr4":  # the pose of the numbers in docs/control.md
+        p0, R0 = nominal_pose()
+        q0 = arm.ik(pin.SE3(R0, p0), 1.25)
+    else:  # any arm: its home configuration (no inverse kinematics needed)
+        q0, p0, R0, _ = scenario_start(arm)
     source, source_name = make_source(arm, args)
 
     cfg = ControllerConfig(solver=args.solver)
     ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
     q, v = q0.copy(), np.zeros(7)
 
-    pmodel = pin.buildModelFromUrdf(str(arm.urdf_path))
+    pmodel = pin.Model(arm.model)  # the same kinematic model (a copy; for the LWR4 its URDF)
     conf = pink.Configuration(pmodel, pmodel.createData(), q0.copy())
     frame = FrameTask(arm.hand_frame, position_cost=1.0, orientation_cost=0.5)
     posture = PostureTask(cost=1e-3)
@@ -128,18 +134,33 @@ def main() -> None:
     outer_us = np.array(outer[200:]) * 1e6
     med, pmed = float(np.median(ours_us)), float(np.median(pink_us))
     omed = float(np.median(outer_us))
-    print(f"LWR4, solver {args.solver}, swivel source: {source_name}, {len(ours_us)} cycles each")
-    print(f"humanlike full cycle : median {med:7.1f} us   p95 {np.percentile(ours_us, 95):7.1f} us")
+    p99, pp99, op99 = (float(np.percentile(x, 99)) for x in (ours_us, pink_us, outer_us))
+    print(
+        f"{args.robot}, solver {args.solver}, swivel source: {source_name}, "
+        f"{len(ours_us)} cycles each"
+    )
+    print(
+        f"humanlike full cycle : median {med:7.1f} us   p95 {np.percentile(ours_us, 95):7.1f} us"
+        f"   p99 {p99:7.1f} us"
+    )
     print(
         f"pink solve_ik step   : median {pmed:7.1f} us   p95 {np.percentile(pink_us, 95):7.1f} us"
+        f"   p99 {pp99:7.1f} us"
     )
-    print(f"humanlike outer layer: median {omed:7.1f} us   (kinematics + psi_hat + QP only)")
+    print(
+        f"humanlike outer layer: median {omed:7.1f} us   p99 {op99:7.1f} us"
+        "   (kinematics + psi_hat + QP only)"
+    )
     print(f"ratio pink / ours    : {pmed / med:.2f} (full cycle), {pmed / omed:.2f} (outer layer)")
     result = {
+        "robot": args.robot,
         "step_us_median": round(med, 2),
+        "step_us_p99": round(p99, 2),
         "pink_us_median": round(pmed, 2),
+        "pink_us_p99": round(pp99, 2),
         "ratio": round(pmed / med, 3),
         "outer_us_median": round(omed, 2),
+        "outer_us_p99": round(op99, 2),
         "outer_ratio": round(pmed / omed, 3),
     }
     if args.stages:
