@@ -165,3 +165,125 @@ def test_swivel_gradient_matches_finite_differences(rng):
                 pts_m[which][k] -= 1e-7
                 fd[k] = angle_diff(swivel_angle(*pts_p), swivel_angle(*pts_m)) / 2e-7
             assert np.allclose(grad, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+
+
+# ---- one degeneracy rule in every path (NumPy, scalar, compiled gradient, SRSArm) ----
+
+_TOL = 1e-6  # DEFAULT_TOL
+
+
+def _rotate_x(v, a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]])
+
+
+def _near_reference_parallel(eps):
+    """Axis S -> W ``eps`` rad from the reference (down), elbow well off the axis."""
+    S = np.array([0.1, -0.2, 0.3])
+    W = S + _rotate_x(np.array([0.0, 0.0, -0.6]), eps)
+    E = S + np.array([0.2, 0.1, -0.3])
+    return S, E, W
+
+
+def _near_elbow_on_axis(k):
+    """Elbow at ``k * tol * L`` from the shoulder-wrist line (``L = |E - S|``)."""
+    S = np.array([0.0, 0.1, 0.2])
+    u = np.array([1.0, 0.3, 0.2]) / np.linalg.norm([1.0, 0.3, 0.2])
+    W = S + 0.6 * u
+    perp = np.cross(u, [0.0, 0.0, 1.0])
+    perp /= np.linalg.norm(perp)
+    L = 0.35
+    d = k * _TOL * L
+    E = S + np.sqrt(L * L - d * d) * u + d * perp
+    return S, E, W
+
+
+def _near_wrist_on_shoulder(k):
+    """Wrist ``k * tol * L`` from the shoulder, ``L = |E - S| = 0.3`` m."""
+    S = np.array([0.2, 0.0, 0.1])
+    E = S + np.array([0.3, 0.0, 0.0])
+    W = S + k * _TOL * 0.3 * np.array([0.0, 0.6, 0.8])
+    return S, E, W
+
+
+def _paths(S, E, W):
+    """``(defined?, psi)`` of each path: NumPy, scalar, compiled gradient (and its wrapper)."""
+    from humanlike.swivel.geometry import (
+        swivel_gradient,
+        swivel_gradient_conditioned,
+        swivel_scalar,
+    )
+
+    out = {}
+    for name, fn in (
+        ("numpy", lambda: swivel_angle(S, E, W)),
+        ("numpy batch", lambda: float(swivel_angle(S[None], E[None], W[None])[0])),
+        ("scalar", lambda: swivel_scalar(S, E, W)),
+        ("gradient", lambda: swivel_gradient(S, E, W).psi),
+    ):
+        try:
+            out[name] = (True, fn())
+        except DegenerateGeometryError:
+            out[name] = (False, None)
+    psi, gE, gW, cond = swivel_gradient_conditioned(S, E, W)
+    out["kernel"] = (cond > 0.0, psi if cond > 0.0 else None)
+    if cond > 0.0:
+        assert np.all(np.isfinite(gE)) and np.all(np.isfinite(gW))
+    return out
+
+
+@pytest.mark.parametrize(
+    "case, values, flips_at",
+    [
+        # |u x v| < sqrt(tol) = 1e-3: (the angle eps is its arcsine)
+        ("reference", [0.1, 2e-3, 1.01e-3, 0.99e-3, 1e-4, 1e-6, 0.0], 1e-3),
+        # |u x r| < tol L
+        ("elbow", [100.0, 2.0, 1.01, 0.99, 0.5, 1e-3, 0.0], 1.0),
+        # |W - S| < tol L
+        ("wrist", [100.0, 2.0, 1.01, 0.99, 0.5, 0.0], 1.0),
+    ],
+)
+def test_every_path_applies_the_same_degeneracy_rule(case, values, flips_at):
+    make = {
+        "reference": _near_reference_parallel,
+        "elbow": _near_elbow_on_axis,
+        "wrist": _near_wrist_on_shoulder,
+    }[case]
+    for x in values:
+        got = _paths(*make(x))
+        defined = {k: v[0] for k, v in got.items()}
+        expect = np.sin(x) >= flips_at if case == "reference" else x >= flips_at
+        assert set(defined.values()) == {expect}, (case, x, defined)
+        if expect:
+            psis = [v[1] for v in got.values()]
+            assert max(abs(float(angle_diff(p, psis[0]))) for p in psis) < 1e-8, (case, x, psis)
+
+
+def test_srs_arm_swivel_and_jacobian_agree_near_a_vertical_arm():
+    """The issue's case: the arm axis 1e-4 rad from vertical raised in ``swivel`` while the
+    Jacobian returned a 2e4 rad/m gradient; now both refuse it, and both answer at 1e-2.
+    """
+    from scipy.optimize import brentq
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    q = np.array([0.0, 0.0, 0.0, 1.2, 0.0, 0.0, 0.0])
+
+    def tilt(q2):
+        qq = q.copy()
+        qq[1] = q2
+        S, _, W = arm.centres(qq)
+        a = (W - S) / np.linalg.norm(W - S)
+        return qq, float(np.arctan2(a[0], a[2]))  # signed angle from vertical (x-z plane)
+
+    q_vert = brentq(lambda x: tilt(x)[1], 0.0, 1.0)  # S-W straight up (q2 = 0.6 rad)
+    for eps, defined in ((1e-2, True), (2e-3, True), (1e-4, False), (0.0, False)):
+        qq, _ = tilt(brentq(lambda x, e=eps: tilt(x)[1] - e, q_vert - 0.2, q_vert + 0.2))
+        if defined:
+            psi = arm.swivel(qq)
+            J = arm.swivel_jacobian(qq)
+            assert np.isfinite(psi) and np.all(np.isfinite(J))
+        else:
+            with pytest.raises(DegenerateGeometryError):
+                arm.swivel(qq)
+            with pytest.raises(DegenerateGeometryError):
+                arm.swivel_jacobian(qq)

@@ -12,12 +12,20 @@ In closed form, with ``r = E - S``::
 
     psi = atan2( u . (v x r),  v . r - (u . v)(u . r) )
 
-The value lies in (-pi, pi]. It is undefined in three cases, all detected (never a silent NaN):
-the wrist on the shoulder (``|W - S| ~ 0``), the elbow on the shoulder-wrist line (arm fully
-stretched or folded) and ``v`` parallel to ``u``. The documented policy is to raise
-:class:`~humanlike.exceptions.DegenerateGeometryError` naming the offending samples, unless a
-``fallback_reference`` is given, which then replaces ``v`` wherever ``v`` is (nearly) parallel to
-``u``.
+The value lies in (-pi, pi]. It is undefined in three cases, all detected (never a silent NaN),
+by one rule (:func:`degeneracy_code`) that every path applies alike: the NumPy
+:func:`swivel_angle`, the scalar :func:`swivel_scalar` (``SRSArm.swivel``) and the compiled
+gradient :func:`swivel_gradient_kernel` (``swivel_gradient``, ``swivel_jacobian``, the control
+loop). With ``L = max(|E - S|, 1 mm)`` and ``tol`` (default :data:`DEFAULT_TOL`, 1e-6)::
+
+    wrist on the shoulder:        |W - S|  < tol L
+    elbow on the shoulder-wrist line (arm fully stretched or folded):  |u x r| < tol L
+    reference parallel to the axis:  |u x v| < sqrt(tol)     (1e-3 rad at the default)
+
+The documented policy is to raise :class:`~humanlike.exceptions.DegenerateGeometryError` naming
+the offending samples, unless a ``fallback_reference`` is given, which then replaces ``v``
+wherever ``v`` is (nearly) parallel to ``u``. The compiled gradient does not raise: it returns
+psi, the gradients and the conditioning as 0 there (and the public wrappers raise).
 """
 
 from __future__ import annotations
@@ -46,6 +54,7 @@ __all__ = [
     "swivel_gradient_conditioned",
     "swivel_gradient_kernel",
     "check_swivel_conditioning",
+    "degeneracy_code",
     "swivel_scalar",
 ]
 
@@ -57,6 +66,60 @@ Point = Sequence[float] | NDArray[np.float64]
 
 DEFAULT_TOL = 1e-6
 """Relative tolerance [-] below which the geometry counts as degenerate."""
+
+_MIN_SCALE = 1e-3  # [m] floor of the length scale L of the degeneracy rule
+
+WRIST_ON_SHOULDER, ELBOW_ON_AXIS, REFERENCE_PARALLEL = 1, 2, 3
+"""Codes of :func:`degeneracy_code` (0: psi is defined)."""
+
+
+@kernel
+def degeneracy_code(la, lr, ucr, ucv, tol):
+    """The one degeneracy rule of psi: 0 where psi is defined, else the first case that holds.
+
+    Args:
+        la: ``|W - S|`` [m].
+        lr: ``|E - S|`` [m].
+        ucr: ``|u x r|`` [m] (distance of the elbow from the shoulder-wrist line).
+        ucv: ``|u x v|`` [-] (sine of the angle between the axis and the unit reference).
+        tol: Relative tolerance [-].
+
+    Returns:
+        0, :data:`WRIST_ON_SHOULDER` (``la < tol L``), :data:`ELBOW_ON_AXIS` (``ucr < tol L``)
+        or :data:`REFERENCE_PARALLEL` (``ucv < sqrt(tol)``), ``L = max(lr, 1 mm)``. NaN inputs
+        count as degenerate.
+    """
+    scale = max(lr, _MIN_SCALE)
+    if not la >= tol * scale:
+        return WRIST_ON_SHOULDER
+    if not ucr >= tol * scale:
+        return ELBOW_ON_AXIS
+    if not ucv >= math.sqrt(tol):
+        return REFERENCE_PARALLEL
+    return 0
+
+
+@kernel
+def _degeneracy_codes(la, lr, ucr, ucv, tol, out):
+    """:func:`degeneracy_code` of each sample (1-D arrays) into ``out`` (int64)."""
+    for i in range(la.shape[0]):
+        out[i] = degeneracy_code(la[i], lr[i], ucr[i], ucv[i], tol)
+
+
+_MESSAGES = {
+    WRIST_ON_SHOULDER: "swivel angle undefined: wrist on the shoulder (|W - S| < tol max(|E - S|, "
+    "1 mm)){at}; expected distinct shoulder and wrist centres",
+    ELBOW_ON_AXIS: "swivel angle undefined: elbow on the shoulder-wrist line (arm fully stretched "
+    "or folded){at}; the arm plane needs a bent elbow",
+    REFERENCE_PARALLEL: "swivel angle undefined: reference vector parallel to the shoulder-wrist "
+    "axis{at}; pass fallback_reference=... (a vector not parallel to the arm there) or choose "
+    "another reference",
+}
+
+
+def _raise_degenerate(code: int, samples: list[int] | None = None) -> None:
+    at = "" if samples is None else f" at sample(s) {samples[:10]}"
+    raise DegenerateGeometryError(_MESSAGES[code].format(at=at))
 
 
 def _as_reference(name: str, v: ArrayLike | None, n: int | None) -> NDArray[np.float64]:
@@ -84,33 +147,28 @@ def _components(s, e, w, v):
     return a, r, la, u, x, y
 
 
-def _check(la, u, r, v, fallback, tol, scale):
-    """Return a boolean mask of samples whose reference is parallel to u; raise otherwise."""
-    la = np.atleast_1d(la)
-    if np.any(la < tol * scale):
-        idx = np.flatnonzero(la < tol * scale)
-        raise DegenerateGeometryError(
-            f"swivel angle undefined: wrist on the shoulder (|W - S| < {tol * scale:.3g} m) at "
-            f"sample(s) {idx[:10].tolist()}; expected distinct shoulder and wrist centres"
-        )
-    u2 = np.atleast_2d(u)
+def _check(la, u, r, v, fallback, tol):
+    """Return a boolean mask of samples whose reference is parallel to u; raise otherwise.
+
+    The rule is :func:`degeneracy_code`, sample by sample (the first case of the first
+    offending sample is reported, with every sample where that case holds).
+    """
+    la = np.ascontiguousarray(np.atleast_1d(la), dtype=np.float64)
     r2 = np.atleast_2d(r)
-    rperp = np.linalg.norm(np.cross(u2, r2), axis=-1)
-    if np.any(rperp < tol * scale):
-        idx = np.flatnonzero(rperp < tol * scale)
-        raise DegenerateGeometryError(
-            "swivel angle undefined: elbow on the shoulder-wrist line (arm fully stretched or "
-            f"folded) at sample(s) {idx[:10].tolist()}; the arm plane needs a bent elbow"
-        )
-    vperp = np.linalg.norm(np.cross(u2, np.atleast_2d(v)), axis=-1)
-    par = vperp < np.sqrt(tol)
+    u2 = np.atleast_2d(u)
+    lr = np.ascontiguousarray(np.linalg.norm(r2, axis=-1))
+    ucr = np.ascontiguousarray(np.linalg.norm(np.cross(u2, r2), axis=-1))
+    ucv = np.ascontiguousarray(
+        np.broadcast_to(np.linalg.norm(np.cross(u2, np.atleast_2d(v)), axis=-1), la.shape)
+    )
+    codes = np.empty(la.shape[0], dtype=np.int64)
+    _degeneracy_codes(la, lr, ucr, ucv, float(tol), codes)
+    for code in (WRIST_ON_SHOULDER, ELBOW_ON_AXIS):
+        if np.any(codes == code):
+            _raise_degenerate(code, np.flatnonzero(codes == code).tolist())
+    par = codes == REFERENCE_PARALLEL
     if np.any(par) and fallback is None:
-        idx = np.flatnonzero(par)
-        raise DegenerateGeometryError(
-            "swivel angle undefined: reference vector parallel to the shoulder-wrist axis at "
-            f"sample(s) {idx[:10].tolist()}; pass fallback_reference=... (a vector not parallel "
-            "to the arm there) or choose another reference"
-        )
+        _raise_degenerate(REFERENCE_PARALLEL, np.flatnonzero(par).tolist())
     return par
 
 
@@ -134,7 +192,8 @@ def swivel_angle(
             not matter.
         fallback_reference: Used instead of ``reference`` for the samples where ``reference`` is
             parallel to the shoulder-wrist axis; without it such samples raise.
-        tol: Relative degeneracy tolerance [-], scaled by the arm's size.
+        tol: Relative degeneracy tolerance [-] of the rule :func:`degeneracy_code` (the
+            module docstring).
 
     Returns:
         psi [rad] in (-pi, pi]: a float for one triple, an array of shape ``(n,)`` otherwise.
@@ -154,8 +213,7 @@ def swivel_angle(
     n = s.shape[0] if s.ndim == 2 else None
     v = _as_reference("reference", reference, n)
     a, r, la, u, x, y = _components(s, e, w, v)
-    scale = max(float(np.max(np.linalg.norm(r, axis=-1))), 1e-3)
-    par = _check(la, u, r, v, fallback_reference, tol, scale)
+    par = _check(la, u, r, v, fallback_reference, tol)
     if np.any(par):
         vf = _as_reference("fallback_reference", fallback_reference, n)
         _, _, _, _, xf, yf = _components(s, e, w, vf)
@@ -193,22 +251,29 @@ def swivel_gradient(
     and ``du/dW = (I - u u^T) / |W - S|``; ``d psi / dS = -(d psi/dE + d psi/dW)``.
 
     Raises:
-        DegenerateGeometryError: ``X^2 + Y^2`` vanishes (psi undefined).
+        DegenerateGeometryError: psi is undefined (the rule :func:`degeneracy_code`).
     """
     d_elbow, d_wrist = np.empty(3), np.empty(3)
-    psi, cond = swivel_gradient_kernel(shoulder, elbow, wrist, reference, d_elbow, d_wrist)
-    check_swivel_conditioning(cond, tol)
+    psi, cond = swivel_gradient_kernel_tol(
+        shoulder, elbow, wrist, reference, d_elbow, d_wrist, float(tol)
+    )
+    check_swivel_conditioning(cond)
     return SwivelGradient(float(psi), -(d_elbow + d_wrist), d_elbow, d_wrist)
 
 
 def check_swivel_conditioning(conditioning: float, tol: float = DEFAULT_TOL) -> None:
-    """Raise where psi is undefined: ``conditioning`` (of :func:`swivel_gradient_kernel`) <= tol.
+    """Raise where psi is undefined: the ``conditioning`` of :func:`swivel_gradient_kernel` is 0.
+
+    The kernel applies the degeneracy rule (:func:`degeneracy_code`) and returns a conditioning
+    of 0 exactly where it holds, > 0 elsewhere. ``tol`` is kept for callers that also refuse
+    a positive conditioning up to ``tol`` [-]; at the default it changes nothing (a defined
+    psi has conditioning >= tol).
 
     Raises:
         DegenerateGeometryError: Elbow on the shoulder-wrist axis, wrist on the shoulder, or
             reference parallel to the axis (psi and its Jacobian do not exist there).
     """
-    if not conditioning > tol:
+    if not (conditioning > 0.0 and conditioning >= tol):
         raise DegenerateGeometryError(
             "swivel angle undefined at this configuration (elbow on the shoulder-wrist axis, "
             "wrist on the shoulder, or reference parallel to the axis); its Jacobian does not "
@@ -221,8 +286,18 @@ def swivel_gradient_kernel(shoulder, elbow, wrist, reference, d_elbow, d_wrist):
     """Kernel of :func:`swivel_gradient_conditioned` on float64 arrays ``(3,)``.
 
     Writes dpsi/dE into ``d_elbow`` and dpsi/dW into ``d_wrist`` (both ``(3,)``) and returns
-    ``(psi, conditioning)``; psi, the gradients and the conditioning are 0 where psi is undefined.
+    ``(psi, conditioning)``, ``conditioning = min(|u x r| / |r|, |u x v|)`` [-]; psi, the
+    gradients and the conditioning are 0 where psi is undefined by :func:`degeneracy_code` at
+    :data:`DEFAULT_TOL` (the same rule as :func:`swivel_angle` and :func:`swivel_scalar`).
     """
+    return swivel_gradient_kernel_tol(
+        shoulder, elbow, wrist, reference, d_elbow, d_wrist, DEFAULT_TOL
+    )
+
+
+@kernel
+def swivel_gradient_kernel_tol(shoulder, elbow, wrist, reference, d_elbow, d_wrist, tol):
+    """:func:`swivel_gradient_kernel` with the tolerance ``tol`` [-] of the degeneracy rule."""
     sx, sy, sz = shoulder[0], shoulder[1], shoulder[2]
     vx, vy, vz = reference[0], reference[1], reference[2]
     ax, ay, az = wrist[0] - sx, wrist[1] - sy, wrist[2] - sz
@@ -232,21 +307,25 @@ def swivel_gradient_kernel(shoulder, elbow, wrist, reference, d_elbow, d_wrist):
     for i in range(3):
         d_elbow[i] = 0.0
         d_wrist[i] = 0.0
-    if la < 1e-12 or lr < 1e-12:
+    if not la > 0.0:
         return 0.0, 0.0
     ux, uy, uz = ax / la, ay / la, az / la
+    # |u x r| and |u x v| for the degeneracy rule
+    px, py, pz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
+    ucr = math.sqrt(px * px + py * py + pz * pz)
+    # u x v
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    ucv = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if degeneracy_code(la, lr, ucr, ucv, tol) != 0:
+        return 0.0, 0.0
+    cond = min(ucr / lr, ucv)
     uv = ux * vx + uy * vy + uz * vz
     ur = ux * rx + uy * ry + uz * rz
-    cond = min(math.sqrt(max(0.0, 1.0 - (ur / lr) ** 2)), math.sqrt(max(0.0, 1.0 - uv * uv)))
     # v x r
     cx, cy, cz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
     y = ux * cx + uy * cy + uz * cz
     x = vx * rx + vy * ry + vz * rz - uv * ur
     den = x * x + y * y
-    if den <= 1e-300 or cond == 0.0:
-        return 0.0, 0.0
-    # u x v
-    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     d_elbow[0] = (x * nx - y * (vx - uv * ux)) / den
     d_elbow[1] = (x * ny - y * (vy - uv * uy)) / den
     d_elbow[2] = (x * nz - y * (vz - uv * uz)) / den
@@ -300,7 +379,8 @@ def swivel_scalar(
     tol: float = DEFAULT_TOL,
 ) -> float:
     """Psi [rad] of one trusted point triple, in scalar arithmetic (the fast path of
-    ``SRSArm.swivel``); same definition and degeneracy errors as :func:`swivel_angle`.
+    ``SRSArm.swivel``); same definition and degeneracy rule (:func:`degeneracy_code`) and
+    errors as :func:`swivel_angle`.
     """
     sx, sy, sz = shoulder.tolist()
     ex, ey, ez = elbow.tolist()
@@ -309,26 +389,18 @@ def swivel_scalar(
     ax, ay, az = wx - sx, wy - sy, wz - sz
     rx, ry, rz = ex - sx, ey - sy, ez - sz
     la = math.sqrt(ax * ax + ay * ay + az * az)
-    rr = math.sqrt(rx * rx + ry * ry + rz * rz)
-    scale = max(rr, 1e-3)
-    if la < tol * scale:
-        raise DegenerateGeometryError(
-            "swivel angle undefined: wrist on the shoulder; expected distinct shoulder and wrist"
-        )
+    lr = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if not la > 0.0:
+        _raise_degenerate(WRIST_ON_SHOULDER)
     ux, uy, uz = ax / la, ay / la, az / la
-    # |u x r| and |u x v| for the degeneracy tests
+    # |u x r| and |u x v| for the degeneracy rule
     px, py, pz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
-    if math.sqrt(px * px + py * py + pz * pz) < tol * scale:
-        raise DegenerateGeometryError(
-            "swivel angle undefined: elbow on the shoulder-wrist line (arm fully stretched or "
-            "folded); the arm plane needs a bent elbow"
-        )
     qx, qy, qz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-    if math.sqrt(qx * qx + qy * qy + qz * qz) < math.sqrt(tol):
-        raise DegenerateGeometryError(
-            "swivel angle undefined: reference vector parallel to the shoulder-wrist axis; "
-            "choose another reference"
-        )
+    code = degeneracy_code(
+        la, lr, math.sqrt(px * px + py * py + pz * pz), math.sqrt(qx * qx + qy * qy + qz * qz), tol
+    )
+    if code:
+        _raise_degenerate(code)
     uv = ux * vx + uy * vy + uz * vz
     ur = ux * rx + uy * ry + uz * rz
     y = ux * (vy * rz - vz * ry) + uy * (vz * rx - vx * rz) + uz * (vx * ry - vy * rx)
