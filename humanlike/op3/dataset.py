@@ -26,7 +26,10 @@ The labels of the paper are the right arm's ``r_sho_roll`` (``joint="roll"``) an
 from __future__ import annotations
 
 import json
+import math
+import struct
 import zipfile
+import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._io import atomic_path, check_regular_file, memory_bytes
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import DatasetFileError, ImageShapeError
 from humanlike.op3.paper import PAPER_RESOLUTION
@@ -146,7 +150,7 @@ class Op3Dataset:
         )
 
     def validate(self, source: str = "data set") -> None:
-        """Check shapes and dtypes.
+        """Check shapes, dtypes and finiteness of every field.
 
         Raises:
             DatasetFileError: Inconsistent arrays; the message names the field.
@@ -157,21 +161,47 @@ class Op3Dataset:
                 f"{source}: expected images uint8 of shape (N, H, W, 3), got {im.dtype} {im.shape}"
             )
         n = im.shape[0]
-        if self.q.shape != (n, len(self.joint_names)) or len(self.joint_names) != 8:
-            raise DatasetFileError(f"{source}: expected q of shape ({n}, 8), got {self.q.shape}")
-        for name in ("episode", "step", "phase", "key", "object"):
-            a = getattr(self, name)
-            if a.shape != (n,):
-                raise DatasetFileError(f"{source}: expected {name} of shape ({n},), got {a.shape}")
-        if self.object_center.shape != (n, 3):
+        if len(self.joint_names) != 8:
             raise DatasetFileError(
-                f"{source}: expected object_center of shape ({n}, 3), got "
-                f"{self.object_center.shape}"
+                f"{source}: expected 8 joint_names (the OP3's joints), got "
+                f"{len(self.joint_names)}: {list(self.joint_names)[:10]}"
+            )
+        if self.q.dtype.kind != "f" or self.q.shape != (n, 8):
+            raise DatasetFileError(
+                f"{source}: expected q of shape ({n}, 8) float, got {self.q.shape} {self.q.dtype}"
+            )
+        for name in ("episode", "step", "phase", "object"):
+            a = getattr(self, name)
+            if a.dtype.kind not in "iu" or a.shape != (n,):
+                raise DatasetFileError(
+                    f"{source}: expected {name} integers of shape ({n},), got {a.dtype} {a.shape}"
+                )
+        if self.key.dtype.kind != "U" or self.key.shape != (n,):
+            raise DatasetFileError(
+                f"{source}: expected key text of shape ({n},), got {self.key.dtype} "
+                f"{self.key.shape}"
+            )
+        if self.object_center.dtype.kind != "f" or self.object_center.shape != (n, 3):
+            raise DatasetFileError(
+                f"{source}: expected object_center float of shape ({n}, 3), got "
+                f"{self.object_center.dtype} {self.object_center.shape}"
             )
         if n and (self.object.min() < 0 or self.object.max() >= len(self.object_names)):
-            raise DatasetFileError(f"{source}: object index outside object_names")
-        if not np.all(np.isfinite(self.q)):
-            raise DatasetFileError(f"{source}: q has non-finite entries")
+            raise DatasetFileError(
+                f"{source}: expected object indices in 0..{len(self.object_names) - 1} "
+                f"(object_names), got {int(self.object.min())}..{int(self.object.max())}"
+            )
+        for name in ("q", "object_center"):
+            a = getattr(self, name)
+            if not np.all(np.isfinite(a)):
+                bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+                raise DatasetFileError(
+                    f"{source}: expected finite {name}, got NaN/inf at frame(s) {bad[:10].tolist()}"
+                )
+        if not isinstance(self.meta, dict):
+            raise DatasetFileError(
+                f"{source}: expected meta as a JSON object, got {type(self.meta).__name__}"
+            )
 
 
 def generate_dataset(
@@ -262,18 +292,109 @@ def generate_dataset(
 
 
 def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
-    """Write ``ds`` in the documented ``.npz`` format; returns the path."""
+    """Write ``ds`` in the documented ``.npz`` format, atomically; returns the path.
+
+    Raises:
+        DatasetFileError: ``ds`` is inconsistent (see :meth:`Op3Dataset.validate`).
+    """
     ds.validate()
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, Any] = {name: np.asarray(getattr(ds, name)) for name in _ARRAYS}
     arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
     arrays["object_names"] = np.array(ds.object_names, dtype=str)
-    with open(p, "wb") as f:
-        arrays["format"] = np.array(FORMAT)
-        arrays["meta"] = np.array(json.dumps(ds.meta))
+    arrays["format"] = np.array(FORMAT)
+    arrays["meta"] = np.array(json.dumps(ds.meta))
+    with atomic_path(p) as tmp, open(tmp, "wb") as f:
         np.savez_compressed(f, **arrays)
     return p
+
+
+_NPZ_MAGIC = b"PK\x03\x04"
+
+
+def _npy_header(fh: Any, source: str) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """``(shape, fortran_order, dtype)`` from the header of an ``.npy`` stream."""
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        return np.lib.format.read_array_header_1_0(fh)
+    if version == (2, 0):
+        return np.lib.format.read_array_header_2_0(fh)
+    raise DatasetFileError(f"{source}: expected an .npy array of format 1.0 or 2.0, got {version}")
+
+
+def _read_npz(p: Path, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The arrays ``keys`` of the ``.npz`` file ``p``, each checked before it is allocated.
+
+    Each member's header is read first: an array of Python objects (a pickle) is refused, and
+    so is a header whose shape and dtype claim more (or fewer) bytes than the member stores, so
+    that a forged header (say, 1 TiB) never reaches the allocation.
+    """
+    check_regular_file(p, "OP3 demonstration file", DatasetFileError)
+    with open(p, "rb") as fh:
+        head = fh.read(4)
+    if head != _NPZ_MAGIC:
+        raise DatasetFileError(
+            f"cannot read OP3 demonstration file {p}: expected an .npz (zip) archive written "
+            f"by humanlike.op3.save_dataset, got a file starting with {head!r}"
+        )
+    out: dict[str, np.ndarray] = {}
+    try:
+        with zipfile.ZipFile(p) as z:
+            members = {i.filename: i for i in z.infolist()}
+            missing = [k for k in keys if f"{k}.npy" not in members]
+            if missing:
+                raise DatasetFileError(f"{p}: not an OP3 demonstration file, missing {missing}")
+            for k in keys:
+                info = members[f"{k}.npy"]
+                src = f"{p} [{k}]"
+                with z.open(info) as fh:
+                    shape, fortran, dtype = _npy_header(fh, src)
+                    if dtype.hasobject:
+                        raise DatasetFileError(
+                            f"{src}: expected an array of numbers or text, got Python objects "
+                            "(a pickle, which humanlike never loads)"
+                        )
+                    claimed = math.prod(shape) * dtype.itemsize
+                    stored = info.file_size - fh.tell()
+                    if claimed > (memory_bytes() or claimed):
+                        raise DatasetFileError(
+                            f"{src}: the array header claims {shape} {dtype} "
+                            f"({_size(claimed)}), more than this machine's memory: refused"
+                        )
+                    if claimed != stored:
+                        raise DatasetFileError(
+                            f"{src}: the array header claims {shape} {dtype} "
+                            f"({_size(claimed)}), the file stores {_size(stored)}: corrupt"
+                        )
+                    fh.seek(0)
+                    out[k] = np.lib.format.read_array(fh, allow_pickle=False)
+    except DatasetFileError:
+        raise
+    except (
+        zipfile.BadZipFile,  # a broken archive
+        zlib.error,  # a broken compressed stream
+        struct.error,
+        OSError,
+        ValueError,  # numpy's header parser, a bad CRC
+        EOFError,
+        KeyError,
+        RuntimeError,  # an encrypted member
+        NotImplementedError,  # an unknown compression method
+        MemoryError,
+    ) as exc:
+        raise DatasetFileError(
+            f"cannot read OP3 demonstration file {p}: corrupt or truncated "
+            f"({type(exc).__name__}); expected a .npz written by humanlike.op3.save_dataset"
+        ) from None
+    return out
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= scale:
+            return f"{n / scale:.2f} {unit}"
+    return f"{n} bytes"
 
 
 def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = None) -> Op3Dataset:
@@ -284,32 +405,38 @@ def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = N
         expect_resolution: If given, the required ``(height, width)`` [px].
 
     Raises:
-        DatasetFileError: Missing, corrupt, truncated, or another format.
+        DatasetFileError: Missing, not a regular file, corrupt, truncated, another format, an
+            array of the wrong dtype or shape, NaN/inf joint positions, an array header
+            claiming more data than the file holds, or an array of Python objects (never
+            loaded: no pickle).
         ImageShapeError: The images are not of ``expect_resolution``.
     """
     p = Path(path)
-    if not p.is_file():
-        raise DatasetFileError(f"OP3 demonstration file not found: {p}")
+    arrays = _read_npz(p, ("format", "meta", *_ARRAYS))
+    fmt = str(arrays["format"]) if arrays["format"].dtype.kind == "U" else repr(arrays["format"])
+    if fmt != FORMAT:
+        raise DatasetFileError(f"{p}: expected format {FORMAT!r}, got {fmt!r}")
+    if arrays["meta"].dtype.kind != "U" or arrays["meta"].shape != ():
+        raise DatasetFileError(f"{p}: expected meta as one JSON text, got {arrays['meta'].dtype}")
     try:
-        with np.load(p, allow_pickle=False) as z:
-            missing = [k for k in ("format", "meta", *_ARRAYS) if k not in z.files]
-            if missing:
-                raise DatasetFileError(f"{p}: not an OP3 demonstration file, missing {missing}")
-            fmt = str(z["format"])
-            if fmt != FORMAT:
-                raise DatasetFileError(f"{p}: expected format {FORMAT!r}, got {fmt!r}")
-            data = {k: z[k] for k in _ARRAYS}
-            meta = json.loads(str(z["meta"]))
-    except DatasetFileError:
-        raise
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+        meta = json.loads(str(arrays["meta"]))
+    except ValueError as exc:
         raise DatasetFileError(
-            f"cannot read OP3 demonstration file {p}: {exc}; expected a "
-            f".npz written by humanlike.op3.save_dataset"
-        ) from exc
+            f"{p}: expected meta as JSON text, got invalid JSON ({exc})"
+        ) from None
+    data = arrays
+    for name in ("joint_names", "object_names"):
+        if data[name].dtype.kind != "U" or data[name].ndim != 1:
+            raise DatasetFileError(
+                f"{p}: expected {name} as a 1-D array of text, got {data[name].dtype} "
+                f"{data[name].shape}"
+            )
+    for name in ("q", "object_center"):
+        if data[name].dtype.kind != "f":
+            raise DatasetFileError(f"{p}: expected {name} float, got {data[name].dtype}")
     ds = Op3Dataset(
         images=data["images"],
-        q=data["q"].astype(float),
+        q=data["q"].astype(np.float64),
         joint_names=tuple(str(s) for s in data["joint_names"]),
         episode=data["episode"],
         step=data["step"],
@@ -317,7 +444,7 @@ def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = N
         key=data["key"],
         object=data["object"],
         object_names=tuple(str(s) for s in data["object_names"]),
-        object_center=data["object_center"].astype(float),
+        object_center=data["object_center"].astype(np.float64),
         meta=meta,
     )
     ds.validate(str(p))

@@ -17,6 +17,7 @@ than the receptive chain allows (about 145 px on each side for the 5x5 models) a
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from humanlike._io import atomic_path, check_regular_file
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
 from humanlike.op3.paper import (
@@ -43,6 +45,7 @@ __all__ = [
     "summarize",
     "save_model",
     "load_model",
+    "check_state",
 ]
 
 _FORMAT = "humanlike.op3.model/2"  # 2: label_mean/label_std buffers
@@ -164,8 +167,11 @@ class Op3Net(nn.Module):
             mean: Mean training label [rad].
             std: Standard deviation of the training labels [rad] (> 0).
         """
-        if not std > 0:
-            raise InvalidInputError(f"expected a positive label std [rad], got {std}")
+        if not (math.isfinite(float(mean)) and math.isfinite(float(std)) and std > 0):
+            raise InvalidInputError(
+                f"expected a finite label mean and a finite positive label std [rad], got "
+                f"{mean}, {std}"
+            )
         self.label_mean.fill_(float(mean))
         self.label_std.fill_(float(std))
 
@@ -268,7 +274,7 @@ def summarize(net: Op3Net) -> dict[str, Any]:
 
 
 def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None) -> Path:
-    """Save weights and config (safetensors with JSON metadata) for :func:`load_model`.
+    """Save weights and config (safetensors + JSON metadata) for :func:`load_model`, atomically.
 
     Args:
         net: The model.
@@ -284,24 +290,141 @@ def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None
         "config": json.dumps(asdict(net.cfg)),
         "meta": json.dumps(meta or {}),
     }
-    save_file({k: v.detach().contiguous() for k, v in net.state_dict().items()}, str(p), info)
+    state = {k: v.detach().contiguous() for k, v in net.state_dict().items()}
+    with atomic_path(p) as tmp:
+        save_file(state, str(tmp), info)
     return p
+
+
+def _int_in(raw: dict[str, Any], key: str, lo: int, hi: int, src: str) -> int:
+    v = raw[key]
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise CheckpointError(f"{src}: expected config {key} an integer in {lo}..{hi}, got {v!r}")
+    return v
+
+
+def _ints(raw: dict[str, Any], key: str, n: int | None, lo: int, hi: int, src: str) -> tuple:
+    v = raw[key]
+    ok = isinstance(v, list) and (n is None or len(v) == n) and len(v) <= 16
+    ok = ok and all(not isinstance(x, bool) and isinstance(x, int) and lo <= x <= hi for x in v)
+    if not ok:
+        size = f"{n} " if n is not None else "up to 16 "
+        raise CheckpointError(
+            f"{src}: expected config {key} as a list of {size}integers in {lo}..{hi}, got {v!r}"
+        )
+    return tuple(v)
+
+
+def _config_from_json(text: object, src: str) -> Op3ModelConfig:
+    """The stored config, every field checked for type and range before any tensor is built."""
+    if not isinstance(text, str):
+        raise CheckpointError(f"{src}: expected a stored config (JSON text), got none")
+    try:
+        raw = json.loads(text)
+    except ValueError:
+        raise CheckpointError(
+            f"{src}: expected the stored config as JSON, got invalid JSON"
+        ) from None
+    if not isinstance(raw, dict):
+        raise CheckpointError(f"{src}: expected the stored config as a JSON object, got {raw!r}")
+    fields = set(Op3ModelConfig.__dataclass_fields__)
+    if set(raw) != fields:
+        raise CheckpointError(
+            f"{src}: expected config fields {sorted(fields)}, missing "
+            f"{sorted(fields - set(raw))}, unknown {sorted(set(raw) - fields)}"
+        )
+    shape = _ints(raw, "input_shape", 3, 1, 8192, src)
+    if shape[0] != 3:
+        raise CheckpointError(f"{src}: expected config input_shape (3, H, W), got {list(shape)}")
+    kernels = raw["kernels"]
+    if not (
+        isinstance(kernels, list)
+        and len(kernels) == 4
+        and all(
+            isinstance(k, list)
+            and len(k) == 2
+            and all(not isinstance(x, bool) and isinstance(x, int) and 1 <= x <= 64 for x in k)
+            for k in kernels
+        )
+    ):
+        raise CheckpointError(
+            f"{src}: expected config kernels as 4 pairs of integers in 1..64, got {kernels!r}"
+        )
+    dropout = raw["dropout"]
+    if (
+        isinstance(dropout, bool)
+        or not isinstance(dropout, (int, float))
+        or not 0.0 <= dropout < 1.0
+    ):
+        raise CheckpointError(f"{src}: expected config dropout in [0, 1), got {dropout!r}")
+    if not isinstance(raw["lstm"], bool):
+        raise CheckpointError(f"{src}: expected config lstm true or false, got {raw['lstm']!r}")
+    cfg = Op3ModelConfig(
+        model=_int_in(raw, "model", 1, 6, src),
+        input_shape=shape,  # type: ignore[arg-type]
+        maps=_ints(raw, "maps", 4, 1, 4096, src),  # type: ignore[arg-type]
+        kernels=tuple(tuple(k) for k in kernels),
+        stride=_int_in(raw, "stride", 1, 16, src),
+        pool=_int_in(raw, "pool", 1, 16, src),
+        dropout=float(dropout),
+        lstm=raw["lstm"],
+        lstm_hidden=_int_in(raw, "lstm_hidden", 1, 4096, src),
+        dense=_ints(raw, "dense", None, 1, 65536, src),
+    )
+    try:
+        cfg.feature_shape()
+    except InvalidInputError as exc:
+        raise CheckpointError(f"{src}: stored config does not make a model: {exc}") from None
+    return cfg
+
+
+def check_state(
+    tensors: dict[str, torch.Tensor], expected: dict[str, torch.Tensor], src: str
+) -> None:
+    """Check stored tensors against a model's own state: names, shapes, dtypes, finiteness.
+
+    Raises:
+        CheckpointError: A missing or unknown tensor, or one of another shape or dtype, or with
+            NaN/inf entries; the message names the tensor.
+    """
+    missing = sorted(set(expected) - set(tensors))
+    unknown = sorted(set(tensors) - set(expected))
+    if missing or unknown:
+        raise CheckpointError(
+            f"{src}: weights do not fit the stored config: missing tensors {missing[:8]}, "
+            f"unknown tensors {unknown[:8]}"
+        )
+    for k, ref in expected.items():
+        t = tensors[k]
+        if not isinstance(t, torch.Tensor):
+            raise CheckpointError(f"{src}: expected tensor {k}, got {type(t).__name__}")
+        if t.dtype != ref.dtype or tuple(t.shape) != tuple(ref.shape):
+            raise CheckpointError(
+                f"{src}: expected tensor {k} {ref.dtype} of shape {tuple(ref.shape)}, got "
+                f"{t.dtype} {tuple(t.shape)}"
+            )
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise CheckpointError(f"{src}: expected finite values in tensor {k}, got NaN/inf")
 
 
 def load_model(path: str | Path) -> tuple[Op3Net, dict[str, Any]]:
     """Load a model saved by :func:`save_model`.
 
+    Every stored config value is checked for type and range, and every tensor for its name,
+    shape, dtype and finiteness, before the model is used.
+
     Returns:
         ``(net, meta)`` with ``net`` in eval mode.
 
     Raises:
-        CheckpointError: Missing, corrupt, or not an OP3 model file.
+        CheckpointError: Missing, not a regular file, corrupt, not an OP3 model file, a missing
+            or out-of-range config value, a tensor of the wrong shape or dtype or with NaN/inf,
+            a label std that is not positive, or metadata that is not a JSON object.
     """
     from safetensors import safe_open
 
     p = Path(path)
-    if not p.is_file():
-        raise CheckpointError(f"OP3 model file not found: {p}")
+    check_regular_file(p, "OP3 model file", CheckpointError)
     try:
         with safe_open(str(p), framework="pt") as f:
             info = f.metadata() or {}
@@ -310,18 +433,22 @@ def load_model(path: str | Path) -> tuple[Op3Net, dict[str, Any]]:
         raise CheckpointError(
             f"cannot read OP3 model file {p}: {exc}; expected a safetensors "
             f"file written by humanlike.op3.save_model"
-        ) from exc
+        ) from None
     if info.get("format") != _FORMAT:
         raise CheckpointError(f"{p}: expected format {_FORMAT!r}, got {info.get('format')!r}")
-    raw = json.loads(info["config"])
-    raw["input_shape"] = tuple(raw["input_shape"])
-    raw["maps"] = tuple(raw["maps"])
-    raw["kernels"] = tuple(tuple(k) for k in raw["kernels"])
-    raw["dense"] = tuple(raw["dense"])
-    net = Op3Net(Op3ModelConfig(**raw))
+    cfg = _config_from_json(info.get("config"), str(p))
     try:
-        net.load_state_dict(tensors)
-    except RuntimeError as exc:
-        raise CheckpointError(f"{p}: weights do not fit the stored config: {exc}") from exc
+        meta = json.loads(info.get("meta", "{}"))
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{p}: expected the stored meta as a JSON object")
+    net = Op3Net(cfg)
+    check_state(tensors, net.state_dict(), str(p))
+    if not float(tensors["label_std"]) > 0.0:
+        raise CheckpointError(
+            f"{p}: expected a positive label_std [rad], got {float(tensors['label_std'])}"
+        )
+    net.load_state_dict(tensors)
     net.eval()
-    return net, json.loads(info.get("meta", "{}"))
+    return net, meta

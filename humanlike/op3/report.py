@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from humanlike._io import atomic_path, atomic_write_text, check_regular_file
+from humanlike.exceptions import DataFormatError
 from humanlike.op3.paper import (
     PAPER_EPOCHS,
     PAPER_N_IMAGES,
@@ -14,9 +18,93 @@ from humanlike.op3.paper import (
     PAPER_TABLES,
 )
 
-__all__ = ["write_report", "lstm_vs_cnn"]
+__all__ = ["write_report", "read_results", "lstm_vs_cnn"]
 
 _PAIRS = ((1, 4), (2, 5), (3, 6))
+_MODEL_NUMBERS = ("train_loss", "val_loss", "test_mse", "n_params", "train_s", "test_s")
+
+
+def _fail(src: str, what: str, got: object) -> DataFormatError:
+    text = repr(got)
+    text = text if len(text) <= 60 else text[:57] + "..."
+    return DataFormatError(f"{src}: expected {what}, got {text}")
+
+
+def _number(v: object) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def read_results(path: str | Path) -> dict[str, Any]:
+    """Read and check the ``results.json`` of a training run before a report is written from it.
+
+    Args:
+        path: The ``results.json`` file.
+
+    Returns:
+        Its content.
+
+    Raises:
+        DataFormatError: Missing, not a regular file, not JSON, or without the fields the
+            report needs (joint, resolution, config, per-model losses and histories, test
+            predictions) in their types; the message names the field.
+    """
+    p = Path(path)
+    check_regular_file(p, "results.json of a training run", DataFormatError)
+    try:
+        results = json.loads(p.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DataFormatError(
+            f"{p}: expected the JSON written by humanlike op3 train, got invalid JSON "
+            f"({type(exc).__name__} at {getattr(exc, 'pos', '?')})"
+        ) from None
+    src = str(p)
+    if not isinstance(results, dict):
+        raise _fail(src, "a JSON object", results)
+    for key in ("joint", "resolution", "config", "models", "test", "n_images", "n_test_images"):
+        if key not in results:
+            raise DataFormatError(f"{src}: expected the field {key!r}, missing")
+    if results["joint"] not in PAPER_TABLES:
+        raise _fail(src, "joint 'roll' or 'pitch'", results["joint"])
+    res = results["resolution"]
+    if not (isinstance(res, list) and len(res) == 2 and all(_number(v) and v >= 1 for v in res)):
+        raise _fail(src, "resolution [height, width]", res)
+    cfg = results["config"]
+    need = {"preset": str, "epochs": int, "batch_size": int, "lr": float, "augment": dict}
+    if not isinstance(cfg, dict) or any(k not in cfg for k in need):
+        raise _fail(src, f"config with {sorted(need)}", cfg)
+    aug = cfg["augment"]
+    if not isinstance(aug, dict) or not _number(aug.get("val_fraction")):
+        raise _fail(src, "config.augment.val_fraction a number", aug)
+    models = results["models"]
+    if not isinstance(models, dict) or not models:
+        raise _fail(src, "models as an object {model number: results}", models)
+    test = results["test"]
+    if not (isinstance(test, dict) and isinstance(test.get("real"), list)):
+        raise _fail(src, "test with a list 'real'", test)
+    preds = test.get("pred")
+    if not isinstance(preds, dict):
+        raise _fail(src, "test.pred as an object {model number: predictions}", preds)
+    for m, r in models.items():
+        if m not in {str(i) for i in range(1, 7)}:
+            raise _fail(src, "model numbers 1..6", m)
+        if not isinstance(r, dict):
+            raise _fail(src, f"models.{m} an object", r)
+        for key in _MODEL_NUMBERS:
+            if not _number(r.get(key)):
+                raise _fail(src, f"models.{m}.{key} a finite number", r.get(key))
+        if r.get("kind") not in ("CNN", "CNN-LSTM"):
+            raise _fail(src, f"models.{m}.kind 'CNN' or 'CNN-LSTM'", r.get("kind"))
+        h = r.get("history")
+        if not (
+            isinstance(h, dict)
+            and all(isinstance(h.get(k), list) for k in ("train", "val"))
+            and all(_number(v) for k in ("train", "val") for v in h[k])
+        ):
+            raise _fail(src, f"models.{m}.history with finite 'train' and 'val' lists", h)
+        pred = preds.get(m)
+        if not (isinstance(pred, list) and len(pred) == len(test["real"])):
+            raise _fail(src, f"test.pred.{m} a list as long as test.real", pred)
+    return results
 
 
 def lstm_vs_cnn(results: dict[str, Any]) -> list[dict[str, Any]]:
@@ -70,7 +158,8 @@ def _plots(results: dict[str, Any], out: Path) -> tuple[str, str]:
     )
     fig.tight_layout()
     loss_png = "loss_curves.png"
-    fig.savefig(out / loss_png, dpi=90)
+    with atomic_path(out / loss_png) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
 
     real = np.asarray(results["test"]["real"])
@@ -86,7 +175,8 @@ def _plots(results: dict[str, Any], out: Path) -> tuple[str, str]:
     fig.suptitle(f"shoulder {results['joint']}: predicted vs real")
     fig.tight_layout()
     pred_png = "test_predictions.png"
-    fig.savefig(out / pred_png, dpi=90)
+    with atomic_path(out / pred_png) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
     return loss_png, pred_png
 
@@ -192,5 +282,5 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         "Produced by `humanlike op3 train`; numbers in `results.json`.",
     ]
     path = out / "report.md"
-    path.write_text("\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path

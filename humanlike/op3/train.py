@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from humanlike._io import atomic_path, atomic_write_text, check_regular_file
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.augment import (
     AugmentConfig,
@@ -38,7 +39,7 @@ from humanlike.op3.dataset import (
     save_dataset,
 )
 from humanlike.op3.exceptions import CheckpointError
-from humanlike.op3.models import Op3Net, build_model, save_model
+from humanlike.op3.models import Op3Net, build_model, check_state, save_model
 from humanlike.op3.paper import (
     PAPER_BATCH_SIZE,
     PAPER_EPOCHS,
@@ -115,6 +116,19 @@ class Op3TrainConfig:
             raise InvalidInputError(
                 f"expected epochs, batch_size >= 1, got {self.epochs}, {self.batch_size}"
             )
+        for name in ("height", "width"):
+            if getattr(self, name) < 1:
+                raise InvalidInputError(f"expected {name} >= 1 [px], got {getattr(self, name)}")
+        if self.n_test_images is not None and self.n_test_images < 1:
+            raise InvalidInputError(
+                f"expected n_test_images >= 1 or None, got {self.n_test_images}"
+            )
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise InvalidInputError(f"expected lr > 0, got {self.lr}")
+        if self.seed < 0:
+            raise InvalidInputError(f"expected seed >= 0, got {self.seed}")
+        if self.threads is not None and self.threads < 1:
+            raise InvalidInputError(f"expected threads >= 1 or None, got {self.threads}")
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -223,6 +237,92 @@ def _mse(net: Op3Net, x: np.ndarray, y: np.ndarray, batch_size: int = 32) -> flo
     return float(np.mean((p - y) ** 2))
 
 
+_CKPT_KEYS = ("key", "net", "opt", "gen", "order_rng", "hist", "train_s", "epoch")
+
+
+def _resume(
+    ckpt: Path,
+    key: str,
+    cfg: Op3TrainConfig,
+    net: Op3Net,
+    opt: torch.optim.Optimizer,
+    gen: torch.Generator,
+    order_rng: np.random.Generator,
+) -> tuple[dict[str, list[float]], float, int]:
+    """Restore a checkpoint into ``net``, ``opt`` and the generators; ``(hist, train_s, epoch)``.
+
+    Everything is checked before it is used: the file is a regular file that ``torch.load``
+    reads with ``weights_only=True`` (no pickle of code), every entry is present with its type,
+    the weights fit the model (names, shapes, dtypes) and are finite, the optimiser's state is
+    finite, and the history has one finite loss per epoch done.
+
+    Raises:
+        CheckpointError: Any of these fails; the message names the file and says to delete it
+            to start the model afresh.
+    """
+    fix = "; delete it to start this model afresh"
+    check_regular_file(ckpt, "checkpoint", CheckpointError)
+    try:
+        state = torch.load(ckpt, weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(
+            f"cannot read checkpoint {ckpt} ({type(exc).__name__}): expected a checkpoint "
+            f"written by humanlike op3 train{fix}"
+        ) from None
+    if not isinstance(state, dict) or any(k not in state for k in _CKPT_KEYS):
+        got = sorted(state) if isinstance(state, dict) else type(state).__name__
+        raise CheckpointError(
+            f"checkpoint {ckpt}: expected the entries {list(_CKPT_KEYS)}, got {got}{fix}"
+        )
+    if state["key"] != key:
+        raise CheckpointError(
+            f"checkpoint {ckpt} belongs to another configuration; use another --out or delete it"
+        )
+    epoch, train_s, hist = state["epoch"], state["train_s"], state["hist"]
+    if isinstance(epoch, bool) or not isinstance(epoch, int) or not 0 <= epoch <= cfg.epochs:
+        raise CheckpointError(
+            f"checkpoint {ckpt}: expected epoch in 0..{cfg.epochs}, got {epoch!r}{fix}"
+        )
+    if not isinstance(train_s, (int, float)) or not (math.isfinite(train_s) and train_s >= 0):
+        raise CheckpointError(f"checkpoint {ckpt}: expected train_s >= 0 [s], got {train_s!r}{fix}")
+    ok_hist = isinstance(hist, dict) and set(hist) == {"train", "val"}
+    ok_hist = ok_hist and all(
+        isinstance(h, list)
+        and len(h) == epoch
+        and all(isinstance(v, (int, float)) and math.isfinite(v) for v in h)
+        for h in hist.values()
+    )
+    if not ok_hist:
+        raise CheckpointError(
+            f"checkpoint {ckpt}: expected a history of {epoch} finite train and val losses{fix}"
+        )
+    if not isinstance(state["net"], dict):
+        raise CheckpointError(f"checkpoint {ckpt}: expected the weights as a dict{fix}")
+    check_state(state["net"], net.state_dict(), f"checkpoint {ckpt}")
+    opt_tensors = [
+        v
+        for s in (state["opt"].get("state", {}) if isinstance(state["opt"], dict) else {}).values()
+        if isinstance(s, dict)
+        for v in s.values()
+        if isinstance(v, torch.Tensor)
+    ]
+    if any(t.is_floating_point() and not bool(torch.isfinite(t).all()) for t in opt_tensors):
+        raise CheckpointError(f"checkpoint {ckpt}: expected a finite optimiser state{fix}")
+    try:
+        net.load_state_dict(state["net"])
+        opt.load_state_dict(state["opt"])
+        gen.set_state(state["gen"])
+        order_rng.bit_generator.state = state["order_rng"]
+        if "torch_rng" in state:  # dropout draws from torch's global generator
+            torch.set_rng_state(state["torch_rng"])
+    except (RuntimeError, ValueError, TypeError, KeyError, IndexError) as exc:
+        raise CheckpointError(
+            f"checkpoint {ckpt}: optimiser or generator state does not fit this run "
+            f"({type(exc).__name__}){fix}"
+        ) from None
+    return hist, float(train_s), epoch
+
+
 def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dict[str, Any]:
     """Train model ``m``; resumes from ``out/checkpoints/model{m}_{joint}.pt`` if present."""
     y_all = train.labels(cfg.joint, cfg.lookahead)
@@ -243,25 +343,8 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
     train_s, start_epoch = 0.0, 0
     ckpt = out / "checkpoints" / f"model{m}_{cfg.joint}.pt"
     key = _config_key(cfg, m)
-    if cfg.checkpoint and ckpt.is_file():
-        try:
-            state = torch.load(ckpt, weights_only=True)
-        except Exception as exc:
-            raise CheckpointError(
-                f"cannot read checkpoint {ckpt}: {exc}; delete it to start this model afresh"
-            ) from exc
-        if state.get("key") != key:
-            raise CheckpointError(
-                f"checkpoint {ckpt} belongs to another configuration; use "
-                f"another --out or delete it"
-            )
-        net.load_state_dict(state["net"])
-        opt.load_state_dict(state["opt"])
-        gen.set_state(state["gen"])
-        order_rng.bit_generator.state = state["order_rng"]
-        hist, train_s, start_epoch = state["hist"], state["train_s"], state["epoch"]
-        if "torch_rng" in state:  # dropout draws from torch's global generator
-            torch.set_rng_state(state["torch_rng"])
+    if cfg.checkpoint and (ckpt.exists() or ckpt.is_symlink()):
+        hist, train_s, start_epoch = _resume(ckpt, key, cfg, net, opt, gen, order_rng)
     n_batches = math.ceil(len(over) / cfg.batch_size)
     bar = None
     if cfg.progress:
@@ -296,22 +379,21 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
         train_s += time.perf_counter() - t0
         if cfg.checkpoint:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
-            tmp = ckpt.with_suffix(".tmp")
-            torch.save(
-                {
-                    "key": key,
-                    "net": net.state_dict(),
-                    "opt": opt.state_dict(),
-                    "gen": gen.get_state(),
-                    "order_rng": order_rng.bit_generator.state,
-                    "torch_rng": torch.get_rng_state(),
-                    "hist": hist,
-                    "train_s": train_s,
-                    "epoch": epoch + 1,
-                },
-                tmp,
-            )
-            tmp.replace(ckpt)
+            with atomic_path(ckpt) as tmp:
+                torch.save(
+                    {
+                        "key": key,
+                        "net": net.state_dict(),
+                        "opt": opt.state_dict(),
+                        "gen": gen.get_state(),
+                        "order_rng": order_rng.bit_generator.state,
+                        "torch_rng": torch.get_rng_state(),
+                        "hist": hist,
+                        "train_s": train_s,
+                        "epoch": epoch + 1,
+                    },
+                    tmp,
+                )
     if bar is not None:
         bar.close()
     return {
@@ -388,6 +470,6 @@ def run_training(cfg: Op3TrainConfig, out: str | Path) -> dict[str, Any]:
         }
         results["test"]["pred"][str(m)] = pred.tolist()
         results["load_avg_end"] = _load_avg()
-        (out / "results.json").write_text(json.dumps(results, indent=1))
+        atomic_write_text(out / "results.json", json.dumps(results, indent=1))
     write_report(results, out)
     return results

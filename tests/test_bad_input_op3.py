@@ -1,0 +1,504 @@
+"""Bad OP3 files and options (issue 11): model files, checkpoints, demonstration files and
+results.json are checked before use; each bad one is refused with its exception class and a
+message naming the field, never a raw torch/numpy error, a MemoryError or a silent NaN.
+
+The property tests mutate a valid file with a seeded generator (hypothesis is not installed):
+every mutation is either loaded with identical predictions or refused with CheckpointError.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import zipfile
+
+import numpy as np
+import pytest
+import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
+
+from humanlike.exceptions import DataFormatError, InvalidInputError
+from humanlike.op3 import train as train_module
+from humanlike.op3.dataset import generate_dataset, load_dataset, save_dataset
+from humanlike.op3.exceptions import CheckpointError, DatasetFileError
+from humanlike.op3.models import build_model, load_model, save_model
+from humanlike.op3.report import read_results
+from humanlike.op3.train import preset
+
+SHAPE = (3, 145, 145)  # the smallest input Model 1 takes: small and fast files
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory):
+    torch.manual_seed(0)
+    net = build_model(4, SHAPE).eval()
+    net.set_label_stats(0.1, 0.3)
+    p = save_model(net, tmp_path_factory.mktemp("m") / "m.safetensors", {"joint": "roll"})
+    return p
+
+
+def _parts(p):
+    with safe_open(str(p), framework="pt") as f:
+        return {k: f.get_tensor(k) for k in f.keys()}, dict(f.metadata())
+
+
+def _rewrite(src, dst, tensors=None, meta=None, config=None):
+    t, m = _parts(src)
+    t.update(tensors or {})
+    m.update(meta or {})
+    if config is not None:
+        cfg = json.loads(m["config"])
+        cfg.update(config)
+        m["config"] = json.dumps(cfg)
+    m = {k: v for k, v in m.items() if v is not None}
+    save_file({k: v for k, v in t.items() if v is not None}, str(dst), m)
+    return dst
+
+
+# ------------------------------------------------------------------ model files
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"maps": [-1, 24, 36, 48]}, "expected config maps as a list of 4 integers in 1..4096"),
+        ({"dropout": 7}, "expected config dropout in [0, 1), got 7"),
+        ({"dropout": "0.25"}, "expected config dropout in [0, 1), got '0.25'"),
+        ({"lstm_hidden": 0}, "expected config lstm_hidden an integer in 1..4096, got 0"),
+        ({"lstm_hidden": 10**9}, "expected config lstm_hidden an integer in 1..4096"),
+        ({"lstm_hidden": 36.0}, "expected config lstm_hidden an integer in 1..4096, got 36.0"),
+        ({"model": 9}, "expected config model an integer in 1..6, got 9"),
+        ({"model": True}, "expected config model an integer in 1..6, got True"),
+        ({"stride": "2"}, "expected config stride an integer in 1..16, got '2'"),
+        ({"lstm": 1}, "expected config lstm true or false, got 1"),
+        ({"input_shape": [1, 145, 145]}, "expected config input_shape (3, H, W)"),
+        ({"input_shape": [3, 145]}, "expected config input_shape as a list of 3 integers"),
+        ({"input_shape": [3, 40, 40]}, "stored config does not make a model: input_shape"),
+        ({"kernels": [[5, 5]] * 3}, "expected config kernels as 4 pairs of integers in 1..64"),
+        ({"dense": [100, -50]}, "expected config dense as a list of up to 16 integers"),
+        ({"extra": 1}, "unknown ['extra']"),
+    ],
+)
+def test_bad_stored_config_is_refused_naming_the_field(model_file, tmp_path, change, message):
+    p = _rewrite(model_file, tmp_path / "bad.safetensors", config=change)
+    with pytest.raises(CheckpointError) as err:
+        load_model(p)
+    assert message in str(err.value)
+    assert str(p) in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("meta", "message"),
+    [
+        ({"config": None}, "expected a stored config (JSON text), got none"),
+        ({"config": "{not json"}, "expected the stored config as JSON, got invalid JSON"),
+        ({"config": "[1, 2]"}, "expected the stored config as a JSON object, got [1, 2]"),
+        ({"config": "null"}, "expected the stored config as a JSON object, got None"),
+        ({"meta": "[1]"}, "expected the stored meta as a JSON object"),
+        ({"meta": "null"}, "expected the stored meta as a JSON object"),
+        ({"format": "humanlike.op3.model/1"}, "expected format 'humanlike.op3.model/2'"),
+    ],
+)
+def test_bad_metadata_is_refused(model_file, tmp_path, meta, message):
+    p = _rewrite(model_file, tmp_path / "bad.safetensors", meta=meta)
+    with pytest.raises(CheckpointError) as err:
+        load_model(p)
+    assert message in str(err.value)
+
+
+def _tensor_cases():
+    return [
+        ("head.0.weight", "nan", "expected finite values in tensor head.0.weight, got NaN/inf"),
+        ("conv1.bias", "inf", "expected finite values in tensor conv1.bias, got NaN/inf"),
+        ("lstm.weight_hh_l0", "nan", "expected finite values in tensor lstm.weight_hh_l0"),
+        ("conv1.weight", "float64", "expected tensor conv1.weight torch.float32 of shape"),
+        ("conv1.weight", "shape", "expected tensor conv1.weight torch.float32 of shape"),
+        ("head.0.bias", "drop", "missing tensors ['head.0.bias']"),
+        ("label_std", "zero", "expected a positive label_std [rad], got 0.0"),
+        ("label_std", "negative", "expected a positive label_std [rad], got -1.0"),
+        ("label_mean", "nan", "expected finite values in tensor label_mean"),
+    ]
+
+
+@pytest.mark.parametrize(("name", "how", "message"), _tensor_cases())
+def test_bad_stored_tensor_is_refused_naming_it(model_file, tmp_path, name, how, message):
+    tensors, _ = _parts(model_file)
+    t = tensors[name].clone()
+    if how == "nan":
+        t.view(-1)[0] = float("nan")
+    elif how == "inf":
+        t.view(-1)[-1] = float("inf")
+    elif how == "float64":
+        t = t.double()
+    elif how == "shape":
+        t = t[:1]
+    elif how == "zero":
+        t.fill_(0.0)
+    elif how == "negative":
+        t.fill_(-1.0)
+    p = _rewrite(
+        model_file, tmp_path / "bad.safetensors", tensors={name: None if how == "drop" else t}
+    )
+    with pytest.raises(CheckpointError) as err:
+        load_model(p)
+    assert message in str(err.value)
+
+
+def test_an_unknown_tensor_is_refused(model_file, tmp_path):
+    p = _rewrite(model_file, tmp_path / "bad.safetensors", tensors={"extra": torch.zeros(2)})
+    with pytest.raises(CheckpointError, match=r"unknown tensors \['extra'\]"):
+        load_model(p)
+
+
+@pytest.fixture
+def alarm():
+    """Fail instead of hanging if a read blocks on a FIFO."""
+    if not hasattr(signal, "SIGALRM"):
+        pytest.skip("needs SIGALRM")
+
+    def boom(*_):
+        raise TimeoutError("the loader blocked")
+
+    old = signal.signal(signal.SIGALRM, boom)
+    signal.alarm(10)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_model_checkpoint_and_data_loaders_refuse_a_fifo_and_a_folder(tmp_path, alarm):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for load, cls in ((load_model, CheckpointError), (load_dataset, DatasetFileError)):
+        with pytest.raises(cls, match="not a regular file"):
+            load(fifo)
+        with pytest.raises(cls, match="got a folder"):
+            load(tmp_path)
+    with pytest.raises(DataFormatError, match="not a regular file"):
+        read_results(fifo)
+
+
+def test_model_file_mutations_load_identically_or_are_refused(model_file, tmp_path):
+    """Every byte mutation: refused with CheckpointError, or the same predictions."""
+    net, _ = load_model(model_file)
+    x = torch.rand(2, *SHAPE, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        ref = net(x)
+    data = model_file.read_bytes()
+    header_len = 8 + int.from_bytes(data[:8], "little")
+    rng = np.random.default_rng(3)
+    p = tmp_path / "mut.safetensors"
+    outcomes = {"same": 0, "refused": 0}
+    for i in range(60):
+        b = bytearray(data)
+        if i % 3 == 0:  # the JSON header: config, metadata, offsets
+            j = int(rng.integers(8, header_len))
+            b[j] = int(rng.integers(32, 127))
+        elif i % 3 == 1:  # the weights: a NaN or an exponent byte
+            j = int(rng.integers(header_len, len(b) - 4)) & ~3
+            b[j : j + 4] = (
+                np.float32("nan").tobytes() if rng.random() < 0.5 else bytes([0, 0, 0x80, 0x7F])
+            )
+        else:  # truncation
+            b = b[: int(rng.integers(0, len(b)))]
+        p.write_bytes(bytes(b))
+        try:
+            got, _ = load_model(p)
+        except CheckpointError:
+            outcomes["refused"] += 1
+            continue
+        with torch.no_grad():
+            out = got(x)
+        assert torch.equal(out, ref), f"mutation {i} loaded with other predictions"
+        outcomes["same"] += 1
+    assert outcomes["refused"] >= 40, outcomes
+
+
+def test_save_model_is_atomic(model_file, tmp_path, monkeypatch):
+    p = tmp_path / "m.safetensors"
+    p.write_bytes(model_file.read_bytes())
+    import safetensors.torch
+
+    def broken(tensors, filename, metadata=None):
+        with open(filename, "wb") as fh:
+            fh.write(b"half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(safetensors.torch, "save_file", broken)
+    with pytest.raises(OSError, match="disk full"):
+        save_model(build_model(1, SHAPE), p)
+    assert p.read_bytes() == model_file.read_bytes()
+    assert [f.name for f in tmp_path.iterdir()] == ["m.safetensors"]
+
+
+def test_label_stats_must_be_finite():
+    net = build_model(1, SHAPE)
+    for mean, std in ((float("nan"), 1.0), (0.0, float("nan")), (0.0, 0.0), (float("inf"), 1.0)):
+        with pytest.raises(InvalidInputError, match="finite positive label std"):
+            net.set_label_stats(mean, std)
+
+
+# ------------------------------------------------------------------ checkpoints
+@pytest.fixture
+def checkpoint(tmp_path):
+    """A valid one-epoch checkpoint of Model 1 and what _resume needs to read it."""
+    cfg = preset("quick", models=(1,), checkpoint=True, progress=False, height=145, width=145)
+    torch.manual_seed(0)
+    net = build_model(1, SHAPE)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    loss = net(torch.rand(2, *SHAPE)).pow(2).mean()
+    loss.backward()
+    opt.step()
+    state = {
+        "key": train_module._config_key(cfg, 1),
+        "net": net.state_dict(),
+        "opt": opt.state_dict(),
+        "gen": torch.Generator().manual_seed(1).get_state(),
+        "order_rng": np.random.default_rng(2).bit_generator.state,
+        "torch_rng": torch.get_rng_state(),
+        "hist": {"train": [0.5], "val": [0.6]},
+        "train_s": 1.0,
+        "epoch": 1,
+    }
+    return cfg, state, tmp_path / "model1_roll.pt"
+
+
+def _resume(cfg, path):
+    net = build_model(1, SHAPE)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    key = train_module._config_key(cfg, 1)
+    gen, rng = torch.Generator(), np.random.default_rng(0)
+    return train_module._resume(path, key, cfg, net, opt, gen, rng), net
+
+
+def test_a_valid_checkpoint_resumes(checkpoint):
+    cfg, state, p = checkpoint
+    torch.save(state, p)
+    (hist, train_s, epoch), net = _resume(cfg, p)
+    assert (hist, train_s, epoch) == (state["hist"], 1.0, 1)
+    for k, v in net.state_dict().items():
+        assert torch.equal(v, state["net"][k])
+
+
+def _nan_weight(s):
+    s["net"]["conv1.weight"] = s["net"]["conv1.weight"].clone().fill_(float("nan"))
+
+
+def _nan_moment(s):
+    s["opt"]["state"][0]["exp_avg"] = s["opt"]["state"][0]["exp_avg"].clone().fill_(float("nan"))
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda s: s.pop("net"), "expected the entries"),
+        (lambda s: s.update(epoch=99), "expected epoch in 0..2, got 99"),
+        (lambda s: s.update(epoch="1"), "expected epoch in 0..2, got '1'"),
+        (lambda s: s.update(train_s=float("nan")), "expected train_s >= 0 [s], got nan"),
+        (lambda s: s.update(hist={"train": [0.5]}), "expected a history of 1 finite train and val"),
+        (lambda s: s["hist"].update(val=[float("inf")]), "expected a history of 1 finite"),
+        (_nan_weight, "expected finite values in tensor conv1.weight"),
+        (lambda s: s["net"].pop("head.0.bias"), "missing tensors ['head.0.bias']"),
+        (_nan_moment, "expected a finite optimiser state"),
+        (lambda s: s.update(gen=torch.zeros(3, dtype=torch.uint8)), "generator state does not fit"),
+        (lambda s: s.update(key="other"), "belongs to another configuration"),
+    ],
+)
+def test_a_bad_checkpoint_is_refused_before_use(checkpoint, mutate, message):
+    cfg, state, p = checkpoint
+    mutate(state)
+    torch.save(state, p)
+    with pytest.raises(CheckpointError) as err:
+        _resume(cfg, p)
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize("content", [b"garbage" * 10, b"", b"PK\x03\x04broken zip"])
+def test_garbage_checkpoint_does_not_suggest_unsafe_loading(checkpoint, content):
+    cfg, _, p = checkpoint
+    p.write_bytes(content)
+    with pytest.raises(CheckpointError) as err:
+        _resume(cfg, p)
+    text = str(err.value)
+    assert text.startswith(f"cannot read checkpoint {p}") and "delete it" in text
+    assert "weights_only" not in text and "pickle" not in text.lower()
+
+
+def test_a_pickled_object_in_a_checkpoint_is_not_loaded(checkpoint):
+    cfg, _, p = checkpoint
+    torch.save({"key": object()}, p)
+    with pytest.raises(CheckpointError) as err:
+        _resume(cfg, p)
+    assert "weights_only" not in str(err.value)
+
+
+def test_training_options_out_of_range():
+    for kw, message in (
+        ({"lr": float("nan")}, "expected lr > 0, got nan"),
+        ({"lr": -1.0}, "expected lr > 0, got -1.0"),
+        ({"seed": -1}, "expected seed >= 0, got -1"),
+        ({"threads": 0}, "expected threads >= 1 or None, got 0"),
+        ({"height": 0}, "expected height >= 1 [px], got 0"),
+        ({"n_test_images": 0}, "expected n_test_images >= 1 or None, got 0"),
+    ):
+        with pytest.raises(InvalidInputError) as err:
+            preset("quick", **kw)
+        assert str(err.value) == message
+
+
+# ------------------------------------------------------------------ demonstration files
+@pytest.fixture(scope="module")
+def ds():
+    return generate_dataset(6, 24, 32, objects=("ball",), seed=1)
+
+
+@pytest.fixture
+def good(ds, tmp_path):
+    return save_dataset(ds, tmp_path / "good.npz")
+
+
+def _replace_member(src, dst, name, payload):
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for info in zin.infolist():
+            data = payload if info.filename == f"{name}.npy" else zin.read(info)
+            zout.writestr(info.filename, data)
+    return dst
+
+
+def _npy(header, body=b""):
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, header)
+    return buf.getvalue() + body
+
+
+def test_a_header_claiming_terabytes_is_refused_without_allocating(good, tmp_path):
+    # 1.26 TiB of float64 claimed by a header over 48 bytes of data
+    shape = (173_000_000_000,)
+    header = {"descr": "<f8", "fortran_order": False, "shape": shape}
+    p = _replace_member(good, tmp_path / "huge.npz", "q", _npy(header, b"\0" * 48))
+    with pytest.raises(DatasetFileError) as err:
+        load_dataset(p)
+    assert "the array header claims (173000000000,) float64 (1.26 TiB)" in str(err.value)
+    assert str(p) in str(err.value) and "[q]" in str(err.value)
+
+
+def test_a_header_that_disagrees_with_the_data_is_refused(good, tmp_path):
+    header = {"descr": "<f8", "fortran_order": False, "shape": (6, 9)}
+    p = _replace_member(good, tmp_path / "odd.npz", "q", _npy(header, b"\0" * 8 * 48))
+    with pytest.raises(
+        DatasetFileError, match=r"claims \(6, 9\) float64 \(432 bytes\), the file stores 384 bytes"
+    ):
+        load_dataset(p)
+
+
+def test_an_object_array_is_refused_without_suggesting_allow_pickle(good, tmp_path):
+    buf = io.BytesIO()
+    np.save(buf, np.array([{"a": 1}] * 6, dtype=object), allow_pickle=True)
+    p = _replace_member(good, tmp_path / "obj.npz", "episode", buf.getvalue())
+    with pytest.raises(DatasetFileError) as err:
+        load_dataset(p)
+    assert "got Python objects (a pickle, which humanlike never loads)" in str(err.value)
+    assert "allow_pickle" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        b"\x80\x04\x95garbage pickle",  # what np.load would try to unpickle
+        np.lib.format.MAGIC_PREFIX + b"\x01\x00garbage",  # a lone .npy
+        b"",
+        b"PK\x03\x04" + b"\0" * 30,
+    ],
+)
+def test_garbage_npz_does_not_suggest_allow_pickle(tmp_path, content):
+    p = tmp_path / "g.npz"
+    p.write_bytes(content)
+    with pytest.raises(DatasetFileError) as err:
+        load_dataset(p)
+    assert str(err.value).startswith(f"cannot read OP3 demonstration file {p}")
+    assert "allow_pickle" not in str(err.value) and "pickled" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        (
+            "joint_names",
+            ("a",) * 7,
+            "expected 8 joint_names (the OP3's joints), got 7: " + str(["a"] * 7),
+        ),
+        ("q", "nan", "expected finite q, got NaN/inf at frame(s) [0]"),
+        ("object_center", "inf", "expected finite object_center, got NaN/inf at frame(s) [0]"),
+        ("q", "complex", "expected q of shape (6, 8) float, got (6, 8) complex128"),
+        ("episode", "float", "expected episode integers of shape (6,), got float64 (6,)"),
+        ("meta", [1, 2], "expected meta as a JSON object, got list"),
+        ("object", "big", "expected object indices in 0..0 (object_names), got 0..5"),
+    ],
+)
+def test_inconsistent_data_sets_are_refused_naming_the_field(ds, tmp_path, field, value, message):
+    bad = ds.subset(np.arange(len(ds)))
+    if value == "nan":
+        bad.q[0, 0] = np.nan
+    elif value == "inf":
+        bad.object_center[0, 0] = np.inf
+    elif value == "complex":
+        bad.q = bad.q.astype(complex)
+    elif value == "float":
+        bad.episode = bad.episode.astype(float)
+    elif value == "big":
+        bad.object = np.arange(len(ds), dtype=np.int8)
+    else:
+        setattr(bad, field, value)
+    with pytest.raises(DatasetFileError) as err:
+        save_dataset(bad, tmp_path / "x.npz")
+    assert str(err.value) == f"data set: {message}"
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_dataset_mutations_load_or_are_refused(good, ds, tmp_path):
+    data = good.read_bytes()
+    rng = np.random.default_rng(5)
+    p = tmp_path / "mut.npz"
+    refused = 0
+    for _ in range(40):
+        b = bytearray(data)
+        j = int(rng.integers(0, len(b)))
+        if rng.random() < 0.5:
+            b[j] = int(rng.integers(0, 256))
+        else:
+            del b[j:]
+        p.write_bytes(bytes(b))
+        try:
+            back = load_dataset(p)
+        except DatasetFileError:
+            refused += 1
+            continue
+        assert np.array_equal(back.images, ds.images) and np.array_equal(back.q, ds.q)
+    assert refused >= 20
+
+
+# ------------------------------------------------------------------ results.json
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("{not json", "expected the JSON written by humanlike op3 train, got invalid JSON"),
+        ("[1, 2]", "expected a JSON object, got [1, 2]"),
+        ("{}", "expected the field 'joint', missing"),
+    ],
+)
+def test_corrupt_results_json(tmp_path, content, message):
+    p = tmp_path / "results.json"
+    p.write_text(content)
+    with pytest.raises(DataFormatError) as err:
+        read_results(p)
+    assert str(err.value).startswith(f"{p}: {message}")
