@@ -125,23 +125,11 @@ def objectives(levels, v, soft):
     return [*f, float(viol @ viol)]
 
 
-PROXQP_XFAIL = pytest.mark.xfail(
-    strict=True,
-    reason="known: ProxQP (eps_abs 1e-9) stops short on some of these degenerate problems "
-    "(a failed level, or a weighted objective 4e-6 above the optimum, relative)",
-)
-
-
-def _solver_param(solver, *rest):
-    marks = [PROXQP_XFAIL] if solver == "proxqp" else []
-    return pytest.param(solver, *rest, marks=marks, id="-".join(map(str, (solver, *rest))))
-
-
 def modes():
     out = [("daqp", True, True), ("daqp", True, False)]  # hierarchical: buffers, stacked
     out += [(s, False, True) for s in available_solvers()]  # level by level
     out.append(("qpsolvers:daqp", False, True))
-    return [_solver_param(*m) for m in out]
+    return out
 
 
 def make_hierarchy(levels, solver, native, fixed_rows, **kw):
@@ -207,9 +195,7 @@ def test_strict_hierarchy_matches_reference(solver, native, fixed_rows):
     print(f"{solver} native={native} fixed_rows={fixed_rows}: worst relative gap {worst:.1e}")
 
 
-@pytest.mark.parametrize(
-    "solver", [_solver_param(s) for s in [*available_solvers(), "qpsolvers:daqp"]]
-)
+@pytest.mark.parametrize("solver", [*available_solvers(), "qpsolvers:daqp"])
 def test_weighted_mode_matches_reference(solver):
     weights = [1.0, 1e-2, 1e-4]
     for seed in SEEDS:

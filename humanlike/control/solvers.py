@@ -150,11 +150,16 @@ class ProxqpBackend(QPBackend):
         qp = self._qps.get(key)
         if qp is None:
             qp = self._proxqp.dense.QP(n, 0, m)
-            qp.settings.eps_abs = self.eps_abs
+            eps_abs = self.eps_abs
+            qp.settings.eps_abs = eps_abs
             qp.settings.eps_rel = 0.0
+            # without the duality-gap test proxsuite stopped on a wrong active set (level-0
+            # objective 2e-6 above the optimum, relative, in tests/test_qp_reference.py)
+            qp.settings.check_duality_gap = True
+            qp.settings.eps_duality_gap_abs = eps_abs
+            qp.settings.eps_duality_gap_rel = 0.0
             # the hierarchy's QPs are feasible by construction: proxsuite's default
             # infeasibility tolerances (1e-4) declared feasible degenerate problems infeasible
-            # (tests/test_qp_reference.py)
             qp.settings.eps_primal_inf = self.eps_infeasible
             qp.settings.eps_dual_inf = self.eps_infeasible
             qp.settings.verbose = False
@@ -169,8 +174,9 @@ class ProxqpBackend(QPBackend):
         info = qp.results.info
         if info.status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
             # on degenerate vertices proxsuite can stop with a premature infeasibility verdict
-            # although its iterate meets both residuals to 10 eps_abs: that iterate is used
-            tol = 10.0 * self.eps_abs
+            # (or at its iteration limit) although its iterate meets both residuals to
+            # 100 eps_abs: that iterate is used (the hierarchy clips it into the box)
+            tol = 100.0 * self.eps_abs
             if not (info.pri_res <= tol and info.dua_res <= tol):
                 return None
         return np.array(qp.results.x)
