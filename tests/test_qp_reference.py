@@ -263,3 +263,26 @@ def test_each_controller_cost_changes_the_solution_when_it_should(arm, q0, solve
     ):
         moved = _first_velocity(arm, q0, True, "weighted", solver, **{name: value})
         assert np.max(np.abs(moved - wbase)) > 1e-3, name
+
+
+@pytest.mark.parametrize("use_swivel", [True, False])
+def test_step_info_residuals_on_the_default_path(arm, q0, use_swivel):
+    """``StepInfo.residuals``: one weighted residual per task level at ``v_d`` (NaN where the
+    level's task is off), on the default daqp hierarchical path."""
+    import pinocchio as pin
+
+    ctrl = HumanlikeController(arm, ControllerConfig(use_swivel_task=use_swivel), q0=q0)
+    st = ctrl.reference_state()
+    T = arm.fk(q0)
+    target = pin.SE3(T.rotation, T.translation + np.array([0.0, 0.2, 0.0]))  # beyond the box
+    out = ctrl.step(q0, np.zeros(7), target, psi_hat=arm.swivel(q0) + 0.3)
+    tasks = (ctrl.hand_task, ctrl.swivel_task, ctrl.posture_task)
+    expected = [
+        float(np.linalg.norm(A @ out.v_d - b)) if t.is_active(st) else math.nan
+        for t in tasks
+        for A, b in [t.compute_task_rows(st)]
+    ]
+    assert len(out.info.residuals) == 3
+    np.testing.assert_allclose(out.info.residuals, expected, rtol=1e-9, atol=1e-12)
+    assert out.info.residuals[0] > 1.0  # the hand level is not met: a real residual
+    assert math.isnan(out.info.residuals[1]) != use_swivel
