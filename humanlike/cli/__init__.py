@@ -3,6 +3,12 @@
 One module per verb group (:mod:`.learning`: ``compare``, ``fit``; :mod:`.simulate`;
 :mod:`.op3`; :mod:`.demo`), each a thin layer of options over library functions. They are
 imported only when their verb runs, so that ``humanlike robots`` does not pay for torch.
+
+**Errors.** Every verb runs under one handler (:class:`_LazyGroup`): a
+:class:`~humanlike.HumanlikeError` raised anywhere below becomes one line on stderr,
+``Error: <message>``, and exit code 2, the code click gives a bad option (a bad option's value
+is refused by click itself, also with exit code 2). A verb checks its output location before it
+starts computing (:mod:`humanlike._io`).
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ import json
 
 import click
 
-__all__ = ["main"]
+__all__ = ["main", "HumanlikeCliError", "EXIT_BAD_INPUT"]
 
 # verb -> (module, attribute), imported on first use.
 _LAZY_COMMANDS = {
@@ -24,7 +30,30 @@ _LAZY_COMMANDS = {
 }
 
 
+EXIT_BAD_INPUT = 2
+"""Exit code of a refused input: a HumanlikeError, or a bad option (click's own code)."""
+
+
+class HumanlikeCliError(click.ClickException):
+    """A :class:`~humanlike.HumanlikeError` as a one-line CLI error with exit code 2."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, exc: Exception) -> None:
+        super().__init__(" ".join(str(exc).split()) or type(exc).__name__)
+
+
 class _LazyGroup(click.Group):
+    """The verbs, imported on first use, each run under the one error handler."""
+
+    def invoke(self, ctx: click.Context) -> object:
+        from humanlike.exceptions import HumanlikeError
+
+        try:
+            return super().invoke(ctx)
+        except HumanlikeError as exc:
+            raise HumanlikeCliError(exc) from exc
+
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(set(super().list_commands(ctx)) | set(_LAZY_COMMANDS))
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from humanlike._io import check_output_dir
+
 __all__ = ["demo"]
 
 
@@ -30,6 +32,7 @@ def demo(out: str, full: bool, html: bool, no_progress: bool) -> None:
     """Run the main job on the embedded default data and write a report."""
     from humanlike.demo import run_demo
 
+    check_output_dir(out, "--out")  # before the work: a bad folder fails now, not at the end
     run_demo(out, full=full, html=html, progress=not no_progress)
     data = json.loads((Path(out) / "swivel" / "results.json").read_text())
     best = min(data["models"], key=lambda name: data[name]["rmse_mean"])

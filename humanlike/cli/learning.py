@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from humanlike.exceptions import HumanlikeError
+from humanlike._io import check_output_dir, check_output_file
 from humanlike.learning import MODEL_KINDS, fit_swivel, load_swivel, run_comparison
 from humanlike.learning.card import write_model_card
 from humanlike.learning.training import resolve_data
@@ -142,7 +142,13 @@ def _recording_options(f):
     is_flag=True,
     help="Score every held-out frame (default: only well-conditioned ones).",
 )
-@click.option("--jobs", "n_jobs", default=None, type=int, help="Worker processes (default: cores).")
+@click.option(
+    "--jobs",
+    "n_jobs",
+    default=None,
+    type=click.IntRange(min=1),
+    help="Worker processes (default: cores).",
+)
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def compare(
     data,
@@ -165,28 +171,29 @@ def compare(
     no_progress,
 ) -> None:
     """Compare DCNN, FFNN, CFNN, LSTM by leave-one-group-out and write a report."""
-    try:
-        res = run_comparison(
-            data=list(data) or None,
-            models=_models(models),
-            runs=runs,
-            folds=folds,
-            quick=quick,
-            out_dir=out,
-            n_jobs=n_jobs,
-            progress=not no_progress,
-            down=down,
-            side=None if side == "both" else side,
-            forward=forward,
-            config={**_parse_set(settings), **({"head": head} if head else {})} or None,
-            use_orientation=False if position_only else None,
-            split=split,
-            test_data=list(test_data) or None,
-            score_all=all_frames,
-            select=_parse_select(select),
-        )
-    except HumanlikeError as exc:
-        raise click.ClickException(str(exc)) from None
+    names = _models(models)
+    config = {**_parse_set(settings), **({"head": head} if head else {})} or None
+    selection = _parse_select(select)
+    check_output_dir(out, "--out")  # before the work: a bad folder fails now, not at the end
+    res = run_comparison(
+        data=list(data) or None,
+        models=names,
+        runs=runs,
+        folds=folds,
+        quick=quick,
+        out_dir=out,
+        n_jobs=n_jobs,
+        progress=not no_progress,
+        down=down,
+        side=None if side == "both" else side,
+        forward=forward,
+        config=config,
+        use_orientation=False if position_only else None,
+        split=split,
+        test_data=list(test_data) or None,
+        score_all=all_frames,
+        select=selection,
+    )
     click.echo(f"{'model':<6} {'RMSE [rad]':>18} {'predict [us]':>14} {'total [s]':>10}")
     for m in res["models"]:
         r = res[m]
@@ -234,7 +241,9 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
     help="Model file to write (.safetensors).",
 )
 @_recording_options
-@click.option("--epochs", default=None, type=int, help="Override max_epochs.")
+@click.option(
+    "--epochs", default=None, type=click.IntRange(min=1), help="Override max_epochs (>= 1)."
+)
 @click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
@@ -297,64 +306,64 @@ def fit(
 ) -> None:
     """Train one swivel-angle model (or adapt one with --init) and save it."""
     cfg: dict[str, Any] = {"seed": seed, **_parse_set(settings)}
-    if epochs:
+    check_output_file(out, "--out")  # before the training: a bad folder fails now
+    if card:
+        check_output_file(Path(out).with_suffix(".md"), "--card")
+    if epochs is not None:
         cfg["max_epochs"] = epochs
     if head:
         cfg["head"] = head
     if early_stopping:
         cfg["early_stopping"] = True
     sides = None if side == "both" else side
-    try:
-        if init is not None:
-            if not data:
-                raise click.UsageError("--init adapts a model to --data: give the recordings")
-            ignored = [f for f, on in (("--card", card), ("--ensemble", ensemble > 1)) if on]
-            if ignored:
-                raise click.UsageError(
-                    f"--init adapts the given model as it is; {', '.join(ignored)} would be "
-                    "ignored: leave them out"
-                )
-            base = load_swivel(init)
-            demos = resolve_data(list(data), down=down, side=sides, forward=forward)
-            adapted = base.adapt(demos, seconds=seconds, seed=seed)
-            adapted.save(out)
-            info = adapted.adaptation_ or {}
-            click.echo(f"{adapted!r} adapted from {init}: {info} -> {out}")
-            return
-        evaluation = None
-        if card and card_eval:
-            import tempfile
-
-            with tempfile.TemporaryDirectory() as tmp:
-                evaluation = run_comparison(
-                    list(data) or None,
-                    models=[model],
-                    runs=1,
-                    out_dir=tmp,
-                    progress=True,
-                    down=down,
-                    side=sides,
-                    forward=forward,
-                    config=cfg,
-                    split=card_eval,
-                    plots=False,
-                )
-        m = fit_swivel(
-            list(data) or None,
-            model,
-            down=down,
-            side=sides,
-            forward=forward,
-            ensemble=ensemble,
-            **cfg,
-        )
-        m.save(out)
-        if card:
-            card_path = write_model_card(
-                m, Path(out).with_suffix(".md"), data=list(data) or None, evaluation=evaluation
+    if init is not None:
+        if not data:
+            raise click.UsageError("--init adapts a model to --data: give the recordings")
+        ignored = [f for f, on in (("--card", card), ("--ensemble", ensemble > 1)) if on]
+        if ignored:
+            raise click.UsageError(
+                f"--init adapts the given model as it is; {', '.join(ignored)} would be "
+                "ignored: leave them out"
             )
-    except HumanlikeError as exc:
-        raise click.ClickException(str(exc)) from None
+        base = load_swivel(init)
+        demos = resolve_data(list(data), down=down, side=sides, forward=forward)
+        adapted = base.adapt(demos, seconds=seconds, seed=seed)
+        adapted.save(out)
+        info = adapted.adaptation_ or {}
+        click.echo(f"{adapted!r} adapted from {init}: {info} -> {out}")
+        return
+    evaluation = None
+    if card and card_eval:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            evaluation = run_comparison(
+                list(data) or None,
+                models=[model],
+                runs=1,
+                out_dir=tmp,
+                progress=True,
+                down=down,
+                side=sides,
+                forward=forward,
+                config=cfg,
+                split=card_eval,
+                plots=False,
+            )
+    m = fit_swivel(
+        list(data) or None,
+        model,
+        down=down,
+        side=sides,
+        forward=forward,
+        ensemble=ensemble,
+        **cfg,
+    )
+    m.save(out)
+    if card:
+        card_path = write_model_card(
+            m, Path(out).with_suffix(".md"), data=list(data) or None, evaluation=evaluation
+        )
     info = m.train_info_
     click.echo(
         f"{m!r}: {info['n_train']} samples, {info['epochs']} epochs, "

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import click
 
-from humanlike.exceptions import HumanlikeError, InvalidInputError
+from humanlike._io import check_output_dir, check_output_file
+from humanlike.exceptions import DataFormatError
 from humanlike.op3.dataset import generate_dataset, save_dataset
 from humanlike.op3.paper import PAPER_INPUT, PAPER_N_IMAGES, PAPER_PARAMS, PAPER_RESOLUTION
-from humanlike.op3.report import write_report
+from humanlike.op3.report import read_results, write_report
 from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
 __all__ = ["op3"]
@@ -46,10 +47,7 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
     """Layer output shapes and parameter counts of each model."""
     from humanlike.op3.models import build_model, summarize
 
-    try:
-        infos = [summarize(build_model(m, (3, height, width))) for m in _parse_models(models_text)]
-    except InvalidInputError as exc:
-        raise click.ClickException(str(exc)) from exc
+    infos = [summarize(build_model(m, (3, height, width))) for m in _parse_models(models_text)]
     if as_json:
         click.echo(json.dumps(infos, indent=2))
         return
@@ -69,10 +67,28 @@ def summary(as_json: bool, height: int, width: int, models_text: str) -> None:
 
 
 @op3.command()
-@click.option("--n-images", default=PAPER_N_IMAGES, show_default=True, help="Frames to record.")
-@click.option("--height", default=PAPER_RESOLUTION[0], show_default=True, help="Image height [px].")
-@click.option("--width", default=PAPER_RESOLUTION[1], show_default=True, help="Image width [px].")
-@click.option("--seed", default=0, show_default=True)
+@click.option(
+    "--n-images",
+    default=PAPER_N_IMAGES,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Frames to record.",
+)
+@click.option(
+    "--height",
+    default=PAPER_RESOLUTION[0],
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Image height [px].",
+)
+@click.option(
+    "--width",
+    default=PAPER_RESOLUTION[1],
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Image width [px].",
+)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
 @click.option(
     "--test",
     "test_episode",
@@ -86,6 +102,7 @@ def generate(
     n_images: int, height: int, width: int, seed: int, test_episode: bool, out: str
 ) -> None:
     """Teleoperate and render demonstrations into an .npz file (format: docs/op3.md)."""
+    check_output_file(out, "--out")  # before the rendering: a bad folder fails now
     objects = (TEST_OBJECT,) if test_episode else TRAIN_OBJECTS
     ds = generate_dataset(
         n_images,
@@ -119,14 +136,20 @@ def generate(
     show_default=True,
 )
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False))
-@click.option("--epochs", type=int, default=None, help="Override the preset's epochs.")
-@click.option("--n-images", type=int, default=None, help="Override the preset's data size.")
-@click.option("--threads", type=int, default=None, help="torch threads (default: torch's).")
-@click.option("--seed", type=int, default=None)
+@click.option(
+    "--epochs", type=click.IntRange(min=1), default=None, help="Override the preset's epochs."
+)
+@click.option(
+    "--n-images", type=click.IntRange(min=10), default=None, help="Override the preset's data size."
+)
+@click.option(
+    "--threads", type=click.IntRange(min=1), default=None, help="torch threads (default: torch's)."
+)
+@click.option("--seed", type=click.IntRange(min=0), default=None)
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option(
     "--lookahead",
-    type=int,
+    type=click.IntRange(min=0),
     default=None,
     help="Label = joint position K key presses later (0, the default: the paper's).",
 )
@@ -149,21 +172,19 @@ def train(
     """
     from humanlike.op3.train import preset, run_training
 
-    try:
-        cfg = preset(
-            preset_name,
-            joint=joint,
-            models=_parse_models(models_text),
-            epochs=epochs,
-            n_images=n_images,
-            threads=threads,
-            seed=seed,
-            progress=not no_progress,
-            lookahead=lookahead,
-        )
-        results = run_training(cfg, out)
-    except HumanlikeError as exc:
-        raise click.ClickException(str(exc)) from exc
+    cfg = preset(
+        preset_name,
+        joint=joint,
+        models=_parse_models(models_text),
+        epochs=epochs,
+        n_images=n_images,
+        threads=threads,
+        seed=seed,
+        progress=not no_progress,
+        lookahead=lookahead,
+    )
+    check_output_dir(out, "--out")  # before the training: a bad folder fails now
+    results = run_training(cfg, out)
     for m, r in results["models"].items():
         click.echo(
             f"Model {m}: train {r['train_loss']:.5f}  val {r['val_loss']:.5f}  "
@@ -179,5 +200,7 @@ def report(out: str) -> None:
     """Rewrite report.md and the plots of a finished run from its results.json."""
     p = Path(out) / "results.json"
     if not p.is_file():
-        raise click.ClickException(f"{p} not found; expected the folder of a training run")
-    click.echo(f"wrote {write_report(json.loads(p.read_text()), out)}")
+        raise DataFormatError(f"{p} not found; expected the folder of a training run")
+    results = read_results(p)
+    check_output_dir(out, "OUT")
+    click.echo(f"wrote {write_report(results, out)}")

@@ -1,0 +1,240 @@
+"""The CLI's one error handler (issue 11): for every verb, a refused input is one line on stderr,
+``Error: <what was expected>``, exit code 2, no traceback; and a bad output location is refused
+before the verb starts its work (the work function is replaced by one that fails the test).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from humanlike.cli import main
+from humanlike.exceptions import ControlError, RobotModelError
+
+root_can_write_anywhere = pytest.mark.skipif(
+    hasattr(os, "geteuid") and os.geteuid() == 0,
+    reason="root writes into read-only folders; the not-a-folder cases cover the probe",
+)
+
+
+def _run(args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def _refused(res, *fragments):
+    """Exit code 2, one line on stderr that starts with 'Error: ' and holds each fragment."""
+    assert res.exit_code == 2, (res.exit_code, res.output, res.exception)
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    lines = res.stderr.strip().splitlines()
+    assert lines, res.output
+    last = lines[-1]  # click's usage errors print "Usage: ..." lines before the error line
+    assert last.startswith("Error: "), res.stderr
+    if len(lines) > 1:
+        assert lines[0].startswith("Usage: "), res.stderr
+    assert "Traceback" not in res.output
+    for f in fragments:
+        assert f in last, (f, last)
+    return last
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Replace the functions that do a verb's work: reaching one fails the test."""
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the work started before the output location was checked")
+
+    import humanlike.cli.learning as learning_cli
+    import humanlike.cli.op3 as op3_cli
+    import humanlike.demo as demo_module
+    import humanlike.op3.train as train_module
+
+    monkeypatch.setattr(learning_cli, "run_comparison", forbidden)
+    monkeypatch.setattr(learning_cli, "fit_swivel", forbidden)
+    monkeypatch.setattr(op3_cli, "generate_dataset", forbidden)
+    monkeypatch.setattr(train_module, "run_training", forbidden)
+    monkeypatch.setattr(demo_module, "run_demo", forbidden)
+
+
+@pytest.fixture
+def a_file(tmp_path):
+    p = tmp_path / "a_file.txt"
+    p.write_text("x")
+    return p
+
+
+# ------------------------------------------------------------------ the handler, per verb
+def test_robots(monkeypatch):
+    import humanlike.robots
+
+    def broken():
+        raise RobotModelError("robots folder damaged:\nexpected robots/<name>/model.urdf")
+
+    monkeypatch.setattr(humanlike.robots, "available_robots", broken)
+    last = _refused(_run(["robots"]), "robots folder damaged: expected robots/<name>/model.urdf")
+    assert last == "Error: robots folder damaged: expected robots/<name>/model.urdf"
+
+
+def test_simulate(monkeypatch, tmp_path):
+    import humanlike.control.scenarios as scenarios
+
+    def refuse(**kwargs):
+        raise ControlError("expected a 7-DoF arm, got a 6-DoF one")
+
+    monkeypatch.setattr(scenarios, "ScenarioConfig", refuse)
+    _refused(_run(["simulate", "--out", tmp_path / "sim"]), "expected a 7-DoF arm")
+
+
+def test_compare_refuses_a_recording_that_is_not_one(tmp_path):
+    bad = tmp_path / "notes.csv"
+    bad.write_text("hello,world\n1,2\n")
+    _refused(
+        _run(["compare", "--data", bad, "--out", tmp_path / "out", "--quick"]),
+        "cannot tell the format",
+    )
+
+
+def test_compare_bad_jobs(tmp_path, no_work):
+    for jobs in ("-1", "0"):
+        _refused(
+            _run(["compare", "--jobs", jobs, "--out", tmp_path / "o"]),
+            f"Invalid value for '--jobs': {jobs} is not in the range x>=1.",
+        )
+
+
+def test_fit_epochs_zero_is_refused_not_the_default(tmp_path, no_work):
+    _refused(
+        _run(["fit", "--epochs", "0", "--out", tmp_path / "m.safetensors"]),
+        "Invalid value for '--epochs': 0 is not in the range x>=1.",
+    )
+
+
+def test_fit_epochs_reaches_the_training(tmp_path, monkeypatch):
+    import humanlike.cli.learning as learning_cli
+
+    seen = {}
+
+    def capture(data, model, **kw):
+        seen.update(kw)
+        raise ControlError("stop here")
+
+    monkeypatch.setattr(learning_cli, "fit_swivel", capture)
+    _refused(_run(["fit", "--epochs", "1", "--out", tmp_path / "m.safetensors"]), "stop here")
+    assert seen["max_epochs"] == 1
+
+
+def test_op3_summary(tmp_path):
+    _refused(_run(["op3", "summary", "--height", "90"]), "too small for Model 1")
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--n-images", "0"), ("--height", "0"), ("--width", "-3"), ("--seed", "-1")],
+)
+def test_op3_generate_bad_sizes(tmp_path, no_work, option, value):
+    _refused(
+        _run(["op3", "generate", option, value, "--out", tmp_path / "d.npz"]),
+        f"Invalid value for '{option}': {value} is not in the range",
+    )
+
+
+@pytest.mark.parametrize(
+    ("option", "value"), [("--threads", "0"), ("--epochs", "0"), ("--lookahead", "-1")]
+)
+def test_op3_train_bad_options(tmp_path, no_work, option, value):
+    _refused(
+        _run(["op3", "train", "--preset", "quick", option, value, "--out", tmp_path / "o"]),
+        f"Invalid value for '{option}': {value} is not in the range",
+    )
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("{not json", "expected the JSON written by humanlike op3 train, got invalid JSON"),
+        ("[]", "expected a JSON object, got []"),
+        (json.dumps({"joint": "yaw"}), "expected the field 'resolution', missing"),
+    ],
+)
+def test_op3_report_on_a_corrupt_results_json(tmp_path, content, fragment):
+    (tmp_path / "results.json").write_text(content)
+    _refused(_run(["op3", "report", tmp_path]), str(tmp_path / "results.json"), fragment)
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_op3_report_without_results_json(tmp_path):
+    _refused(_run(["op3", "report", tmp_path]), "results.json not found")
+
+
+# ------------------------------------------------------------------ output locations
+def _out_cases(tmp_path, a_file):
+    missing = tmp_path / "no"
+    parent = "Expected the parent folder of --out"
+    return [
+        # (argv, fragment of the message): click refuses a file for a folder and the reverse,
+        # humanlike a missing or unusable parent folder
+        (["compare", "--quick", "--out", a_file], f"Directory '{a_file}' is a file."),
+        (["compare", "--quick", "--out", missing / "o"], f"{parent} '{missing / 'o'}' to exist"),
+        (["fit", "--out", missing / "m.safetensors"], f"got no folder '{missing}'"),
+        (["fit", "--out", tmp_path], f"File '{tmp_path}' is a directory."),
+        (["fit", "--out", a_file / "m.safetensors"], f"got no folder '{a_file}'"),
+        (["op3", "generate", "--out", missing / "d.npz"], f"got no folder '{missing}'"),
+        (["op3", "generate", "--out", tmp_path], f"File '{tmp_path}' is a directory."),
+        (["op3", "train", "--preset", "quick", "--out", missing / "o"], f"{parent} '"),
+        (["op3", "train", "--preset", "quick", "--out", a_file], "is a file."),
+        (["demo", "--out", missing / "r"], f"got no folder '{missing}'"),
+        (["demo", "--out", a_file], f"Directory '{a_file}' is a file."),
+    ]
+
+
+@pytest.mark.parametrize("case", range(11))
+def test_a_bad_output_location_is_refused_before_the_work(tmp_path, a_file, no_work, case):
+    args, fragment = _out_cases(tmp_path, a_file)[case]
+    _refused(_run(args), fragment)
+    assert not (tmp_path / "no").exists()
+
+
+def test_fit_card_location_is_checked_first(tmp_path, no_work):
+    (tmp_path / "m.md").mkdir()  # the card's place is taken by a folder
+    _refused(
+        _run(["fit", "--card", "--out", tmp_path / "m.safetensors"]),
+        "Expected --card to be a file name",
+    )
+
+
+@root_can_write_anywhere
+@pytest.mark.parametrize("verb", ["compare", "fit", "op3 generate", "op3 train", "demo"])
+def test_a_read_only_output_folder_is_refused_before_the_work(tmp_path, no_work, verb):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        out = {
+            "compare": ro / "o",
+            "fit": ro / "m.safetensors",
+            "op3 generate": ro / "d.npz",
+            "op3 train": ro / "o",
+            "demo": ro / "r",
+        }[verb]
+        extra = ["--preset", "quick"] if verb == "op3 train" else []
+        _refused(_run([*verb.split(), *extra, "--out", out]), "which cannot be written")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_python_m_prints_one_line_and_exits_2(tmp_path):
+    (tmp_path / "results.json").write_text("{broken")
+    r = subprocess.run(
+        [sys.executable, "-m", "humanlike.cli", "op3", "report", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("Error: "), r.stderr
+    assert "invalid JSON" in r.stderr and r.stdout == ""
