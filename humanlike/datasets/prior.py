@@ -64,6 +64,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike._jit import kernel
 from humanlike._version import __version__
+from humanlike.datasets.comfort import (
+    GRID,
+    GRID_STEP,
+    CostTerms,
+    comfort_cost,
+    cost_terms,
+    grid_argmin,
+)
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import (
     NEUTRAL_HAND,
@@ -111,11 +119,10 @@ The start of fits that must not depend on ue_adl (cross-validation on it): the d
 WEIGHT_NAMES = ("w_wrist", "w_pronation", "w_torso", "w_back", "phi0", "psi_offset")
 """The six numbers of a prior, in the order of :meth:`ComfortPrior.as_array`."""
 
-GRID_SIZE = 72
-_GRID = np.linspace(-np.pi, np.pi, GRID_SIZE, endpoint=False)
-_STEP = float(_GRID[1] - _GRID[0])
-_COS = np.cos(_GRID)
-_SIN = np.sin(_GRID)
+_GRID = GRID
+_STEP = GRID_STEP
+_COS = np.cos(GRID)
+_SIN = np.sin(GRID)
 _REACH_MARGIN = 1e-3  # [m]: an unreachable wrist is moved this far inside the reachable shell
 _LOG_BOUND = math.log(1e4)  # log-weights are searched in [-_LOG_BOUND, _LOG_BOUND]
 _CHUNK = 20000  # frames per block of the batch arg-min (memory: 72 x 3 floats per frame)
@@ -717,27 +724,17 @@ def _demo_pose(
 
 
 # ---------------------------------------------------------------------- the cost on the grid
-class _Terms(NamedTuple):
-    """The cost terms on the grid, each ``(n, GRID_SIZE)``: the weights multiply them."""
-
-    height: NDArray[np.float64]
-    wrist: NDArray[np.float64]
-    phi: NDArray[np.float64]  # forearm rotation [rad] (the term is ((phi - phi0)/(pi/2))^2)
-    torso: NDArray[np.float64]
-    back: NDArray[np.float64]
-
-
 def _cost_terms(
     P: NDArray[np.float64],
     R: NDArray[np.float64],
     L1: NDArray[np.float64],
     L2: NDArray[np.float64],
-) -> _Terms:
-    """The cost terms of ``elbow_law`` on each frame's elbow circle (right-arm shoulder frame).
+) -> CostTerms:
+    """The cost terms (:func:`humanlike.datasets.comfort.cost_terms`) of right-arm poses.
 
     Args:
         P: Wrist centres [m], ``(n, 3)``.
-        R: Hand rotations, ``(n, 3, 3)``.
+        R: Hand rotations, ``(n, 3, 3)`` (fingers along ``-y``, thumb along ``x``).
         L1: Upper-arm lengths [m], ``(n,)``.
         L2: Forearm lengths [m], ``(n,)``.
     """
@@ -745,54 +742,15 @@ def _cost_terms(
     if np.any(d < 1e-9):
         bad = np.flatnonzero(d < 1e-9)[:10].tolist()
         raise DegenerateGeometryError(f"Expected the wrist off the shoulder, got it on at {bad}")
-    u = P / d[:, None]
-    dc = np.clip(d, np.abs(L1 - L2) + _REACH_MARGIN, L1 + L2 - _REACH_MARGIN)
-    W = u * dc[:, None]
-    al = (L1**2 - L2**2 + dc**2) / (2.0 * dc)
-    radius = np.sqrt(np.maximum(L1**2 - al**2, 0.0))
-    down = np.array([0.0, 0.0, -1.0])
-    e1 = down[None] - (u @ down)[:, None] * u
-    bad = np.linalg.norm(e1, axis=1) < 1e-6  # arm vertical: the forward axis is the reference
-    e1[bad] = np.array([1.0, 0.0, 0.0]) - u[bad, 0:1] * u[bad]
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(u, e1)
-    c = al[:, None] * u
-    E = c[:, None, :] + radius[:, None, None] * (
-        _COS[None, :, None] * e1[:, None] + _SIN[None, :, None] * e2[:, None]
-    )
-    f = W[:, None, :] - E
-    f /= np.linalg.norm(f, axis=-1, keepdims=True)
-    along = -R[:, :, 1]
-    along = along / np.linalg.norm(along, axis=1, keepdims=True)
-    thumb = R[:, :, 0][:, None, :]
-    height = (E[..., 2] + L1[:, None]) / L1[:, None]
-    wrist = 1.0 - np.einsum("ngk,nk->ng", f, along)
-    n0 = -E - np.sum(-E * f, axis=-1, keepdims=True) * f
-    tp = thumb - np.sum(thumb * f, axis=-1, keepdims=True) * f
-    phi = np.arctan2(np.sum(f * np.cross(n0, tp), axis=-1), np.sum(n0 * tp, axis=-1))
-    Ex, Ey = E[..., 0], E[..., 1]
-    inside = np.maximum(Ey - 0.03, 0.0) / 0.05 / (1.0 + np.exp((Ex - 0.10) / 0.03))
-    back = np.maximum(-Ex - 0.05, 0.0) / 0.10
-    return _Terms(height, wrist, phi, inside**2, back**2)
+    return cost_terms(P, -R[:, :, 1], R[:, :, 0], L1, L2, margin=_REACH_MARGIN)
 
 
-def _cost(terms: _Terms, w: NDArray[np.float64]) -> NDArray[np.float64]:
+def _cost(terms: CostTerms, w: NDArray[np.float64]) -> NDArray[np.float64]:
     """The cost ``(n, GRID_SIZE)`` for the parameter vector ``w`` (:data:`WEIGHT_NAMES`)."""
-    pr = wrap_angle(terms.phi - w[4]) / (np.pi / 2)
-    return (
-        terms.height + w[0] * terms.wrist + w[1] * pr * pr + w[2] * terms.torso + w[3] * terms.back
-    )
+    return comfort_cost(terms, 1.0, w[0], w[1], w[2], w[3], w[4])
 
 
-def _argmin_psi(J: NDArray[np.float64], offset: float = 0.0) -> NDArray[np.float64]:
-    """Grid arg-min refined by a parabola through the circular neighbours, plus ``offset``."""
-    k = np.argmin(J, axis=1)
-    rows = np.arange(len(k))
-    jm, j0, jp = J[rows, k - 1], J[rows, k], J[rows, (k + 1) % GRID_SIZE]
-    den = jm - 2.0 * j0 + jp
-    ok = den > 1e-12
-    off = np.where(ok, 0.5 * (jm - jp) / np.where(ok, den, 1.0), 0.0)
-    return np.asarray(wrap_angle(_GRID[k] + np.clip(off, -1.0, 1.0) * _STEP + offset))
+_argmin_psi = grid_argmin
 
 
 # ---------------------------------------------------------------------- inverse optimisation
@@ -810,7 +768,7 @@ def _best_offset(r: NDArray[np.float64]) -> float:
 
 
 def _nelder_mead_fit(
-    terms: _Terms,
+    terms: CostTerms,
     y: NDArray[np.float64],
     start: ComfortPrior,
     decay: float,

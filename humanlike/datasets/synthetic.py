@@ -78,6 +78,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike.datasets.comfort import GRID, comfort_cost, cost_terms, elbow_circle
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat, rotvec_to_rotation
 from humanlike.exceptions import IKError, InvalidInputError
@@ -100,7 +101,7 @@ RATE = 30.0
 IK_STRIDE = 10
 """Every IK_STRIDE-th sample is solved through the analytic IK (joint limits)."""
 
-_GRID = np.linspace(-np.pi, np.pi, 72, endpoint=False)
+_GRID = GRID
 _DOWN = np.array([0.0, 0.0, -1.0])
 _WORLD_SHOULDER = np.array([0.0, -0.18, 1.35])  # standing subject, world origin on the floor
 
@@ -303,20 +304,6 @@ def _task_path(task: str, rng: np.random.Generator, scale: float, duration: floa
 
 
 # ---------------------------------------------------------------------- the elbow law
-def _circle(W: NDArray[np.float64], L1: float, L2: float):
-    """Centre, radius and in-plane axes of the elbow circle (shoulder at the origin, ref down)."""
-    d = np.linalg.norm(W, axis=1)
-    u = W / d[:, None]
-    along = (L1**2 - L2**2 + d**2) / (2 * d)
-    radius = np.sqrt(np.maximum(L1**2 - along**2, 0.0))
-    e1 = _DOWN[None] - (u @ _DOWN)[:, None] * u
-    bad = np.linalg.norm(e1, axis=1) < 1e-6
-    e1[bad] = np.array([1.0, 0.0, 0.0]) - u[bad, 0:1] * u[bad]
-    e1 = _unit(e1)
-    e2 = np.cross(u, e1)
-    return along[:, None] * u, radius, e1, e2
-
-
 def elbow_law(
     W: NDArray[np.float64],
     along: NDArray[np.float64],
@@ -337,23 +324,11 @@ def elbow_law(
         and the offset, shape ``(n, 72)`` (entry ``k`` is the cost of the elbow at
         ``_GRID[k]``; the law then places it at ``_GRID[k] + psi_offset``).
     """
-    L1, L2, sp = subject.upper_arm, subject.forearm, subject
-    c, r, e1, e2 = _circle(W, L1, L2)
-    cg, sg = np.cos(_GRID), np.sin(_GRID)
-    E = c[:, None, :] + r[:, None, None] * (
-        cg[None, :, None] * e1[:, None] + sg[None, :, None] * e2[:, None]
+    sp = subject
+    terms = cost_terms(W, along, thumb, sp.upper_arm, sp.forearm)
+    cost = comfort_cost(
+        terms, sp.w_height, sp.w_wrist, sp.w_pronation, sp.w_torso, sp.w_back, sp.phi0
     )
-    f = _unit(W[:, None, :] - E)
-    a = _unit(along)[:, None, :]
-    cost = sp.w_height * (E[..., 2] + L1) / L1
-    cost = cost + sp.w_wrist * (1.0 - np.sum(f * a, axis=-1))
-    n0 = -E - np.sum(-E * f, axis=-1, keepdims=True) * f  # towards the shoulder, normal to f
-    tp = thumb[:, None, :] - np.sum(thumb[:, None, :] * f, axis=-1, keepdims=True) * f
-    phi = np.arctan2(np.sum(f * np.cross(n0, tp), axis=-1), np.sum(n0 * tp, axis=-1))
-    cost = cost + sp.w_pronation * (np.angle(np.exp(1j * (phi - sp.phi0))) / (np.pi / 2)) ** 2
-    inside = np.maximum(E[..., 1] - 0.03, 0.0) / 0.05 / (1.0 + np.exp((E[..., 0] - 0.10) / 0.03))
-    cost = cost + sp.w_torso * inside**2
-    cost = cost + sp.w_back * (np.maximum(-E[..., 0] - 0.05, 0.0) / 0.10) ** 2
     # Sequential choice with a smoothness term (people do not flip the elbow between samples).
     n = W.shape[0]
     psi = np.empty(n)
@@ -471,7 +446,7 @@ def generate_demonstration(
     TH = R[:, :, 0]
     psi_law, cost = elbow_law(W, A, TH, sp)
     psi, ik_info = _ik_correct(W, R, psi_law, cost, sp)
-    c, r, e1, e2 = _circle(W, sp.upper_arm, sp.forearm)
+    c, r, e1, e2 = elbow_circle(W, sp.upper_arm, sp.forearm)
     E = c + r[:, None] * (np.cos(psi)[:, None] * e1 + np.sin(psi)[:, None] * e2)
     S = np.zeros((n, 3))
     if noise:
