@@ -84,9 +84,9 @@ def as_real_array(x: object, expected: str) -> NDArray[np.float64]:
 
     Raises:
         InvalidInputError: ``Expected <expected>, got <what came>``: text, complex values,
-            a ragged or non-numeric object, or an integer too large for a float.
+            None, a ragged or non-numeric object, or an integer too large for a float.
     """
-    if isinstance(x, (str, bytes, dict, set)):
+    if x is None or isinstance(x, (str, bytes, dict, set)):
         raise InvalidInputError(f"Expected {expected}, got {type(x).__name__}")
     try:
         a = np.asarray(x)
@@ -103,6 +103,8 @@ def as_real_array(x: object, expected: str) -> NDArray[np.float64]:
                 )
             if any(isinstance(v, (str, bytes)) for v in a.flat):
                 raise InvalidInputError(f"Expected {expected}, got text entries")
+            if any(v is None for v in a.flat):
+                raise InvalidInputError(f"Expected {expected}, got None entries")
         return np.asarray(a, dtype=float)
     except InvalidInputError:
         raise

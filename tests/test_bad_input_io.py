@@ -1,0 +1,152 @@
+"""The shared boundary helpers of issue 11: atomic writes and output checks (humanlike._io), and
+the refusal of complex, text and ragged input by humanlike._checks."""
+
+from __future__ import annotations
+
+import os
+import stat
+import sys
+
+import numpy as np
+import pytest
+
+from humanlike._checks import as_real_array, check_pose, check_rotation, check_vector
+from humanlike._io import (
+    atomic_path,
+    atomic_write_text,
+    check_output_dir,
+    check_output_file,
+    check_regular_file,
+)
+from humanlike.exceptions import DataFormatError, InvalidInputError
+
+
+# ------------------------------------------------------------------ atomic writes
+def test_atomic_write_replaces_whole_and_keeps_the_usual_mode(tmp_path):
+    p = tmp_path / "a.txt"
+    atomic_write_text(p, "one")
+    atomic_write_text(p, "two")
+    assert p.read_text() == "two"
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(p.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["a.txt", "plain.txt"]
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    p = tmp_path / "plot.png"
+    p.write_bytes(b"old")
+    with pytest.raises(RuntimeError, match="renderer died"):
+        with atomic_path(p) as tmp:
+            assert tmp.parent == tmp_path and tmp.suffix == ".png"  # writers pick the format by it
+            tmp.write_bytes(b"half a pl")
+            raise RuntimeError("renderer died")
+    assert p.read_bytes() == b"old"
+    assert [f.name for f in tmp_path.iterdir()] == ["plot.png"]
+
+
+# ------------------------------------------------------------------ output locations
+def test_check_output_dir(tmp_path):
+    new = check_output_dir(tmp_path / "new")
+    assert new.is_dir() and list(new.iterdir()) == []  # created, the probe file removed
+    assert check_output_dir(new) == new  # an existing folder is fine
+    f = tmp_path / "f"
+    f.write_text("x")
+    with pytest.raises(InvalidInputError) as err:
+        check_output_dir(f, "--report")
+    assert str(err.value) == f"Expected --report to be a folder, got {str(f)!r}, an existing file"
+    with pytest.raises(InvalidInputError) as err:
+        check_output_dir(tmp_path / "a" / "b")
+    assert str(err.value) == (
+        f"Expected the parent folder of --out {str(tmp_path / 'a' / 'b')!r} to exist, got no "
+        f"folder {str(tmp_path / 'a')!r}"
+    )
+
+
+def test_check_output_file(tmp_path):
+    assert check_output_file(tmp_path / "m.safetensors") == tmp_path / "m.safetensors"
+    assert list(tmp_path.iterdir()) == []  # nothing created
+    with pytest.raises(
+        InvalidInputError, match="^Expected --out to be a file name, got .*a folder"
+    ):
+        check_output_file(tmp_path)
+    with pytest.raises(InvalidInputError, match="^Expected the parent folder of --out"):
+        check_output_file(tmp_path / "none" / "m.safetensors")
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root writes into read-only folders"
+)
+def test_a_read_only_folder_is_refused(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        for check, path in ((check_output_dir, ro), (check_output_file, ro / "x.npz")):
+            with pytest.raises(InvalidInputError, match="which cannot be written"):
+                check(path)
+    finally:
+        ro.chmod(0o755)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="FIFOs and symlinks")
+def test_check_regular_file(tmp_path):
+    f = tmp_path / "f.bin"
+    f.write_bytes(b"x")
+    assert check_regular_file(f, "model file").st_size == 1
+    with pytest.raises(DataFormatError, match="^model file not found: "):
+        check_regular_file(tmp_path / "none", "model file", DataFormatError)
+    with pytest.raises(InvalidInputError, match="got a folder$"):
+        check_regular_file(tmp_path, "model file")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(InvalidInputError, match=r"got not a regular file \(FIFO, device\)$"):
+        check_regular_file(fifo, "model file")
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    with pytest.raises(InvalidInputError, match="Too many levels of symbolic links"):
+        check_regular_file(loop, "model file")
+
+
+# ------------------------------------------------------------------ real numbers only
+@pytest.mark.parametrize(
+    ("value", "got"),
+    [
+        ([1.0, 2j, 0.0], "complex values (the imaginary part would be lost)"),
+        (np.array([1.0, 2.0, 3.0]) + 0j, "complex values (the imaginary part would be lost)"),
+        (
+            np.array([1.0, 2j, 3.0], dtype=object),
+            "complex values (the imaginary part would be lost)",
+        ),
+        (np.array(["1", "2", "3"]), "an array of <U1"),
+        (np.array([1.0, "2", 3.0], dtype=object), "text entries"),
+        ("1,2,3", "str"),
+        ({"x": 1}, "dict"),
+        ([1.0, [2.0, 3.0]], "list"),
+        ([10**400, 0, 0], "an integer too large for a float"),
+        (None, "NoneType"),
+    ],
+)
+def test_as_real_array_refuses(value, got):
+    with pytest.raises(InvalidInputError) as err:
+        as_real_array(value, "x to be real numbers [m]")
+    assert str(err.value) == f"Expected x to be real numbers [m], got {got}"
+
+
+@pytest.mark.parametrize("value", [[1, 2, 3], [True, False, True], np.arange(3, dtype=np.float32)])
+def test_as_real_array_accepts_real_numbers(value):
+    a = as_real_array(value, "x")
+    assert a.dtype == np.float64 and a.tolist() == np.asarray(value, dtype=float).tolist()
+
+
+def test_complex_input_is_refused_by_every_check():
+    with pytest.raises(
+        InvalidInputError, match=r"^Expected q to be a numeric .*got complex values"
+    ):
+        check_vector(np.zeros(7) + 1e-9j, 7, "q", "[rad]")
+    with pytest.raises(InvalidInputError, match=r"^Expected target to be .*got complex values"):
+        check_pose(np.eye(4) + 0j, "target")
+    with pytest.raises(InvalidInputError, match=r"^Expected R to be .*got complex values"):
+        check_rotation(np.eye(3) * (1 + 0j), "R")
+    # a finite large value is not called "not finite"
+    assert check_vector(np.full(7, 1e200), 7, "q").tolist() == [1e200] * 7
