@@ -8,11 +8,13 @@ demand.
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, overload
 
-from humanlike.exceptions import UnknownRobotError
+from humanlike.exceptions import InvalidInputError, UnknownRobotError
 
 if TYPE_CHECKING:  # the loaders' return types, without importing them at run time
+    from humanlike.kinematics.arm import Arm, PointSpec
     from humanlike.kinematics.srs import SRSArm
     from humanlike.op3.robot import Op3Robot
 
@@ -34,6 +36,11 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
         "humanlike.kinematics.human_arm",
         "load_human_left_arm",
         "human left arm, 7-DoF S-R-S, shoulder-centre root (example-robot-data human.urdf)",
+    ),
+    "panda": (
+        "humanlike.kinematics.panda",
+        "load_panda",
+        "Franka Emika Panda, 7-DoF, not S-R-S, numeric IK (example-robot-data panda.urdf)",
     ),
     "op3": (
         "humanlike.op3.robot",
@@ -63,29 +70,73 @@ def load_robot(
 
 
 @overload
+def load_robot(name: Literal["panda"]) -> Arm: ...
+
+
+@overload
 def load_robot(name: Literal["op3"]) -> Op3Robot: ...
 
 
 @overload
-def load_robot(name: str, **kwargs: float) -> Any: ...
+def load_robot(
+    name: None = None,
+    *,
+    urdf: str | Path,
+    shoulder: PointSpec,
+    elbow: PointSpec,
+    wrist: PointSpec,
+    hand: str,
+    **kwargs: Any,
+) -> Arm: ...
 
 
-def load_robot(name: str, **kwargs: float) -> Any:
-    """Load a robot model by name.
+@overload
+def load_robot(name: str, **kwargs: Any) -> Any: ...
+
+
+def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwargs: Any) -> Any:
+    """Load a robot model by name, or a user's 7-DoF arm from a URDF.
 
     Args:
         name: One of :func:`available_robots`: ``"kuka_lwr4"``, ``"human_right_arm"``,
-            ``"human_left_arm"``, ``"op3"``.
+            ``"human_left_arm"``, ``"panda"``, ``"op3"``. None with ``urdf``.
+        urdf: Path of a 7-DoF arm's URDF (instead of ``name``); then ``shoulder``, ``elbow``,
+            ``wrist`` (each a joint or frame name, or ``(name, offset [m])``) and ``hand`` (the
+            frame the hand task controls) are required, and ``name``, ``home``,
+            ``swivel_reference`` optional (:func:`humanlike.kinematics.load_arm`).
         **kwargs: Passed to the robot's loader (for the human arms: ``upper_arm``, ``forearm``,
-            ``hand`` segment lengths [m]).
+            ``hand`` segment lengths [m]; for ``urdf``: see above).
 
     Returns:
-        A :class:`~humanlike.kinematics.Robot` (an :class:`~humanlike.kinematics.SRSArm` for the
-        7-DoF arms).
+        A :class:`~humanlike.kinematics.Robot`: an :class:`~humanlike.kinematics.Arm` for the
+        7-DoF arms (an :class:`~humanlike.kinematics.SRSArm`, with closed-form IK, for
+        ``kuka_lwr4`` and the human arms).
 
     Raises:
         UnknownRobotError: ``name`` is not known; the message lists the known names.
+        InvalidInputError: Both or neither of ``name`` and ``urdf``, or ``urdf`` without one of
+            ``shoulder``, ``elbow``, ``wrist``, ``hand``.
+        RobotModelError: The URDF is not a 7-DoF serial arm (for example a humanoid or a 6-DoF
+            arm), or names a point or frame it lacks.
     """
+    if urdf is not None:
+        if name is not None:
+            raise InvalidInputError(
+                f"Expected either a robot name or urdf=PATH, got both ({name!r}, {urdf!r})"
+            )
+        missing = [k for k in ("shoulder", "elbow", "wrist", "hand") if kwargs.get(k) is None]
+        if missing:
+            raise InvalidInputError(
+                f"Expected shoulder, elbow, wrist and hand with urdf={str(urdf)!r}, missing "
+                f"{missing}"
+            )
+        from humanlike.kinematics.urdf_arm import load_arm
+
+        return load_arm(urdf, **kwargs)
+    if name is None:
+        raise InvalidInputError(
+            f"Expected a robot name (one of {available_robots()}) or urdf=PATH, got neither"
+        )
     if name not in _REGISTRY:
         raise UnknownRobotError(f"unknown robot {name!r}; expected one of {available_robots()}")
     module, attr, _ = _REGISTRY[name]

@@ -16,12 +16,21 @@ def test_there_are_robot_folders():
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=[p.name for p in FOLDERS])
 def test_folder_has_urdf_readme_licence_and_loads(folder):
-    urdfs = list(folder.glob("*.urdf"))
-    assert urdfs, f"{folder.name}: no URDF"
     assert (folder / "README.md").is_file(), f"{folder.name}: no README.md"
     assert (folder / "LICENSE").is_file(), f"{folder.name}: no LICENSE"
+    urdfs = list(folder.glob("*.urdf"))
+    if not urdfs:
+        # a robot whose URDF ships in an installed package (never copied here): the loader
+        # reads it from outside the repository, and the README names the package
+        path = humanlike.load_robot(folder.name).urdf_path
+        assert path is not None and path.is_file(), f"{folder.name}: no URDF and no source"
+        assert "site-packages" in path.parts, f"{folder.name}: {path} is not an installed file"
+        assert "example-robot-data" in (folder / "README.md").read_text()
+        urdfs = [path]
+    # package:// mesh paths of an installed package resolve from the folder above its share
+    package_dirs = [str(p.parent) for p in urdfs[0].parents if p.name == "example-robot-data"]
     for urdf in urdfs:
-        model, collision, visual = pin.buildModelsFromUrdf(str(urdf))
+        model, collision, visual = pin.buildModelsFromUrdf(str(urdf), package_dirs)
         data = model.createData()
         q = pin.neutral(model)
         v = np.zeros(model.nv)

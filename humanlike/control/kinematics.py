@@ -4,9 +4,10 @@
 ``pinocchio.computeJointJacobians`` call; every task then reads from it, so that no task runs
 forward kinematics again (the pink ``Configuration`` idea).
 
-psi, its conditioning and J_psi come from
-:func:`humanlike.kinematics.srs.swivel_jacobian_kernel` (the one behind
-``SRSArm.swivel_and_jacobian``) on the world-frame joint Jacobians of
+Any 7-DoF :class:`~humanlike.kinematics.Arm` works (an S-R-S arm or not): the shoulder, elbow
+and wrist points are read from the arm (``point_joints``, ``point_offsets``, ``point_columns``).
+psi, its conditioning and J_psi come from :func:`humanlike.kinematics.arm.swivel_jacobian_kernel`
+(the one behind ``Arm.swivel_and_jacobian``) on the world-frame joint Jacobians of
 ``computeJointJacobians``, inside one compiled kernel per cycle. Pinocchio's placements are
 read through views into its data taken once at construction (they follow every
 ``computeJointJacobians``).
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 
 from humanlike._jit import kernel
 from humanlike.exceptions import RobotModelError
-from humanlike.kinematics.srs import swivel_jacobian_kernel
+from humanlike.kinematics.arm import Arm, swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
 
@@ -42,9 +43,9 @@ class ArmState(NamedTuple):
         swivel_jacobian: dpsi/dq [rad/rad], shape ``(7,)`` (zero where psi is undefined).
         swivel_conditioning: ``min(sin angle(u, r), sin angle(u, v))`` [-]; psi is undefined at
             0 and ill-conditioned near it.
-        shoulder: Shoulder centre S [m], shape ``(3,)``.
-        elbow: Elbow centre E [m], shape ``(3,)``.
-        wrist: Wrist centre W [m], shape ``(3,)``.
+        shoulder: Shoulder point S [m], shape ``(3,)``.
+        elbow: Elbow point E [m], shape ``(3,)``.
+        wrist: Wrist point W [m], shape ``(3,)``.
     """
 
     q: NDArray[np.float64]
@@ -60,62 +61,73 @@ class ArmState(NamedTuple):
 
 
 @kernel
-def _arm_state_kernel(J, views, reference, n_e, n_w, E, W, p, R, jac):
-    """E, W, the hand pose copied from ``views`` (shoulder, elbow, wrist, hand position, hand
-    rotation rows); J_psi into ``jac``; returns ``(psi, conditioning)``.
+def _arm_state_kernel(J, views, offsets, reference, n_s, n_e, n_w, S, E, W, p, R, jac):
+    """S, E, W (joint placement of each point applied to its offset) and the hand pose copied
+    from ``views`` (rotation and translation of the shoulder, elbow and wrist joints, hand
+    position, hand rotation); J_psi into ``jac``; returns ``(psi, conditioning)``.
     """
-    shoulder, elbow_view, wrist_view, hand_view, rot_view = views
+    rs, ts, re, te, rw, tw, hand_view, rot_view = views
     for i in range(3):
-        E[i] = elbow_view[i]
-        W[i] = wrist_view[i]
+        S[i] = ts[i]
+        E[i] = te[i]
+        W[i] = tw[i]
+        for k in range(3):
+            S[i] += rs[i, k] * offsets[0, k]
+            E[i] += re[i, k] * offsets[1, k]
+            W[i] += rw[i, k] * offsets[2, k]
         p[i] = hand_view[i]
         for j in range(3):
             R[i, j] = rot_view[i, j]
-    return swivel_jacobian_kernel(J, shoulder, E, W, reference, n_e, n_w, jac)
+    return swivel_jacobian_kernel(J, S, E, W, reference, n_s, n_e, n_w, jac)
 
 
 class ArmKinematics:
-    """Computes :class:`ArmState` for an :class:`~humanlike.kinematics.SRSArm` on its own data.
+    """Computes :class:`ArmState` for a 7-DoF :class:`~humanlike.kinematics.Arm` on its own data.
 
     Args:
-        arm: The arm (an :class:`~humanlike.kinematics.SRSArm`).
+        arm: The arm (an :class:`~humanlike.kinematics.Arm`: an S-R-S arm, the Panda, or any arm
+            of :func:`humanlike.load_robot`).
         data: Pinocchio data to use; default a fresh ``arm.model.createData()`` so that the
             controller never disturbs ``arm.data``.
+
+    Raises:
+        RobotModelError: ``arm`` is not a 7-DoF :class:`~humanlike.kinematics.Arm` (for example
+            the OP3 upper body).
     """
 
     def __init__(self, arm, data: pin.Data | None = None) -> None:
+        if not isinstance(arm, Arm):
+            raise RobotModelError(
+                f"Expected a 7-DoF arm (humanlike.kinematics.Arm, e.g. load_robot('kuka_lwr4') "
+                f"or load_robot('panda')), got {type(arm).__name__} "
+                f"{getattr(arm, 'name', '')!r}; load your own arm with load_robot(urdf=..., "
+                "shoulder=..., elbow=..., wrist=..., hand=...)"
+            )
         self.arm = arm
         self.model = m = arm.model
         self.data = d = m.createData() if data is None else data
         self.hand_id = arm.frame_id(arm.hand_frame)
-        self.shoulder_id = arm.frame_id("shoulder_center")
-        self.elbow_id = arm.frame_id("elbow_center")
-        self.wrist_id = arm.frame_id("wrist_center")
         self.reference = np.ascontiguousarray(arm.swivel_reference, dtype=np.float64)
-        self.elbow_joint = m.frames[self.elbow_id].parentJoint
-        self.wrist_joint = m.frames[self.wrist_id].parentJoint
-        for fid in (self.elbow_id, self.wrist_id):
-            if not m.frames[fid].placement.isIdentity():
-                raise RobotModelError(
-                    "Expected the elbow/wrist centre frames at their joint origins"
-                )
-        # columns of J that move E and W: the joints up to (and including) their parent joint
-        self._n_w = m.joints[self.wrist_joint].idx_v + 1
-        self._n_e = m.joints[self.elbow_joint].idx_v + 1
-        # S is fixed in the base frame on an S-R-S arm (checked by SRSArm)
-        d0 = m.createData()
-        pin.framesForwardKinematics(m, d0, pin.neutral(m))
-        self._shoulder = np.array(d0.oMf[self.shoulder_id].translation)
+        self.shoulder_joint, self.elbow_joint, self.wrist_joint = arm.point_joints
+        self._offsets = np.ascontiguousarray(arm.point_offsets, dtype=np.float64)
+        # columns of J that move S, E and W: the joints up to (and including) their parent
+        # joint (none for a shoulder fixed in the base)
+        self._n_s, self._n_e, self._n_w = arm.point_columns
+        self._shoulder = arm.shoulder  # S at the arm's home [m] (ArmState.shoulder is per call)
         # views into this data's placements (they follow every kinematics update)
         oMh = d.oMf[self.hand_id]
-        self._views = (
-            self._shoulder,
-            d.oMi[self.elbow_joint].translation,
-            d.oMi[self.wrist_joint].translation,
-            oMh.translation,
-            oMh.rotation,
+        views = []
+        for j in arm.point_joints:
+            views += [d.oMi[j].rotation, d.oMi[j].translation]
+        self._views = (*views, oMh.translation, oMh.rotation)
+        self._buffers = (
+            np.empty(3),
+            np.empty(3),
+            np.empty(3),
+            np.empty(3),
+            np.empty((3, 3)),
+            np.empty(m.nv),
         )
-        self._buffers = (np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(m.nv))
 
     def compute(self, q: NDArray[np.float64], reuse: bool = False) -> ArmState:
         """Fill an :class:`ArmState` at the trusted configuration ``q`` [rad], shape ``(7,)``.
@@ -130,9 +142,10 @@ class ArmKinematics:
         J = pin.computeJointJacobians(m, d, q)  # (6, nv) world frame: [v at the origin; omega]
         pin.updateFramePlacement(m, d, self.hand_id)
         if reuse:
-            E, W, p, R, jac = self._buffers
+            S, E, W, p, R, jac = self._buffers
         else:
-            E, W, p, R, jac = (
+            S, E, W, p, R, jac = (
+                np.empty(3),
                 np.empty(3),
                 np.empty(3),
                 np.empty(3),
@@ -140,8 +153,9 @@ class ArmKinematics:
                 np.empty(m.nv),
             )
         psi, cond = _arm_state_kernel(
-            J, self._views, self.reference, self._n_e, self._n_w, E, W, p, R, jac
-        )
+            J, self._views, self._offsets, self.reference, self._n_s, self._n_e, self._n_w,
+            S, E, W, p, R, jac,
+        )  # fmt: skip
         return ArmState(
             q,
             p,
@@ -150,7 +164,7 @@ class ArmKinematics:
             psi,
             jac,
             cond,
-            self._shoulder,
+            S,
             E,
             W,
         )

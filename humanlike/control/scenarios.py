@@ -1,4 +1,10 @@
-"""The three simulation scenarios on the LWR4: ``impedance``, ``nullspace`` and ``teleop``.
+"""The three simulation scenarios: ``impedance``, ``nullspace`` and ``teleop``.
+
+``impedance`` and ``nullspace`` run on any 7-DoF :class:`~humanlike.kinematics.Arm` (the LWR4,
+the Panda, an arm of ``load_robot(urdf=...)``): they start at the arm's ``home`` configuration,
+hold the hand at its pose there and sweep psi about its swivel angle there
+(:func:`scenario_start`). ``teleop`` needs an S-R-S arm (the LWR4: its mounts and its closed-form
+start configuration).
 
 * ``impedance``: the hand tracks a slow circle (radius 3 cm, 0.25 Hz) while an *unknown* push
   of ``force`` N (default 15 N, along the base y axis) acts on the hand from t = 1 s, with an
@@ -36,7 +42,10 @@ from humanlike.control.teleop import (
     start_configuration,
     teleop_trajectory,
 )
-from humanlike.exceptions import InvalidInputError
+from humanlike.exceptions import InvalidInputError, RobotModelError
+from humanlike.kinematics.arm import Arm
+from humanlike.kinematics.lwr4 import LWR4_HOME_POSE, LWR4_HOME_PSI
+from humanlike.kinematics.srs import SRSArm
 from humanlike.swivel.angles import angle_rmse
 
 __all__ = [
@@ -45,6 +54,7 @@ __all__ = [
     "ScenarioResult",
     "run_scenario",
     "nominal_pose",
+    "scenario_start",
 ]
 
 SCENARIOS = ("impedance", "nullspace", "teleop")
@@ -86,14 +96,43 @@ class ScenarioResult(NamedTuple):
     runs: dict
 
 
-def nominal_pose() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Hand pose of the impedance and null-space scenarios: ``(p (3,) [m], R (3, 3))``."""
-    return np.array([0.6, 0.0, 0.5]), pin.utils.rpyToMatrix(0.0, math.pi / 2, 0.0)
+def nominal_pose(arm=None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Hand pose of the impedance and null-space scenarios: ``(p (3,) [m], R (3, 3))``.
+
+    Args:
+        arm: The arm (its hand pose at ``arm.home``); None: the LWR4's
+            (:data:`~humanlike.kinematics.lwr4.LWR4_HOME_POSE`).
+    """
+    if arm is None:
+        return LWR4_HOME_POSE[0].copy(), LWR4_HOME_POSE[1].copy()
+    _, p, R, _ = scenario_start(arm)
+    return p, R
 
 
-PSI0 = 1.75
-"""Central swivel angle of the impedance and null-space scenarios [rad] (elbow out and up,
-well inside the LWR4's joint ranges for the nominal pose)."""
+PSI0 = LWR4_HOME_PSI
+"""Central swivel angle of the impedance and null-space scenarios on the LWR4 [rad] (elbow out
+and up, well inside the LWR4's joint ranges for the nominal pose); other arms use
+``arm.swivel(arm.home)``."""
+
+
+def scenario_start(arm) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray, float]:
+    """Start of the impedance and null-space scenarios on ``arm``: ``(q0, p0, R0, psi0)``.
+
+    ``q0 = arm.home`` [rad] (7,), the hand pose there (``p0`` [m] (3,), ``R0`` (3, 3)) and
+    ``psi0 = arm.swivel(q0)`` [rad]. No inverse kinematics is needed, so this works on any arm.
+
+    Raises:
+        RobotModelError: ``arm`` is not a 7-DoF :class:`~humanlike.kinematics.Arm`.
+        DegenerateGeometryError: psi is undefined at ``arm.home``.
+    """
+    if not isinstance(arm, Arm):
+        raise RobotModelError(
+            f"Expected a 7-DoF arm (humanlike.kinematics.Arm) for the controller scenarios, got "
+            f"{type(arm).__name__} {getattr(arm, 'name', '')!r}"
+        )
+    q0 = np.array(arm.home, dtype=float)
+    oMh = arm.fk(q0)
+    return q0, np.array(oMh.translation), np.array(oMh.rotation), arm.swivel(q0)
 
 
 def _controller(arm, cfg: ScenarioConfig, q0, use_swivel=True, adaptive=None, source=None):
@@ -130,8 +169,7 @@ def _prefixed(prefix: str, m: dict) -> dict:
 
 def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
     T = cfg.duration or (12.0 if cfg.full else 4.0)
-    p0, R0 = nominal_pose()
-    q0 = arm.ik(pin.SE3(R0, p0), PSI0)
+    q0, p0, R0, psi0 = scenario_start(arm)
     r, f = 0.03, 0.25
     w = 2 * math.pi * f
 
@@ -144,7 +182,7 @@ def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
     runs, mets = {}, {}
     for on in (True, False):
         ctrl = _controller(arm, cfg, q0, adaptive=on)
-        res = simulate(ctrl, q0, target, _sim_cfg(cfg, T, cfg.payload_mass), lambda t: PSI0, wrench)
+        res = simulate(ctrl, q0, target, _sim_cfg(cfg, T, cfg.payload_mass), lambda t: psi0, wrench)
         runs["adaptive_on" if on else "adaptive_off"] = res
         mets[on] = compute_metrics(res)
     main = dict(mets[cfg.adaptive])
@@ -152,7 +190,9 @@ def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
     main.update(_prefixed("adaptive_off", mets[False]))
     off = mets[False]["hand_pos_rmse_m"]
     main["adaptive_rmse_reduction"] = 1.0 - mets[True]["hand_pos_rmse_m"] / off if off > 0 else 0.0
-    main.update(force_n=cfg.force, payload_kg=cfg.payload_mass, adaptive=cfg.adaptive)
+    main.update(
+        force_n=cfg.force, payload_kg=cfg.payload_mass, adaptive=cfg.adaptive, robot=arm.name
+    )
     return ScenarioResult(
         main, {"main": runs["adaptive_on" if cfg.adaptive else "adaptive_off"], **runs}
     )
@@ -160,8 +200,7 @@ def _impedance(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
 def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
     T = cfg.duration or (12.0 if cfg.full else 4.0)
-    p0, R0 = nominal_pose()
-    q0 = arm.ik(pin.SE3(R0, p0), PSI0)
+    q0, p0, R0, psi0 = scenario_start(arm)
     amp, f = 0.45, 0.25
     tw = np.zeros(6)
     ctrl = _controller(arm, cfg, q0)
@@ -170,10 +209,16 @@ def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
         q0,
         lambda t: (p0, R0, tw),
         _sim_cfg(cfg, T),
-        lambda t: PSI0 + amp * math.sin(2 * math.pi * f * t),
+        lambda t: psi0 + amp * math.sin(2 * math.pi * f * t),
     )
     m = compute_metrics(res)
-    m.update(psi_sweep_amplitude_rad=amp, psi_sweep_frequency_hz=f, adaptive=cfg.adaptive)
+    m.update(
+        psi_sweep_amplitude_rad=amp,
+        psi_sweep_frequency_hz=f,
+        psi_sweep_centre_rad=psi0,
+        adaptive=cfg.adaptive,
+        robot=arm.name,
+    )
     return ScenarioResult(m, {"main": res})
 
 
@@ -258,12 +303,27 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
 
 def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
-    """Run one scenario on ``arm`` (the LWR4).
+    """Run one scenario on ``arm``: any 7-DoF :class:`~humanlike.kinematics.Arm` for
+    ``impedance`` and ``nullspace``, an S-R-S arm (the LWR4) for ``teleop``.
 
     Raises:
         InvalidInputError: Unknown scenario name.
+        RobotModelError: ``arm`` is not a 7-DoF arm, or ``teleop`` on an arm without
+            closed-form IK.
     """
     if cfg.name not in SCENARIOS:
         raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
+    if not isinstance(arm, Arm):
+        raise RobotModelError(
+            f"Expected a 7-DoF arm (humanlike.kinematics.Arm, e.g. load_robot('kuka_lwr4') or "
+            f"load_robot('panda')) for scenario {cfg.name!r}, got {type(arm).__name__} "
+            f"{getattr(arm, 'name', '')!r}"
+        )
+    if cfg.name == "teleop" and not isinstance(arm, SRSArm):
+        raise RobotModelError(
+            f"Expected an S-R-S arm (e.g. load_robot('kuka_lwr4')) for the teleop scenario, got "
+            f"{arm.name!r}: its workspace mapping and mounts use the S-R-S geometry; run "
+            "'impedance' or 'nullspace' on this arm"
+        )
     fn = {"impedance": _impedance, "nullspace": _nullspace, "teleop": _teleop}[cfg.name]
     return fn(arm, cfg)

@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from humanlike.exceptions import InvalidInputError, RobotModelError
+from humanlike.kinematics.resources import example_robot_data_path
 from humanlike.kinematics.robot import load_urdf
 from humanlike.kinematics.srs import SRSArm
 
@@ -49,26 +50,7 @@ def human_urdf_path() -> Path:
     Raises:
         RobotModelError: example-robot-data is not installed or lacks the human model.
     """
-    try:
-        import example_robot_data  # noqa: F401  (the Python module of the package)
-
-        base = Path(example_robot_data.getModelPath("human_description/robots/human.urdf"))
-        p = base / "human_description" / "robots" / "human.urdf"
-        if p.is_file():
-            return p
-    except Exception:  # module missing or model path lookup failed: fall back to the share dir
-        pass
-    import sys
-
-    for prefix in {sys.prefix, sys.base_prefix}:
-        for site in Path(prefix).glob("lib/python*/site-packages"):
-            p = site / "cmeel.prefix/share/example-robot-data/robots/human_description/robots"
-            if (p / "human.urdf").is_file():
-                return p / "human.urdf"
-    raise RobotModelError(
-        "example-robot-data's human_description/robots/human.urdf not found; install the "
-        "'example-robot-data' package"
-    )
+    return example_robot_data_path("human_description/robots/human.urdf")
 
 
 @lru_cache(maxsize=1)
