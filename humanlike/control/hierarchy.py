@@ -342,7 +342,7 @@ class TaskHierarchy:
                 continue
             if N is None:
                 JtJ = A.T @ A
-                x = self.backend.solve(JtJ + damp, A.T @ -b, None, lb, ub)
+                x = self._damped_qp(JtJ + damp, A.T @ -b, None, lb, ub, n)
                 if x is None:
                     failed = True
                     x = self._fallback(A, b, lb, ub)
@@ -374,7 +374,7 @@ class TaskHierarchy:
                     v = v + N[:, 0] * z
                 else:
                     eps = self.bound_slack
-                    zs = self.backend.solve(G + damp[:k, :k], g, N, lb - v - eps, ub - v + eps)
+                    zs = self._damped_qp(G + damp[:k, :k], g, N, lb - v - eps, ub - v + eps, k)
                     if zs is None:
                         failed = True
                     else:
@@ -393,6 +393,28 @@ class TaskHierarchy:
                 math.nan if A is None else float(np.linalg.norm(A @ v - b)) for A, b in rows
             )
         return HierarchyResult(v, failed, res, smin)
+
+    def _damped_qp(self, H, c, A, lower, upper, n_damped: int):
+        """The backend's solution of a QP whose first ``n_damped`` variables carry the Tikhonov
+        term ``damping``, with that term's bias removed where a constraint is active.
+
+        ``damping * ||x||^2`` moves the minimiser off the optimal face of the undamped problem
+        by O(damping) where constraints are active (measured: a level's objective 3e-6 above
+        the optimum, relative, in 1 % of tests/test_qp_reference.py's random problems). One
+        proximal step, the same QP with ``damping * ||x - x1||^2`` around the first solution
+        ``x1``, takes that to O(damping^2) and keeps the QP strictly convex.
+        """
+        x = self.backend.solve(H, c, A, lower, upper)
+        if x is None or self.damping <= 0.0:
+            return x
+        Ax = x if A is None else A @ x
+        tol = 1e-9 * (1.0 + float(np.max(np.abs(Ax))))
+        if not np.any((Ax <= lower + tol) | (Ax >= upper - tol)):
+            return x  # no constraint active: the damped minimiser's bias is O(damping^2)
+        c2 = c.copy()
+        c2[:n_damped] -= self.damping * x[:n_damped]
+        x2 = self.backend.solve(H, c2, A, lower, upper)
+        return x if x2 is None else x2
 
     def _joint_range_level(self, v, N, lb, ub, soft_lb, soft_ub):
         """The joint-range level of the level-by-level method, and the box of the levels below.
@@ -425,7 +447,7 @@ class TaskHierarchy:
             eps = self.bound_slack
             lower = np.concatenate((lb - v - eps, soft_lb - v))
             upper = np.concatenate((ub - v + eps, soft_ub - v))
-            x = self.backend.solve(H, np.zeros(k + n), A, lower, upper)
+            x = self._damped_qp(H, np.zeros(k + n), A, lower, upper, k)
             if x is None:
                 failed = True
             else:

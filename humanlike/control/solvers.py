@@ -234,7 +234,7 @@ class OsqpBackend(QPBackend):
                 eps_abs=self.eps,
                 eps_rel=self.eps,
                 polishing=False,  # osqp 1.x prints a line per polish even when not verbose
-                max_iter=10000,
+                max_iter=100_000,  # degenerate lower levels took 11000 (test_qp_reference)
             )
             ws = (prob,)
             self._ws[key] = ws
