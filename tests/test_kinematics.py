@@ -261,3 +261,51 @@ def test_named_frames_are_the_centres(name, rng):
     assert arm.frame_placement(q, arm.frames.hand) == arm.fk(q)
     with pytest.raises(humanlike.HumanlikeError, match="frames are"):
         arm.frame_id("no_such_frame")
+
+
+ARMS = [*SRS_ARMS, "panda"]
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_every_arm_is_an_arm_with_its_points_as_frames(name, rng):
+    from humanlike.control.kinematics import ArmKinematics
+    from humanlike.kinematics import Arm, SRSArm
+
+    arm = humanlike.load_robot(name)
+    assert isinstance(arm, Arm)
+    assert arm.has_closed_form_ik == isinstance(arm, SRSArm)
+    kin = ArmKinematics(arm)
+    q = arm.random_configuration(rng)
+    S, E, W = arm.centres(q)
+    for frame, point in zip(arm.frames[:3], (S, E, W), strict=True):
+        np.testing.assert_allclose(arm.frame_placement(q, frame).translation, point, atol=1e-14)
+    st = kin.compute(q)
+    psi, jac = arm.swivel_and_jacobian(q)
+    assert st.psi == pytest.approx(psi, abs=1e-14)
+    np.testing.assert_allclose(st.swivel_jacobian, jac, atol=1e-14)
+    np.testing.assert_allclose((st.shoulder, st.elbow, st.wrist), (S, E, W), atol=1e-14)
+
+
+def test_numeric_ik_agrees_with_the_closed_form_on_the_lwr4(rng):
+    from humanlike.kinematics import Arm
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    for _ in range(3):
+        q = arm.random_configuration(rng)
+        pose, psi = arm.fk(q), arm.swivel(q)
+        qn = Arm.ik(arm, pose, psi, q_seed=q + 0.05)  # the base class's numeric solver
+        back = arm.fk(qn)
+        np.testing.assert_allclose(back.translation, pose.translation, atol=1e-8)
+        np.testing.assert_allclose(back.rotation, pose.rotation, atol=1e-8)
+        assert abs(angle_diff(arm.swivel(qn), psi)) < 1e-8
+        assert arm.within_limits(qn)
+
+
+def test_lwr4_home_is_the_scenario_pose():
+    from humanlike.kinematics.lwr4 import LWR4_HOME_POSE, LWR4_HOME_PSI
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    oMh = arm.fk(arm.home)
+    np.testing.assert_allclose(oMh.translation, LWR4_HOME_POSE[0], atol=1e-12)
+    np.testing.assert_allclose(oMh.rotation, LWR4_HOME_POSE[1], atol=1e-12)
+    assert arm.swivel(arm.home) == pytest.approx(LWR4_HOME_PSI, abs=1e-12)
