@@ -76,6 +76,23 @@ def test_panda_points_and_constant_segment_lengths(panda, rng):
         assert np.linalg.norm(W - E) == pytest.approx(panda.forearm_length, abs=1e-12)
 
 
+def test_wrist_in_hand_is_fixed_in_the_hand_and_within_reach(panda, rng):
+    assert panda.reach == pytest.approx(panda.upper_arm_length + panda.forearm_length + 0.088)
+    for _ in range(20):
+        q = panda.random_configuration(rng)
+        oMh = panda.fk(q)
+        w = oMh.act(panda.wrist_in_hand)
+        # the origin of joint 7, whatever q7
+        np.testing.assert_allclose(
+            w, panda.frame_placement(q, "panda_link7").translation, atol=1e-12
+        )
+        assert np.linalg.norm(w - panda.shoulder) <= panda.reach
+    lwr4 = humanlike.load_robot("kuka_lwr4")
+    q = lwr4.random_configuration(rng)
+    np.testing.assert_allclose(lwr4.fk(q).act(lwr4.wrist_in_hand), lwr4.centres(q)[2], atol=1e-12)
+    assert lwr4.reach == pytest.approx(lwr4.upper_arm_length + lwr4.forearm_length)
+
+
 def test_panda_swivel_jacobian_matches_finite_differences(panda, rng):
     h = 1e-6
     checked = 0

@@ -215,6 +215,22 @@ class Arm(Robot):
                 f"{name}: expected an upper arm and a forearm of non-zero length, got "
                 f"|E - S| = {self._lengths[0]:.3g} m, |W - E| = {self._lengths[1]:.3g} m"
             )
+        self._wrist_in_hand, self._wrist_off_axis = self._last_axis_point(W)
+
+    def _last_axis_point(self, W: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        """The point of the last joint's axis nearest W (fixed in the hand frame), in the hand
+        frame [m], and its distance from W [m] (0 where W lies on that axis, as on S-R-S arms).
+        """
+        m, d = self.model, self.data
+        J = pin.computeJointJacobians(m, d, self.home)
+        w, v = np.array(J[3:, -1]), np.array(J[:3, -1])
+        oMh = pin.updateFramePlacement(m, d, self._hand_id)
+        if w @ w < 1e-12:  # a prismatic last joint: the hand origin
+            x = np.array(oMh.translation)
+        else:
+            c = np.cross(w, v) / (w @ w)  # a point of the axis (v = -w x c at the root origin)
+            x = c + w * ((W - c) @ w) / (w @ w)
+        return np.array(oMh.actInv(x)), float(np.linalg.norm(x - W))
 
     def _shoulder_is_fixed(self) -> bool:
         """Whether S keeps its place in the base frame for every configuration (sampled)."""
@@ -241,6 +257,24 @@ class Arm(Robot):
     def forearm_length(self) -> float:
         """Elbow-to-wrist distance |W - E| [m] at ``home``."""
         return self._lengths[1]
+
+    @property
+    def wrist_in_hand(self) -> NDArray[np.float64]:
+        """The point of the last joint's axis nearest W, in the hand frame [m], shape ``(3,)``.
+
+        It is fixed in the hand frame for every configuration (W itself on an S-R-S arm; on the
+        Panda the origin of joint 7, 0.088 m from W), so ``p + R @ wrist_in_hand`` is the wrist
+        that a hand pose ``(p, R)`` asks for.
+        """
+        return self._wrist_in_hand.copy()
+
+    @property
+    def reach(self) -> float:
+        """Upper bound of the distance from S to :attr:`wrist_in_hand` [m]:
+        ``upper_arm_length + forearm_length`` plus that point's distance from W (a true bound
+        where the segment lengths are constant, as on S-R-S arms and the Panda).
+        """
+        return self._lengths[0] + self._lengths[1] + self._wrist_off_axis
 
     @property
     def shoulder(self) -> NDArray[np.float64]:
