@@ -86,6 +86,7 @@ def load_robot(
     elbow: PointSpec,
     wrist: PointSpec,
     hand: str,
+    robot_name: str | None = ...,
     **kwargs: Any,
 ) -> Arm: ...
 
@@ -102,8 +103,9 @@ def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwa
             ``"human_left_arm"``, ``"panda"``, ``"op3"``. None with ``urdf``.
         urdf: Path of a 7-DoF arm's URDF (instead of ``name``); then ``shoulder``, ``elbow``,
             ``wrist`` (each a joint or frame name, or ``(name, offset [m])``) and ``hand`` (the
-            frame the hand task controls) are required, and ``name``, ``home``,
-            ``swivel_reference`` optional (:func:`humanlike.kinematics.load_arm`).
+            frame the hand task controls) are required, and ``robot_name`` (default the
+            URDF's robot name), ``home``, ``swivel_reference`` optional
+            (:func:`humanlike.kinematics.load_arm`).
         **kwargs: Passed to the robot's loader (for the human arms: ``upper_arm``, ``forearm``,
             ``hand`` segment lengths [m]; for ``urdf``: see above).
 
@@ -122,7 +124,8 @@ def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwa
     if urdf is not None:
         if name is not None:
             raise InvalidInputError(
-                f"Expected either a robot name or urdf=PATH, got both ({name!r}, {urdf!r})"
+                f"Expected either a robot name or urdf=PATH, got both ({name!r}, {str(urdf)!r}); "
+                "name a URDF arm with robot_name="
             )
         missing = [k for k in ("shoulder", "elbow", "wrist", "hand") if kwargs.get(k) is None]
         if missing:
@@ -132,7 +135,8 @@ def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwa
             )
         from humanlike.kinematics.urdf_arm import load_arm
 
-        return load_arm(urdf, **kwargs)
+        robot_name = kwargs.pop("robot_name", None)
+        return load_arm(urdf, name=robot_name, **kwargs)
     if name is None:
         raise InvalidInputError(
             f"Expected a robot name (one of {available_robots()}) or urdf=PATH, got neither"

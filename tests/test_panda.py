@@ -174,8 +174,9 @@ def test_load_robot_urdf_gives_the_same_arm(panda):
         wrist="panda_joint6",
         hand="panda_hand_tcp",
         home=panda.home,
+        robot_name="my_panda",
     )
-    assert isinstance(arm, Arm) and arm.nq == 7
+    assert isinstance(arm, Arm) and arm.nq == 7 and arm.name == "my_panda"
     assert arm.point_columns == panda.point_columns
     assert arm.swivel(panda.home) == pytest.approx(panda.swivel(panda.home), abs=1e-14)
 
