@@ -897,6 +897,27 @@ def _feature_psi(x, L1, L2, w, p, R) -> float:
 
 
 @kernel
+def _pronation2(k, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y, e2z, wx, wy, wz, tx, ty, tz, phi0):
+    """``((phi - phi0) / (pi / 2))^2`` of the elbow at grid point ``k`` (see :func:`_pose_psi`)."""
+    ex = al * ux + rad * (_COS[k] * e1x + _SIN[k] * e2x)
+    ey = al * uy + rad * (_COS[k] * e1y + _SIN[k] * e2y)
+    ez = al * uz + rad * (_COS[k] * e1z + _SIN[k] * e2z)
+    fx, fy, fz = wx - ex, wy - ey, wz - ez
+    nf = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / nf, fy / nf, fz / nf
+    pe = -(ex * fx + ey * fy + ez * fz)
+    n0x, n0y, n0z = -ex - pe * fx, -ey - pe * fy, -ez - pe * fz
+    pt = tx * fx + ty * fy + tz * fz
+    px, py, pz = tx - pt * fx, ty - pt * fy, tz - pt * fz
+    cx = n0y * pz - n0z * py
+    cy = n0z * px - n0x * pz
+    cz = n0x * py - n0y * px
+    phi = math.atan2(fx * cx + fy * cy + fz * cz, n0x * px + n0y * py + n0z * pz)
+    pr = wrap_scalar(phi - phi0) / (0.5 * math.pi)
+    return pr * pr
+
+
+@kernel
 def _pose_psi(p, R, L1, L2, w) -> float:
     """Psi of one right-arm pose: the grid arg-min of the cost, parabola, offset; NaN if the
     wrist is on the shoulder or the pose is not finite (the batch path's formulas, unrolled).
@@ -927,8 +948,11 @@ def _pose_psi(p, R, L1, L2, w) -> float:
     na = math.sqrt(ax * ax + ay * ay + az * az)
     ax, ay, az = ax / na, ay / na, az / na
     tx, ty, tz = R[0, 0], R[1, 0], R[2, 0]
-    J = np.empty(72)
-    kbest = 0
+    # Pass 1: every grid point's cost without the pronation term (which needs an atan2, the
+    # dearest part, and is >= 0). Pass 2: the full cost only where that lower bound does not
+    # already exceed the best full cost found; every other point cannot be the arg-min. Exact:
+    # the same arg-min (first index of the minimum) as evaluating everything.
+    C = np.empty(72)
     for k in range(72):
         ex = al * ux + rad * (_COS[k] * e1x + _SIN[k] * e2x)
         ey = al * uy + rad * (_COS[k] * e1y + _SIN[k] * e2y)
@@ -938,25 +962,38 @@ def _pose_psi(p, R, L1, L2, w) -> float:
         fx, fy, fz = fx / nf, fy / nf, fz / nf
         height = (ez + L1) / L1
         wrist = 1.0 - (fx * ax + fy * ay + fz * az)
-        pe = -(ex * fx + ey * fy + ez * fz)
-        n0x, n0y, n0z = -ex - pe * fx, -ey - pe * fy, -ez - pe * fz
-        pt = tx * fx + ty * fy + tz * fz
-        px, py, pz = tx - pt * fx, ty - pt * fy, tz - pt * fz
-        cx = n0y * pz - n0z * py
-        cy = n0z * px - n0x * pz
-        cz = n0x * py - n0y * px
-        phi = math.atan2(fx * cx + fy * cy + fz * cz, n0x * px + n0y * py + n0z * pz)
-        pr = wrap_scalar(phi - w[4]) / (0.5 * math.pi)
         inside = 0.0
         if ey > 0.03:
             inside = (ey - 0.03) / 0.05 / (1.0 + math.exp((ex - 0.10) / 0.03))
         back = max(-ex - 0.05, 0.0) / 0.10
-        J[k] = height + w[0] * wrist + w[1] * pr * pr + w[2] * inside * inside + w[3] * back * back
+        C[k] = height + w[0] * wrist + w[2] * inside * inside + w[3] * back * back
+    J = np.full(72, np.inf)
+    k0 = 0
+    for k in range(72):
+        if C[k] < C[k0]:
+            k0 = k
+    J[k0] = C[k0] + w[1] * _pronation2(k0, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y, e2z,
+                                       wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+    best = J[k0]
+    for k in range(72):
+        if k != k0 and C[k] <= best:
+            J[k] = C[k] + w[1] * _pronation2(k, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y,
+                                            e2z, wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+            if J[k] < best:
+                best = J[k]
+    kbest = 0
+    for k in range(72):
         if J[k] < J[kbest]:
             kbest = k
-    jm = J[kbest - 1] if kbest > 0 else J[71]
+    km = kbest - 1 if kbest > 0 else 71
+    kp = (kbest + 1) % 72
+    for kk in (km, kp):  # the parabola's neighbours need their full cost
+        if J[kk] == np.inf:
+            J[kk] = C[kk] + w[1] * _pronation2(kk, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x,
+                                              e2y, e2z, wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+    jm = J[km]
     j0 = J[kbest]
-    jp = J[(kbest + 1) % 72]
+    jp = J[kp]
     den = jm - 2.0 * j0 + jp
     off = 0.5 * (jm - jp) / den if den > 1e-12 else 0.0
     off = min(max(off, -1.0), 1.0)
