@@ -340,3 +340,38 @@ def test_mutated_arm_csv_is_read_or_refused_never_a_raw_error(tmp_path):
             assert a.dtype == np.float64 and np.all(np.isfinite(a))
         assert np.all(np.isfinite(d.features()))
     assert outcomes["read"] >= 20 and outcomes["refused"] >= 20, outcomes
+
+
+# ------------------------------------------------------------------ reader arguments
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"side": "both"}, "Expected side 'right' or 'left', got 'both'"),
+        ({"side": ["right"]}, "Expected side 'right' or 'left', got ['right']"),
+        ({"bad_rows": "skip"}, "Expected bad_rows 'drop' or 'raise', got 'skip'"),
+        ({"down": "0,0,nan"}, "Expected down as three numbers like '0,0,-1', got '0,0,nan'"),
+        ({"forward": [1j, 0, 0]}, "Expected forward as three numbers like '0,0,-1'"),
+    ],
+)
+def test_read_arm_csv_arguments(tmp_path, kw, message):
+    p = tmp_path / "a.csv"
+    p.write_text(_csv_text())
+    with pytest.raises(InvalidInputError) as err:
+        read_arm_csv(p, **kw)
+    assert str(err.value).startswith(message)
+
+
+@pytest.mark.parametrize("reader", [read_kinect_csv, readers_module.read_human_assembly])
+@pytest.mark.parametrize("rate", [0.0, -30.0, np.nan, "30", 1j])
+def test_a_frame_rate_that_is_not_positive_is_refused(tmp_path, reader, rate):
+    with pytest.raises(InvalidInputError, match=r"rate"):
+        reader(tmp_path / "x.csv", rate=rate)
+
+
+@pytest.mark.parametrize("path", [5, None, b"x.csv", [3, "a.csv"]])
+def test_paths_that_are_not_paths(path):
+    with pytest.raises(InvalidInputError, match=r"^Expected (path as a file name|data as)"):
+        if isinstance(path, list):
+            load_demonstrations(path)
+        else:
+            read_arm_csv(path)  # type: ignore[arg-type]

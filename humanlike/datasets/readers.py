@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import as_real_array
+from humanlike._checks import as_real_array, check_scalar
 from humanlike._io import atomic_path
 from humanlike.datasets.checks import check_consistent
 from humanlike.datasets.demonstration import Demonstration
@@ -119,8 +119,28 @@ def parse_vector(text: ArrayLike | str, name: str = "down") -> NDArray[np.float6
 
 
 def _check_policy(bad_rows: str) -> None:
-    if bad_rows not in ("drop", "raise"):
+    if not isinstance(bad_rows, str) or bad_rows not in ("drop", "raise"):
         raise InvalidInputError(f"Expected bad_rows 'drop' or 'raise', got {bad_rows!r}")
+
+
+def _check_side(side: object) -> None:
+    if not isinstance(side, str) or side not in ("right", "left"):
+        raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
+
+
+def _check_rate(rate: object) -> float:
+    r = check_scalar(rate, "rate", "[Hz]")
+    if not r > 0.0:
+        raise InvalidInputError(f"Expected rate > 0 [Hz], got {rate!r}")
+    return r
+
+
+def _check_path(path: object) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(
+            f"Expected path as a file name (str or os.PathLike), got {type(path).__name__}"
+        )
+    return Path(path)
 
 
 def _fmt_lines(lines: list[int]) -> str:
@@ -341,12 +361,13 @@ def read_arm_csv(
 
     Raises:
         InvalidInputError: ``path`` is missing, a folder, a symlink loop or not a regular file
-            (a FIFO, a device), or a bad ``down``, ``forward`` or ``bad_rows``.
+            (a FIFO, a device), or a bad ``side``, ``down``, ``forward`` or ``bad_rows``.
         DataFormatError: Missing or duplicated columns, malformed rows (with their line
             numbers), too many dropouts, or a file over :data:`MAX_FILE_BYTES`.
     """
     _check_policy(bad_rows)
-    p = Path(path)
+    _check_side(side)
+    p = _check_path(path)
     down_v = parse_vector(down, "down")
     fwd = None if forward is None else parse_vector(forward, "forward")
     header, data, linenos, _ = _read_table(p, ",")
@@ -465,13 +486,14 @@ def read_kinect_csv(
     the default ``down`` is ``(0, -1, 0)`` (pass the sensor's tilt-corrected value if known).
 
     Raises:
-        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`).
+        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`),
+            or a bad ``side``, ``down``, ``rate`` (> 0 [Hz]) or ``bad_rows``.
         DataFormatError: Missing or duplicated joint columns, malformed rows, too many dropouts.
     """
     _check_policy(bad_rows)
-    if side not in ("right", "left"):
-        raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
-    p = Path(path)
+    _check_side(side)
+    rate = _check_rate(rate)
+    p = _check_path(path)
     down_v = parse_vector(down, "down")
     header, data, linenos, _ = _read_table(p, ",")
     assert header is not None
@@ -566,13 +588,14 @@ def read_human_assembly(
         name: Demonstration name; default the file stem (plus ``_left`` for the left arm).
 
     Raises:
-        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`).
+        InvalidInputError: ``path`` is not a readable regular file (as :func:`read_arm_csv`),
+            or a bad ``side``, ``down``, ``rate`` (> 0 [Hz]) or ``bad_rows``.
         DataFormatError: Not 18 columns, malformed rows, or too many dropouts.
     """
     _check_policy(bad_rows)
-    if side not in ("right", "left"):
-        raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
-    p = Path(path)
+    _check_side(side)
+    rate = _check_rate(rate)
+    p = _check_path(path)
     down_v = parse_vector(down, "down")
     _, data, linenos, _ = _read_table(p, None)
     if data.shape[1] != 18:
@@ -748,10 +771,11 @@ def load_demonstrations(
         DataFormatError: A file of unknown format or a malformed file.
         InconsistentRecordingsError: The files mix frames, or the recordings mix length units
             (``check=True``); the message names the odd files.
-        InvalidInputError: Nothing to load, a bad ``side`` or ``name_pattern``, a folder with no
+        InvalidInputError: Nothing to load, an item that is neither a path nor a
+            Demonstration, a bad ``side`` or ``name_pattern``, a folder with no
             recording of the arm ``side``, or a named file of the other arm.
     """
-    if side not in (None, "right", "left"):
+    if side is not None and (not isinstance(side, str) or side not in ("right", "left")):
         raise InvalidInputError(f"Expected side 'right', 'left' or None, got {side!r}")
     patterns = resolve_name_patterns(name_pattern)
     items: list[str | Path | Demonstration] = (
@@ -770,6 +794,11 @@ def load_demonstrations(
         if isinstance(item, Demonstration):
             out.append(item)
             continue
+        if not isinstance(item, (str, os.PathLike)):
+            raise InvalidInputError(
+                "Expected data as recording files or folders (str or os.PathLike) or "
+                f"Demonstration objects, got {type(item).__name__}"
+            )
         p = Path(item)
         if p.is_dir():
             files = _folder_files(p)
