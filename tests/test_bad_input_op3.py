@@ -502,3 +502,53 @@ def test_corrupt_results_json(tmp_path, content, message):
     with pytest.raises(DataFormatError) as err:
         read_results(p)
     assert str(err.value).startswith(f"{p}: {message}")
+
+
+# ------------------------------------------------------------------ arguments
+def test_predict_refuses_float_images():
+    from humanlike.op3.exceptions import ImageShapeError
+    from humanlike.op3.train import predict
+
+    net = build_model(1, SHAPE)
+    with pytest.raises(ImageShapeError) as err:
+        predict(net, np.zeros((2, 145, 145, 3)))  # float images would be scaled twice
+    assert (
+        str(err.value)
+        == "expected images uint8 of shape (N, H, W, 3), got float64 (2, 145, 145, 3)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ((0, 24, 32), "expected n_images an integer >= 1, got 0"),
+        ((2.5, 24, 32), "expected n_images an integer >= 1, got 2.5"),
+        ((3, 0, 32), "expected height an integer >= 1, got 0"),
+        ((3, 24, "32"), "expected width an integer >= 1, got '32'"),
+    ],
+)
+def test_generate_dataset_arguments(args, message):
+    with pytest.raises(InvalidInputError) as err:
+        generate_dataset(*args)
+    assert str(err.value) == message
+    with pytest.raises(InvalidInputError, match="expected seed an integer >= 0, got -1"):
+        generate_dataset(3, 24, 32, seed=-1)
+
+
+@pytest.mark.parametrize(
+    ("model", "shape"),
+    [(True, SHAPE), (1.5, SHAPE), (1, (3, "a", 5)), (1, (3, 145)), (1, 145), (1, (3, -145, 145))],
+)
+def test_model_config_arguments(model, shape):
+    from humanlike.op3.models import model_config
+
+    with pytest.raises(InvalidInputError, match=r"expected (a model number in 1..6|input_shape)"):
+        model_config(model, shape)
+
+
+def test_labels_arguments(ds):
+    for lookahead in (-1, 1.5, "2", True):
+        with pytest.raises(InvalidInputError, match="expected lookahead >= 0 frames"):
+            ds.labels("roll", lookahead)
+    with pytest.raises(InvalidInputError, match="expected joint 'roll' or 'pitch', got 3"):
+        ds.labels(3)

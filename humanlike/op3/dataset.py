@@ -117,12 +117,16 @@ class Op3Dataset:
                 at the episode's end.
 
         Raises:
-            InvalidInputError: Unknown joint or negative lookahead.
+            InvalidInputError: Unknown joint, or a lookahead that is not an integer >= 0.
         """
-        if joint not in LABEL_JOINTS:
+        if not isinstance(joint, str) or joint not in LABEL_JOINTS:
             raise InvalidInputError(f"expected joint 'roll' or 'pitch', got {joint!r}")
-        if int(lookahead) < 0:
-            raise InvalidInputError(f"expected lookahead >= 0 frames, got {lookahead}")
+        if (
+            isinstance(lookahead, bool)
+            or not isinstance(lookahead, (int, np.integer))
+            or lookahead < 0
+        ):
+            raise InvalidInputError(f"expected lookahead >= 0 frames, got {lookahead!r}")
         col = self.q[:, list(self.joint_names).index(LABEL_JOINTS[joint])]
         if lookahead == 0:
             return col.copy()
@@ -230,10 +234,16 @@ def generate_dataset(
             for one complete test manipulation).
 
     Raises:
-        InvalidInputError: ``n_images < 1`` or an unknown object.
+        InvalidInputError: ``n_images``, ``height``, ``width`` not integers >= 1, ``seed`` not
+            an integer >= 0, ``n_episodes`` < 1, or an unknown object.
     """
-    if int(n_images) < 1:
-        raise InvalidInputError(f"expected n_images >= 1, got {n_images}")
+    for name, v, lo in (("n_images", n_images, 1), ("height", height, 1), ("width", width, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise InvalidInputError(f"expected {name} an integer >= {lo}, got {v!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidInputError(f"expected seed an integer >= 0, got {seed!r}")
+    if n_episodes is not None and (not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1):
+        raise InvalidInputError(f"expected n_episodes >= 1 or None, got {n_episodes!r}")
     for o in objects:
         if o not in OBJECTS:
             raise InvalidInputError(f"unknown object {o!r}; expected one of {sorted(OBJECTS)}")

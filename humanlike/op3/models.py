@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -110,11 +111,25 @@ def model_config(
     Raises:
         InvalidInputError: ``model`` is not 1-6 or ``input_shape`` is not ``(3, H, W)``.
     """
-    if model not in PAPER_PARAMS:
+    if (
+        isinstance(model, bool)
+        or not isinstance(model, (int, np.integer))
+        or model not in PAPER_PARAMS
+    ):
         raise InvalidInputError(f"expected a model number in 1..6, got {model!r}")
-    shape = tuple(int(s) for s in input_shape)
-    if len(shape) != 3 or shape[0] != 3:
+    model = int(model)
+    try:
+        items = list(input_shape)
+    except TypeError:
+        items = []
+    if (
+        len(items) != 3
+        or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) for s in items)
+        or int(items[0]) != 3
+        or min(int(s) for s in items) < 1
+    ):
         raise InvalidInputError(f"expected input_shape (3, height, width), got {input_shape!r}")
+    shape = (int(items[0]), int(items[1]), int(items[2]))
     base = (model - 1) % 3 + 1
     cfg = Op3ModelConfig(
         model=model, input_shape=shape, kernels=PAPER_KERNELS[base], lstm=model >= 4, **kw

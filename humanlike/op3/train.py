@@ -38,7 +38,7 @@ from humanlike.op3.dataset import (
     load_dataset,
     save_dataset,
 )
-from humanlike.op3.exceptions import CheckpointError
+from humanlike.op3.exceptions import CheckpointError, ImageShapeError
 from humanlike.op3.models import Op3Net, build_model, check_state, save_model
 from humanlike.op3.paper import (
     PAPER_BATCH_SIZE,
@@ -175,8 +175,14 @@ def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray
     """Joint positions [rad], shape ``(N,)``, predicted from ``uint8`` images ``(N, H, W, 3)``.
 
     Raises:
-        ImageShapeError: The images do not match the model's input size.
+        ImageShapeError: The images are not ``uint8`` of shape ``(N, H, W, 3)`` (float images
+            would be scaled by 1/255 a second time) or do not match the model's input size.
     """
+    images = np.asarray(images)
+    if images.dtype != np.uint8 or images.ndim != 4 or images.shape[3] != 3:
+        raise ImageShapeError(
+            f"expected images uint8 of shape (N, H, W, 3), got {images.dtype} {images.shape}"
+        )
     was = net.training
     net.eval()
     out = [
