@@ -7,6 +7,9 @@ rendered once per module and copied into every run folder, where ``run_training`
 
 import json
 import shutil
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -167,9 +170,23 @@ class _Interrupted(Exception):
     pass
 
 
-def test_an_interrupted_run_resumes_to_the_uninterrupted_one(tmp_path, quick_data, monkeypatch):
-    cfg = preset("quick", models=(2,), checkpoint=True, progress=False)
-    whole = run_training(cfg, _folder(tmp_path, quick_data, "whole"))
+RESUMABLE = {"models": (2,), "checkpoint": True, "progress": False}
+
+
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory, quick_data):
+    """The uninterrupted checkpointed run that the interrupted ones must reproduce."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    out = _folder(tmp_path_factory.mktemp("whole"), quick_data, "whole")
+    yield run_training(preset("quick", **RESUMABLE), out)
+    torch.set_num_threads(n)
+
+
+def test_an_interrupted_run_resumes_to_the_uninterrupted_one(
+    tmp_path, quick_data, monkeypatch, whole
+):
+    cfg = preset("quick", **RESUMABLE)
     out = _folder(tmp_path, quick_data, "broken")
     ckpt = out / "checkpoints" / "model2_roll.pt"
     real_augment = train_module.augment_batch
@@ -190,7 +207,7 @@ def test_an_interrupted_run_resumes_to_the_uninterrupted_one(tmp_path, quick_dat
     again = run_training(cfg, out)  # finds the finished checkpoint: no new epochs
     assert again["models"]["2"]["history"] == whole["models"]["2"]["history"]
     assert again["models"]["2"]["train_s"] == resumed["models"]["2"]["train_s"]
-    other = preset("quick", models=(2,), checkpoint=True, progress=False, lr=0.01)
+    other = preset("quick", **RESUMABLE, lr=0.01)
     with pytest.raises(CheckpointError, match="another configuration"):
         run_training(other, out)
 
@@ -202,3 +219,53 @@ def test_bad_training_options():
         preset("quick", joint="yaw")
     res = CliRunner().invoke(main, ["op3", "train", "--models", "1,9", "--out", "x"])
     assert res.exit_code != 0 and "1..6" in res.output
+
+
+_KILLED_CHILD = """
+import sys, time
+import torch
+from humanlike.op3 import train
+from humanlike.op3.train import preset, run_training
+
+torch.set_num_threads(1)
+ckpt, real = train.Path(sys.argv[1]) / "checkpoints" / "model2_roll.pt", train.augment_batch
+
+
+def augment(*args):
+    if ckpt.is_file():  # epoch 1 is saved: wait in epoch 2 for the kill
+        print("in epoch 2", flush=True)
+        time.sleep(600)
+    return real(*args)
+
+
+train.augment_batch = augment
+run_training(preset("quick", models=(2,), checkpoint=True, progress=False), sys.argv[1])
+"""
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
+def test_a_killed_run_resumes_to_the_uninterrupted_one(tmp_path, quick_data, whole):
+    """A process killed (SIGKILL, no cleanup) in epoch 2 resumes from its epoch-1 checkpoint."""
+    out = _folder(tmp_path, quick_data, "killed")
+    child = subprocess.Popen(
+        [sys.executable, "-c", _KILLED_CHILD, str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = child.stdout.readline()  # blocks until the child waits in epoch 2
+        assert line.strip() == "in epoch 2", child.stderr.read()
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait(timeout=60)
+        child.stdout.close()
+        child.stderr.close()
+    assert child.returncode == -signal.SIGKILL
+    ckpt_dir = out / "checkpoints"
+    assert [p.name for p in ckpt_dir.iterdir()] == ["model2_roll.pt"]  # no torn temporary
+    assert torch.load(ckpt_dir / "model2_roll.pt", weights_only=True)["epoch"] == 1
+    assert not (out / "results.json").exists()
+    resumed = run_training(preset("quick", **RESUMABLE), out)
+    assert resumed["models"]["2"]["history"] == whole["models"]["2"]["history"]
+    assert resumed["test"]["pred"] == whole["test"]["pred"]
