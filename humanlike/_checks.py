@@ -26,7 +26,15 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike._jit import kernel
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["as_real_array", "check_pose", "check_rotation", "check_scalar", "check_vector"]
+__all__ = [
+    "as_real_array",
+    "check_int",
+    "check_pose",
+    "check_range",
+    "check_rotation",
+    "check_scalar",
+    "check_vector",
+]
 
 _F64 = np.dtype(np.float64)
 _ORTHONORMAL_TOL = 1e-6  # max |R^T R - I| of a rotation block
@@ -250,3 +258,52 @@ def check_rotation(R: ArrayLike, name: str) -> NDArray[np.float64]:
             raise InvalidInputError(f"Expected {name} to be finite, got NaN/inf entries")
         raise InvalidInputError(f"Expected {name} to be a rotation matrix (R^T R = I, det = +1)")
     return a
+
+
+def check_range(
+    x: object,
+    name: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    unit: str = "",
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """Validate one finite number within ``[lo, hi]`` (either end open or absent); return it.
+
+    Raises:
+        InvalidInputError: Not a finite real number (as :func:`check_scalar`), or outside the
+            range: ``Expected slip in [0, 1), got 1.5``.
+    """
+    v = check_scalar(x, name, unit)
+    below = lo is not None and (v <= lo if lo_open else v < lo)
+    above = hi is not None and (v >= hi if hi_open else v > hi)
+    if below or above:
+        left = "-inf" if lo is None else f"{lo:g}"
+        right = "inf" if hi is None else f"{hi:g}"
+        opening = "(" if lo_open or lo is None else "["
+        closing = ")" if hi_open or hi is None else "]"
+        interval = f"{opening}{left}, {right}{closing}"
+        raise InvalidInputError(f"Expected {name} in {interval}{_suffix(unit, None)}, got {x!r}")
+    return v
+
+
+def check_int(x: object, name: str, lo: int | None = None, hi: int | None = None) -> int:
+    """Validate an integer (``int`` or NumPy integer, not ``bool``) within ``[lo, hi]``.
+
+    Raises:
+        InvalidInputError: ``Expected max_frames an integer >= 1, got 2.5``.
+    """
+    if not isinstance(x, (bool, np.bool_)) and isinstance(x, (int, np.integer)):
+        if (lo is None or x >= lo) and (hi is None or x <= hi):
+            return int(x)
+    if lo is not None and hi is not None:
+        what = f"an integer in {lo}..{hi}"
+    elif lo is not None:
+        what = f"an integer >= {lo}"
+    elif hi is not None:
+        what = f"an integer <= {hi}"
+    else:
+        what = "an integer"
+    raise InvalidInputError(f"Expected {name} {what}, got {x!r}")

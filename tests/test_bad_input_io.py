@@ -150,3 +150,24 @@ def test_complex_input_is_refused_by_every_check():
         check_rotation(np.eye(3) * (1 + 0j), "R")
     # a finite large value is not called "not finite"
     assert check_vector(np.full(7, 1e200), 7, "q").tolist() == [1e200] * 7
+
+
+def test_check_range_and_check_int_messages():
+    from humanlike._checks import check_int, check_range
+
+    assert check_range(0.5, "slip", 0.0, 1.0, hi_open=True) == 0.5
+    assert check_int(np.int64(3), "n", 1) == 3
+    for x, message in (
+        (1.0, "Expected slip in [0, 1), got 1.0"),
+        (-0.1, "Expected slip in [0, 1), got -0.1"),
+        (np.nan, "Expected slip to be a finite scalar, got nan"),
+        ("0.5", "Expected slip to be a finite scalar, got '0.5'"),
+    ):
+        with pytest.raises(InvalidInputError) as err:
+            check_range(x, "slip", 0.0, 1.0, hi_open=True)
+        assert str(err.value) == message
+    with pytest.raises(InvalidInputError, match=r"^Expected rate in \(0, inf\) \[Hz\], got 0$"):
+        check_range(0, "rate", 0.0, None, "[Hz]", lo_open=True)
+    for x in (True, 2.0, "2", 0, None):
+        with pytest.raises(InvalidInputError, match=r"^Expected n an integer >= 1, got "):
+            check_int(x, "n", 1)

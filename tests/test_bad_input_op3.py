@@ -552,3 +552,41 @@ def test_labels_arguments(ds):
             ds.labels("roll", lookahead)
     with pytest.raises(InvalidInputError, match="expected joint 'roll' or 'pitch', got 3"):
         ds.labels(3)
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"slip": 1.5}, "Expected slip in [0, 1), got 1.5"),
+        ({"step": 0}, "Expected step in (0, 1] [rad], got 0"),
+        ({"step": float("nan")}, "Expected step to be a finite scalar [rad], got nan"),
+        ({"max_frames": 2.5}, "Expected max_frames an integer in 1..1000000, got 2.5"),
+        ({"start_jitter": -1}, "Expected start_jitter an integer in 0..1000, got -1"),
+        ({"squeeze": "0.1"}, "Expected squeeze to be a finite scalar [m], got '0.1'"),
+    ],
+)
+def test_teleop_config_ranges(kw, message):
+    from humanlike.op3.teleop import TeleopConfig
+
+    with pytest.raises(InvalidInputError) as err:
+        TeleopConfig(**kw)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"val_fraction": 1.0}, "Expected val_fraction in (0, 1), got 1.0"),
+        ({"val_fraction": float("nan")}, "Expected val_fraction to be a finite scalar, got nan"),
+        ({"brightness": -1}, "Expected brightness in [0, 1), got -1"),
+        ({"oversample_bins": True}, "Expected oversample_bins an integer in 1..10000, got True"),
+        ({"label_noise": -0.1}, "Expected label_noise in [0, inf) [rad], got -0.1"),
+        ({"max_rotation": 4.0}, "Expected max_rotation in [0, 3.14159] [rad], got 4.0"),
+    ],
+)
+def test_augment_config_ranges(kw, message):
+    from humanlike.op3.augment import AugmentConfig
+
+    with pytest.raises(InvalidInputError) as err:
+        AugmentConfig(**kw)
+    assert str(err.value) == message

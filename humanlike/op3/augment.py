@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_int, check_range
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.paper import PAPER_LABEL_NOISE, PAPER_VAL_FRACTION
 
@@ -42,6 +43,15 @@ class AugmentConfig:
     oversample_fraction: float = 0.5
     label_noise: float = PAPER_LABEL_NOISE
     val_fraction: float = PAPER_VAL_FRACTION
+
+    def __post_init__(self) -> None:
+        """Refuse values the training cannot use (InvalidInputError naming the field)."""
+        check_range(self.brightness, "brightness", 0.0, 1.0, hi_open=True)
+        check_range(self.max_rotation, "max_rotation", 0.0, math.pi, "[rad]")
+        check_int(self.oversample_bins, "oversample_bins", 1, 10_000)
+        check_range(self.oversample_fraction, "oversample_fraction", 0.0, 1.0)
+        check_range(self.label_noise, "label_noise", 0.0, None, "[rad]")
+        check_range(self.val_fraction, "val_fraction", 0.0, 1.0, lo_open=True, hi_open=True)
 
 
 def split_indices(

@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int, check_range
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.robot import ARM_JOINTS, HAND_RADIUS, Op3Robot
 from humanlike.op3.scene import PlacedObject
@@ -67,6 +68,16 @@ class TeleopConfig:
     squeeze: float = 0.003
     lift_pitch: float = 0.4
     max_frames: int = 400
+
+    def __post_init__(self) -> None:
+        """Refuse values the operator cannot use (InvalidInputError naming the field)."""
+        check_range(self.step, "step", 0.0, 1.0, "[rad]", lo_open=True)
+        check_range(self.slip, "slip", 0.0, 1.0, hi_open=True)
+        check_int(self.start_jitter, "start_jitter", 0, 1000)
+        check_range(self.pregrasp_clearance, "pregrasp_clearance", 0.0, 1.0, "[m]")
+        check_range(self.squeeze, "squeeze", 0.0, 0.1, "[m]")
+        check_range(self.lift_pitch, "lift_pitch", -3.2, 3.2, "[rad]")
+        check_int(self.max_frames, "max_frames", 1, 1_000_000)
 
 
 @dataclass
