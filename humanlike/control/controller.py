@@ -106,9 +106,9 @@ class ControllerConfig:
     swivel_min_conditioning: float = 0.05  # [-] below: swivel task off this cycle
     swivel_rate_filter: float = 0.05  # [s] time constant of the psi_hat rate filter
     swivel_rate_max: float = 2.0  # [rad/s] clip of the psi_hat rate feed-forward
-    swivel_std_min: float = 0.19  # [rad] psi_hat std up to which the swivel task has full
+    swivel_std_min: float = 0.20  # [rad] psi_hat std up to which the swivel task has full
     # weight (a source returning (psi, std); docs/control.md "Confidence-scaled swivel task")
-    swivel_std0: float = 0.05  # [rad] weight 1/2 at std = swivel_std_min + swivel_std0
+    swivel_std0: float = 0.04  # [rad] weight 1/2 at std = swivel_std_min + swivel_std0
     # (math.inf: no scaling)
     posture_cost: float = 1e-3  # [-] level-2 regulariser toward the initial posture
     posture_gain: float = 1.0  # [1/s]
