@@ -270,3 +270,23 @@ def test_nan_target_pose_object_is_refused_by_step(arm, q0):
         lambda: ctrl.step(q0, np.zeros(7), arm.fk(q0), psi_hat=1.0, psi_std=-1.0),
         "Expected psi_std to be >= 0 [rad], got -1.0",
     )
+
+
+def test_no_deliberate_error_is_a_bare_builtin_exception():
+    """Every ``raise`` of humanlike raises a HumanlikeError (or re-raises, or asserts an
+    internal invariant with AssertionError / NotImplementedError), never a bare ValueError.
+    """
+    import ast
+    from pathlib import Path
+
+    import humanlike
+
+    bare = {"ValueError", "TypeError", "KeyError", "IndexError", "RuntimeError", "Exception"}
+    found = []
+    for path in sorted(Path(humanlike.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Raise) and node.exc is not None:
+                exc = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+                if isinstance(exc, ast.Name) and exc.id in bare:
+                    found.append(f"{path.name}:{node.lineno} raise {exc.id}")
+    assert not found, found
