@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -165,3 +166,35 @@ def test_human_swivel_source_returns_the_std_of_a_model_that_has_one(human):
     assert HumanSwivelSource(NoStd(), *args)(p, R) == 0.3
     with pytest.raises(InvalidInputError, match="uncertainty estimate"):
         HumanSwivelSource(NoStd(), *args, return_std=True)
+
+
+CMU = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cmu_mocap" / "right"
+
+
+@pytest.mark.slow  # two teleop scenarios with the shipped ensemble and their plots: ~20 s
+@pytest.mark.skipif(not (CMU / "03_04_R.csv").exists(), reason="needs ../shared/data/cmu_mocap")
+def test_teleop_on_a_recording_the_model_is_unsure_of(tmp_path):
+    """End to end (0.5 s of cmu_mocap 03_04, std > std_min almost everywhere): the scenario
+    records the std and the weight, and ``swivel_std0=inf`` turns the scaling off.
+    """
+    from humanlike.control.runner import run_and_save
+    from humanlike.control.scenarios import ScenarioConfig
+
+    def run(std0, out):
+        cfg = ScenarioConfig(
+            name="teleop",
+            teleop_data=str(CMU / "03_04_R.csv"),
+            teleop_mount="shoulder",
+            duration=0.5,
+        )
+        cfg.controller = replace(cfg.controller, swivel_std0=std0)
+        return run_and_save(cfg, out)
+
+    scaled, plain = run(STD0, tmp_path / "a"), run(math.inf, tmp_path / "b")
+    assert scaled["psi_std_median_rad"] > STD_MIN == scaled["swivel_std_min_rad"]
+    assert scaled["swivel_weight_mean"] < 0.9 and plain["swivel_weight_mean"] == 1.0
+    assert scaled["psi_std_median_rad"] == plain["psi_std_median_rad"]  # the same targets
+    assert scaled["with_swivel_confident_fraction"] < 0.5
+    for m in (scaled, plain):
+        assert m["nan_count"] == 0 and m["qp_failures"] == 0
+    assert (tmp_path / "a" / "swivel.png").exists()

@@ -15,6 +15,7 @@ The ``teleop`` scenario of :mod:`humanlike.control.scenarios` puts them together
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Protocol
@@ -188,8 +189,14 @@ def _arm_length(demo) -> float:
 
 def _reference_wrist_mean(seed: int) -> NDArray[np.float64]:
     """Mean wrist position of the embedded 'pour' demonstration in its shoulder frame [m]."""
+    return np.array(_reference_wrist_mean_cached(int(seed)))
+
+
+@functools.lru_cache(maxsize=8)
+def _reference_wrist_mean_cached(seed: int) -> tuple[float, ...]:
+    # generating the embedded demonstrations takes seconds; the mean is the same every time
     ref = _demonstration(None, "right", "pour", seed)
-    return ref.hand_pose_in_shoulder_frame()[0].mean(axis=0)
+    return tuple(ref.hand_pose_in_shoulder_frame()[0].mean(axis=0).tolist())
 
 
 def _demonstration(data: str | None, side: str, task: str, seed: int):
