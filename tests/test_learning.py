@@ -318,7 +318,7 @@ def _validation_loss(m: SwivelModel, demos: list[Demonstration], frac: float = 0
 
 
 def test_early_stopping_keeps_best_validation_epoch(small):
-    # the angle head on every frame: the loss _validation_loss recomputes
+    # the angle head on every frame, no residual base: the loss _validation_loss recomputes
     m = fit_swivel(
         small,
         "ffnn",
@@ -327,6 +327,7 @@ def test_early_stopping_keeps_best_validation_epoch(small):
         patience=3,
         head="angle",
         train_rate_hz=None,
+        base="none",
     )
     info = m.train_info_
     v = np.array(info["val_loss"])
@@ -346,10 +347,14 @@ def test_inputs_outside_the_training_range_are_clipped(trained, small):
     far[0] = 50.0  # 50 m in front of the shoulder
     edge = x.copy()
     edge[0] = m.x_hi_[0]
-    assert m.predict(far) == pytest.approx(m.predict(edge), abs=1e-12)
-    np.testing.assert_allclose(
-        m.predict(np.vstack([far, x])), [m.predict(edge), m.predict(x)], rtol=0, atol=1e-12
-    )
+    # the networks see the clipped input; a residual model's prior sees the pose as it is
+    assert m.base_ is not None
+
+    def net(a):
+        return np.asarray(wrap_angle(np.asarray(m.predict(a)) - m.base_.predict(a)))
+
+    assert net(far) == pytest.approx(float(net(edge)), abs=1e-12)
+    np.testing.assert_allclose(net(np.vstack([far, x])), [net(edge), net(x)], rtol=0, atol=1e-12)
     # the bounds: the range of every training feature, widened by 5 % of it on each side
     rows = training_rows(small, m.config)
     X = np.concatenate([d.features()[r] for d, r in zip(small, rows, strict=True)])

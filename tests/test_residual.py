@@ -196,14 +196,26 @@ def test_residual_adaptation_adapts_the_networks_to_the_residual(residual, small
 
 
 def test_residual_config_errors(small):
-    with pytest.raises(InvalidInputError, match=r"Expected base in \('none', 'prior'\)"):
+    with pytest.raises(InvalidInputError, match=r"Expected base in \('auto', 'none', 'prior'\)"):
         make_config("dcnn", base="ridge")
     cfg = make_config("ffnn", base="prior", max_epochs=1)
     with pytest.raises(InvalidInputError, match="needs the hand orientation"):
         train_swivel_model("ffnn", small, cfg, use_orientation=False)
-    m = train_swivel_model("ffnn", small, make_config("ffnn", max_epochs=1))
+    m = train_swivel_model("ffnn", small, make_config("ffnn", max_epochs=1, base="none"))
     with pytest.raises(InvalidInputError, match="exactly when config.base == 'prior'"):
         SwivelModel(m.kind, m.config, m.module, m.x_mean_, m.x_std_, 0.0, base=PRIOR)
+    with pytest.raises(InvalidInputError, match="config.base 'none' or 'prior', got 'auto'"):
+        SwivelModel(m.kind, replace(m.config, base="auto"), m.module, m.x_mean_, m.x_std_, 0.0)
+
+
+def test_the_default_base_is_the_prior_for_pose_inputs_and_none_for_positions(small):
+    pose = fit_swivel(small[:2], "ffnn", max_epochs=1)
+    assert pose.config.base == "prior" and pose.base_ is not None
+    pos = fit_swivel(small[:2], "ffnn", max_epochs=1, use_orientation=False)
+    assert pos.config.base == "none" and pos.base_ is None and pos.n_features_ == 3
+    # one prior fit per training set: a second model on the same recordings reuses it
+    again = fit_swivel(small[:2], "dcnn", max_epochs=1)
+    assert again.base_ is pose.base_
 
 
 def test_fit_swivel_trains_a_residual_on_a_prior_fitted_from_the_hand_chosen_start(small):

@@ -15,8 +15,9 @@ wrap(output + psi_center), the paper's single output) or ``(sin psi, cos psi)``
 Defaults chosen on real people (docs/learning.md, "Defaults, chosen on real people";
 ``examples/select_swivel_defaults.py``, leave-one-subject-out on ue_adl): the sin/cos head, at
 most 5 training frames per second of each recording (but at least 5000 frames in all),
-well-conditioned frames only, DCNN 15 and
-FFNN/CFNN 10 epochs. ``head="angle"`` with every frame is the paper's set-up.
+well-conditioned frames only, DCNN 15 and FFNN/CFNN 10 epochs, and for 6-D inputs the networks
+learn the residual of a comfort prior (``base``). ``head="angle", train_rate_hz=None,
+base="none"`` is the paper's set-up.
 Optimiser defaults follow the paper: Adam, mini-batch 50; DCNN lr 0.001 with a x0.001 drop
 every 500 epochs; LSTM lr 0.01 with a x0.02 drop every 5 epochs (MATLAB piecewise schedules, in
 epochs). The paper gives no settings for FFNN/CFNN (MATLAB trains them with Levenberg-Marquardt);
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 HEADS = ("angle", "sincos")
-BASES = ("none", "prior")
+BASES = ("auto", "none", "prior")
 
 
 @dataclass
@@ -87,10 +88,12 @@ class SwivelConfig:
         train_well_conditioned: Train only on frames where psi is well conditioned
             (:meth:`humanlike.datasets.Demonstration.well_conditioned`); the others carry
             noise, not information.
-        base: ``"none"`` (the network predicts psi) or ``"prior"`` (a residual model: a
-            :class:`~humanlike.datasets.ComfortPrior` is fitted to the training recordings,
-            from :meth:`~humanlike.datasets.ComfortPrior.hand_chosen`, and the network learns
-            ``psi - prior(x)``; 6-D inputs only).
+        base: ``"prior"`` (a residual model: a :class:`~humanlike.datasets.ComfortPrior` is
+            fitted to the training recordings, from
+            :meth:`~humanlike.datasets.ComfortPrior.hand_chosen`, and the network learns
+            ``psi - prior(x)``; 6-D inputs only), ``"none"`` (the network predicts psi; the
+            paper's) or ``"auto"`` (the default: ``"prior"`` for 6-D inputs, ``"none"`` for
+            position-only ones; a trained model's config holds what was used).
     """
 
     head: str = "sincos"
@@ -108,7 +111,7 @@ class SwivelConfig:
     train_rate_hz: float | None = 5.0
     train_min_frames: int = 5000
     train_well_conditioned: bool = True
-    base: str = "none"
+    base: str = "auto"
 
     @property
     def n_outputs(self) -> int:

@@ -127,6 +127,10 @@ class SwivelModel:
         base: ComfortPrior | None = None,
     ) -> None:
         want = getattr(config, "base", "none")
+        if want not in ("none", "prior"):
+            raise InvalidInputError(
+                f"Expected a trained model's config.base 'none' or 'prior', got {want!r}"
+            )
         if (want == "prior") != (base is not None):
             raise InvalidInputError(
                 f"Expected a ComfortPrior base exactly when config.base == 'prior', got "

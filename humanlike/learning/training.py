@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import fields, replace
 from pathlib import Path
@@ -111,14 +113,45 @@ def training_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDA
     ]
 
 
+_BASE_CACHE: OrderedDict[tuple[str, ...], ComfortPrior] = OrderedDict()
+_BASE_CACHE_SIZE = 16
+
+
+def _digest(d: Demonstration) -> str:
+    """A digest of everything of a recording that a prior fit reads."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (d.t, d.shoulder, d.elbow, d.wrist, d.hand_quat, d.down, d.left, d.forward):
+        h.update(b"-" if a is None else np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    h.update(d.side.encode())
+    return h.hexdigest()
+
+
 def fit_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior:
     """The comfort prior of a residual model, fitted to its training recordings.
 
     Starts from :meth:`ComfortPrior.hand_chosen` (no data behind it), so that a model tested on
     people or tasks outside ``demos`` owes nothing to them; the fit's defaults (4000 frames,
-    one random start). About 10 s on all of ue_adl.
+    one random start). About 10 s on all of ue_adl. The fit is deterministic, so the last few
+    are remembered by the recordings' content (an ensemble, several models or runs on one
+    training set fit it once per process).
     """
-    return ComfortPrior.hand_chosen().fit(demos)
+    key = tuple(_digest(d) for d in demos)
+    prior = _BASE_CACHE.get(key)
+    if prior is None:
+        prior = ComfortPrior.hand_chosen().fit(demos)
+        _BASE_CACHE[key] = prior
+        while len(_BASE_CACHE) > _BASE_CACHE_SIZE:
+            _BASE_CACHE.popitem(last=False)
+    else:
+        _BASE_CACHE.move_to_end(key)
+    return prior
+
+
+def resolve_base(cfg: SwivelConfig, use_orientation: bool) -> SwivelConfig:
+    """``cfg`` with ``base="auto"`` made ``"prior"`` (6-D inputs) or ``"none"`` (3-D)."""
+    if cfg.base == "auto":
+        return replace(cfg, base="prior" if use_orientation else "none")
+    return cfg
 
 
 def train_swivel_model(
@@ -149,6 +182,7 @@ def train_swivel_model(
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
+    cfg = resolve_base(cfg, use_orientation)
     if cfg.base == "prior":
         if not use_orientation:
             raise InvalidInputError(
@@ -282,16 +316,10 @@ def fit_ensemble(
     """
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
-    bases: dict[tuple[int, ...], ComfortPrior] = {}  # one prior per training set, not per seed
+    cfg = resolve_base(cfg, use_orientation)
 
     def train(ds: list[Demonstration], seed: int) -> SwivelModel:
-        base = None
-        if cfg.base == "prior" and use_orientation:
-            key = tuple(id(d) for d in ds)
-            if key not in bases:
-                bases[key] = fit_base_prior(ds)
-            base = bases[key]
-        return train_swivel_model(kind, ds, replace(cfg, seed=seed), use_orientation, base=base)
+        return train_swivel_model(kind, ds, replace(cfg, seed=seed), use_orientation)
 
     members, unc = fit_members(
         train, demos, n_members, seed=cfg.seed, calibrate=calibrate, folds=folds
