@@ -1,6 +1,6 @@
 """Benchmark the QP backends of humanlike.control inside the strict task hierarchy.
 
-Three problem families, taken from a moving-target loop on the LWR4 (the reference integrates
+Four problem families, taken from a moving-target loop on the LWR4 (the reference integrates
 its own velocities, as the outer layer does):
 
 * ``pose``: hand pose (6 rows) > swivel > posture: the backend solves the level-0 QP (7
@@ -10,6 +10,9 @@ its own velocities, as the outer layer does):
 * ``far``: the ``pose`` problems with the hand target moved 0.15-0.4 m away (seeded): the
   velocity box binds and the hand level cannot be met, the regime where a solver that does not
   solve the documented problem shows it.
+* ``range``: the ``far`` problems with the joint-range level of the controller (the box of
+  ``LimitConfig.secondary_margin`` at the same configuration) between the hand and the swivel
+  levels.
 
 ``daqp`` solves the whole hierarchy in one call of its hierarchical mode; ``daqp/levels`` and
 the others go level by level (null-space parametrisation).
@@ -17,13 +20,15 @@ the others go level by level (null-space parametrisation).
 Every backend is measured against one independent reference, the lexicographic bounded least
 squares on the same weighted task rows: level k minimises ``||A_k v - b_k||`` over the box and
 the optima of the levels above (``scipy.optimize.lsq_linear``, BVLS, the higher levels' fitted
-values ``A_j v = A_j v_j*`` held as rows weighted by 1e5), a last level picking the smallest
-``||v||``. Columns: median / p95 microseconds of ``TaskHierarchy.solve`` (after a warm-up pass
-over every problem, which also compiles the kernels), failures over every timed call
-(``qp_failed``; for ``daqp`` also the hierarchical solves that fell back to the level-by-level
-method), the largest gap of the level-0 and level-1 residuals to the reference's (positive: the
-backend's level is worse than the optimum; the level-by-level method's 1e-6 Tikhonov term alone
-accounts for about 1e-5), and the largest velocity deviation from the reference [rad/s].
+values ``A_j v = A_j v_j*`` held as rows weighted by 1e7; tests/test_qp_reference.py checks
+that a 30x larger weight leaves every level's objective unchanged to 1e-8, relative), a last
+level picking the smallest ``||v||``; the joint-range level is ``||v - u||`` with ``u`` bounded
+by the joint-range box. Columns: median / p95 / p99 microseconds of ``TaskHierarchy.solve``
+(after a warm-up pass over every problem, which also compiles the kernels), failures over every
+timed call (``qp_failed``; for ``daqp`` also the hierarchical solves that fell back to the
+level-by-level method), the largest gap of the level-0 residual, of the joint-range violation
+``dist(v, box)`` and of the level-1 residual to the reference's (positive: the backend's level
+is worse than the optimum), and the largest velocity deviation from the reference [rad/s].
 The last line is one JSON object.
 
 Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]``; ``--quick`` (60 problems
@@ -44,7 +49,7 @@ from scipy.optimize import lsq_linear
 import humanlike
 from humanlike.control.hierarchy import TaskHierarchy
 from humanlike.control.kinematics import ArmKinematics
-from humanlike.control.limits import LimitConfig, velocity_box
+from humanlike.control.limits import LimitConfig, VelocityBox, velocity_box
 from humanlike.control.solvers import available_solvers
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask
 
@@ -57,8 +62,8 @@ LICENCES = {
     "qpsolvers:daqp": "LGPL-3.0 (qpsolvers) + MIT",
 }
 
-FAMILIES = ("pose", "position", "far")
-HELD_WEIGHT = 1e5  # weight of the higher levels' rows in the reference's lower-level problems
+FAMILIES = ("pose", "position", "far", "range")
+HELD_WEIGHT = 1e7  # weight of the higher levels' rows in the reference's lower-level problems
 
 
 def states(arm, n: int, seed: int = 0):
@@ -74,6 +79,7 @@ def states(arm, n: int, seed: int = 0):
     rng = np.random.default_rng(seed)
     out = []
     dt = 1e-3
+    soft_box = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, LimitConfig(), dt, True)
     for k in range(n):
         t = k * dt
         p = p0 + 0.05 * np.array([0.0, math.cos(2 * t) - 1.0, math.sin(2 * t)])
@@ -84,7 +90,7 @@ def states(arm, n: int, seed: int = 0):
         lb, ub = velocity_box(q, arm.lower, arm.upper, arm.velocity_limit, LimitConfig(), dt)
         d = rng.normal(size=3)
         far = p + rng.uniform(0.15, 0.4) * d / np.linalg.norm(d)
-        out.append((p, far, R, sw.target, st, lb, ub))
+        out.append((p, far, R, sw.target, st, lb, ub, *soft_box(q)))
         q = q + h.solve(st, lb, ub).v * dt
     return out
 
@@ -99,7 +105,7 @@ def make_tasks(family: str, q_ref):
 def set_targets(family: str, tasks, problem) -> None:
     p, far, R, psi = problem[:4]
     hand, sw, _ = tasks
-    hand.set_target_trusted(far if family == "far" else p, R)
+    hand.set_target_trusted(far if family in ("far", "range") else p, R)
     sw.target = psi
 
 
@@ -112,17 +118,39 @@ def level_rows(tasks, st):
     return out
 
 
-def reference(rows, lb, ub):
-    """Lexicographic bounded least squares: ``(v, residual of each level)``."""
+def reference(rows, lb, ub, soft=None):
+    """Lexicographic bounded least squares: ``(v, residual of each task level, joint-range
+    violation norm or NaN)``; with ``soft``, the joint-range level after level 0."""
     n = lb.shape[0]
-    held_A, held_b = np.zeros((0, n)), np.zeros(0)
-    v = np.clip(np.zeros(n), lb, ub)
-    for A, b in [*rows, (np.eye(n), np.zeros(n))]:  # last: the smallest velocity
+    if soft is None:
+        n_var, bounds = n, (lb, ub)
+    else:  # variables (v, u): v in the hard box, u in the joint-range box
+        n_var = 2 * n
+        bounds = (np.concatenate([lb, soft[0]]), np.concatenate([ub, soft[1]]))
+    levels = [(np.hstack([A, np.zeros((A.shape[0], n_var - n))]), b) for A, b in rows]
+    if soft is not None:
+        levels.insert(1, (np.hstack([np.eye(n), -np.eye(n)]), np.zeros(n)))
+    last = np.hstack([np.eye(n), np.zeros((n, n_var - n))])
+    held_A, held_b = np.zeros((0, n_var)), np.zeros(0)
+    y = np.clip(np.zeros(n_var), *bounds)
+    for A, b in [*levels, (last, np.zeros(n))]:  # last: the smallest velocity
         M = np.vstack([A, HELD_WEIGHT * held_A])
-        y = np.concatenate([b, HELD_WEIGHT * held_b])
-        v = lsq_linear(M, y, bounds=(lb, ub), method="bvls", tol=1e-13, lsmr_tol=None).x
-        held_A, held_b = np.vstack([held_A, A]), np.concatenate([held_b, A @ v])
-    return v, [float(np.linalg.norm(A @ v - b)) for A, b in rows]
+        r = np.concatenate([b, HELD_WEIGHT * held_b])
+        y = lsq_linear(M, r, bounds=bounds, method="bvls", tol=1e-13, lsmr_tol=None).x
+        held_A, held_b = np.vstack([held_A, A]), np.concatenate([held_b, A @ y])
+    v = y[:n]
+    return v, [float(np.linalg.norm(A @ v - b)) for A, b in rows], range_violation(v, soft)
+
+
+def range_violation(v, soft) -> float:
+    """``dist(v, joint-range box)`` [rad/s] (NaN without one)."""
+    if soft is None:
+        return math.nan
+    return float(np.linalg.norm(v - np.clip(v, soft[0], soft[1])))
+
+
+def soft_of(family: str, problem):
+    return (problem[7], problem[8]) if family == "range" else None
 
 
 def bench(solver: str, problems, family: str, refs, repeats: int):
@@ -133,16 +161,18 @@ def bench(solver: str, problems, family: str, refs, repeats: int):
     h.compute_residuals = False
     for pr in problems:  # warm-up: kernels compiled, workspaces set up, caches filled
         set_targets(family, tasks, pr)
-        h.solve(pr[4], pr[5], pr[6])
+        h.solve(pr[4], pr[5], pr[6], *(soft_of(family, pr) or (None, None)))
     native_before = h.native_failures
     times, failures = [], 0
     gap0 = gap1 = dev = 0.0
+    gap_r = math.nan
     for _ in range(repeats):
-        for pr, (v_ref, r_ref) in zip(problems, refs, strict=True):
+        for pr, (v_ref, r_ref, jr_ref) in zip(problems, refs, strict=True):
             set_targets(family, tasks, pr)
             st, lb, ub = pr[4], pr[5], pr[6]
+            soft = soft_of(family, pr)
             t0 = time.perf_counter()
-            res = h.solve(st, lb, ub)
+            res = h.solve(st, lb, ub, *(soft or (None, None)))
             times.append(time.perf_counter() - t0)
             failures += int(res.qp_failed)
             rows = level_rows(tasks, st)
@@ -150,9 +180,12 @@ def bench(solver: str, problems, family: str, refs, repeats: int):
             gap0 = max(gap0, r[0] - r_ref[0])
             if len(r) > 1 and len(r_ref) > 1:
                 gap1 = max(gap1, r[1] - r_ref[1])
+            if soft is not None:
+                g = range_violation(res.v, soft) - jr_ref
+                gap_r = g if math.isnan(gap_r) else max(gap_r, g)
             dev = max(dev, float(np.max(np.abs(res.v - v_ref))))
     fallbacks = h.native_failures - native_before
-    return np.array(times) * 1e6, failures, fallbacks, gap0, gap1, dev
+    return np.array(times) * 1e6, failures, fallbacks, gap0, gap1, gap_r, dev
 
 
 def main() -> None:
@@ -173,17 +206,20 @@ def main() -> None:
         refs = []
         for pr in problems:
             set_targets(family, tasks, pr)
-            refs.append(reference(level_rows(tasks, pr[4]), pr[5], pr[6]))
+            refs.append(reference(level_rows(tasks, pr[4]), pr[5], pr[6], soft_of(family, pr)))
         for s in solvers:
-            t, fails, fallbacks, gap0, gap1, dev = bench(s, problems, family, refs, repeats)
+            t, fails, fallbacks, gap0, gap1, gap_r, dev = bench(s, problems, family, refs, repeats)
             med, p95 = float(np.median(t)), float(np.percentile(t, 95))
-            rows.append((family, s, med, p95, fails, fallbacks, gap0, gap1, dev))
+            p99 = float(np.percentile(t, 99))
+            rows.append((family, s, med, p95, p99, fails, fallbacks, gap0, gap_r, gap1, dev))
             summary[f"{family}:{s}"] = {
                 "median_us": round(med, 2),
                 "p95_us": round(p95, 2),
+                "p99_us": round(p99, 2),
                 "failures": int(fails),
                 "native_fallbacks": int(fallbacks),
                 "max_level0_gap": gap0,
+                "max_joint_range_gap": None if math.isnan(gap_r) else gap_r,
                 "max_level1_gap": gap1,
                 "max_dev_vs_reference": dev,
             }
@@ -192,17 +228,18 @@ def main() -> None:
         "microseconds per hierarchy solve; gaps and deviations against the reference"
     )
     head = (
-        "| family | solver | licence | median [us] | p95 [us] | failures | level-0 gap "
-        "| level-1 gap | max dev [rad/s] |"
+        "| family | solver | licence | median [us] | p95 [us] | p99 [us] | failures "
+        "| level-0 gap | joint-range gap | level-1 gap | max dev [rad/s] |"
     )
     print(head)
-    print("|---|---|---|---|---|---|---|---|---|")
-    for fam, s, med, p95, fails, fallbacks, gap0, gap1, dev in rows:
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for fam, s, med, p95, p99, fails, fallbacks, gap0, gap_r, gap1, dev in rows:
         lic = LICENCES.get(s, "?")
         f = f"{fails}" + (f" (+{fallbacks} fallbacks)" if fallbacks else "")
+        jr = "-" if math.isnan(gap_r) else f"{gap_r:.1e}"
         print(
-            f"| {fam} | {s} | {lic} | {med:.1f} | {p95:.1f} | {f} | {gap0:.1e} | {gap1:.1e} "
-            f"| {dev:.1e} |"
+            f"| {fam} | {s} | {lic} | {med:.1f} | {p95:.1f} | {p99:.1f} | {f} | {gap0:.1e} "
+            f"| {jr} | {gap1:.1e} | {dev:.1e} |"
         )
     print(json.dumps(summary))
 

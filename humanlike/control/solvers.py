@@ -97,15 +97,23 @@ class QPBackend:
 
 
 class DaqpBackend(QPBackend):
-    """daqp (MIT): dual active-set solver, called through its native ``daqp.solve``."""
+    """daqp (MIT): dual active-set solver, called through its native ``daqp.solve``.
+
+    Args:
+        primal_tol: daqp's primal feasibility tolerance. daqp's default, 1e-6, let a lower
+            level of the hierarchy leave the box by up to 1e-6 rad/s; clipped back, that moved
+            the velocity off the higher levels' null space (level 0's objective 1.5e-6 above
+            the optimum, relative, in tests/test_qp_reference.py).
+    """
 
     name = "daqp"
 
-    def __init__(self) -> None:
+    def __init__(self, primal_tol: float = 1e-10) -> None:
         super().__init__()
         import daqp
 
         self._daqp = daqp
+        self.primal_tol = primal_tol
         self._empty: dict[int, NDArray[np.float64]] = {}
         self._sense: dict[int, NDArray[np.int32]] = {}
 
@@ -121,7 +129,7 @@ class DaqpBackend(QPBackend):
         sense = self._sense.get(m)
         if sense is None:
             sense = self._sense[m] = np.zeros(m, dtype=np.int32)
-        x, _, flag, _ = self._daqp.solve(H, c, Am, upper, lower, sense)
+        x, _, flag, _ = self._daqp.solve(H, c, Am, upper, lower, sense, primal_tol=self.primal_tol)
         return x if flag > 0 else None
 
 
