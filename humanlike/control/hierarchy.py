@@ -358,7 +358,7 @@ class TaskHierarchy:
                 nvec = N[:, 0]
                 a = float(A[0] @ nvec)
                 g = a * (float(A[0] @ v) - float(b[0]))
-                z = self._solve_1d(a * a + self.damping, g, nvec, v, lb, ub)
+                z = self._solve_1d(a * a + self.damping, g, nvec, v, lb, ub, self.damping)
                 v = v + nvec * z
                 if a * a > tol2 * float(A[0] @ A[0]):
                     N = N[:, :0]
@@ -368,9 +368,8 @@ class TaskHierarchy:
                 G = AN.T @ AN
                 g = AN.T @ (A @ v - b)
                 if k == 1:
-                    z = self._solve_1d(
-                        float(G[0, 0]) + self.damping, float(g[0]), N[:, 0], v, lb, ub
-                    )
+                    h1 = float(G[0, 0]) + self.damping
+                    z = self._solve_1d(h1, float(g[0]), N[:, 0], v, lb, ub, self.damping)
                     v = v + N[:, 0] * z
                 else:
                     eps = self.bound_slack
@@ -694,8 +693,13 @@ class TaskHierarchy:
         return V[:, :null], smin
 
     @staticmethod
-    def _solve_1d(h: float, g: float, nvec, v, lb, ub) -> float:
-        """Exact minimiser of ``1/2 h z^2 + g z`` s.t. ``lb <= v + nvec z <= ub``."""
+    def _solve_1d(h: float, g: float, nvec, v, lb, ub, damping: float = 0.0) -> float:
+        """Minimiser of ``1/2 h z^2 + g z`` s.t. ``lb <= v + nvec z <= ub``, ``h`` including
+        the Tikhonov term ``damping``, whose bias two proximal steps (``damping (z - z_k)^2``
+        instead of ``damping z^2``) reduce from ``damping / h`` to ``(damping / h)^3``
+        relative: with a swivel row nearly orthogonal to the hand's null space the plain
+        damped step had left the level 2e-6 above its optimum (``benchmarks/qp_solvers.py``).
+        """
         lo, hi = -math.inf, math.inf
         for ni, vi, li, ui in zip(nvec.tolist(), v.tolist(), lb.tolist(), ub.tolist(), strict=True):
             if ni > 1e-12:
@@ -706,8 +710,10 @@ class TaskHierarchy:
                 hi = min(hi, (li - vi) / ni)
         if lo > hi:  # numerically empty: v is on the boundary; stay there
             return 0.0
-        z = -g / h
-        return min(max(z, lo), hi)
+        z = min(max(-g / h, lo), hi)
+        for _ in range(2 if damping > 0.0 else 0):
+            z = min(max(-(g - damping * z) / h, lo), hi)
+        return z
 
     def _solve_weighted(self, state, lb, ub) -> HierarchyResult:
         n = lb.shape[0]
