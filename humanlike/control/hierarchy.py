@@ -48,7 +48,7 @@ def _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row):
 
 
 @kernel
-def _equalise_rows(A, b, r0, r1):
+def _equalise_rows(A, b, r0, r1, d):
     """Rotate rows ``r0:r1`` of ``(A, b)`` in place until every row has the same norm.
 
     A sequence of at most ``m - 1`` Givens rotations (the constructive Schur-Horn step): the
@@ -56,13 +56,13 @@ def _equalise_rows(A, b, r0, r1):
     which the others keep. An orthogonal change of the rows, so ``||A x - b||`` is unchanged for
     every ``x``; daqp's hierarchical mode scales each row to unit norm, which with equal norms
     scales the whole level by one factor and leaves its least-squares minimisers unchanged.
+    ``d`` is a work buffer of at least ``r1 - r0`` entries (the squared row norms; a row
+    already at the mean is marked -1).
     """
     m = r1 - r0
     if m < 2:
         return
     n = A.shape[1]
-    d = np.empty(m)
-    done = np.zeros(m, np.bool_)
     tot = 0.0
     for i in range(m):
         acc = 0.0
@@ -77,7 +77,7 @@ def _equalise_rows(A, b, r0, r1):
         i = -1
         j = -1
         for k in range(m):
-            if not done[k]:
+            if d[k] >= 0.0:
                 if i < 0 or d[k] < d[i]:
                     i = k
                 if j < 0 or d[k] > d[j]:
@@ -106,13 +106,19 @@ def _equalise_rows(A, b, r0, r1):
         b[r0 + i] = cs * bi + sn * bj
         b[r0 + j] = cs * bj - sn * bi
         d[j] = d[i] + d[j] - mu
-        d[i] = mu
-        done[i] = True
+        d[i] = -1.0  # done: at the mean
 
 
 @kernel
-def _levels_to_daqp(A_raw, b_raw, A, bu, n, level_rows):
-    """Copy each task level's rows into daqp's buffers (``b`` after the box) and equalise them."""
+def _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows):
+    """Fill daqp's buffers of one cycle.
+
+    The bounds (:func:`_fill_bounds`), then each task level's rows copied from the tasks'
+    buffers (``b`` after the box) and equalised (:func:`_equalise_rows`).
+    """
+    _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row)
+    n = lb.shape[0]
+    d = np.empty(A.shape[0])
     for k in range(level_rows.shape[0]):
         r0 = level_rows[k, 1]
         r1 = level_rows[k, 2]
@@ -120,7 +126,7 @@ def _levels_to_daqp(A_raw, b_raw, A, bu, n, level_rows):
             for c in range(A.shape[1]):
                 A[r, c] = A_raw[r, c]
             bu[n + r] = b_raw[r]
-        _equalise_rows(A, bu[n:], r0, r1)
+        _equalise_rows(A, bu[n:], r0, r1, d)
 
 
 @kernel
@@ -144,6 +150,19 @@ def _clip_finite(x, lb, ub):
             return False
     for i in range(x.shape[0]):
         x[i] = min(max(x[i], lb[i]), ub[i])
+    return True
+
+
+@kernel
+def _finish_daqp(x, lb, ub, A_raw, b_raw, level_rows, out, residuals):
+    """:func:`_clip_finite` on daqp's solution, then (if ``residuals``) the level residuals.
+
+    The residuals go into ``out`` (:func:`_level_residuals`); False if ``x`` is not finite.
+    """
+    if not _clip_finite(x, lb, ub):
+        return False
+    if residuals:
+        _level_residuals(A_raw, b_raw, x, level_rows, out)
     return True
 
 
@@ -465,7 +484,8 @@ class TaskHierarchy:
         :func:`_levels_to_daqp` copies them into daqp's ``A``/``bu`` and equalises the row norms
         of each level. ``A`` also holds the joint-range identity and the last regularising
         level (written once); ``bu``/``bl`` hold the box first, then one bound per row;
-        ``level_rows`` is ``(level index, row0, row1)`` of each active task level.
+        ``level_rows`` is ``(level index, row0, row1)`` of each active task level; ``res_out``
+        the residual of each level (NaN where no task is active in this pattern).
         """
         flat = self._flat_tasks
         if flat is None:
@@ -502,7 +522,7 @@ class TaskHierarchy:
                 r += n
                 sizes.append(n)
         if not sizes:
-            lay = None, (), None, None, None, None, None, None, None, None
+            lay = None, (), None, None, None, None, None, None, None, None, None
             self._layout_cache[key] = lay
             return lay
         reg = sizes[-1] < n  # a last level "damping * v = 0" unless the last level has n rows
@@ -524,7 +544,8 @@ class TaskHierarchy:
         views = tuple((t, A_raw[r0:r1], b_raw[r0:r1]) for t, r0, r1 in writes)
         soft_views = None if soft_rows is None else n + soft_rows[0]
         rows_arr = np.array(level_rows, dtype=np.int64).reshape(-1, 3)
-        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw)
+        res_out = np.full(len(self.levels), np.nan)  # inactive levels stay NaN in this layout
+        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw, res_out)
         self._layout_cache[key] = lay
         return lay
 
@@ -542,29 +563,25 @@ class TaskHierarchy:
         lay = self._daqp_layout(state, n, soft)
         if lay is None:
             return self._solve_daqp_hqp_generic(state, lb, ub, soft_lb, soft_ub)
-        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw = lay
+        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw, res_out = lay
         if A is None:
             return self._empty_result(lb, ub)
-        if soft_row is None:
-            _fill_bounds(bu, bl, lb, ub, lb, ub, -1)
-        else:
-            _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row)
         for t, Av, bv in views:
             t.write_task_rows(state, Av, bv)
-        _levels_to_daqp(A_raw, b_raw, A, bu, n, level_rows)
+        if soft_row is None:
+            _levels_to_daqp(bu, bl, lb, ub, lb, ub, -1, A_raw, b_raw, A, level_rows)
+        else:
+            _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows)
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
-        if flag <= 0 or not _clip_finite(x, lb, ub):
+        want_res = self.compute_residuals
+        if flag <= 0 or not _finish_daqp(x, lb, ub, A_raw, b_raw, level_rows, res_out, want_res):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
         smin = float("nan")
         if self.compute_conditioning:
             _, r0, r1 = level_rows[0]
             smin = self._smin_bound(A_raw[r0:r1])
-        res: tuple[float, ...] = ()
-        if self.compute_residuals:
-            out = np.full(len(self.levels), np.nan)
-            _level_residuals(A_raw, b_raw, x, level_rows, out)
-            res = tuple(out.tolist())
+        res = tuple(res_out.tolist()) if want_res else ()
         return HierarchyResult(x, False, res, smin)
 
     def _empty_result(self, lb, ub) -> HierarchyResult:
@@ -587,7 +604,7 @@ class TaskHierarchy:
             if A is not None:
                 raw.append((A, b))
                 A, b = A.copy(), b.copy()
-                _equalise_rows(A, b, 0, A.shape[0])
+                _equalise_rows(A, b, 0, A.shape[0], np.empty(A.shape[0]))
                 level_rows.append((k, r, r + A.shape[0]))
                 r += A.shape[0]
                 As.append(A)
