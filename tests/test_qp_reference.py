@@ -286,3 +286,37 @@ def test_step_info_residuals_on_the_default_path(arm, q0, use_swivel):
     np.testing.assert_allclose(out.info.residuals, expected, rtol=1e-9, atol=1e-12)
     assert out.info.residuals[0] > 1.0  # the hand level is not met: a real residual
     assert math.isnan(out.info.residuals[1]) != use_swivel
+
+
+def test_equalise_rows_is_an_orthogonal_change_to_equal_norms():
+    """The rows daqp sees: equal norms, the same least squares (``A^T A``, ``A^T b``, ``b^T b``
+    unchanged), compiled and plain Python alike; a single row, equal rows and zero rows too."""
+    from humanlike.control.hierarchy import _equalise_rows
+
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        m = int(rng.integers(1, 9))
+        A = rng.normal(size=(m, N)) * rng.uniform(1e-3, 10.0, size=(m, 1))
+        b = rng.normal(size=m)
+        if trial % 5 == 1 and m > 1:
+            A[-1] = 0.0  # a zero-cost row
+            b[-1] = 0.0
+        if trial % 5 == 2 and m > 2:
+            A[1], b[1] = A[0], b[0]  # a repeated row
+        if trial % 5 == 3:
+            m = min(m, N)
+            A, b = np.sqrt(2.0) * np.eye(N)[:m], b[:m]  # already equal (posture rows)
+        Aj, bj = A.copy(), b.copy()
+        _equalise_rows(Aj, bj, 0, m, np.empty(m))
+        Ap, bp = A.copy(), b.copy()
+        _equalise_rows.py_func(Ap, bp, 0, m, np.empty(m))
+        np.testing.assert_allclose(Aj, Ap, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(bj, bp, rtol=1e-12, atol=1e-12)
+        norms = np.einsum("ij,ij->i", Aj, Aj)
+        np.testing.assert_allclose(norms, np.mean(np.einsum("ij,ij->i", A, A)), rtol=1e-10)
+        scale = 1.0 + np.abs(A.T @ A).max()
+        np.testing.assert_allclose(Aj.T @ Aj, A.T @ A, atol=1e-12 * scale)
+        np.testing.assert_allclose(Aj.T @ bj, A.T @ b, atol=1e-12 * scale * (1 + abs(b).max()))
+        assert bj @ bj == pytest.approx(b @ b, rel=1e-12, abs=1e-15)
+        if trial % 5 == 3:
+            np.testing.assert_array_equal(Aj, A)  # nothing to do: rows untouched
