@@ -201,7 +201,7 @@ class TaskHierarchy:
     reference (``scipy.optimize.lsq_linear`` level by level) on random problems with a binding
     box, unequal costs and rank-deficient levels: each level's objective within 1e-6 of the
     reference's, relative to ``1 + f_ref`` (measured: 1.2e-9 for daqp's hierarchical mode,
-    6e-7 level by level, where the 1e-6 Tikhonov term is the gap).
+    1.4e-8 level by level, 1.5e-7 through ``qpsolvers:daqp``).
 
     Args:
         levels: ``levels[0]`` holds the highest-priority tasks (tasks of one level are weighted
