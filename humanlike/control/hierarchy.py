@@ -417,9 +417,9 @@ class TaskHierarchy:
         term ``damping``, with that term's bias removed where a constraint is active.
 
         ``damping * ||x||^2`` moves the minimiser off the optimal face of the undamped problem
-        by O(damping) where constraints are active (measured: a level's objective up to 2.7e-6
-        above the optimum, relative, in 2 of 200 random problems like those of
-        tests/test_qp_reference.py; with this step at most 6e-8). One
+        by O(damping) where constraints are active (measured on the problems of
+        ``tests/test_qp_reference.random_problem``, seeds 24-223, with daqp: a level's objective
+        up to 2.7e-6 above the optimum, relative, in 2 of them; with this step at most 6e-8). One
         proximal step, the same QP with ``damping * ||x - x1||^2`` around the first solution
         ``x1``, takes that to O(damping^2) and keeps the QP strictly convex.
         """

@@ -103,7 +103,7 @@ class DaqpBackend(QPBackend):
         primal_tol: daqp's primal feasibility tolerance. daqp's default, 1e-6, let a lower
             level of the hierarchy leave the box by up to 1e-6 rad/s; clipped back, that moved
             the velocity off the higher levels' null space (level 0's objective 1.5e-6 above
-            the optimum, relative, in tests/test_qp_reference.py).
+            the optimum, relative, on ``tests/test_qp_reference.random_problem`` seed 119).
     """
 
     name = "daqp"
