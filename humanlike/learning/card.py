@@ -100,6 +100,21 @@ def write_model_card(
     for k, v in sorted(vars(model.config).items()):
         L.append(f"| `{k}` | {v} |")
     L.append("")
+    if model.base_ is not None:
+        fi = model.base_.fit_info
+        L += [
+            "## Base: the comfort prior",
+            "",
+            "The networks learn the residual of this comfort prior (`humanlike.datasets."
+            "ComfortPrior`), fitted to the same training recordings from the hand-chosen start "
+            f"(training RMSE {fi.get('rmse_train', float('nan')):.4f} rad on "
+            f"{fi.get('n_frames', '?')} frames); psi = prior + network.",
+            "",
+            "| weight | value |",
+            "|---|---|",
+            *[f"| `{k}` | {v:.4g} |" for k, v in model.base_.weights().items()],
+            "",
+        ]
     if evaluation is not None:
         L += _evaluation(evaluation, model.kind)
     if notes:
