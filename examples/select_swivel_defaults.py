@@ -23,30 +23,99 @@ from humanlike.learning import run_comparison
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_adl"
 
-# (label, model, config overrides, position only)
+# (label, model, config overrides, position only); the rows without the residual base ran before
+# it existed (base "none" then was the only choice)
 GRID = [
-    ("dcnn angle 15 ep 5 Hz", "dcnn", {"head": "angle", "max_epochs": 15, "train_rate_hz": 5}, 0),
-    ("dcnn sincos 15 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5}, 0),
-    ("dcnn sincos 5 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 5, "train_rate_hz": 5}, 0),
-    ("dcnn sincos 45 ep 5 Hz", "dcnn", {"head": "sincos", "max_epochs": 45, "train_rate_hz": 5}, 0),
-    ("dcnn sincos 3 ep 25 Hz", "dcnn", {"head": "sincos", "max_epochs": 3, "train_rate_hz": 25}, 0),
+    (
+        "dcnn sincos 15 ep 5 Hz residual on the prior",
+        "dcnn",
+        {"base": "prior", "head": "sincos", "max_epochs": 15, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "ffnn sincos 10 ep 5 Hz residual on the prior",
+        "ffnn",
+        {"base": "prior", "head": "sincos", "max_epochs": 10, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "dcnn angle 15 ep 5 Hz",
+        "dcnn",
+        {"base": "none", "head": "angle", "max_epochs": 15, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "dcnn sincos 15 ep 5 Hz",
+        "dcnn",
+        {"base": "none", "head": "sincos", "max_epochs": 15, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "dcnn sincos 5 ep 5 Hz",
+        "dcnn",
+        {"base": "none", "head": "sincos", "max_epochs": 5, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "dcnn sincos 45 ep 5 Hz",
+        "dcnn",
+        {"base": "none", "head": "sincos", "max_epochs": 45, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "dcnn sincos 3 ep 25 Hz",
+        "dcnn",
+        {"base": "none", "head": "sincos", "max_epochs": 3, "train_rate_hz": 25},
+        0,
+    ),
     (
         "dcnn sincos 15 ep 5 Hz no clip",
         "dcnn",
-        {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5, "clip_inputs": False},
+        {
+            "base": "none",
+            "head": "sincos",
+            "max_epochs": 15,
+            "train_rate_hz": 5,
+            "clip_inputs": False,
+        },
         0,
     ),
     (
         "dcnn sincos 15 ep 5 Hz pos3",
         "dcnn",
-        {"head": "sincos", "max_epochs": 15, "train_rate_hz": 5},
+        {"base": "none", "head": "sincos", "max_epochs": 15, "train_rate_hz": 5},
         1,
     ),
-    ("ffnn angle 10 ep 5 Hz", "ffnn", {"head": "angle", "max_epochs": 10, "train_rate_hz": 5}, 0),
-    ("ffnn sincos 10 ep 5 Hz", "ffnn", {"head": "sincos", "max_epochs": 10, "train_rate_hz": 5}, 0),
-    ("ffnn sincos 30 ep 5 Hz", "ffnn", {"head": "sincos", "max_epochs": 30, "train_rate_hz": 5}, 0),
-    ("cfnn sincos 10 ep 5 Hz", "cfnn", {"head": "sincos", "max_epochs": 10, "train_rate_hz": 5}, 0),
-    ("lstm sincos 6 ep 5 Hz", "lstm", {"head": "sincos", "max_epochs": 6, "train_rate_hz": 5}, 0),
+    (
+        "ffnn angle 10 ep 5 Hz",
+        "ffnn",
+        {"base": "none", "head": "angle", "max_epochs": 10, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "ffnn sincos 10 ep 5 Hz",
+        "ffnn",
+        {"base": "none", "head": "sincos", "max_epochs": 10, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "ffnn sincos 30 ep 5 Hz",
+        "ffnn",
+        {"base": "none", "head": "sincos", "max_epochs": 30, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "cfnn sincos 10 ep 5 Hz",
+        "cfnn",
+        {"base": "none", "head": "sincos", "max_epochs": 10, "train_rate_hz": 5},
+        0,
+    ),
+    (
+        "lstm sincos 6 ep 5 Hz",
+        "lstm",
+        {"base": "none", "head": "sincos", "max_epochs": 6, "train_rate_hz": 5},
+        0,
+    ),
 ]
 
 
