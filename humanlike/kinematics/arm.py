@@ -26,7 +26,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import check_pose, check_scalar, check_vector
 from humanlike._jit import kernel
-from humanlike.exceptions import DegenerateGeometryError, IKError, RobotModelError
+from humanlike.exceptions import (
+    DegenerateGeometryError,
+    IKError,
+    InvalidInputError,
+    RobotModelError,
+)
 from humanlike.kinematics.robot import Robot
 from humanlike.swivel.geometry import (
     DOWN,
@@ -35,7 +40,7 @@ from humanlike.swivel.geometry import (
     swivel_scalar,
 )
 
-__all__ = ["Arm", "ArmFrames", "PointSpec", "swivel_jacobian_kernel"]
+__all__ = ["Arm", "ArmFrames", "PointSpec", "as_pose", "swivel_jacobian_kernel"]
 
 PointSpec = str | tuple[str, Sequence[float]]
 """A named arm point: a joint or frame name (the point at its origin), or ``(name, offset)``
@@ -43,6 +48,32 @@ with ``offset`` [m], shape ``(3,)``, in that joint's or frame's axes."""
 
 POINT_FRAMES = ("shoulder_center", "elbow_center", "wrist_center")
 """Names of the operational frames that an :class:`Arm` adds at S, E and W."""
+
+_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_BOTTOM_TOL = 1e-9  # max |bottom row - (0, 0, 0, 1)| of a 4x4 homogeneous matrix
+_SEED_MARGIN = 2.0 * np.pi  # a seed may lie this far outside a finite joint range [rad]
+_SEED_MAX = 1e6  # |seed| bound of a joint without finite limits [rad]
+
+
+def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
+    """Validate a hand pose and return ``(R, p)``: rotation ``(3, 3)`` and position [m] ``(3,)``.
+
+    Accepts a ``pinocchio.SE3`` or a homogeneous 4x4 matrix whose rotation block is a rotation
+    and whose bottom row is ``(0, 0, 0, 1)`` (to 1e-9).
+
+    Raises:
+        InvalidInputError: Wrong type or shape, non-finite entries, a non-rotation block
+            (:func:`humanlike._checks.check_pose`), or another bottom row:
+            ``Expected the bottom row of hand_pose to be (0, 0, 0, 1), got [1. 0. 0. 1.]``.
+    """
+    R, p = check_pose(hand_pose, name)
+    if getattr(hand_pose, "homogeneous", None) is None:  # a matrix (an SE3's row is exact)
+        row = np.asarray(hand_pose, dtype=float)[3]
+        if not np.all(np.abs(row - _BOTTOM_ROW) <= _BOTTOM_TOL):  # NaN fails too
+            raise InvalidInputError(
+                f"Expected the bottom row of {name} to be (0, 0, 0, 1), got {row}"
+            )
+    return R, p
 
 
 class ArmFrames(NamedTuple):
@@ -334,6 +365,30 @@ class Arm(Robot):
         return float(psi), jac
 
     # ------------------------------------------------------------------ inverse kinematics
+    def check_seed(self, q_seed: ArrayLike, name: str = "q_seed") -> NDArray[np.float64]:
+        """Validate an IK start configuration: shape ``(7,)``, finite, near the joint ranges.
+
+        A seed picks a branch or starts an iteration; one more than 2 pi outside a joint's range
+        (or above 1e6 rad on a joint without limits) means nothing and would overflow the
+        branch distances.
+
+        Raises:
+            InvalidInputError: Not a configuration (:meth:`check_q`), or
+                ``Expected q_seed within the joint ranges widened by 2 pi [rad] for kuka_lwr4,
+                got joint 1 = 1e+200``.
+        """
+        q = self.check_q(q_seed, name)
+        lo = np.where(np.isfinite(self.lower), self.lower - _SEED_MARGIN, -_SEED_MAX)
+        hi = np.where(np.isfinite(self.upper), self.upper + _SEED_MARGIN, _SEED_MAX)
+        out = np.flatnonzero((q < lo) | (q > hi))
+        if out.size:
+            i = int(out[0])
+            raise InvalidInputError(
+                f"Expected {name} within the joint ranges widened by 2 pi [rad] for "
+                f"{self.name}, got joint {i + 1} = {q[i]:.6g}"
+            )
+        return q
+
     def ik(
         self,
         hand_pose: pin.SE3 | ArrayLike,
@@ -360,19 +415,20 @@ class Arm(Robot):
             InvalidInputError: Malformed pose, psi or seed.
             IKError: No start converged; the message gives the smallest residual reached.
         """
-        R, p = check_pose(hand_pose, "hand_pose")
+        R, p = as_pose(hand_pose, "hand_pose")
         psi = check_scalar(psi, "psi", "[rad]")
-        seeds = [] if q_seed is None else [self.check_q(q_seed, "q_seed")]
+        seeds = [] if q_seed is None else [self.check_seed(q_seed)]
         rng = np.random.default_rng(0)
         seeds += [self.home, 0.5 * (self.lower + self.upper)]
         seeds += list(rng.uniform(self.lower, self.upper, (8, self.nq)))
         target = pin.SE3(R, p)
         best = np.inf
-        for q0 in seeds:
-            q, res = self._solve_numeric(target, psi, np.clip(q0, self.lower, self.upper))
-            if res < 1e-9:
-                return q
-            best = min(best, res)
+        with np.errstate(over="ignore", invalid="ignore"):  # a far target: IKError below
+            for q0 in seeds:
+                q, res = self._solve_numeric(target, psi, np.clip(q0, self.lower, self.upper))
+                if res < 1e-9:
+                    return q
+                best = min(best, res)
         raise IKError(
             f"{self.name}: expected numeric IK to reach the hand pose (p = {np.round(p, 4)} m) "
             f"with psi = {psi:.4f} rad within the joint limits, got a smallest residual of "

@@ -8,25 +8,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_pose, check_scalar
+from humanlike._checks import check_scalar
 from humanlike.exceptions import RobotModelError
-from humanlike.kinematics.arm import Arm, ArmFrames, swivel_jacobian_kernel
+from humanlike.kinematics.arm import Arm, ArmFrames, as_pose, swivel_jacobian_kernel
 from humanlike.kinematics.srs_ik import SRSGeometry, solve_srs_ik, srs_ik_branches
 from humanlike.swivel.geometry import DOWN
 
 __all__ = ["ArmFrames", "SRSArm", "as_pose", "swivel_jacobian_kernel"]
-
-
-def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
-    """Validate a hand pose and return ``(R, p)``: rotation ``(3, 3)`` and position [m] ``(3,)``.
-
-    Accepts a ``pinocchio.SE3`` or a homogeneous 4x4 matrix whose rotation block is a rotation.
-
-    Raises:
-        InvalidInputError: Wrong type or shape, non-finite entries, or a non-rotation block
-            (:func:`humanlike._checks.check_pose`).
-    """
-    return check_pose(hand_pose, name)
 
 
 class SRSArm(Arm):
@@ -159,12 +147,12 @@ class SRSArm(Arm):
             JointLimitError: Every branch violates a joint limit.
             DegenerateGeometryError: psi undefined (reference parallel to shoulder-wrist axis).
         """
-        R, p = check_pose(hand_pose, "hand_pose")
+        R, p = as_pose(hand_pose, "hand_pose")
         psi = check_scalar(psi, "psi", "[rad]")
-        seed = 0.5 * (self.lower + self.upper) if q_seed is None else self.check_q(q_seed, "q_seed")
+        seed = 0.5 * (self.lower + self.upper) if q_seed is None else self.check_seed(q_seed)
         return solve_srs_ik(self.geometry, R, p, psi, seed)
 
     def ik_all(self, hand_pose: pin.SE3 | ArrayLike, psi: float) -> list[NDArray[np.float64]]:
         """Every IK branch (up to 8) for the pose and psi, ignoring joint limits."""
-        R, p = check_pose(hand_pose, "hand_pose")
+        R, p = as_pose(hand_pose, "hand_pose")
         return srs_ik_branches(self.geometry, R, p, check_scalar(psi, "psi", "[rad]"))
