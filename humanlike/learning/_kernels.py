@@ -255,6 +255,17 @@ def _map_pose9(p, R, pre):
 
 
 @kernel
+def mapped_pose_features(p, R, pre, scale, mirror, x) -> bool:
+    """Model inputs ``x (d,)`` of the mapped pose of :func:`mapped_pose_psi`; False if not
+    finite (the residual models' pose path: the features, then networks + prior).
+    """
+    wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = _map_pose9(p, R, pre)
+    return _features9(
+        wx, wy, wz, r00, r01, r02, r10, r11, r12, r20, r21, r22, scale, mirror, x, 0, x.shape[0]
+    )
+
+
+@kernel
 def mapped_pose_psi(p, R, pre, scale, mirror, fpar, ipar, work) -> float:
     """:func:`pose_psi` of the pose ``(a p + R b - c, R Q)`` (``Q = I`` when ``pre[7] != 0``).
 

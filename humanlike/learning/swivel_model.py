@@ -612,7 +612,7 @@ class SwivelModel:
         s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
         mirror = side == "left"
         if self.base_ is not None:
-            return self._residual_pose_predictor(pre, Q, s, mirror, return_std)
+            return self._residual_pose_predictor(pre, s, mirror, return_std)
         e = self._ens
         if e is not None:
             efpar, eipar, ework, eo, cal, xbuf = e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
@@ -646,30 +646,23 @@ class SwivelModel:
 
         return psi_b if return_std else psi
 
-    def _residual_pose_predictor(self, pre, Q, s, mirror, return_std):
-        """:meth:`pose_predictor` of a residual model: the mapped pose's features, then
-        :meth:`predict_one` (networks + prior); about one prior call slower.
+    def _residual_pose_predictor(self, pre, s, mirror, return_std):
+        """:meth:`pose_predictor` of a residual model: the mapped pose's features in one kernel
+        call, then :meth:`predict_one` (networks + prior).
         """
-        c, off, origin = pre[0], pre[1:4].copy(), pre[4:7].copy()
         x = np.empty(self.n_features_)
-        pm = np.empty(3)
-        Rm = np.empty((3, 3))
+        feats = K.mapped_pose_features
         one, one_std = self.predict_one, self.predict_one_std
 
-        def features(p: NDArray[np.float64], R: NDArray[np.float64]) -> None:
-            np.dot(R, off, out=pm)
-            pm[:] = pm + c * p - origin
-            np.matmul(R, Q, out=Rm)
-            if not K.pose_features(pm, Rm, s, mirror, x):
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-
         def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
-            features(p, R)
+            if not feats(p, R, pre, s, mirror, x):
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             v = one(x)
             return -v if mirror else v
 
         def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
-            features(p, R)
+            if not feats(p, R, pre, s, mirror, x):
+                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             v, sd = one_std(x)
             return (-v if mirror else v), sd
 
