@@ -48,7 +48,7 @@ def _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row):
 
 
 @kernel
-def _equalise_rows(A, b, r0, r1, d):
+def _equalise_rows(A, b, r0, r1, d, b0=0):
     """Rotate rows ``r0:r1`` of ``(A, b)`` in place until every row has the same norm.
 
     A sequence of at most ``m - 1`` Givens rotations (the constructive Schur-Horn step): the
@@ -57,7 +57,7 @@ def _equalise_rows(A, b, r0, r1, d):
     every ``x``; daqp's hierarchical mode scales each row to unit norm, which with equal norms
     scales the whole level by one factor and leaves its least-squares minimisers unchanged.
     ``d`` is a work buffer of at least ``r1 - r0`` entries (the squared row norms; a row
-    already at the mean is marked -1).
+    already at the mean is marked -1); row ``r`` of ``A`` goes with ``b[b0 + r]``.
     """
     m = r1 - r0
     if m < 2:
@@ -101,24 +101,23 @@ def _equalise_rows(A, b, r0, r1, d):
             aj = A[r0 + j, c]
             A[r0 + i, c] = cs * ai + sn * aj
             A[r0 + j, c] = cs * aj - sn * ai
-        bi = b[r0 + i]
-        bj = b[r0 + j]
-        b[r0 + i] = cs * bi + sn * bj
-        b[r0 + j] = cs * bj - sn * bi
+        bi = b[b0 + r0 + i]
+        bj = b[b0 + r0 + j]
+        b[b0 + r0 + i] = cs * bi + sn * bj
+        b[b0 + r0 + j] = cs * bj - sn * bi
         d[j] = d[i] + d[j] - mu
         d[i] = -1.0  # done: at the mean
 
 
 @kernel
-def _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows):
+def _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows, d):
     """Fill daqp's buffers of one cycle.
 
     The bounds (:func:`_fill_bounds`), then each task level's rows copied from the tasks'
-    buffers (``b`` after the box) and equalised (:func:`_equalise_rows`).
+    buffers (``b`` after the box) and equalised (:func:`_equalise_rows`, work buffer ``d``).
     """
     _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row)
     n = lb.shape[0]
-    d = np.empty(A.shape[0])
     for k in range(level_rows.shape[0]):
         r0 = level_rows[k, 1]
         r1 = level_rows[k, 2]
@@ -126,7 +125,7 @@ def _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A,
             for c in range(A.shape[1]):
                 A[r, c] = A_raw[r, c]
             bu[n + r] = b_raw[r]
-        _equalise_rows(A, bu[n:], r0, r1, d)
+        _equalise_rows(A, bu, r0, r1, d, n)
 
 
 @kernel
@@ -522,7 +521,7 @@ class TaskHierarchy:
                 r += n
                 sizes.append(n)
         if not sizes:
-            lay = None, (), None, None, None, None, None, None, None, None, None
+            lay = None, (), None, None, None, None, None, None, None, None, None, None
             self._layout_cache[key] = lay
             return lay
         reg = sizes[-1] < n  # a last level "damping * v = 0" unless the last level has n rows
@@ -545,7 +544,8 @@ class TaskHierarchy:
         soft_views = None if soft_rows is None else n + soft_rows[0]
         rows_arr = np.array(level_rows, dtype=np.int64).reshape(-1, 3)
         res_out = np.full(len(self.levels), np.nan)  # inactive levels stay NaN in this layout
-        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw, res_out)
+        work = np.empty(A.shape[0])  # _equalise_rows' squared row norms
+        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw, res_out, work)
         self._layout_cache[key] = lay
         return lay
 
@@ -563,15 +563,17 @@ class TaskHierarchy:
         lay = self._daqp_layout(state, n, soft)
         if lay is None:
             return self._solve_daqp_hqp_generic(state, lb, ub, soft_lb, soft_ub)
-        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw, res_out = lay
+        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw, res_out, work = lay
         if A is None:
             return self._empty_result(lb, ub)
         for t, Av, bv in views:
             t.write_task_rows(state, Av, bv)
         if soft_row is None:
-            _levels_to_daqp(bu, bl, lb, ub, lb, ub, -1, A_raw, b_raw, A, level_rows)
+            _levels_to_daqp(bu, bl, lb, ub, lb, ub, -1, A_raw, b_raw, A, level_rows, work)
         else:
-            _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows)
+            _levels_to_daqp(
+                bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows, work
+            )
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
         want_res = self.compute_residuals
         if flag <= 0 or not _finish_daqp(x, lb, ub, A_raw, b_raw, level_rows, res_out, want_res):
