@@ -100,6 +100,25 @@ def write_model_card(
     for k, v in sorted(vars(model.config).items()):
         L.append(f"| `{k}` | {v} |")
     L.append("")
+    unc = model.uncertainty_
+    if unc is not None:
+        c1, c2 = unc.get("coverage_1sd"), unc.get("coverage_2sd")
+        L += [
+            "## Uncertainty",
+            "",
+            f"`predict(x, return_std=True)`: std = sqrt((a s)^2 + b^2) of the members' spread "
+            f"s, with a = {float(unc['a']):.3g}, b = {float(unc['b']):.3g} rad fitted on "
+            f"out-of-fold errors ({unc.get('source', '?')}, by {unc.get('by', '?')}, "
+            f"{unc.get('n_folds', '?')} folds, {unc.get('n_frames', '?')} frames, out-of-fold "
+            f"RMSE {float(unc.get('rmse', float('nan'))):.4f} rad). Fraction of those errors "
+            "inside 1 and 2 standard deviations: "
+            + (f"{float(c1):.3f} and {float(c2):.3f}" if c1 is not None and c2 is not None
+               else "not recorded")
+            + " (a normal error would give 0.683 and 0.954). a and b were fitted to these "
+            "errors, so this says the fit worked; held-out coverage on new people is measured "
+            "in docs/learning.md, section 'Uncertainty'.",
+            "",
+        ]  # fmt: skip
     if model.base_ is not None:
         fi = model.base_.fit_info
         L += [
