@@ -31,6 +31,9 @@ from dataclasses import dataclass, fields
 import torch
 from torch import nn
 
+from humanlike._checks import check_int, check_range
+from humanlike.exceptions import InvalidInputError
+
 __all__ = [
     "SwivelConfig",
     "DCNNConfig",
@@ -44,6 +47,7 @@ __all__ = [
     "MODEL_KINDS",
     "config_class",
     "build_module",
+    "check_config",
 ]
 
 HEADS = ("angle", "sincos")
@@ -253,6 +257,105 @@ class LSTM(nn.Module):
 
 
 _MODULES: dict[str, type[nn.Module]] = {"dcnn": DCNN, "ffnn": FFNN, "cfnn": CFNN, "lstm": LSTM}
+
+
+MAX_SEED = 2**63 - 1
+"""Largest seed (torch's generators take 64-bit seeds; an ensemble adds its member index)."""
+MAX_HIDDEN = 4096
+"""Most hidden units of the FFNN/CFNN/LSTM (a stored config is built before its weights load)."""
+MAX_CHANNELS = 1024
+"""Most kernels of a DCNN convolution."""
+MAX_WINDOW = 10000
+"""Longest LSTM window [frames] (the single-sample path keeps one window of inputs)."""
+
+# field -> (kind of check, its arguments); the kinds: "number" (lo, hi, lo_open, hi_open),
+# "int" (lo, hi), "choice" (choices), "flag" (a bool), "rate" (None or a number > 0)
+_FIELDS: dict[str, tuple[str, tuple]] = {
+    "head": ("choice", HEADS),
+    "lr": ("number", (0.0, None, True, False)),
+    "batch_size": ("int", (1, None)),
+    "lr_drop_factor": ("number", (0.0, 1.0, True, False)),
+    "lr_drop_period": ("int", (1, None)),
+    "max_epochs": ("int", (1, None)),
+    "early_stopping": ("flag", ()),
+    "val_fraction": ("number", (0.0, 1.0, True, True)),
+    "patience": ("int", (1, None)),
+    "weight_decay": ("number", (0.0, None, False, False)),
+    "seed": ("int", (0, MAX_SEED)),
+    "clip_inputs": ("flag", ()),
+    "train_rate_hz": ("rate", ()),
+    "train_min_frames": ("int", (1, None)),
+    "train_well_conditioned": ("flag", ()),
+    "base": ("choice", BASES),
+    "channels1": ("int", (1, MAX_CHANNELS)),
+    "channels2": ("int", (1, MAX_CHANNELS)),
+    "dropout": ("number", (0.0, 1.0, False, True)),
+    "hidden": ("int", (1, MAX_HIDDEN)),
+    "window": ("int", (1, MAX_WINDOW)),
+}
+
+
+def _check_number(value: object, name: str, lo, hi, lo_open: bool, hi_open: bool) -> None:
+    if isinstance(value, bool):  # a bool is a number to Python, never a setting's value
+        raise InvalidInputError(f"Expected {name} to be a number, got {value!r}")
+    check_range(value, name, lo, hi, lo_open=lo_open, hi_open=hi_open)
+
+
+def _check_choice(value: object, name: str, choices: tuple[str, ...]) -> None:
+    if not (isinstance(value, str) and value in choices):
+        raise InvalidInputError(f"Expected {name} in {choices}, got {value!r}")
+
+
+def _check_flag(value: object, name: str) -> None:
+    if not isinstance(value, bool):
+        raise InvalidInputError(f"Expected {name} True or False, got {value!r}")
+
+
+def _check_rate(value: object, name: str) -> None:
+    if value is not None:
+        if isinstance(value, bool):
+            raise InvalidInputError(f"Expected {name} > 0 [Hz] or None, got {value!r}")
+        check_range(value, name, 0.0, None, "[Hz]", lo_open=True)
+
+
+def check_config(cfg: SwivelConfig, *, trained: bool = False) -> SwivelConfig:
+    """Check every field of a model config for its type and range; return ``cfg``.
+
+    One check per kind of field: numbers in an interval (``lr`` > 0, ``lr_drop_factor`` in
+    (0, 1], ``val_fraction`` in (0, 1), ``dropout`` in [0, 1), ``weight_decay`` >= 0),
+    integers in a range (``batch_size``, ``max_epochs``, ``lr_drop_period``, ``patience``,
+    ``train_min_frames`` >= 1; ``seed`` in 0..2**63-1; ``hidden`` <= :data:`MAX_HIDDEN`,
+    ``channels1``/``channels2`` <= :data:`MAX_CHANNELS`, ``window`` <= :data:`MAX_WINDOW`),
+    choices (``head``, ``base``), flags (bools) and ``train_rate_hz`` (None or > 0).
+
+    Args:
+        cfg: The config (any of :class:`DCNNConfig` ...).
+        trained: The config of a trained model: ``base`` must be ``"none"`` or ``"prior"``
+            (``"auto"`` is resolved at training).
+
+    Raises:
+        InvalidInputError: The first bad field, named with what was expected:
+            ``Expected lr in (0, inf), got nan``, ``Expected hidden an integer in 1..4096,
+            got 2.5``, ``Expected head in ('angle', 'sincos'), got 'x'``.
+    """
+    for f in fields(cfg):
+        spec = _FIELDS.get(f.name)
+        if spec is None:
+            continue
+        kind, args = spec
+        value = getattr(cfg, f.name)
+        if kind == "number":
+            _check_number(value, f.name, *args)
+        elif kind == "int":
+            check_int(value, f.name, *args)
+        elif kind == "choice":
+            choices = ("none", "prior") if f.name == "base" and trained else args
+            _check_choice(value, f.name, choices)
+        elif kind == "flag":
+            _check_flag(value, f.name)
+        else:
+            _check_rate(value, f.name)
+    return cfg
 
 
 def build_module(kind: str, n_features: int, cfg: SwivelConfig) -> nn.Module:

@@ -40,7 +40,14 @@ from humanlike.learning import _kernels as K
 from humanlike.learning import ensemble as E
 from humanlike.learning.fast import compile_fast
 from humanlike.learning.inputs import lstm_windows, network_input
-from humanlike.learning.models import MODEL_KINDS, SwivelConfig, build_module, config_class
+from humanlike.learning.models import (
+    MAX_SEED,
+    MODEL_KINDS,
+    SwivelConfig,
+    build_module,
+    check_config,
+    config_class,
+)
 from humanlike.learning.shipped import SHIPPED, shipped_path
 from humanlike.swivel.angles import angle_diff, wrap_angle, wrap_scalar
 
@@ -943,7 +950,11 @@ class SwivelModel:
 
 
 def _member_module(p: Path, kind: str, n_features: int, cfg: SwivelConfig, state, label: str):
-    """A network of ``kind`` with the weights ``state``, or ModelFileError saying what is off."""
+    """A network of ``kind`` with the weights ``state``, or ModelFileError saying what is off.
+
+    Every tensor must have the network's own dtype and shape and be finite; a BatchNorm
+    running variance must be >= 0 (a negative one is a NaN under the square root).
+    """
     module = build_module(kind, n_features, cfg)
     expected = module.state_dict()
     if set(state) != set(expected):
@@ -957,12 +968,155 @@ def _member_module(p: Path, kind: str, n_features: int, cfg: SwivelConfig, state
             f"{p}: weight shapes{label} do not match the stored config for {bad[:5]} (e.g. "
             f"{bad[0]}: expected {tuple(expected[bad[0]].shape)}, got {tuple(state[bad[0]].shape)})"
         )
+    for k, ref in expected.items():
+        t = state[k]
+        if t.dtype != ref.dtype:
+            raise ModelFileError(
+                f"{p}: weight {k!r}{label}: expected dtype {ref.dtype}, got {t.dtype}"
+            )
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise ModelFileError(f"{p}: weight {k!r}{label}: expected finite values, got NaN/inf")
+        if k.endswith("running_var") and bool((t < 0).any()):
+            raise ModelFileError(
+                f"{p}: weight {k!r}{label}: expected a running variance >= 0, got {float(t.min())}"
+            )
     module.load_state_dict(state)
     return module
 
 
+# the config fields that decide a prediction but not the weights' shapes (the head and the
+# architecture are checked against those): a file must store them, a default would silently
+# change the model
+_PREDICTION_FIELDS = {
+    "dcnn": ("clip_inputs",),
+    "ffnn": ("clip_inputs",),
+    "cfnn": ("clip_inputs",),
+    "lstm": ("clip_inputs", "window"),
+}
+
+
+def _file_config(p: Path, kind: str, stored: object) -> SwivelConfig:
+    """The config stored in a model file, every field checked (ModelFileError naming it)."""
+    if not isinstance(stored, dict):
+        raise ModelFileError(f"{p}: expected config as a JSON object, got {type(stored).__name__}")
+    missing = [k for k in _PREDICTION_FIELDS[kind] if k not in stored]
+    if missing:
+        raise ModelFileError(f"{p}: config lacks {missing}, which a {kind} prediction needs")
+    cls = config_class(kind)
+    names = {f.name for f in fields(cls)}
+    stored = dict(stored)
+    stored.setdefault("base", "none")  # files from before residual models
+    cfg = cls(**{k: v for k, v in stored.items() if k in names})
+    try:
+        return check_config(cfg, trained=True)
+    except InvalidInputError as exc:
+        raise ModelFileError(f"{p}: bad config field: {exc}") from None
+
+
+def _file_stats(p: Path, tensors: dict[str, torch.Tensor], n_features: int):
+    """``x_mean, x_std, (x_lo, x_hi)`` of a model file: float64 ``(n_features,)``, checked."""
+    out = {}
+    for name in ("x_mean", "x_std", "x_lo", "x_hi"):
+        if name not in tensors:
+            raise ModelFileError(f"{p}: incomplete model file, missing tensor {name!r}")
+        t = tensors.pop(name)
+        if t.dtype != torch.float64 or tuple(t.shape) != (n_features,):
+            raise ModelFileError(
+                f"{p}: expected {name} float64 of shape ({n_features},) (n_features), got "
+                f"{t.dtype} of shape {tuple(t.shape)}"
+            )
+        out[name] = t.numpy()
+    mean, std, lo, hi = out["x_mean"], out["x_std"], out["x_lo"], out["x_hi"]
+    if not np.all(np.isfinite(mean)):
+        raise ModelFileError(f"{p}: expected a finite x_mean, got {mean}")
+    if not np.all(np.isfinite(std) & (std > 0)):
+        raise ModelFileError(f"{p}: expected a finite x_std > 0, got {std}")
+    # the clipping range may be unbounded (-inf, inf), never NaN, empty or beyond infinity
+    if not np.all((lo <= hi) & (lo < np.inf) & (hi > -np.inf)):
+        raise ModelFileError(
+            f"{p}: expected a clipping range x_lo <= x_hi (not NaN), got x_lo {lo}, x_hi {hi}"
+        )
+    return mean, std, (lo, hi)
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_real(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _file_meta(p: Path, meta: dict[str, Any]) -> tuple[int, float, int, list[int] | None]:
+    """``n_features, psi_center, n_members, seeds`` of a model file's JSON, types checked."""
+    n_features = meta.get("n_features")
+    if not (_is_int(n_features) and n_features in (3, 6)):
+        raise ModelFileError(f"{p}: expected n_features 3 or 6, got {n_features!r}")
+    psi_center = meta.get("psi_center")
+    if not (_is_real(psi_center) and abs(psi_center) <= math.pi):
+        raise ModelFileError(f"{p}: expected psi_center a number in [-pi, pi], got {psi_center!r}")
+    for key, kinds in (
+        ("train_info", (dict,)),
+        ("uncertainty", (dict,)),
+        ("adaptation", (dict,)),
+        ("library_version", (str,)),
+    ):
+        v = meta.get(key)
+        if v is not None and not isinstance(v, kinds):
+            raise ModelFileError(
+                f"{p}: expected {key} as a JSON {'object' if dict in kinds else 'string'} or "
+                f"absent, got {type(v).__name__}"
+            )
+    unc = meta.get("uncertainty")
+    if unc is not None and not all(_is_real(unc.get(k)) and unc[k] >= 0 for k in ("a", "b")):
+        raise ModelFileError(
+            f"{p}: bad ensemble or uncertainty metadata: expected uncertainty a and b finite "
+            f"numbers >= 0, got a={unc.get('a')!r}, "
+            f"b={unc.get('b')!r}"
+        )
+    ens = meta.get("ensemble", {"n_members": 1})
+    if not isinstance(ens, dict):
+        raise ModelFileError(f"{p}: expected ensemble as a JSON object, got {type(ens).__name__}")
+    n_members = ens.get("n_members")
+    if not (_is_int(n_members) and n_members >= 1):
+        raise ModelFileError(f"{p}: expected ensemble n_members an integer >= 1, got {n_members!r}")
+    seeds = ens.get("seeds")
+    if seeds is not None:
+        if not (
+            isinstance(seeds, list)
+            and len(seeds) == n_members
+            and all(_is_int(s) and 0 <= s <= MAX_SEED for s in seeds)
+        ):
+            raise ModelFileError(
+                f"{p}: expected ensemble seeds a list of {n_members} integers in "
+                f"0..{MAX_SEED}, got {seeds!r}"
+            )
+        seeds = list(seeds)
+    return n_features, float(psi_center), n_members, seeds
+
+
+def _check_predictions(p: Path, model: SwivelModel) -> None:
+    """Both prediction paths finite on three inputs inside the training statistics."""
+    X = model.x_mean_ + np.array([[-1.0], [0.0], [1.0]]) * model.x_std_
+    with np.errstate(all="ignore"):
+        batch = model.predict(X)
+        model.reset()
+        one = np.array([model.predict(x) for x in X])
+        model.reset()
+    if not (np.all(np.isfinite(batch)) and np.all(np.isfinite(one))):
+        raise ModelFileError(
+            f"{p}: expected finite predictions, got batch {batch} and single-sample {one} on "
+            "inputs at x_mean and x_mean +- x_std: the weights overflow"
+        )
+
+
 def load_swivel(path: str | Path) -> SwivelModel:
     """Load a model written by :meth:`SwivelModel.save` (format version 1 or 2), or a shipped one.
+
+    Everything stored is checked before use: every tensor's dtype, shape and finiteness
+    (``x_std > 0``, a BatchNorm running variance >= 0, ``x_lo <= x_hi``), every config value's
+    type and range (:func:`humanlike.learning.models.check_config`), the JSON's types, and
+    finally that both prediction paths give finite numbers on inputs at the training mean.
 
     Args:
         path: A model file, or the name of a model that ships with humanlike
@@ -971,8 +1125,9 @@ def load_swivel(path: str | Path) -> SwivelModel:
 
     Raises:
         ModelFileError: Missing, truncated or corrupt file, not a humanlike swivel model, an
-            unsupported format version, weights that do not match the stored config, ensemble
-            members missing, or a bad uncertainty calibration.
+            unsupported format version, a stored value of the wrong type, shape or range
+            (named in the message), weights that do not match the stored config, ensemble
+            members missing, or a bad uncertainty calibration or base prior.
     """
     from safetensors import safe_open
 
@@ -999,7 +1154,11 @@ def load_swivel(path: str | Path) -> SwivelModel:
         meta = json.loads(meta_raw["humanlike"])
     except json.JSONDecodeError as exc:
         raise ModelFileError(f"{p}: corrupt humanlike metadata ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+    if not isinstance(meta, dict):
+        raise ModelFileError(
+            f"{p}: expected the humanlike metadata to be a JSON object, got {type(meta).__name__}"
+        )
+    if meta.get("format") != FORMAT:
         raise ModelFileError(f"{p}: expected format {FORMAT!r}, got {meta.get('format')!r}")
     if meta.get("format_version") not in _READ_VERSIONS:
         raise ModelFileError(
@@ -1008,32 +1167,16 @@ def load_swivel(path: str | Path) -> SwivelModel:
             f"by humanlike {meta.get('library_version')})"
         )
     kind = meta.get("kind")
-    if kind not in MODEL_KINDS:
+    if not (isinstance(kind, str) and kind in MODEL_KINDS):
         raise ModelFileError(f"{p}: unknown model kind {kind!r}; expected one of {MODEL_KINDS}")
-    try:
-        cls = config_class(kind)
-        names = {f.name for f in fields(cls)}
-        stored = dict(meta["config"])
-        stored.setdefault("base", "none")  # files from before residual models
-        cfg = cls(**{k: v for k, v in stored.items() if k in names})
-        n_features = int(meta["n_features"])
-        psi_center = float(meta["psi_center"])
-        x_mean = tensors.pop("x_mean").numpy()
-        x_std = tensors.pop("x_std").numpy()
-        x_range = (tensors.pop("x_lo").numpy(), tensors.pop("x_hi").numpy())
-        ens = meta.get("ensemble") or {"n_members": 1}
-        n_members = int(ens["n_members"])
-        seeds = [int(s) for s in ens["seeds"]] if "seeds" in ens else None
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ModelFileError(f"{p}: incomplete model file, missing or bad {exc}") from None
-    if any(a.shape != (n_features,) for a in (x_mean, x_std, *x_range)):
-        raise ModelFileError(
-            f"{p}: input statistics of shape {x_mean.shape}/{x_std.shape} do not match "
-            f"n_features = {n_features}"
-        )
-    prefixes = ["module."] + [f"member{i}." for i in range(1, max(n_members, 1))]
+    if "config" not in meta:
+        raise ModelFileError(f"{p}: incomplete model file, missing 'config'")
+    cfg = _file_config(p, kind, meta["config"])
+    n_features, psi_center, n_members, seeds = _file_meta(p, meta)
+    x_mean, x_std, x_range = _file_stats(p, tensors, n_features)
+    prefixes = ["module."] + [f"member{i}." for i in range(1, n_members)]
     found = sorted({k.split(".", 1)[0] for k in tensors if k.startswith("member")})
-    if n_members < 1 or found != sorted(q[:-1] for q in prefixes[1:]):
+    if found != sorted(q[:-1] for q in prefixes[1:]):
         raise ModelFileError(
             f"{p}: an ensemble of {n_members} member(s) needs weights under "
             f"{[q[:-1] for q in prefixes[1:]]}, found {found}"
@@ -1041,9 +1184,9 @@ def load_swivel(path: str | Path) -> SwivelModel:
     base = None
     if "base" in meta:
         base = ComfortPrior.from_dict(meta["base"], where=f"{p}: base")
-    if (base is not None) != (getattr(cfg, "base", "none") == "prior"):
+    if (base is not None) != (cfg.base == "prior"):
         raise ModelFileError(
-            f"{p}: config.base is {getattr(cfg, 'base', 'none')!r} but the file "
+            f"{p}: config.base is {cfg.base!r} but the file "
             f"{'holds' if base is not None else 'holds no'} base prior"
         )
     modules = []
@@ -1051,7 +1194,7 @@ def load_swivel(path: str | Path) -> SwivelModel:
         state = {k[len(q) :]: v for k, v in tensors.items() if k.startswith(q)}
         modules.append(_member_module(p, kind, n_features, cfg, state, f" of member {i}" * (i > 0)))
     try:
-        return SwivelModel(
+        model = SwivelModel(
             kind,
             cfg,
             modules[0],
@@ -1069,3 +1212,5 @@ def load_swivel(path: str | Path) -> SwivelModel:
         )
     except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"{p}: bad ensemble or uncertainty metadata ({exc})") from None
+    _check_predictions(p, model)
+    return model

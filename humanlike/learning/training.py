@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_int
 from humanlike.datasets import (
     ComfortPrior,
     Demonstration,
@@ -24,11 +25,10 @@ from humanlike.exceptions import InvalidInputError
 from humanlike.learning.ensemble import fit_members
 from humanlike.learning.inputs import network_input
 from humanlike.learning.models import (
-    BASES,
-    HEADS,
     MODEL_KINDS,
     SwivelConfig,
     build_module,
+    check_config,
     config_class,
 )
 from humanlike.learning.swivel_model import SwivelModel
@@ -58,7 +58,13 @@ def wrapped_mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 
 def make_config(kind: str, **config) -> SwivelConfig:
-    """The config dataclass of ``kind`` with overrides; unknown keys raise with the valid ones."""
+    """The config dataclass of ``kind`` with overrides, every field checked.
+
+    Raises:
+        InvalidInputError: An unknown model or option (the message lists the valid ones), or a
+            value of the wrong type or out of range, named with what was expected
+            (:func:`humanlike.learning.models.check_config`).
+    """
     if kind not in MODEL_KINDS:
         raise InvalidInputError(f"Expected model in {MODEL_KINDS}, got {kind!r}")
     cls = config_class(kind)
@@ -68,14 +74,7 @@ def make_config(kind: str, **config) -> SwivelConfig:
         raise InvalidInputError(
             f"Unknown {kind} config option(s) {unknown}; expected some of {sorted(names)}"
         )
-    cfg = cls(**config)
-    if cfg.head not in HEADS:
-        raise InvalidInputError(f"Expected head in {HEADS}, got {cfg.head!r}")
-    if cfg.base not in BASES:
-        raise InvalidInputError(f"Expected base in {BASES}, got {cfg.base!r}")
-    if cfg.batch_size < 1 or cfg.max_epochs < 1:
-        raise InvalidInputError("Expected batch_size >= 1 and max_epochs >= 1")
-    return cfg
+    return check_config(cls(**config))
 
 
 def _split_demo(X, y, sel, frac):
@@ -179,6 +178,7 @@ def train_swivel_model(
     """
     if len(demos) == 0:
         raise InvalidInputError("Expected at least one training demonstration, got none")
+    check_config(cfg)
     if use_orientation is None:
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
@@ -361,6 +361,16 @@ def resolve_data(
     return demos
 
 
+def _check_fit_options(ensemble: object, calibrate: object, use_orientation: object) -> None:
+    """The options of :func:`fit_swivel` beside the config (``calibration_folds``: by
+    :func:`~humanlike.learning.ensemble.fit_members`): types and ranges.
+    """
+    check_int(ensemble, "ensemble")  # >= 1: fit_members says so
+    for name, v in (("calibrate", calibrate), ("use_orientation", use_orientation)):
+        if v is not None and not isinstance(v, bool):
+            raise InvalidInputError(f"Expected {name} True, False or None, got {v!r}")
+
+
 _PRIOR_OPTIONS = ("max_frames", "n_random_starts", "maxiter", "weight_decay", "seed", "progress")
 
 
@@ -426,7 +436,11 @@ def fit_swivel(  # type: ignore[misc]
         The fitted :class:`SwivelModel` (a :class:`ComfortPrior` for ``model="prior"``).
 
     Raises:
-        InvalidInputError: Unknown model or config option, or 6-D inputs without orientations.
+        InvalidInputError: Unknown model or config option, a config value of the wrong type or
+            out of range (``lr`` NaN or <= 0, ``hidden`` 0 or 2.5, ``window`` 0, ``seed``
+            negative or >= 2**63, ``batch_size`` "50", ``val_fraction`` outside (0, 1), ...; see
+            :func:`humanlike.learning.models.check_config`), ``ensemble`` < 1,
+            ``calibration_folds`` < 2 (with calibration), or 6-D inputs without orientations.
         DataFormatError: A malformed recording.
     """
     if model == "prior":
@@ -444,6 +458,7 @@ def fit_swivel(  # type: ignore[misc]
         demos = resolve_data(data, down=down, side=side, forward=forward)
         return ComfortPrior().fit(demos, **config)
     cfg = make_config(model, **config)
+    _check_fit_options(ensemble, calibrate, use_orientation)
     demos = resolve_data(data, down=down, side=side, forward=forward)
     if calibrate is None:
         calibrate = ensemble > 1
