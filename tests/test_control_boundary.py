@@ -36,26 +36,26 @@ def _raises_exactly(fn, message):
 
 
 CONTROLLER_BAD = [
-    ("conditioning_every", 0, "Expected ControllerConfig.conditioning_every to be an integer >= 1, got 0"),
-    ("conditioning_every", 2.5, "Expected ControllerConfig.conditioning_every to be an integer >= 1, got 2.5"),
-    ("acceleration_filter", -1.0, "Expected ControllerConfig.acceleration_filter to be >= 0 [s], got -1.0"),
-    ("swivel_rate_filter", -0.001, "Expected ControllerConfig.swivel_rate_filter to be >= 0 [s], got -0.001"),
+    ("conditioning_every", 0, "Expected ControllerConfig.conditioning_every an integer >= 1, got 0"),
+    ("conditioning_every", 2.5, "Expected ControllerConfig.conditioning_every an integer >= 1, got 2.5"),
+    ("acceleration_filter", -1.0, "Expected ControllerConfig.acceleration_filter in [0, inf) [s], got -1.0"),
+    ("swivel_rate_filter", -0.001, "Expected ControllerConfig.swivel_rate_filter in [0, inf) [s], got -0.001"),
     ("hand_gain", NAN, "Expected ControllerConfig.hand_gain to be a finite scalar [1/s], got nan"),
-    ("hand_gain", 0.0, "Expected ControllerConfig.hand_gain to be > 0 [1/s], got 0.0"),
+    ("hand_gain", 0.0, "Expected ControllerConfig.hand_gain in (0, inf) [1/s], got 0.0"),
     ("damping", NAN, "Expected ControllerConfig.damping to be a finite scalar [-], got nan"),
-    ("damping", -1e-6, "Expected ControllerConfig.damping to be >= 0 [-], got -1e-06"),
-    ("dt", 0.0, "Expected ControllerConfig.dt to be > 0 [s], got 0.0"),
+    ("damping", -1e-6, "Expected ControllerConfig.damping in [0, inf) [-], got -1e-06"),
+    ("dt", 0.0, "Expected ControllerConfig.dt in (0, inf) [s], got 0.0"),
     ("dt", math.inf, "Expected ControllerConfig.dt to be a finite scalar [s], got inf"),
     ("priority", "lexicographic", "Expected ControllerConfig.priority to be one of ('strict', 'weighted'), got 'lexicographic'"),
     ("use_swivel_task", "yes", "Expected ControllerConfig.use_swivel_task to be True or False, got 'yes'"),
-    ("hand_position_cost", -1.0, "Expected ControllerConfig.hand_position_cost to be >= 0 [-], got -1.0"),
+    ("hand_position_cost", -1.0, "Expected ControllerConfig.hand_position_cost in [0, inf) [-], got -1.0"),
     ("swivel_gain", math.inf, "Expected ControllerConfig.swivel_gain to be a finite scalar [1/s], got inf"),
-    ("swivel_min_conditioning", 1.5, "Expected ControllerConfig.swivel_min_conditioning to be <= 1 [-], got 1.5"),
-    ("swivel_rate_max", -2.0, "Expected ControllerConfig.swivel_rate_max to be >= 0 [rad/s], got -2.0"),
+    ("swivel_min_conditioning", 1.5, "Expected ControllerConfig.swivel_min_conditioning in [0, 1] [-], got 1.5"),
+    ("swivel_rate_max", -2.0, "Expected ControllerConfig.swivel_rate_max in [0, inf) [rad/s], got -2.0"),
     ("swivel_std_min", NAN, "Expected ControllerConfig.swivel_std_min to be a finite scalar [rad], got nan"),
-    ("swivel_std0", 0.0, "Expected ControllerConfig.swivel_std0 to be > 0 [rad], got 0.0"),
+    ("swivel_std0", 0.0, "Expected ControllerConfig.swivel_std0 in (0, inf) [rad], got 0.0"),
     ("posture_gain", "1", "Expected ControllerConfig.posture_gain to be a finite scalar [1/s], got '1'"),
-    ("singular_threshold", -0.1, "Expected ControllerConfig.singular_threshold to be >= 0 [-], got -0.1"),
+    ("singular_threshold", -0.1, "Expected ControllerConfig.singular_threshold in [0, inf) [-], got -0.1"),
     ("limits", None, "Expected ControllerConfig.limits to be a LimitConfig, got NoneType"),
     ("impedance", {}, "Expected ControllerConfig.impedance to be a ImpedanceConfig, got dict"),
 ]  # fmt: skip
@@ -72,7 +72,7 @@ def test_a_field_assigned_after_construction_is_caught_by_the_controller(arm, q0
     cfg.conditioning_every = 0  # used to divide by zero on the first step
     _raises_exactly(
         lambda: HumanlikeController(arm, cfg, q0=q0),
-        "Expected ControllerConfig.conditioning_every to be an integer >= 1, got 0",
+        "Expected ControllerConfig.conditioning_every an integer >= 1, got 0",
     )
     cfg = ControllerConfig()
     cfg.impedance.damping_ratio = NAN
@@ -87,23 +87,23 @@ def test_inf_swivel_std0_is_the_documented_off_value():
 
 
 SUB_BAD = [
-    (ImpedanceConfig, "damping_ratio", -0.1, "Expected ImpedanceConfig.damping_ratio to be >= 0 [-], got -0.1"),
+    (ImpedanceConfig, "damping_ratio", -0.1, "Expected ImpedanceConfig.damping_ratio in [0, inf) [-], got -0.1"),
     (ImpedanceConfig, "stiffness", (1.0, NAN), "Expected ImpedanceConfig.stiffness to be finite [N m/rad], got [ 1. nan]"),
-    (ImpedanceConfig, "stiffness", (100.0, -1.0), "Expected ImpedanceConfig.stiffness to be >= 0 [N m/rad], got (100.0, -1.0)"),
-    (ImpedanceConfig, "damping_update_every", 0, "Expected ImpedanceConfig.damping_update_every to be an integer >= 1, got 0"),
-    (ImpedanceConfig, "torque_limit_scale", 0.0, "Expected ImpedanceConfig.torque_limit_scale to be > 0 [-], got 0.0"),
-    (ImpedanceConfig, "torque_limit_scale", 1.2, "Expected ImpedanceConfig.torque_limit_scale to be <= 1 [-], got 1.2"),
-    (ImpedanceConfig, "extra_damping", (-1.0,) * 7, "Expected ImpedanceConfig.extra_damping to be >= 0 [N m s/rad], got (-1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0)"),
+    (ImpedanceConfig, "stiffness", (100.0, -1.0), "Expected ImpedanceConfig.stiffness in [0, inf) [N m/rad], got (100.0, -1.0)"),
+    (ImpedanceConfig, "damping_update_every", 0, "Expected ImpedanceConfig.damping_update_every an integer >= 1, got 0"),
+    (ImpedanceConfig, "torque_limit_scale", 0.0, "Expected ImpedanceConfig.torque_limit_scale in (0, 1] [-], got 0.0"),
+    (ImpedanceConfig, "torque_limit_scale", 1.2, "Expected ImpedanceConfig.torque_limit_scale in (0, 1] [-], got 1.2"),
+    (ImpedanceConfig, "extra_damping", (-1.0,) * 7, "Expected ImpedanceConfig.extra_damping in [0, inf) [N m s/rad], got (-1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0)"),
     (ImpedanceConfig, "inertia_feedforward", 1, "Expected ImpedanceConfig.inertia_feedforward to be True or False, got 1"),
-    (AdaptiveConfig, "v_c", 0.0, "Expected AdaptiveConfig.v_c to be > 0 [rad/s], got 0.0"),
-    (AdaptiveConfig, "position_rules", 0, "Expected AdaptiveConfig.position_rules to be an integer >= 1, got 0"),
+    (AdaptiveConfig, "v_c", 0.0, "Expected AdaptiveConfig.v_c in (0, inf) [rad/s], got 0.0"),
+    (AdaptiveConfig, "position_rules", 0, "Expected AdaptiveConfig.position_rules an integer >= 1, got 0"),
     (AdaptiveConfig, "sigma", NAN, "Expected AdaptiveConfig.sigma to be a finite scalar [-], got nan"),
-    (AdaptiveConfig, "max_torque_fraction", 2.0, "Expected AdaptiveConfig.max_torque_fraction to be <= 1 [-], got 2.0"),
-    (AdaptiveConfig, "basis_every", -1, "Expected AdaptiveConfig.basis_every to be an integer >= 1, got -1"),
+    (AdaptiveConfig, "max_torque_fraction", 2.0, "Expected AdaptiveConfig.max_torque_fraction in [0, 1] [-], got 2.0"),
+    (AdaptiveConfig, "basis_every", -1, "Expected AdaptiveConfig.basis_every an integer >= 1, got -1"),
     (AdaptiveConfig, "enabled", None, "Expected AdaptiveConfig.enabled to be True or False, got None"),
-    (LimitConfig, "position_gain", 0.0, "Expected LimitConfig.position_gain to be > 0 [1/s], got 0.0"),
-    (LimitConfig, "velocity_scale", 1.5, "Expected LimitConfig.velocity_scale to be <= 1 [-], got 1.5"),
-    (LimitConfig, "position_margin", -0.01, "Expected LimitConfig.position_margin to be >= 0 [rad], got -0.01"),
+    (LimitConfig, "position_gain", 0.0, "Expected LimitConfig.position_gain in (0, inf) [1/s], got 0.0"),
+    (LimitConfig, "velocity_scale", 1.5, "Expected LimitConfig.velocity_scale in (0, 1] [-], got 1.5"),
+    (LimitConfig, "position_margin", -0.01, "Expected LimitConfig.position_margin in [0, inf) [rad], got -0.01"),
     (LimitConfig, "acceleration_limit", NAN, "Expected LimitConfig.acceleration_limit to be a finite scalar [rad/s^2], got nan"),
 ]  # fmt: skip
 
@@ -114,15 +114,15 @@ def test_sub_configs_refuse_each_bad_field(cls, field, value, message):
 
 
 SIM_BAD = [
-    ("duration", -1.0, "Expected SimulationConfig.duration to be > 0 [s], got -1.0"),
-    ("duration", 0.0, "Expected SimulationConfig.duration to be > 0 [s], got 0.0"),
+    ("duration", -1.0, "Expected SimulationConfig.duration in (0, inf) [s], got -1.0"),
+    ("duration", 0.0, "Expected SimulationConfig.duration in (0, inf) [s], got 0.0"),
     ("duration", NAN, "Expected SimulationConfig.duration to be a finite scalar [s], got nan"),
     ("duration", math.inf, "Expected SimulationConfig.duration to be a finite scalar [s], got inf"),
-    ("payload_mass", -0.5, "Expected SimulationConfig.payload_mass to be >= 0 [kg], got -0.5"),
-    ("noise_q", -1e-4, "Expected SimulationConfig.noise_q to be >= 0 [rad], got -0.0001"),
+    ("payload_mass", -0.5, "Expected SimulationConfig.payload_mass in [0, inf) [kg], got -0.5"),
+    ("noise_q", -1e-4, "Expected SimulationConfig.noise_q in [0, inf) [rad], got -0.0001"),
     ("noise_v", NAN, "Expected SimulationConfig.noise_v to be a finite scalar [rad/s], got nan"),
-    ("seed", -1, "Expected SimulationConfig.seed to be an integer >= 0, got -1"),
-    ("record_every", 0, "Expected SimulationConfig.record_every to be an integer >= 1, got 0"),
+    ("seed", -1, "Expected SimulationConfig.seed an integer >= 0, got -1"),
+    ("record_every", 0, "Expected SimulationConfig.record_every an integer >= 1, got 0"),
     ("payload_offset", (0.0, 0.0), "Expected SimulationConfig.payload_offset to have shape (3,) [m], got shape (2,)"),
 ]  # fmt: skip
 
@@ -162,7 +162,7 @@ def test_simulate_refuses_bad_callable_outputs(short_run):
     cases = [
         # NaN psi_hat: was numpy's LinAlgError
         (dict(psi_hat=lambda t: NAN), "Expected psi_hat at t=0 s to be a finite scalar [rad], got nan"),
-        (dict(psi_hat=lambda t: (1.2, -0.1)), "Expected psi_hat std at t=0 s to be >= 0 [rad], got -0.1"),
+        (dict(psi_hat=lambda t: (1.2, -0.1)), "Expected psi_hat std at t=0 s in [0, inf) [rad], got -0.1"),
         (dict(psi_hat=lambda t: (1.2, NAN)), "Expected psi_hat std at t=0 s to be a finite scalar [rad], got nan"),
         (dict(psi_hat=lambda t: (1.2, 0.1, 3)), "Expected psi_hat(t) to return psi or (psi, std), got a tuple of 3 at t=0 s"),
         # NaN target: was 200 silent QP failures
@@ -183,17 +183,17 @@ def test_simulate_checks_a_config_field_assigned_later(short_run):
     cfg.payload_mass = -1.0  # was accepted
     _raises_exactly(
         lambda: short_run(config=cfg),
-        "Expected SimulationConfig.payload_mass to be >= 0 [kg], got -1.0",
+        "Expected SimulationConfig.payload_mass in [0, inf) [kg], got -1.0",
     )
 
 
 WRENCH_BAD = [
     # a NaN frequency recorded 0 samples
     (lambda: SinusoidWrench([1.0, 0.0, 0.0], NAN), "Expected SinusoidWrench frequency to be a finite scalar [Hz], got nan"),
-    (lambda: SinusoidWrench([1.0, 0.0, 0.0], -1.0), "Expected SinusoidWrench frequency to be >= 0 [Hz], got -1.0"),
+    (lambda: SinusoidWrench([1.0, 0.0, 0.0], -1.0), "Expected SinusoidWrench frequency in [0, inf) [Hz], got -1.0"),
     (lambda: SinusoidWrench([1.0, 0.0, 0.0], 1.0, phase=math.inf), "Expected SinusoidWrench phase to be a finite scalar [rad], got inf"),
     (lambda: StepWrench([1.0, 0.0, 0.0], start=NAN), "Expected StepWrench start to be a finite scalar [s], got nan"),
-    (lambda: StepWrench([1.0, 0.0, 0.0], start=2.0, stop=1.0), "Expected StepWrench stop to be >= 2 [s], got 1.0"),
+    (lambda: StepWrench([1.0, 0.0, 0.0], start=2.0, stop=1.0), "Expected StepWrench stop in [2, inf) [s], got 1.0"),
     (lambda: ConstantWrench([NAN, 0.0, 0.0]), "Expected wrench to be finite [N] or [N, N m], got [nan  0.  0.]"),
     (lambda: ConstantWrench([1.0, 2.0]), "Expected wrench as a force (3,) [N] or wrench (6,) [N, N m], got shape (2,)"),
 ]  # fmt: skip
@@ -233,7 +233,7 @@ def test_simulate_cli_refuses_bad_numbers_in_one_line(tmp_path, args, option):
 
 def test_simulate_cli_refuses_a_robot_that_is_not_an_arm(tmp_path):
     res = CliRunner().invoke(main, ["simulate", "--robot", "op3", "--out", str(tmp_path)])
-    assert res.exit_code == 1
+    assert res.exit_code == 2
     assert res.output.strip() == (
         "Error: Expected a 7-DoF arm with a swivel angle for the controller, got 'op3' (Op3Robot)"
     )
@@ -252,7 +252,7 @@ def test_simulate_cli_robot_option_reaches_the_scenario(tmp_path, monkeypatch):
     res = CliRunner().invoke(
         main, ["simulate", "--robot", "human_right_arm", "--out", str(tmp_path)]
     )
-    assert res.exit_code == 1 and "stop here" in res.output
+    assert res.exit_code == 2 and "stop here" in res.output
     assert seen["arm"].name == "human_right_arm"
 
 
@@ -268,7 +268,7 @@ def test_nan_target_pose_object_is_refused_by_step(arm, q0):
     )
     _raises_exactly(
         lambda: ctrl.step(q0, np.zeros(7), arm.fk(q0), psi_hat=1.0, psi_std=-1.0),
-        "Expected psi_std to be >= 0 [rad], got -1.0",
+        "Expected psi_std in [0, inf) [rad], got -1.0",
     )
 
 

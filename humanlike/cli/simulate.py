@@ -7,25 +7,28 @@ from pathlib import Path
 
 import click
 
+from humanlike._checks import check_range
+from humanlike.exceptions import InvalidInputError
 from humanlike.robots import available_robots
 
 __all__ = ["simulate"]
 
 
 def _number(low: float | None = None, strict: bool = False, allow_inf: bool = False):
-    """A click callback: the value (each of a tuple) finite and in range, else a one-line error."""
+    """A click callback: the value (each of a tuple) finite and in range
+    (:func:`humanlike._checks.check_range`), else a one-line usage error.
+    """
 
     def check(ctx, param, value):
         if value is None:
             return value
         for x in value if isinstance(value, tuple) else (value,):
-            ok = math.isfinite(x) or (allow_inf and x == math.inf)
-            if ok and low is not None:
-                ok = x > low if strict else x >= low
-            if not ok:
-                bound = "" if low is None else f" {'>' if strict else '>='} {low:g}"
-                what = f"a number{bound} or inf" if allow_inf else f"a finite number{bound}"
-                raise click.BadParameter(f"expected {what}, got {x}")
+            if allow_inf and x == math.inf:
+                continue
+            try:
+                check_range(x, param.opts[0], low, None, lo_open=strict)
+            except InvalidInputError as exc:
+                raise click.BadParameter(str(exc)) from None
         return value
 
     return check
@@ -154,7 +157,6 @@ def simulate(
 
     from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
-    from humanlike.exceptions import HumanlikeError
     from humanlike.robots import load_robot
 
     cfg = ScenarioConfig(
@@ -170,19 +172,17 @@ def simulate(
         teleop_side=teleop_side,
         teleop_offset=tuple(teleop_offset) if teleop_offset else None,
     )
-    try:
-        ctrl = {}
-        if solver:
-            ctrl["solver"] = solver
-        if swivel_std_min is not None:
-            ctrl["swivel_std_min"] = swivel_std_min
-        if swivel_std0 is not None:
-            ctrl["swivel_std0"] = swivel_std0
-        if ctrl:
-            cfg.controller = replace(cfg.controller, **ctrl)  # validated
-        m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
-    except HumanlikeError as exc:  # a clear one-line message, not a traceback
-        raise click.ClickException(str(exc)) from exc
+    # a HumanlikeError below becomes one line and exit code 2 (the main group's handler)
+    ctrl = {}
+    if solver:
+        ctrl["solver"] = solver
+    if swivel_std_min is not None:
+        ctrl["swivel_std_min"] = swivel_std_min
+    if swivel_std0 is not None:
+        ctrl["swivel_std0"] = swivel_std0
+    if ctrl:
+        cfg.controller = replace(cfg.controller, **ctrl)  # validated
+    m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
     keys = (
         "hand_pos_rmse_m",
         "hand_rot_rmse_rad",

@@ -1,9 +1,11 @@
 """Range checks of the control layer's configuration fields and callable outputs.
 
-Built on :func:`humanlike._checks.check_scalar` and :func:`~humanlike._checks.check_vector`
-(finiteness and shape); these add the bounds a field's meaning needs (a gain > 0, a count >= 1,
-a mass >= 0). Every refusal is an :class:`~humanlike.exceptions.InvalidInputError` naming the
-field, what was expected and what came.
+Thin adapters of :func:`humanlike._checks.check_range`, :func:`~humanlike._checks.check_int`
+and :func:`~humanlike._checks.check_vector` (one wording per kind of check) for the bounds a
+field's meaning needs (a gain > 0, a count >= 1, a mass >= 0), plus ``True``/``False`` fields,
+``+inf`` as a documented "off" value and the rule that every dataclass field has a check.
+Every refusal is an :class:`~humanlike.exceptions.InvalidInputError` naming the field, what was
+expected and what came.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from humanlike._checks import check_scalar, check_vector
+from humanlike._checks import check_int, check_range, check_vector
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["check_bool", "check_count", "check_number", "check_numbers", "check_fields"]
@@ -34,7 +36,7 @@ def check_number(
     strict: bool = False,
     allow_inf: bool = False,
 ) -> float:
-    """One real number in a range; return it as a float.
+    """One real number in a range (:func:`humanlike._checks.check_range`); return it as a float.
 
     Args:
         x: The value.
@@ -46,34 +48,24 @@ def check_number(
         allow_inf: Accept ``+inf`` (a documented "off" value).
 
     Raises:
-        InvalidInputError: Not a real number, NaN, inf (unless allowed) or out of range:
-            ``Expected ControllerConfig.hand_gain to be > 0 [1/s], got -1.0``.
+        InvalidInputError: A bool, not a real number, NaN, inf (unless allowed) or out of
+            range: ``Expected ControllerConfig.hand_gain in (0, inf) [1/s], got 0.0``.
     """
-    if allow_inf and isinstance(x, numbers.Real) and not isinstance(x, bool) and x == math.inf:
-        value = math.inf
-    else:
-        if isinstance(x, bool):
-            raise InvalidInputError(f"Expected {name} to be a number{_unit(unit)}, got {x!r}")
-        value = check_scalar(x, name, unit)
-    if low is not None and (value <= low if strict else value < low):
-        op = ">" if strict else ">="
-        raise InvalidInputError(f"Expected {name} to be {op} {low:g}{_unit(unit)}, got {x!r}")
-    if high is not None and value > high:
-        raise InvalidInputError(f"Expected {name} to be <= {high:g}{_unit(unit)}, got {x!r}")
-    return value
+    if isinstance(x, (bool, np.bool_)):
+        raise InvalidInputError(f"Expected {name} to be a number{_unit(unit)}, got {x!r}")
+    if allow_inf and isinstance(x, numbers.Real) and x == math.inf and high is None:
+        return math.inf
+    return check_range(x, name, low, high, unit, lo_open=strict)
 
 
 def check_count(x: object, name: str, low: int = 1) -> int:
-    """An integer ``>= low`` (a cycle count, a number of rules).
+    """An integer ``>= low`` (a cycle count): :func:`humanlike._checks.check_int`.
 
     Raises:
-        InvalidInputError: ``Expected ControllerConfig.conditioning_every to be an integer >= 1,
+        InvalidInputError: ``Expected ControllerConfig.conditioning_every an integer >= 1,
             got 0``.
     """
-    ok = isinstance(x, numbers.Integral) and not isinstance(x, bool)
-    if not ok or int(x) < low:  # type: ignore[call-overload]
-        raise InvalidInputError(f"Expected {name} to be an integer >= {low}, got {x!r}")
-    return int(x)  # type: ignore[call-overload]
+    return check_int(x, name, low)
 
 
 def check_bool(x: object, name: str) -> bool:
@@ -94,11 +86,11 @@ def check_numbers(
 
     Raises:
         InvalidInputError: Wrong shape, NaN/inf, or an entry below ``low``:
-            ``Expected ImpedanceConfig.stiffness to be >= 0 [N m/rad], got (2000.0, -1.0, ...)``.
+            ``Expected ImpedanceConfig.stiffness in [0, inf) [N m/rad], got (2000.0, -1.0)``.
     """
     a = check_vector(x, n, name, unit)  # type: ignore[arg-type]
     if low is not None and np.any(a < low):
-        raise InvalidInputError(f"Expected {name} to be >= {low:g}{_unit(unit)}, got {x!r}")
+        raise InvalidInputError(f"Expected {name} in [{low:g}, inf){_unit(unit)}, got {x!r}")
     return tuple(float(v) for v in a)
 
 

@@ -72,7 +72,7 @@ class AdaptiveConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected AdaptiveConfig.v_c to be > 0 [rad/s], got 0.0``).
+                (``Expected AdaptiveConfig.v_c in (0, inf) [rad/s], got 0.0``).
         """
         check_fields(
             self,

@@ -129,7 +129,7 @@ class ControllerConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected ControllerConfig.conditioning_every to be an integer >= 1, got 0``).
+                (``Expected ControllerConfig.conditioning_every an integer >= 1, got 0``).
         """
 
         def nonneg(unit: str):

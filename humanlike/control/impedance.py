@@ -63,7 +63,7 @@ class ImpedanceConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected ImpedanceConfig.damping_ratio to be >= 0 [-], got nan``).
+                (``Expected ImpedanceConfig.damping_ratio in [0, inf) [-], got -0.1``).
         """
         check_fields(
             self,

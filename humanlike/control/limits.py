@@ -43,7 +43,7 @@ class LimitConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected LimitConfig.velocity_scale to be <= 1 [-], got 1.5``).
+                (``Expected LimitConfig.velocity_scale in (0, 1] [-], got 1.5``).
         """
         check_fields(
             self,

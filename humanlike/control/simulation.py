@@ -128,7 +128,7 @@ class SimulationConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected SimulationConfig.duration to be > 0 [s], got -1.0``).
+                (``Expected SimulationConfig.duration in (0, inf) [s], got -1.0``).
         """
         check_fields(
             self,
