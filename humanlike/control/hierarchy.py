@@ -109,20 +109,36 @@ def _equalise_rows(A, b, r0, r1, d, b0=0):
         d[i] = -1.0  # done: at the mean
 
 
+# layout of the int array ``meta`` of a cached daqp layout (see TaskHierarchy._daqp_layout):
+# n, m rows, joint-range row (-1: none), number of task levels, then the offsets in the float
+# workspace W of A, A_raw, bu, bl, b_raw, the work buffer and the residuals, then per task
+# level (level index, row0, row1)
+_META = 11
+
+
 @kernel
-def _levels_to_daqp(bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows, d):
-    """Fill daqp's buffers of one cycle.
+def _levels_to_daqp(W, meta, lb, ub, soft_lb, soft_ub):
+    """Fill daqp's buffers of one cycle (views into the workspace ``W``, see ``_META``).
 
     The bounds (:func:`_fill_bounds`), then each task level's rows copied from the tasks'
-    buffers (``b`` after the box) and equalised (:func:`_equalise_rows`, work buffer ``d``).
+    buffers ``A_raw``/``b_raw`` into ``A`` and ``bu`` (after the box) and equalised
+    (:func:`_equalise_rows`). One compiled call with few arguments: each array argument costs
+    dispatch time.
     """
-    _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, soft_row)
-    n = lb.shape[0]
-    for k in range(level_rows.shape[0]):
-        r0 = level_rows[k, 1]
-        r1 = level_rows[k, 2]
+    n = meta[0]
+    m = meta[1]
+    A = W[meta[4] : meta[4] + m * n].reshape((m, n))
+    A_raw = W[meta[5] : meta[5] + m * n].reshape((m, n))
+    bu = W[meta[6] : meta[6] + n + m]
+    bl = W[meta[7] : meta[7] + n + m]
+    b_raw = W[meta[8] : meta[8] + m]
+    d = W[meta[9] : meta[9] + m]
+    _fill_bounds(bu, bl, lb, ub, soft_lb, soft_ub, meta[2])
+    for k in range(meta[3]):
+        r0 = meta[_META + 3 * k + 1]
+        r1 = meta[_META + 3 * k + 2]
         for r in range(r0, r1):
-            for c in range(A.shape[1]):
+            for c in range(n):
                 A[r, c] = A_raw[r, c]
             bu[n + r] = b_raw[r]
         _equalise_rows(A, bu, r0, r1, d, n)
@@ -153,15 +169,19 @@ def _clip_finite(x, lb, ub):
 
 
 @kernel
-def _finish_daqp(x, lb, ub, A_raw, b_raw, level_rows, out, residuals):
-    """:func:`_clip_finite` on daqp's solution, then (if ``residuals``) the level residuals.
-
-    The residuals go into ``out`` (:func:`_level_residuals`); False if ``x`` is not finite.
+def _finish_daqp(x, W, meta, residuals):
+    """:func:`_clip_finite` on daqp's solution (the box is ``bl[:n]``/``bu[:n]`` of ``W``),
+    then (if ``residuals``) the task levels' residuals into ``W``'s residual slots
+    (:func:`_level_residuals`); False if ``x`` is not finite.
     """
-    if not _clip_finite(x, lb, ub):
+    n = meta[0]
+    m = meta[1]
+    if not _clip_finite(x, W[meta[7] : meta[7] + n], W[meta[6] : meta[6] + n]):
         return False
     if residuals:
-        _level_residuals(A_raw, b_raw, x, level_rows, out)
+        A_raw = W[meta[5] : meta[5] + m * n].reshape((m, n))
+        rows = meta[_META : _META + 3 * meta[3]].reshape((meta[3], 3))
+        _level_residuals(A_raw, W[meta[8] : meta[8] + m], x, rows, W[meta[10] :])
     return True
 
 
@@ -487,8 +507,10 @@ class TaskHierarchy:
         :func:`_levels_to_daqp` copies them into daqp's ``A``/``bu`` and equalises the row norms
         of each level. ``A`` also holds the joint-range identity and the last regularising
         level (written once); ``bu``/``bl`` hold the box first, then one bound per row;
-        ``level_rows`` is ``(level index, row0, row1)`` of each active task level; ``res_out``
-        the residual of each level (NaN where no task is active in this pattern).
+        ``res_out`` the residual of each level (NaN where no task is active in this pattern).
+        All of them are views into one float workspace ``W``, described to the kernels by the
+        int array ``meta`` (``_META``: sizes, offsets, then ``(level, row0, row1)`` of each
+        active task level), so that a kernel call passes two arrays instead of eight.
         """
         flat = self._flat_tasks
         if flat is None:
@@ -525,17 +547,24 @@ class TaskHierarchy:
                 r += n
                 sizes.append(n)
         if not sizes:
-            lay = None, (), None, None, None, None, None, None, None, None, None, None
+            lay = None, (), None, None, None, None, None, None, None, None
             self._layout_cache[key] = lay
             return lay
         reg = sizes[-1] < n  # a last level "damping * v = 0" unless the last level has n rows
         if reg:
             sizes.append(n)
-        A = np.zeros((r + (n if reg else 0), n))
-        A_raw = np.zeros_like(A)
-        b_raw = np.zeros(A.shape[0])
-        bu = np.zeros(n + A.shape[0])
-        bl = np.zeros(n + A.shape[0])
+        m = r + (n if reg else 0)
+        n_lev = len(self.levels)
+        sizes_w = (m * n, m * n, n + m, n + m, m, m, n_lev)  # A, A_raw, bu, bl, b_raw, d, res
+        offsets = np.concatenate([[0], np.cumsum(sizes_w)]).astype(np.int64)
+        W = np.zeros(int(offsets[-1]))
+        A = W[offsets[0] : offsets[1]].reshape(m, n)
+        A_raw = W[offsets[1] : offsets[2]].reshape(m, n)
+        bu = W[offsets[2] : offsets[3]]
+        bl = W[offsets[3] : offsets[4]]
+        b_raw = W[offsets[4] : offsets[5]]
+        res_out = W[offsets[6] : offsets[7]]
+        res_out[:] = np.nan  # a level without an active task in this pattern stays NaN
         if soft_rows is not None:
             A[soft_rows[0] : soft_rows[1]] = np.eye(n)
         if reg:
@@ -545,11 +574,10 @@ class TaskHierarchy:
         for _, r0, r1 in writes:
             sense[n + r0 : n + r1] = _DAQP_EQUALITY  # task rows: equalities (bupper only)
         views = tuple((t, A_raw[r0:r1], b_raw[r0:r1]) for t, r0, r1 in writes)
-        soft_views = None if soft_rows is None else n + soft_rows[0]
-        rows_arr = np.array(level_rows, dtype=np.int64).reshape(-1, 3)
-        res_out = np.full(len(self.levels), np.nan)  # inactive levels stay NaN in this layout
-        work = np.empty(A.shape[0])  # _equalise_rows' squared row norms
-        lay = (A, views, soft_views, bu, bl, sense, bps, rows_arr, A_raw, b_raw, res_out, work)
+        soft_row = -1 if soft_rows is None else n + soft_rows[0]
+        head = [n, m, soft_row, len(level_rows), *offsets[:7].tolist()]
+        meta = np.array(head + [i for lr in level_rows for i in lr], dtype=np.int64)
+        lay = (A, views, bu, bl, sense, bps, W, meta, A_raw, res_out)
         self._layout_cache[key] = lay
         return lay
 
@@ -567,25 +595,23 @@ class TaskHierarchy:
         lay = self._daqp_layout(state, n, soft)
         if lay is None:
             return self._solve_daqp_hqp_generic(state, lb, ub, soft_lb, soft_ub)
-        A, views, soft_row, bu, bl, sense, bps, level_rows, A_raw, b_raw, res_out, work = lay
+        A, views, bu, bl, sense, bps, W, meta, A_raw, res_out = lay
         if A is None:
             return self._empty_result(lb, ub)
         for t, Av, bv in views:
             t.write_task_rows(state, Av, bv)
-        if soft_row is None:
-            _levels_to_daqp(bu, bl, lb, ub, lb, ub, -1, A_raw, b_raw, A, level_rows, work)
+        if soft:
+            _levels_to_daqp(W, meta, lb, ub, soft_lb, soft_ub)
         else:
-            _levels_to_daqp(
-                bu, bl, lb, ub, soft_lb, soft_ub, soft_row, A_raw, b_raw, A, level_rows, work
-            )
+            _levels_to_daqp(W, meta, lb, ub, lb, ub)
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
         want_res = self.compute_residuals
-        if flag <= 0 or not _finish_daqp(x, lb, ub, A_raw, b_raw, level_rows, res_out, want_res):
+        if flag <= 0 or not _finish_daqp(x, W, meta, want_res):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
         smin = float("nan")
         if self.compute_conditioning:
-            _, r0, r1 = level_rows[0]
+            r0, r1 = int(meta[_META + 1]), int(meta[_META + 2])
             smin = self._smin_bound(A_raw[r0:r1])
         res = tuple(res_out.tolist()) if want_res else ()
         return HierarchyResult(x, False, res, smin)
