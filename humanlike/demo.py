@@ -22,6 +22,8 @@ from typing import Any
 
 import click
 
+from humanlike._io import atomic_write_text
+
 __all__ = ["run_demo"]
 
 _CONTROL_KEYS = [
@@ -87,7 +89,7 @@ def run_demo(
         control[name] = run_and_save(cfg, out / "control" / name, html=html)
 
     path = out / "README.md"
-    path.write_text(_report(results, control, out, full, html, time.perf_counter() - t0))
+    atomic_write_text(path, _report(results, control, out, full, html, time.perf_counter() - t0))
     click.echo(f"wrote {path}")
     return path
 

@@ -415,3 +415,33 @@ def test_the_defaults_and_the_edges_of_every_range_pass(kind):
     cfg = make_config(kind)
     assert cfg == config_class(kind)()  # no default changed by the checks
     make_config(kind, lr_drop_factor=1.0, train_rate_hz=None, weight_decay=0.0, seed=2**63 - 1)
+
+
+# ---------------------------------------------------------------------- nothing lost
+def test_save_is_atomic_an_interrupted_save_leaves_the_old_file(files, tmp_path, monkeypatch):
+    import safetensors.torch
+
+    good, expected = files[0]["cfnn"]
+    model = load_swivel(good)
+    p = model.save(tmp_path / "model.safetensors")
+    before = p.read_bytes()
+
+    def torn(tensors, filename, metadata=None):
+        Path(filename).write_bytes(b"half a file")
+        raise KeyboardInterrupt  # an interruption in the middle of the write
+
+    monkeypatch.setattr(safetensors.torch, "save_file", torn)
+    with pytest.raises(KeyboardInterrupt):
+        model.save(p)
+    assert p.read_bytes() == before  # the old file, whole
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["model.safetensors"]  # no temp left
+    got = _predictions(load_swivel(p), files[1])
+    assert np.array_equal(got[0], expected[0])
+
+
+def test_save_refuses_a_missing_folder_before_writing(files, tmp_path):
+    model = load_swivel(files[0]["cfnn"][0])
+    with pytest.raises(InvalidInputError, match="Expected the parent folder of path"):
+        model.save(tmp_path / "missing" / "m.safetensors")
+    with pytest.raises(InvalidInputError, match="Expected path to be a file name, got"):
+        model.save(tmp_path)

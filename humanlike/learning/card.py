@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from humanlike._io import atomic_write_text
 from humanlike._version import __version__
 from humanlike.learning.swivel_model import SwivelModel
 
@@ -152,7 +153,7 @@ def write_model_card(
             "```",
             "",
         ]
-    path.write_text("\n".join(L).rstrip() + "\n")
+    atomic_write_text(path, "\n".join(L).rstrip() + "\n")
     return path
 
 

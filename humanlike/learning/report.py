@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from humanlike._io import atomic_path, atomic_write_text
 from humanlike.datasets import Demonstration, Fold
 from humanlike.swivel import angle_diff, unwrap_angle
 
@@ -85,7 +86,7 @@ def write_report(
     out_dir = Path(out_dir)
     models = list(out["models"])
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "results.json").write_text(json.dumps(out, indent=2) + "\n")
+    atomic_write_text(out_dir / "results.json", json.dumps(out, indent=2) + "\n")
     lines = [",".join(_CSV_COLUMNS)]
     for r in sorted(records, key=lambda r: (models.index(r["model"]), r["fold"], r["run"])):
         row = dict(r, test=folds[r["fold"]].name)
@@ -95,13 +96,19 @@ def write_report(
                 f"{row[c]:.6g}" if isinstance(row[c], float) else str(row[c]) for c in _CSV_COLUMNS
             )
         )
-    (out_dir / "results.csv").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out_dir / "results.csv", "\n".join(lines) + "\n")
     figs: list[str] = []
     if plots:
         figs = _plots(out_dir, out, records, demos, folds, models)
     path = out_dir / "report.md"
-    path.write_text(_markdown(out, folds, models, figs))
+    atomic_write_text(path, _markdown(out, folds, models, figs))
     return path
+
+
+def _savefig(fig: Any, path: Path, dpi: int) -> None:
+    """``fig.savefig`` to a temporary file beside ``path``, then renamed (no torn PNG)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
 
 
 def _plots(
@@ -128,7 +135,7 @@ def _plots(
     ax.set_ylabel("held-out RMSE [rad]")
     ax.set_title(f"Swivel angle, leave-one-out ({out['folds']} folds x {out['runs']} runs)")
     fig.tight_layout()
-    fig.savefig(out_dir / "rmse.png", dpi=110)
+    _savefig(fig, out_dir / "rmse.png", dpi=110)
     plt.close(fig)
     files.append("rmse.png")
     for f, fold in enumerate(folds[:_PLOT_FOLDS]):
@@ -156,7 +163,7 @@ def _plots(
         axes[0, 0].legend(fontsize=7, ncol=5, loc="upper right")
         fig.tight_layout()
         fname = f"pred_fold{f + 1}.png"
-        fig.savefig(out_dir / fname, dpi=90)
+        _savefig(fig, out_dir / fname, dpi=90)
         plt.close(fig)
         files.append(fname)
     return files

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._io import atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
@@ -910,12 +911,18 @@ class SwivelModel:
     def save(self, path: str | Path) -> Path:
         """Write the model to one ``.safetensors`` file (weights + JSON metadata, no pickle).
 
+        Atomic: written to a temporary file in the same folder, then renamed over ``path``
+        (an interruption leaves the old file or none, never a torn one).
+
         Returns:
             The path written.
+
+        Raises:
+            InvalidInputError: ``path`` is a folder, or its folder is missing or not writable.
         """
         from safetensors.torch import save_file
 
-        p = Path(path)
+        p = check_output_file(path, "path")
         tensors = {
             f"module.{k}": v.detach().contiguous() for k, v in self.module.state_dict().items()
         }
@@ -945,7 +952,8 @@ class SwivelModel:
             meta["adaptation"] = self.adaptation_
         if self.base_ is not None:
             meta["base"] = self.base_.to_dict()
-        save_file(tensors, str(p), metadata={"humanlike": json.dumps(meta)})
+        with atomic_path(p) as tmp:
+            save_file(tensors, str(tmp), metadata={"humanlike": json.dumps(meta)})
         return p
 
 
