@@ -155,8 +155,10 @@ def simulate(
     """Simulate the human-like controller on a 7-DoF arm at 1 kHz; write metrics.json + plots."""
     from dataclasses import replace
 
+    from humanlike.cli import HumanlikeCliError
     from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
+    from humanlike.exceptions import HumanlikeError
     from humanlike.robots import load_robot
 
     cfg = ScenarioConfig(
@@ -172,17 +174,19 @@ def simulate(
         teleop_side=teleop_side,
         teleop_offset=tuple(teleop_offset) if teleop_offset else None,
     )
-    # a HumanlikeError below becomes one line and exit code 2 (the main group's handler)
-    ctrl = {}
-    if solver:
-        ctrl["solver"] = solver
-    if swivel_std_min is not None:
-        ctrl["swivel_std_min"] = swivel_std_min
-    if swivel_std0 is not None:
-        ctrl["swivel_std0"] = swivel_std0
-    if ctrl:
-        cfg.controller = replace(cfg.controller, **ctrl)  # validated
-    m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
+    try:  # one line and exit code 2, as under the main group, also when called on its own
+        ctrl = {}
+        if solver:
+            ctrl["solver"] = solver
+        if swivel_std_min is not None:
+            ctrl["swivel_std_min"] = swivel_std_min
+        if swivel_std0 is not None:
+            ctrl["swivel_std0"] = swivel_std0
+        if ctrl:
+            cfg.controller = replace(cfg.controller, **ctrl)  # validated
+        m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
+    except HumanlikeError as exc:
+        raise HumanlikeCliError(exc) from exc
     keys = (
         "hand_pos_rmse_m",
         "hand_rot_rmse_rad",
