@@ -43,9 +43,13 @@ per fold). :mod:`humanlike.learning.report` writes the files.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import multiprocessing as mp
 import os
 import platform
+import shutil
+import sys
 import time
 import warnings
 from collections.abc import Sequence
@@ -57,12 +61,14 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from humanlike._io import atomic_write_text, check_output_dir
 from humanlike._version import __version__
 from humanlike.datasets import ComfortPrior, Demonstration, Fold, group_folds
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
 from humanlike.learning.training import (
+    _digest,
     circular_mean,
     make_config,
     resolve_data,
@@ -71,6 +77,7 @@ from humanlike.learning.training import (
 from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
+    "CACHE_DIR",
     "KNN_K",
     "candidate_configs",
     "select_config",
@@ -78,6 +85,8 @@ __all__ = [
     "SPLITS",
     "aggregate",
     "baselines",
+    "demos_key",
+    "job_key",
     "make_jobs",
     "run_comparison",
     "run_jobs",
@@ -442,27 +451,94 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+CACHE_DIR = ".compare-cache"
+"""Folder of :func:`run_comparison`'s finished fits, inside its output folder, while it runs."""
+
+
+def demos_key(demos: Sequence[Demonstration]) -> str:
+    """A digest of every recording's content, name, subject and task (what a job reads)."""
+    h = hashlib.blake2b(digest_size=16)
+    for d in demos:
+        h.update(_digest(d).encode())
+        h.update(json.dumps([d.name, d.subject, d.task]).encode())
+    return h.hexdigest()
+
+
+def job_key(job: dict[str, Any], data_key: str) -> str:
+    """The cache name of a job: a digest of the job (model, fold indices, config, seed, ...),
+    the data and the humanlike version.
+    """
+    text = json.dumps({"job": job, "data": data_key, "version": __version__}, sort_keys=True)
+    return hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+
+
+def _cached_record(path: Path, job: dict[str, Any]) -> dict[str, Any] | None:
+    """The record a finished job left in ``path``, or None (absent, unreadable, another job)."""
+    try:
+        rec = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or any(rec.get(k) != job[k] for k in ("model", "fold", "run")):
+        return None
+    return rec
+
+
 def run_jobs(
     jobs: Sequence[dict[str, Any]],
     demos: list[Demonstration],
     n_jobs: int = 1,
     progress: bool = True,
+    *,
+    cache_dir: str | Path | None = None,
 ) -> list[dict[str, Any]]:
     """Train and test every job of :func:`make_jobs` on ``demos``, in ``n_jobs`` processes.
 
+    With ``cache_dir``, every finished job's record is written there (atomically, one JSON file
+    named by :func:`job_key`) as soon as it comes back, and a job whose record is already there
+    is not run again: an interrupted run resumes from the jobs it had finished.
+
     Returns:
-        One record per job (metrics, timings, run 0's held-out predictions), in completion order.
+        One record per job (metrics, timings, run 0's held-out predictions), in completion order
+        (the cached ones first).
     """
     from tqdm.auto import tqdm
 
     results: list[dict[str, Any]] = []
-    bar = tqdm(total=len(jobs), desc="compare", unit="fit", disable=not progress)
+    paths: list[Path | None] = [None] * len(jobs)
+    todo = list(range(len(jobs)))
+    if cache_dir is not None:
+        folder = Path(cache_dir)
+        folder.mkdir(exist_ok=True)
+        data_key = demos_key(demos)
+        paths = [folder / f"{job_key(j, data_key)}.json" for j in jobs]
+        todo = []
+        for i, (j, path) in enumerate(zip(jobs, paths, strict=True)):
+            rec = _cached_record(path, j) if path is not None else None
+            if rec is None:
+                todo.append(i)
+            else:
+                results.append(rec)
+        if results and progress:
+            print(
+                f"compare: resuming from {folder}: {len(results)} of {len(jobs)} fits done",
+                file=sys.stderr,
+            )
+
+    bar = tqdm(total=len(jobs), initial=len(results), desc="compare", unit="fit",
+               disable=not progress)  # fmt: skip
+
+    def done(i: int, rec: dict[str, Any]) -> None:
+        path = paths[i]
+        if path is not None:
+            atomic_write_text(path, json.dumps(rec))
+        results.append(rec)
+        bar.update()
+
     if n_jobs == 1:
         _init_worker(demos)
-        for j in jobs:
-            results.append(_run_job(j))
-            bar.update()
-    else:
+        for i in todo:
+            done(i, _run_job(jobs[i]))
+    elif todo:
         # fork where available: no re-import of the caller's __main__ (scripts without a main
         # guard work) and no second torch start-up; workers run torch with one thread.
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
@@ -470,10 +546,9 @@ def run_jobs(
         with ProcessPoolExecutor(
             n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(demos,)
         ) as pool:
-            futs = [pool.submit(_run_job, j) for j in jobs]
+            futs = {pool.submit(_run_job, jobs[i]): i for i in todo}
             for fut in as_completed(futs):
-                results.append(fut.result())
-                bar.update()
+                done(futs[fut], fut.result())
     bar.close()
     return results
 
@@ -591,6 +666,11 @@ def run_comparison(
         quick: Fewer epochs (:data:`QUICK_EPOCHS`), 1 run and shorter timing loops (about a
             minute): a smoke run, not a result.
         out_dir: Folder for ``report.md``, ``results.json``, ``results.csv`` and the PNG plots.
+            While the comparison runs, every finished fit is kept in its
+            ``.compare-cache`` folder (:data:`CACHE_DIR`); after an interruption a rerun with
+            the same arguments and ``out_dir`` resumes from those fits (a fit is recognised by
+            a digest of its job, the data and the humanlike version), and the folder is removed
+            once the report is written.
         n_jobs: Worker processes (default: the number of CPU cores).
         progress: Show a tqdm progress bar.
         down: Gravity direction for files that need it.
@@ -614,7 +694,8 @@ def run_comparison(
 
     Raises:
         InvalidInputError: Unknown models or split, ``runs < 1``, an impossible number of
-            folds, or a test set whose inputs differ from the training set's (6-D / 3-D).
+            folds, a bad config option, an ``out_dir`` that cannot be written, or a test set
+            whose inputs differ from the training set's (6-D / 3-D).
         MissingGroupKeyError: ``split`` is subject or task and some file names carry no such
             label.
     """
@@ -663,8 +744,14 @@ def run_comparison(
     )
     if select:
         candidate_configs(select)  # refuse an empty choice before any work
+    for job in {j["model"]: j for j in jobs}.values():
+        make_config(job["model"], **job["config"])  # a bad option fails now, not in a worker
+    out_dir = Path(out_dir)
+    out_dir.absolute().parent.mkdir(parents=True, exist_ok=True)
+    check_output_dir(out_dir, "out_dir")  # before the work: a bad folder fails now
     n_jobs = int(n_jobs or os.cpu_count() or 1)
-    records = run_jobs(jobs, demos, n_jobs, progress)
+    cache = out_dir / CACHE_DIR
+    records = run_jobs(jobs, demos, n_jobs, progress, cache_dir=cache)
     out: dict[str, Any] = {
         "data": _describe(data, demos),
         "synthetic": data is None,
@@ -711,4 +798,5 @@ def run_comparison(
     )
     out["paper_table_i"] = PAPER_TABLE_I
     write_report(out, records, demos, fold_list, out_dir, plots=plots)
+    shutil.rmtree(cache, ignore_errors=True)  # the report holds it all now
     return out
