@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._jit import kernel
+from humanlike.datasets.prior import REFERENCE_LENGTHS, _feature_psi
 from humanlike.exceptions import InvalidInputError
 from humanlike.swivel.angles import wrap_scalar as wrap
 
@@ -467,3 +468,47 @@ class PackedEnsemble:
         self.cal = np.asarray(cal, dtype=np.float64).reshape(2).copy()
         self.xbuf = np.zeros(nets[0].d)
         self.n_members = len(nets)
+
+
+# ---------------------------------------------------------------------- residual models
+# A residual model (``SwivelModel.base_``, a comfort prior) adds the prior's psi of the same
+# input to the networks' psi. One kernel call each, so that the 1 kHz loop pays one dispatch:
+# ``bw`` the prior's parameters (ComfortPrior.as_array), ``bp (3,)``, ``bR (3, 3)`` its work.
+_L1, _L2 = REFERENCE_LENGTHS
+
+
+@kernel
+def res_x_psi(x, fpar, ipar, work, bw, bp, bR) -> float:
+    """Psi [rad] of one input ``x (d,)`` of a residual model: network + prior, wrapped."""
+    return wrap(x_psi(x, fpar, ipar, work) + _feature_psi(x, _L1, _L2, bw, bp, bR))
+
+
+@kernel
+def res_ens_x_psi(x, fpar, ipar, work, eo, bw, bp, bR) -> float:
+    """Psi [rad] of one input of a residual ensemble: members' circular mean + prior."""
+    return wrap(ens_x_psi(x, fpar, ipar, work, eo) + _feature_psi(x, _L1, _L2, bw, bp, bR))
+
+
+@kernel
+def res_ens_x_psi_std(x, fpar, ipar, work, eo, cal, bw, bp, bR):
+    """``(psi, std)`` [rad] of one input of a residual ensemble (the std is the members')."""
+    psi, sd = ens_x_psi_std(x, fpar, ipar, work, eo, cal)
+    return wrap(psi + _feature_psi(x, _L1, _L2, bw, bp, bR)), sd
+
+
+@kernel
+def res_mapped_pose_psi(p, R, pre, scale, mirror, x, fpar, ipar, work, bw, bp, bR) -> float:
+    """:func:`mapped_pose_psi` of a residual network; NaN if the pose is not finite."""
+    if not mapped_pose_features(p, R, pre, scale, mirror, x):
+        return math.nan
+    psi = res_x_psi(x, fpar, ipar, work, bw, bp, bR)
+    return -psi if mirror else psi
+
+
+@kernel
+def res_ens_mapped_pose_psi_std(p, R, pre, scale, mirror, x, fpar, ipar, work, eo, cal, bw, bp, bR):
+    """``(psi, std)`` of the mapped pose for a residual ensemble; psi NaN if not finite."""
+    if not mapped_pose_features(p, R, pre, scale, mirror, x):
+        return math.nan, math.nan
+    psi, sd = res_ens_x_psi_std(x, fpar, ipar, work, eo, cal, bw, bp, bR)
+    return (-psi if mirror else psi), sd

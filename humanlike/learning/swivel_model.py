@@ -209,6 +209,11 @@ class SwivelModel:
         if n_members > 1 and self._net is not None:
             self._ens = K.PackedEnsemble([f.single for f in self._fasts], (a, b))
         self._R0 = np.zeros((3, 3))  # rotation argument of 3-D models (unused by the kernel)
+        # a residual model's prior: its parameters and work buffers for the fused kernels
+        if base is not None:
+            self._bw = base.as_array()
+            self._bp = np.empty(3)
+            self._bR = np.empty((3, 3))
 
     @classmethod
     def from_members(
@@ -442,7 +447,15 @@ class SwivelModel:
         work buffers: one thread per model (see the class docstring).
         """
         if self.base_ is not None:
-            return wrap_scalar(self._net_one(x) + self.base_.predict_one(x))
+            e = self._ens
+            if e is not None:
+                return K.res_ens_x_psi(
+                    x, e.fpar, e.ipar, e.work, e.eo, self._bw, self._bp, self._bR
+                )
+            net = self._net
+            if net is not None:
+                return K.res_x_psi(x, net.fpar, net.ipar, net.work, self._bw, self._bp, self._bR)
+            return wrap_scalar(self._net_one(x) + self.base_.predict_one(x))  # the LSTM
         return self._net_one(x)
 
     def _net_one(self, x: NDArray[np.float64]) -> float:
@@ -475,6 +488,11 @@ class SwivelModel:
             InvalidInputError: The model has no uncertainty estimate (:attr:`has_std`).
         """
         if self.base_ is not None:
+            e = self._ens
+            if e is not None:
+                return K.res_ens_x_psi_std(
+                    x, e.fpar, e.ipar, e.work, e.eo, e.cal, self._bw, self._bp, self._bR
+                )
             psi, sd = self._net_one_std(x)
             return wrap_scalar(psi + self.base_.predict_one(x)), sd
         return self._net_one_std(x)
@@ -655,26 +673,58 @@ class SwivelModel:
         return psi_b if return_std else psi
 
     def _residual_pose_predictor(self, pre, s, mirror, return_std):
-        """:meth:`pose_predictor` of a residual model: the mapped pose's features in one kernel
-        call, then :meth:`predict_one` (networks + prior).
+        """:meth:`pose_predictor` of a residual model: map, features, networks and prior in one
+        kernel call for packed networks (the LSTM: features, then :meth:`predict_one`).
         """
         x = np.empty(self.n_features_)
+        bw, bp, bR = self._bw, self._bp, self._bR
+        e = self._ens
+        if e is not None:
+            efpar, eipar, ework, eo, cal = e.fpar, e.ipar, e.work, e.eo, e.cal
+            ekern = K.res_ens_mapped_pose_psi_std
+
+            def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+                v = ekern(p, R, pre, s, mirror, x, efpar, eipar, ework, eo, cal, bw, bp, bR)
+                if v[0] != v[0]:
+                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                return v
+
+            def psi_mean(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+                return psi_std(p, R)[0]
+
+            return psi_std if return_std else psi_mean
+        net = self._net
+        if net is not None:
+            fpar, ipar, work = net.fpar, net.ipar, net.work
+            kern = K.res_mapped_pose_psi
+            b = self._b
+
+            def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+                v = kern(p, R, pre, s, mirror, x, fpar, ipar, work, bw, bp, bR)
+                if v != v:
+                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                return v
+
+            def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+                return psi(p, R), b
+
+            return psi_b if return_std else psi
         feats = K.mapped_pose_features
         one, one_std = self.predict_one, self.predict_one_std
 
-        def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+        def psi_l(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
             if not feats(p, R, pre, s, mirror, x):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             v = one(x)
             return -v if mirror else v
 
-        def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+        def psi_l_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
             if not feats(p, R, pre, s, mirror, x):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             v, sd = one_std(x)
             return (-v if mirror else v), sd
 
-        return psi_std if return_std else psi
+        return psi_l_std if return_std else psi_l
 
     def predict_demo(self, demo: Demonstration, *, return_std: bool = False) -> Any:
         """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.
