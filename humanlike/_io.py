@@ -54,8 +54,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     os.close(fd)
     tmp = Path(tmp_name)
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a written file gets the usual mode
         yield tmp
+        # mkstemp makes 0600, and some writers (safetensors) recreate the file: set the usual
+        # mode of a new file on what was written, just before it takes the target's name
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -33,6 +33,20 @@ def test_atomic_write_replaces_whole_and_keeps_the_usual_mode(tmp_path):
     assert sorted(f.name for f in tmp_path.iterdir()) == ["a.txt", "plain.txt"]
 
 
+def test_a_writer_that_recreates_its_file_still_gets_the_usual_mode(tmp_path):
+    # safetensors' save_file (the swivel model files, the shipped one included) recreates the
+    # file it is given: the mode is set on what was written, not on mkstemp's 0600 file
+    p = tmp_path / "m.bin"
+    with atomic_path(p) as tmp:
+        tmp.unlink()
+        fd = os.open(tmp, os.O_CREAT | os.O_WRONLY, 0o600)
+        os.write(fd, b"data")
+        os.close(fd)
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(p.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+
+
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
     p = tmp_path / "plot.png"
     p.write_bytes(b"old")
