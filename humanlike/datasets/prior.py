@@ -74,10 +74,8 @@ from humanlike.datasets.comfort import (
 )
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import (
-    NEUTRAL_HAND,
     REFERENCE_ARM_LENGTH,
     mirror_pose,
-    rotvec_to_rotation,
 )
 from humanlike.datasets.synthetic import SubjectParams
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError, ModelFileError
@@ -311,14 +309,15 @@ class ComfortPrior:
         if not np.all(np.isfinite(a)):
             raise InvalidInputError("Expected finite inputs x, got NaN/inf")
         L1, L2 = _check_lengths(lengths)
-        scale = (L1 + L2) / REFERENCE_ARM_LENGTH
-        rows = np.atleast_2d(a)
-        P = rows[:, :3] * scale
-        R = NEUTRAL_HAND @ rotvec_to_rotation(rows[:, 3:])
-        if a.ndim == 1:
-            return self.predict_pose(P[0], R[0], lengths=(L1, L2))
-        n = len(rows)
-        return self._predict_batch(P, R, np.full(n, L1), np.full(n, L2))
+        rows = np.ascontiguousarray(np.atleast_2d(a))
+        out = np.empty(len(rows))
+        _feature_psi_rows(rows, L1, L2, self._params(), out)  # the compiled path, row by row
+        if np.isnan(out).any():
+            bad = np.flatnonzero(np.isnan(out))[:10].tolist()
+            raise DegenerateGeometryError(
+                f"Expected the wrist off the shoulder, got it on at {bad}"
+            )
+        return float(out[0]) if a.ndim == 1 else out
 
     def predict_one(self, x: NDArray[np.float64]) -> float:
         """Fast single-sample :meth:`predict`: ``x`` a float64 array ``(6,)``, trusted.
@@ -864,6 +863,15 @@ def _nelder_mead_fit(
 
 # ---------------------------------------------------------------------- the compiled path
 _REF_LENGTH = float(REFERENCE_ARM_LENGTH)
+
+
+@kernel
+def _feature_psi_rows(X, L1, L2, w, out) -> None:
+    """:func:`_feature_psi` of every row of ``X (n, 6)`` into ``out (n,)``."""
+    p = np.empty(3)
+    R = np.empty((3, 3))
+    for i in range(X.shape[0]):
+        out[i] = _feature_psi(X[i], L1, L2, w, p, R)
 
 
 @kernel
