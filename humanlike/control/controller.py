@@ -296,7 +296,8 @@ class HumanlikeController:
     """Outer velocity QP (hand pose > swivel > posture) and inner impedance + adaptive torque.
 
     Args:
-        arm: An :class:`~humanlike.kinematics.SRSArm` (its model is the controller's model).
+        arm: A 7-DoF :class:`~humanlike.kinematics.Arm` (an S-R-S arm, the Panda, a user's
+            URDF arm; its model is the controller's model).
         config: :class:`ControllerConfig`.
         swivel_source: Callable giving psi_hat [rad], or ``(psi_hat, std)`` [rad], from the
             desired hand pose (base frame); None: psi_hat must be passed to :meth:`step` (or
@@ -363,10 +364,11 @@ class HumanlikeController:
         self._acc_keep = 1.0 - self._acc_alpha
         self._acc_gain = self._acc_alpha / cfg.dt
         self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
-        # reach: wrist-centre offset in the hand frame
+        # reach: the arm's wrist point fixed in the hand frame (W on an S-R-S arm, the origin of
+        # joint 7 on the Panda, 0.088 m off W) and the bound of its distance from the shoulder
         st = self.kin.compute(q_init)
-        self._wrist_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
-        self._reach = arm.upper_arm_length + arm.forearm_length
+        self._wrist_in_hand = np.asarray(arm.wrist_in_hand, dtype=np.float64)
+        self._reach = float(arm.reach)
         self._reach2 = (self._reach * 0.999) ** 2
         self._shoulder = st.shoulder.copy()
         self.reset(q_init)
