@@ -133,19 +133,18 @@ def test_a_killed_compare_resumes_to_the_uninterrupted_results(tmp_path):
     cache = out / ev.CACHE_DIR
     deadline = time.monotonic() + 900
     while time.monotonic() < deadline and proc.poll() is None:
-        if cache.is_dir() and len(list(cache.glob("*.json"))) >= 2:
+        if cache.is_dir() and len(list(cache.glob("[!.]*.json"))) >= 2:
             break
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert proc.returncode == -signal.SIGKILL  # killed midway, not finished
     kept = {}
-    for f in cache.glob("*.json"):
-        r = json.loads(f.read_text())
+    for f in cache.glob("[!.]*.json"):  # the records (a kill may leave a .<name>.tmp file)
+        r = json.loads(f.read_text())  # whole: written to a temporary file, then renamed
         kept[(r["model"], r["fold"], r["run"])] = r
     assert 2 <= len(kept) < n_jobs
     assert not (out / "results.json").exists()
-    assert all(f.suffix == ".json" for f in cache.iterdir())  # no torn temporary record
 
     done = subprocess.run(
         _compare(out), check=True, env=_env(), capture_output=True, text=True, timeout=900
