@@ -234,3 +234,20 @@ def test_fit_swivel_prior_returns_a_fitted_comfort_prior(small):
         humanlike.fit_swivel(small, model="prior", hidden=3)
     with pytest.raises(InvalidInputError, match="ensemble=1, no calibration and 6-D inputs"):
         humanlike.fit_swivel(small, model="prior", ensemble=3)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (0.0, r"Expected arm_length in \(0, inf\) \[m\], got 0.0"),
+        (-1.0, r"Expected arm_length in \(0, inf\) \[m\], got -1.0"),
+        ("0.5", r"Expected arm_length > 0 \[m\] as a number, got '0.5'"),
+        (float("nan"), r"Expected arm_length to be a finite scalar \[m\], got nan"),
+    ],
+)
+def test_pose_paths_refuse_a_bad_arm_length(residual, value, message):
+    p, R = np.array([0.3, -0.05, -0.2]), np.eye(3)
+    with pytest.raises(InvalidInputError, match=message):
+        residual.predict_pose(p, R, arm_length=value)
+    with pytest.raises(InvalidInputError, match=message):
+        residual.pose_predictor(arm_length=value)

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_range
 from humanlike._io import atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
@@ -61,6 +62,17 @@ _READ_VERSIONS = (1, 2)
 
 def _library_version() -> str:
     return __version__
+
+
+def _length_scale(arm_length: object) -> float:
+    """Reference / actual arm length [-]; 1 for None. InvalidInputError unless > 0 [m]."""
+    if arm_length is None:
+        return 1.0
+    if isinstance(arm_length, (str, bytes, bool)):
+        raise InvalidInputError(f"Expected arm_length > 0 [m] as a number, got {arm_length!r}")
+    return REFERENCE_ARM_LENGTH / check_range(
+        arm_length, "arm_length", 0.0, None, "[m]", lo_open=True
+    )
 
 
 class SwivelModel:
@@ -565,7 +577,7 @@ class SwivelModel:
             raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
         if return_std:
             self._need_std()
-        s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
+        s = _length_scale(arm_length)
         # one compiled layout per kernel argument type: C-contiguous (free when it already is)
         p = np.ascontiguousarray(p)
         R = np.ascontiguousarray(R)
@@ -635,7 +647,7 @@ class SwivelModel:
         pre[8:17] = Q.ravel()
         if not np.all(np.isfinite(pre)):
             raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
-        s = 1.0 if arm_length is None else REFERENCE_ARM_LENGTH / float(arm_length)
+        s = _length_scale(arm_length)
         mirror = side == "left"
         if self.base_ is not None:
             return self._residual_pose_predictor(pre, s, mirror, return_std)
