@@ -219,6 +219,7 @@ def check_pose(pose: object, name: str) -> tuple[NDArray[np.float64], NDArray[np
                 Expected target to be a pinocchio.SE3 or a 4x4 homogeneous matrix, got shape (3, 3)
                 Expected target to be finite, got NaN/inf entries
                 Expected the rotation block of target to be a rotation matrix (R^T R = I, det = +1)
+                Expected the bottom row of target to be (0, 0, 0, 1), got [1. 0. 0. 1.]
     """
     T = getattr(pose, "homogeneous", None)
     if type(T) is np.ndarray and T.shape == (4, 4):
@@ -236,7 +237,13 @@ def check_pose(pose: object, name: str) -> tuple[NDArray[np.float64], NDArray[np
         raise InvalidInputError(
             f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
         )
+    row = T[3]
+    if not np.all(np.abs(row - _BOTTOM_ROW) <= 1e-9):  # NaN fails too (an SE3's row is exact)
+        raise InvalidInputError(f"Expected the bottom row of {name} to be (0, 0, 0, 1), got {row}")
     return R, p
+
+
+_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 _ZERO3 = np.zeros(3)

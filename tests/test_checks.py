@@ -126,3 +126,18 @@ def test_checks_import_no_pinocchio():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.split() == ["False", "False"]
+
+
+def test_check_pose_refuses_a_bad_bottom_row_for_every_caller():
+    # the hand task's target and the IK both go through check_pose (issue 11)
+    from humanlike._checks import check_pose
+    from humanlike.exceptions import InvalidInputError
+
+    T = np.eye(4)
+    for row in ([1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, np.nan], [0.0, 0.0, 0.0, 2.0]):
+        T[3] = row
+        with pytest.raises(InvalidInputError, match=r"Expected the bottom row of target to be"):
+            check_pose(T, "target")
+    T[3] = [0.0, 0.0, 0.0, 1.0 + 1e-12]
+    R, p = check_pose(T, "target")
+    assert R.shape == (3, 3) and p.shape == (3,)

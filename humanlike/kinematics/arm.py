@@ -49,8 +49,6 @@ with ``offset`` [m], shape ``(3,)``, in that joint's or frame's axes."""
 POINT_FRAMES = ("shoulder_center", "elbow_center", "wrist_center")
 """Names of the operational frames that an :class:`Arm` adds at S, E and W."""
 
-_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-_BOTTOM_TOL = 1e-9  # max |bottom row - (0, 0, 0, 1)| of a 4x4 homogeneous matrix
 _SEED_MARGIN = 2.0 * np.pi  # a seed may lie this far outside a finite joint range [rad]
 _SEED_MAX = 1e6  # |seed| bound of a joint without finite limits [rad]
 
@@ -66,14 +64,7 @@ def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
             (:func:`humanlike._checks.check_pose`), or another bottom row:
             ``Expected the bottom row of hand_pose to be (0, 0, 0, 1), got [1. 0. 0. 1.]``.
     """
-    R, p = check_pose(hand_pose, name)
-    if getattr(hand_pose, "homogeneous", None) is None:  # a matrix (an SE3's row is exact)
-        row = np.asarray(hand_pose, dtype=float)[3]
-        if not np.all(np.abs(row - _BOTTOM_ROW) <= _BOTTOM_TOL):  # NaN fails too
-            raise InvalidInputError(
-                f"Expected the bottom row of {name} to be (0, 0, 0, 1), got {row}"
-            )
-    return R, p
+    return check_pose(hand_pose, name)
 
 
 class ArmFrames(NamedTuple):
