@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humanlike._io import atomic_path
 from humanlike.control.simulation import SimulationResult
 
 __all__ = ["plot_run", "plot_comparison"]
@@ -42,7 +43,8 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
     fig.suptitle(f"{title} hand error".strip())
     fig.tight_layout()
     paths.append(out / "hand_error.png")
-    fig.savefig(paths[-1], dpi=110)
+    with atomic_path(paths[-1]) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
     std = getattr(res, "psi_std", None)
@@ -76,7 +78,8 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
         ax.set_xlabel("t [s]")
     fig.tight_layout()
     paths.append(out / "swivel.png")
-    fig.savefig(paths[-1], dpi=110)
+    with atomic_path(paths[-1]) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
     fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
@@ -93,7 +96,8 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
     fig.suptitle(f"{title} joint torques".strip())
     fig.tight_layout()
     paths.append(out / "torques.png")
-    fig.savefig(paths[-1], dpi=110)
+    with atomic_path(paths[-1]) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return paths
 
@@ -113,6 +117,7 @@ def plot_comparison(
     fig.tight_layout()
     p = Path(out_path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=110)
+    with atomic_path(p) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return p

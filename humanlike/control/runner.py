@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humanlike._io import atomic_write_text
 from humanlike.control.plots import plot_comparison, plot_run
 from humanlike.control.scenarios import ScenarioConfig, run_scenario
 from humanlike.control.teleop import teleop_trajectory
@@ -128,7 +129,7 @@ def run_and_save(
             log.warning("animation not written: %s", exc)
             metrics["animation_html"] = None
             metrics["animation_error"] = str(exc)
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
+    atomic_write_text(out / "metrics.json", json.dumps(_jsonable(metrics), indent=2) + "\n")
     if viewer and sys.stdin.isatty():  # keep the live viewer up until the user is done
         input("viewer running; press Enter to quit")
     return metrics

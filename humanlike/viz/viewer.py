@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._io import atomic_write_text
 from humanlike.exceptions import InvalidInputError, VisualizationError
 from humanlike.kinematics import as_pose
 from humanlike.kinematics.resources import robots_dir
@@ -310,7 +311,7 @@ class Viewer:
             html = self.vis.static_html()
         except Exception as exc:
             raise VisualizationError(f"cannot export the meshcat scene: {exc}") from exc
-        p.write_text(html)
+        atomic_write_text(p, html)
         return p
 
     def close(self) -> None:
