@@ -74,7 +74,7 @@ def main() -> None:
     lb, ub, slb, sub = ctrl._box_pair(ctrl.q_d, ctrl.v_d)
     h = ctrl.hierarchy
     h.solve(st, lb, ub, slb, sub)
-    A, _, _, bu, bl, sense, bps, _ = h._daqp_layout(st, arm.nv, True)
+    A, _, bu, bl, sense, bps, *_ = h._daqp_layout(st, arm.nv, True)
     x = np.zeros(7)
     a16 = [x] * 16
     for f, args in (
