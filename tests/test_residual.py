@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 from dataclasses import replace
 
@@ -184,15 +183,25 @@ def test_residual_file_round_trip_and_a_file_without_its_base(residual, small, t
 def test_residual_adaptation_adapts_the_networks_to_the_residual(residual, small):
     d = small[1]
     before = residual.predict_demo(d)
-    shifted = copy.deepcopy(d)
     adapted = residual.adapt([d], method="offset", seconds=30.0, min_seconds=0.5)
     assert adapted.base_ == PRIOR
     # the person's offset is the circular mean of the residual on the adaptation frames
     off = adapted.adaptation_["offset"]
     assert np.isfinite(off)
-    assert _mean_dev(adapted.predict_demo(shifted), wrap_angle(before + off)) < 1e-5
+    assert _mean_dev(adapted.predict_demo(d), wrap_angle(before + off)) < 1e-5
     tuned = residual.adapt([d], method="finetune", epochs=2, seconds=30.0, min_seconds=0.5)
     assert np.all(np.isfinite(tuned.predict_demo(d)))
+
+
+def test_cli_set_keeps_words_for_word_fields():
+    from humanlike.cli.learning import _parse_select, _parse_set
+
+    assert _parse_set(("base=none", "head=angle", "train_rate_hz=none")) == {
+        "base": "none",
+        "head": "angle",
+        "train_rate_hz": None,
+    }
+    assert _parse_select(("base=none,prior",)) == {"base": ["none", "prior"]}
 
 
 def test_residual_config_errors(small):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,7 @@ import click
 from humanlike._io import check_output_dir, check_output_file
 from humanlike.learning import MODEL_KINDS, fit_swivel, load_swivel, run_comparison
 from humanlike.learning.card import write_model_card
+from humanlike.learning.models import SwivelConfig
 from humanlike.learning.training import resolve_data
 
 __all__ = ["compare", "fit"]
@@ -26,7 +28,14 @@ def _models(value: str) -> list[str]:
     return names
 
 
-def _value(text: str) -> Any:
+# config fields whose values are words ("head", "base"): their text is kept as it is, so that
+# `--set base=none` means the word, not None
+_WORD_FIELDS = frozenset(f.name for f in fields(SwivelConfig) if isinstance(f.default, str))
+
+
+def _value(text: str, key: str = "") -> Any:
+    if key in _WORD_FIELDS:
+        return text
     for conv in (int, float):
         try:
             return conv(text)
@@ -45,7 +54,7 @@ def _parse_select(items: tuple[str, ...]) -> dict[str, Sequence[Any]] | None:
                 f"expected KEY=V1,V2 (for example head=angle,sincos), got {item!r}",
                 param_hint="--select",
             )
-        out[key.strip()] = [_value(v) for v in vals]
+        out[key.strip()] = [_value(v, key.strip()) for v in vals]
     return out or None
 
 
@@ -227,7 +236,7 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
                 f"expected KEY=VALUE (for example train_rate_hz=5), got {item!r}",
                 param_hint="--set",
             )
-        out[key.strip()] = _value(value.strip())
+        out[key.strip()] = _value(value.strip(), key.strip())
     return out
 
 

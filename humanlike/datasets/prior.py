@@ -693,27 +693,27 @@ def _check_demos(demos: Sequence[Demonstration]) -> list[Demonstration]:
     if not out:
         raise InvalidInputError("Expected at least one Demonstration, got none")
     for d in out:
-        if not isinstance(d, Demonstration):
-            raise InvalidInputError(f"Expected Demonstration items, got {type(d).__name__}")
-        if not d.has_orientation:
-            raise InvalidInputError(
-                f"Expected recordings with hand orientations (the comfort prior needs them); "
-                f"{d.name!r} is position-only"
-            )
+        _check_demo(d, "Demonstration items")
     return out
+
+
+def _check_demo(demo: object, what: str = "a Demonstration") -> Demonstration:
+    """``demo`` if it is a Demonstration with hand orientations, else InvalidInputError."""
+    if not isinstance(demo, Demonstration):
+        raise InvalidInputError(f"Expected {what}, got {type(demo).__name__}")
+    if not demo.has_orientation:
+        raise InvalidInputError(
+            f"Expected a recording with hand orientations (the comfort prior needs them); "
+            f"{demo.name!r} is position-only"
+        )
+    return demo
 
 
 def _demo_pose(
     demo: Demonstration,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float]:
     """Mirrored (right-arm) wrist positions [m], hand rotations and median lengths [m]."""
-    if not isinstance(demo, Demonstration):
-        raise InvalidInputError(f"Expected a Demonstration, got {type(demo).__name__}")
-    if not demo.has_orientation:
-        raise InvalidInputError(
-            f"Expected a recording with hand orientations (the comfort prior needs them); "
-            f"{demo.name!r} is position-only"
-        )
+    _check_demo(demo)
     P, R = demo.hand_pose_in_shoulder_frame()
     if demo.side == "left":
         P, R = mirror_pose(P, R)

@@ -685,8 +685,8 @@ class SwivelModel:
         return psi_b if return_std else psi
 
     def _residual_pose_predictor(self, pre, s, mirror, return_std):
-        """:meth:`pose_predictor` of a residual model: map, features, networks and prior in one
-        kernel call for packed networks (the LSTM: features, then :meth:`predict_one`).
+        """:meth:`pose_predictor` of a residual model (packed networks): map, features,
+        networks and prior in one kernel call.
         """
         x = np.empty(self.n_features_)
         bw, bp, bR = self._bw, self._bp, self._bR
@@ -706,37 +706,21 @@ class SwivelModel:
 
             return psi_std if return_std else psi_mean
         net = self._net
-        if net is not None:
-            fpar, ipar, work = net.fpar, net.ipar, net.work
-            kern = K.res_mapped_pose_psi
-            b = self._b
+        assert net is not None  # pose_predictor returns None before this without one
+        fpar, ipar, work = net.fpar, net.ipar, net.work
+        kern = K.res_mapped_pose_psi
+        b = self._b
 
-            def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
-                v = kern(p, R, pre, s, mirror, x, fpar, ipar, work, bw, bp, bR)
-                if v != v:
-                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-                return v
-
-            def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
-                return psi(p, R), b
-
-            return psi_b if return_std else psi
-        feats = K.mapped_pose_features
-        one, one_std = self.predict_one, self.predict_one_std
-
-        def psi_l(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
-            if not feats(p, R, pre, s, mirror, x):
+        def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
+            v = kern(p, R, pre, s, mirror, x, fpar, ipar, work, bw, bp, bR)
+            if v != v:
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-            v = one(x)
-            return -v if mirror else v
+            return v
 
-        def psi_l_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
-            if not feats(p, R, pre, s, mirror, x):
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-            v, sd = one_std(x)
-            return (-v if mirror else v), sd
+        def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
+            return psi(p, R), b
 
-        return psi_l_std if return_std else psi_l
+        return psi_b if return_std else psi
 
     def predict_demo(self, demo: Demonstration, *, return_std: bool = False) -> Any:
         """Predicted geometric psi [rad] for every sample of a demonstration, shape ``(n,)``.

@@ -74,8 +74,6 @@ def make_config(kind: str, **config) -> SwivelConfig:
         raise InvalidInputError(
             f"Unknown {kind} config option(s) {unknown}; expected some of {sorted(names)}"
         )
-    if "base" in config and config["base"] is None:  # `--set base=none` reads as None
-        config = {**config, "base": "none"}
     return check_config(cls(**config))
 
 
