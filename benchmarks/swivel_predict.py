@@ -132,6 +132,14 @@ def main() -> None:
         ("eager torch forward, prepared tensor", per_call_us(eager_module, max(c // 5, 200), r)),
         ("eager torch: Eq. 1 + forward + float", per_call_us(eager_full, max(c // 5, 200), r)),
     ]
+    if model.base_ is not None:  # a residual model: its comfort prior's share of each call
+        base = model.base_
+        rows.append(
+            (
+                "of which its comfort prior: predict_one(x)",
+                per_call_us(lambda: base.predict_one(x), c, r),
+            )
+        )
     print(f"DCNN ({model.n_params} parameters), single sample, median of {r} repeats x {c} calls")
     for name, us in rows:
         print(f"  {name:<48} {us:9.2f} us")
