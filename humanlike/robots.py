@@ -50,6 +50,26 @@ _REGISTRY: dict[str, tuple[str, str, str]] = {
 }
 
 
+# name -> the keyword arguments its loader takes (checked here: a typo is refused by name,
+# not with the loader's TypeError)
+_KEYWORDS: dict[str, tuple[str, ...]] = {
+    "kuka_lwr4": ("base_rotation",),
+    "human_right_arm": ("upper_arm", "forearm", "hand"),
+    "human_left_arm": ("upper_arm", "forearm", "hand"),
+    "panda": (),
+    "op3": (),
+}
+_URDF_KEYWORDS = ("shoulder", "elbow", "wrist", "hand", "robot_name", "home", "swivel_reference")
+
+
+def _check_keywords(what: str, kwargs: dict[str, Any], known: tuple[str, ...]) -> None:
+    unknown = sorted(k for k in kwargs if k not in known)
+    if unknown:
+        raise InvalidInputError(
+            f"Expected keyword arguments of {what} among {list(known)}, got unknown {unknown}"
+        )
+
+
 def available_robots() -> list[str]:
     """Names accepted by :func:`load_robot`."""
     return list(_REGISTRY)
@@ -116,12 +136,14 @@ def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwa
 
     Raises:
         UnknownRobotError: ``name`` is not known; the message lists the known names.
-        InvalidInputError: Both or neither of ``name`` and ``urdf``, or ``urdf`` without one of
-            ``shoulder``, ``elbow``, ``wrist``, ``hand``.
+        InvalidInputError: Both or neither of ``name`` and ``urdf``, ``urdf`` without one of
+            ``shoulder``, ``elbow``, ``wrist``, ``hand``, a keyword argument the robot's loader
+            does not take, or a bad value of one (a segment length outside [0.01, 1] m).
         RobotModelError: The URDF is not a 7-DoF serial arm (for example a humanoid or a 6-DoF
             arm), or names a point or frame it lacks.
     """
     if urdf is not None:
+        _check_keywords("load_robot(urdf=...)", kwargs, _URDF_KEYWORDS)
         if name is not None:
             raise InvalidInputError(
                 f"Expected either a robot name or urdf=PATH, got both ({name!r}, {str(urdf)!r}); "
@@ -143,6 +165,7 @@ def load_robot(name: str | None = None, *, urdf: str | Path | None = None, **kwa
         )
     if name not in _REGISTRY:
         raise UnknownRobotError(f"unknown robot {name!r}; expected one of {available_robots()}")
+    _check_keywords(f"load_robot({name!r})", kwargs, _KEYWORDS[name])
     module, attr, _ = _REGISTRY[name]
     return getattr(importlib.import_module(module), attr)(**kwargs)
 

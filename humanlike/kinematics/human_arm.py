@@ -14,6 +14,8 @@ kept from the source model (this arm is for kinematics; do not trust its dynamic
 
 from __future__ import annotations
 
+import math
+import numbers
 from functools import lru_cache
 from pathlib import Path
 
@@ -59,7 +61,8 @@ def _full_model() -> pin.Model:
 
 
 def _positive_length(name: str, value: float) -> float:
-    v = float(value)
+    real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    v = float(value) if real else math.nan  # text, None, arrays and booleans are refused
     if not np.isfinite(v) or not 0.01 <= v <= 1.0:
         raise InvalidInputError(f"Expected {name} in [0.01, 1.0] m, got {value!r}")
     return v

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_vector
+from humanlike._checks import check_range, check_vector
 from humanlike.exceptions import FrameNotFoundError, RobotModelError
 
 __all__ = ["Robot", "load_urdf"]
@@ -96,8 +96,13 @@ class Robot:
         return check_vector(q, self.nq, name, "[rad]", owner=self.name)
 
     def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> bool:
-        """Whether ``q`` lies within the joint position limits (with tolerance ``tol`` [rad])."""
-        a = np.asarray(q, dtype=float)
+        """Whether ``q`` lies within the joint position limits (with tolerance ``tol`` [rad]).
+
+        Raises:
+            InvalidInputError: ``q`` as :meth:`check_q`, or ``tol`` not a finite number >= 0.
+        """
+        a = self.check_q(q)
+        tol = check_range(tol, "tol", 0.0, None, "[rad]")
         return bool(np.all(a >= self.lower - tol) and np.all(a <= self.upper + tol))
 
     def random_configuration(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_scalar, check_vector
+from humanlike._checks import check_range, check_scalar, check_vector
 from humanlike._jit import kernel
 from humanlike.exceptions import (
     DegenerateGeometryError,
@@ -47,6 +47,7 @@ from humanlike.exceptions import (
 
 __all__ = [
     "DOWN",
+    "MAX_DISTANCE",
     "SwivelGradient",
     "elbow_on_circle",
     "swivel_angle",
@@ -68,6 +69,10 @@ DEFAULT_TOL = 1e-6
 """Relative tolerance [-] below which the geometry counts as degenerate."""
 
 _MIN_SCALE = 1e-3  # [m] floor of the length scale L of the degeneracy rule
+
+MAX_DISTANCE = 1e150
+"""Largest distance [m] between the centres that :func:`swivel_angle` takes (the squared
+distances of its norms overflow a float beyond about 1.3e154 m)."""
 
 WRIST_ON_SHOULDER, ELBOW_ON_AXIS, REFERENCE_PARALLEL = 1, 2, 3
 """Codes of :func:`degeneracy_code` (0: psi is defined)."""
@@ -137,6 +142,17 @@ def _as_reference(name: str, v: ArrayLike | None, n: int | None) -> NDArray[np.f
     return a / norm
 
 
+def _check_distances(s, e, w) -> None:
+    """Refuse centres so far apart that the norms of :func:`swivel_angle` would overflow."""
+    far = np.maximum(np.max(np.abs(w - s), axis=-1), np.max(np.abs(e - s), axis=-1))
+    bad = np.flatnonzero(~(np.atleast_1d(far) <= MAX_DISTANCE))
+    if bad.size:
+        raise InvalidInputError(
+            f"Expected shoulder, elbow and wrist within {MAX_DISTANCE:g} m of each other, got "
+            f"{float(np.atleast_1d(far)[bad[0]]):.3g} m apart at sample(s) {bad[:10].tolist()}"
+        )
+
+
 def _components(s, e, w, v):
     a = w - s
     r = e - s
@@ -169,6 +185,18 @@ def _check(la, u, r, v, fallback, tol):
     par = codes == REFERENCE_PARALLEL
     if np.any(par) and fallback is None:
         _raise_degenerate(REFERENCE_PARALLEL, np.flatnonzero(par).tolist())
+    if np.any(par):
+        # the fallback must not be parallel where it replaces the reference
+        ucf = np.broadcast_to(
+            np.linalg.norm(np.cross(u2, np.atleast_2d(fallback)), axis=-1), par.shape
+        )
+        both = par & ~(ucf >= math.sqrt(tol))
+        if np.any(both):
+            raise DegenerateGeometryError(
+                "swivel angle undefined: reference and fallback_reference both parallel to the "
+                f"shoulder-wrist axis at sample(s) {np.flatnonzero(both)[:10].tolist()}; expected "
+                "a fallback_reference not parallel to the arm there"
+            )
     return par
 
 
@@ -193,14 +221,16 @@ def swivel_angle(
         fallback_reference: Used instead of ``reference`` for the samples where ``reference`` is
             parallel to the shoulder-wrist axis; without it such samples raise.
         tol: Relative degeneracy tolerance [-] of the rule :func:`degeneracy_code` (the
-            module docstring).
+            module docstring), in (0, 1).
 
     Returns:
         psi [rad] in (-pi, pi]: a float for one triple, an array of shape ``(n,)`` otherwise.
 
     Raises:
-        InvalidInputError: Wrong shapes or non-finite values.
-        DegenerateGeometryError: psi is undefined for some sample (see module docstring).
+        InvalidInputError: Wrong shapes, non-finite values, a ``tol`` outside (0, 1), or
+            centres more than :data:`MAX_DISTANCE` apart.
+        DegenerateGeometryError: psi is undefined for some sample (see module docstring), also
+            where ``fallback_reference`` is parallel to the axis too.
     """
     s = check_vector(shoulder, 3, "shoulder", "[m]", batch=True)
     e = check_vector(elbow, 3, "elbow", "[m]", batch=True)
@@ -212,10 +242,16 @@ def swivel_angle(
         )
     n = s.shape[0] if s.ndim == 2 else None
     v = _as_reference("reference", reference, n)
+    vf = (
+        None
+        if fallback_reference is None
+        else _as_reference("fallback_reference", fallback_reference, n)
+    )
+    tol = check_range(tol, "tol", 0.0, 1.0, "[-]", lo_open=True, hi_open=True)
+    _check_distances(s, e, w)
     a, r, la, u, x, y = _components(s, e, w, v)
-    par = _check(la, u, r, v, fallback_reference, tol)
-    if np.any(par):
-        vf = _as_reference("fallback_reference", fallback_reference, n)
+    par = _check(la, u, r, v, vf, tol)
+    if np.any(par) and vf is not None:  # without a fallback, _check raised
         _, _, _, _, xf, yf = _components(s, e, w, vf)
         if s.ndim == 1:
             x, y = xf, yf
@@ -434,12 +470,14 @@ def elbow_on_circle(
         Elbow centre(s) [m], shape ``(3,)`` or ``(k, 3)``.
 
     Raises:
-        InvalidInputError: Wrong shapes or non-finite values.
+        InvalidInputError: Wrong shapes, non-finite values, or a length that is not > 0.
         UnreachablePoseError: |W - S| is outside ``[|L1 - L2|, L1 + L2]``.
         DegenerateGeometryError: The reference is parallel to the shoulder-wrist axis.
     """
     s = check_vector(shoulder, 3, "shoulder", "[m]")
     w = check_vector(wrist, 3, "wrist", "[m]")
+    upper_arm = check_range(upper_arm, "upper_arm", 0.0, None, "[m]", lo_open=True)
+    forearm = check_range(forearm, "forearm", 0.0, None, "[m]", lo_open=True)
     v = _as_reference("reference", reference, None)
     a = w - s
     d = float(np.linalg.norm(a))
