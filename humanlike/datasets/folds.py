@@ -47,7 +47,11 @@ class Fold(NamedTuple):
 
 
 def group_folds(
-    demos: Sequence[Demonstration], by: str = "trajectory", k: int | None = None
+    demos: Sequence[Demonstration],
+    by: str = "trajectory",
+    k: int | None = None,
+    *,
+    name: str = "k",
 ) -> list[Fold]:
     """Leave-one-group-out folds (see the module doc).
 
@@ -55,6 +59,7 @@ def group_folds(
         demos: The recordings, in the order the indices refer to.
         by: ``"trajectory"``, ``"subject"`` or ``"task"``.
         k: Number of folds; None means one per group. ``2 <= k <=`` the number of groups.
+        name: What the messages call ``k`` (a caller's own option, ``"folds"``).
 
     Returns:
         ``k`` (or one per group) :class:`Fold` ``(name, train, test)``, in fold order; every
@@ -79,7 +84,7 @@ def group_folds(
     n = len(demos)
     if by == "trajectory":
         n_groups = n
-        k = _check_k(n if k is None else k, n_groups, "recordings")
+        k = _check_k(n if k is None else k, n_groups, "recordings", name)
         groups = [list(range(i, n, k)) for i in range(k)]
         names = [
             "+".join(demos[j].name for j in g)
@@ -102,7 +107,7 @@ def group_folds(
             )
         keys = sorted(set(labels))
         shown_keys = ", ".join(keys[:5]) + (" ..." if len(keys) > 5 else "")
-        k = _check_k(len(keys) if k is None else k, len(keys), f"{by}s ({shown_keys})")
+        k = _check_k(len(keys) if k is None else k, len(keys), f"{by}s ({shown_keys})", name)
         fold_keys = [keys[j::k] for j in range(k)]
         groups = [[i for i, lab in enumerate(labels) if lab in set(fk)] for fk in fold_keys]
         names = ["+".join(fk) for fk in fold_keys]
@@ -113,9 +118,9 @@ def group_folds(
     return out
 
 
-def _check_k(k: object, n_groups: int, what: str) -> int:
+def _check_k(k: object, n_groups: int, what: str, name: str) -> int:
     if n_groups < 2:
         raise InvalidInputError(f"Expected at least 2 {what} to leave one out, got {n_groups}")
     if isinstance(k, bool) or not isinstance(k, Integral) or not 2 <= int(k) <= n_groups:
-        raise InvalidInputError(f"Expected 2 <= k <= {n_groups} {what}, got {k!r}")
+        raise InvalidInputError(f"Expected 2 <= {name} <= {n_groups} {what}, got {k!r}")
     return int(k)

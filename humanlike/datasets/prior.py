@@ -62,6 +62,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import as_real_array
 from humanlike._jit import kernel
 from humanlike._version import __version__
 from humanlike.datasets.comfort import (
@@ -255,10 +256,10 @@ class ComfortPrior:
             InvalidInputError: Wrong shapes, non-finite values, a bad side or bad lengths.
             DegenerateGeometryError: The wrist is on the shoulder.
         """
-        p = np.asarray(position, dtype=np.float64)
+        p = as_real_array(position, "position to be a numeric array of shape (3,) [m]")
         if p.shape != (3,):
             raise InvalidInputError(f"Expected position to have shape (3,) [m], got {p.shape}")
-        R = np.asarray(rotation, dtype=np.float64)
+        R = as_real_array(rotation, "rotation to be a numeric array of shape (3, 3)")
         if R.shape != (3, 3):
             raise InvalidInputError(f"Expected rotation to have shape (3, 3), got {R.shape}")
         mirror = _check_side(side)
@@ -270,6 +271,7 @@ class ComfortPrior:
         if math.isnan(psi):
             if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+            _refuse_huge(np.concatenate([p, R.ravel()])[None, :], "the hand pose")
             raise DegenerateGeometryError(
                 f"Expected the wrist off the shoulder, got |position| = {np.linalg.norm(p):.3g} m"
             )
@@ -300,7 +302,7 @@ class ComfortPrior:
                 non-finite values or bad lengths.
             DegenerateGeometryError: A wrist on the shoulder.
         """
-        a = np.asarray(x, dtype=np.float64)
+        a = as_real_array(x, "x to be a numeric array of shape (6,) or (n, 6)")
         if a.shape != (6,) and not (a.ndim == 2 and a.shape[1] == 6):
             raise InvalidInputError(
                 "Expected x to have shape (6,) or (n, 6) ([x, y, z, theta_x, theta_y, theta_z]; "
@@ -314,6 +316,7 @@ class ComfortPrior:
         _feature_psi_rows(rows, L1, L2, self._params(), out)  # the compiled path, row by row
         if np.isnan(out).any():
             bad = np.flatnonzero(np.isnan(out))[:10].tolist()
+            _refuse_huge(rows[bad], "x", bad)
             raise DegenerateGeometryError(
                 f"Expected the wrist off the shoulder, got it on at {bad}"
             )
@@ -863,6 +866,19 @@ def _nelder_mead_fit(
 
 # ---------------------------------------------------------------------- the compiled path
 _REF_LENGTH = float(REFERENCE_ARM_LENGTH)
+
+_MAX_ENTRY = 1e150  # beyond, the squared norms of the compiled prior overflow to inf
+
+
+def _refuse_huge(rows: NDArray[np.float64], what: str, index: list[int] | None = None) -> None:
+    """Raise where a NaN psi came from entries too large for the kernel, not a degeneracy."""
+    big = np.flatnonzero(np.max(np.abs(rows), axis=1) > _MAX_ENTRY)
+    if big.size:
+        at = "" if index is None else f" at {[index[i] for i in big.tolist()]}"
+        raise InvalidInputError(
+            f"Expected the entries of {what} within {_MAX_ENTRY:g} in magnitude (larger ones "
+            f"overflow), got {float(np.max(np.abs(rows[big[0]]))):.3g}{at}"
+        )
 
 
 @kernel
