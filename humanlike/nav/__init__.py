@@ -1,0 +1,36 @@
+"""Learning to steer like a person from depth images (seeds/002, SPEC.md section 3).
+
+A TurtleBot-like robot explores procedurally generated indoor floors with a Kinect-like depth
+camera. The layers, one concept per module, lowest first:
+
+* :mod:`~humanlike.nav.world`: :class:`World` (planar floor, vertical box and cylinder solids,
+  corridor graph), :func:`generate_world` (seeded corridors, junctions, furnished rooms), the
+  JSON world file (:meth:`World.save`, :func:`load_world`);
+* :mod:`~humanlike.nav.collision`: the robot disc against the solids (compiled);
+* :mod:`~humanlike.nav.camera`: :class:`DepthCamera` (57 x 43 deg, 0.8-4 m, Kinect noise and
+  missing pixels) with the compiled 2.5-D column ray caster and its NumPy reference;
+* :mod:`~humanlike.nav.base`: :class:`DiffDriveBase` (unicycle, wheel limits, constant speed);
+* :mod:`~humanlike.nav.env`: :class:`NavEnv`, the step API (``reset``, ``step(omega)``).
+
+Torch is not imported by these modules (nor by this package).
+"""
+
+from humanlike.nav.base import BaseStep, DiffDriveBase
+from humanlike.nav.camera import DepthCamera
+from humanlike.nav.env import NavEnv, Observation
+from humanlike.nav.exceptions import CollisionError, DepthImageError, WorldFileError
+from humanlike.nav.world import World, generate_world, load_world
+
+__all__ = [
+    "World",
+    "generate_world",
+    "load_world",
+    "DepthCamera",
+    "DiffDriveBase",
+    "BaseStep",
+    "NavEnv",
+    "Observation",
+    "WorldFileError",
+    "CollisionError",
+    "DepthImageError",
+]
