@@ -21,7 +21,7 @@ LAYERS = [
     {"kinematics"},
     {"datasets", "viz"},  # viz draws robots and arrays; it knows kinematics only
     {"learning"},
-    {"control", "op3"},
+    {"control", "op3", "nav"},  # nav: indoor world, depth camera, TaiNet (torch, no learning)
     {"robots", "demo", "__init__"},
     {"cli"},
 ]
