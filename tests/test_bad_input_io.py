@@ -88,19 +88,104 @@ def test_check_output_file(tmp_path):
         check_output_file(tmp_path / "none" / "m.safetensors")
 
 
-@pytest.mark.skipif(
-    not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root writes into read-only folders"
-)
-def test_a_read_only_folder_is_refused(tmp_path):
+UNWRITABLE = ["chmod", "kernel", "probe"]
+
+
+def make_unwritable(how: str, tmp_path, monkeypatch, files: dict[str, str] | None = None):
+    """A folder that cannot be written, three ways (CI runs as root, which ignores modes):
+
+    * ``chmod``: a folder of mode 0555 (skipped as root);
+    * ``kernel``: ``/sys``, which the kernel refuses to root too (skipped where it is not so,
+      and where ``files`` are asked for);
+    * ``probe``: a folder whose file creation fails with EACCES, as a read-only one does, by
+      a ``tempfile.mkstemp`` (what the probe and every atomic write call) that refuses it.
+
+    ``files`` (name -> text) are written into the folder before it is locked. Returns the
+    folder; tmp_path, monkeypatch and the ``restore_modes`` fixture undo the rest.
+    """
+    import errno
+    import tempfile
+
+    if how == "kernel":
+        from pathlib import Path
+
+        if files:
+            pytest.skip("no file can be put into /sys")
+        try:
+            fd, name = tempfile.mkstemp(dir="/sys")
+        except OSError:
+            return Path("/sys")
+        os.close(fd)
+        os.unlink(name)
+        pytest.skip("/sys is missing or writable here")
+    if how == "chmod" and hasattr(os, "geteuid") and os.geteuid() == 0:
+        pytest.skip("root writes into folders of mode 0555 (the other ways run)")
     ro = tmp_path / "ro"
     ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        for check, path in ((check_output_dir, ro), (check_output_file, ro / "x.npz")):
-            with pytest.raises(InvalidInputError, match="which cannot be written"):
-                check(path)
-    finally:
-        ro.chmod(0o755)
+    for name, text in (files or {}).items():
+        (ro / name).write_text(text)
+    if how == "chmod":
+        ro.chmod(0o555)
+        return ro
+    real = tempfile.mkstemp
+    locked = str(ro.resolve())
+
+    def refuse(*args, dir=None, **kwargs):
+        if dir is not None and os.path.realpath(dir).startswith(locked):
+            raise PermissionError(errno.EACCES, "Permission denied", str(dir))
+        return real(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    return ro
+
+
+@pytest.fixture
+def restore_modes(tmp_path):
+    yield
+    for p in [tmp_path, *tmp_path.rglob("*")]:
+        if p.is_dir():
+            p.chmod(0o755)
+
+
+@pytest.mark.parametrize("how", UNWRITABLE)
+def test_an_unwritable_folder_is_refused(tmp_path, monkeypatch, restore_modes, how):
+    ro = make_unwritable(how, tmp_path, monkeypatch)
+    for check, path in (
+        (check_output_dir, ro),
+        (check_output_dir, ro / "new"),
+        (check_output_file, ro / "x.npz"),
+    ):
+        with pytest.raises(InvalidInputError) as err:
+            check(path, "--out")
+        assert str(err.value) == (
+            f"Expected --out in a writable folder, got {str(ro)!r}, which cannot be written "
+            "(Permission denied)"
+        )
+    assert not (ro / "new").exists()
+
+
+@pytest.mark.parametrize("how", UNWRITABLE)
+def test_an_atomic_write_into_an_unwritable_folder_leaves_the_old_file(
+    tmp_path, monkeypatch, restore_modes, how
+):
+    ro = make_unwritable(how, tmp_path, monkeypatch, files={"a.txt": "old"})
+    with pytest.raises(PermissionError):
+        atomic_write_text(ro / "a.txt", "new")
+    assert (ro / "a.txt").read_text() == "old"
+    assert [f.name for f in ro.iterdir()] == ["a.txt"]
+
+
+def test_an_output_under_a_regular_file_is_refused(tmp_path):
+    f = tmp_path / "f.txt"
+    f.write_text("x")
+    with pytest.raises(InvalidInputError) as err:
+        check_output_dir(f / "sub")
+    assert str(err.value) == (
+        f"Expected the parent folder of --out {str(f / 'sub')!r} to exist, got no folder {str(f)!r}"
+    )
+    with pytest.raises(InvalidInputError, match="^Expected the parent folder of --out"):
+        check_output_file(f / "m.safetensors")
+    assert f.read_text() == "x"
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="FIFOs and symlinks")

@@ -6,19 +6,20 @@ before the verb starts its work (the work function is replaced by one that fails
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
 import pytest
 from click.testing import CliRunner
+from test_bad_input_io import UNWRITABLE, make_unwritable
 
 from humanlike.cli import main
 from humanlike.exceptions import ControlError, RobotModelError
 
-root_can_write_anywhere = pytest.mark.skipif(
-    hasattr(os, "geteuid") and os.geteuid() == 0,
-    reason="root writes into read-only folders; the not-a-folder cases cover the probe",
+SIMULATE_OUT = (
+    "control (humanlike/cli/simulate.py or control/runner.py): simulate does not check --out "
+    "before the work (check_output_dir): a parent that is a file raises NotADirectoryError "
+    "(exit 1, a traceback), an unwritable folder fails after the simulation"
 )
 
 
@@ -51,9 +52,11 @@ def no_work(monkeypatch):
 
     import humanlike.cli.learning as learning_cli
     import humanlike.cli.op3 as op3_cli
+    import humanlike.control.runner as runner_module
     import humanlike.demo as demo_module
     import humanlike.op3.train as train_module
 
+    monkeypatch.setattr(runner_module, "run_scenario", forbidden)
     monkeypatch.setattr(learning_cli, "run_comparison", forbidden)
     monkeypatch.setattr(learning_cli, "fit_swivel", forbidden)
     monkeypatch.setattr(op3_cli, "generate_dataset", forbidden)
@@ -207,24 +210,94 @@ def test_fit_card_location_is_checked_first(tmp_path, no_work):
     )
 
 
-@root_can_write_anywhere
-@pytest.mark.parametrize("verb", ["compare", "fit", "op3 generate", "op3 train", "demo"])
-def test_a_read_only_output_folder_is_refused_before_the_work(tmp_path, no_work, verb):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        out = {
-            "compare": ro / "o",
-            "fit": ro / "m.safetensors",
-            "op3 generate": ro / "d.npz",
-            "op3 train": ro / "o",
-            "demo": ro / "r",
-        }[verb]
-        extra = ["--preset", "quick"] if verb == "op3 train" else []
-        _refused(_run([*verb.split(), *extra, "--out", out]), "which cannot be written")
-    finally:
-        ro.chmod(0o755)
+@pytest.fixture
+def restore_modes(tmp_path):
+    yield
+    for p in [tmp_path, *tmp_path.rglob("*")]:
+        if p.is_dir():
+            p.chmod(0o755)
+
+
+VERBS = {
+    "compare": ("o", []),
+    "fit": ("m.safetensors", []),
+    "op3 generate": ("d.npz", []),
+    "op3 train": ("o", ["--preset", "quick"]),
+    "demo": ("r", []),
+    "simulate": ("s", []),
+}
+
+
+@pytest.mark.parametrize("how", UNWRITABLE)
+@pytest.mark.parametrize(
+    "verb",
+    [
+        pytest.param(v, marks=pytest.mark.xfail(strict=True, reason=SIMULATE_OUT))
+        if v == "simulate"
+        else v
+        for v in VERBS
+    ],
+)
+def test_an_unwritable_output_folder_is_refused_before_the_work(
+    tmp_path, monkeypatch, no_work, restore_modes, verb, how
+):
+    # CI runs as root: the "kernel" (/sys) and "probe" (file creation refused) ways run there
+    ro = make_unwritable(how, tmp_path, monkeypatch)
+    name, extra = VERBS[verb]
+    last = _refused(_run([*verb.split(), *extra, "--out", ro / name]), "which cannot be written")
+    assert last == (
+        f"Error: Expected --out in a writable folder, got {str(ro)!r}, which cannot be written "
+        "(Permission denied)"
+    )
+
+
+@pytest.mark.xfail(strict=True, reason=SIMULATE_OUT)
+def test_simulate_refuses_an_output_under_a_file(tmp_path, a_file, no_work):
+    _refused(_run(["simulate", "--out", a_file / "s"]), "Expected the parent folder of --out")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
+        (["--duration", "-1"], "Invalid value for '--duration': Expected --duration in (0, inf)"),
+        (["--duration", "0"], "Invalid value for '--duration': Expected --duration in (0, inf)"),
+        (
+            ["--duration", "nan"],
+            "Invalid value for '--duration': Expected --duration to be a finite scalar, got nan",
+        ),
+        (
+            ["--scenario", "teleop", "--teleop-offset", "nan", "nan", "nan"],
+            "Invalid value for '--teleop-offset': Expected --teleop-offset to be a finite scalar",
+        ),
+        (
+            ["--scenario", "impedance", "--force", "inf"],
+            "Invalid value for '--force': Expected --force to be a finite scalar, got inf",
+        ),
+    ],
+)
+def test_simulate_bad_numbers(tmp_path, no_work, args, message):
+    # issue 11, section 5: --duration -1 exited 0 with null metrics, nan and -1 seeds crashed
+    _refused(_run(["simulate", *args, "--out", tmp_path / "s"]), message)
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="learning (run_comparison in humanlike/learning/evaluation.py): --folds 1 is "
+    "refused as 'Expected 2 <= k <= 5 recordings', naming group_folds' k, not --folds",
+)
+def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
+    import humanlike.cli.learning as learning_cli
+    from humanlike.learning import evaluation
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the work started before the folds were checked")
+
+    # the real run_comparison, which refuses the folds before it runs a job
+    monkeypatch.setattr(learning_cli, "run_comparison", evaluation.run_comparison)
+    monkeypatch.setattr(evaluation, "run_jobs", forbidden)
+    _refused(_run(["compare", "--quick", "--folds", "1", "--out", tmp_path / "o"]), "--folds")
 
 
 def test_python_m_prints_one_line_and_exits_2(tmp_path):
