@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -75,6 +76,70 @@ def test_arm_state_fresh_unless_reused(arm):
     assert r1.elbow is r2.elbow and r1.swivel_jacobian is r2.swivel_jacobian
     np.testing.assert_array_equal(r2.swivel_jacobian, s2.swivel_jacobian)
     np.testing.assert_array_equal(r2.hand_rotation, s2.hand_rotation)
+
+
+@pytest.mark.parametrize("name", ["kuka_lwr4", "panda"])
+def test_arm_state_hand_pose_and_jacobian_equal_pinocchios(name):
+    """The hand pose and LOCAL_WORLD_ALIGNED Jacobian computed in the kernel from the joint
+    placements equal pinocchio's ``updateFramePlacement`` and ``getFrameJacobian``."""
+    import humanlike
+
+    arm = humanlike.load_robot(name)
+    kin = ArmKinematics(arm)
+    m, d = arm.model, arm.model.createData()
+    fid = m.getFrameId(arm.hand_frame)
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        q = rng.uniform(arm.lower, arm.upper)
+        st = kin.compute(q, reuse=True)
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacement(m, d, fid)
+        J = pin.getFrameJacobian(m, d, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(st.hand_jacobian, J, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(st.hand_position, d.oMf[fid].translation, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(st.hand_rotation, d.oMf[fid].rotation, rtol=0, atol=1e-15)
+
+
+class _Homogeneous:
+    """Anything with a ``homogeneous`` 4x4 (what check_pose accepts besides an SE3)."""
+
+    def __init__(self, T):
+        self.homogeneous = T
+
+
+def test_target_pose_fast_path_accepts_and_refuses_as_check_pose():
+    """as_target_pose's compiled path for an SE3 returns what check_pose returns and refuses
+    what it refuses, with its message: rotations off by more or less than the tolerance,
+    NaN/inf entries, bottom rows off by 1e-12 (accepted) or 1e-6 (refused)."""
+    from humanlike._checks import check_pose
+    from humanlike.exceptions import InvalidInputError
+
+    rng = np.random.default_rng(8)
+    cases = []
+    for _ in range(40):
+        T = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3)).homogeneous
+        cases.append(T)
+        for i, j, dv in ((0, 0, 1e-8), (1, 2, 1e-4), (0, 3, np.nan), (2, 1, np.inf)):
+            Tm = T.copy()
+            Tm[i, j] += dv
+            cases.append(Tm)
+        for dv in (1e-12, 1e-6):
+            Tm = T.copy()
+            Tm[3, int(rng.integers(4))] += dv
+            cases.append(Tm)
+    for T in cases:
+        try:
+            R_ref, p_ref = check_pose(_Homogeneous(T.copy()), "target")
+        except InvalidInputError as exc:
+            with pytest.raises(InvalidInputError, match=f"^{re.escape(str(exc))}$"):
+                as_target_pose(_Homogeneous(T.copy()))
+            continue
+        p, R = as_target_pose(_Homogeneous(T.copy()))
+        np.testing.assert_array_equal(p, p_ref)
+        np.testing.assert_array_equal(R, R_ref)
+    bad = pin.SE3(2.0 * np.eye(3), np.zeros(3))  # an SE3 need not hold a rotation
+    with pytest.raises(InvalidInputError, match="rotation block of target"):
+        as_target_pose(bad)
 
 
 def test_saturate_clips_and_flags():

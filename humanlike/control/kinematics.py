@@ -8,9 +8,11 @@ Any 7-DoF :class:`~humanlike.kinematics.Arm` works (an S-R-S arm or not): the sh
 and wrist points are read from the arm (``point_joints``, ``point_offsets``, ``point_columns``).
 psi, its conditioning and J_psi come from :func:`humanlike.kinematics.arm.swivel_jacobian_kernel`
 (the one behind ``Arm.swivel_and_jacobian``) on the world-frame joint Jacobians of
-``computeJointJacobians``, inside one compiled kernel per cycle. Pinocchio's placements are
+``computeJointJacobians``, inside one compiled kernel per cycle. Pinocchio's joint placements are
 read through views into its data taken once at construction (they follow every
-``computeJointJacobians``).
+``computeJointJacobians``); the hand pose and its LOCAL_WORLD_ALIGNED Jacobian are computed in
+the same kernel from them (``updateFramePlacement`` and ``getFrameJacobian`` would be two
+more Python-level calls per cycle).
 """
 
 from __future__ import annotations
@@ -26,9 +28,6 @@ from humanlike.exceptions import RobotModelError
 from humanlike.kinematics.arm import Arm, swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
 
 class ArmState(NamedTuple):
     """Kinematic quantities of one configuration, shared by every task of a control cycle.
@@ -61,23 +60,43 @@ class ArmState(NamedTuple):
 
 
 @kernel
-def _arm_state_kernel(J, views, offsets, reference, n_s, n_e, n_w, S, E, W, p, R, jac):
-    """S, E, W (joint placement of each point applied to its offset) and the hand pose copied
-    from ``views`` (rotation and translation of the shoulder, elbow and wrist joints, hand
-    position, hand rotation); J_psi into ``jac``; returns ``(psi, conditioning)``.
+def _arm_state_kernel(J, views, offsets, reference, n_s, n_e, n_w, S, E, W, p, R, jac, hand):
+    """S, E, W (joint placement of each point applied to its offset), the hand pose and the
+    hand Jacobian; J_psi into ``jac``; returns ``(psi, conditioning)``.
+
+    ``views`` are the rotation and translation of the shoulder, elbow and wrist joints and of
+    the hand frame's parent joint (pinocchio's ``oMi``), then the hand frame's placement in
+    that joint ``(R_f, p_f)``: ``R = R_i R_f``, ``p = p_i + R_i p_f`` (what
+    ``updateFramePlacement`` computes). ``hand`` (6, nv) receives the LOCAL_WORLD_ALIGNED hand
+    Jacobian (``getFrameJacobian``): ``[J_v + omega x p ; omega]`` for the first ``n_h`` columns
+    (the joints that carry the hand; ``n_h`` is ``offsets[3, 0]``), 0 for the others.
     """
-    rs, ts, re, te, rw, tw, hand_view, rot_view = views
+    rs, ts, re, te, rw, tw, rh, th, rf, pf = views
     for i in range(3):
         S[i] = ts[i]
         E[i] = te[i]
         W[i] = tw[i]
+        p[i] = th[i]
         for k in range(3):
             S[i] += rs[i, k] * offsets[0, k]
             E[i] += re[i, k] * offsets[1, k]
             W[i] += rw[i, k] * offsets[2, k]
-        p[i] = hand_view[i]
+            p[i] += rh[i, k] * pf[k]
         for j in range(3):
-            R[i, j] = rot_view[i, j]
+            R[i, j] = rh[i, 0] * rf[0, j] + rh[i, 1] * rf[1, j] + rh[i, 2] * rf[2, j]
+    n_h = int(offsets[3, 0])
+    for j in range(J.shape[1]):
+        if j < n_h:
+            wx, wy, wz = J[3, j], J[4, j], J[5, j]
+            hand[0, j] = J[0, j] + wy * p[2] - wz * p[1]
+            hand[1, j] = J[1, j] + wz * p[0] - wx * p[2]
+            hand[2, j] = J[2, j] + wx * p[1] - wy * p[0]
+            hand[3, j] = wx
+            hand[4, j] = wy
+            hand[5, j] = wz
+        else:
+            for i in range(6):
+                hand[i, j] = 0.0
     return swivel_jacobian_kernel(J, S, E, W, reference, n_s, n_e, n_w, jac)
 
 
@@ -109,24 +128,39 @@ class ArmKinematics:
         self.hand_id = arm.frame_id(arm.hand_frame)
         self.reference = np.ascontiguousarray(arm.swivel_reference, dtype=np.float64)
         self.shoulder_joint, self.elbow_joint, self.wrist_joint = arm.point_joints
-        self._offsets = np.ascontiguousarray(arm.point_offsets, dtype=np.float64)
+        # rows: the S, E, W offsets, then (n_h, 0, 0): the leading columns that carry the hand
+        hand_joint = m.frames[self.hand_id].parentJoint
+        n_h = m.joints[hand_joint].idx_v + m.joints[hand_joint].nv
+        self._offsets = np.ascontiguousarray(
+            np.vstack([np.asarray(arm.point_offsets, dtype=np.float64), [n_h, 0.0, 0.0]])
+        )
         # columns of J that move S, E and W: the joints up to (and including) their parent
         # joint (none for a shoulder fixed in the base)
         self._n_s, self._n_e, self._n_w = arm.point_columns
         self._shoulder = arm.shoulder  # S at the arm's home [m] (ArmState.shoulder is per call)
-        # views into this data's placements (they follow every kinematics update)
-        oMh = d.oMf[self.hand_id]
+        # views into this data's placements (they follow every kinematics update), and the
+        # hand frame's constant placement in its joint
         views = []
-        for j in arm.point_joints:
+        for j in (*arm.point_joints, hand_joint):
             views += [d.oMi[j].rotation, d.oMi[j].translation]
-        self._views = (*views, oMh.translation, oMh.rotation)
-        self._buffers = (
+        fMi = m.frames[self.hand_id].placement
+        self._views = (
+            *views,
+            np.ascontiguousarray(fMi.rotation, dtype=np.float64),
+            np.ascontiguousarray(fMi.translation, dtype=np.float64),
+        )
+        self._buffers = self._new_buffers()
+
+    def _new_buffers(self):
+        nv = self.model.nv
+        return (
             np.empty(3),
             np.empty(3),
             np.empty(3),
             np.empty(3),
             np.empty((3, 3)),
-            np.empty(m.nv),
+            np.empty(nv),
+            np.empty((6, nv)),
         )
 
     def compute(self, q: NDArray[np.float64], reuse: bool = False) -> ArmState:
@@ -138,33 +172,10 @@ class ArmKinematics:
                 path: the state is then valid until the next ``reuse=True`` call); default
                 fresh arrays.
         """
-        m, d = self.model, self.data
-        J = pin.computeJointJacobians(m, d, q)  # (6, nv) world frame: [v at the origin; omega]
-        pin.updateFramePlacement(m, d, self.hand_id)
-        if reuse:
-            S, E, W, p, R, jac = self._buffers
-        else:
-            S, E, W, p, R, jac = (
-                np.empty(3),
-                np.empty(3),
-                np.empty(3),
-                np.empty(3),
-                np.empty((3, 3)),
-                np.empty(m.nv),
-            )
+        J = pin.computeJointJacobians(self.model, self.data, q)  # (6, nv) world frame
+        S, E, W, p, R, jac, hand = self._buffers if reuse else self._new_buffers()
         psi, cond = _arm_state_kernel(
             J, self._views, self._offsets, self.reference, self._n_s, self._n_e, self._n_w,
-            S, E, W, p, R, jac,
+            S, E, W, p, R, jac, hand,
         )  # fmt: skip
-        return ArmState(
-            q,
-            p,
-            R,
-            pin.getFrameJacobian(m, d, self.hand_id, _LWA),
-            psi,
-            jac,
-            cond,
-            S,
-            E,
-            W,
-        )
+        return ArmState(q, p, R, hand, psi, jac, cond, S, E, W)

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_pose, check_vector
+from humanlike._checks import _is_finite_rotation, check_pose, check_vector
 from humanlike._jit import kernel
 from humanlike.control.kinematics import ArmState
 from humanlike.control.tasks.task import Task
@@ -25,8 +25,25 @@ def as_target_pose(target, name: str = "target") -> tuple[NDArray[np.float64], N
         InvalidInputError: Wrong type or shape, NaN/inf entries, or a non-rotation block
             (:func:`humanlike._checks.check_pose`).
     """
+    T = getattr(target, "homogeneous", None)
+    if type(T) is np.ndarray and T.shape == (4, 4) and T.dtype == np.float64 and _exact_pose(T):
+        # the control loop's path (a pinocchio.SE3, whose .homogeneous is a fresh array that
+        # aliases nobody's data): one compiled test instead of check_pose's NumPy calls. It
+        # accepts a subset of what check_pose accepts (the bottom row exactly (0, 0, 0, 1));
+        # anything else goes to check_pose, which accepts it or raises its message
+        return T[:3, 3], T[:3, :3]
     R, p = check_pose(target, name)
     return p, R
+
+
+@kernel
+def _exact_pose(T) -> bool:
+    """Whether the 4x4 ``T`` is finite, its rotation block a rotation (the tolerances of
+    :func:`humanlike._checks.check_pose`) and its bottom row exactly ``(0, 0, 0, 1)``.
+    """
+    if not (T[3, 0] == 0.0 and T[3, 1] == 0.0 and T[3, 2] == 0.0 and T[3, 3] == 1.0):
+        return False
+    return _is_finite_rotation(T[:3, :3], T[:3, 3])
 
 
 @kernel
