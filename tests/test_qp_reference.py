@@ -22,6 +22,7 @@ objective within ``TOL`` of the reference's (relative to ``1 + f_ref``).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -320,3 +321,50 @@ def test_equalise_rows_is_an_orthogonal_change_to_equal_norms():
         assert bj @ bj == pytest.approx(b @ b, rel=1e-12, abs=1e-15)
         if trial % 5 == 3:
             np.testing.assert_array_equal(Aj, A)  # nothing to do: rows untouched
+
+
+DEGENERATE = Path(__file__).parent / "data" / "qp_range_degenerate.npz"
+
+
+def degenerate_problem(name: str):
+    """Problems 598 and 781 of the ``range`` family of ``benchmarks/qp_solvers.py`` (the
+    controller's weighted rows of hand, swivel and posture, the velocity box and the joint-range
+    box of a moving-target loop on the LWR4 with the hand target beyond reach), stored in
+    ``tests/data/qp_range_degenerate.npz``: ``(levels of (A, b, cost 1), lb, ub, soft box)``."""
+    z = np.load(DEGENERATE)
+    levels = [
+        (z[f"{name}_A{k}"], z[f"{name}_b{k}"], np.ones(z[f"{name}_b{k}"].shape)) for k in range(3)
+    ]
+    return levels, z[f"{name}_lb"], z[f"{name}_ub"], (z[f"{name}_soft_lb"], z[f"{name}_soft_ub"])
+
+
+@pytest.mark.parametrize("name", ["p598", "p781"])
+def test_degenerate_joint_range_case_matches_reference(name, monkeypatch):
+    """A violated joint-range row and the hard bound of the same joint both active at the optimum
+    (joint 4 on its velocity bound, 2.4 rad/s below the joint-range box): daqp's hierarchical mode
+    alone missed the swivel level's optimum there (residual 0.197 above it in p781, 0.073 in
+    p598); solved again with the violating joints pinned, every backend and mode is within TOL
+    of the reference on every level."""
+    levels, lb, ub, soft = degenerate_problem(name)
+    f_ref = reference(levels, lb, ub, soft)
+    assert f_ref[1] < 1e-12 if name == "p781" else f_ref[1] > 0.1  # the swivel level's optimum
+    # the degenerate pattern: a joint-range violation where the joint sits on its hard bound
+    h = make_hierarchy(levels, "daqp", True, True)
+    v = h.solve(None, lb, ub, *soft).v
+    viol = v - np.clip(v, *soft)
+    assert np.any((np.abs(viol) > 1.0) & ((v <= lb + 1e-6) | (v >= ub - 1e-6)))
+    assert h.pinned_solves == 1
+    for solver, native, fixed_rows in modes():
+        h = make_hierarchy(levels, solver, native, fixed_rows)
+        res = h.solve(None, lb, ub, *soft)
+        assert not res.qp_failed and h.native_failures == 0
+        f = objectives(levels, res.v, soft)
+        for k, (a, b) in enumerate(zip(f, f_ref, strict=True)):
+            assert abs(a - b) / (1.0 + b) <= TOL, f"{solver} {native} {fixed_rows} level {k}"
+    # without the second, pinned solve daqp's hierarchical mode misses the swivel optimum
+    import humanlike.control.hierarchy as hmod
+
+    monkeypatch.setattr(hmod, "_pin_violated", lambda *a: 0)
+    h = make_hierarchy(levels, "daqp", True, True)
+    f = objectives(levels, h.solve(None, lb, ub, *soft).v, soft)
+    assert f[1] - f_ref[1] > 1e-3

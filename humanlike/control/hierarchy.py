@@ -185,6 +185,35 @@ def _finish_daqp(x, W, meta, residuals):
     return True
 
 
+PIN_TOL = 1e-7
+"""[rad/s] joint-range violation above which a joint counts as violating (:func:`_pin_violated`);
+above daqp's own feasibility tolerance on these rows (about 1e-9 rad/s here)."""
+
+
+@kernel
+def _pin_violated(x, bu, bl, soft_lb, soft_ub, soft_row):
+    """Pin the joints that violate the joint-range box at ``x``; returns how many.
+
+    For each joint with ``dist(x_i, [soft_lb_i, soft_ub_i]) > PIN_TOL`` its hard bounds
+    (``bu[i]``, ``bl[i]``) become ``x_i`` (clipped into them) and its joint-range row (at
+    ``soft_row + i``) is widened 1 rad/s beyond the hard box, so that it cannot be active. See
+    ``TaskHierarchy._solve_daqp_hqp`` for why this leaves the problem unchanged.
+    """
+    n = x.shape[0]
+    count = 0
+    for i in range(n):
+        xi = x[i]
+        if xi < soft_lb[i] - PIN_TOL or xi > soft_ub[i] + PIN_TOL:
+            lo, hi = bl[i], bu[i]
+            xi = min(max(xi, lo), hi)
+            bu[i] = xi
+            bl[i] = xi
+            bu[soft_row + i] = hi + 1.0
+            bl[soft_row + i] = lo - 1.0
+            count += 1
+    return count
+
+
 class HierarchyResult(NamedTuple):
     """Outcome of one hierarchy solve.
 
@@ -286,6 +315,7 @@ class TaskHierarchy:
         backend = self.backend
         self._daqp_solve: Any = backend._daqp.solve if isinstance(backend, DaqpBackend) else None
         self.native_failures = 0
+        self.pinned_solves = 0  # daqp solves repeated with violating joints pinned (see solve)
         # two caches, one per key scheme (a shared dict could confuse (True, 7, True) with
         # (1, 7, 1), which compare equal): the in-place buffers per activity pattern
         # ``(soft, nv, *task active flags)``, and the generic path's constants per level sizes
@@ -589,6 +619,20 @@ class TaskHierarchy:
         equalised (:func:`_equalise_rows`: daqp scales every row to unit norm, which would
         otherwise weight each row by ``1 / |row|^2`` instead of by its task's cost); tasks
         without a fixed row count take the generic path.
+
+        With the joint-range level, where the solution violates the joint-range box at some
+        joints, the problem is solved a second time with those joints pinned at their values
+        (hard bounds ``lb_i = ub_i = v_i``, their joint-range rows out of reach,
+        :func:`_pin_violated`). daqp's hierarchical mode can miss a lower level's optimum when a
+        violated joint-range row and the hard bound of the same joint are both active (two
+        identical active rows, a degenerate active set: ``benchmarks/qp_solvers.py``, ``range``
+        problems 598 and 781, swivel residual 0.073 and 0.197 above the optimum). Pinning leaves
+        the lexicographic problem unchanged: the joint-range level's optimal violation ``s*`` is
+        unique, so every optimum of the levels above the swivel level has
+        ``v_i = soft_bound_i + s*_i`` at a violated joint; the first solve's level 0 and
+        joint-range level are exact there (only a lower level was missed). The second solve
+        costs one more daqp call on the cycles with a violation (:attr:`pinned_solves` counts
+        them).
         """
         n = lb.shape[0]
         soft = soft_lb is not None and soft_ub is not None
@@ -605,6 +649,9 @@ class TaskHierarchy:
         else:
             _levels_to_daqp(W, meta, lb, ub, lb, ub)
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
+        if soft and flag > 0 and _pin_violated(x, bu, bl, soft_lb, soft_ub, int(meta[2])):
+            self.pinned_solves += 1
+            x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
         want_res = self.compute_residuals
         if flag <= 0 or not _finish_daqp(x, W, meta, want_res):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
@@ -668,15 +715,16 @@ class TaskHierarchy:
             self._stacked_cache[sizes] = cache
         regA, regb, sense, bps = cache
         Aall = np.concatenate((*As, *regA))
-        x, _, flag, _ = self._daqp_solve(
-            None,
-            None,
-            Aall,
-            np.concatenate((ub, *bs, *regb)),
-            np.concatenate((lb, *bls, *regb)),
-            sense,
-            break_points=bps,
-        )
+        bu_all = np.concatenate((ub, *bs, *regb))
+        bl_all = np.concatenate((lb, *bls, *regb))
+        x, _, flag, _ = self._daqp_solve(None, None, Aall, bu_all, bl_all, sense, break_points=bps)
+        if soft_lb is not None and soft_ub is not None and flag > 0 and level_rows:
+            soft_row = n + level_rows[0][2]  # the joint-range rows follow level 0
+            if _pin_violated(x, bu_all, bl_all, soft_lb, soft_ub, soft_row):
+                self.pinned_solves += 1  # see _solve_daqp_hqp
+                x, _, flag, _ = self._daqp_solve(
+                    None, None, Aall, bu_all, bl_all, sense, break_points=bps
+                )
         if flag <= 0 or not math.isfinite(float(x.sum())):
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
