@@ -292,3 +292,12 @@ def test_human_arm_lengths_must_be_numbers(value):
     with pytest.raises(InvalidInputError) as exc:
         load_robot("human_right_arm", upper_arm=value)
     assert str(exc.value) == f"Expected upper_arm in [0.01, 1.0] m, got {value!r}"
+
+
+@pytest.mark.parametrize("length", [1e-6, 5.0, 1e300])
+def test_a_reference_of_any_nonzero_length_gives_the_same_angle(length):
+    # 1e300 overflowed the norm to inf, which made it the zero vector ("parallel to the axis")
+    psi = swivel_angle(S0, E0, W0)
+    assert swivel_angle(S0, E0, W0, reference=[0.0, 0.0, -length]) == pytest.approx(psi, abs=1e-15)
+    with pytest.raises(InvalidInputError, match=r"^Expected reference to be a non-zero vector"):
+        swivel_angle(S0, E0, W0, reference=[0.0, 0.0, 1e-13])

@@ -136,10 +136,13 @@ def _as_reference(name: str, v: ArrayLike | None, n: int | None) -> NDArray[np.f
         raise InvalidInputError(
             f"Expected {name} to have shape (3,) or ({n}, 3) (one per sample), got shape {a.shape}"
         )
-    norm = np.linalg.norm(a, axis=-1, keepdims=True)
-    if np.any(norm < 1e-12):
+    # its length does not matter: scaled by its largest entry first, a reference of 1e300
+    # does not overflow the norm (which made it the zero vector, "parallel to the axis")
+    big = np.max(np.abs(a), axis=-1, keepdims=True)
+    if np.any(big < 1e-12):
         raise InvalidInputError(f"Expected {name} to be a non-zero vector, got {a}")
-    return a / norm
+    a = a / big
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
 
 
 def _check_distances(s, e, w) -> None:
