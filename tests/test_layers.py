@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1] / "humanlike"
 
 # lowest first; a module may import its own layer and the layers before it
 LAYERS = [
-    {"_version", "_jit", "_checks", "_io", "exceptions"},
+    {"_version", "_jit", "_checks", "_io", "exceptions", "parallel"},
     {"swivel"},
     {"kinematics"},
     {"datasets", "viz"},  # viz draws robots and arrays; it knows kinematics only
