@@ -108,38 +108,41 @@ class _Homogeneous:
 
 
 def test_target_pose_fast_path_accepts_and_refuses_as_check_pose():
-    """as_target_pose's compiled path for an SE3 returns what check_pose returns and refuses
-    what it refuses, with its message: rotations off by more or less than the tolerance,
-    NaN/inf entries, bottom rows off by 1e-12 (accepted) or 1e-6 (refused)."""
+    """as_target_pose's compiled path returns what check_pose returns and refuses what it
+    refuses, with its message: rotation blocks off by less or more than its tolerance, NaN/inf
+    entries (an SE3 holds any 3x3 block), bottom rows off by 1e-12 (accepted) or 1e-6."""
     from humanlike._checks import check_pose
     from humanlike.exceptions import InvalidInputError
 
     rng = np.random.default_rng(8)
     cases = []
     for _ in range(40):
-        T = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3)).homogeneous
-        cases.append(T)
-        for i, j, dv in ((0, 0, 1e-8), (1, 2, 1e-4), (0, 3, np.nan), (2, 1, np.inf)):
-            Tm = T.copy()
-            Tm[i, j] += dv
-            cases.append(Tm)
+        R, p = pin.exp3(rng.normal(size=3)), rng.normal(size=3)
+        cases.append((R, p))
+        for i, j, dv in ((0, 0, 1e-8), (1, 2, 1e-4), (2, 1, np.nan), (0, 2, -np.inf)):
+            Rm = R.copy()
+            Rm[i, j] += dv
+            cases.append((Rm, p))
+        cases.append((R, p + np.array([0.0, np.nan, 0.0])))
+        cases.append((2.0 * R, p))
         for dv in (1e-12, 1e-6):
-            Tm = T.copy()
-            Tm[3, int(rng.integers(4))] += dv
-            cases.append(Tm)
-    for T in cases:
+            H = pin.SE3(R, p).homogeneous
+            H[3, int(rng.integers(4))] += dv
+            cases.append((H, None))
+    refused = 0
+    for R, p in cases:
+        T = pin.SE3(R, p) if p is not None else _Homogeneous(R)
         try:
-            R_ref, p_ref = check_pose(_Homogeneous(T.copy()), "target")
+            R_ref, p_ref = check_pose(T, "target")
         except InvalidInputError as exc:
+            refused += 1
             with pytest.raises(InvalidInputError, match=f"^{re.escape(str(exc))}$"):
-                as_target_pose(_Homogeneous(T.copy()))
+                as_target_pose(T)
             continue
-        p, R = as_target_pose(_Homogeneous(T.copy()))
-        np.testing.assert_array_equal(p, p_ref)
-        np.testing.assert_array_equal(R, R_ref)
-    bad = pin.SE3(2.0 * np.eye(3), np.zeros(3))  # an SE3 need not hold a rotation
-    with pytest.raises(InvalidInputError, match="rotation block of target"):
-        as_target_pose(bad)
+        p_got, R_got = as_target_pose(T)
+        np.testing.assert_array_equal(p_got, p_ref)
+        np.testing.assert_array_equal(R_got, R_ref)
+    assert 0 < refused < len(cases)
 
 
 def test_saturate_clips_and_flags():

@@ -339,7 +339,7 @@ def degenerate_problem(name: str):
 
 
 @pytest.mark.parametrize("name", ["p598", "p781"])
-def test_degenerate_joint_range_case_matches_reference(name, monkeypatch):
+def test_degenerate_joint_range_case_matches_reference(name):
     """A violated joint-range row and the hard bound of the same joint both active at the optimum
     (joint 4 on its velocity bound, 2.4 rad/s below the joint-range box): daqp's hierarchical mode
     alone missed the swivel level's optimum there (residual 0.197 above it in p781, 0.073 in
@@ -361,10 +361,17 @@ def test_degenerate_joint_range_case_matches_reference(name, monkeypatch):
         f = objectives(levels, res.v, soft)
         for k, (a, b) in enumerate(zip(f, f_ref, strict=True)):
             assert abs(a - b) / (1.0 + b) <= TOL, f"{solver} {native} {fixed_rows} level {k}"
-    # without the second, pinned solve daqp's hierarchical mode misses the swivel optimum
-    import humanlike.control.hierarchy as hmod
+    # without the second, pinned solve daqp's hierarchical mode misses the swivel optimum: one
+    # call of daqp on the same buffers (rows written, equalised, bounds filled)
+    import daqp
 
-    monkeypatch.setattr(hmod, "_pin_violated", lambda *a: 0)
+    from humanlike.control.hierarchy import _levels_to_daqp
+
     h = make_hierarchy(levels, "daqp", True, True)
-    f = objectives(levels, h.solve(None, lb, ub, *soft).v, soft)
+    A, views, bu, bl, sense, bps, W, meta, *_ = h._daqp_layout(None, N, True)
+    for task, Av, bv in views:
+        task.write_task_rows(None, Av, bv)
+    _levels_to_daqp(W, meta, lb, ub, *soft)
+    x = daqp.solve(None, None, A, bu, bl, sense, break_points=bps)[0]
+    f = objectives(levels, np.clip(x, lb, ub), soft)
     assert f[1] - f_ref[1] > 1e-3

@@ -168,23 +168,6 @@ def _clip_finite(x, lb, ub):
     return True
 
 
-@kernel
-def _finish_daqp(x, W, meta, residuals):
-    """:func:`_clip_finite` on daqp's solution (the box is ``bl[:n]``/``bu[:n]`` of ``W``),
-    then (if ``residuals``) the task levels' residuals into ``W``'s residual slots
-    (:func:`_level_residuals`); False if ``x`` is not finite.
-    """
-    n = meta[0]
-    m = meta[1]
-    if not _clip_finite(x, W[meta[7] : meta[7] + n], W[meta[6] : meta[6] + n]):
-        return False
-    if residuals:
-        A_raw = W[meta[5] : meta[5] + m * n].reshape((m, n))
-        rows = meta[_META : _META + 3 * meta[3]].reshape((meta[3], 3))
-        _level_residuals(A_raw, W[meta[8] : meta[8] + m], x, rows, W[meta[10] :])
-    return True
-
-
 PIN_TOL = 1e-7
 """[rad/s] joint-range violation above which a joint counts as violating (:func:`_pin_violated`);
 above daqp's own feasibility tolerance on these rows (about 1e-9 rad/s here)."""
@@ -212,6 +195,30 @@ def _pin_violated(x, bu, bl, soft_lb, soft_ub, soft_row):
             bl[soft_row + i] = lo - 1.0
             count += 1
     return count
+
+
+@kernel
+def _finish_daqp(x, W, meta, residuals, pin):
+    """After daqp's solve: 0 if ``x`` is not finite; 2 if ``pin`` and :func:`_pin_violated`
+    pinned a joint (the joint-range box is read from its rows in ``bu``/``bl``; solve again);
+    else 1, with ``x`` clipped into the box (:func:`_clip_finite`, the box is
+    ``bl[:n]``/``bu[:n]`` of ``W``) and (if ``residuals``) the task levels' residuals in ``W``'s
+    residual slots (:func:`_level_residuals`).
+    """
+    n = meta[0]
+    m = meta[1]
+    bu = W[meta[6] : meta[6] + n + m]
+    bl = W[meta[7] : meta[7] + n + m]
+    s = meta[2]
+    if pin and s >= 0 and _pin_violated(x, bu, bl, bl[s : s + n], bu[s : s + n], s) > 0:
+        return 2
+    if not _clip_finite(x, bl[:n], bu[:n]):
+        return 0
+    if residuals:
+        A_raw = W[meta[5] : meta[5] + m * n].reshape((m, n))
+        rows = meta[_META : _META + 3 * meta[3]].reshape((meta[3], 3))
+        _level_residuals(A_raw, W[meta[8] : meta[8] + m], x, rows, W[meta[10] :])
+    return 1
 
 
 class HierarchyResult(NamedTuple):
@@ -649,11 +656,13 @@ class TaskHierarchy:
         else:
             _levels_to_daqp(W, meta, lb, ub, lb, ub)
         x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
-        if soft and flag > 0 and _pin_violated(x, bu, bl, soft_lb, soft_ub, int(meta[2])):
+        want_res = self.compute_residuals
+        done = _finish_daqp(x, W, meta, want_res, True) if flag > 0 else 0
+        if done == 2:  # joints pinned (the joint-range box violated there): once more
             self.pinned_solves += 1
             x, _, flag, _ = self._daqp_solve(None, None, A, bu, bl, sense, break_points=bps)
-        want_res = self.compute_residuals
-        if flag <= 0 or not _finish_daqp(x, W, meta, want_res):
+            done = _finish_daqp(x, W, meta, want_res, False) if flag > 0 else 0
+        if not done:
             log.debug("daqp hierarchical solve failed (flag %s)", flag)
             return None
         smin = float("nan")

@@ -29,6 +29,7 @@ from humanlike.kinematics.arm import Arm, swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
 
+
 class ArmState(NamedTuple):
     """Kinematic quantities of one configuration, shared by every task of a control cycle.
 
