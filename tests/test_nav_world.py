@@ -62,7 +62,8 @@ def test_world_has_corridors_junctions_rooms_and_furniture(world):
     degree = np.bincount(world.edges.ravel(), minlength=len(world.nodes))
     assert degree.max() >= 3  # a junction
     assert len(world.rooms) >= 1
-    assert {"wall", "table_leg", "table_top", "chair_leg"} <= set(world.tags)
+    tags = set(world.tags).union(*(generate_world(s).tags for s in (2, 4)))
+    assert {"wall", "table_leg", "table_top", "chair_leg", "chair_seat", "bin"} <= tags
     # every graph node is free space for the robot
     base = DiffDriveBase()
     for n in world.nodes:

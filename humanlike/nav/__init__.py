@@ -10,7 +10,10 @@ camera. The layers, one concept per module, lowest first:
 * :mod:`~humanlike.nav.camera`: :class:`DepthCamera` (57 x 43 deg, 0.8-4 m, Kinect noise and
   missing pixels) with the compiled 2.5-D column ray caster and its NumPy reference;
 * :mod:`~humanlike.nav.base`: :class:`DiffDriveBase` (unicycle, wheel limits, constant speed);
-* :mod:`~humanlike.nav.env`: :class:`NavEnv`, the step API (``reset``, ``step(omega)``).
+* :mod:`~humanlike.nav.env`: :class:`NavEnv`, the step API (``reset``, ``step(omega)``);
+* :mod:`~humanlike.nav.operator`: :class:`HumanOperator`, the human-like joystick expert
+  (``op(obs) -> JoystickCommand(axis, omega, label)``, ``op.intent(pose)``), and
+  :func:`discretise`, the five classes of a joystick log.
 
 Torch is not imported by these modules (nor by this package).
 """
@@ -19,6 +22,15 @@ from humanlike.nav.base import BaseStep, DiffDriveBase
 from humanlike.nav.camera import DepthCamera
 from humanlike.nav.env import NavEnv, Observation
 from humanlike.nav.exceptions import CollisionError, DepthImageError, WorldFileError
+from humanlike.nav.operator import (
+    CLASS_NAMES,
+    OMEGA_PRESETS,
+    HumanOperator,
+    JoystickCommand,
+    OperatorConfig,
+    discretise,
+    route_between,
+)
 from humanlike.nav.world import World, generate_world, load_world
 
 __all__ = [
@@ -30,6 +42,13 @@ __all__ = [
     "BaseStep",
     "NavEnv",
     "Observation",
+    "HumanOperator",
+    "OperatorConfig",
+    "JoystickCommand",
+    "discretise",
+    "route_between",
+    "OMEGA_PRESETS",
+    "CLASS_NAMES",
     "WorldFileError",
     "CollisionError",
     "DepthImageError",

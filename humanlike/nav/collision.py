@@ -6,9 +6,11 @@ floor. It collides with a solid when their footprints overlap and the solid reac
 do; a chair seat at 0.43 m does. Footprints: a disc against an oriented rectangle (the distance
 from the disc centre to the rectangle, clamped in its frame) and against a disc.
 
-:func:`first_hit` is the compiled kernel (:func:`humanlike._jit.kernel`), called every
-simulation sub-step; :func:`footprint_clearance` the signed distance used by the operator and
-the start-pose check. Both are tested against a brute-force point-sampling reference.
+:func:`first_hit` is the compiled kernel (:func:`humanlike._jit.kernel`) called every
+simulation sub-step; :func:`clearance` the signed distance to the nearest footprint (start
+poses, coverage); :func:`free_distance` how far the disc can slide along a heading (the
+operator's look-around); :func:`arc_free_length` how far it can follow an arc. They are
+tested against brute-force point sampling.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from numpy.typing import NDArray
 
 from humanlike._jit import kernel
 
-__all__ = ["first_hit", "clearance", "footprint_clearance"]
+__all__ = ["first_hit", "clearance", "footprint_clearance", "free_distance", "arc_free_length"]
 
 
 @kernel
@@ -73,3 +75,62 @@ def footprint_clearance(obs: NDArray, xy: NDArray, height: float) -> NDArray[np.
     """:func:`clearance` at each point of ``xy`` [m], shape ``(n, 2)``; returns shape ``(n,)``."""
     pts = np.asarray(xy, dtype=float).reshape(-1, 2)
     return np.array([clearance(obs, float(p[0]), float(p[1]), float(height)) for p in pts])
+
+
+@kernel
+def free_distance(
+    obs: NDArray, x: float, y: float, heading: float, radius: float, height: float, max_d: float
+) -> float:
+    """How far [m] the robot disc can slide from (x, y) along ``heading`` [rad] before it
+    touches a solid below ``height`` (sphere-tracing on :func:`clearance`; at most ``max_d``).
+    """
+    c, s = math.cos(heading), math.sin(heading)
+    d = 0.0
+    while d < max_d:
+        gap = clearance(obs, x + d * c, y + d * s, height) - radius
+        if gap <= 1e-3:
+            return d
+        d += max(gap, 0.01)
+    return max_d
+
+
+@kernel
+def arc_free_length(
+    obs: NDArray,
+    x: float,
+    y: float,
+    yaw: float,
+    v: float,
+    omega: float,
+    horizon: float,
+    ds: float,
+    radius: float,
+    height: float,
+) -> tuple[float, float]:
+    """Follow the arc of speed ``v`` [m/s] and turn rate ``omega`` [rad/s] from the pose
+    (x, y, yaw) for ``horizon`` [s], checking the disc every ``ds`` metres of travel.
+
+    Returns:
+        ``(length, gap)``: the travel [m] before the disc of ``radius`` first touches a solid
+        below ``height`` (``v * horizon`` when it never does), and the smallest gap [m]
+        between the disc and the solids over that free part.
+    """
+    n = max(1, int(math.ceil(v * horizon / ds)))
+    h = horizon / n
+    gap = 1e9
+    px, py, th = x, y, yaw
+    for i in range(n):
+        if abs(omega) < 1e-9:
+            px += v * h * math.cos(th)
+            py += v * h * math.sin(th)
+        else:
+            th1 = th + omega * h
+            px += v / omega * (math.sin(th1) - math.sin(th))
+            py -= v / omega * (math.cos(th1) - math.cos(th))
+            th = th1
+        g = clearance(obs, px, py, height) - radius
+        if g <= 0.0:
+            return v * h * i, max(gap, 0.0) if gap < 1e9 else 0.0
+        if g < gap:
+            gap = g
+    return v * horizon, gap

@@ -30,7 +30,7 @@ from humanlike._checks import check_scalar
 from humanlike.exceptions import InvalidInputError
 from humanlike.nav.base import DiffDriveBase
 from humanlike.nav.camera import DepthCamera
-from humanlike.nav.collision import clearance
+from humanlike.nav.collision import clearance, free_distance
 from humanlike.nav.world import World
 
 __all__ = ["NavEnv", "Observation"]
@@ -49,6 +49,7 @@ class Observation:
         collisions: Collisions since the reset.
         v: Linear speed of the last step [m/s].
         omega: Angular velocity of the last step [rad/s].
+        hit: Index of the obstacle the last step hit, -1 if none.
     """
 
     depth: NDArray[np.float32]
@@ -59,6 +60,7 @@ class Observation:
     collisions: int = 0
     v: float = 0.0
     omega: float = 0.0
+    hit: int = -1
 
 
 @dataclass
@@ -95,15 +97,21 @@ class NavEnv:
         return self.camera.render(self.world, pose, self._rng)
 
     def free_start(
-        self, margin: float = 0.3, rng: np.random.Generator | None = None
+        self, margin: float = 0.3, ahead: float = 1.0, rng: np.random.Generator | None = None
     ) -> NDArray[np.float64]:
-        """A random pose whose footprint is at least ``margin`` [m] clear of every obstacle."""
+        """A random pose whose footprint is at least ``margin`` [m] clear of every obstacle and
+        that can drive ``ahead`` [m] straight on (so that the first steps are not a forced
+        collision).
+        """
         rng = self._start_rng if rng is None else rng
         W, H = self.world.size
+        obs, r, h = self.world.obstacles, self.base.radius, self.base.height
         for _ in range(10000):
-            x, y = rng.uniform(0.0, W), rng.uniform(0.0, H)
-            if clearance(self.world.obstacles, x, y, self.base.height) >= self.base.radius + margin:
-                return np.array([x, y, rng.uniform(-np.pi, np.pi)])
+            x, y, yaw = rng.uniform(0.0, W), rng.uniform(0.0, H), rng.uniform(-np.pi, np.pi)
+            if clearance(obs, x, y, h) >= r + margin and (
+                ahead <= 0.0 or free_distance(obs, x, y, yaw, r, h, ahead) >= ahead
+            ):
+                return np.array([x, y, yaw])
         raise InvalidInputError(
             f"Expected a world with free space of clearance {margin} m, found none"
         )
@@ -136,5 +144,6 @@ class NavEnv:
             collisions=o.collisions + int(r.collided),
             v=r.v,
             omega=r.omega,
+            hit=r.hit,
         )
         return self.obs

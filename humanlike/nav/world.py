@@ -19,7 +19,8 @@ floor is a grid of ``nx x ny`` junction nodes ``cell`` metres apart. A random sp
 the node grid, plus extra edges with probability ``loop_prob``, becomes corridors one
 ``cell / 2`` wide (so there are junctions of 3 and 4 ways, corners and dead ends); some 2 x 2
 blocks of nodes become rooms (``room_prob``) furnished with tables, chairs, boxes and cylinders
-kept clear of the doors and of each other by at least the robot's width. Corridors get a few
+kept clear of the doors (1.2 m), of the graph nodes (0.7 m) and of each other (0.8 m: the
+robot's width, 0.354 m, and room to turn at constant speed). Corridors get a few
 boxes and bins against their walls. The node graph (junction positions and the corridors that
 join them) is stored with the world: the operator plans routes on it.
 
@@ -72,7 +73,7 @@ OBSTACLE_COLUMNS = ("kind", "cx", "cy", "a", "b", "yaw", "z0", "z1")
 BOX = 0
 CYLINDER = 1
 _CEILING = 2.6  # [m]
-_ROBOT_GAP = 0.55  # furniture is kept this far apart: robot diameter 0.354 m plus margin [m]
+_ROBOT_GAP = 0.8  # furniture is kept this far apart: a constant-speed robot needs room to turn [m]
 
 
 @dataclass
@@ -255,7 +256,7 @@ def _cyl(cx, cy, r, z0, z1) -> list[float]:
 
 
 def _table(rng: np.random.Generator, cx: float, cy: float, yaw: float):
-    hx, hy = rng.uniform(0.4, 0.7), rng.uniform(0.3, 0.45)
+    hx, hy = rng.uniform(0.35, 0.6), rng.uniform(0.25, 0.4)
     c, s = math.cos(yaw), math.sin(yaw)
     parts = [(_box(cx, cy, hx, hy, 0.70, 0.74, yaw), "table_top")]
     for sx in (-1, 1):
@@ -421,10 +422,9 @@ def generate_world(
     def fits(x: float, y: float, r: float, lo: NDArray, hi: NDArray, keep_clear: NDArray) -> bool:
         if x - r < lo[0] or y - r < lo[1] or x + r > hi[0] or y + r > hi[1]:
             return False
-        if (
-            len(keep_clear)
-            and np.min(np.hypot(keep_clear[:, 0] - x, keep_clear[:, 1] - y)) < r + 1.6
-        ):
+        # keep_clear rows: (x, y, free radius) around doors and graph nodes
+        gaps = np.hypot(keep_clear[:, 0] - x, keep_clear[:, 1] - y) - keep_clear[:, 2]
+        if len(keep_clear) and np.min(gaps) < r:
             return False
         return all(math.hypot(x - px, y - py) >= r + pr + _ROBOT_GAP for px, py, pr in placed)
 
@@ -441,10 +441,11 @@ def generate_world(
             for kk in (bx0 - 1, bx1):
                 if 0 <= kk < free.shape[0] and free[kk, k]:
                     doors.append(((kk + 0.5) * b, (k + 0.5) * b))
-        keep = np.array(doors, dtype=float).reshape(-1, 2)
+        inside = [(nx_, ny_, 0.7) for nx_, ny_ in nodes if xmin < nx_ < xmax and ymin < ny_ < ymax]
+        keep = np.array([(dx, dy, 1.2) for dx, dy in doors] + inside, dtype=float).reshape(-1, 3)
         n_items = int(rng.poisson(5.0 * clutter))
         for _ in range(n_items):
-            for _try in range(20):
+            for _try in range(60):
                 x, y = rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1])
                 parts, r = _furniture_item(rng, x, y)
                 if fits(x, y, r, lo, hi, keep):
