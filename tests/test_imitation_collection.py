@@ -72,7 +72,7 @@ class WallSeeking(FixedPolicy):
         return toy_expert(e)
 
 
-BUDGET = Budget(iterations=2, steps_per_task=60, world_seeds=(0, 1, 2))
+BUDGET = Budget(iterations=2, steps_per_task=60)
 
 
 def _it(data: Demonstrations, i: int) -> np.ndarray:
@@ -112,7 +112,7 @@ def test_dagger_paper_schedule_policy_drives_and_expert_labels_every_step():
 
 
 def test_dagger_beta_schedule_mixes_drivers_by_beta_i():
-    b = Budget(iterations=3, steps_per_task=400, world_seeds=(0, 1))
+    b = Budget(iterations=3, steps_per_task=400)
     r = collect(
         FixedPolicy(action=(0.0, 0.0)),
         toy_expert,
@@ -221,7 +221,7 @@ def _learner():
 
 
 def test_an_interrupted_collection_resumes_from_its_last_iteration(tmp_path):
-    b = Budget(iterations=3, steps_per_task=40, world_seeds=(0, 1, 2))
+    b = Budget(iterations=3, steps_per_task=40)
     env = ToyCorridor()
     whole = collect(_learner(), toy_expert, env, b, algo="hg-dagger", state_dir=tmp_path / "a")
 
@@ -261,13 +261,13 @@ def test_an_interrupted_collection_resumes_from_its_last_iteration(tmp_path):
 
 def test_resume_refuses_another_configuration_and_a_corrupt_data_set(tmp_path):
     env = ToyCorridor()
-    b = Budget(iterations=1, steps_per_task=20, world_seeds=(0,))
+    b = Budget(iterations=1, steps_per_task=20)
     collect(FixedPolicy(), toy_expert, env, b, algo="bc", state_dir=tmp_path)
     with pytest.raises(CollectionStateError, match=r"of another \(differs in \['algo'\]\)"):
         collect(FixedPolicy(), toy_expert, env, b, algo="dagger", state_dir=tmp_path)
     assert len(load_dataset(tmp_path / "data.npz")) == 40
     (tmp_path / "data.npz").write_bytes(b"not an archive")
-    b2 = Budget(iterations=2, steps_per_task=20, world_seeds=(0,))
+    b2 = Budget(iterations=2, steps_per_task=20)
     prog = json.loads((tmp_path / "progress.json").read_text())
     prog["config"]["budget"]["iterations"] = 2
     (tmp_path / "progress.json").write_text(json.dumps(prog))

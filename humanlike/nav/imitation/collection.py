@@ -2,10 +2,12 @@
 budget)``.
 
 Every algorithm runs ``budget.iterations`` iterations. Iteration ``i`` drives
-``budget.steps_per_task`` steps of every task (episodes in worlds drawn from
-``budget.world_seeds``), adds every visited step to the aggregated data set (labelled or not,
-:mod:`~humanlike.nav.imitation.dataset`), then trains the policy on all of it (warm start). They
-differ only in the per-step rule of who drives and what the label is (:class:`Rule`):
+``budget.steps_per_task`` steps of every task (episodes of seeds drawn from ``budget.seed``
+and the iteration; the environment maps a seed to one of its worlds, so a training environment
+and a test environment hold disjoint worlds), adds every visited step to the aggregated data
+set (labelled or not, :mod:`~humanlike.nav.imitation.dataset`), then trains the policy on all
+of it (warm start). They differ only in the per-step rule of who drives and what the label is
+(:class:`Rule`):
 
 ===================  ====================================  =========================================
 algorithm            who drives (iterations >= 1)          label
@@ -132,14 +134,12 @@ class Budget:
     Attributes:
         iterations: Collection iterations (iteration 0 is the expert's).
         steps_per_task: Visited steps per task per iteration.
-        world_seeds: Seeds of the training worlds episodes are drawn from.
         epochs: Training epochs per iteration (None: the policy's own setting).
         seed: Seed of the run's random draws (episode worlds, DAgger's coin).
     """
 
     iterations: int = 5
     steps_per_task: int = 8000
-    world_seeds: tuple[int, ...] = tuple(range(20))
     epochs: int | None = None
     seed: int = 0
 
@@ -148,8 +148,6 @@ class Budget:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InvalidInputError(f"expected {name} an integer >= 1, got {v!r}")
-        if len(self.world_seeds) == 0:
-            raise InvalidInputError("expected at least one training world seed, got none")
 
 
 @dataclass(frozen=True)
@@ -380,7 +378,7 @@ def _collect_iteration(
     for task in range(len(env.task_names)):
         done_steps = 0
         while done_steps < budget.steps_per_task:
-            seed = int(budget.world_seeds[int(rng.integers(len(budget.world_seeds)))])
+            seed = int(rng.integers(2**31 - 1))
             obs = env.reset(task, seed)
             policy.reset()
             rule.start_episode()

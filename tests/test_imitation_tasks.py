@@ -1,0 +1,89 @@
+"""The four tasks in the indoor world, the expert on them, and the evaluation's numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.nav.imitation.evaluation import evaluate, summarize, wilson
+from humanlike.nav.imitation.exceptions import UnknownTaskError
+from humanlike.nav.imitation.expert import NavExpert
+from humanlike.nav.imitation.tasks import TASKS, TEST_SEED_OFFSET, TaskEnv, depth_to_input
+
+
+def test_test_worlds_are_disjoint_from_training_worlds():
+    train, test = TaskEnv("train", n_worlds=6), TaskEnv("test", n_worlds=6)
+    assert not set(train.world_seeds) & set(test.world_seeds)
+    assert min(test.world_seeds) == TEST_SEED_OFFSET
+    for task in range(4):
+        train.reset(task, 3)
+        test.reset(task, 3)
+        assert train.spec.world_seed in train.world_seeds
+        assert test.spec.world_seed in test.world_seeds
+
+
+def test_episodes_are_reproducible_from_their_seed():
+    a, b = TaskEnv(), TaskEnv()
+    np.testing.assert_array_equal(a.reset(2, 7), b.reset(2, 7))
+    assert a.spec == b.spec
+    assert a.reset(2, 8).shape == (1, 60, 80)
+
+
+class _ExpertPolicy:
+    """The noise-free expert as a 'policy' (it reads the env it is bound to)."""
+
+    def __init__(self, env):
+        self.env, self.expert = env, NavExpert(human=False)
+
+    def reset(self):
+        pass
+
+    def act(self, obs, task):
+        return self.expert(self.env)
+
+
+def test_the_expert_completes_every_task_in_test_worlds():
+    env = TaskEnv("test", n_worlds=4)
+    s = summarize(evaluate(_ExpertPolicy(env), env, episodes=2, seed=5), TASKS)
+    for name in TASKS:
+        assert s["tasks"][name]["successes"] == 2, (name, s["tasks"][name])
+        assert s["tasks"][name]["collisions"] == 0
+
+
+def test_driving_straight_into_a_wall_collides_and_danger_sees_it_coming():
+    env = TaskEnv("train", n_worlds=3)
+    env.reset(2, 0)
+    seen = False
+    for _ in range(400):
+        seen |= env.danger(np.array([0.5, 0.0]), 1.0)
+        _, info = env.step(np.array([0.5, 0.0]))
+        if info.done:
+            break
+    assert info.collided and seen
+
+
+def test_unknown_task_and_split_are_refused():
+    env = TaskEnv(n_worlds=2)
+    with pytest.raises(
+        UnknownTaskError, match=r"expected a task index in 0..3 or one of .*got 'fly'"
+    ):
+        env.reset("fly", 0)
+    assert env.reset("to-room", 0).shape == (1, 60, 80)
+    with pytest.raises(InvalidInputError, match="expected split 'train' or 'test', got 'val'"):
+        TaskEnv("val")
+
+
+def test_depth_mapping_near_bright_missing_black():
+    d = np.array([[0.0, 0.8, 4.0, 2.4]], dtype=np.float32)
+    np.testing.assert_allclose(depth_to_input(d, 0.8, 4.0)[0], [[0.0, 1.0, 0.0, 0.5]])
+
+
+def test_wilson_interval_values():
+    # the paper's 10 attempts at 60 %: 31-83 %; 50 attempts: 46-72 %
+    p, lo, hi = wilson(6, 10)
+    assert (p, round(lo, 3), round(hi, 3)) == (0.6, 0.313, 0.832)
+    assert [round(v, 3) for v in wilson(30, 50)] == [0.6, 0.462, 0.724]
+    assert wilson(0, 50)[1] == 0.0 and wilson(50, 50)[2] == 1.0
+    with pytest.raises(InvalidInputError, match="expected 0 <= k <= n and n >= 1, got k=3, n=2"):
+        wilson(3, 2)
