@@ -85,34 +85,15 @@ def model():
     return load_swivel("human")
 
 
-LEARNING_PREDICT = (
-    "learning (SwivelModel.predict / predict_pose in humanlike/learning/swivel_model.py): the "
-    "input is cast with np.asarray(dtype=float), so text and dicts raise a raw ValueError or "
-    "TypeError and complex values lose their imaginary part; humanlike._checks.as_real_array "
-    "gives the contract's message"
-)
 
-
-@pytest.mark.parametrize(
-    "case",
-    [
-        pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=LEARNING_PREDICT))
-        for c in ("complex", "dict", "ragged", "text")
-    ],
-)
+@pytest.mark.parametrize("case", ["complex", "dict", "ragged", "text"])
 def test_swivel_model_predict_refuses_what_is_not_numbers(model, case):
     value, _ = NOT_NUMBERS[case]
     with pytest.raises(InvalidInputError, match=r"^Expected x to "):
         model.predict(value)
 
 
-@pytest.mark.parametrize(
-    "case",
-    [
-        pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=LEARNING_PREDICT))
-        for c in ("complex", "dict", "text")
-    ],
-)
+@pytest.mark.parametrize("case", ["complex", "dict", "text"])
 def test_swivel_model_predict_pose_refuses_what_is_not_numbers(model, case):
     value = POSITION + 1e-3j if case == "complex" else NOT_NUMBERS[case][0]
     with pytest.raises(InvalidInputError, match=r"^Expected position to "):
@@ -128,11 +109,6 @@ def test_swivel_model_refusals_that_hold(model):
         model.predict_pose(POSITION, np.eye(3), arm_length=0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="learning (load_swivel in humanlike/learning/swivel_model.py): a path that is not "
-    "a str or os.PathLike (5) raises a raw TypeError from os.fspath",
-)
 def test_load_swivel_refuses_a_path_that_is_not_one():
     from humanlike.exceptions import HumanlikeError
     from humanlike.learning import load_swivel

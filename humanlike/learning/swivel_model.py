@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_range
+from humanlike._checks import as_real_array, check_range
 from humanlike._io import atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
@@ -340,13 +341,20 @@ class SwivelModel:
             return np.arctan2(o[:, 0], o[:, 1])
         return np.asarray(wrap_angle(o[:, 0] + self.psi_center_))
 
+    def _real(self, x: ArrayLike) -> NDArray[np.float64]:
+        """``x`` as float64 numbers: a float64 array as it is (the hot path), else checked."""
+        if type(x) is np.ndarray and x.dtype == np.float64:
+            return x
+        d = self.n_features_
+        return as_real_array(x, f"x to be a numeric array of shape ({d},) or (n, {d})")
+
     def _finish_one(self, o: NDArray[np.float64]) -> float:
         if self._sincos:
             return math.atan2(o[0], o[1])
         return wrap_scalar(o[0] + self.psi_center_)
 
     def _check_x(self, x: ArrayLike) -> NDArray[np.float64]:
-        a = np.asarray(x, dtype=np.float64)
+        a = self._real(x)
         d = self.n_features_
         if a.shape != (d,) and not (a.ndim == 2 and a.shape[1] == d):
             raise InvalidInputError(
@@ -396,7 +404,7 @@ class SwivelModel:
             InvalidInputError: Wrong shape or non-finite values; ``return_std`` of a model
                 without an uncertainty estimate.
         """
-        a = np.asarray(x, dtype=np.float64)
+        a = self._real(x)
         if a.shape == self._ones.shape:
             # one sample: a cheap finiteness test (the sum of finite inputs is finite)
             if not math.isfinite(a.dot(self._ones)):
@@ -557,7 +565,11 @@ class SwivelModel:
             InvalidInputError: Wrong shapes, non-finite values, or a missing rotation;
                 ``return_std`` of a model without an uncertainty estimate.
         """
-        p = np.asarray(position, dtype=np.float64)
+        p = (
+            position
+            if type(position) is np.ndarray and position.dtype == np.float64
+            else as_real_array(position, "position to be a numeric array of shape (3,) [m]")
+        )
         if p.shape != (3,):
             raise InvalidInputError(f"Expected position to have shape (3,), got {p.shape}")
         R = self._R0
@@ -566,7 +578,11 @@ class SwivelModel:
                 raise InvalidInputError(
                     "Expected a hand rotation (3, 3): this model uses 6-D pose inputs"
                 )
-            R = np.asarray(rotation, dtype=np.float64)
+            R = (
+                rotation
+                if type(rotation) is np.ndarray and rotation.dtype == np.float64
+                else as_real_array(rotation, "rotation to be a numeric array of shape (3, 3)")
+            )
             if R.shape != (3, 3):
                 raise InvalidInputError(f"Expected rotation to have shape (3, 3), got {R.shape}")
         if side == "left":
@@ -1178,13 +1194,19 @@ def load_swivel(path: str | Path) -> SwivelModel:
             its model card ``human.md`` lies beside it). An existing file of that name wins.
 
     Raises:
-        ModelFileError: Missing, truncated or corrupt file, not a humanlike swivel model, an
-            unsupported format version, a stored value of the wrong type, shape or range
-            (named in the message), weights that do not match the stored config, ensemble
-            members missing, or a bad uncertainty calibration or base prior.
+        ModelFileError: A path that is not one (not a str or os.PathLike), a missing,
+            truncated or corrupt file, not a humanlike swivel model, an unsupported format
+            version, a stored value of the wrong type, shape or range (named in the message),
+            weights that do not match the stored config, ensemble members missing, or a bad
+            uncertainty calibration or base prior.
     """
     from safetensors import safe_open
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise ModelFileError(
+            f"Expected a model file path or a shipped model's name, got {type(path).__name__} "
+            f"{path!r}"
+        )
     p = Path(path)
     if not p.is_file() and isinstance(path, str):
         p = shipped_path(path) or p
