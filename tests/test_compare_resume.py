@@ -55,9 +55,9 @@ def test_run_jobs_writes_every_fit_and_reruns_only_the_missing_ones(small, tmp_p
     ran: list[tuple] = []
     real = ev._run_job
 
-    def counting(job):
+    def counting(demos, job):
         ran.append(_key(job))
-        return real(job)
+        return real(demos, job)
 
     monkeypatch.setattr(ev, "_run_job", counting)
     (cache / f"{ev.job_key(jobs[1], data_key)}.json").unlink()  # one fit lost

@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from humanlike._io import check_output_dir, check_output_file
+from humanlike.cli._backend import backend_options, check_scheduler
 from humanlike.learning import MODEL_KINDS, fit_swivel, load_swivel, run_comparison
 from humanlike.learning.card import write_model_card
 from humanlike.learning.models import SwivelConfig
@@ -156,8 +157,9 @@ def _recording_options(f):
     "n_jobs",
     default=None,
     type=click.IntRange(min=1),
-    help="Worker processes (default: cores).",
+    help="Worker processes of the local pool or of --scheduler local (default: cores).",
 )
+@backend_options
 @click.option("--no-progress", is_flag=True, help="Hide the progress bar.")
 def compare(
     data,
@@ -177,10 +179,17 @@ def compare(
     select,
     all_frames,
     n_jobs,
+    backend,
+    scheduler,
     no_progress,
 ) -> None:
-    """Compare DCNN, FFNN, CFNN, LSTM by leave-one-group-out and write a report."""
+    """Compare DCNN, FFNN, CFNN, LSTM by leave-one-group-out and write a report.
+
+    The fits run in a local process pool, or with --backend dask on a Dask cluster
+    (docs/cluster.md); the numbers do not depend on where they ran.
+    """
     names = _models(models)
+    scheduler = check_scheduler(backend, scheduler)
     config = {**_parse_set(settings), **({"head": head} if head else {})} or None
     selection = _parse_select(select)
     check_output_dir(out, "--out")  # before the work: a bad folder fails now, not at the end
@@ -202,6 +211,8 @@ def compare(
         test_data=list(test_data) or None,
         score_all=all_frames,
         select=selection,
+        backend=backend,
+        scheduler=scheduler,
     )
     click.echo(f"{'model':<6} {'RMSE [rad]':>18} {'predict [us]':>14} {'total [s]':>10}")
     for m in res["models"]:

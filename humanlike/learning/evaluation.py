@@ -36,7 +36,8 @@ all (fold, run) pairs.
 The parts, in the order :func:`run_comparison` uses them:
 :func:`humanlike.datasets.group_folds` (the :class:`~humanlike.datasets.Fold` list: name,
 training and test indices into the demonstrations), :func:`make_jobs`
-(one job per model, fold and seed), :func:`run_jobs` (the process pool; one record per job),
+(one job per model, fold and seed), :func:`run_jobs` (one record per job, farmed out by
+:func:`humanlike.parallel.map_jobs` to a local process pool or a Dask cluster),
 :func:`aggregate` (per-model summaries) and :func:`baselines` (the predictors without learning,
 per fold). :mod:`humanlike.learning.report` writes the files.
 """
@@ -45,7 +46,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import os
 import platform
 import shutil
@@ -53,12 +53,10 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 from humanlike._io import atomic_write_text, check_output_dir
@@ -74,6 +72,7 @@ from humanlike.learning.training import (
     resolve_data,
     train_swivel_model,
 )
+from humanlike.parallel import Backend, map_jobs
 from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
@@ -382,19 +381,14 @@ def select_config(
 
 
 # ---------------------------------------------------------------------- worker side
-_WORKER_DEMOS: list[Demonstration] | None = None
+def job_name(job: dict[str, Any]) -> str:
+    """A job's identity, ``"dcnn/fold 2/run 0"``: its name in errors, and its seed."""
+    return f"{job['model']}/fold {job['fold']}/run {job['run']}"
 
 
-def _init_worker(demos: list[Demonstration]) -> None:
-    global _WORKER_DEMOS
-    torch.set_num_threads(1)
-    _WORKER_DEMOS = demos
-
-
-def _run_job(job: dict[str, Any]) -> dict[str, Any]:
+def _run_job(demos: list[Demonstration], job: dict[str, Any]) -> dict[str, Any]:
+    """Train and test one job on ``demos`` (where it landed: any worker); plain data back."""
     warnings.filterwarnings("ignore", category=UserWarning)
-    demos = _WORKER_DEMOS
-    assert demos is not None  # set by _init_worker in this process (for mypy)
     t0 = time.perf_counter()
     test = [demos[i] for i in job["test"]]
     train = [demos[i] for i in job["train"]]
@@ -490,20 +484,27 @@ def run_jobs(
     progress: bool = True,
     *,
     cache_dir: str | Path | None = None,
+    backend: Backend | None = None,
 ) -> list[dict[str, Any]]:
     """Train and test every job of :func:`make_jobs` on ``demos``, in ``n_jobs`` processes.
 
     With ``cache_dir``, every finished job's record is written there (atomically, one JSON file
-    named by :func:`job_key`) as soon as it comes back, and a job whose record is already there
-    is not run again: an interrupted run resumes from the jobs it had finished.
+    named by :func:`job_key`) as soon as it comes back to this process, whichever backend ran
+    it, and a job whose record is already there is not run again: an interrupted run resumes
+    from the jobs it had finished. ``backend`` (default: a local pool of ``n_jobs`` processes,
+    one torch thread each) says where the jobs run (:class:`humanlike.parallel.Backend`).
 
     Returns:
-        One record per job (metrics, timings, run 0's held-out predictions), in completion order
-        (the cached ones first).
+        One record per job (metrics, timings, run 0's held-out predictions), in the order of
+        ``jobs`` (whatever order they finished in).
+
+    Raises:
+        humanlike.parallel.JobError: Jobs raised; the records of the others are in the cache.
+        humanlike.parallel.SchedulerError: The Dask scheduler or its workers cannot be used.
     """
     from tqdm.auto import tqdm
 
-    results: list[dict[str, Any]] = []
+    results: list[dict[str, Any] | None] = [None] * len(jobs)
     paths: list[Path | None] = [None] * len(jobs)
     todo = list(range(len(jobs)))
     if cache_dir is not None:
@@ -517,40 +518,38 @@ def run_jobs(
             if rec is None:
                 todo.append(i)
             else:
-                results.append(rec)
-        if results and progress:
+                results[i] = rec
+        n_cached = len(jobs) - len(todo)
+        if n_cached and progress:
             print(
-                f"compare: resuming from {folder}: {len(results)} of {len(jobs)} fits done",
+                f"compare: resuming from {folder}: {n_cached} of {len(jobs)} fits done",
                 file=sys.stderr,
             )
 
-    bar = tqdm(total=len(jobs), initial=len(results), desc="compare", unit="fit",
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="compare", unit="fit",
                disable=not progress)  # fmt: skip
 
-    def done(i: int, rec: dict[str, Any]) -> None:
+    def done(k: int, rec: dict[str, Any]) -> None:
+        i = todo[k]
         path = paths[i]
         if path is not None:
             atomic_write_text(path, json.dumps(rec))
-        results.append(rec)
+        results[i] = rec
         bar.update()
 
-    if n_jobs == 1:
-        _init_worker(demos)
-        for i in todo:
-            done(i, _run_job(jobs[i]))
-    elif todo:
-        # fork where available: no re-import of the caller's __main__ (scripts without a main
-        # guard work) and no second torch start-up; workers run torch with one thread.
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        ctx = mp.get_context(method)
-        with ProcessPoolExecutor(
-            n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(demos,)
-        ) as pool:
-            futs = {pool.submit(_run_job, jobs[i]): i for i in todo}
-            for fut in as_completed(futs):
-                done(futs[fut], fut.result())
-    bar.close()
-    return results
+    backend = backend or Backend("local", workers=n_jobs)
+    try:
+        map_jobs(
+            _run_job,
+            [jobs[i] for i in todo],
+            demos,
+            backend=backend,
+            names=[job_name(jobs[i]) for i in todo],
+            on_done=done,
+        )
+    finally:
+        bar.close()
+    return [r for r in results if r is not None]
 
 
 def aggregate(
@@ -654,6 +653,8 @@ def run_comparison(
     test_data: Any = None,
     score_all: bool = False,
     select: dict[str, Sequence[Any]] | None = None,
+    backend: str | Backend = "local",
+    scheduler: Any = None,
 ) -> dict[str, Any]:
     """Compare swivel-angle models by leave-one-group-out and write a report.
 
@@ -671,7 +672,8 @@ def run_comparison(
             the same arguments and ``out_dir`` resumes from those fits (a fit is recognised by
             a digest of its job, the data and the humanlike version), and the folder is removed
             once the report is written.
-        n_jobs: Worker processes (default: the number of CPU cores).
+        n_jobs: Worker processes of the local pool or of a Dask ``LocalCluster`` (default: the
+            number of CPU cores).
         progress: Show a tqdm progress bar.
         down: Gravity direction for files that need it.
         side: Arm side to read from files.
@@ -688,6 +690,13 @@ def run_comparison(
             "max_epochs": [5, 15]}``: in every outer fold each combination is scored on inner
             folds of the training set only (:func:`select_config`) and the best one trained;
             the results say what each fold picked.
+        backend: Where the fits run: ``"local"`` (a process pool), ``"dask"`` (a Dask cluster,
+            see ``scheduler``), or a :class:`humanlike.parallel.Backend`. The results do not
+            depend on it (each fit's seed comes from its model, fold and run, with one torch
+            thread); ``results.json`` names it under ``backend``.
+        scheduler: With ``backend="dask"``: a scheduler address (``tcp://host:8786``),
+            ``"local"`` (the default: a ``LocalCluster`` of ``n_jobs`` worker processes on
+            this machine) or a ``distributed.Client``.
 
     Returns:
         The content of ``results.json`` (see the module docstring and the report).
@@ -698,6 +707,10 @@ def run_comparison(
             whose inputs differ from the training set's (6-D / 3-D).
         MissingGroupKeyError: ``split`` is subject or task and some file names carry no such
             label.
+        humanlike.parallel.SchedulerError: The Dask scheduler is unreachable or its workers
+            cannot import this humanlike (before any fit).
+        humanlike.parallel.JobError: Fits raised; it names them, and the finished fits stay in
+            the cache for a rerun.
     """
     models = [m.strip().lower() for m in models]
     bad = [m for m in models if m not in MODEL_KINDS]
@@ -707,6 +720,12 @@ def run_comparison(
         raise InvalidInputError(f"Expected runs >= 1, got {runs}")
     if split not in SPLITS:
         raise InvalidInputError(f"Expected split among {SPLITS}, got {split!r}")
+    if not isinstance(backend, Backend):
+        backend = Backend(str(backend), workers=n_jobs, scheduler=scheduler)
+    elif scheduler is not None:
+        raise InvalidInputError(
+            f"Expected the scheduler inside the given Backend, got scheduler={scheduler!r} too"
+        )
     t_start = time.perf_counter()
     demos = resolve_data(data, down=down, side=side, forward=forward)
     if test_data is not None:
@@ -751,7 +770,7 @@ def run_comparison(
     check_output_dir(out_dir, "out_dir")  # before the work: a bad folder fails now
     n_jobs = int(n_jobs or os.cpu_count() or 1)
     cache = out_dir / CACHE_DIR
-    records = run_jobs(jobs, demos, n_jobs, progress, cache_dir=cache)
+    records = run_jobs(jobs, demos, n_jobs, progress, cache_dir=cache, backend=backend)
     out: dict[str, Any] = {
         "data": _describe(data, demos),
         "synthetic": data is None,
@@ -772,6 +791,7 @@ def run_comparison(
         "version": __version__,
         "quick": bool(quick),
         "n_jobs": n_jobs,
+        "backend": backend.describe(),
         "wall_s": time.perf_counter() - t_start,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"{platform.system()} {platform.release()}, Python {platform.python_version()}",

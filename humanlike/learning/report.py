@@ -198,8 +198,9 @@ def _markdown(
         )
     )
     L.append(
-        f"- Machine: {out['machine']}; {out['n_jobs']} worker processes, 1 torch thread "
-        f"each; wall time {out['wall_s']:.0f} s.\n"
+        f"- Machine: {out['machine']}; "
+        f"{out.get('backend') or str(out['n_jobs']) + ' worker processes'}, 1 torch thread "
+        f"a fit; wall time {out['wall_s']:.0f} s.\n"
     )
     if "n_scored" in out:
         n_all = out["n_test_frames"]
