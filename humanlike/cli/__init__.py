@@ -27,6 +27,7 @@ _LAZY_COMMANDS = {
     "simulate": ("humanlike.cli.simulate", "simulate"),
     "op3": ("humanlike.cli.op3", "op3"),
     "demo": ("humanlike.cli.demo", "demo"),
+    "imitate": ("humanlike.cli.imitation", "imitate"),
 }
 
 
