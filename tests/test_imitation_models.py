@@ -64,6 +64,19 @@ def test_lstm_memory_carries_over_between_calls():
     torch.testing.assert_close(torch.cat([first, rest], 1), whole, rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("model", ["smil-lstm", "pertask-lstm"])
+def test_single_steps_at_run_time_equal_the_sequence_forward(model):
+    net = build_policy_net(model_config(model)).eval()
+    x, task = torch.rand(2, 4, 1, 48, 64), torch.tensor([1, 3])
+    whole, _ = net(x, task)
+    state, steps = None, []
+    with torch.no_grad():
+        for k in range(4):
+            out, state = net(x[:, k : k + 1], task, state)
+            steps.append(out)
+    torch.testing.assert_close(torch.cat(steps, 1), whole.detach(), rtol=1e-4, atol=1e-5)
+
+
 def _head_by_hand(net: SMILNet, z: torch.Tensor, n: int) -> torch.Tensor:
     h = net.head
     s = sum(h.l2[k](torch.relu(h.l1[k](z))) for k in range(len(h.l1)))

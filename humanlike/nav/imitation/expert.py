@@ -21,7 +21,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike.exceptions import InvalidInputError
 from humanlike.nav.collision import arc_free_length
+from humanlike.nav.imitation.protocol import ImitationEnv
 from humanlike.nav.imitation.tasks import TaskEnv
 from humanlike.nav.operator import HumanOperator, OperatorConfig
 
@@ -60,8 +62,17 @@ class NavExpert:
             self._episode = key
         return self._op
 
-    def __call__(self, env: TaskEnv) -> NDArray[np.float64]:
-        """The action ``(a [m/s^2], w [rad/s])`` in the current state of ``env``."""
+    def __call__(self, env: ImitationEnv) -> NDArray[np.float64]:
+        """The action ``(a [m/s^2], w [rad/s])`` in the current state of ``env``.
+
+        Raises:
+            InvalidInputError: ``env`` is not a :class:`~.tasks.TaskEnv` (the expert reads its
+                world and route).
+        """
+        if not isinstance(env, TaskEnv):
+            raise InvalidInputError(
+                f"expected the expert to drive a TaskEnv, got {type(env).__name__}"
+            )
         op = self._operator(env)
         pose = env.pose()
         w = op.act(pose).omega if self.human else op.intent(pose)

@@ -30,7 +30,7 @@ independent).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import torch
 from torch import nn
@@ -213,10 +213,37 @@ class SMILNet(nn.Module):
         z = self.encoder(x.reshape(n * t, *x.shape[2:]))
         new_state: State = None
         if self.lstm is not None:
-            seq, new_state = self.lstm(z.reshape(n, t, -1), state)
-            z = seq.reshape(n * t, -1)
+            if t == 1 and not torch.is_grad_enabled():
+                z, new_state = self._lstm_step(z, state)
+            else:
+                seq, new_state = self.lstm(z.reshape(n, t, -1), state)
+                z = seq.reshape(n * t, -1)
         out = self.head(z, task.repeat_interleave(t))
         return (out * self.scale).reshape(n, t, ACTION_SIZE), new_state
+
+    def _lstm_step(
+        self, z: torch.Tensor, state: State
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """One LSTM step written out (gates i, f, g, o as in ``nn.LSTM``, the same weights).
+
+        ``nn.LSTM`` costs several milliseconds per single-step call on a CPU, the same
+        arithmetic done here about one; a test holds the two equal.
+        """
+        assert self.lstm is not None
+        lstm = self.lstm
+        w_ih, w_hh = cast(torch.Tensor, lstm.weight_ih_l0), cast(torch.Tensor, lstm.weight_hh_l0)
+        bias = cast(torch.Tensor, lstm.bias_ih_l0) + cast(torch.Tensor, lstm.bias_hh_l0)
+        if state is None:
+            h = torch.zeros(z.shape[0], lstm.hidden_size)
+            c = torch.zeros(z.shape[0], lstm.hidden_size)
+        else:
+            h, c = state[0][0], state[1][0]
+        gates = torch.addmm(bias, z, w_ih.t())
+        gates = torch.addmm(gates, h, w_hh.t())
+        i, f, g, o = gates.chunk(4, 1)
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        h = torch.sigmoid(o) * torch.tanh(c)
+        return h, (h[None], c[None])
 
 
 class PerTaskNet(nn.Module):

@@ -253,7 +253,7 @@ class TaskEnv:
             miss [m].
     """
 
-    task_names = TASKS
+    task_names: tuple[str, ...] = TASKS
 
     def __init__(
         self,

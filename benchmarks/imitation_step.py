@@ -1,0 +1,67 @@
+"""Median time of one policy step (preprocessed depth image in, action out) on one CPU core.
+
+    python benchmarks/imitation_step.py [--steps 300] [--sizes 60x80,120x160]
+    python benchmarks/imitation_step.py --quick     # 60x80, small encoder, 30 steps
+
+For each encoder (small CNN, ResNet-18), model (SMIL, SMIL-LSTM) and image size, prints the
+median of ``steps`` single-image ``Learner.act`` calls (eager PyTorch, ``torch.set_num_threads(1)``,
+untrained weights: the cost does not depend on them), and the ratio to the small SMIL at the
+first size. The depth mapping (``depth_to_input``) is timed apart. The issue's target: <= 5 ms
+for the small encoder. Numbers depend on the machine and its load: say both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from humanlike.nav.imitation.learner import Learner
+from humanlike.nav.imitation.policies import model_config
+from humanlike.nav.imitation.tasks import depth_to_input
+
+
+def _median_ms(fn, steps: int) -> float:
+    for _ in range(5):
+        fn()
+    ts = []
+    for _ in range(steps):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return 1e3 * statistics.median(ts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--sizes", default="60x80,120x160")
+    ap.add_argument("--encoders", default="small,resnet18")
+    ap.add_argument("--quick", action="store_true", help="60x80, small encoder, 30 steps")
+    args = ap.parse_args()
+    if args.quick:
+        args.sizes, args.encoders, args.steps = "60x80", "small", 30
+    torch.set_num_threads(1)
+    print(f"load average {os.getloadavg()[0]:.2f}, torch {torch.__version__}, 1 thread")
+    rng = np.random.default_rng(0)
+    base = None
+    for size in args.sizes.split(","):
+        h, w = (int(s) for s in size.split("x"))
+        depth = rng.uniform(0.0, 4.5, (h, w)).astype(np.float32)
+        t_map = _median_ms(lambda d=depth: depth_to_input(d, 0.8, 4.0), args.steps)
+        print(f"{h}x{w}: depth mapping {t_map * 1e3:.0f} us")
+        obs = depth_to_input(depth, 0.8, 4.0)
+        for enc in args.encoders.split(","):
+            for model in ("smil", "smil-lstm"):
+                learner = Learner(model_config(model, encoder=enc))
+                t = _median_ms(lambda lr=learner, o=obs: lr.act(o, 1), args.steps)
+                base = base or t
+                print(f"  {enc:9s} {model:10s} {t:7.2f} ms per step  ({t / base:.1f}x small SMIL)")
+
+
+if __name__ == "__main__":
+    main()
