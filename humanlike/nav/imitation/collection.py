@@ -37,9 +37,10 @@ the safety of the takeovers but labels *only* the expert's actions.
 
 **The simulated human's gating (HG-DAgger).** The expert takes over when the policy's action
 would collide within ``hg_horizon`` (longer than safe imitation's last-moment ``safe_horizon``) or
-differs from its own by more than ``hg_on`` (either output, in units of ``action_scale``), and
-hands back after ``hg_release_steps`` steps in a row with a difference below ``hg_off`` and no
-danger.
+steers differently from how it would by more than ``hg_on`` (the angular velocities' difference
+in units of ``action_scale[1]``: a person judges where the robot turns, not its exact
+acceleration), and hands back after ``hg_release_steps`` steps in a row with a difference
+below ``hg_off`` and no danger.
 
 **DAgger's beta schedule**: ``beta="paper"`` is the paper's (expert in iteration 0, the policy
 afterwards: ``beta = 1, 0, 0, ...``); a float ``p`` gives Ross et al.'s ``beta_i = p ** i``.
@@ -159,7 +160,8 @@ class RuleOptions:
         safe_horizon: Safe imitation's look-ahead: the expert takes over when the policy's
             action held this long would collide [s].
         hg_horizon: HG-DAgger's (and doubt-gated's) look-ahead for danger [s].
-        hg_on: HG-DAgger takes over above this action difference (units of ``action_scale``).
+        hg_on: HG-DAgger takes over above this steering difference (units of
+            ``action_scale[1]``).
         hg_off: ... and hands back below this difference ...
         hg_release_steps: ... held for this many steps in a row.
         doubt_threshold: The doubt-gated rule asks the expert above this doubt.
@@ -167,8 +169,8 @@ class RuleOptions:
     """
 
     beta: str | float = "paper"
-    safe_horizon: float = 0.5
-    hg_horizon: float = 1.0
+    safe_horizon: float = 1.0
+    hg_horizon: float = 2.0
     hg_on: float = 0.5
     hg_off: float = 0.2
     hg_release_steps: int = 3
@@ -229,7 +231,8 @@ class Rule:
         return iteration > 0 and self.algo != "bc"
 
     def _diff(self, a: NDArray, b: NDArray) -> float:
-        return float(np.max(np.abs(a - b) / self._scale))
+        """Steering difference in units of ``action_scale[1]`` (what the person judges)."""
+        return float(abs(a[1] - b[1]) / self._scale[1])
 
     def decide(
         self,
