@@ -1,0 +1,79 @@
+"""``humanlike eeg ...``: decoder comparison and the closed-loop gripper episode.
+
+Options over :func:`humanlike.eeg.compare.compare` and :func:`humanlike.eeg.episode.run_episode`;
+MNE, torch and the decoders are imported inside the commands.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from humanlike._io import check_output_dir
+
+__all__ = ["eeg"]
+
+_DECODER_NAMES = ("cnn_lstm", "eegnet", "csp_lda", "tangent_space")
+
+
+def _parse_names(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, ...]:
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    bad = [n for n in names if n not in allowed]
+    if not names or bad:
+        raise click.BadParameter(f"expected comma-separated {what} from {allowed}, got {text!r}")
+    return names
+
+
+@click.group()
+def eeg() -> None:
+    """EEG motor imagery (PhysioNet EEGMMIDB): decoders, evaluation, gripper control."""
+
+
+@eeg.command()
+@click.option(
+    "--data",
+    "data",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder in the PhysioNet layout (S###/S###R##.edf).",
+)
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Report folder (report.md, results.json, results.csv, plots).",
+)
+@click.option("--decoders", "decoders_text", default=",".join(_DECODER_NAMES), show_default=True)
+@click.option("--subject", type=int, default=None, help="Subject number (default: the first).")
+@click.option(
+    "--folds",
+    type=int,
+    default=5,
+    show_default=True,
+    help="Folds of the grouped-by-trial and random-window splits.",
+)
+@click.option("--epochs", type=int, default=None, help="Epochs of the PyTorch decoders (20).")
+@click.option("--no-transfer", is_flag=True, help="Skip the executed -> imagined transfer.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed, no_progress):
+    """Compare the decoders on honest splits and on the leaky random window split."""
+    from humanlike.eeg.compare import CompareConfig
+    from humanlike.eeg.compare import compare as run_compare
+    from humanlike.eeg.report import write_report
+
+    decoders = _parse_names(decoders_text, _DECODER_NAMES, "decoders")
+    check_output_dir(out, "--out")
+    cfg = CompareConfig(
+        decoders=decoders,
+        folds=folds,
+        transfer=not no_transfer,
+        subject=subject,
+        epochs=epochs,
+        seed=seed,
+    )
+    res = run_compare(data, cfg, progress=not no_progress)
+    path = write_report(res, out)
+    click.echo(f"wrote {path} ({res['timing']['wall_seconds']:.0f} s)")

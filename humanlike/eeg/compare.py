@@ -1,0 +1,248 @@
+"""The decoder comparison of ``humanlike eeg compare``: every decoder on every split, and transfer.
+
+For one subject (the first in the folder unless chosen):
+
+1. the imagined left/right runs (4, 8, 12) are filtered, cut into 2 s windows every 0.5 s
+   inside each trial and normalised (:func:`~humanlike.eeg.preprocessing.cut_windows`);
+2. each decoder is fitted and tested on each split of :mod:`~humanlike.eeg.splits`
+   (leave-one-run-out, grouped by trial, and the leaky random window split); every window is
+   predicted once, by the fold that did not train on it, and the pooled predictions are scored
+   (:mod:`~humanlike.eeg.metrics`) at the window and at the trial level;
+3. transfer, leave-one-run-out over the imagined runs: a decoder trained on the executed runs
+   (3, 7, 11) alone, and one that also uses the two imagined training runs, by fine-tuning the
+   executed-run network (PyTorch decoders) or by pooling the runs (classical decoders).
+
+Nothing in a test fold is used for a choice: the epochs, sizes and regularisation are fixed in
+advance (the modules' defaults), never picked on the test scores.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from humanlike.eeg.decoders import DECODERS, make_decoder
+from humanlike.eeg.loader import EEGRun, load_runs
+from humanlike.eeg.metrics import bootstrap_intervals, confusion, scores, trial_probabilities
+from humanlike.eeg.preprocessing import BAND_HZ, STEP_S, WINDOW_S, Windows, cut_windows
+from humanlike.eeg.runs import EXECUTED_LEFT_RIGHT, IMAGINED_LEFT_RIGHT, MAINS_HZ
+from humanlike.eeg.splits import SPLITS, make_split
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["CompareConfig", "compare", "evaluate_split", "TORCH_DECODERS"]
+
+TORCH_DECODERS = ("cnn_lstm", "eegnet")
+
+
+@dataclass
+class CompareConfig:
+    """Options of :func:`compare`."""
+
+    decoders: tuple[str, ...] = DECODERS
+    splits: tuple[str, ...] = SPLITS
+    folds: int = 5  # folds of the grouped-by-trial and random splits
+    transfer: bool = True  # executed -> imagined transfer
+    subject: int | None = None  # None: the first subject of the folder
+    window: float = WINDOW_S  # [s]
+    step: float = STEP_S  # [s]
+    band: tuple[float, float] = BAND_HZ  # [Hz]
+    notch: float | None = MAINS_HZ  # [Hz]
+    epochs: int | None = None  # PyTorch decoders (None: 20, the paper's)
+    seed: int = 0
+    n_boot: int = 2000  # bootstrap draws of each interval
+    trial_seconds: float = 4.1  # decision time of a trial decision [s] (ITR)
+    imagined_runs: tuple[int, ...] = IMAGINED_LEFT_RIGHT
+    executed_runs: tuple[int, ...] = EXECUTED_LEFT_RIGHT
+    extra: dict = field(default_factory=dict)
+
+
+def _score_block(y, p1, trial, cfg: CompareConfig) -> dict:
+    w = scores(y, p1, cfg.window)
+    w_ci = bootstrap_intervals(y, p1, trial, cfg.window, cfg.n_boot, cfg.seed)
+    ty, tp, tid = trial_probabilities(y, p1, trial)
+    t = scores(ty, tp, cfg.trial_seconds)
+    t_ci = bootstrap_intervals(ty, tp, tid, cfg.trial_seconds, cfg.n_boot, cfg.seed)
+    return {
+        "window": w,
+        "window_ci": w_ci,
+        "trial": t,
+        "trial_ci": t_ci,
+        "n_windows": int(len(y)),
+        "n_trials": int(len(ty)),
+        "confusion_window": confusion(y, p1 >= 0.5).tolist(),
+        "confusion_trial": confusion(ty, tp >= 0.5).tolist(),
+    }
+
+
+def evaluate_split(
+    name: str,
+    windows: Windows,
+    split: str,
+    cfg: CompareConfig,
+    tick: Callable[[], None] | None = None,
+) -> dict:
+    """Fit and test decoder ``name`` on every fold of ``split``; pooled scores and per fold."""
+    folds = make_split(split, windows, cfg.folds, cfg.seed)
+    p1 = np.full(len(windows.y), np.nan)
+    per_fold = []
+    fit_s = 0.0
+    for f in folds:
+        dec = make_decoder(name, seed=cfg.seed, epochs=cfg.epochs)
+        t0 = time.perf_counter()
+        dec.fit(windows.X[f.train], windows.y[f.train])
+        fit_s += time.perf_counter() - t0
+        p = dec.predict_proba(windows.X[f.test])[:, 1]
+        p1[f.test] = p
+        per_fold.append(
+            {"fold": f.name, "accuracy": float(np.mean((p >= 0.5) == windows.y[f.test]))}
+        )
+        if tick:
+            tick()
+    out = _score_block(windows.y, p1, windows.trial, cfg)
+    out.update(decoder=name, split=split, folds=per_fold, fit_seconds=fit_s)
+    out["p1"] = p1.tolist()
+    return out
+
+
+def _transfer(
+    name: str,
+    imagined: Windows,
+    executed: Windows,
+    cfg: CompareConfig,
+    tick: Callable[[], None] | None = None,
+) -> list[dict]:
+    """Leave-one-imagined-run-out with executed-run training: executed only, and combined."""
+    variants: dict[str, np.ndarray] = {
+        "executed_only": np.full(len(imagined.y), np.nan),
+        "executed_then_imagined": np.full(len(imagined.y), np.nan),
+    }
+    folds = make_split("leave_one_run_out", imagined)
+    pre = None
+    if name in TORCH_DECODERS:  # pretrain once: the executed runs hold no imagined test data
+        pre = make_decoder(name, seed=cfg.seed, epochs=cfg.epochs).fit(executed.X, executed.y)
+    per_fold: dict[str, list] = {k: [] for k in variants}
+    for f in folds:
+        if pre is not None:
+            import copy
+
+            base = pre
+            tuned = copy.deepcopy(pre).fine_tune(  # type: ignore[attr-defined]
+                imagined.X[f.train], imagined.y[f.train]
+            )
+        else:
+            base = make_decoder(name, seed=cfg.seed).fit(executed.X, executed.y)
+            X = np.concatenate([executed.X, imagined.X[f.train]])
+            y = np.concatenate([executed.y, imagined.y[f.train]])
+            tuned = make_decoder(name, seed=cfg.seed).fit(X, y)
+        for key, dec in (("executed_only", base), ("executed_then_imagined", tuned)):
+            p = dec.predict_proba(imagined.X[f.test])[:, 1]
+            variants[key][f.test] = p
+            per_fold[key].append(
+                {"fold": f.name, "accuracy": float(np.mean((p >= 0.5) == imagined.y[f.test]))}
+            )
+        if tick:
+            tick()
+    out = []
+    for key, p1 in variants.items():
+        block = _score_block(imagined.y, p1, imagined.trial, cfg)
+        block.update(
+            decoder=name,
+            variant=key,
+            method=("pretrain + fine-tune" if pre is not None else "pooled training")
+            if key != "executed_only"
+            else "trained on executed runs only",
+            folds=per_fold[key],
+        )
+        out.append(block)
+    return out
+
+
+def _subject_runs(root, cfg: CompareConfig, runs: tuple[int, ...]) -> list[EEGRun]:
+    subjects = None if cfg.subject is None else [cfg.subject]
+    loaded = load_runs(root, subjects, list(runs))
+    first = loaded[0].subject
+    return [r for r in loaded if r.subject == first]
+
+
+def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> dict:
+    """Run the comparison on the EEGMMIDB folder ``root``; returns the results (JSON-ready).
+
+    Raises:
+        EEGFileError: A missing or bad recording (naming the file).
+        InvalidInputError: An unknown decoder or split name.
+    """
+    cfg = cfg or CompareConfig()
+    for d in cfg.decoders:
+        if d not in DECODERS:
+            raise InvalidInputError(f"Expected decoders from {DECODERS}, got {d!r}")
+    for s in cfg.splits:
+        if s not in SPLITS:
+            raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
+    t_start = time.perf_counter()
+    cpu_start = time.process_time()
+    load_start = os.getloadavg()
+    imagined_runs = _subject_runs(root, cfg, cfg.imagined_runs)
+    subject = imagined_runs[0].subject
+    imagined = cut_windows(imagined_runs, cfg.window, cfg.step, cfg.band, cfg.notch)
+    executed = None
+    if cfg.transfer:
+        cfg_s = CompareConfig(**{**asdict(cfg), "subject": subject})
+        executed = cut_windows(
+            _subject_runs(root, cfg_s, cfg.executed_runs), cfg.window, cfg.step, cfg.band, cfg.notch
+        )
+    n_folds = {"leave_one_run_out": len(set(imagined.run.tolist()))}
+    total = sum(n_folds.get(s, cfg.folds) for s in cfg.splits) * len(cfg.decoders)
+    total += (n_folds["leave_one_run_out"] * len(cfg.decoders)) if cfg.transfer else 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc="eeg compare", unit="fit")
+
+    def tick() -> None:
+        if bar is not None:
+            bar.update(1)
+
+    results = []
+    for name in cfg.decoders:
+        for split in cfg.splits:
+            if bar is not None:
+                bar.set_postfix_str(f"{name} / {split}")
+            results.append(evaluate_split(name, imagined, split, cfg, tick))
+    transfer = []
+    if cfg.transfer and executed is not None:
+        for name in cfg.decoders:
+            if bar is not None:
+                bar.set_postfix_str(f"{name} / transfer")
+            transfer.extend(_transfer(name, imagined, executed, cfg, tick))
+    if bar is not None:
+        bar.close()
+    config = asdict(cfg)
+    return {
+        "config": config,
+        "data": {
+            "root": str(root),
+            "subject": subject,
+            "imagined_runs": sorted(set(imagined.run.tolist())),
+            "executed_runs": sorted(set(executed.run.tolist())) if executed is not None else [],
+            "n_trials": int(len(np.unique(imagined.trial))),
+            "n_windows": int(len(imagined.y)),
+            "window_samples": int(imagined.X.shape[2]),
+            "files": [str(r.path) for r in imagined_runs],
+            "trial": imagined.trial.tolist(),
+            "y": imagined.y.tolist(),
+        },
+        "results": results,
+        "transfer": transfer,
+        "timing": {
+            "wall_seconds": time.perf_counter() - t_start,
+            "cpu_seconds": time.process_time() - cpu_start,
+            "load_average_start": list(load_start),
+            "load_average_end": list(os.getloadavg()),
+            "cpu_count": os.cpu_count(),
+        },
+    }

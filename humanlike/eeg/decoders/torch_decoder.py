@@ -1,0 +1,147 @@
+"""Training of the PyTorch decoders (CNN-LSTM, EEGNet) behind the :class:`Decoder` interface.
+
+Adam, cross entropy over the two softmax classes (the paper's binary cross entropy), a fixed
+number of epochs (20, as in the paper; no early stopping, which would need a validation split
+taken from the 30 training trials and would choose the epoch on it), mini-batches of 32, each
+window augmented on the fly (:func:`~humanlike.eeg.augment.augment_batch`). Training and
+prediction run on one CPU thread by default (``TrainConfig.threads``), deterministic for a seed.
+:meth:`TorchDecoder.fine_tune` continues the training of a fitted network on new data (the
+transfer from executed to imagined movement).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from humanlike.eeg.augment import augment_batch
+from humanlike.eeg.decoders.base import Decoder, check_labels, check_windows
+from humanlike.eeg.exceptions import DecoderError
+from humanlike.exceptions import InvalidInputError
+
+__all__ = ["TrainConfig", "TorchDecoder", "NETWORKS"]
+
+NETWORKS = ("cnn_lstm", "eegnet")
+
+
+@dataclass
+class TrainConfig:
+    """Training options of a :class:`TorchDecoder`."""
+
+    epochs: int = 20  # the paper's 20
+    lr: float = 1e-3  # Adam learning rate
+    batch_size: int = 32
+    weight_decay: float = 0.0  # Adam's L2 term
+    augment: bool = True  # flip / noise / frequency shift on the fly
+    seed: int = 0
+    threads: int = 1  # torch CPU threads
+
+
+class TorchDecoder(Decoder):
+    """A PyTorch network (``"cnn_lstm"`` or ``"eegnet"``) trained as the paper trains.
+
+    Args:
+        network: One of :data:`NETWORKS`.
+        train: :class:`TrainConfig`.
+        net_options: Overrides of the network's config (``CNNLSTMConfig``/``EEGNetConfig``
+            fields other than the input size, which comes from the data).
+    """
+
+    def __init__(
+        self, network: str = "cnn_lstm", train: TrainConfig | None = None, **net_options
+    ) -> None:
+        super().__init__()
+        if network not in NETWORKS:
+            raise InvalidInputError(f"Expected a network in {NETWORKS}, got {network!r}")
+        self.network = network
+        self.name = network
+        self.train = train or TrainConfig()
+        self.net_options = net_options
+        self.model_ = None
+        self.history_: list[float] = []
+
+    def _build(self, n_channels: int, n_samples: int):
+        import torch
+
+        torch.manual_seed(self.train.seed)
+        if self.network == "cnn_lstm":
+            from humanlike.eeg.decoders.cnn_lstm import CNNLSTM, CNNLSTMConfig
+
+            return CNNLSTM(CNNLSTMConfig(n_channels, n_samples, **self.net_options))
+        from humanlike.eeg.decoders.eegnet import EEGNet, EEGNetConfig
+
+        return EEGNet(EEGNetConfig(n_channels, n_samples, **self.net_options))
+
+    def _train(self, X: NDArray, y: NDArray[np.int64], cfg: TrainConfig) -> None:
+        import torch
+
+        torch.set_num_threads(cfg.threads)
+        model = self.model_
+        assert model is not None
+        opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        loss_fn = torch.nn.CrossEntropyLoss()
+        rng = np.random.default_rng(cfg.seed)
+        yt = torch.as_tensor(y)
+        n = X.shape[0]
+        constrain = getattr(model, "apply_constraints", None)
+        model.train()
+        for _ in range(cfg.epochs):
+            order = rng.permutation(n)
+            total = 0.0
+            for b in range(0, n, cfg.batch_size):
+                idx = order[b : b + cfg.batch_size]
+                if idx.size < 2:  # batch norm needs two samples
+                    continue
+                xb = augment_batch(X[idx], rng) if cfg.augment else X[idx].astype(np.float32)
+                opt.zero_grad()
+                loss = loss_fn(model(torch.from_numpy(xb)), yt[idx])
+                loss.backward()
+                opt.step()
+                if constrain is not None:
+                    constrain()
+                total += float(loss.item()) * idx.size
+            self.history_.append(total / n)
+        model.eval()
+
+    def _fit(self, X: NDArray, y: NDArray[np.int64]) -> None:
+        self.model_ = self._build(X.shape[1], X.shape[2])
+        self.history_ = []
+        self._train(X, y, self.train)
+
+    def fine_tune(
+        self, X: NDArray, y: NDArray, epochs: int | None = None, lr: float | None = None
+    ) -> TorchDecoder:
+        """Continue training the fitted network on ``X``, ``y`` (all layers, fresh Adam).
+
+        Args:
+            X: Windows of the fitted shape.
+            y: Labels 0/1.
+            epochs: Epochs (default the training config's).
+            lr: Learning rate (default the training config's).
+
+        Raises:
+            DecoderError: Not fitted yet, or windows of another shape.
+        """
+        if self.model_ is None:
+            raise DecoderError(f"{self.name}: expected fit() before fine_tune(), got neither")
+        A = check_windows(X, self.n_channels_, self.n_samples_)
+        lab = check_labels(y, A.shape[0])
+        cfg = replace(
+            self.train,
+            epochs=self.train.epochs if epochs is None else int(epochs),
+            lr=self.train.lr if lr is None else float(lr),
+            seed=self.train.seed + 1,
+        )
+        self._train(A, lab, cfg)
+        return self
+
+    def _predict_proba(self, X: NDArray) -> NDArray:
+        import torch
+
+        assert self.model_ is not None
+        torch.set_num_threads(self.train.threads)
+        with torch.no_grad():
+            logits = self.model_(torch.from_numpy(np.ascontiguousarray(X, dtype=np.float32)))
+            return torch.softmax(logits, dim=1).numpy()

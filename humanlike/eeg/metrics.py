@@ -1,0 +1,146 @@
+"""Scores of a binary decoder with 95 % intervals that respect the trials.
+
+* accuracy, balanced accuracy, Cohen's kappa (agreement beyond chance: 0 chance, 1 perfect),
+  ROC AUC of the probability of class 1, and the information transfer rate (Wolpaw et al.
+  2002)::
+
+      B = log2 N + P log2 P + (1 - P) log2((1 - P) / (N - 1))   [bits per decision]
+      ITR = B x 60 / T                                          [bits/min]
+
+  with N = 2 classes, P the accuracy (B = 0 at or below chance) and T the time one decision
+  takes: the trial length (4.1 s in EEGMMIDB) for trial decisions, the window length for
+  window decisions.
+* **Intervals.** Windows of one trial are not independent, so every 95 % interval comes from a
+  bootstrap over *trials* (all windows of a drawn trial go in together; 2000 draws, percentile
+  interval). 45 trials are few: an accuracy of 0.70 on 45 trials has an interval about
+  +-0.13 wide, so differences of a few points between decoders are not resolved.
+* **Trial decisions.** A trial's probability is the mean over its windows; the trial-level
+  accuracy counts each of the 45 trials once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from humanlike.exceptions import InvalidInputError
+
+__all__ = [
+    "itr_bits_per_min",
+    "scores",
+    "bootstrap_intervals",
+    "trial_probabilities",
+    "confusion",
+    "METRICS",
+]
+
+METRICS = ("accuracy", "balanced_accuracy", "kappa", "auc", "itr_bits_per_min")
+
+
+def itr_bits_per_min(accuracy: float, seconds: float, n_classes: int = 2) -> float:
+    """Wolpaw information transfer rate [bits/min] of decisions taking ``seconds`` each."""
+    if not seconds > 0:
+        raise InvalidInputError(f"Expected a decision time > 0 [s], got {seconds}")
+    n, p = n_classes, float(accuracy)
+    if p <= 1.0 / n:
+        return 0.0
+    bits = math.log2(n) + p * math.log2(p)
+    if p < 1.0:
+        bits += (1 - p) * math.log2((1 - p) / (n - 1))
+    return bits * 60.0 / seconds
+
+
+def confusion(y: NDArray, pred: NDArray) -> NDArray[np.int64]:
+    """2 x 2 confusion matrix, rows true class, columns predicted."""
+    m = np.zeros((2, 2), dtype=np.int64)
+    np.add.at(m, (np.asarray(y, dtype=int), np.asarray(pred, dtype=int)), 1)
+    return m
+
+
+def _auc(y: NDArray, p: NDArray) -> float:
+    pos, neg = p[y == 1], p[y == 0]
+    if pos.size == 0 or neg.size == 0:
+        return float("nan")
+    # Mann-Whitney: P(p_pos > p_neg) + 0.5 P(equal), via ranks
+    allp = np.concatenate([pos, neg])
+    order = np.argsort(allp, kind="mergesort")
+    ranks = np.empty(allp.size)
+    sorted_p = allp[order]
+    i = 0
+    while i < allp.size:
+        j = i
+        while j + 1 < allp.size and sorted_p[j + 1] == sorted_p[i]:
+            j += 1
+        ranks[order[i : j + 1]] = 0.5 * (i + j) + 1.0
+        i = j + 1
+    return float((ranks[: pos.size].sum() - pos.size * (pos.size + 1) / 2) / (pos.size * neg.size))
+
+
+def scores(y: NDArray, p1: NDArray, seconds: float) -> dict[str, float]:
+    """The metrics of :data:`METRICS` for labels ``y`` (0/1) and probabilities of class 1.
+
+    Args:
+        y: True classes ``(n,)``.
+        p1: Probability of class 1 ``(n,)``.
+        seconds: Time of one decision [s] (for the ITR).
+    """
+    yy = np.asarray(y, dtype=int)
+    pp = np.asarray(p1, dtype=float)
+    if yy.shape != pp.shape or yy.ndim != 1 or yy.size == 0:
+        raise InvalidInputError(
+            f"Expected labels and probabilities of the same shape (n,), got {yy.shape}, {pp.shape}"
+        )
+    pred = (pp >= 0.5).astype(int)
+    acc = float(np.mean(pred == yy))
+    recalls = [float(np.mean(pred[yy == c] == c)) for c in (0, 1) if np.any(yy == c)]
+    bal = float(np.mean(recalls))
+    pe = sum(float(np.mean(yy == c)) * float(np.mean(pred == c)) for c in (0, 1))
+    kappa = (acc - pe) / (1 - pe) if pe < 1 else 0.0
+    return {
+        "accuracy": acc,
+        "balanced_accuracy": bal,
+        "kappa": float(kappa),
+        "auc": _auc(yy, pp),
+        "itr_bits_per_min": itr_bits_per_min(acc, seconds),
+    }
+
+
+def bootstrap_intervals(
+    y: NDArray,
+    p1: NDArray,
+    groups: NDArray,
+    seconds: float,
+    n_boot: int = 2000,
+    seed: int = 0,
+) -> dict[str, tuple[float, float]]:
+    """95 % percentile intervals of :func:`scores`, resampling whole ``groups`` (trials)."""
+    yy, pp, gg = np.asarray(y), np.asarray(p1), np.asarray(groups)
+    uniq, inv = np.unique(gg, return_inverse=True)
+    members = [np.flatnonzero(inv == i) for i in range(uniq.size)]
+    rng = np.random.default_rng(seed)
+    draws: dict[str, list[float]] = {m: [] for m in METRICS}
+    for _ in range(n_boot):
+        pick = rng.integers(0, uniq.size, uniq.size)
+        idx = np.concatenate([members[i] for i in pick])
+        if np.unique(yy[idx]).size < 2:
+            continue
+        s = scores(yy[idx], pp[idx], seconds)
+        for m in METRICS:
+            draws[m].append(s[m])
+    return {
+        m: (float(np.nanpercentile(v, 2.5)), float(np.nanpercentile(v, 97.5)))
+        for m, v in draws.items()
+    }
+
+
+def trial_probabilities(
+    y: NDArray, p1: NDArray, trial: NDArray
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """Per trial: ``(label, mean probability of class 1 over its windows, trial id)``."""
+    t = np.asarray(trial)
+    ids = np.unique(t)
+    lab = np.array([int(np.asarray(y)[t == i][0]) for i in ids], dtype=np.int64)
+    prob = np.array([float(np.mean(np.asarray(p1)[t == i])) for i in ids])
+    return lab, prob, ids
