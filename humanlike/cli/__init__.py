@@ -1,6 +1,6 @@
 """The ``humanlike`` command line: ``humanlike <verb> --help`` for each verb.
 
-One module per verb group (:mod:`.learning`: ``compare``, ``fit``; :mod:`.simulate`;
+One module per verb group (:mod:`.learning`: ``compare``, ``fit``; :mod:`.simulate`; :mod:`.eeg`;
 :mod:`.op3`; :mod:`.demo`), each a thin layer of options over library functions. They are
 imported only when their verb runs, so that ``humanlike robots`` does not pay for torch.
 
@@ -27,6 +27,7 @@ _LAZY_COMMANDS = {
     "simulate": ("humanlike.cli.simulate", "simulate"),
     "op3": ("humanlike.cli.op3", "op3"),
     "demo": ("humanlike.cli.demo", "demo"),
+    "eeg": ("humanlike.cli.eeg", "eeg"),
     "imitate": ("humanlike.cli.imitation", "imitate"),
 }
 
