@@ -21,7 +21,8 @@ LAYERS = [
     {"kinematics"},
     {"datasets", "viz"},  # viz draws robots and arrays; it knows kinematics only
     {"learning"},
-    {"control", "op3", "nav"},  # nav: indoor world, depth camera, TaiNet (torch, no learning)
+    {"control", "op3", "nav", "eeg"},  # nav: indoor world, depth camera, TaiNet (torch, no
+    # learning); eeg: EEG decoders and the gripper episode, which runs the controller
     {"robots", "demo", "__init__"},
     {"cli"},
 ]
