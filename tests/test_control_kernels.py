@@ -145,6 +145,33 @@ def test_target_pose_fast_path_accepts_and_refuses_as_check_pose():
     assert 0 < refused < len(cases)
 
 
+def test_smin_bound_is_a_lower_bound_and_exact_when_small():
+    """The compiled bound on the smallest singular value of the hand rows (the singular flag):
+    never above the SVD's, the AM-GM formula computed with NumPy where that is above
+    ``exact_below``, else the SVD's value; plain Python alike."""
+    from humanlike.control.hierarchy import _smin_bound_kernel
+
+    rng = np.random.default_rng(9)
+    for trial in range(600):
+        m = int(rng.integers(1, 7))
+        A = rng.normal(size=(m, 7)) * rng.uniform(1e-3, 3.0, size=(m, 1))
+        if trial % 3 == 0 and m > 1:
+            A[-1] = A[0] + 10.0 ** -rng.uniform(2, 8) * rng.normal(size=7)  # near rank loss
+        s_true = np.linalg.svd(A, compute_uv=False)[-1]
+        got = _smin_bound_kernel(A, 0.02)
+        assert got == pytest.approx(_smin_bound_kernel.py_func(A, 0.02), rel=1e-12, abs=1e-15)
+        assert got <= s_true * (1 + 1e-9) + 1e-7 * np.linalg.norm(A, 2)
+        G = A @ A.T
+        if m == 1:
+            bound = np.sqrt(G[0, 0])
+        else:
+            bound = np.sqrt(max(np.linalg.det(G), 0.0)) / (np.trace(G) / (m - 1)) ** (0.5 * (m - 1))
+        if m > 1 and bound > 0.02:
+            assert got == pytest.approx(bound, rel=1e-10)
+        else:  # from the Gram matrix's eigenvalues: accurate to about sqrt(eps) |A|
+            assert got == pytest.approx(s_true, rel=1e-6, abs=1e-7 * np.linalg.norm(A, 2))
+
+
 def test_saturate_clips_and_flags():
     limit = np.array([1.0, 2.0, 3.0])
     cmd = saturate(np.array([0.9, -5.0, np.nan]), limit)

@@ -239,14 +239,16 @@ class ControlOutput(NamedTuple):
 
 
 @kernel
-def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper):
-    """``a_d <- keep a_d + gain (v_new - v_d)`` in place; returns ``clip(q_d + v_new dt)``."""
+def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper, q):
+    """``a_d <- keep a_d + gain (v_new - v_d)`` in place; ``q = clip(q_d + v_new dt)``.
+
+    The new configuration goes into the caller's (fresh) array ``q`` (cheaper than a returned
+    array, see :func:`_inner_kernel`).
+    """
     n = q_d.shape[0]
-    q = np.empty(n)
     for i in range(n):
         a_d[i] = a_d[i] * keep + (v_new[i] - v_d[i]) * gain
         q[i] = min(max(v_new[i] * dt + q_d[i], lower[i]), upper[i])
-    return q
 
 
 @kernel
@@ -261,9 +263,15 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 
 @kernel
-def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *adaptive_args):
-    """``(tau, saturated, tau_F)`` of the inner layer from the inverse-dynamics term: the cores
-    of ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
+def _inner_kernel(
+    tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, tau, sat, tau_F, *adaptive_args
+):  # fmt: skip
+    """``tau``, ``sat`` (saturated flags) and ``tau_F`` of the inner layer, into the caller's
+    (fresh) arrays, from the inverse-dynamics term: the cores of
+    ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
+
+    Outputs are written, not returned: boxing a returned tuple of arrays cost 0.25 us more per
+    call than three arrays allocated by the caller (minimum over 400 blocks of 200 calls).
     """
     n = q.shape[0]
     e = np.empty(n)
@@ -272,13 +280,14 @@ def _inner_kernel(tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, *ad
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
     if adaptive_on:
-        tau_F = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
+        tau_F[:] = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
     else:
-        tau_F = np.zeros(n)
+        tau_F[:] = 0.0
     tau_T = impedance_torque(tau_id, K, e, D, e_dot)
     tau_T += tau_F
-    tau, sat = saturate_kernel(tau_T, limit)
-    return tau, sat, tau_F
+    t, s = saturate_kernel(tau_T, limit)
+    tau[:] = t
+    sat[:] = s
 
 
 @kernel
@@ -533,9 +542,10 @@ class HumanlikeController:
         if w < 1.0 and sw.is_active(st):
             res = self._relax_toward_posture(st, res, boxes, w)
         v_new = res.v
-        self.q_d = _integrate_reference(
+        self.q_d = q_new = np.empty(self.nv)
+        _integrate_reference(
             v_new, self.v_d, self.a_d, q_d, self.cfg.dt, self._acc_keep, self._acc_gain,
-            self._lower, self._upper,
+            self._lower, self._upper, q_new,
         )  # fmt: skip
         self.v_d = v_new
         return st, res, src_failed
@@ -564,9 +574,11 @@ class HumanlikeController:
         tau_id = imp.inverse_dynamics(q, v, self.a_d)
         adaptive_on = ad.cfg.enabled
         refresh = ad.advance(self.cfg.dt) if adaptive_on else False
-        tau, saturated, tau_F = _inner_kernel(
+        nv = self.nv
+        tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
+        _inner_kernel(
             tau_id, q, v, q_d, v_d, imp.K, imp.D, self.limit, adaptive_on, refresh,
-            *ad.kernel_args,
+            tau, saturated, tau_F, *ad.kernel_args,
         )  # fmt: skip
         sw = self.swivel_task
         swivel_active = sw.is_active(st)

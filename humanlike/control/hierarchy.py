@@ -221,6 +221,27 @@ def _finish_daqp(x, W, meta, residuals, pin):
     return 1
 
 
+@kernel
+def _smin_bound_kernel(A, exact_below):
+    """:meth:`TaskHierarchy._smin_bound` in one compiled call (the Gram matrix, its
+    determinant and, below ``exact_below``, its smallest eigenvalue).
+    """
+    m = A.shape[0]
+    G = A @ A.T
+    if m == 1:
+        return math.sqrt(max(G[0, 0], 0.0))
+    fro2 = 0.0
+    for i in range(m):
+        fro2 += G[i, i]
+    if fro2 <= 0.0:
+        return 0.0
+    det = np.linalg.det(G)
+    bound = math.sqrt(max(det, 0.0)) / (fro2 / (m - 1)) ** (0.5 * (m - 1))
+    if bound > exact_below:
+        return bound
+    return math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+
+
 class HierarchyResult(NamedTuple):
     """Outcome of one hierarchy solve.
 
@@ -754,18 +775,7 @@ class TaskHierarchy:
         ``m - 1`` of them, ``s_min >= sqrt(det) / (|A|_F^2 / (m-1))^((m-1)/2)``. Below
         ``exact_below`` the exact value comes from the eigenvalues of ``A A^T``.
         """
-        m = A.shape[0]
-        G = A @ A.T
-        if m == 1:
-            return math.sqrt(max(float(G[0, 0]), 0.0))
-        fro2 = float(G.trace())
-        if fro2 <= 0.0:
-            return 0.0
-        det = float(np.linalg.det(G))
-        bound = math.sqrt(max(det, 0.0)) / (fro2 / (m - 1)) ** (0.5 * (m - 1))
-        if bound > self.exact_below:
-            return bound
-        return math.sqrt(max(float(np.linalg.eigvalsh(G)[0]), 0.0))
+        return float(_smin_bound_kernel(np.ascontiguousarray(A), self.exact_below))
 
     def _level0_null_space(self, A, JtJ, tol2):
         """Null-space basis of the level-0 rows and (a bound on) their smallest singular value.
