@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from humanlike import load_robot, swivel_angle
+from humanlike import angle_diff, angle_rmse, load_robot, swivel_angle, wrap_angle
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
 from humanlike.kinematics import as_pose
-from humanlike.swivel import elbow_on_circle
+from humanlike.swivel import angle_mae, elbow_on_circle
 
 
 @pytest.fixture(scope="module")
@@ -301,3 +301,38 @@ def test_a_reference_of_any_nonzero_length_gives_the_same_angle(length):
     assert swivel_angle(S0, E0, W0, reference=[0.0, 0.0, -length]) == pytest.approx(psi, abs=1e-15)
     with pytest.raises(InvalidInputError, match=r"^Expected reference to be a non-zero vector"):
         swivel_angle(S0, E0, W0, reference=[0.0, 0.0, 1e-13])
+
+
+# ------------------------------------------------------------------ the angle helpers
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: wrap_angle("0.3"), "Expected angles a to be real numbers [rad], got str"),
+        (lambda: wrap_angle(1j), "Expected angles a to be real numbers [rad], got complex values"),
+        (lambda: angle_diff(0.1, None), "Expected angles b to be real numbers [rad], got NoneType"),
+        (
+            lambda: angle_diff([1.0, 2.0], [1.0, 2.0, 3.0]),
+            "Expected angles a and b of shapes that broadcast, got (2,) and (3,)",
+        ),
+        (
+            lambda: angle_rmse([1.0, 2.0], [1.0]),  # broadcast to a number before
+            "Expected pred and true of one non-empty shape, got (2,) and (1,)",
+        ),
+        (
+            lambda: angle_rmse([], []),  # NaN and a RuntimeWarning before
+            "Expected pred and true of one non-empty shape, got (0,) and (0,)",
+        ),
+        (lambda: angle_mae({"a": 1}, [1.0]), "Expected pred to be real numbers [rad], got dict"),
+    ],
+)
+def test_angle_helpers_refuse_what_is_not_angles(call, message):
+    with pytest.raises(InvalidInputError) as exc:
+        call()
+    assert str(exc.value).startswith(message)
+
+
+def test_angle_helpers_still_wrap():
+    assert wrap_angle(3 * np.pi) == pytest.approx(np.pi)
+    assert angle_diff(np.pi - 0.1, -np.pi + 0.1) == pytest.approx(-0.2)
+    assert angle_rmse([3.1, 0.0], [-3.1, 0.0]) == pytest.approx(np.sqrt(0.5) * (2 * np.pi - 6.2))
+    assert np.isnan(wrap_angle(np.nan))  # element-wise: NaN in, NaN out (documented)
