@@ -54,6 +54,8 @@ def imitate(
     algo: str, model: str, preset_name: str, encoder: str | None, seed: int, threads: int, out: str
 ) -> None:
     """Imitation learning of the four indoor tasks (SMIL, SMIL-LSTM; seeds/004)."""
+    if algo != "all" and model == "all":
+        raise click.BadParameter("expected one model with a single --algo", param_hint="--model")
     check_output_dir(out)
     import torch
 
@@ -66,8 +68,6 @@ def imitate(
         comp = run_comparison(out, p, models=models, seed=seed, log=click.echo)
         click.echo(f"wrote {out}/report.md ({len(comp['runs'])} runs)")
         return
-    if model == "all":
-        raise click.BadParameter("expected one model with a single --algo", param_hint="--model")
     res = run_imitation(algo, model, out, p, seed, log=click.echo)
     ov = res["evaluation"]["overall"]
     lo, hi = ov["success_ci95"]

@@ -1,0 +1,56 @@
+"""``humanlike imitate``: refused inputs (fast) and a whole smoke run with resume (slow)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from humanlike.cli import main
+
+
+def _run(args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_unknown_algorithm_is_refused_by_click(tmp_path):
+    res = _run(["imitate", "--algo", "reinforce", "--out", tmp_path / "o"])
+    assert res.exit_code == 2 and "Invalid value for '--algo'" in res.output
+
+
+def test_model_all_needs_algo_all(tmp_path):
+    res = _run(
+        ["imitate", "--algo", "bc", "--model", "all", "--preset", "smoke", "--out", tmp_path / "o"]
+    )
+    assert res.exit_code == 2
+    assert "expected one model with a single --algo" in res.output
+
+
+def test_out_under_a_file_is_refused_before_any_work(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    res = _run(["imitate", "--algo", "bc", "--out", f / "o"])
+    assert res.exit_code == 2
+    assert "Expected the parent folder of --out" in res.output
+
+
+@pytest.mark.slow
+def test_smoke_run_writes_the_report_and_a_rerun_resumes(tmp_path):
+    out = tmp_path / "run"
+    args = ["imitate", "--algo", "hg-dagger", "--model", "smil", "--preset", "smoke", "--out", out]
+    res = _run(args)
+    assert res.exit_code == 0, res.output
+    for name in ("report.md", "results.json", "curves.png", "episodes.html"):
+        assert (out / name).stat().st_size > 0
+    r = json.loads((out / "results.json").read_text())
+    assert r["timing"]["resumed_iterations"] == 0
+    assert r["evaluation"]["overall"]["episodes"] == 4
+    assert len(r["collection"]) == 2 and r["totals"]["takeovers"] >= 0
+    assert "traverse-corridor" in (out / "report.md").read_text()
+    assert (out / "episodes.html").read_text().count("<canvas") == 4
+    res = _run(args)
+    assert res.exit_code == 0, res.output
+    r2 = json.loads((out / "results.json").read_text())
+    assert r2["timing"]["resumed_iterations"] == 2
+    assert r2["evaluation"] == r["evaluation"] and r2["totals"] == r["totals"]
