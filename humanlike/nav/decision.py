@@ -1,0 +1,202 @@
+"""From TaiNet's confidences to a steering command: the paper's two rules, calibration, speed.
+
+* **Winner-take-all** (the paper's first approach): ``omega = Omega*[argmax c]``.
+* **Confidence-based** (the paper's Eq. 3): ``omega = <Omega*, c>``, the inner product of the
+  presets :data:`~humanlike.nav.operator.OMEGA_PRESETS` with the softmax confidences.
+* **Temperature** (beyond the paper): the confidences of a network trained by cross-entropy are
+  often over-confident; one scalar ``T`` divides the scores before the softmax, fitted by
+  minimising the negative log-likelihood on validation data (:func:`fit_temperature`), so that
+  Eq. 3 averages calibrated probabilities. :func:`expected_calibration_error` (10 equal-width
+  bins of the top confidence) measures it before and after.
+* **Confidence-scaled speed** (beyond the paper, optional): ``v = v_cruise * clip((c_max -
+  0.2) / 0.8, v_min_frac, 1)``, slower where the network is unsure.
+
+:class:`TaiNetPolicy` puts it together for one frame: check the depth image, run the network
+(a frozen TorchScript copy for speed, one thread), apply the rule. One decision (preprocessing
+and network, single frame) is timed by ``python benchmarks/nav_decision.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from humanlike.exceptions import InvalidInputError
+from humanlike.nav.operator import OMEGA_PRESETS
+from humanlike.nav.tainet import TaiNet, prepare
+
+__all__ = [
+    "RULES",
+    "winner_take_all",
+    "confidence_command",
+    "confidence_speed",
+    "fit_temperature",
+    "expected_calibration_error",
+    "Decision",
+    "TaiNetPolicy",
+]
+
+RULES = ("wta", "confidence")
+
+
+def _check_conf(c: object) -> NDArray[np.float64]:
+    a = np.asarray(c, dtype=float)
+    if a.shape[-1:] != (5,):
+        raise InvalidInputError(f"Expected confidences of shape (5,) or (n, 5), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError("Expected finite confidences, got NaN/inf")
+    return a
+
+
+def winner_take_all(c: object, presets: NDArray = OMEGA_PRESETS) -> NDArray[np.float64]:
+    """``Omega*[argmax c]`` [rad/s] for confidences ``c`` of shape ``(5,)`` or ``(n, 5)``."""
+    a = _check_conf(c)
+    return np.asarray(presets)[np.argmax(a, axis=-1)]
+
+
+def confidence_command(c: object, presets: NDArray = OMEGA_PRESETS) -> NDArray[np.float64]:
+    """``<Omega*, c>`` [rad/s] (the paper's Eq. 3) for ``c`` of shape ``(5,)`` or ``(n, 5)``."""
+    return _check_conf(c) @ np.asarray(presets)
+
+
+def confidence_speed(c: object, v_cruise: float, v_min_frac: float = 0.3) -> NDArray[np.float64]:
+    """``v_cruise * clip((max c - 0.2) / 0.8, v_min_frac, 1)`` [m/s]."""
+    a = _check_conf(c)
+    return v_cruise * np.clip((a.max(axis=-1) - 0.2) / 0.8, v_min_frac, 1.0)
+
+
+def fit_temperature(logits: object, labels: object) -> float:
+    """The temperature ``T > 0`` minimising the NLL of ``softmax(logits / T)`` on ``labels``.
+
+    Golden-section search on ``log T`` in ``[log 0.05, log 20]`` (the NLL is unimodal in it).
+
+    Args:
+        logits: Scores, shape ``(n, 5)``.
+        labels: Classes 0-4, shape ``(n,)``.
+    """
+    z = torch.as_tensor(np.asarray(logits, dtype=np.float64))
+    y = torch.as_tensor(np.asarray(labels, dtype=np.int64))
+    if z.ndim != 2 or z.shape[1] != 5 or len(y) != len(z) or len(z) == 0:
+        raise InvalidInputError(
+            f"Expected logits (n, 5) and n labels, got {tuple(z.shape)} and {tuple(y.shape)}"
+        )
+
+    def nll(log_t: float) -> float:
+        return float(torch.nn.functional.cross_entropy(z / math.exp(log_t), y))
+
+    a, b = math.log(0.05), math.log(20.0)
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = nll(c), nll(d)
+    for _ in range(60):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = nll(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = nll(d)
+    return float(math.exp(0.5 * (a + b)))
+
+
+def expected_calibration_error(conf: object, labels: object, bins: int = 10) -> float:
+    """ECE: the bin-weighted mean ``|accuracy - mean top confidence|`` over ``bins`` equal
+    bins of the top confidence.
+
+    Args:
+        conf: Confidences, shape ``(n, 5)``.
+        labels: True classes, shape ``(n,)``.
+        bins: Number of bins.
+    """
+    c = _check_conf(conf)
+    y = np.asarray(labels)
+    top = c.max(axis=1)
+    hit = (c.argmax(axis=1) == y).astype(float)
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    which = np.clip(np.digitize(top, edges[1:-1]), 0, bins - 1)
+    ece = 0.0
+    for b in range(bins):
+        m = which == b
+        if m.any():
+            ece += m.mean() * abs(hit[m].mean() - top[m].mean())
+    return float(ece)
+
+
+class Decision(NamedTuple):
+    """One decision.
+
+    Attributes:
+        omega: Angular velocity [rad/s].
+        v: Linear speed [m/s] (the cruise speed unless confidence-scaled).
+        label: The winning class.
+        confidences: Calibrated softmax confidences, shape ``(5,)``.
+    """
+
+    omega: float
+    v: float
+    label: int
+    confidences: NDArray[np.float64]
+
+
+@dataclass
+class TaiNetPolicy:
+    """Steering from one depth image (module docstring).
+
+    Attributes:
+        net: The trained network (its ``temperature`` buffer is used if ``calibrated``).
+        rule: ``"wta"`` or ``"confidence"``.
+        calibrated: Divide the scores by the fitted temperature.
+        v_cruise: Cruise speed [m/s].
+        scale_speed: Scale the speed with the top confidence (:func:`confidence_speed`).
+        fast: Run a frozen TorchScript copy (``torch.jit.freeze`` + ``optimize_for_inference``).
+    """
+
+    net: TaiNet
+    rule: str = "confidence"
+    calibrated: bool = True
+    v_cruise: float = 0.3
+    scale_speed: bool = False
+    fast: bool = True
+
+    def __post_init__(self) -> None:
+        if self.rule not in RULES:
+            raise InvalidInputError(f"Expected rule in {RULES}, got {self.rule!r}")
+        self.net.eval()
+        self._t = float(self.net.temperature) if self.calibrated else 1.0
+        self._run: Any = self.net
+        if self.fast:
+            with warnings.catch_warnings():  # deprecated in favour of torch.compile, which
+                warnings.simplefilter("ignore", DeprecationWarning)  # needs a C compiler
+                with torch.inference_mode():
+                    traced = torch.jit.trace(self.net, torch.zeros(1, 1, 120, 160))
+                self._run = torch.jit.optimize_for_inference(torch.jit.freeze(traced.eval()))
+
+    def confidences(self, depth: object) -> NDArray[np.float64]:
+        """Calibrated confidences, shape ``(5,)``, for one depth image [m] ``(120, 160)``."""
+        x = prepare(depth)
+        with torch.inference_mode():
+            z = self._run(x)[0].double().numpy()
+        z = z / self._t
+        e = np.exp(z - z.max())
+        return e / e.sum()
+
+    def decide(self, depth: object) -> Decision:
+        """The command for one depth image [m] (``(120, 160)``, 0 for missing pixels)."""
+        c = self.confidences(depth)
+        if self.rule == "wta":
+            omega = float(winner_take_all(c))
+        else:
+            omega = float(confidence_command(c))
+        v = float(confidence_speed(c, self.v_cruise)) if self.scale_speed else self.v_cruise
+        return Decision(omega, v, int(np.argmax(c)), c)
+
+    def __call__(self, obs: object) -> Decision:
+        """:meth:`decide` on ``obs.depth`` (an :class:`~humanlike.nav.env.Observation`)."""
+        return self.decide(obs.depth)  # type: ignore[attr-defined]

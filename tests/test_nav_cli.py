@@ -1,0 +1,60 @@
+"""``humanlike nav world | train | eval`` (the train-and-eval run is slow)."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from humanlike.cli import main
+from humanlike.nav import load_world
+
+
+def test_world_writes_a_loadable_world_file(tmp_path):
+    out = tmp_path / "w.json"
+    r = CliRunner().invoke(main, ["nav", "world", "--seed", "2", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "solids" in r.output and load_world(out).seed == 2
+
+
+def test_eval_refuses_a_missing_model_in_one_line(tmp_path):
+    r = CliRunner().invoke(
+        main, ["nav", "eval", "--model", str(tmp_path / "m.safetensors"), "--out", str(tmp_path)]
+    )
+    assert r.exit_code == 2
+    assert "Error: TaiNet model file not found" in r.output
+
+
+@pytest.mark.slow
+def test_train_quick_then_eval_write_the_report(tmp_path):
+    r = CliRunner().invoke(
+        main, ["nav", "train", "--preset", "quick", "--out", str(tmp_path / "m")]
+    )
+    assert r.exit_code == 0, r.output
+    res = json.loads((tmp_path / "m" / "train.json").read_text())
+    assert res["counts"]["train"] and 0.0 < res["history"]["temperature"]
+    r = CliRunner().invoke(
+        main,
+        [
+            "nav",
+            "eval",
+            "--model",
+            str(tmp_path / "m" / "tainet.safetensors"),
+            "--seconds",
+            "10",
+            "--out",
+            str(tmp_path / "e"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    for name in (
+        "report.md",
+        "results.json",
+        "trajectories.png",
+        "angular_velocity.png",
+        "confusion.png",
+        "run.html",
+    ):
+        assert (tmp_path / "e" / name).stat().st_size > 0, name
+    res = json.loads((tmp_path / "e" / "results.json").read_text())
+    assert set(res["explore"]) == {"operator", "wta", "confidence", "confidence_speed"}
+    assert "mad_confidence" in res["route"]
