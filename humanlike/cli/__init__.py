@@ -1,8 +1,8 @@
 """The ``humanlike`` command line: ``humanlike <verb> --help`` for each verb.
 
 One module per verb group (:mod:`.learning`: ``compare``, ``fit``; :mod:`.simulate`; :mod:`.eeg`;
-:mod:`.op3`; :mod:`.demo`), each a thin layer of options over library functions. They are
-imported only when their verb runs, so that ``humanlike robots`` does not pay for torch.
+:mod:`.op3`; :mod:`.nav`; :mod:`.demo`), each a thin layer of options over library functions.
+They are imported only when their verb runs, so that ``humanlike robots`` does not pay for torch.
 
 **Errors.** Every verb runs under one handler (:class:`_LazyGroup`): a
 :class:`~humanlike.HumanlikeError` raised anywhere below becomes one line on stderr,
@@ -26,6 +26,7 @@ _LAZY_COMMANDS = {
     "fit": ("humanlike.cli.learning", "fit"),
     "simulate": ("humanlike.cli.simulate", "simulate"),
     "op3": ("humanlike.cli.op3", "op3"),
+    "nav": ("humanlike.cli.nav", "nav"),
     "demo": ("humanlike.cli.demo", "demo"),
     "eeg": ("humanlike.cli.eeg", "eeg"),
     "imitate": ("humanlike.cli.imitation", "imitate"),
