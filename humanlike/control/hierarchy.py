@@ -171,23 +171,30 @@ def _clip_finite(x, lb, ub):
 PIN_TOL = 1e-7
 """[rad/s] joint-range violation above which a joint counts as violating (:func:`_pin_violated`);
 above daqp's own feasibility tolerance on these rows (about 1e-9 rad/s here)."""
+ON_BOUND_TOL = 1e-6
+"""[rad/s] distance within which a joint counts as on its hard bound (:func:`_pin_violated`;
+daqp's default primal tolerance)."""
 
 
 @kernel
 def _pin_violated(x, bu, bl, soft_lb, soft_ub, soft_row):
-    """Pin the joints that violate the joint-range box at ``x``; returns how many.
+    """Pin the joints that violate the joint-range box at ``x`` on a hard bound; returns how
+    many.
 
-    For each joint with ``dist(x_i, [soft_lb_i, soft_ub_i]) > PIN_TOL`` its hard bounds
-    (``bu[i]``, ``bl[i]``) become ``x_i`` (clipped into them) and its joint-range row (at
-    ``soft_row + i``) is widened 1 rad/s beyond the hard box, so that it cannot be active. See
+    For each joint beyond its joint-range bound by more than ``PIN_TOL`` and within
+    ``ON_BOUND_TOL`` of its hard bound on the same side, its hard bounds (``bu[i]``, ``bl[i]``)
+    become ``x_i`` (clipped into them) and its joint-range row (at ``soft_row + i``) is widened
+    1 rad/s beyond the hard box, so that it cannot be active. See
     ``TaskHierarchy._solve_daqp_hqp`` for why this leaves the problem unchanged.
     """
     n = x.shape[0]
     count = 0
     for i in range(n):
         xi = x[i]
-        if xi < soft_lb[i] - PIN_TOL or xi > soft_ub[i] + PIN_TOL:
-            lo, hi = bl[i], bu[i]
+        lo, hi = bl[i], bu[i]
+        low = xi < soft_lb[i] - PIN_TOL and xi <= lo + ON_BOUND_TOL  # below, on the hard bound
+        high = xi > soft_ub[i] + PIN_TOL and xi >= hi - ON_BOUND_TOL
+        if low or high:
             xi = min(max(xi, lo), hi)
             bu[i] = xi
             bl[i] = xi
@@ -648,8 +655,9 @@ class TaskHierarchy:
         otherwise weight each row by ``1 / |row|^2`` instead of by its task's cost); tasks
         without a fixed row count take the generic path.
 
-        With the joint-range level, where the solution violates the joint-range box at some
-        joints, the problem is solved a second time with those joints pinned at their values
+        With the joint-range level, where the solution violates the joint-range box at a joint
+        that sits on its hard bound, the problem is solved a second time with such joints pinned
+        at their values
         (hard bounds ``lb_i = ub_i = v_i``, their joint-range rows out of reach,
         :func:`_pin_violated`). daqp's hierarchical mode can miss a lower level's optimum when a
         violated joint-range row and the hard bound of the same joint are both active (two
@@ -658,9 +666,10 @@ class TaskHierarchy:
         the lexicographic problem unchanged: the joint-range level's optimal violation ``s*`` is
         unique, so every optimum of the levels above the swivel level has
         ``v_i = soft_bound_i + s*_i`` at a violated joint; the first solve's level 0 and
-        joint-range level are exact there (only a lower level was missed). The second solve
-        costs one more daqp call on the cycles with a violation (:attr:`pinned_solves` counts
-        them).
+        joint-range level are exact there (only a lower level was missed). A violated joint
+        inside its hard box is not pinned (no failure seen there, and pinning every violation
+        had re-solved 346 of the 3000 cycles of ``benchmarks/controller_step.py``, against 15
+        now). The second solve costs one more daqp call (:attr:`pinned_solves` counts them).
         """
         n = lb.shape[0]
         soft = soft_lb is not None and soft_ub is not None
