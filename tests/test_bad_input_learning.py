@@ -445,3 +445,33 @@ def test_save_refuses_a_missing_folder_before_writing(files, tmp_path):
         model.save(tmp_path / "missing" / "m.safetensors")
     with pytest.raises(InvalidInputError, match="Expected path to be a file name, got"):
         model.save(tmp_path)
+
+
+# ---------------------------------------------------------------------- garbage files
+def _garbage(kind: str, p: Path) -> Path:
+    import pickle
+
+    if kind == "pickle":
+        p.write_bytes(pickle.dumps({"model": "dcnn"}))
+    elif kind == "torch.save":
+        torch.save({"w": torch.zeros(2)}, str(p))
+    elif kind == "npz":
+        with open(p, "wb") as fh:
+            np.savez(fh, w=np.array([{"a": 1}], dtype=object))
+    elif kind == "empty":
+        p.write_bytes(b"")
+    else:
+        p.write_bytes(b"\x00garbage" * 10)
+    return p
+
+
+@pytest.mark.parametrize("kind", ["pickle", "torch.save", "npz", "empty", "bytes"])
+def test_garbage_model_files_do_not_suggest_unsafe_loading(tmp_path, kind):
+    # issue 11, section 6: numpy/torch text suggested allow_pickle or weights_only=False
+    p = _garbage(kind, tmp_path / "m.safetensors")
+    with pytest.raises(ModelFileError) as exc:
+        load_swivel(p)
+    text = str(exc.value)
+    assert text.startswith(f"{p}: cannot read the model file: it is truncated or corrupt, or not")
+    for word in ("allow_pickle", "weights_only", "pickle"):
+        assert word not in text, text
