@@ -85,7 +85,6 @@ def model():
     return load_swivel("human")
 
 
-
 @pytest.mark.parametrize("case", ["complex", "dict", "ragged", "text"])
 def test_swivel_model_predict_refuses_what_is_not_numbers(model, case):
     value, _ = NOT_NUMBERS[case]
