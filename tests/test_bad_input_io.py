@@ -270,3 +270,45 @@ def test_check_range_and_check_int_messages():
     for x in (True, 2.0, "2", 0, None):
         with pytest.raises(InvalidInputError, match=r"^Expected n an integer >= 1, got "):
             check_int(x, "n", 1)
+
+
+# ------------------------------------------------------------------ the viewer's export
+class _NoScene:
+    """A meshcat connection whose scene must not be fetched: the path is checked first."""
+
+    def static_html(self):
+        raise AssertionError("the scene was fetched before the path was checked")
+
+
+@pytest.fixture
+def viewer_without_server():
+    from humanlike import load_robot
+    from humanlike.viz import Viewer
+
+    v = Viewer(load_robot("kuka_lwr4"), enabled=False)
+    v.enabled, v.vis = True, _NoScene()
+    return v
+
+
+def test_export_html_checks_its_path_before_fetching_the_scene(tmp_path, viewer_without_server):
+    f = tmp_path / "f.txt"
+    f.write_text("x")
+    with pytest.raises(InvalidInputError) as err:  # NotADirectoryError, a traceback, before
+        viewer_without_server.export_html(f / "sub" / "scene.html")
+    assert str(err.value) == (
+        f"Expected path {str(f / 'sub' / 'scene.html')!r} under folders, got {str(f)!r}, a file"
+    )
+    with pytest.raises(
+        InvalidInputError, match=r"^Expected path to be a file name, got .*a folder"
+    ):
+        viewer_without_server.export_html(tmp_path)
+    assert f.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
+
+
+@pytest.mark.parametrize("how", UNWRITABLE)
+def test_export_html_refuses_an_unwritable_folder(
+    tmp_path, monkeypatch, restore_modes, viewer_without_server, how
+):
+    ro = make_unwritable(how, tmp_path, monkeypatch)
+    with pytest.raises(InvalidInputError, match="which cannot be written"):
+        viewer_without_server.export_html(ro / "scene.html")

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._io import atomic_write_text
+from humanlike._io import atomic_write_text, check_output_file
 from humanlike.exceptions import InvalidInputError, VisualizationError
 from humanlike.kinematics import as_pose
 from humanlike.kinematics.resources import robots_dir
@@ -301,12 +301,25 @@ class Viewer:
             The path written, or None when the viewer is disabled.
 
         Raises:
+            InvalidInputError: ``path`` is a folder, or its folder cannot be made or written
+                (checked before the scene is fetched).
             VisualizationError: The scene could not be fetched from the meshcat server.
         """
         if not self.enabled:
             return None
         p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
+        file_above = next((a for a in p.parents if a.exists() and not a.is_dir()), None)
+        if file_above is not None:
+            raise InvalidInputError(
+                f"Expected path {str(p)!r} under folders, got {str(file_above)!r}, a file"
+            )
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # a read-only parent
+            raise InvalidInputError(
+                f"Expected path {str(p)!r} in a folder that can be made, got {exc.strerror or exc}"
+            ) from None
+        check_output_file(p, "path")
         try:
             html = self.vis.static_html()
         except Exception as exc:
