@@ -134,7 +134,8 @@ def write_run_report(results: dict[str, Any], scenes: list[dict[str, Any]], out:
         "",
         f"Time: collection and training {tm['collect_and_train_s']} s "
         f"({tm['resumed_iterations']} iterations read back from `state/`), final evaluation "
-        f"{tm['final_eval_s']} s; load average {tm['load_average_start']} at the start, "
+        f"{tm['final_eval_s']} s (CPU time of the process {tm.get('cpu_s', '-')} s); load "
+        f"average {tm['load_average_start']} at the start, "
         f"{tm['load_average_end']} at the end.",
         "",
         "Files: `results.json` (everything above, per episode), `curves.png` (learning curve, "

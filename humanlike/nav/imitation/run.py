@@ -197,7 +197,7 @@ def run_imitation(
     )
     budget = Budget(iterations=p.iterations, steps_per_task=p.steps_per_task, seed=seed)
     opts = RuleOptions(action_scale=train_env.action_scale)
-    t0, load0 = time.time(), _load()
+    t0, load0, cpu0 = time.time(), _load(), time.process_time()
     times: list[float] = []
 
     def curve(it: int, policy: Any) -> dict[str, Any]:
@@ -255,6 +255,7 @@ def run_imitation(
         "timing": {
             "collect_and_train_s": round(t_collect, 1),
             "final_eval_s": round(t_eval, 1),
+            "cpu_s": round(time.process_time() - cpu0, 1),
             "resumed_iterations": res.resumed_from,
             "load_average_start": load0,
             "load_average_end": _load(),
