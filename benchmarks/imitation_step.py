@@ -4,10 +4,11 @@
     python benchmarks/imitation_step.py --quick     # 60x80, small encoder, 30 steps
 
 For each encoder (small CNN, ResNet-18), model (SMIL, SMIL-LSTM) and image size, prints the
-median of ``steps`` single-image ``Learner.act`` calls (eager PyTorch, ``torch.set_num_threads(1)``,
-untrained weights: the cost does not depend on them), and the ratio to the small SMIL at the
-first size. The depth mapping (``depth_to_input``) is timed apart. The issue's target: <= 5 ms
-for the small encoder. Numbers depend on the machine and its load: say both.
+median of ``steps`` single-image ``Learner.act`` calls (eager PyTorch, one torch thread,
+untrained weights: the cost does not depend on them), the ratio to the small SMIL at the first
+size, and the parameter count (four tasks). The depth mapping (``depth_to_input``) is timed
+apart. The issue's target: <= 5 ms for the small encoder. Numbers depend on the machine and its
+load: say both.
 """
 
 from __future__ import annotations
@@ -58,9 +59,13 @@ def main() -> None:
         for enc in args.encoders.split(","):
             for model in ("smil", "smil-lstm"):
                 learner = Learner(model_config(model, encoder=enc))
+                n = sum(p.numel() for p in learner.net.parameters())
                 t = _median_ms(lambda lr=learner, o=obs: lr.act(o, 1), args.steps)
                 base = base or t
-                print(f"  {enc:9s} {model:10s} {t:7.2f} ms per step  ({t / base:.1f}x small SMIL)")
+                print(
+                    f"  {enc:9s} {model:10s} {t:7.2f} ms per step  ({t / base:.1f}x small SMIL)"
+                    f"  {n:,} parameters"
+                )
 
 
 if __name__ == "__main__":
