@@ -24,6 +24,7 @@ from humanlike.op3.dataset import load_dataset
 from humanlike.op3.exceptions import CheckpointError
 from humanlike.op3.models import build_model, load_model
 from humanlike.op3.train import predict, preset, run_training
+from humanlike.parallel import JobError
 
 KEYS = {"train_loss", "val_loss", "n_params", "train_s", "test_s", "test_mse"}
 # Enough optimiser steps to learn on 32 frames: batch 2, 8 epochs, no augmentation (chosen so
@@ -197,8 +198,9 @@ def test_an_interrupted_run_resumes_to_the_uninterrupted_one(
         return real_augment(*args)
 
     monkeypatch.setattr(train_module, "augment_batch", augment_until_the_first_checkpoint)
-    with pytest.raises(_Interrupted):
+    with pytest.raises(JobError, match=r"op3 model 2 \[roll\]: _Interrupted") as info:
         run_training(cfg, out)
+    assert isinstance(info.value.__cause__, _Interrupted)
     assert torch.load(ckpt, weights_only=True)["epoch"] == 1
     monkeypatch.undo()
     resumed = run_training(cfg, out)
@@ -208,8 +210,9 @@ def test_an_interrupted_run_resumes_to_the_uninterrupted_one(
     assert again["models"]["2"]["history"] == whole["models"]["2"]["history"]
     assert again["models"]["2"]["train_s"] == resumed["models"]["2"]["train_s"]
     other = preset("quick", **RESUMABLE, lr=0.01)
-    with pytest.raises(CheckpointError, match="another configuration"):
+    with pytest.raises(JobError, match="CheckpointError: .*another configuration") as info:
         run_training(other, out)
+    assert isinstance(info.value.__cause__, CheckpointError)
 
 
 def test_bad_training_options():
@@ -268,4 +271,70 @@ def test_a_killed_run_resumes_to_the_uninterrupted_one(tmp_path, quick_data, who
     assert not (out / "results.json").exists()
     resumed = run_training(preset("quick", **RESUMABLE), out)
     assert resumed["models"]["2"]["history"] == whole["models"]["2"]["history"]
+    assert resumed["test"]["pred"] == whole["test"]["pred"]
+
+
+# ---------------------------------------------------------------------- device and precision
+def test_auto_device_falls_back_to_the_cpu_and_cuda_without_a_gpu_is_refused(monkeypatch, tmp_path):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    assert train_module.resolve_device("auto") == torch.device("cpu")
+    assert train_module.resolve_device("cpu") == torch.device("cpu")
+    want = (
+        "expected a CUDA device for device 'cuda', got 0 visible to torch "
+        f"{torch.__version__}; use device 'auto' or 'cpu'"
+    )
+    with pytest.raises(InvalidInputError) as err:
+        run_training(preset("quick", device="cuda", progress=False), tmp_path / "run")
+    assert str(err.value) == want
+    assert not (tmp_path / "run").exists()  # refused before any work
+    res = CliRunner().invoke(
+        main, ["op3", "train", "--preset", "quick", "--device", "cuda", "--out", str(tmp_path)]
+    )
+    assert res.exit_code == 2 and want in " ".join(res.output.split())
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    assert train_module.resolve_device("auto") == torch.device("cuda")
+    assert train_module.amp_dtype("auto", torch.device("cuda")) == torch.float16
+    assert train_module.amp_dtype("auto", torch.device("cpu")) is None
+    assert train_module.amp_dtype("bf16", torch.device("cpu")) == torch.bfloat16
+    with pytest.raises(InvalidInputError, match=r"^expected device among \('cpu', 'cuda', "):
+        preset("quick", device="tpu")
+    with pytest.raises(InvalidInputError, match=r"^expected amp among \('auto', 'off', 'fp16'"):
+        preset("quick", amp="half")
+
+
+def _one_epoch(tmp_path, quick_data, name, **kw):
+    out = _folder(tmp_path, quick_data, name)
+    return run_training(preset("quick", models=(1,), epochs=1, progress=False, **kw), out), out
+
+
+def test_mixed_precision_trains_through_autocast_on_the_cpu(tmp_path, quick_data):
+    """The CUDA code path (autocast, loss in float32, the scaler) with bfloat16 on the CPU:
+    the same batches, losses within bfloat16's precision of float32, not equal to them."""
+    full, _ = _one_epoch(tmp_path, quick_data, "fp32")
+    mixed, out = _one_epoch(tmp_path, quick_data, "bf16", amp="bf16")
+    assert (full["device"], full["amp"], mixed["amp"]) == ("cpu", "off", "bfloat16")
+    a, b = full["models"]["1"]["history"], mixed["models"]["1"]["history"]
+    assert a != b  # autocast ran in bfloat16
+    np.testing.assert_allclose(b["train"], a["train"], rtol=0.05)
+    np.testing.assert_allclose(b["val"], a["val"], rtol=0.05)
+    net, _ = load_model(out / "models" / "model1_roll.safetensors")  # saved in float32
+    assert all(v.dtype == torch.float32 for k, v in net.state_dict().items())
+
+
+@pytest.mark.slow
+def test_float16_with_gradient_scaling_resumes_to_the_uninterrupted_run(tmp_path, quick_data):
+    """float16 autocast and the gradient scaler (CUDA's default; slow on a CPU): the scaler's
+    state is checkpointed and a resumed run gives the uninterrupted one's numbers."""
+    kw = {"models": (1,), "epochs": 2, "progress": False, "amp": "fp16", "checkpoint": True}
+    whole = run_training(preset("quick", **kw), _folder(tmp_path, quick_data, "whole"))
+    out = _folder(tmp_path, quick_data, "resumed")
+    run_training(preset("quick", **dict(kw, epochs=1)), out)
+    state = torch.load(out / "checkpoints" / "model1_roll.pt", weights_only=True)
+    assert state["scaler"]["scale"] > 0 and state["epoch"] == 1
+    # a checkpoint of the 1-epoch config is another configuration: take it over under 2 epochs
+    state["key"] = train_module._config_key(preset("quick", **kw), 1)
+    torch.save(state, out / "checkpoints" / "model1_roll.pt")
+    resumed = run_training(preset("quick", **kw), out)
+    assert resumed["models"]["1"]["history"] == whole["models"]["1"]["history"]
     assert resumed["test"]["pred"] == whole["test"]["pred"]

@@ -331,3 +331,35 @@ def test_compare_completes_when_a_worker_is_killed_midway(cluster, small, tmp_pa
     assert "dask" in result
     local = _compare(small, tmp_path / "local", n_jobs=1)
     assert _numbers(result["dask"]) == _numbers(local)
+
+
+# ---------------------------------------------------------------------- op3 train on the cluster
+_OP3_RUN_KEYS = ("train_s", "test_s", "load_avg", "backend", "torch_threads", "config")
+
+
+def _op3_numbers(res):
+    if isinstance(res, dict):
+        return {k: _op3_numbers(v) for k, v in res.items() if not k.startswith(_OP3_RUN_KEYS)}
+    return res
+
+
+@pytest.mark.slow  # renders images and starts torch in every worker: ~40 s at load 8
+def test_op3_train_one_job_per_model_on_the_cluster_equals_the_local_run(cluster, tmp_path):
+    from humanlike.op3.models import load_model
+    from humanlike.op3.train import predict, preset, run_training
+
+    _, client = cluster
+    cfg = preset("quick", models=(1, 4), epochs=1, n_images=10, n_test_images=4,
+                 progress=False, threads=1)  # fmt: skip
+    local = run_training(cfg, tmp_path / "local")
+    (tmp_path / "dask").mkdir()
+    (tmp_path / "local" / "data").rename(tmp_path / "dask" / "data")  # rendered once
+    dask = run_training(cfg, tmp_path / "dask", backend=Backend("dask", scheduler=client))
+    assert local["backend"] == "local, 1 process" and dask["backend"].startswith("dask, tcp://")
+    assert list(dask["models"]) == ["1", "4"]
+    assert _op3_numbers(dask) == _op3_numbers(local)  # losses and test predictions, exactly
+    images = np.zeros((2, 160, 288, 3), dtype=np.uint8) + 100
+    for m in (1, 4):  # the weights gathered from the workers are the local run's
+        a, _ = load_model(tmp_path / "local" / "models" / f"model{m}_roll.safetensors")
+        b, _ = load_model(tmp_path / "dask" / "models" / f"model{m}_roll.safetensors")
+        assert np.array_equal(predict(a, images), predict(b, images))

@@ -12,6 +12,7 @@ from pathlib import Path
 import click
 
 from humanlike._io import check_output_dir, check_output_file
+from humanlike.cli._backend import backend_options, check_scheduler
 from humanlike.exceptions import DataFormatError
 from humanlike.op3.dataset import generate_dataset, save_dataset
 from humanlike.op3.paper import PAPER_INPUT, PAPER_N_IMAGES, PAPER_PARAMS, PAPER_RESOLUTION
@@ -153,6 +154,28 @@ def generate(
     default=None,
     help="Label = joint position K key presses later (0, the default: the paper's).",
 )
+@click.option(
+    "--device",
+    type=click.Choice(["cpu", "cuda", "auto"]),
+    default="cpu",
+    show_default=True,
+    help="Where to train: auto takes CUDA where torch sees a GPU, else the CPU.",
+)
+@click.option(
+    "--amp",
+    type=click.Choice(["auto", "off", "fp16", "bf16"]),
+    default="auto",
+    show_default=True,
+    help="Mixed precision: auto is float16 with gradient scaling on CUDA, off on the CPU.",
+)
+@click.option(
+    "--jobs",
+    "n_jobs",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Models trained at once (one process each; default 1, or --scheduler local's cores).",
+)
+@backend_options
 def train(
     joint: str,
     models_text: str,
@@ -164,13 +187,23 @@ def train(
     seed: int | None,
     no_progress: bool,
     lookahead: int | None,
+    device: str,
+    amp: str,
+    n_jobs: int | None,
+    backend: str,
+    scheduler: str | None,
 ) -> None:
     """Train the models and write report.md, results.json and plots into OUT.
 
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
     command), small (240x426, 1200 frames, 12 epochs: about 20 min), quick (seconds, tests).
+    Each model is one job: --jobs N trains N at a time, --backend dask on a Dask cluster
+    (docs/cluster.md); --device cuda (or auto) on a GPU with mixed precision.
     """
     from humanlike.op3.train import preset, run_training
+    from humanlike.parallel import Backend
+
+    scheduler = check_scheduler(backend, scheduler)
 
     cfg = preset(
         preset_name,
@@ -182,16 +215,25 @@ def train(
         seed=seed,
         progress=not no_progress,
         lookahead=lookahead,
+        device=device,
+        amp=amp,
     )
     check_output_dir(out, "--out")  # before the training: a bad folder fails now
-    results = run_training(cfg, out)
+    if backend == "local" and not n_jobs:
+        where = None  # one model after the other in this process, as before
+    else:
+        where = Backend(backend, workers=n_jobs, scheduler=scheduler, threads=1)
+    results = run_training(cfg, out, backend=where)
     for m, r in results["models"].items():
         click.echo(
             f"Model {m}: train {r['train_loss']:.5f}  val {r['val_loss']:.5f}  "
             f"params {r['n_params']:,}  train {r['train_s']:.1f} s  "
             f"test {r['test_s']:.2f} s"
         )
-    click.echo(f"report: {Path(out) / 'report.md'}")
+    click.echo(
+        f"report: {Path(out) / 'report.md'} ({results['backend']}, {results['device']}, "
+        f"mixed precision {results['amp']})"
+    )
 
 
 @op3.command()

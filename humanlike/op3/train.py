@@ -7,6 +7,20 @@ and the held-out orange-ball test manipulation, trains each model with Adam on t
 state is saved after every epoch (weights, optimiser, and every random generator's state) and
 a rerun of the same command resumes where it stopped, to the numbers an uninterrupted run gives.
 
+Each model is one job of :func:`humanlike.parallel.map_jobs` (``backend=``): by default they run
+one after the other in this process, as before; ``Backend(workers=N)`` trains N at a time in a
+local process pool, ``Backend("dask", ...)`` on a Dask cluster. A job reads the demonstrations
+from ``out/data`` (written here first: Dask workers on other machines need ``out`` on a shared
+file system, as the checkpoints do) and returns plain data (losses, the weights as arrays, the
+test predictions); the model files and the report are written here.
+
+``device`` (``"cpu"``, ``"cuda"``, ``"cuda:N"`` or ``"auto"``: CUDA where torch sees one) places
+the training; ``amp`` its mixed precision: ``"auto"`` is float16 autocast with gradient scaling
+on CUDA (the paper's Titan X class of GPU runs convolutions in half precision much faster) and
+full float32 on the CPU (where float16 is slower); ``"fp16"``, ``"bf16"`` or ``"off"`` force
+one. Augmentation and batch order are drawn on the CPU in every case, so a CUDA run sees the
+same batches as a CPU run.
+
 Losses are mean squared errors of the joint position [rad^2], the unit of the paper's tables.
 """
 
@@ -48,15 +62,26 @@ from humanlike.op3.paper import (
 )
 from humanlike.op3.report import write_report
 from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
+from humanlike.parallel import Backend, map_jobs
 
 __all__ = [
+    "AMP_MODES",
+    "DEVICES",
     "Op3TrainConfig",
     "PRESETS",
+    "amp_dtype",
     "preset",
+    "resolve_device",
     "run_training",
     "to_tensor",
     "predict",
 ]
+
+DEVICES = ("cpu", "cuda", "auto")
+"""The ``device`` choices (``"cuda:N"`` names one GPU)."""
+
+AMP_MODES = ("auto", "off", "fp16", "bf16")
+"""The ``amp`` choices: auto (float16 on CUDA, off on the CPU), off, float16, bfloat16."""
 
 
 @dataclass
@@ -83,6 +108,9 @@ class Op3TrainConfig:
         preset: Name of the preset this config came from (report only).
         lookahead: 0 (the paper): label = the joint position recorded with the image; k > 0
             (ours, for the closed loop): the position k key presses later.
+        device: ``"cpu"``, ``"cuda"``, ``"cuda:N"`` or ``"auto"`` (CUDA where available).
+        amp: Mixed precision: ``"auto"`` (float16 autocast and gradient scaling on CUDA, off on
+            the CPU), ``"off"``, ``"fp16"`` or ``"bf16"``.
     """
 
     joint: str = "roll"
@@ -101,6 +129,8 @@ class Op3TrainConfig:
     progress: bool = True
     preset: str = "custom"
     lookahead: int = 0
+    device: str = "cpu"
+    amp: str = "auto"
 
     def validate(self) -> None:
         """Raise :class:`InvalidInputError` for an impossible configuration."""
@@ -129,6 +159,39 @@ class Op3TrainConfig:
             raise InvalidInputError(f"expected seed >= 0, got {self.seed}")
         if self.threads is not None and self.threads < 1:
             raise InvalidInputError(f"expected threads >= 1 or None, got {self.threads}")
+        dev = str(self.device)
+        if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):
+            raise InvalidInputError(
+                f"expected device among {DEVICES} or 'cuda:N', got {self.device!r}"
+            )
+        if self.amp not in AMP_MODES:
+            raise InvalidInputError(f"expected amp among {AMP_MODES}, got {self.amp!r}")
+
+
+def resolve_device(name: str) -> torch.device:
+    """The torch device of a ``device`` choice; ``"auto"`` is CUDA where torch sees one.
+
+    Raises:
+        InvalidInputError: A CUDA device was asked for and torch sees none (or not that one).
+    """
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(name)
+    if dev.type == "cuda":
+        n = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if n == 0 or (dev.index or 0) >= n:
+            raise InvalidInputError(
+                f"expected a CUDA device for device {name!r}, got {n} visible to torch "
+                f"{torch.__version__}; use device 'auto' or 'cpu'"
+            )
+    return dev
+
+
+def amp_dtype(amp: str, device: torch.device) -> torch.dtype | None:
+    """The autocast dtype of an ``amp`` choice on ``device`` (None: full float32)."""
+    if amp == "auto":
+        return torch.float16 if device.type == "cuda" else None
+    return {"off": None, "fp16": torch.float16, "bf16": torch.bfloat16}[amp]
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -174,6 +237,8 @@ def to_tensor(images: np.ndarray) -> torch.Tensor:
 def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray:
     """Joint positions [rad], shape ``(N,)``, predicted from ``uint8`` images ``(N, H, W, 3)``.
 
+    Runs in float32 on the device of ``net``'s weights.
+
     Raises:
         ImageShapeError: The images are not ``uint8`` of shape ``(N, H, W, 3)`` (float images
             would be scaled by 1/255 a second time) or do not match the model's input size.
@@ -185,8 +250,9 @@ def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray
         )
     was = net.training
     net.eval()
+    dev = next(net.parameters()).device
     out = [
-        net(to_tensor(images[i : i + batch_size])).numpy()
+        net(to_tensor(images[i : i + batch_size]).to(dev)).float().cpu().numpy()
         for i in range(0, len(images), batch_size)
     ]
     net.train(was)
@@ -232,7 +298,7 @@ def _load_avg() -> float | None:
 
 def _config_key(cfg: Op3TrainConfig, model: int) -> str:
     d = asdict(cfg)
-    for k in ("models", "threads", "progress", "checkpoint"):
+    for k in ("models", "threads", "progress", "checkpoint", "device", "amp"):
         d.pop(k)
     d["model"] = model
     return json.dumps(d, sort_keys=True)
@@ -254,6 +320,7 @@ def _resume(
     opt: torch.optim.Optimizer,
     gen: torch.Generator,
     order_rng: np.random.Generator,
+    scaler: torch.amp.GradScaler | None = None,
 ) -> tuple[dict[str, list[float]], float, int]:
     """Restore a checkpoint into ``net``, ``opt`` and the generators; ``(hist, train_s, epoch)``.
 
@@ -269,7 +336,7 @@ def _resume(
     fix = "; delete it to start this model afresh"
     check_regular_file(ckpt, "checkpoint", CheckpointError)
     try:
-        state = torch.load(ckpt, weights_only=True)
+        state = torch.load(ckpt, weights_only=True, map_location="cpu")
     except Exception as exc:
         raise CheckpointError(
             f"cannot read checkpoint {ckpt} ({type(exc).__name__}): expected a checkpoint "
@@ -304,7 +371,7 @@ def _resume(
         )
     if not isinstance(state["net"], dict):
         raise CheckpointError(f"checkpoint {ckpt}: expected the weights as a dict{fix}")
-    check_state(state["net"], net.state_dict(), f"checkpoint {ckpt}")
+    check_state(state["net"], net.state_dict(), f"checkpoint {ckpt}")  # dtypes, shapes
     opt_tensors = [
         v
         for s in (state["opt"].get("state", {}) if isinstance(state["opt"], dict) else {}).values()
@@ -321,6 +388,11 @@ def _resume(
         order_rng.bit_generator.state = state["order_rng"]
         if "torch_rng" in state:  # dropout draws from torch's global generator
             torch.set_rng_state(state["torch_rng"])
+        dev = next(net.parameters()).device
+        if "cuda_rng" in state and dev.type == "cuda":  # ... on CUDA from the device's one
+            torch.cuda.set_rng_state(state["cuda_rng"], dev)
+        if scaler is not None and state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
     except (RuntimeError, ValueError, TypeError, KeyError, IndexError) as exc:
         raise CheckpointError(
             f"checkpoint {ckpt}: optimiser or generator state does not fit this run "
@@ -340,9 +412,16 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
         )
     ]
     torch.manual_seed(cfg.seed + m)
+    device = resolve_device(cfg.device)
     net = build_model(m, (3, cfg.height, cfg.width))
     net.set_label_stats(float(y_all[tr_idx].mean()), float(max(y_all[tr_idx].std(), 1e-3)))
+    net.to(device)
+    if device.type == "cuda":
+        torch.cuda.manual_seed(cfg.seed + m)  # dropout on the device draws from its generator
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    dtype = amp_dtype(cfg.amp, device)
+    # gradient scaling keeps float16 gradients from underflowing; bfloat16 needs none
+    scaler = torch.amp.GradScaler(device.type, enabled=dtype == torch.float16)
     gen = torch.Generator().manual_seed(cfg.seed * 1000 + m)
     order_rng = np.random.default_rng(cfg.seed * 1000 + m)
     hist: dict[str, list[float]] = {"train": [], "val": []}
@@ -350,7 +429,7 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
     ckpt = out / "checkpoints" / f"model{m}_{cfg.joint}.pt"
     key = _config_key(cfg, m)
     if cfg.checkpoint and (ckpt.exists() or ckpt.is_symlink()):
-        hist, train_s, start_epoch = _resume(ckpt, key, cfg, net, opt, gen, order_rng)
+        hist, train_s, start_epoch = _resume(ckpt, key, cfg, net, opt, gen, order_rng, scaler)
     n_batches = math.ceil(len(over) / cfg.batch_size)
     bar = None
     if cfg.progress:
@@ -371,10 +450,16 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
             idx = np.sort(perm[b * cfg.batch_size : (b + 1) * cfg.batch_size])
             x = augment_batch(to_tensor(train.images[idx]), cfg.augment, gen)
             y = add_label_noise(torch.from_numpy(y_all[idx]).float(), cfg.augment.label_noise, gen)
+            x, y = x.to(device), y.to(device)  # drawn on the CPU: the same batches anywhere
             opt.zero_grad()
-            loss = torch.mean((net(x) - y) ** 2)
-            loss.backward()
-            opt.step()
+            with torch.autocast(
+                device.type, dtype=dtype or torch.float32, enabled=dtype is not None
+            ):
+                pred = net(x)
+            loss = torch.mean((pred.float() - y) ** 2)
+            scaler.scale(loss).backward()
+            scaler.step(opt)
+            scaler.update()
             total += float(loss.detach()) * len(idx)
             count += len(idx)
             if bar is not None:
@@ -394,6 +479,12 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
                         "gen": gen.get_state(),
                         "order_rng": order_rng.bit_generator.state,
                         "torch_rng": torch.get_rng_state(),
+                        **(
+                            {"cuda_rng": torch.cuda.get_rng_state(device)}
+                            if device.type == "cuda"
+                            else {}
+                        ),
+                        "scaler": scaler.state_dict() if scaler.is_enabled() else {},
                         "hist": hist,
                         "train_s": train_s,
                         "epoch": epoch + 1,
@@ -402,6 +493,7 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
                 )
     if bar is not None:
         bar.close()
+    net.to("cpu")
     return {
         "net": net,
         "hist": hist,
@@ -413,24 +505,77 @@ def _train_one(cfg: Op3TrainConfig, m: int, train: Op3Dataset, out: Path) -> dic
     }
 
 
-def run_training(cfg: Op3TrainConfig, out: str | Path) -> dict[str, Any]:
+_JOB_DATA: dict[str, tuple[Op3Dataset, Op3Dataset]] = {}  # per process: data of a run folder
+
+
+def _data_key(cfg: Op3TrainConfig, out: Path) -> str:
+    return f"{out.resolve()}|{cfg.height}x{cfg.width}|{cfg.n_images}|{cfg.n_test_images}|{cfg.seed}"
+
+
+def _model_job(shared: dict[str, Any], m: int) -> dict[str, Any]:
+    """Train model ``m`` where it landed and test it: plain data back (weights as arrays)."""
+    cfg: Op3TrainConfig = shared["cfg"]
+    out = Path(shared["out"])
+    key = _data_key(cfg, out)
+    if key not in _JOB_DATA:
+        _JOB_DATA.clear()
+        _JOB_DATA[key] = _data(cfg, out)  # written by run_training: here it is read
+    train, test = _JOB_DATA[key]
+    r = _train_one(cfg, m, train, out)
+    net = r.pop("net")
+    t0 = time.perf_counter()
+    pred = predict(net, test.images)
+    r["test_s"] = time.perf_counter() - t0
+    r["pred"] = pred.tolist()
+    r["n_params"] = net.n_params()
+    r["state"] = {k: v.detach().cpu().numpy() for k, v in net.state_dict().items()}
+    r["torch_threads"] = torch.get_num_threads()
+    return r
+
+
+def run_training(
+    cfg: Op3TrainConfig, out: str | Path, *, backend: Backend | None = None
+) -> dict[str, Any]:
     """Train ``cfg.models`` and write the report into ``out``.
 
     Args:
         cfg: The run (see :func:`preset`).
         out: Output folder (created).
+        backend: Where the models train, one job each (:class:`humanlike.parallel.Backend`);
+            default: one after the other in this process with ``cfg.threads`` torch threads,
+            as before. A local pool or Dask ``LocalCluster`` without ``cfg.threads`` gives each
+            job the cores divided by the workers. The numbers do not depend on it at equal
+            threads (each model seeds its own generators).
 
     Returns:
         The content of ``results.json``: ``{"config", "resolution", "models": {"<m>":
         {"train_loss", "val_loss", "n_params", "train_s", "test_s", ...}}, ...}``.
+
+    Raises:
+        InvalidInputError: A CUDA device asked for where torch sees none (before any work).
+        humanlike.parallel.JobError: Models whose training raised (the others are saved).
     """
     cfg.validate()
+    resolve_device(cfg.device)  # a missing GPU fails now, not in a worker
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    if cfg.threads:
+    if backend is None:
+        backend = Backend(workers=1, threads=cfg.threads)
+    elif backend.threads == 1 and cfg.threads is None and backend.kind == "local":
+        n = max(1, (os.cpu_count() or 1) // max(1, min(backend.n_workers(), len(cfg.models))))
+        backend = replace(backend, threads=n)
+    elif cfg.threads is not None:
+        backend = replace(backend, threads=cfg.threads)
+    inline = backend.kind == "local" and (backend.n_workers() == 1 or len(cfg.models) == 1)
+    if cfg.threads and inline:
         torch.set_num_threads(int(cfg.threads))
     train, test = _data(cfg, out)
     y_test = test.labels(cfg.joint, cfg.lookahead)
+    job_cfg = cfg if inline else replace(cfg, progress=False)  # no bars from the workers
+    shared = {"cfg": job_cfg, "out": str(out)}
+    if inline:  # the data just read serve the jobs run here
+        _JOB_DATA.clear()
+        _JOB_DATA[_data_key(cfg, out)] = (train, test)
     results: dict[str, Any] = {
         "config": asdict(cfg),
         "joint": cfg.joint,
@@ -440,16 +585,18 @@ def run_training(cfg: Op3TrainConfig, out: str | Path) -> dict[str, Any]:
         "test_object": TEST_OBJECT,
         "torch_threads": torch.get_num_threads(),
         "torch_version": torch.__version__,
+        "device": str(resolve_device(cfg.device)),
+        "amp": str(amp_dtype(cfg.amp, resolve_device(cfg.device)) or "off").replace("torch.", ""),
+        "backend": backend.describe(),
         "load_avg_start": _load_avg(),
         "models": {},
         "test": {"real": y_test.tolist(), "pred": {}},
     }
-    for m in cfg.models:
-        r = _train_one(cfg, m, train, out)
-        net = r["net"]
-        t0 = time.perf_counter()
-        pred = predict(net, test.images)
-        test_s = time.perf_counter() - t0
+
+    def done(i: int, r: dict[str, Any]) -> None:
+        m = cfg.models[i]
+        net = build_model(m, (3, cfg.height, cfg.width))
+        net.load_state_dict({k: torch.from_numpy(v) for k, v in r["state"].items()})
         save_model(
             net,
             out / "models" / f"model{m}_{cfg.joint}.safetensors",
@@ -462,20 +609,35 @@ def run_training(cfg: Op3TrainConfig, out: str | Path) -> dict[str, Any]:
                 "lookahead": cfg.lookahead,
             },
         )
+        results["torch_threads"] = r["torch_threads"]
         results["models"][str(m)] = {
             "kind": "CNN-LSTM" if m >= 4 else "CNN",
             "train_loss": r["hist"]["train"][-1],
             "val_loss": r["hist"]["val"][-1],
-            "n_params": net.n_params(),
+            "n_params": r["n_params"],
             "train_s": r["train_s"],
-            "test_s": test_s,
-            "test_mse": float(np.mean((pred - y_test) ** 2)),
+            "test_s": r["test_s"],
+            "test_mse": float(np.mean((np.asarray(r["pred"]) - y_test) ** 2)),
             "history": r["hist"],
             "n_train": r["n_train"],
             "n_val": r["n_val"],
         }
-        results["test"]["pred"][str(m)] = pred.tolist()
+        results["test"]["pred"][str(m)] = r["pred"]
         results["load_avg_end"] = _load_avg()
+        # in the models' order, whichever finished first
+        results["models"] = {str(k): results["models"][str(k)] for k in cfg.models
+                             if str(k) in results["models"]}  # fmt: skip
+        results["test"]["pred"] = {str(k): results["test"]["pred"][str(k)] for k in cfg.models
+                                   if str(k) in results["test"]["pred"]}  # fmt: skip
         atomic_write_text(out / "results.json", json.dumps(results, indent=1))
+
+    map_jobs(
+        _model_job,
+        list(cfg.models),
+        shared,
+        backend=backend,
+        names=[f"op3 model {m} [{cfg.joint}]" for m in cfg.models],
+        on_done=done,
+    )
     write_report(results, out)
     return results
