@@ -207,13 +207,16 @@ def test_sensing_range_noise_and_dropout(world):
 
 
 _JIT_SCRIPT = """
-import json, numpy as np
+import json, warnings, numpy as np
+warnings.simplefilter("ignore")  # numpy warns of the generator's intended uint64 wrap-around
 from humanlike.nav import DepthCamera, generate_world
 from humanlike.nav.collision import clearance
 w = generate_world(5, nx=2, ny=2)
 cam = DepthCamera(width=20, height=15)
 d = cam.exact_depth(w, [2.4, 2.4, 0.3])
-print(json.dumps([np.where(np.isfinite(d), d, -1).tolist(), clearance(w.obstacles, 2.4, 2.4, 0.5)]))
+img = cam.render(w, [2.4, 2.4, 0.3], np.random.default_rng(3))  # noise and dropout too
+print(json.dumps([np.where(np.isfinite(d), d, -1).tolist(), clearance(w.obstacles, 2.4, 2.4, 0.5),
+                  img.tolist()]))
 """
 
 
@@ -232,6 +235,7 @@ def test_kernels_give_the_same_depth_as_plain_python():
         outs.append(json.loads(r.stdout.strip().splitlines()[-1]))
     np.testing.assert_allclose(outs[0][0], outs[1][0], atol=1e-12)
     assert outs[0][1] == pytest.approx(outs[1][1], abs=1e-12)
+    assert outs[0][2] == outs[1][2]
 
 
 @pytest.mark.parametrize(
@@ -287,3 +291,12 @@ def test_env_runs_are_reproducible(world):
 
     a, b = run(), run()
     assert np.array_equal(a.pose, b.pose) and np.array_equal(a.depth, b.depth)
+
+
+def test_the_world_layer_loads_without_torch():
+    code = (
+        "import sys, humanlike.nav, humanlike.nav.operator, humanlike.nav.dataset\n"
+        "assert 'torch' not in sys.modules, 'torch loaded'\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]

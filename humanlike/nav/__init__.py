@@ -13,9 +13,17 @@ camera. The layers, one concept per module, lowest first:
 * :mod:`~humanlike.nav.env`: :class:`NavEnv`, the step API (``reset``, ``step(omega)``);
 * :mod:`~humanlike.nav.operator`: :class:`HumanOperator`, the human-like joystick expert
   (``op(obs) -> JoystickCommand(axis, omega, label)``, ``op.intent(pose)``), and
-  :func:`discretise`, the five classes of a joystick log.
+  :func:`discretise`, the five classes of a joystick log;
+* :mod:`~humanlike.nav.dataset`: operator-labelled frames, the paper's balanced sampling;
+* :mod:`~humanlike.nav.tainet`: TaiNet, the paper's CNN, and its model file;
+* :mod:`~humanlike.nav.decision`: winner-take-all, ``<Omega*, c>``, temperature, speed,
+  :class:`~humanlike.nav.decision.TaiNetPolicy`;
+* :mod:`~humanlike.nav.train`: presets (``paper``, ``large``, ``quick``) and training;
+* :mod:`~humanlike.nav.evaluate` and :mod:`~humanlike.nav.scene`: evaluation in unseen worlds,
+  the report, the meshcat animation.
 
-Torch is not imported by these modules (nor by this package).
+Torch is imported by :mod:`~.tainet`, :mod:`~.decision`, :mod:`~.train` and :mod:`~.evaluate`
+only; this package and the modules above them load without it (tested).
 """
 
 from humanlike.nav.base import BaseStep, DiffDriveBase

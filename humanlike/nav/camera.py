@@ -17,8 +17,9 @@ depth measured along the optical axis (z-depth, as the Kinect reports it). The i
    low-reflectance spots).
 
 The image is float32, shape ``(height, width)``, metres, 0 for missing; row 0 is the top, column
-0 the left of the image (the robot's left). Noise and dropout are drawn in the compiled pass from
-a seed taken from the ``rng`` passed in, so a seeded generator makes every image reproducible.
+0 the left of the image (the robot's left). Noise and dropout are drawn in the compiled pass by
+a splitmix64 generator seeded from the ``rng`` passed in (normals by Marsaglia's polar method,
+dropouts as geometric gaps between them), so a seeded generator makes every image reproducible.
 
 **Renderer.** The world is planar with vertical prisms (:mod:`~humanlike.nav.world`), so each
 image column is one horizontal ray: the kernel intersects it once with every solid's footprint
@@ -140,22 +141,66 @@ def _cast(
             out[v, u] = d if best < t_cap and d <= max_range else np.inf
 
 
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@kernel
+def _uniform(state):  # pragma: no cover - compiled
+    """A uniform in [0, 1) from splitmix64 (Steele, Lea and Flood 2014); ``state`` uint64 (1,)."""
+    state[0] += _GOLDEN
+    x = state[0]
+    x = (x ^ (x >> np.uint64(30))) * _MIX1
+    x = (x ^ (x >> np.uint64(27))) * _MIX2
+    x ^= x >> np.uint64(31)
+    return float(x >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@kernel
+def _gap(state, p):  # pragma: no cover - compiled
+    """Valid pixels before the next dropout: geometric with success probability ``p``."""
+    return int(math.log(1.0 - _uniform(state)) / math.log(1.0 - p))
+
+
 @kernel
 def _sense(exact, lo, hi, noise, dropout, seed, out):  # pragma: no cover - compiled
-    """Range cut, axial noise and dropout in one pass (Numba's own generator, seeded)."""
-    np.random.seed(seed)
+    """Range cut, axial noise (Marsaglia's polar normals) and dropout in one pass."""
+    state = np.empty(1, np.uint64)
+    state[0] = np.uint64(seed) * _GOLDEN + np.uint64(1)
     H, W = exact.shape
+    nxt = _gap(state, dropout) if dropout > 0.0 else -1
+    spare = 0.0
+    have = False
     for v in range(H):
         for u in range(W):
             z = exact[v, u]
             if not (lo <= z <= hi):
                 out[v, u] = 0.0
                 continue
-            if dropout > 0.0 and np.random.random() < dropout:
+            if nxt == 0:
+                nxt = _gap(state, dropout)
                 out[v, u] = 0.0
                 continue
+            nxt -= 1
             if noise > 0.0:
-                z += noise * (0.0012 + 0.0019 * (z - 0.4) ** 2) * np.random.standard_normal()
+                if have:
+                    g = spare
+                    have = False
+                else:
+                    r = 2.0
+                    x1 = 0.0
+                    x2 = 0.0
+                    while r >= 1.0 or r == 0.0:
+                        x1 = 2.0 * _uniform(state) - 1.0
+                        x2 = 2.0 * _uniform(state) - 1.0
+                        r = x1 * x1 + x2 * x2
+                    f = math.sqrt(-2.0 * math.log(r) / r)
+                    g = x1 * f
+                    spare = x2 * f
+                    have = True
+                d = z - 0.4
+                z += noise * (0.0012 + 0.0019 * d * d) * g
             out[v, u] = z
 
 
