@@ -167,3 +167,16 @@ def test_save_load_round_trip_and_corrupt_file(tmp_path):
         CollectionStateError, match="expected a policy file written by Learner.save"
     ):
         Learner.load(path)
+
+
+@pytest.mark.parametrize("model", ["smil", "smil-lstm", "pertask"])
+def test_doubt_is_the_dropout_spread_and_leaves_the_memory_alone(model):
+    obs = np.random.default_rng(1).random((1, 48, 64)).astype(np.float32)
+    learner = Learner(model_config(model))
+    d = learner.doubt(obs, 2, k=8)
+    assert d > 0.0
+    a = learner.act(obs, 2)
+    learner.reset()
+    learner.doubt(obs, 2)
+    np.testing.assert_allclose(learner.act(obs, 2), a, rtol=1e-6)  # doubt did not step the LSTM
+    assert Learner(model_config(model, dropout=0.0)).doubt(obs, 2) == 0.0
