@@ -56,11 +56,15 @@ def make_source(arm, args):
     else:
         model = humanlike.fit_swivel(max_epochs=args.fit_epochs, seed=0)
         name = f"dcnn fitted here ({args.fit_epochs} epochs)"
-    ctrl = HumanlikeController(arm)
-    st = ctrl.reference_state()
-    w_in_hand = st.hand_rotation.T @ (st.wrist - st.hand_position)
-    scale = (arm.upper_arm_length + arm.forearm_length) / REFERENCE_ARM_LENGTH
-    src = HumanSwivelSource(model, arm.geometry.shoulder, w_in_hand, scale, np.zeros(3), np.eye(3))
+    # the teleop mapping for any 7-DoF arm: its wrist point fixed in the hand frame
+    # (Arm.wrist_in_hand: W on an S-R-S arm, the origin of joint 7 on the Panda), its shoulder
+    # point and its arm length |E - S| + |W - E| at home (constant for the Panda's points too)
+    st = HumanlikeController(arm, q0=arm.home).reference_state()
+    length = float(np.linalg.norm(st.elbow - st.shoulder) + np.linalg.norm(st.wrist - st.elbow))
+    scale = length / REFERENCE_ARM_LENGTH
+    src = HumanSwivelSource(
+        model, st.shoulder.copy(), arm.wrist_in_hand, scale, np.zeros(3), np.eye(3)
+    )
     return src, name
 
 
