@@ -70,8 +70,8 @@ def _run_curves(results: dict[str, Any], path: Path) -> None:
     for s in stats:
         ep = s["epochs"]
         x = [s["iteration"] + (e["epoch"] + 1) / max(len(ep), 1) for e in ep]
-        ax[2].plot(x, [e["train_loss"] for e in ep], "b-")
-        ax[2].plot(x, [e["val_loss"] for e in ep], "r-")
+        ax[2].plot(x, [e["train_loss"] for e in ep], "b.-")
+        ax[2].plot(x, [e["val_loss"] for e in ep], "r.-")
     ax[2].set(
         xlabel="iteration + epoch",
         ylabel="masked MSE (scaled)",
