@@ -336,3 +336,16 @@ def test_angle_helpers_still_wrap():
     assert angle_diff(np.pi - 0.1, -np.pi + 0.1) == pytest.approx(-0.2)
     assert angle_rmse([3.1, 0.0], [-3.1, 0.0]) == pytest.approx(np.sqrt(0.5) * (2 * np.pi - 6.2))
     assert np.isnan(wrap_angle(np.nan))  # element-wise: NaN in, NaN out (documented)
+
+
+def test_frame_names_and_generators_that_are_not_those(lwr):
+    with pytest.raises(InvalidInputError) as exc:  # a pinocchio ArgumentError before
+        lwr.frame_id(5)
+    assert str(exc.value) == "Expected a frame name (str), got int"
+    with pytest.raises(InvalidInputError, match=r"^Expected a frame name \(str\), got int$"):
+        lwr.frame_placement(lwr.home, 5)
+    with pytest.raises(InvalidInputError) as exc:  # an AttributeError before
+        lwr.random_configuration("seed")
+    assert str(exc.value) == "Expected rng as a numpy.random.Generator or None, got str"
+    q = lwr.random_configuration(np.random.default_rng(0))
+    assert lwr.within_limits(q)

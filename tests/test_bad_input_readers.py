@@ -16,19 +16,25 @@ import numpy as np
 import pytest
 
 from humanlike.datasets import (
+    ComfortPrior,
     Demonstration,
+    check_consistent,
+    default_demonstrations,
+    generate_demonstration,
     group_folds,
     load_demonstrations,
+    load_prior,
     parse_name,
     read_arm_csv,
     read_kinect_csv,
     split_segments,
+    well_conditioned_frames,
     write_arm_csv,
 )
 from humanlike.datasets import readers as readers_module
 from humanlike.datasets.features import pose_features
 from humanlike.datasets.readers import parse_vector
-from humanlike.exceptions import DataFormatError, HumanlikeError, InvalidInputError
+from humanlike.exceptions import DataFormatError, HumanlikeError, InvalidInputError, ModelFileError
 
 HEADER = "t,shoulder_x,shoulder_y,shoulder_z,elbow_x,elbow_y,elbow_z,wrist_x,wrist_y,wrist_z"
 
@@ -375,3 +381,111 @@ def test_paths_that_are_not_paths(path):
             load_demonstrations(path)
         else:
             read_arm_csv(path)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------ the rest of the datasets API
+def _demo_fixture():
+    return Demonstration(*_rows())
+
+
+@pytest.mark.parametrize(
+    ("call", "cls", "message"),
+    [
+        (lambda d, p: d.select("x"), InvalidInputError, "Expected idx as a slice, integer "),
+        (lambda d, p: d.select(np.ones(3, bool)), InvalidInputError, "Expected idx as a slice"),
+        (lambda d, p: d.select(slice(0, 1)), InvalidInputError, "Expected at least 2 samples"),
+        (
+            lambda d, p: d.well_conditioned(min_elbow_offset="x"),
+            InvalidInputError,
+            "Expected min_elbow_offset >= 0 [m], got 'x'",
+        ),
+        (
+            lambda d, p: d.well_conditioned(min_axis_angle=True),
+            InvalidInputError,
+            "Expected min_axis_angle in [0, pi/2] [rad], got True",
+        ),
+        (
+            lambda d, p: split_segments("x.csv", 2),
+            InvalidInputError,
+            "Expected demo as a Demonstration, got str",
+        ),
+        (
+            lambda d, p: write_arm_csv("x", p / "a.csv"),
+            InvalidInputError,
+            "Expected demo as a Demonstration, got str",
+        ),
+        (
+            lambda d, p: write_arm_csv(d, 5),
+            InvalidInputError,
+            "Expected path as a file name, got int",
+        ),
+        (
+            lambda d, p: write_arm_csv(d, p),
+            InvalidInputError,
+            "Expected path to be a file name, got ",
+        ),
+        (
+            lambda d, p: write_arm_csv(d, p / "no" / "a.csv"),
+            InvalidInputError,
+            "Expected the parent folder of path ",
+        ),
+        (
+            lambda d, p: check_consistent("x"),
+            InvalidInputError,
+            "Expected demos as a sequence of Demonstration objects, got str",
+        ),
+        (
+            lambda d, p: check_consistent([d, "x"]),
+            InvalidInputError,
+            "Expected demos as Demonstration objects, got str at index 1",
+        ),
+        (
+            lambda d, p: well_conditioned_frames("x", "y", "z"),
+            InvalidInputError,
+            "Expected shoulder to be real numbers of shape (n, 3) [m], got str",
+        ),
+        (
+            lambda d, p: generate_demonstration("reach", seed="5"),
+            InvalidInputError,
+            "Expected seed an integer >= 0, got '5'",
+        ),
+        (
+            lambda d, p: generate_demonstration("reach", n_samples=2.5),
+            InvalidInputError,
+            "Expected n_samples an integer >= 20, got 2.5",
+        ),
+        (
+            lambda d, p: default_demonstrations("x"),
+            InvalidInputError,
+            "Expected seed an integer >= 0, got 'x'",
+        ),
+        (
+            lambda d, p: ComfortPrior().save(p),
+            InvalidInputError,
+            "Expected path to be a file name, got ",
+        ),
+        (
+            lambda d, p: ComfortPrior().save(p / "no" / "prior.json"),
+            InvalidInputError,
+            "Expected the parent folder of path ",
+        ),
+        (lambda d, p: load_prior(5), ModelFileError, "Expected a prior file path, got int"),
+    ],
+)
+def test_datasets_entry_points_refuse_bad_arguments_by_name(tmp_path, call, cls, message):
+    # each was a raw IndexError, TypeError, AttributeError, ValueError or OSError before
+    with pytest.raises(cls) as err:
+        call(_demo_fixture(), tmp_path)
+    assert str(err.value).startswith(message), str(err.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing written
+
+
+def test_the_prior_file_keeps_the_usual_mode(tmp_path):
+    # it was written through mkstemp, which makes 0600 files
+    import stat
+
+    p = ComfortPrior().save(tmp_path / "prior.json")
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(p.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+    assert load_prior(p) == ComfortPrior()

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.exceptions import InconsistentRecordingsError
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
+from humanlike.exceptions import InvalidInputError
 
 __all__ = [
     "ARM_LENGTH_RANGE",
@@ -65,8 +66,19 @@ def check_consistent(
     Raises:
         InconsistentRecordingsError: The message names the odd recordings (file names), their
             ``down`` or arm length, and what the rest of the set has.
+        InvalidInputError: ``demos`` is not a sequence of Demonstration objects.
     """
+    if isinstance(demos, (str, bytes, Demonstration)) or not hasattr(demos, "__iter__"):
+        raise InvalidInputError(
+            f"Expected demos as a sequence of Demonstration objects, got {type(demos).__name__}"
+        )
     demos = list(demos)
+    odd = [i for i, d in enumerate(demos) if not isinstance(d, Demonstration)]
+    if odd:
+        raise InvalidInputError(
+            f"Expected demos as Demonstration objects, got {type(demos[odd[0]]).__name__} at "
+            f"index {odd[0]}"
+        )
     if not demos:
         return
     if frames and len(demos) > 1:

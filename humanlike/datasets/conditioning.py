@@ -18,9 +18,12 @@ skipped). :meth:`humanlike.datasets.Demonstration.well_conditioned` applies it t
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import as_real_array
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["MIN_AXIS_ANGLE", "MIN_ELBOW_OFFSET", "well_conditioned_frames"]
@@ -30,6 +33,10 @@ MIN_ELBOW_OFFSET = 0.03
 
 MIN_AXIS_ANGLE = float(np.deg2rad(18.0))
 """Smallest angle between the shoulder-wrist line and the vertical on a scored frame [rad]."""
+
+
+def _is_real(x: object) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
 
 
 def well_conditioned_frames(
@@ -57,20 +64,24 @@ def well_conditioned_frames(
         the shoulder is False.
 
     Raises:
-        InvalidInputError: Shapes that do not match, a zero ``down``, or thresholds out of range.
+        InvalidInputError: Points that are not real numbers, shapes that do not match, a zero
+            ``down``, or thresholds that are not numbers in range.
     """
-    S, E, W = (np.asarray(a, dtype=float) for a in (shoulder, elbow, wrist))
+    S, E, W = (
+        as_real_array(a, f"{name} to be real numbers of shape (n, 3) [m]")
+        for a, name in ((shoulder, "shoulder"), (elbow, "elbow"), (wrist, "wrist"))
+    )
     if S.ndim != 2 or S.shape[1] != 3 or E.shape != S.shape or W.shape != S.shape:
         raise InvalidInputError(
             f"Expected shoulder, elbow and wrist of one shape (n, 3), got {S.shape}, {E.shape}, "
             f"{W.shape}"
         )
-    d = np.asarray(down, dtype=float)
+    d = as_real_array(down, "down as a finite non-zero 3-vector")
     if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
         raise InvalidInputError(f"Expected down as a finite non-zero 3-vector, got {down!r}")
-    if not (np.isfinite(min_elbow_offset) and min_elbow_offset >= 0.0):
+    if not (_is_real(min_elbow_offset) and np.isfinite(min_elbow_offset)) or min_elbow_offset < 0:
         raise InvalidInputError(f"Expected min_elbow_offset >= 0 [m], got {min_elbow_offset!r}")
-    if not (0.0 <= min_axis_angle <= np.pi / 2):
+    if not (_is_real(min_axis_angle) and 0.0 <= min_axis_angle <= np.pi / 2):
         raise InvalidInputError(
             f"Expected min_axis_angle in [0, pi/2] [rad], got {min_axis_angle!r}"
         )

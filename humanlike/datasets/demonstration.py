@@ -169,10 +169,23 @@ class Demonstration:
         )
 
     def select(self, idx: NDArray[Any] | slice, name: str | None = None) -> Demonstration:
-        """A new demonstration with the samples ``idx`` (indices, mask or slice)."""
+        """A new demonstration with the samples ``idx`` (indices, mask or slice).
+
+        Raises:
+            InvalidInputError: ``idx`` is not a slice, integer indices or a boolean mask of
+                ``len(self)``, indexes outside the recording, or selects fewer than 2 samples
+                (the Demonstration's own check).
+        """
+        try:
+            t = self.t[idx]
+        except (IndexError, TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"Expected idx as a slice, integer indices or a boolean mask of {len(self)} for "
+                f"{self.name!r}, got {type(idx).__name__} ({exc})"
+            ) from None
         return replace(
             self,
-            t=self.t[idx],
+            t=t,
             shoulder=self.shoulder[idx],
             elbow=self.elbow[idx],
             wrist=self.wrist[idx],
@@ -318,6 +331,8 @@ def split_segments(demo: Demonstration, k: int) -> list[Demonstration]:
         InvalidInputError: ``k`` not an integer or out of range, or a recording of fewer
             than 20 samples.
     """
+    if not isinstance(demo, Demonstration):
+        raise InvalidInputError(f"Expected demo as a Demonstration, got {type(demo).__name__}")
     n = len(demo)
     k_max = n // 10
     if k_max < 2:

@@ -52,7 +52,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -63,6 +62,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import as_real_array
+from humanlike._io import atomic_write_text, check_output_file
 from humanlike._jit import kernel
 from humanlike._version import __version__
 from humanlike.datasets.comfort import (
@@ -628,27 +628,25 @@ class ComfortPrior:
 
         Returns:
             The path written.
+
+        Raises:
+            InvalidInputError: ``path`` is not a path, is a folder, or its folder is missing or
+                cannot be written (checked before writing).
         """
-        p = Path(path)
+        p = check_output_file(_as_path(path, "path"), "path")
         text = json.dumps(self.to_dict(), indent=1, sort_keys=True) + "\n"
-        fd, tmp = tempfile.mkstemp(prefix=p.name + ".", suffix=".tmp", dir=p.parent or ".")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, p)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return p
+        return atomic_write_text(p, text)
 
 
 def load_prior(path: str | Path) -> ComfortPrior:
     """Read a prior written by :meth:`ComfortPrior.save`.
 
     Raises:
-        ModelFileError: Missing file, not JSON, or not a prior of this format version (the
-            message names the file and what was wrong).
+        ModelFileError: Not a path, a missing file, not JSON, or not a prior of this format
+            version (the message names the file and what was wrong).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ModelFileError(f"Expected a prior file path, got {type(path).__name__}")
     p = Path(path)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such prior file")
@@ -660,6 +658,12 @@ def load_prior(path: str | Path) -> ComfortPrior:
 
 
 # ---------------------------------------------------------------------- validation helpers
+def _as_path(path: object, name: str) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"Expected {name} as a file name, got {type(path).__name__}")
+    return Path(path)
+
+
 def _check_side(side: str) -> bool:
     if side == "right":
         return False

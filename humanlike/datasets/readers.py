@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import as_real_array, check_scalar
-from humanlike._io import atomic_path
+from humanlike._io import atomic_path, check_output_file
 from humanlike.datasets.checks import check_consistent
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat
@@ -437,8 +437,16 @@ def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
 
     The ``down`` direction and arm side are written as ``#`` comment lines for the reader of the
     file; pass them again to :func:`read_arm_csv`.
+
+    Raises:
+        InvalidInputError: ``demo`` is not a Demonstration, or ``path`` is not a path, is a
+            folder, or its folder is missing or cannot be written (checked before writing).
     """
-    p = Path(path)
+    if not isinstance(demo, Demonstration):
+        raise InvalidInputError(f"Expected demo as a Demonstration, got {type(demo).__name__}")
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"Expected path as a file name, got {type(path).__name__}")
+    p = check_output_file(path, "path")
     cols = list(ARM_CSV_COLUMNS)
     parts = [demo.t[:, None], demo.shoulder, demo.elbow, demo.wrist]
     if demo.hand_quat is not None:

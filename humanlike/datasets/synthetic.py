@@ -78,6 +78,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int
 from humanlike.datasets.comfort import GRID, comfort_cost, cost_terms, elbow_circle
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat, rotvec_to_rotation
@@ -425,14 +426,18 @@ def generate_demonstration(
         A :class:`Demonstration` in a world frame (z up, x the subject's forward, shoulder about
         1.35 m above the floor), with hand orientations, ``source="synthetic"`` and the generator
         parameters in ``meta``.
+
+    Raises:
+        InvalidInputError: An unknown ``task``, a ``seed`` that is not an integer >= 0, or
+            ``n_samples`` that is not an integer >= 20.
     """
     if task not in TASKS:
         raise InvalidInputError(f"Expected task in {TASKS}, got {task!r}")
-    rng = np.random.default_rng([int(seed), TASKS.index(task)])
+    seed = check_int(seed, "seed", 0)
+    rng = np.random.default_rng([seed, TASKS.index(task)])
     sp = subject if subject is not None else random_subject(rng)
-    n = int(n_samples) if n_samples is not None else int(rng.integers(2000, 2401))
-    if n < 20:
-        raise InvalidInputError(f"Expected n_samples >= 20, got {n}")
+    n = check_int(n_samples, "n_samples", 20) if n_samples is not None else None
+    n = int(rng.integers(2000, 2401)) if n is None else n
     scale = (sp.upper_arm + sp.forearm) / 0.563
     path = _task_path(task, rng, scale, n / RATE + 0.5)
     t, W, A, TH = path.sample(n, RATE)
@@ -494,5 +499,9 @@ def default_demonstrations(seed: int = 0) -> list[Demonstration]:
 
     Returns:
         A list of 5 :class:`Demonstration`.
+
+    Raises:
+        InvalidInputError: ``seed`` is not an integer >= 0.
     """
+    seed = check_int(seed, "seed", 0)
     return [generate_demonstration(task, seed) for task in TASKS]

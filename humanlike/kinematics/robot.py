@@ -9,7 +9,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import check_range, check_vector
-from humanlike.exceptions import FrameNotFoundError, RobotModelError
+from humanlike.exceptions import FrameNotFoundError, InvalidInputError, RobotModelError
 
 __all__ = ["Robot", "load_urdf"]
 
@@ -79,8 +79,11 @@ class Robot:
         """Index of a frame of the model.
 
         Raises:
+            InvalidInputError: ``name`` is not text.
             FrameNotFoundError: Unknown name; the message lists the frames.
         """
+        if not isinstance(name, str):
+            raise InvalidInputError(f"Expected a frame name (str), got {type(name).__name__}")
         if not self.model.existFrame(name):
             names = [f.name for f in self.model.frames]
             raise FrameNotFoundError(f"frame {name!r} not in {self.name}; frames are {names}")
@@ -106,7 +109,15 @@ class Robot:
         return bool(np.all(a >= self.lower - tol) and np.all(a <= self.upper + tol))
 
     def random_configuration(self, rng: np.random.Generator | None = None) -> NDArray[np.float64]:
-        """A configuration drawn uniformly within the joint limits."""
+        """A configuration drawn uniformly within the joint limits.
+
+        Raises:
+            InvalidInputError: ``rng`` is neither None nor a ``numpy.random.Generator``.
+        """
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise InvalidInputError(
+                f"Expected rng as a numpy.random.Generator or None, got {type(rng).__name__}"
+            )
         rng = np.random.default_rng() if rng is None else rng
         return rng.uniform(self.lower, self.upper)
 
