@@ -50,7 +50,7 @@ def world(seed: int, nx: int, ny: int, out: Path) -> None:
     type=click.Choice(["paper", "large", "quick"]),
     default="paper",
     show_default=True,
-    help="paper: 1104 images, 750 train / 354 test; large: 12,000 frames of 12 worlds.",
+    help="paper: 1104 images, 750 train / 354 test; large: 10,000 of 24,000 frames, 8 worlds.",
 )
 @click.option("--epochs", type=click.IntRange(1, 1000), default=None, help="Override the epochs.")
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True)

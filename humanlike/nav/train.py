@@ -9,9 +9,10 @@
   validation set of 354 balanced frames from other runs in the same worlds chooses the epoch
   and fits the temperature, and an **unseen-world** test set of 354 balanced frames comes from
   3 worlds never used for training (seeds 100-102).
-* ``large``: 12 training worlds x 600 s, 12,000 frames (classes as equal as the pool allows),
-  2,000 of them held out for validation and the temperature; the same unseen worlds, 1,000
-  balanced frames.
+* ``large``: 8 training worlds x 600 s (a pool of 24,000 frames), 10,000 frames drawn with the
+  classes as equal as the pool allows, 8,500 for training and 1,500 held out for validation and
+  the temperature, 3 epochs (sized to about 30 min on the shared 2-core machine); the same
+  unseen worlds, 1,000 balanced frames.
 * ``quick``: 2 worlds x 60 s, 200 frames, 1 epoch; for tests and a smoke run.
 
 **Training.** Adam (lr 1e-3), cross-entropy, batches of 32, ``epochs`` passes; each batch is
@@ -97,17 +98,7 @@ PRESETS: dict[str, TrainPreset] = {
         "paper", (0, 1, 2, 3), 300.0, 2, 1104, 750, 354, (100, 101, 102), 200.0, 354, epochs=15
     ),
     "large": TrainPreset(
-        "large",
-        tuple(range(12)),
-        600.0,
-        2,
-        12000,
-        10000,
-        0,
-        (100, 101, 102),
-        300.0,
-        1000,
-        epochs=5,
+        "large", tuple(range(8)), 600.0, 2, 10000, 8500, 0, (100, 101, 102), 300.0, 1000, epochs=3
     ),
     "quick": TrainPreset("quick", (0, 1), 60.0, 2, 200, 150, 0, (100,), 60.0, 100, epochs=1),
 }
