@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from humanlike._io import check_output_dir
+from humanlike._io import check_output_dir, check_output_file
 
 __all__ = ["eeg"]
 
@@ -77,3 +77,102 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
     res = run_compare(data, cfg, progress=not no_progress)
     path = write_report(res, out)
     click.echo(f"wrote {path} ({res['timing']['wall_seconds']:.0f} s)")
+
+
+@eeg.command()
+@click.option(
+    "--data",
+    "data",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder in the PhysioNet layout (S###/S###R##.edf).",
+)
+@click.option(
+    "--run",
+    "run",
+    type=int,
+    default=12,
+    show_default=True,
+    help="Held-out imagined run (4, 8 or 12) streamed into the gripper.",
+)
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Folder for episode.json, episode.md and the plots (default: beside --html, "
+    "else eeg_episode).",
+)
+@click.option(
+    "--html",
+    "html",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Write the meshcat animation here.",
+)
+@click.option(
+    "--decoder", type=click.Choice(_DECODER_NAMES), default="tangent_space", show_default=True
+)
+@click.option(
+    "--threshold",
+    type=float,
+    default=None,
+    help="Decision threshold (default: chosen on the training runs).",
+)
+@click.option("--dwell", type=float, default=0.5, show_default=True, help="[s]")
+@click.option("--hysteresis", type=float, default=0.1, show_default=True)
+@click.option(
+    "--gate",
+    type=click.Choice(("cue", "none")),
+    default="cue",
+    show_default=True,
+    help="cue: decide only while a cue is shown; none: all the time.",
+)
+@click.option("--duration", type=float, default=None, help="Stream only the first seconds.")
+@click.option("--subject", type=int, default=None)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def run(
+    data,
+    run,
+    out,
+    html,
+    decoder,
+    threshold,
+    dwell,
+    hysteresis,
+    gate,
+    duration,
+    subject,
+    seed,
+    no_progress,
+):
+    """Stream a held-out run into the Panda's gripper while the arm reaches an object."""
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+    from humanlike.eeg.episode_report import write_episode
+
+    if out is None:
+        out = html.parent / (html.stem + "_files") if html is not None else Path("eeg_episode")
+    check_output_dir(out, "--out")
+    if html is not None:
+        check_output_file(html, "--html")
+    cfg = EpisodeConfig(
+        run=run,
+        decoder=decoder,
+        threshold=threshold,
+        dwell=dwell,
+        hysteresis=hysteresis,
+        gate=gate,
+        duration=duration,
+        subject=subject,
+        seed=seed,
+    )
+    res = run_episode(data, cfg, progress=not no_progress)
+    paths = write_episode(res, out, html)
+    m = res["metrics"]
+    click.echo(
+        f"run {res['test_run']}: threshold {res['threshold']:g}, correct {m['correct_per_min']:.2f}"
+        f"/min, false {m['false_per_min']:.2f}/min, grasp success "
+        f"{m.get('grasp_success_fraction')}; wrote {out}"
+        + (f" and {paths.get('html')}" if html is not None else "")
+    )

@@ -171,6 +171,8 @@ def _subject_runs(root, cfg: CompareConfig, runs: tuple[int, ...]) -> list[EEGRu
 def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> dict:
     """Run the comparison on the EEGMMIDB folder ``root``; returns the results (JSON-ready).
 
+    Runs on one core: PyTorch and the BLAS of NumPy are held to one thread.
+
     Raises:
         EEGFileError: A missing or bad recording (naming the file).
         InvalidInputError: An unknown decoder or split name.
@@ -182,6 +184,13 @@ def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> d
     for s in cfg.splits:
         if s not in SPLITS:
             raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):  # one BLAS thread: the machine is small and shared
+        return _compare(root, cfg, progress)
+
+
+def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     t_start = time.perf_counter()
     cpu_start = time.process_time()
     load_start = os.getloadavg()

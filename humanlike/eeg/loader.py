@@ -88,7 +88,7 @@ def parse_name(path: str | Path) -> tuple[int, int]:
     m = _NAME.match(Path(path).name)
     if m is None:
         raise EEGFileError(
-            f"Expected an EEGMMIDB file name like S001R04.edf, got {Path(path).name!r} ({path})"
+            f"{path}: expected an EEGMMIDB file name like S001R04.edf, got {Path(path).name!r}"
         )
     return int(m.group(1)), int(m.group(2))
 
