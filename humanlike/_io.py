@@ -26,12 +26,14 @@ from pathlib import Path
 from humanlike.exceptions import InvalidInputError
 
 __all__ = [
+    "as_path",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_output_dir",
     "check_output_file",
     "check_regular_file",
+    "make_output_file",
     "memory_bytes",
 ]
 
@@ -79,6 +81,19 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`)."""
     return atomic_write_bytes(path, text.encode(encoding))
+
+
+def as_path(path: object, name: str, error: type[Exception] = InvalidInputError) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, or ``error`` if it is not a str or os.PathLike.
+
+    Raises:
+        error: ``Expected <name> as a file name (str or os.PathLike), got int``.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise error(
+            f"Expected {name} as a file name (str or os.PathLike), got {type(path).__name__}"
+        )
+    return Path(path)
 
 
 def _probe_writable(folder: Path, what: str) -> None:
@@ -159,6 +174,29 @@ def check_output_file(path: str | Path, name: str = "--out") -> Path:
     return p
 
 
+def make_output_file(path: object, name: str = "path") -> Path:
+    """Check an output file whose missing parent folders are made: :func:`check_output_file`
+    after creating the folders, refusing a file where a folder belongs.
+
+    Raises:
+        InvalidInputError: Not a path, a file among its parents, a parent that cannot be
+            made, or the messages of :func:`check_output_file`.
+    """
+    p = as_path(path, name)
+    file_above = next((a for a in p.parents if a.exists() and not a.is_dir()), None)
+    if file_above is not None:
+        raise InvalidInputError(
+            f"Expected {name} {str(p)!r} under folders, got {str(file_above)!r}, a file"
+        )
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInputError(
+            f"Expected {name} {str(p)!r} in a folder that can be made, got {exc.strerror or exc}"
+        ) from None
+    return check_output_file(p, name)
+
+
 def check_regular_file(
     path: str | Path, what: str, error: type[Exception] = InvalidInputError
 ) -> os.stat_result:
@@ -176,6 +214,7 @@ def check_regular_file(
         error: ``<what> not found: <path>``, or ``expected <what> ..., got a folder / FIFO /
             device / a symlink loop``.
     """
+    as_path(path, what, error)
     try:
         st = os.stat(path)
     except FileNotFoundError:

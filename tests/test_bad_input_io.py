@@ -312,3 +312,23 @@ def test_export_html_refuses_an_unwritable_folder(
     ro = make_unwritable(how, tmp_path, monkeypatch)
     with pytest.raises(InvalidInputError, match="which cannot be written"):
         viewer_without_server.export_html(ro / "scene.html")
+
+
+def test_as_path_and_make_output_file(tmp_path):
+    from humanlike._io import as_path, make_output_file
+
+    assert as_path(tmp_path / "a", "path") == tmp_path / "a"
+    with pytest.raises(DataFormatError) as err:
+        as_path(5, "recording", DataFormatError)
+    assert str(err.value) == "Expected recording as a file name (str or os.PathLike), got int"
+    p = make_output_file(tmp_path / "a" / "b" / "m.bin")  # the folders are made
+    assert p.parent.is_dir() and list(p.parent.iterdir()) == []
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InvalidInputError) as err:
+        make_output_file(tmp_path / "f" / "g" / "m.bin")
+    assert str(err.value) == (
+        f"Expected path {str(tmp_path / 'f' / 'g' / 'm.bin')!r} under folders, got "
+        f"{str(tmp_path / 'f')!r}, a file"
+    )
+    with pytest.raises(InvalidInputError, match="^Expected path to be a file name, got"):
+        make_output_file(tmp_path / "a")

@@ -590,3 +590,73 @@ def test_augment_config_ranges(kw, message):
     with pytest.raises(InvalidInputError) as err:
         AugmentConfig(**kw)
     assert str(err.value) == message
+
+
+# ------------------------------------------------------------------ paths and objects
+@pytest.mark.parametrize(
+    ("call", "cls", "message"),
+    [
+        (
+            lambda p, ds: load_model(5),
+            CheckpointError,
+            "Expected OP3 model file as a file name (str or os.PathLike), got int",
+        ),
+        (
+            lambda p, ds: load_dataset(5),
+            DatasetFileError,
+            "Expected OP3 demonstration file as a file name (str or os.PathLike), got int",
+        ),
+        (
+            lambda p, ds: read_results(5),
+            DataFormatError,
+            "Expected results.json of a training run as a file name (str or os.PathLike), got int",
+        ),
+        (
+            lambda p, ds: save_model("net", p / "m.safetensors"),
+            InvalidInputError,
+            "Expected net as an OP3 model (Op3Net), got str",
+        ),
+        (
+            lambda p, ds: save_model(build_model(1, SHAPE), p),
+            InvalidInputError,
+            "Expected path to be a file name, got ",
+        ),
+        (
+            lambda p, ds: save_model(build_model(1, SHAPE), p / "f.txt" / "m.safetensors"),
+            InvalidInputError,
+            "Expected path ",
+        ),
+        (
+            lambda p, ds: save_dataset("ds", p / "d.npz"),
+            InvalidInputError,
+            "Expected ds as an Op3Dataset, got str",
+        ),
+        (
+            lambda p, ds: save_dataset(ds, p),
+            InvalidInputError,
+            "Expected path to be a file name, got ",
+        ),
+        (
+            lambda p, ds: save_dataset(ds, 5),
+            InvalidInputError,
+            "Expected path as a file name (str or os.PathLike), got int",
+        ),
+        (
+            lambda p, ds: ds.subset("x"),
+            InvalidInputError,
+            "Expected idx as integer indices, a slice",
+        ),
+        (
+            lambda p, ds: ds.subset(np.array([99])),
+            InvalidInputError,
+            "Expected idx as integer indices, a slice or a boolean mask of 6 frames, got ndarray",
+        ),
+    ],
+)
+def test_op3_files_and_objects_refused_by_name(tmp_path, ds, call, cls, message):
+    # raw TypeError, IsADirectoryError, AttributeError and IndexError before
+    (tmp_path / "f.txt").write_text("x")
+    with pytest.raises(cls) as err:
+        call(tmp_path, ds)
+    assert str(err.value).startswith(message), str(err.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]  # nothing written

@@ -417,7 +417,7 @@ def _demo_fixture():
         (
             lambda d, p: write_arm_csv(d, 5),
             InvalidInputError,
-            "Expected path as a file name, got int",
+            "Expected path as a file name (str or os.PathLike), got int",
         ),
         (
             lambda d, p: write_arm_csv(d, p),
@@ -469,7 +469,11 @@ def _demo_fixture():
             InvalidInputError,
             "Expected the parent folder of path ",
         ),
-        (lambda d, p: load_prior(5), ModelFileError, "Expected a prior file path, got int"),
+        (
+            lambda d, p: load_prior(5),
+            ModelFileError,
+            "Expected prior file as a file name (str or os.PathLike), got int",
+        ),
     ],
 )
 def test_datasets_entry_points_refuse_bad_arguments_by_name(tmp_path, call, cls, message):

@@ -68,7 +68,7 @@ def test_camera_looks_down_at_demo_tilt(robot):
 def test_bad_joint_and_options(robot):
     with pytest.raises(InvalidInputError, match="unknown OP3 joint"):
         robot.joint_index("r_knee")
-    with pytest.raises(InvalidInputError, match="takes no options"):
+    with pytest.raises(InvalidInputError, match=r"load_robot\('op3'\) among \[\], got unknown"):
         humanlike.load_robot("op3", scale=2)
 
 

@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -62,7 +61,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import as_real_array
-from humanlike._io import atomic_write_text, check_output_file
+from humanlike._io import as_path, atomic_write_text, check_output_file
 from humanlike._jit import kernel
 from humanlike._version import __version__
 from humanlike.datasets.comfort import (
@@ -633,7 +632,7 @@ class ComfortPrior:
             InvalidInputError: ``path`` is not a path, is a folder, or its folder is missing or
                 cannot be written (checked before writing).
         """
-        p = check_output_file(_as_path(path, "path"), "path")
+        p = check_output_file(as_path(path, "path"), "path")
         text = json.dumps(self.to_dict(), indent=1, sort_keys=True) + "\n"
         return atomic_write_text(p, text)
 
@@ -645,9 +644,7 @@ def load_prior(path: str | Path) -> ComfortPrior:
         ModelFileError: Not a path, a missing file, not JSON, or not a prior of this format
             version (the message names the file and what was wrong).
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise ModelFileError(f"Expected a prior file path, got {type(path).__name__}")
-    p = Path(path)
+    p = as_path(path, "prior file", ModelFileError)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such prior file")
     try:
@@ -658,12 +655,6 @@ def load_prior(path: str | Path) -> ComfortPrior:
 
 
 # ---------------------------------------------------------------------- validation helpers
-def _as_path(path: object, name: str) -> Path:
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"Expected {name} as a file name, got {type(path).__name__}")
-    return Path(path)
-
-
 def _check_side(side: str) -> bool:
     if side == "right":
         return False

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import as_real_array, check_scalar
-from humanlike._io import atomic_path, check_output_file
+from humanlike._io import as_path, atomic_path, check_output_file
 from humanlike.datasets.checks import check_consistent
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import orthonormal_hand_frame, rotation_to_quat
@@ -444,9 +444,7 @@ def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
     """
     if not isinstance(demo, Demonstration):
         raise InvalidInputError(f"Expected demo as a Demonstration, got {type(demo).__name__}")
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"Expected path as a file name, got {type(path).__name__}")
-    p = check_output_file(path, "path")
+    p = check_output_file(as_path(path, "path"), "path")
     cols = list(ARM_CSV_COLUMNS)
     parts = [demo.t[:, None], demo.shoulder, demo.elbow, demo.wrist]
     if demo.hand_quat is not None:

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from humanlike._io import atomic_path, check_regular_file, memory_bytes
+from humanlike._io import as_path, atomic_path, check_regular_file, make_output_file, memory_bytes
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import DatasetFileError, ImageShapeError
 from humanlike.op3.paper import PAPER_RESOLUTION
@@ -138,7 +138,19 @@ class Op3Dataset:
         return col[np.minimum(idx + int(lookahead), last)].copy()
 
     def subset(self, idx: NDArray[np.intp]) -> Op3Dataset:
-        """The frames ``idx`` as a new data set (arrays are copied)."""
+        """The frames ``idx`` as a new data set (arrays are copied).
+
+        Raises:
+            InvalidInputError: ``idx`` is not integer indices, a slice or a boolean mask of the
+                data set, or indexes outside it.
+        """
+        try:
+            self.q[idx]
+        except (IndexError, TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"Expected idx as integer indices, a slice or a boolean mask of {len(self)} "
+                f"frames, got {type(idx).__name__} ({exc})"
+            ) from None
         return Op3Dataset(
             self.images[idx],
             self.q[idx],
@@ -305,11 +317,14 @@ def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
     """Write ``ds`` in the documented ``.npz`` format, atomically; returns the path.
 
     Raises:
+        InvalidInputError: ``ds`` is not an Op3Dataset, or ``path`` is not a path, is a folder,
+            lies under a file or in a folder that cannot be made or written (checked first).
         DatasetFileError: ``ds`` is inconsistent (see :meth:`Op3Dataset.validate`).
     """
+    if not isinstance(ds, Op3Dataset):
+        raise InvalidInputError(f"Expected ds as an Op3Dataset, got {type(ds).__name__}")
     ds.validate()
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
+    p = make_output_file(path, "path")
     arrays: dict[str, Any] = {name: np.asarray(getattr(ds, name)) for name in _ARRAYS}
     arrays["joint_names"] = np.array(ds.joint_names, dtype=str)
     arrays["object_names"] = np.array(ds.object_names, dtype=str)
@@ -421,7 +436,7 @@ def load_dataset(path: str | Path, expect_resolution: tuple[int, int] | None = N
             loaded: no pickle).
         ImageShapeError: The images are not of ``expect_resolution``.
     """
-    p = Path(path)
+    p = as_path(path, "OP3 demonstration file", DatasetFileError)
     arrays = _read_npz(p, ("format", "meta", *_ARRAYS))
     fmt = str(arrays["format"]) if arrays["format"].dtype.kind == "U" else repr(arrays["format"])
     if fmt != FORMAT:

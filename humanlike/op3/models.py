@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from humanlike._io import atomic_path, check_regular_file
+from humanlike._io import as_path, atomic_path, check_regular_file, make_output_file
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
 from humanlike.op3.paper import (
@@ -295,11 +295,16 @@ def save_model(net: Op3Net, path: str | Path, meta: dict[str, Any] | None = None
         net: The model.
         path: Target file, conventionally ``*.safetensors``.
         meta: Extra JSON-serialisable facts (joint, label normalisation, library version).
+
+    Raises:
+        InvalidInputError: ``net`` is not an OP3 model, or ``path`` is not a path, is a folder,
+            lies under a file or in a folder that cannot be made or written (checked first).
     """
     from safetensors.torch import save_file
 
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
+    if not isinstance(net, Op3Net):
+        raise InvalidInputError(f"Expected net as an OP3 model (Op3Net), got {type(net).__name__}")
+    p = make_output_file(path, "path")
     info = {
         "format": _FORMAT,
         "config": json.dumps(asdict(net.cfg)),
@@ -438,7 +443,7 @@ def load_model(path: str | Path) -> tuple[Op3Net, dict[str, Any]]:
     """
     from safetensors import safe_open
 
-    p = Path(path)
+    p = as_path(path, "OP3 model file", CheckpointError)
     check_regular_file(p, "OP3 model file", CheckpointError)
     try:
         with safe_open(str(p), framework="pt") as f:

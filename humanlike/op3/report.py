@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from humanlike._io import atomic_path, atomic_write_text, check_regular_file
+from humanlike._io import as_path, atomic_path, atomic_write_text, check_regular_file
 from humanlike.exceptions import DataFormatError
 from humanlike.op3.paper import (
     PAPER_EPOCHS,
@@ -48,7 +48,7 @@ def read_results(path: str | Path) -> dict[str, Any]:
             report needs (joint, resolution, config, per-model losses and histories, test
             predictions) in their types; the message names the field.
     """
-    p = Path(path)
+    p = as_path(path, "results.json of a training run", DataFormatError)
     check_regular_file(p, "results.json of a training run", DataFormatError)
     try:
         results = json.loads(p.read_text(encoding="utf-8"))

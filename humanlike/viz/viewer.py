@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._io import atomic_write_text, check_output_file
+from humanlike._io import atomic_write_text, make_output_file
 from humanlike.exceptions import InvalidInputError, VisualizationError
 from humanlike.kinematics import as_pose
 from humanlike.kinematics.resources import robots_dir
@@ -307,19 +307,7 @@ class Viewer:
         """
         if not self.enabled:
             return None
-        p = Path(path)
-        file_above = next((a for a in p.parents if a.exists() and not a.is_dir()), None)
-        if file_above is not None:
-            raise InvalidInputError(
-                f"Expected path {str(p)!r} under folders, got {str(file_above)!r}, a file"
-            )
-        try:
-            p.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:  # a read-only parent
-            raise InvalidInputError(
-                f"Expected path {str(p)!r} in a folder that can be made, got {exc.strerror or exc}"
-            ) from None
-        check_output_file(p, "path")
+        p = make_output_file(path, "path")
         try:
             html = self.vis.static_html()
         except Exception as exc:
