@@ -191,7 +191,7 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
         return wrapper
 
     # stages in the order of step(); the swivel model's own call is timed inside psi_hat
-    cmod.check_vector = timed("validate q or v (each of 2 calls)", cmod.check_vector)
+    cmod._both_finite = timed("validate q and v", cmod._both_finite)
     cmod.as_target_pose = timed("validate target", cmod.as_target_pose)
     ctrl._update_psi_hat = timed("psi_hat (source + filter)", ctrl._update_psi_hat)
     if getattr(source, "_fast", None) is not None:
@@ -207,7 +207,7 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
     ctrl.impedance.inverse_dynamics = timed(
         "inverse dynamics (rnea)", ctrl.impedance.inverse_dynamics
     )
-    cmod._inner_kernel = timed("adaptive + impedance + saturation", cmod._inner_kernel)
+    cmod._inner_kernel = timed("adaptive + impedance + saturation + reach", cmod._inner_kernel)
     ctrl.inner_step = timed("inner layer (incl. the two above)", ctrl.inner_step)
     full = []
     q, v = q0.copy(), np.zeros(7)

@@ -264,11 +264,14 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 @kernel
 def _inner_kernel(
-    tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, tau, sat, tau_F, *adaptive_args
+    tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, tau, sat, tau_F,
+    p, R, wrist_in_hand, shoulder, reach2, *adaptive_args,
 ):  # fmt: skip
     """``tau``, ``sat`` (saturated flags) and ``tau_F`` of the inner layer, into the caller's
     (fresh) arrays, from the inverse-dynamics term: the cores of
     ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
+    Returns the ``unreachable`` flag, :func:`_wrist_beyond` of ``(p, R, wrist_in_hand,
+    shoulder, reach2)`` (in the same call: one dispatch less per cycle).
 
     Outputs are written, not returned: boxing a returned tuple of arrays cost 0.25 us more per
     call than three arrays allocated by the caller (minimum over 400 blocks of 200 calls).
@@ -288,6 +291,19 @@ def _inner_kernel(
     t, s = saturate_kernel(tau_T, limit)
     tau[:] = t
     sat[:] = s
+    return _wrist_beyond(p, R, wrist_in_hand, shoulder, reach2)
+
+
+@kernel
+def _both_finite(q, v) -> bool:
+    """Whether every entry of the 1-D arrays ``q`` and ``v`` is finite."""
+    for i in range(q.shape[0]):
+        if not (math.isfinite(q[i]) and math.isfinite(v[i])):
+            return False
+    return True
+
+
+_F64 = np.dtype(np.float64)
 
 
 @kernel
@@ -488,8 +504,18 @@ class HumanlikeController:
                 ``psi_hat``.
         """
         nv = self.nv
-        qa = check_vector(q, nv, "q", "[rad]")
-        va = check_vector(v, nv, "v", "[rad/s]")
+        if (
+            type(q) is np.ndarray
+            and type(v) is np.ndarray
+            and q.dtype == _F64
+            and v.dtype == _F64
+            and q.shape == v.shape == (nv,)
+            and _both_finite(q, v)
+        ):  # the loop's case, in one compiled test; anything else: check_vector and its message
+            qa, va = q, v
+        else:
+            qa = check_vector(q, nv, "q", "[rad]")
+            va = check_vector(v, nv, "v", "[rad/s]")
         p_t, R_t = as_target_pose(target)
         tw = None if twist is None else check_vector(twist, 6, "twist", "[m/s, rad/s]")
         psi = None if psi_hat is None else check_scalar(psi_hat, "psi_hat", "[rad]")
@@ -576,13 +602,13 @@ class HumanlikeController:
         refresh = ad.advance(self.cfg.dt) if adaptive_on else False
         nv = self.nv
         tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
-        _inner_kernel(
+        unreachable = _inner_kernel(
             tau_id, q, v, q_d, v_d, imp.K, imp.D, self.limit, adaptive_on, refresh,
-            tau, saturated, tau_F, *ad.kernel_args,
+            tau, saturated, tau_F,
+            p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2, *ad.kernel_args,
         )  # fmt: skip
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
-        unreachable = _wrist_beyond(p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2)
         if res.qp_failed:
             log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
         info = StepInfo(
