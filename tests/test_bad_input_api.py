@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from humanlike.datasets import ComfortPrior, default_demonstrations, group_folds
+from humanlike.datasets import ComfortPrior, Demonstration, group_folds
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
 
 # (value, the end of the message of humanlike._checks.as_real_array)
@@ -117,9 +117,19 @@ def test_load_swivel_refuses_a_path_that_is_not_one():
 
 
 # ------------------------------------------------------------------ folds of a comparison
+def _recording(name: str, subject: str, n: int) -> Demonstration:
+    """A short recording of a bent arm (no generator run: the fold checks need none)."""
+    t = np.arange(n) * 0.01
+    a = 0.3 * np.sin(3 * t)
+    S = np.zeros((n, 3))
+    E = np.column_stack([np.full(n, 0.05), 0.05 * np.cos(a), np.full(n, -0.3)])
+    W = np.column_stack([np.full(n, 0.3), 0.1 * np.sin(a), np.full(n, -0.35)])
+    return Demonstration(t, S, E, W, name=name, subject=subject)
+
+
 @pytest.fixture(scope="module")
 def demos():
-    return default_demonstrations(0)
+    return [_recording(name, "s1", 100) for name in ("reach", "wipe", "drink", "pour", "lift")]
 
 
 def test_the_fold_messages_name_what_is_missing(demos, tmp_path):
@@ -142,13 +152,11 @@ def test_the_fold_messages_name_what_is_missing(demos, tmp_path):
     )
     with pytest.raises(InvalidInputError) as exc:
         run_comparison(demos[:1], split="subject", out_dir=tmp_path / "b", **run)
-    assert str(exc.value) == (
-        "Expected at least 2 subjects (synthetic-0-0) to leave one out, got 1"
-    )
+    assert str(exc.value) == "Expected at least 2 subjects (s1) to leave one out, got 1"
     with pytest.raises(InvalidInputError) as exc:
         run_comparison(demos[:1], folds=1, out_dir=tmp_path / "c", **run)
     assert str(exc.value) == (
-        "Expected k segments with 2 <= k <= 222 (10 samples each at least) for 'reach' of 2222 "
+        "Expected k segments with 2 <= k <= 10 (10 samples each at least) for 'reach' of 100 "
         "samples, got 1"
     )
     assert not any(tmp_path.iterdir())  # refused before the output folder was made

@@ -9,6 +9,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from test_bad_input_io import UNWRITABLE, make_unwritable
@@ -285,7 +286,7 @@ def test_simulate_bad_numbers(tmp_path, no_work, args, message):
 @pytest.mark.xfail(
     strict=True,
     reason="learning (run_comparison in humanlike/learning/evaluation.py): --folds 1 is "
-    "refused as 'Expected 2 <= k <= 5 recordings', naming group_folds' k, not --folds",
+    "refused as 'Expected 2 <= k <= 3 recordings', naming group_folds' k, not --folds",
 )
 def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
     import humanlike.cli.learning as learning_cli
@@ -294,10 +295,22 @@ def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("the work started before the folds were checked")
 
-    # the real run_comparison, which refuses the folds before it runs a job
+    # the real run_comparison, which refuses the folds before it runs a job, on three short
+    # recordings (the synthetic default data would take seconds to generate)
     monkeypatch.setattr(learning_cli, "run_comparison", evaluation.run_comparison)
     monkeypatch.setattr(evaluation, "run_jobs", forbidden)
-    _refused(_run(["compare", "--quick", "--folds", "1", "--out", tmp_path / "o"]), "--folds")
+    from humanlike.datasets import Demonstration, write_arm_csv
+
+    data = tmp_path / "data"
+    data.mkdir()
+    n = 60
+    t = np.arange(n) * 0.01
+    S, E, W = np.zeros((n, 3)), np.tile([0.05, 0.05, -0.3], (n, 1)), np.zeros((n, 3))
+    W[:, 0], W[:, 1], W[:, 2] = 0.3, 0.1 * np.sin(3 * t), -0.35
+    for name in ("a", "b", "c"):
+        write_arm_csv(Demonstration(t, S, E, W, name=name), data / f"{name}.csv")
+    args = ["compare", "--data", data, "--quick", "--folds", "1", "--out", tmp_path / "o"]
+    _refused(_run(args), "--folds")
 
 
 def test_python_m_prints_one_line_and_exits_2(tmp_path):
