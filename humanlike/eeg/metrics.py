@@ -60,22 +60,15 @@ def confusion(y: NDArray, pred: NDArray) -> NDArray[np.int64]:
 
 
 def _auc(y: NDArray, p: NDArray) -> float:
-    pos, neg = p[y == 1], p[y == 0]
-    if pos.size == 0 or neg.size == 0:
+    """ROC AUC by the Mann-Whitney statistic (ties count one half)."""
+    from scipy.stats import rankdata
+
+    n1 = int(np.sum(y == 1))
+    n0 = y.size - n1
+    if n1 == 0 or n0 == 0:
         return float("nan")
-    # Mann-Whitney: P(p_pos > p_neg) + 0.5 P(equal), via ranks
-    allp = np.concatenate([pos, neg])
-    order = np.argsort(allp, kind="mergesort")
-    ranks = np.empty(allp.size)
-    sorted_p = allp[order]
-    i = 0
-    while i < allp.size:
-        j = i
-        while j + 1 < allp.size and sorted_p[j + 1] == sorted_p[i]:
-            j += 1
-        ranks[order[i : j + 1]] = 0.5 * (i + j) + 1.0
-        i = j + 1
-    return float((ranks[: pos.size].sum() - pos.size * (pos.size + 1) / 2) / (pos.size * neg.size))
+    ranks = rankdata(p)
+    return float((ranks[y == 1].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
 
 
 def scores(y: NDArray, p1: NDArray, seconds: float) -> dict[str, float]:

@@ -1,0 +1,121 @@
+"""The closed loop: streaming equals the offline windows, the Panda gripper, the episode."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from humanlike.eeg.decision import CLOSED, OPEN, Action
+from humanlike.eeg.decoders.base import Decoder
+from humanlike.eeg.gripper import GraspObject, panda_gripper, simulate_gripper
+from humanlike.eeg.preprocessing import cut_windows
+from humanlike.eeg.streaming import StreamingDecoder, stream_run
+from humanlike.eeg.synthetic import synthetic_run, write_edf
+
+EEG = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "eegmmidb"
+
+
+class _Probe(Decoder):
+    """Returns a fixed function of the window: its first sample of channel 8 (C3)."""
+
+    name = "probe"
+
+    def _fit(self, X, y):
+        pass
+
+    def _predict_proba(self, X):
+        v = X[:, 8, 0].astype(float)
+        return np.column_stack([v, -v])
+
+
+def test_streamed_windows_equal_the_offline_windows():
+    run = synthetic_run(4, duration=30.0, seed=2)
+    w = cut_windows([run])
+    dec = _Probe().fit(w.X[:2], np.array([0, 1]))
+    st = stream_run(run, dec, step=0.25)
+    matched = 0
+    for x, start in zip(w.X, w.start, strict=True):
+        k = int(np.argmin(np.abs(st.t - (start + 2.0))))
+        if abs(st.t[k] - (start + 2.0)) < 1e-9:  # a decision ends where this window ends
+            assert st.p1[k] == pytest.approx(-float(x[8, 0]), abs=1e-5)
+            matched += 1
+    assert matched >= 5
+    assert np.all(np.diff(st.t) == pytest.approx(0.25)) and st.t[0] == pytest.approx(2.0)
+    with pytest.raises(Exception, match="Expected a decoder of 320-sample windows"):
+        StreamingDecoder(_Probe().fit(w.X[:2, :, :100], np.array([0, 1])))
+
+
+def test_panda_gripper_from_the_urdf():
+    spec = panda_gripper()
+    assert (spec.stroke, spec.speed) == (0.04, 0.2)
+    assert spec.finger_origin == pytest.approx((0.0, 0.0, -0.045))
+    assert np.abs(spec.finger_axis) == pytest.approx((0.0, 1.0, 0.0))
+
+
+def test_gripper_grasps_only_at_the_object():
+    spec = panda_gripper()
+    t = np.arange(0, 10, 0.02)
+    obj = GraspObject((0.5, 0.0, 0.3), width=0.04, tolerance=0.01)
+    at = np.tile(obj.position, (t.size, 1))
+    acts = [Action(2.0, CLOSED), Action(5.0, OPEN), Action(7.0, CLOSED)]
+    tr = simulate_gripper(t, at, acts, spec, obj)
+    # let go where it was held, the object is between the fingers again for the second close
+    assert tr.grasps == [(2.0, True), (7.0, True)]
+    assert not tr.held[(t > 5.05) & (t < 7.0)].any()
+    assert tr.held[t < 2.0].sum() == 0 and tr.held[(t > 2.2) & (t < 5.0)].all()
+    assert tr.finger[(t > 2.2) & (t < 5.0)] == pytest.approx(0.02)  # half the object's width
+    far = at + [0.0, 0.05, 0.0]
+    tr2 = simulate_gripper(t, far, acts[:1], spec, obj)
+    assert tr2.grasps == [(2.0, False)] and tr2.finger[-1] == 0.0
+    # 0.04 m at 0.2 m/s: closed 0.2 s after the action
+    i = np.searchsorted(t, 2.0)
+    assert tr2.finger[i + 5] > 0.0 and tr2.finger[i + 11] == 0.0
+
+
+@pytest.fixture(scope="module")
+def synthetic_folder(tmp_path_factory):
+    pytest.importorskip("edfio")
+    root = tmp_path_factory.mktemp("eegmmidb")
+    for r in (4, 8, 12):
+        write_edf(synthetic_run(r, duration=42.0, seed=5), root / "S001" / f"S001R{r:02d}.edf")
+    return root
+
+
+def test_episode_without_the_arm(synthetic_folder):
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    cfg = EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False, threshold=0.7)
+    res = run_episode(synthetic_folder, cfg)
+    assert res["train_runs"] == [4, 8] and res["test_run"] == 12
+    assert not res["threshold_chosen_on_training_runs"] and res["threshold"] == 0.7
+    m = res["metrics"]
+    assert m["correct"] + m["false"] == len(res["actions"])
+    assert m["correct"] >= 1  # the synthetic ERD is easy
+    st = res["records"]["stream"]
+    assert all(a["t"] in set(st.t.tolist()) for a in res["actions"])
+    assert set(res["tradeoff"]) == {"cue", "none"} and len(res["tradeoff"]["cue"]) == 10
+    with pytest.raises(Exception, match=r"Expected an imagined left/right run"):
+        run_episode(synthetic_folder, EpisodeConfig(run=3))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    not (EEG / "S001" / "S001R12.edf").exists(), reason="needs ../shared/data/eegmmidb"
+)
+def test_real_episode_with_arm_and_animation(tmp_path):
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+    from humanlike.eeg.episode_report import write_episode
+
+    res = run_episode(EEG, EpisodeConfig(run=12, duration=40.0, decoder="csp_lda"))
+    assert res["threshold_chosen_on_training_runs"] and len(res["inner_curves"]) == 2
+    inner = res["inner_curves"]
+    k = [r["threshold"] for r in inner[0]["curve"]].index(res["threshold"])
+    assert all(c["curve"][k]["false_per_min"] < 1.0 for c in inner) or res["threshold"] == 0.95
+    m = res["metrics"]
+    assert m["hand_error_after_reach_max_m"] < 0.005 and m["qp_failures"] == 0
+    paths = write_episode(res, tmp_path / "ep", tmp_path / "ep.html")
+    for key in ("probability", "tradeoff"):
+        assert Path(paths[key]).stat().st_size > 0
+    assert (tmp_path / "ep" / "episode.json").exists()

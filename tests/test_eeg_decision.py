@@ -1,0 +1,86 @@
+"""The decision rule (threshold, dwell, hysteresis, cue gate) and the action metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humanlike.eeg.decision import (
+    CLOSED,
+    OPEN,
+    Action,
+    DecisionRule,
+    action_metrics,
+    cue_gate,
+    decide,
+)
+from humanlike.exceptions import InvalidInputError
+
+STEP = 0.25
+RULE = DecisionRule(threshold=0.7, dwell=0.5, hysteresis=0.1)
+
+
+def _t(p):
+    return np.arange(len(p)) * STEP
+
+
+def test_one_confident_window_does_not_flip_the_gripper():
+    p = np.array([0.5, 0.5, 0.95, 0.5, 0.5, 0.5])
+    assert decide(_t(p), p, RULE) == []
+
+
+def test_evidence_for_the_dwell_time_closes_then_opens():
+    p = np.array([0.5, 0.8, 0.8, 0.8, 0.5, 0.2, 0.2, 0.2, 0.2])
+    acts = decide(_t(p), p, RULE)
+    assert acts == [Action(0.75, CLOSED), Action(1.75, OPEN)]
+
+
+def test_hysteresis_keeps_evidence_through_a_small_dip():
+    p = np.array([0.5, 0.75, 0.65, 0.75, 0.5])  # 0.65 >= 0.7 - 0.1
+    assert decide(_t(p), p, RULE) == [Action(0.75, CLOSED)]
+    p2 = np.array([0.5, 0.75, 0.55, 0.75, 0.5])  # 0.55 < 0.6: evidence restarts
+    assert decide(_t(p2), p2, RULE) == []
+    no_h = DecisionRule(0.7, 0.5, 0.0)
+    assert decide(_t(p), p, no_h) == []
+
+
+def test_no_action_towards_the_current_state_and_gate():
+    p = np.full(10, 0.1)  # open evidence while open: nothing to do
+    assert decide(_t(p), p, RULE) == []
+    p = np.full(10, 0.9)
+    gate = np.zeros(10, dtype=bool)
+    gate[6:] = True
+    assert decide(_t(p), p, RULE, gate) == [Action(2.0, CLOSED)]
+
+
+def test_cue_gate_half_window_overlap():
+    t = np.array([4.9, 5.2, 9.0, 9.5])
+    g = cue_gate(t, np.array([4.2]), np.array([4.1]), 2.0)
+    assert g.tolist() == [False, True, True, False]
+
+
+def test_action_metrics():
+    onsets = np.array([4.2, 12.5, 20.8])
+    labels = np.array([CLOSED, OPEN, CLOSED])
+    acts = [
+        Action(1.0, CLOSED),  # before the first cue: false
+        Action(6.0, OPEN),  # wrong direction in a close trial: false
+        Action(7.0, CLOSED),  # correct, latency 2.8 s
+        Action(14.0, OPEN),  # correct, latency 1.5 s
+        Action(15.0, CLOSED),  # a second change in the window: false
+    ]
+    m = action_metrics(acts, onsets, labels, duration=60.0)
+    assert (m["correct"], m["false"]) == (2, 3)
+    assert m["false_per_min"] == pytest.approx(3.0)
+    assert m["latencies_s"] == pytest.approx([2.8, 1.5])
+    assert m["latency_median_s"] == pytest.approx(2.15)
+    assert m["cued_state_fraction"] == pytest.approx(2 / 3)  # closed at the ends of 1 and 3
+
+
+def test_rule_checks():
+    with pytest.raises(InvalidInputError, match=r"Expected a threshold in \[0.5, 1\), got 1.2"):
+        DecisionRule(threshold=1.2)
+    with pytest.raises(InvalidInputError, match="dwell time >= 0"):
+        DecisionRule(dwell=-1.0)
+    with pytest.raises(InvalidInputError, match="Expected t and p1 of one shape"):
+        decide(np.zeros(3), np.zeros(4), RULE)

@@ -1,0 +1,104 @@
+"""The decoders behind one interface: input checks, learning a synthetic ERD, the tangent-space
+fast path against pyriemann's pipeline, the CNN-LSTM's documented sizes, fine-tuning."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sklearn")
+pytest.importorskip("pyriemann")
+
+from humanlike.eeg.decoders import DECODERS, make_decoder  # noqa: E402
+from humanlike.eeg.exceptions import DecoderError  # noqa: E402
+from humanlike.eeg.preprocessing import cut_windows  # noqa: E402
+from humanlike.eeg.synthetic import synthetic_run  # noqa: E402
+from humanlike.exceptions import InvalidInputError  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_blas_thread():
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        yield
+
+
+@pytest.fixture(scope="module")
+def data():
+    """Synthetic windows of the 21 motor-strip channels (Fc5 ... Cp6), to keep fits cheap."""
+    train = cut_windows([synthetic_run(r, duration=60.0, seed=1) for r in (4, 8)])
+    test = cut_windows([synthetic_run(12, duration=60.0, seed=1)])
+    keep = slice(0, 21)
+    return (
+        train._replace(X=np.ascontiguousarray(train.X[:, keep])),
+        test._replace(X=np.ascontiguousarray(test.X[:, keep])),
+    )
+
+
+@pytest.mark.parametrize("name", ["csp_lda", "tangent_space"])
+def test_classical_decoders_learn_the_synthetic_erd(data, name):
+    train, test = data
+    d = make_decoder(name).fit(train.X, train.y)
+    p = d.predict_proba(test.X)
+    assert p.shape == (len(test.y), 2)
+    np.testing.assert_allclose(p.sum(axis=1), 1.0, atol=1e-9)
+    assert np.mean(d.predict(test.X) == test.y) > 0.8
+    if name == "tangent_space":  # the one-eigh fast path against pyriemann's own pipeline
+        ref = d.pipeline_.predict_proba(test.X.astype(np.float64))
+        np.testing.assert_allclose(p, ref, atol=1e-9)
+
+
+def test_cnn_lstm_documented_sizes():
+    torch = pytest.importorskip("torch")
+    from humanlike.eeg.decoders.cnn_lstm import CNNLSTM, CNNLSTMConfig
+
+    m = CNNLSTM(CNNLSTMConfig())
+    assert sum(p.numel() for p in m.parameters()) == 19970
+    h = m.block1(torch.zeros(2, 64, 320))
+    assert tuple(h.shape) == (2, 32, 80)
+    assert tuple(m.block2(h).shape) == (2, 32, 20)
+    assert tuple(m(torch.zeros(2, 64, 320)).shape) == (2, 2)
+
+
+@pytest.mark.parametrize("name", ["cnn_lstm", "eegnet"])
+def test_torch_decoders_interface_seed_and_fine_tune(data, name):
+    pytest.importorskip("torch")
+    train, test = data
+    idx = np.concatenate([np.flatnonzero(train.y == 0)[:10], np.flatnonzero(train.y == 1)[:10]])
+    a = make_decoder(name, seed=3, epochs=1).fit(train.X[idx], train.y[idx])
+    b = make_decoder(name, seed=3, epochs=1).fit(train.X[idx], train.y[idx])
+    pa = a.predict_proba(test.X[:5])
+    np.testing.assert_allclose(pa, b.predict_proba(test.X[:5]), atol=1e-6)
+    np.testing.assert_allclose(pa.sum(axis=1), 1.0, atol=1e-6)
+    before = [p.detach().clone() for p in a.model_.parameters()]
+    a.fine_tune(test.X[idx % len(test.y)], train.y[idx], epochs=1)
+    changed = any(
+        not np.allclose(x.numpy(), y.detach().numpy())
+        for x, y in zip(before, a.model_.parameters(), strict=True)
+    )
+    assert changed and len(a.history_) == 2
+
+
+def test_decoder_input_checks(data):
+    train, _ = data
+    d = make_decoder("csp_lda")
+    with pytest.raises(DecoderError, match=r"csp_lda: expected fit\(\) before predict_proba"):
+        d.predict_proba(train.X[:2])
+    with pytest.raises(DecoderError, match=r"cnn_lstm: expected fit\(\) before fine_tune"):
+        make_decoder("cnn_lstm").fine_tune(train.X[:2], np.array([0, 1]))
+    with pytest.raises(InvalidInputError, match="Expected both classes 0 and 1"):
+        d.fit(train.X[:3], np.zeros(3, dtype=int))
+    with pytest.raises(InvalidInputError, match=r"Expected labels of shape \(4,\), got \(3,\)"):
+        d.fit(train.X[:4], np.array([0, 1, 0]))
+    d.fit(train.X, train.y)
+    with pytest.raises(DecoderError) as e:
+        d.predict_proba(train.X[:2, :, :160])
+    assert str(e.value) == "Expected windows of shape (n, 21, 320) as in fit, got (2, 21, 160)"
+    bad = train.X[:2].copy()
+    bad[0, 0, 0] = np.nan
+    with pytest.raises(InvalidInputError, match="Expected finite numeric EEG windows"):
+        d.predict_proba(bad)
+    with pytest.raises(InvalidInputError, match=r"Expected a decoder name in \("):
+        make_decoder("svm")
+    assert DECODERS == ("cnn_lstm", "eegnet", "csp_lda", "tangent_space")

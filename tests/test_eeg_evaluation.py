@@ -1,0 +1,80 @@
+"""Splits without leakage, the leaky one that shows it, and the metrics with their intervals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humanlike.eeg.metrics import bootstrap_intervals, itr_bits_per_min, scores, trial_probabilities
+from humanlike.eeg.splits import grouped_by_trial, leave_one_run_out, random_windows
+from humanlike.exceptions import InvalidInputError
+
+# 3 runs x 10 trials x 5 windows, classes alternating per trial
+RUN = np.repeat([4, 8, 12], 50)
+TRIAL = np.repeat(np.arange(30), 5)
+Y = (TRIAL % 2).astype(int)
+
+
+def test_leave_one_run_out():
+    folds = leave_one_run_out(RUN)
+    assert [f.name for f in folds] == ["run 4", "run 8", "run 12"]
+    for f in folds:
+        assert set(RUN[f.test].tolist()) == {int(f.name.split()[1])}
+        assert not set(RUN[f.train].tolist()) & set(RUN[f.test].tolist())
+    with pytest.raises(InvalidInputError, match="at least 2 runs"):
+        leave_one_run_out(np.full(5, 4))
+
+
+def test_grouped_by_trial_keeps_trials_whole_and_balanced():
+    folds = grouped_by_trial(TRIAL, Y, k=5, seed=0)
+    tested = np.concatenate([f.test for f in folds])
+    assert sorted(tested.tolist()) == list(range(len(Y)))  # each window tested once
+    for f in folds:
+        assert not set(TRIAL[f.train].tolist()) & set(TRIAL[f.test].tolist())
+        assert set(Y[f.test].tolist()) == {0, 1}
+    with pytest.raises(InvalidInputError, match="at least 20 trials of class 0"):
+        grouped_by_trial(TRIAL, Y, k=20)
+
+
+def test_random_windows_split_shares_trials_the_leak():
+    folds = random_windows(len(Y), k=5, seed=0)
+    shared = [len(set(TRIAL[f.train].tolist()) & set(TRIAL[f.test].tolist())) for f in folds]
+    assert min(shared) > 0
+    assert sorted(np.concatenate([f.test for f in folds]).tolist()) == list(range(len(Y)))
+
+
+def test_scores_against_sklearn():
+    sk = pytest.importorskip("sklearn.metrics")
+    rng = np.random.default_rng(0)
+    y = rng.integers(0, 2, 200)
+    p = np.clip(0.3 * y + rng.uniform(0, 0.7, 200), 0, 1)
+    p[:10] = 0.5  # ties
+    s = scores(y, p, 2.0)
+    pred = (p >= 0.5).astype(int)
+    assert s["accuracy"] == pytest.approx(sk.accuracy_score(y, pred))
+    assert s["balanced_accuracy"] == pytest.approx(sk.balanced_accuracy_score(y, pred))
+    assert s["kappa"] == pytest.approx(sk.cohen_kappa_score(y, pred))
+    assert s["auc"] == pytest.approx(sk.roc_auc_score(y, p))
+
+
+def test_itr():
+    assert itr_bits_per_min(1.0, 60.0) == pytest.approx(1.0)  # 1 bit per decision, 1 a minute
+    assert itr_bits_per_min(0.5, 4.1) == 0.0 and itr_bits_per_min(0.3, 4.1) == 0.0
+    # Wolpaw at P = 0.8, N = 2: 1 + 0.8 log2 0.8 + 0.2 log2 0.2 = 0.2781 bits
+    assert itr_bits_per_min(0.8, 4.1) == pytest.approx(0.27807 * 60 / 4.1, rel=1e-4)
+    with pytest.raises(InvalidInputError, match="decision time > 0"):
+        itr_bits_per_min(0.8, 0.0)
+
+
+def test_trial_bootstrap_interval():
+    rng = np.random.default_rng(1)
+    p = np.clip(0.5 + (Y - 0.5) * 0.4 + rng.normal(0, 0.3, len(Y)), 0, 1)
+    ci = bootstrap_intervals(Y, p, TRIAL, 2.0, n_boot=300, seed=0)
+    s = scores(Y, p, 2.0)
+    for m in ("accuracy", "kappa", "auc"):
+        assert ci[m][0] <= s[m] <= ci[m][1]
+    # windows of a trial move together: the interval over trials is wider than over windows
+    ci_w = bootstrap_intervals(Y, p, np.arange(len(Y)), 2.0, n_boot=300, seed=0)
+    ty, tp, ids = trial_probabilities(Y, p, TRIAL)
+    assert len(ids) == 30 and np.all(ty == ids % 2)
+    assert ci["accuracy"][1] - ci["accuracy"][0] > 0.8 * (ci_w["accuracy"][1] - ci_w["accuracy"][0])
