@@ -156,6 +156,8 @@ def main() -> None:
         "   (kinematics + psi_hat + QP only)"
     )
     print(f"ratio pink / ours    : {pmed / med:.2f} (full cycle), {pmed / omed:.2f} (outer layer)")
+    pinned = ctrl.hierarchy.pinned_solves
+    print(f"daqp solved again with joints pinned in {pinned} of {len(ours)} cycles")
     result = {
         "robot": args.robot,
         "step_us_median": round(med, 2),
@@ -166,6 +168,7 @@ def main() -> None:
         "outer_us_median": round(omed, 2),
         "outer_us_p99": round(op99, 2),
         "outer_ratio": round(pmed / omed, 3),
+        "pinned_resolves": pinned,
     }
     if args.stages:
         stage_profile(arm, cfg, source, q0, p0, R0, args.cycles)

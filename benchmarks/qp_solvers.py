@@ -26,9 +26,12 @@ level picking the smallest ``||v||``; the joint-range level is ``||v - u||`` wit
 by the joint-range box. Columns: median / p95 / p99 microseconds of ``TaskHierarchy.solve``
 (after a warm-up pass over every problem, which also compiles the kernels), failures over every
 timed call (``qp_failed``; for ``daqp`` also the hierarchical solves that fell back to the
-level-by-level method), the largest gap of the level-0 residual, of the joint-range violation
-``dist(v, box)`` and of the level-1 residual to the reference's (positive: the backend's level
-is worse than the optimum), and the largest velocity deviation from the reference [rad/s].
+level-by-level method; a line per family says how many problems daqp's hierarchical mode solved
+a second time with joints pinned, the degenerate joint-range case of
+``TaskHierarchy._solve_daqp_hqp``), the largest gap of the level-0 residual, of the
+joint-range violation ``dist(v, box)`` and of the level-1 residual to the reference's
+(positive: the backend's level is worse than the optimum), and the largest velocity deviation
+from the reference [rad/s].
 The last line is one JSON object.
 
 Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]``; ``--quick`` (60 problems
@@ -162,7 +165,7 @@ def bench(solver: str, problems, family: str, refs, repeats: int):
     for pr in problems:  # warm-up: kernels compiled, workspaces set up, caches filled
         set_targets(family, tasks, pr)
         h.solve(pr[4], pr[5], pr[6], *(soft_of(family, pr) or (None, None)))
-    native_before = h.native_failures
+    native_before, pinned_before = h.native_failures, h.pinned_solves
     times, failures = [], 0
     gap0 = gap1 = dev = 0.0
     gap_r = math.nan
@@ -185,7 +188,8 @@ def bench(solver: str, problems, family: str, refs, repeats: int):
                 gap_r = g if math.isnan(gap_r) else max(gap_r, g)
             dev = max(dev, float(np.max(np.abs(res.v - v_ref))))
     fallbacks = h.native_failures - native_before
-    return np.array(times) * 1e6, failures, fallbacks, gap0, gap1, gap_r, dev
+    pinned = (h.pinned_solves - pinned_before) // max(repeats, 1)  # per pass over the problems
+    return np.array(times) * 1e6, failures, fallbacks, gap0, gap1, gap_r, dev, pinned
 
 
 def main() -> None:
@@ -208,7 +212,9 @@ def main() -> None:
             set_targets(family, tasks, pr)
             refs.append(reference(level_rows(tasks, pr[4]), pr[5], pr[6], soft_of(family, pr)))
         for s in solvers:
-            t, fails, fallbacks, gap0, gap1, gap_r, dev = bench(s, problems, family, refs, repeats)
+            t, fails, fallbacks, gap0, gap1, gap_r, dev, pinned = bench(
+                s, problems, family, refs, repeats
+            )
             med, p95 = float(np.median(t)), float(np.percentile(t, 95))
             p99 = float(np.percentile(t, 99))
             rows.append((family, s, med, p95, p99, fails, fallbacks, gap0, gap_r, gap1, dev))
@@ -222,7 +228,12 @@ def main() -> None:
                 "max_joint_range_gap": None if math.isnan(gap_r) else gap_r,
                 "max_level1_gap": gap1,
                 "max_dev_vs_reference": dev,
+                "pinned_resolves": int(pinned),
             }
+            if pinned:
+                print(
+                    f"{family} {s}: {pinned} of {cycles} problems solved again with joints pinned"
+                )
     print(
         f"{cycles} problems per family, {repeats} timed pass(es) after a warm-up pass; "
         "microseconds per hierarchy solve; gaps and deviations against the reference"
