@@ -90,9 +90,9 @@ def test_every_exception_class_the_page_names_exists_and_has_the_parents_it_says
         parents = [c for c in re.findall(r"`(\w+)`", rest) if c not in ("Exception",)]
         said = [p for p in parents if p in classes or p in ("ValueError", "KeyError")]
         bases = {b.__name__ for b in classes[name].__mro__[1:]}
-        for p in said[-3:]:  # the "subclass of" column (a module name column comes before it)
-            if p in ("ValueError", "KeyError") or p in classes:
-                assert p in bases, f"{name} is said to subclass {p}; its bases are {bases}"
+        assert said or name == "HumanlikeError", f"the row of {name} names no parent"
+        for p in said:
+            assert p in bases, f"{name} is said to subclass {p}; its bases are {bases}"
 
 
 def test_every_function_and_class_the_page_names_exists():

@@ -216,6 +216,11 @@ class Demonstration:
         The geometric angle of :func:`humanlike.swivel_angle` (right-hand rule about S -> W) for
         either arm; where the arm points straight down the forward direction is the fallback
         reference. Use :meth:`target_psi` for the right-arm (mirrored) value the models learn.
+
+        Raises:
+            DegenerateGeometryError: A frame with the elbow on the shoulder-wrist line or the
+                wrist on the shoulder (the readers drop such rows; a hand-made recording may
+                hold them).
         """
         fwd = self.shoulder_frame()[:, 0]
         return np.asarray(
