@@ -284,11 +284,10 @@ class TaskHierarchy:
     reference (``scipy.optimize.lsq_linear`` level by level) on random problems with a binding
     box, unequal costs and rank-deficient levels: each level's objective within 1e-6 of the
     reference's, relative to ``1 + f_ref`` (measured: 1.2e-9 for daqp's hierarchical mode,
-    1.4e-8 level by level, 1.5e-7 through ``qpsolvers:daqp``). Known exception: in 1 of the
-    1000 ``range`` problems of ``benchmarks/qp_solvers.py`` (a joint on its hard bound while
-    violating the joint-range bound, a degenerate active set) daqp's hierarchical mode misses
-    the swivel level's optimum by 0.197 (hand and joint-range levels exact); the
-    level-by-level method (``native_hierarchy=False``) does not.
+    1.4e-8 level by level, 1.5e-7 through ``qpsolvers:daqp``), and on the two degenerate
+    ``range`` problems of ``benchmarks/qp_solvers.py`` where a joint sits on its hard bound
+    while violating the joint-range bound, which daqp's hierarchical mode alone misses (the
+    second, pinned solve of :meth:`_solve_daqp_hqp`).
 
     Args:
         levels: ``levels[0]`` holds the highest-priority tasks (tasks of one level are weighted
