@@ -275,3 +275,47 @@ def test_resume_refuses_another_configuration_and_a_corrupt_data_set(tmp_path):
         CollectionStateError, match="expected an npz data set written by save_dataset"
     ):
         collect(FixedPolicy(), toy_expert, env, b2, algo="bc", state_dir=tmp_path)
+
+
+class TwoVoiceExpert:
+    """Drives with the toy expert's action, labels with it plus a marker on the steering."""
+
+    def __call__(self, env):
+        return toy_expert(env)
+
+    def label(self, env):
+        return toy_expert(env) + np.array([0.0, 0.01])
+
+
+def test_dagger_labels_policy_steps_with_the_experts_label_and_drives_with_its_call():
+    b = Budget(iterations=2, steps_per_task=200)
+    r = collect(
+        FixedPolicy(action=(0.0, 0.0)),
+        TwoVoiceExpert(),
+        ToyCorridor(),
+        b,
+        algo="dagger",
+        opts=RuleOptions(beta=0.5),
+    )
+    d = r.data
+    drove = d.driver == EXPERT
+    np.testing.assert_array_equal(d.label[drove], d.action[drove])  # its call drove and labelled
+    pol = d.driver == POLICY
+    assert pol.any()
+    # the 0.01 rad/s marker: every policy step's label is the expert's label(), not the action
+    assert not np.any(np.all(d.label[pol] == d.action[pol], axis=1))
+
+
+def test_hg_dagger_judges_with_the_label_and_drives_with_the_call():
+    env = ToyCorridor()
+
+    class Copycat(FixedPolicy):
+        def act(self, obs, task):
+            return toy_expert(env)  # equals the call, 0.01 rad/s from the label
+
+    r = collect(
+        Copycat(), TwoVoiceExpert(), env, BUDGET, algo="hg-dagger", opts=RuleOptions(hg_on=0.005)
+    )
+    assert r.stats[1]["takeovers"] > 0  # judged by the label (0.01 > 0.005)
+    took = (d := r.data).iteration == 1
+    np.testing.assert_array_equal(d.label[took & d.labelled], d.action[took & d.labelled])

@@ -35,6 +35,13 @@ opposite command for nearly the same images (the paper's "conflicting directions
 data hold no correction of the policy's mistakes until they are about to collide. HG-DAgger keeps
 the safety of the takeovers but labels *only* the expert's actions.
 
+**Driving and labelling.** Where the expert drives it is called (``expert(env)``: for
+:class:`~.expert.NavExpert` the human-like stick, with its reaction delay and hesitation);
+where it labels or judges a state it does not drive (DAgger's labels of the policy's steps,
+HG-DAgger's decision to take over) its ``expert.label(env)`` is used when it has one (for
+:class:`~.expert.NavExpert` the operator's noise-free intent: a person annotating a state says
+what should be done there, not what their hand did a moment ago), else ``expert(env)``.
+
 **The simulated human's gating (HG-DAgger).** The expert takes over when the policy's action
 would collide within ``hg_horizon`` (longer than safe imitation's last-moment ``safe_horizon``) or
 steers differently from how it would by more than ``hg_on`` (the angular velocities' difference
@@ -242,6 +249,7 @@ class Rule:
         expert_action: Callable[[], NDArray[np.float64]],
         rng: np.random.Generator,
         doubt: Callable[[], float] | None = None,
+        expert_label: Callable[[], NDArray[np.float64]] | None = None,
     ) -> Decision:
         """The decision for the current step.
 
@@ -252,16 +260,20 @@ class Rule:
             expert_action: Returns the expert's action (called only when the rule needs it).
             rng: The iteration's random generator (DAgger's coin).
             doubt: Returns the policy's doubt (the doubt-gated rule).
+            expert_label: Returns what the expert wants in a state it does not drive (DAgger's
+                labels of the policy's steps, HG-DAgger's judgement); default
+                ``expert_action``.
         """
         o = self.opts
+        judge = expert_label or expert_action
         if not self.needs_policy(iteration) or policy_action is None:
             a = expert_action()
             return Decision(a, a, True, EXPERT)
         if self.algo == "dagger":
-            a = expert_action()
             if rng.random() < self.beta(iteration):
+                a = expert_action()
                 return Decision(a, a, True, EXPERT)
-            return Decision(policy_action, a, True, POLICY)
+            return Decision(policy_action, judge(), True, POLICY)
         if self.algo == "safe":
             if env.danger(policy_action, o.safe_horizon):
                 a = expert_action()
@@ -271,14 +283,15 @@ class Rule:
             self.in_control = False
             return Decision(policy_action, policy_action, False, POLICY)
         if self.algo == "hg-dagger":
-            a = expert_action()
             danger = env.danger(policy_action, o.hg_horizon)
-            diff = self._diff(policy_action, a)
             if not self.in_control:
-                if danger or diff > o.hg_on:
+                if danger or self._diff(policy_action, judge()) > o.hg_on:
                     self.in_control, self._calm = True, 0
+                    a = expert_action()
                     return Decision(a, a, True, EXPERT, takeover=True)
                 return Decision(policy_action, None, False, POLICY)
+            a = expert_action()
+            diff = self._diff(policy_action, a)
             self._calm = self._calm + 1 if (diff < o.hg_off and not danger) else 0
             if self._calm >= o.hg_release_steps:
                 self.in_control = False
@@ -378,6 +391,7 @@ def _collect_iteration(
     }
     episode = episode0
     doubt_fn = getattr(policy, "doubt", None)
+    label_fn = getattr(expert, "label", expert)
     for task in range(len(env.task_names)):
         done_steps = 0
         while done_steps < budget.steps_per_task:
@@ -395,10 +409,13 @@ def _collect_iteration(
                 def expert_action() -> NDArray[np.float64]:
                     return check_expert_action(expert(env))
 
+                def expert_label() -> NDArray[np.float64]:
+                    return check_expert_action(label_fn(env))
+
                 def doubt(o: NDArray[np.float32] = obs, k: int = task) -> float:
                     return float(doubt_fn(o, k)) if doubt_fn is not None else 0.0
 
-                d = rule.decide(iteration, env, pa, expert_action, rng, doubt)
+                d = rule.decide(iteration, env, pa, expert_action, rng, doubt, expert_label)
                 rows.append(
                     {
                         "obs": obs,

@@ -13,7 +13,10 @@ steering along the task's route, with a speed law of ours for the linear acceler
 The expert reads the environment's state (pose, speed, world, route): it is the person who sees
 the robot and knows the floor plan, as in the paper. Its calls advance the operator's state
 (delay line, route progress), so it is called once per step by the collection rules that need
-it; the human-like lag then also affects the labels of DAgger, as with a real person.
+it. Where it labels a state it does not drive (DAgger's policy steps, HG-DAgger's judgement),
+the collection uses :meth:`NavExpert.label`, the operator's noise-free intent (the query the
+operator's documentation names for DAgger-style labelling): its stick would otherwise answer
+with its delay line and hesitations from states it did not see.
 """
 
 from __future__ import annotations
@@ -63,19 +66,29 @@ class NavExpert:
         return self._op
 
     def __call__(self, env: ImitationEnv) -> NDArray[np.float64]:
-        """The action ``(a [m/s^2], w [rad/s])`` in the current state of ``env``.
+        """The action ``(a [m/s^2], w [rad/s])`` when the expert drives ``env`` (human-like).
 
         Raises:
             InvalidInputError: ``env`` is not a :class:`~.tasks.TaskEnv` (the expert reads its
                 world and route).
         """
+        return self._action(env, self.human)
+
+    def label(self, env: ImitationEnv) -> NDArray[np.float64]:
+        """What the expert wants in the current state of ``env``: the operator's noise-free
+        intent (no delay, hesitation or tremor) with the speed law; for states it labels
+        without driving them (DAgger, HG-DAgger's judgement).
+        """
+        return self._action(env, False)
+
+    def _action(self, env: ImitationEnv, human: bool) -> NDArray[np.float64]:
         if not isinstance(env, TaskEnv):
             raise InvalidInputError(
                 f"expected the expert to drive a TaskEnv, got {type(env).__name__}"
             )
         op = self._operator(env)
         pose = env.pose()
-        w = op.act(pose).omega if self.human else op.intent(pose)
+        w = op.act(pose).omega if human else op.intent(pose)
         b = env.base
         free, _ = arc_free_length(
             env.current_world.obstacles,

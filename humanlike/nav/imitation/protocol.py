@@ -98,7 +98,11 @@ class ImitationEnv(Protocol):
 
 
 class Expert(Protocol):
-    """The demonstrator: reads the environment's full state and returns the action (2,)."""
+    """The demonstrator: reads the environment's full state and returns the action (2,).
+
+    An expert may also have ``label(env)``: what it wants in a state it does not drive (used for
+    DAgger's labels of the policy's steps and HG-DAgger's judgement; default: the call).
+    """
 
     def __call__(self, env: ImitationEnv) -> NDArray[np.float64]:
         """The expert's action (2,) in the current state of ``env``."""
