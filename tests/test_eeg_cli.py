@@ -22,7 +22,7 @@ def synthetic_folder(tmp_path_factory):
     from humanlike.eeg.synthetic import synthetic_run, write_edf
 
     root = tmp_path_factory.mktemp("eegmmidb")
-    for r in (4, 8, 12):
+    for r in (3, 4, 7, 8, 11, 12):
         write_edf(synthetic_run(r, duration=42.0, seed=7), root / "S001" / f"S001R{r:02d}.edf")
     return root
 
@@ -65,6 +65,17 @@ def test_report_numbers_come_from_the_results(synthetic_folder, tmp_path):
     text = path.read_text()
     assert f"{r['trial']['accuracy']:.3f} ({lo:.3f}-{hi:.3f})" in text
     assert json.loads((tmp_path / "rep" / "results.json").read_text())["results"][0]["folds"]
+
+
+@pytest.mark.slow
+def test_compare_results_do_not_depend_on_jobs(synthetic_folder):
+    from humanlike.eeg.compare import CompareConfig, compare
+
+    cfg = dict(decoders=("csp_lda", "cnn_lstm"), splits=("leave_one_run_out",), epochs=2)
+    a = compare(synthetic_folder, CompareConfig(**cfg, transfer=True, n_boot=50, jobs=1))
+    b = compare(synthetic_folder, CompareConfig(**cfg, transfer=True, n_boot=50, jobs=2))
+    for x, y in zip(a["results"] + a["transfer"], b["results"] + b["transfer"], strict=True):
+        assert x["window"] == pytest.approx(y["window"], abs=1e-6)
 
 
 def test_bad_data_folder_is_one_error_line(tmp_path):

@@ -6,6 +6,7 @@ MNE, torch and the decoders are imported inside the commands.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import click
@@ -57,8 +58,15 @@ def eeg() -> None:
 @click.option("--epochs", type=int, default=None, help="Epochs of the PyTorch decoders (20).")
 @click.option("--no-transfer", is_flag=True, help="Skip the executed -> imagined transfer.")
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option(
+    "--jobs",
+    type=click.IntRange(1),
+    default=os.cpu_count() or 1,
+    show_default=True,
+    help="Processes for the fits (the numbers do not depend on it).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed, no_progress):
+def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed, jobs, no_progress):
     """Compare the decoders on honest splits and on the leaky random window split."""
     from humanlike.eeg.compare import CompareConfig
     from humanlike.eeg.compare import compare as run_compare
@@ -73,6 +81,7 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
         subject=subject,
         epochs=epochs,
         seed=seed,
+        jobs=jobs,
     )
     res = run_compare(data, cfg, progress=not no_progress)
     path = write_report(res, out)

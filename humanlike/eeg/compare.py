@@ -12,15 +12,16 @@ For one subject (the first in the folder unless chosen):
    (3, 7, 11) alone, and one that also uses the two imagined training runs, by fine-tuning the
    executed-run network (PyTorch decoders) or by pooling the runs (classical decoders).
 
-Nothing in a test fold is used for a choice: the epochs, sizes and regularisation are fixed in
-advance (the modules' defaults), never picked on the test scores.
+The fits are independent jobs (:func:`humanlike.parallel.map_jobs`, ``jobs`` processes, one
+thread each); every decoder is seeded by the configuration, so the numbers do not depend on
+``jobs``. Nothing in a test fold is used for a choice: the epochs, sizes and regularisation
+are fixed in advance (the modules' defaults), never picked on the test scores.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -57,6 +58,7 @@ class CompareConfig:
     trial_seconds: float = 4.1  # decision time of a trial decision [s] (ITR)
     imagined_runs: tuple[int, ...] = IMAGINED_LEFT_RIGHT
     executed_runs: tuple[int, ...] = EXECUTED_LEFT_RIGHT
+    jobs: int = 1  # processes (humanlike.parallel's local pool); results do not depend on it
     extra: dict = field(default_factory=dict)
 
 
@@ -78,43 +80,54 @@ def _score_block(y, p1, trial, cfg: CompareConfig) -> dict:
     }
 
 
-def evaluate_split(
-    name: str,
-    windows: Windows,
-    split: str,
-    cfg: CompareConfig,
-    tick: Callable[[], None] | None = None,
-) -> dict:
-    """Fit and test decoder ``name`` on every fold of ``split``; pooled scores and per fold."""
+def _fit_fold(name: str, windows: Windows, train, test, cfg: CompareConfig):
+    dec = make_decoder(name, seed=cfg.seed, epochs=cfg.epochs)
+    t0 = time.perf_counter()
+    dec.fit(windows.X[train], windows.y[train])
+    fit_s = time.perf_counter() - t0
+    return dec.predict_proba(windows.X[test])[:, 1], fit_s
+
+
+def _job(shared: tuple, job: tuple):
+    """One unit of work: ``("fold", decoder, split, i)`` or ``("transfer", decoder)``."""
+    imagined, executed, cfg = shared
+    if job[0] == "fold":
+        _, name, split, i = job
+        f = make_split(split, imagined, cfg.folds, cfg.seed)[i]
+        p, fit_s = _fit_fold(name, imagined, f.train, f.test, cfg)
+        return p, fit_s
+    return _transfer_predictions(job[1], imagined, executed, cfg)
+
+
+def _assemble(name: str, split: str, windows: Windows, parts: list, cfg: CompareConfig) -> dict:
     folds = make_split(split, windows, cfg.folds, cfg.seed)
     p1 = np.full(len(windows.y), np.nan)
     per_fold = []
     fit_s = 0.0
-    for f in folds:
-        dec = make_decoder(name, seed=cfg.seed, epochs=cfg.epochs)
-        t0 = time.perf_counter()
-        dec.fit(windows.X[f.train], windows.y[f.train])
-        fit_s += time.perf_counter() - t0
-        p = dec.predict_proba(windows.X[f.test])[:, 1]
+    for f, (p, s) in zip(folds, parts, strict=True):
         p1[f.test] = p
+        fit_s += s
         per_fold.append(
             {"fold": f.name, "accuracy": float(np.mean((p >= 0.5) == windows.y[f.test]))}
         )
-        if tick:
-            tick()
     out = _score_block(windows.y, p1, windows.trial, cfg)
     out.update(decoder=name, split=split, folds=per_fold, fit_seconds=fit_s)
     out["p1"] = p1.tolist()
     return out
 
 
-def _transfer(
-    name: str,
-    imagined: Windows,
-    executed: Windows,
-    cfg: CompareConfig,
-    tick: Callable[[], None] | None = None,
-) -> list[dict]:
+def evaluate_split(name: str, windows: Windows, split: str, cfg: CompareConfig) -> dict:
+    """Fit and test decoder ``name`` on every fold of ``split`` (in this process); pooled
+    scores and per-fold accuracies.
+    """
+    folds = make_split(split, windows, cfg.folds, cfg.seed)
+    parts = [_fit_fold(name, windows, f.train, f.test, cfg) for f in folds]
+    return _assemble(name, split, windows, parts, cfg)
+
+
+def _transfer_predictions(
+    name: str, imagined: Windows, executed: Windows, cfg: CompareConfig
+) -> dict:
     """Leave-one-imagined-run-out with executed-run training: executed only, and combined."""
     variants: dict[str, np.ndarray] = {
         "executed_only": np.full(len(imagined.y), np.nan),
@@ -125,37 +138,42 @@ def _transfer(
     if name in TORCH_DECODERS:  # pretrain once: the executed runs hold no imagined test data
         pre = make_decoder(name, seed=cfg.seed, epochs=cfg.epochs).fit(executed.X, executed.y)
     per_fold: dict[str, list] = {k: [] for k in variants}
+    base_all = (
+        pre if pre is not None else make_decoder(name, seed=cfg.seed).fit(executed.X, executed.y)
+    )
     for f in folds:
         if pre is not None:
             import copy
 
-            base = pre
             tuned = copy.deepcopy(pre).fine_tune(  # type: ignore[attr-defined]
                 imagined.X[f.train], imagined.y[f.train]
             )
         else:
-            base = make_decoder(name, seed=cfg.seed).fit(executed.X, executed.y)
             X = np.concatenate([executed.X, imagined.X[f.train]])
             y = np.concatenate([executed.y, imagined.y[f.train]])
             tuned = make_decoder(name, seed=cfg.seed).fit(X, y)
-        for key, dec in (("executed_only", base), ("executed_then_imagined", tuned)):
+        for key, dec in (("executed_only", base_all), ("executed_then_imagined", tuned)):
             p = dec.predict_proba(imagined.X[f.test])[:, 1]
             variants[key][f.test] = p
             per_fold[key].append(
                 {"fold": f.name, "accuracy": float(np.mean((p >= 0.5) == imagined.y[f.test]))}
             )
-        if tick:
-            tick()
+    return {
+        "p1": variants,
+        "folds": per_fold,
+        "method": "pretrain + fine-tune" if pre is not None else "pooled training",
+    }
+
+
+def _transfer_blocks(name: str, imagined: Windows, pred: dict, cfg: CompareConfig) -> list[dict]:
     out = []
-    for key, p1 in variants.items():
+    for key, p1 in pred["p1"].items():
         block = _score_block(imagined.y, p1, imagined.trial, cfg)
         block.update(
             decoder=name,
             variant=key,
-            method=("pretrain + fine-tune" if pre is not None else "pooled training")
-            if key != "executed_only"
-            else "trained on executed runs only",
-            folds=per_fold[key],
+            method=pred["method"] if key != "executed_only" else "trained on executed runs only",
+            folds=pred["folds"][key],
         )
         out.append(block)
     return out
@@ -203,33 +221,46 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
         executed = cut_windows(
             _subject_runs(root, cfg_s, cfg.executed_runs), cfg.window, cfg.step, cfg.band, cfg.notch
         )
-    n_folds = {"leave_one_run_out": len(set(imagined.run.tolist()))}
-    total = sum(n_folds.get(s, cfg.folds) for s in cfg.splits) * len(cfg.decoders)
-    total += (n_folds["leave_one_run_out"] * len(cfg.decoders)) if cfg.transfer else 0
+    jobs: list[tuple] = []
+    for name in cfg.decoders:
+        for split in cfg.splits:
+            n = len(make_split(split, imagined, cfg.folds, cfg.seed))
+            jobs += [("fold", name, split, i) for i in range(n)]
+    if cfg.transfer and executed is not None:
+        jobs += [("transfer", name) for name in cfg.decoders]
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=total, desc="eeg compare", unit="fit")
+        bar = tqdm(total=len(jobs), desc="eeg compare", unit="job")
 
-    def tick() -> None:
+    def done(i: int, res) -> None:
         if bar is not None:
             bar.update(1)
+            bar.set_postfix_str(" ".join(str(x) for x in jobs[i][1:3]))
 
+    from humanlike.parallel import Backend, map_jobs
+
+    outputs = map_jobs(
+        _job,
+        jobs,
+        (imagined, executed, cfg),
+        backend=Backend("local", workers=cfg.jobs, threads=1),
+        names=["/".join(str(x) for x in j) for j in jobs],
+        on_done=done,
+    )
+    if bar is not None:
+        bar.close()
+    by_job = dict(zip(jobs, outputs, strict=True))
     results = []
     for name in cfg.decoders:
         for split in cfg.splits:
-            if bar is not None:
-                bar.set_postfix_str(f"{name} / {split}")
-            results.append(evaluate_split(name, imagined, split, cfg, tick))
+            parts = [v for k, v in by_job.items() if k[0] == "fold" and k[1:3] == (name, split)]
+            results.append(_assemble(name, split, imagined, parts, cfg))
     transfer = []
-    if cfg.transfer and executed is not None:
-        for name in cfg.decoders:
-            if bar is not None:
-                bar.set_postfix_str(f"{name} / transfer")
-            transfer.extend(_transfer(name, imagined, executed, cfg, tick))
-    if bar is not None:
-        bar.close()
+    for name in cfg.decoders:
+        if ("transfer", name) in by_job:
+            transfer.extend(_transfer_blocks(name, imagined, by_job[("transfer", name)], cfg))
     config = asdict(cfg)
     return {
         "config": config,
@@ -253,5 +284,6 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
             "load_average_start": list(load_start),
             "load_average_end": list(os.getloadavg()),
             "cpu_count": os.cpu_count(),
+            "jobs": cfg.jobs,
         },
     }
