@@ -55,6 +55,7 @@ __all__ = [
     "explore",
     "run_evaluation",
     "CONTROLLERS",
+    "label_consistency",
 ]
 
 
@@ -143,6 +144,7 @@ def route_comparison(
     out["mad_confidence_uncalibrated"] = float(
         np.mean(np.abs(confidence_command(_softmax(z)) - w_op_a))
     )
+    out["mad_always_straight"] = float(np.mean(np.abs(w_op_a)))  # the scale of the numbers
     return out
 
 
@@ -169,6 +171,43 @@ def predict_logits_array(net: TaiNet, depth: NDArray[np.float32], batch: int = 6
         for s in range(0, len(depth), batch):
             out.append(net(prepare(depth[s : s + batch], batch=True)).double().numpy())
     return np.concatenate(out)
+
+
+def label_consistency(world_seeds: list[int], seconds: float, seed: int = 0) -> dict[str, Any]:
+    """How often the operator's logged class equals the class of its own noise-free intent at
+    the same moment (no camera; the operator explores each world for ``seconds``).
+
+    The human part (delay, lag, over-steer, hesitation, tremor) and the route choices are not
+    in a single image, so this agreement bounds what a single-frame classifier of the intent
+    could reach on the operator's labels. Returns the overall agreement, the class-mean
+    agreement and the per-class agreements (by logged class).
+    """
+    from humanlike.nav.operator import OMEGA_FULL, discretise
+
+    labels, intents = [], []
+    for ws in world_seeds:
+        w = generate_world(int(ws))
+        env = NavEnv(w, seed=seed * 100003 + int(ws), render=False)
+        op = HumanOperator(w, env.base, seed=seed * 7919 + int(ws))
+        obs = env.reset()
+        op.reset(obs.pose)
+        for _ in range(int(round(seconds / env.dt))):
+            intent = op.copy().intent(obs.pose)
+            cmd = op(obs)
+            labels.append(cmd.label)
+            intents.append(int(discretise(intent / OMEGA_FULL)))
+            obs = env.step(cmd.omega)
+            if obs.collided:
+                obs = env.reset()
+                op.reset(obs.pose)
+    y, k = np.array(labels), np.array(intents)
+    per = [float(np.mean(k[y == c] == c)) if np.any(y == c) else float("nan") for c in range(5)]
+    return {
+        "frames": int(len(y)),
+        "agreement": float(np.mean(y == k)),
+        "class_mean_agreement": float(np.nanmean(per)),
+        "per_class_agreement": per,
+    }
 
 
 CONTROLLERS = ("operator", "wta", "confidence", "confidence_speed")
@@ -321,6 +360,10 @@ def run_evaluation(
         m["ece_uncalibrated"] = classification_metrics(z, fr.label)["ece"]
         res[name] = m
         say(f"{name}: accuracy {m['accuracy']:.3f}, class mean {m['class_mean_accuracy']:.3f}")
+    res["label_consistency"] = label_consistency(
+        list(preset.test_worlds), preset.test_seconds, seed=preset.seed + 2
+    )
+    say(f"label consistency: {res['label_consistency']['class_mean_agreement']:.3f} class mean")
     worlds = {s: generate_world(s) for s in preset.test_worlds}
     w0 = worlds[preset.test_worlds[0]]
     route = junction_route(w0)
@@ -441,6 +484,12 @@ def _report(res: dict[str, Any]) -> str:
         f"{a['class_mean_accuracy']:.3f} | {a['left_right_confusions']} | "
         f"{a['ece_uncalibrated']:.3f} | {a['ece']:.3f} |",
         "",
+        f"The operator's own consistency (its logged class against the class of its noise-free "
+        f"intent at the same moment, same unseen worlds, "
+        f"{res['label_consistency']['frames']} frames): "
+        f"{res['label_consistency']['agreement']:.3f} overall, "
+        f"{res['label_consistency']['class_mean_agreement']:.3f} class mean.",
+        "",
         "Confusion matrix (unseen, balanced):",
         "",
         _fmt_cm(b["confusion"]),
@@ -454,6 +503,7 @@ def _report(res: dict[str, Any]) -> str:
         f"| winner-take-all | {r['mad_wta']:.4f} | {r['mad500_wta']:.4f} |",
         f"| <Omega*, c>, calibrated | {r['mad_confidence']:.4f} | {r['mad500_confidence']:.4f} |",
         f"| <Omega*, c>, raw softmax | {r['mad_confidence_uncalibrated']:.4f} | |",
+        f"| always straight (scale) | {r['mad_always_straight']:.4f} | |",
         "",
         f"## Closed-loop exploration ({res['explore_seconds']:.0f} s per world)",
         "",
