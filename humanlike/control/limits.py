@@ -132,6 +132,13 @@ class VelocityBoxPair:
 
     def __init__(self, hard: VelocityBox, soft: VelocityBox) -> None:
         self.hard, self.soft = hard, soft
+        # the boxes' constants copied into one array each (fewer kernel arguments per cycle:
+        # each array argument costs dispatch time); the boxes are not read again
+        self._rows = np.ascontiguousarray(
+            np.vstack([hard.lo, hard.hi, hard.vm, soft.lo, soft.hi, soft.vm]), dtype=np.float64
+        )
+        self._gains = np.array([hard.k, hard.dv, soft.k], dtype=np.float64)
+        self._use_dv = hard.dv > 0.0
 
     def __call__(
         self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
@@ -147,28 +154,20 @@ class VelocityBoxPair:
         """:meth:`__call__` into the rows of a caller's buffer ``out``, shape ``(4, nv)`` (the
         control loop's path).
         """
-        h, s = self.hard, self.soft
-        use_prev = v_prev is not None and h.dv > 0.0
-        _box_pair_kernel(
-            q,
-            q if v_prev is None else v_prev,
-            use_prev,
-            h.k,
-            h.lo,
-            h.hi,
-            h.vm,
-            h.dv,
-            s.k,
-            s.lo,
-            s.hi,
-            s.vm,
-            out,
-        )
+        if v_prev is None:
+            _box_pair_kernel(q, q, False, self._rows, self._gains, out)
+        else:
+            _box_pair_kernel(q, v_prev, self._use_dv, self._rows, self._gains, out)
 
 
 @kernel
-def _box_pair_kernel(q, v_prev, use_prev, k, lo, hi, vm, dv, k2, lo2, hi2, vm2, out):
-    """Both boxes of :class:`VelocityBoxPair` into the rows of ``out`` (4, nv)."""
+def _box_pair_kernel(q, v_prev, use_prev, rows, gains, out):
+    """Both boxes of :class:`VelocityBoxPair` into the rows of ``out`` (4, nv); ``rows`` holds
+    ``lo, hi, vm`` of the hard box then of the soft one, ``gains`` ``(k, dv, k2)``.
+    """
+    lo, hi, vm = rows[0], rows[1], rows[2]
+    lo2, hi2, vm2 = rows[3], rows[4], rows[5]
+    k, dv, k2 = gains[0], gains[1], gains[2]
     for i in range(q.shape[0]):
         lo_i = min(max(-vm[i], lo[i] - k * q[i]), vm[i])
         hi_i = max(min(vm[i], hi[i] - k * q[i]), lo_i)
