@@ -241,8 +241,26 @@ def test_non_arms_are_refused_with_a_clear_error(panda):
         HumanlikeController(op3)
     with pytest.raises(RobotModelError, match=r"Expected a 7-DoF arm .* got Op3Robot 'op3'"):
         run_scenario(op3, ScenarioConfig(name="nullspace"))
-    with pytest.raises(RobotModelError, match=r"Expected an S-R-S arm .* teleop scenario"):
-        run_scenario(panda, ScenarioConfig(name="teleop"))
+    # teleop runs upright on any arm; the rotated mounts rebuild the LWR4
+    with pytest.raises(
+        RobotModelError,
+        match=r"^Expected the LWR4 \(load_robot\('kuka_lwr4'\)\) for teleop_mount 'shoulder', got "
+        r"'panda': the rotated mounts rebuild the LWR4; use teleop_mount='upright' on this arm$",
+    ):
+        run_scenario(panda, ScenarioConfig(name="teleop", teleop_mount="shoulder"))
+
+
+def test_teleop_on_the_panda(panda):
+    """Teleop (upright, the recorded psi) on an arm without closed-form IK: the numeric IK
+    finds the start, the hand follows (< 1 mm RMS), no NaN, QP failure or limit violation.
+    The Panda starts with joints 2 and 5 inside the 0.5 rad joint-range margin, so the
+    joint-range level takes the hand's null space and the swivel task changes nothing there
+    (docs/control.md, "Any 7-DoF arm")."""
+    res = run_scenario(panda, ScenarioConfig(name="teleop", duration=0.5, swivel_model="recorded"))
+    m = res.metrics
+    assert m["hand_pos_rmse_m"] < 1e-3
+    assert m["nan_count"] == m["qp_failures"] == m["joint_limit_violations"] == 0
+    assert m["swivel_rmse_rad"] == pytest.approx(m["without_swivel_swivel_rmse_rad"], abs=1e-9)
 
 
 def test_load_robot_urdf_argument_errors(panda):

@@ -45,7 +45,6 @@ from humanlike.control.teleop import (
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.arm import Arm
 from humanlike.kinematics.lwr4 import LWR4_HOME_POSE, LWR4_HOME_PSI
-from humanlike.kinematics.srs import SRSArm
 from humanlike.swivel.angles import angle_rmse
 
 __all__ = [
@@ -242,7 +241,7 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
             )
         source = HumanSwivelSource(
             model,
-            arm.geometry.shoulder,
+            arm.shoulder,
             mp["wrist_in_hand"],
             mp["scale"],
             mp["offset"],
@@ -303,13 +302,14 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
 
 def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
-    """Run one scenario on ``arm``: any 7-DoF :class:`~humanlike.kinematics.Arm` for
-    ``impedance`` and ``nullspace``, an S-R-S arm (the LWR4) for ``teleop``.
+    """Run one scenario on ``arm``: any 7-DoF :class:`~humanlike.kinematics.Arm` (for
+    ``teleop`` the mounts other than ``upright`` need the LWR4: they rebuild it with a rotated
+    base; on an arm without closed-form IK the start is the numeric ``arm.ik``).
 
     Raises:
         InvalidInputError: Unknown scenario name.
-        RobotModelError: ``arm`` is not a 7-DoF arm, or ``teleop`` on an arm without
-            closed-form IK.
+        RobotModelError: ``arm`` is not a 7-DoF arm, or a rotated teleop mount on another arm
+            than the LWR4.
     """
     if cfg.name not in SCENARIOS:
         raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
@@ -319,11 +319,11 @@ def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
             f"load_robot('panda')) for scenario {cfg.name!r}, got {type(arm).__name__} "
             f"{getattr(arm, 'name', '')!r}"
         )
-    if cfg.name == "teleop" and not isinstance(arm, SRSArm):
+    if cfg.name == "teleop" and cfg.teleop_mount != "upright" and arm.name != "kuka_lwr4":
         raise RobotModelError(
-            f"Expected an S-R-S arm (e.g. load_robot('kuka_lwr4')) for the teleop scenario, got "
-            f"{arm.name!r}: its workspace mapping and mounts use the S-R-S geometry; run "
-            "'impedance' or 'nullspace' on this arm"
+            f"Expected the LWR4 (load_robot('kuka_lwr4')) for teleop_mount "
+            f"{cfg.teleop_mount!r}, got {arm.name!r}: the rotated mounts rebuild the LWR4; use "
+            "teleop_mount='upright' on this arm"
         )
     fn = {"impedance": _impedance, "nullspace": _nullspace, "teleop": _teleop}[cfg.name]
     return fn(arm, cfg)

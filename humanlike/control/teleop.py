@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from humanlike.exceptions import ControlError, InvalidInputError
+from humanlike.exceptions import ControlError, InvalidInputError, RobotModelError
 from humanlike.kinematics.lwr4 import load_kuka_lwr4
 
 __all__ = [
@@ -241,7 +241,7 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
     t = np.asarray(demo.t, float) - float(demo.t[0])
     n = int(np.searchsorted(t, duration * max(cfg.teleop_speed, 1e-6) + 0.5)) + 1
     pos, rot, psi, t = pos[:n], rot[:n], psi[:n], t[:n]
-    S = arm.geometry.shoulder
+    S = arm.shoulder  # any 7-DoF Arm: S, |E - S| and |W - E| at its home
     scale = (arm.upper_arm_length + arm.forearm_length) / REFERENCE_ARM_LENGTH
     mount_offset = TELEOP_MOUNT_OFFSETS.get(cfg.teleop_mount, TELEOP_MOUNT_OFFSETS["upright"])
     off = cfg.teleop_offset
@@ -259,10 +259,9 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
         *TELEOP_MOUNT_HAND_RPY.get(cfg.teleop_mount, TELEOP_MOUNT_HAND_RPY["upright"])
     )
     R_off = rot[0].T @ R_f0
-    kin_q = 0.5 * (arm.lower + arm.upper)
-    oMh = arm.fk(kin_q)
-    _, _, Wc = arm.centres(kin_q)
-    wrist_in_hand = oMh.rotation.T @ (Wc - oMh.translation)
+    # the wrist point fixed in the hand frame (W on an S-R-S arm, the origin of joint 7 on the
+    # Panda, 0.088 m from its W): the target wrist is p + R wrist_in_hand
+    wrist_in_hand = arm.wrist_in_hand
     rv = np.array([pin.log3(rot[0].T @ R) for R in rot])
     k = 7  # moving average over 7 samples (0.23 s at 30 Hz): removes the Kinect-like noise
     W = S + scale * _smooth(pos, k) + offset
@@ -319,11 +318,19 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
 def mounted_lwr4(arm, R_m: NDArray[np.float64]):
     """The LWR4 of ``arm`` with its base rotated by ``R_m`` (3, 3) in the world.
 
+    Raises :class:`~humanlike.exceptions.RobotModelError` for another arm than the LWR4.
+
     Returns ``(arm_m, p_m)``: a new :class:`~humanlike.kinematics.SRSArm`
     (:func:`~humanlike.kinematics.lwr4.load_kuka_lwr4` with ``base_rotation=R_m``) whose gravity
     and swivel reference (gravity down) are expressed in the rotated base, and the base position
     [m] in the world that keeps the shoulder centre where ``arm`` (upright) has it.
     """
+    if getattr(arm, "name", None) != "kuka_lwr4":
+        raise RobotModelError(
+            f"Expected the LWR4 (load_robot('kuka_lwr4')) for a rotated teleop mount, got "
+            f"{getattr(arm, 'name', type(arm).__name__)!r}: the mounts rebuild the LWR4 with a "
+            "rotated base; use teleop_mount='upright' on this arm"
+        )
     R_m = np.asarray(R_m, dtype=float)
     arm_m = load_kuka_lwr4(base_rotation=R_m)
     p_m = arm.geometry.shoulder - R_m @ arm_m.geometry.shoulder
