@@ -159,6 +159,8 @@ def job_seed(name: str) -> int:
 # ---------------------------------------------------------------------- worker side
 _JOB_LOCK = threading.Lock()  # one job at a time per process: the global state is per process
 _POOL_SHARED: Any = None
+_BLAS_PINNED: list[int | None] = [None]  # the BLAS limit this process set last (inspecting the
+# loaded libraries takes milliseconds: once per process and value, not once per job)
 
 
 def _pin_threads(threads: int | None) -> None:
@@ -167,11 +169,14 @@ def _pin_threads(threads: int | None) -> None:
     torch = sys.modules.get("torch")
     if torch is not None and torch.get_num_threads() != threads:
         torch.set_num_threads(threads)
+    if _BLAS_PINNED[0] == threads:
+        return
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # BLAS keeps the *_NUM_THREADS its process started with
         return
     threadpool_limits(limits=threads)
+    _BLAS_PINNED[0] = threads
 
 
 def _seed_globals(seed: int) -> None:
@@ -234,6 +239,7 @@ def _caller_state_kept() -> Iterator[None]:
             for api, n in blas:
                 if api and n:
                     threadpool_limits(limits=n, user_api=api)
+            _BLAS_PINNED[0] = None
 
 
 # ---------------------------------------------------------------------- driver
