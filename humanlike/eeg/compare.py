@@ -208,9 +208,23 @@ def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> d
         return _compare(root, cfg, progress)
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process and of its finished child processes (the pool workers) [s]."""
+    try:
+        import resource
+
+        me, kids = (
+            resource.getrusage(resource.RUSAGE_SELF),
+            resource.getrusage(resource.RUSAGE_CHILDREN),
+        )
+        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    except ImportError:  # not POSIX: this process only
+        return time.process_time()
+
+
 def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     t_start = time.perf_counter()
-    cpu_start = time.process_time()
+    cpu_start = _cpu_seconds()
     load_start = os.getloadavg()
     imagined_runs = _subject_runs(root, cfg, cfg.imagined_runs)
     subject = imagined_runs[0].subject
@@ -280,7 +294,7 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
         "transfer": transfer,
         "timing": {
             "wall_seconds": time.perf_counter() - t_start,
-            "cpu_seconds": time.process_time() - cpu_start,
+            "cpu_seconds": _cpu_seconds() - cpu_start,  # this process and its workers
             "load_average_start": list(load_start),
             "load_average_end": list(os.getloadavg()),
             "cpu_count": os.cpu_count(),

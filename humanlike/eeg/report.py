@@ -288,7 +288,8 @@ def _markdown(res: dict) -> str:
     lines += [
         "## Run",
         "",
-        f"Wall time {tm['wall_seconds']:.0f} s, CPU time {tm['cpu_seconds']:.0f} s on "
+        f"Wall time {tm['wall_seconds']:.0f} s with {tm.get('jobs', 1)} job process(es), CPU "
+        f"time {tm['cpu_seconds']:.0f} s (all processes) on "
         f"{tm['cpu_count']} cores; load average {tm['load_average_start'][0]:.1f} at the start "
         f"and {tm['load_average_end'][0]:.1f} at the end (the machine is shared).",
         "",
