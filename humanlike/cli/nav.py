@@ -98,13 +98,16 @@ def train(
     help="Length of each closed-loop exploration run [s].",
 )
 @click.option("--no-html", is_flag=True, help="Skip the meshcat animation.")
+@click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
-def eval_(model: Path, seconds: float, no_html: bool, out: Path) -> None:
+def eval_(model: Path, seconds: float, no_html: bool, threads: int, out: Path) -> None:
     """Evaluate a model in unseen worlds: report.md, results.json, plots, run.html."""
     from humanlike.nav.evaluate import run_evaluation
 
     check_output_dir(out)
-    res = run_evaluation(model, out, explore_seconds=seconds, html=not no_html, log=_log)
+    res = run_evaluation(
+        model, out, explore_seconds=seconds, html=not no_html, log=_log, threads=threads
+    )
     b, r = res["unseen_balanced"], res["route"]
     click.echo(
         f"unseen balanced: accuracy {b['accuracy']:.3f}, class mean "

@@ -192,10 +192,9 @@ def label_consistency(world_seeds: list[int], seconds: float, seed: int = 0) -> 
         obs = env.reset()
         op.reset(obs.pose)
         for _ in range(int(round(seconds / env.dt))):
-            intent = op.copy().intent(obs.pose)
             cmd = op(obs)
             labels.append(cmd.label)
-            intents.append(int(discretise(intent / OMEGA_FULL)))
+            intents.append(int(discretise(op.last_intent / OMEGA_FULL)))
             obs = env.step(cmd.omega)
             if obs.collided:
                 obs = env.reset()
@@ -313,6 +312,7 @@ def run_evaluation(
     test_worlds: tuple[int, ...] | None = None,
     html: bool = True,
     log: Any = None,
+    threads: int = 1,
 ) -> dict[str, Any]:
     """Evaluate the model file ``model`` (module docstring); write the report into ``out``.
 
@@ -323,15 +323,18 @@ def run_evaluation(
         test_worlds: Unseen world seeds (default: the model's preset's test worlds).
         html: Write the meshcat animation.
         log: Progress callback (a string each stage).
+        threads: ``torch.set_num_threads`` for the run (one decision at a time: 1).
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import torch
 
     say = log or (lambda s: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(int(threads))
     net, meta = load_tainet(model)
     preset = TrainPreset(
         **{

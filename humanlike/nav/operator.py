@@ -258,6 +258,7 @@ class HumanOperator:
         self._prev_mag = 0.0
         self.visits = np.zeros(len(self.world.nodes), dtype=np.int64)
         self.done = False
+        self.last_intent = 0.0  # the intent [rad/s] of the last act()
         self._last_free = np.inf
         if self.route is not None:
             self._k = 0
@@ -353,7 +354,8 @@ class HumanOperator:
     def act(self, pose: ArrayLike) -> JoystickCommand:
         """One joystick sample at ``pose`` (advances the operator's state by ``dt``)."""
         c = self.config
-        target = self.intent(pose) / c.omega_full
+        self.last_intent = self.intent(pose)
+        target = self.last_intent / c.omega_full
         # how open the way ahead is (free length of the straight arc, of the last intent)
         ahead = self._last_free
         if not c.human:
