@@ -56,9 +56,28 @@ def world(seed: int, nx: int, ny: int, out: Path) -> None:
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-flip", is_flag=True, help="No mirror augmentation (the paper had none).")
+@click.option(
+    "--train-worlds",
+    type=click.IntRange(1, 1000),
+    default=None,
+    help="Override: train in worlds 0..N-1 (the unseen test worlds stay 100, 101, ...).",
+)
+@click.option(
+    "--seconds",
+    type=click.FloatRange(1.0, 36000.0),
+    default=None,
+    help="Override: operator driving time per training world [s].",
+)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
 def train(
-    preset: str, epochs: int | None, threads: int, seed: int, no_flip: bool, out: Path
+    preset: str,
+    epochs: int | None,
+    threads: int,
+    seed: int,
+    no_flip: bool,
+    train_worlds: int | None,
+    seconds: float | None,
+    out: Path,
 ) -> None:
     """Train TaiNet: writes tainet.safetensors and train.json into --out."""
     from humanlike.nav.train import preset_with, run_training
@@ -67,6 +86,14 @@ def train(
     changes: dict = {"threads": threads, "seed": seed, "flip": not no_flip}
     if epochs is not None:
         changes["epochs"] = epochs
+    if train_worlds is not None:
+        if train_worlds > 100:
+            raise click.BadParameter(
+                "expected at most 100 training worlds (100+ are the test worlds)"
+            )
+        changes["train_worlds"] = tuple(range(train_worlds))
+    if seconds is not None:
+        changes["seconds"] = seconds
     res = run_training(preset_with(preset, **changes), out, _log)
     for name in ("test_same_worlds", "unseen", "unseen_all"):
         if name in res:
