@@ -56,6 +56,7 @@ __all__ = [
     "run_evaluation",
     "CONTROLLERS",
     "label_consistency",
+    "plot_map",
 ]
 
 
@@ -281,7 +282,10 @@ def explore(
     }
 
 
-def _plot_map(ax: Any, world: World) -> None:
+def plot_map(ax: Any, world: World) -> None:
+    """Draw the floor plan on a matplotlib axis: walls grey, solids below 0.5 m red, higher
+    ones cyan.
+    """
     from matplotlib.patches import Circle, Rectangle
 
     for k, (kind, cx, cy, a, b, yaw, z0, _z1) in enumerate(world.obstacles):
@@ -408,7 +412,7 @@ def run_evaluation(
     # ---------------------------------------------------------------- plots
     fig, axs = plt.subplots(1, 4, figsize=(20, 5))
     for ax, c in zip(axs, runs, strict=True):
-        _plot_map(ax, w0)
+        plot_map(ax, w0)
         P = np.array(runs[c][0]["poses"])
         ax.plot(P[:, 0], P[:, 1], lw=0.8, color="tab:blue")
         e = res["explore"][c]
