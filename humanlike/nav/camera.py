@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike._checks import check_vector
 from humanlike._jit import kernel
 from humanlike.exceptions import InvalidInputError
+from humanlike.nav.exceptions import DepthImageError
 from humanlike.nav.world import World
 
 __all__ = ["DepthCamera", "exact_depth_reference", "check_depth_image"]
@@ -412,8 +413,6 @@ def check_depth_image(img: object, shape: tuple[int, int] = (120, 160), batch: b
         DepthImageError: ``Expected a depth image of shape (120, 160) [m], got shape (...)``,
             or ``... to be finite ..., got NaN/inf`` (missing pixels are 0, never NaN).
     """
-    from humanlike.nav.exceptions import DepthImageError
-
     a = np.asarray(img)
     if a.dtype.kind not in "fiu":
         raise DepthImageError(f"Expected a numeric depth image [m], got dtype {a.dtype}")

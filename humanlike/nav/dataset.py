@@ -14,7 +14,6 @@ distributed after selection" and used 750 for training and 354 for testing:
 
 **File** (:meth:`Frames.save`, :func:`load_frames`): one ``.npz`` with the arrays of
 :class:`Frames` and a ``format`` entry; a file that cannot be read or lacks an array raises
-:class:`~humanlike.nav.exceptions.WorldFileError`'s sibling
 :class:`~humanlike.exceptions.DataFormatError`, naming the file.
 """
 

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike._io import atomic_path, atomic_write_text
+from humanlike.exceptions import InvalidInputError
 from humanlike.nav.collision import clearance
 from humanlike.nav.decision import (
     TaiNetPolicy,
@@ -228,7 +229,7 @@ def explore(
     from humanlike.nav.base import DiffDriveBase
 
     if controller not in CONTROLLERS:
-        raise ValueError(f"Expected a controller in {CONTROLLERS}, got {controller!r}")
+        raise InvalidInputError(f"Expected a controller in {CONTROLLERS}, got {controller!r}")
     scaled = controller == "confidence_speed"
     base = DiffDriveBase(constant_speed=None) if scaled else DiffDriveBase()
     env = NavEnv(world, base=base, seed=seed, render=controller != "operator")
@@ -239,7 +240,9 @@ def explore(
     pol = None
     if op is None:
         if net is None:
-            raise ValueError("a network is needed for the network rules")
+            raise InvalidInputError(
+                f"Expected a network for the controller {controller!r}, got None"
+            )
         pol = TaiNetPolicy(net, rule="confidence" if scaled else controller, scale_speed=scaled)
     poses, omegas, first = [obs.pose], [], None
     distance, decide_s = 0.0, 0.0
