@@ -164,6 +164,9 @@ def test_duplicated_kinect_column_is_refused(tmp_path):
         (b"", "expected data rows, found none"),
         (b"\xff\xfe\x00binary\x00" * 20, "expected a UTF-8 text file, got binary data"),
         (HEADER.encode() + b"\n0,0,0", "malformed rows - line 2: 3 columns, expected 10"),
+        # one row: the Demonstration's "at least 2 samples" did not name the file (found by
+        # tests/test_property_readers.py)
+        (_csv_text(1).encode(), "expected at least 2 data rows, got 1"),
     ],
 )
 def test_empty_binary_and_truncated_files_stay_refused(tmp_path, content, message):

@@ -300,6 +300,8 @@ def _apply_policy(
 ) -> list[int]:
     bad = [int(x) for x in linenos[~ok]]
     if not bad:
+        if ok.size < 2:  # the Demonstration's own refusal would not name the file
+            raise DataFormatError(f"{path}: expected at least 2 data rows, got {ok.size}")
         return []
     if bad_rows == "raise":
         raise DataFormatError(f"{path}: {what} at line(s) {_fmt_lines(bad)} (bad_rows='raise')")
