@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from humanlike import angle_diff, angle_rmse, load_robot, swivel_angle, wrap_angle
-from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
+from humanlike.exceptions import DegenerateGeometryError, InvalidInputError, RobotModelError
 from humanlike.kinematics import as_pose
 from humanlike.swivel import angle_mae, elbow_on_circle
 
@@ -349,3 +349,36 @@ def test_frame_names_and_generators_that_are_not_those(lwr):
     assert str(exc.value) == "Expected rng as a numpy.random.Generator or None, got str"
     q = lwr.random_configuration(np.random.default_rng(0))
     assert lwr.within_limits(q)
+
+
+# ------------------------------------------------------------------ a user's URDF arm
+@pytest.fixture(scope="module")
+def panda_urdf():
+    from humanlike.kinematics.panda import PANDA_URDF
+    from humanlike.kinematics.resources import example_robot_data_path
+
+    return example_robot_data_path(PANDA_URDF)
+
+
+POINTS = {"shoulder": "panda_joint2", "elbow": "panda_joint4", "wrist": "panda_joint6"}
+
+
+@pytest.mark.parametrize(
+    ("kw", "cls", "message"),
+    [
+        ({"urdf": 5}, RobotModelError, "Expected URDF file as a file name (str or os.PathLike)"),
+        ({"shoulder": 5}, RobotModelError, "panda: expected shoulder_center as a name or (name,"),
+        (
+            {"swivel_reference": [0.0, 0.0, 0.0]},  # accepted, then psi undefined everywhere
+            InvalidInputError,
+            "Expected swivel_reference to be a non-zero vector for panda, got [0. 0. 0.]",
+        ),
+        ({"robot_name": 5}, InvalidInputError, "Expected the robot name as text, got int"),
+        ({"home": "home"}, InvalidInputError, "Expected home to be a numeric array of shape (7,)"),
+    ],
+)
+def test_a_urdf_arm_with_bad_options_is_refused(panda_urdf, kw, cls, message):
+    args = {"urdf": panda_urdf, **POINTS, "hand": "panda_hand", **kw}
+    with pytest.raises(cls) as exc:  # a TypeError for the first two before
+        load_robot(**args)
+    assert str(exc.value).startswith(message), str(exc.value)

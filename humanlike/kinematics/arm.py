@@ -220,7 +220,11 @@ class Arm(Robot):
         if self._shoulder_is_fixed():
             cols[0] = 0
         self.point_columns = tuple(cols)
-        ref = np.asarray(swivel_reference, dtype=float)
+        ref = check_vector(swivel_reference, 3, "swivel_reference", owner=name)
+        if not np.linalg.norm(ref) > 1e-12:
+            raise InvalidInputError(
+                f"Expected swivel_reference to be a non-zero vector for {name}, got {ref}"
+            )
         self.swivel_reference = ref / np.linalg.norm(ref)
         mid = 0.5 * (self.lower + self.upper)
         self.home = mid if home is None else self.check_q(home, "home")
@@ -488,7 +492,7 @@ def _resolve_point(
     if isinstance(spec, str):
         ref, offset = spec, np.zeros(3)
     else:
-        if len(spec) != 2:
+        if not isinstance(spec, (tuple, list)) or len(spec) != 2:
             raise RobotModelError(
                 f"{name}: expected {role} as a name or (name, offset), got {spec!r}"
             )

@@ -9,6 +9,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import check_range, check_vector
+from humanlike._io import as_path
 from humanlike.exceptions import FrameNotFoundError, InvalidInputError, RobotModelError
 
 __all__ = ["Robot", "load_urdf"]
@@ -18,9 +19,9 @@ def load_urdf(path: str | Path) -> pin.Model:
     """Build a Pinocchio model from a URDF file, with a clear error for a missing or corrupt file.
 
     Raises:
-        RobotModelError: The file is missing or Pinocchio cannot parse it.
+        RobotModelError: Not a path, a missing file, or one Pinocchio cannot parse.
     """
-    p = Path(path)
+    p = as_path(path, "URDF file", RobotModelError)
     if not p.is_file():
         raise RobotModelError(f"URDF file not found: {p}")
     try:

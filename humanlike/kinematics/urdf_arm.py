@@ -8,7 +8,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from humanlike.exceptions import RobotModelError
+from humanlike._io import as_path
+from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.arm import Arm, PointSpec
 from humanlike.kinematics.robot import load_urdf
 from humanlike.swivel.geometry import DOWN
@@ -64,10 +65,15 @@ def load_arm(
         An :class:`~humanlike.kinematics.Arm` (numeric IK; no closed form).
 
     Raises:
-        RobotModelError: Missing or corrupt URDF, unknown names, or a robot that is not a 7-DoF
-            serial arm (the message gives its joints).
+        RobotModelError: Not a path, a missing or corrupt URDF, unknown names or point specs
+            that are not names, or a robot that is not a 7-DoF serial arm (the message gives
+            its joints).
+        InvalidInputError: A ``name`` that is not text, a malformed offset, ``home`` or
+            ``swivel_reference`` (zero included).
     """
-    path = Path(urdf)
+    if name is not None and not isinstance(name, str):
+        raise InvalidInputError(f"Expected the robot name as text, got {type(name).__name__}")
+    path = as_path(urdf, "URDF file", RobotModelError)
     full = load_urdf(path)
     robot_name = name or str(full.name) or path.stem
     model = reduce_to_chain(full, hand, robot_name)
