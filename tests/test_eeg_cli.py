@@ -65,6 +65,20 @@ def test_report_numbers_come_from_the_results(synthetic_folder, tmp_path):
     text = path.read_text()
     assert f"{r['trial']['accuracy']:.3f} ({lo:.3f}-{hi:.3f})" in text
     assert json.loads((tmp_path / "rep" / "results.json").read_text())["results"][0]["folds"]
+    assert "(the main process only)" not in text  # the CPU time counts the workers too
+    # humanlike eeg report writes the same report again from results.json alone
+    res2 = CliRunner().invoke(
+        main, ["eeg", "report", "--results", str(tmp_path / "rep" / "results.json"),
+               "--out", str(tmp_path / "rep2")],
+    )  # fmt: skip
+    assert res2.exit_code == 0, res2.output
+    assert (tmp_path / "rep2" / "report.md").read_text() == text
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"config": {}}')
+    res3 = CliRunner().invoke(
+        main, ["eeg", "report", "--results", str(bad), "--out", str(tmp_path / "rep3")]
+    )
+    assert res3.exit_code == 2 and "got no ['data', 'results', 'transfer', 'timing']" in res3.output
 
 
 @pytest.mark.slow

@@ -185,3 +185,27 @@ def run(
         f"{m.get('grasp_success_fraction')}; wrote {out}"
         + (f" and {paths.get('html')}" if html is not None else "")
     )
+
+
+@eeg.command()
+@click.option(
+    "--results",
+    "results",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="results.json of humanlike eeg compare.",
+)
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Folder for report.md, results.json, results.csv and the plots.",
+)
+def report(results, out):
+    """Write the comparison's report again from its results.json (no fitting)."""
+    from humanlike.eeg.report import read_results, write_report
+
+    res = read_results(results)
+    check_output_dir(out, "--out")
+    click.echo(f"wrote {write_report(res, out)}")

@@ -294,7 +294,8 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
         "transfer": transfer,
         "timing": {
             "wall_seconds": time.perf_counter() - t_start,
-            "cpu_seconds": _cpu_seconds() - cpu_start,  # this process and its workers
+            "cpu_seconds": _cpu_seconds() - cpu_start,
+            "cpu_scope": "this process and its workers",
             "load_average_start": list(load_start),
             "load_average_end": list(os.getloadavg()),
             "cpu_count": os.cpu_count(),

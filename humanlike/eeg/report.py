@@ -17,7 +17,7 @@ import numpy as np
 from humanlike._io import atomic_path, atomic_write_text
 from humanlike.eeg.metrics import METRICS
 
-__all__ = ["write_report", "PAPER_ACCURACY"]
+__all__ = ["write_report", "read_results", "PAPER_ACCURACY"]
 
 PAPER_ACCURACY = {"before": 0.75, "after": 0.935}
 """Validation accuracy of seeds/003 before and after its anti-overfitting measures."""
@@ -245,7 +245,8 @@ def _markdown(res: dict) -> str:
     lines += ["![confusion matrices](confusion.png)", ""]
     honest = [r for r in res["results"] if r["split"] == "leave_one_run_out"]
     if honest:
-        best = max(honest, key=lambda r: r["trial"]["accuracy"])
+        top = max(r["trial"]["accuracy"] for r in honest)
+        best = [r["decoder"] for r in honest if r["trial"]["accuracy"] == top]
         classical = [r for r in honest if r["decoder"] in ("csp_lda", "tangent_space")]
         cnn = next((r for r in honest if r["decoder"] == "cnn_lstm"), None)
         lines += ["## Target: the CNN-LSTM against the best classical baseline", ""]
@@ -261,7 +262,7 @@ def _markdown(res: dict) -> str:
                 f"is {verdict} the best classical baseline, {bc['decoder']} "
                 f"{_fmt(bc['window']['accuracy'])} (trial level "
                 f"{_fmt(cnn['trial']['accuracy'])} against {_fmt(bc['trial']['accuracy'])}). "
-                f"Best decoder on this split (trials): {best['decoder']}."
+                f"Best on this split at the trial level: {', '.join(best)}."
             )
             lines.append("")
     if res["transfer"]:
@@ -289,7 +290,7 @@ def _markdown(res: dict) -> str:
         "## Run",
         "",
         f"Wall time {tm['wall_seconds']:.0f} s with {tm.get('jobs', 1)} job process(es), CPU "
-        f"time {tm['cpu_seconds']:.0f} s (all processes) on "
+        f"time {tm['cpu_seconds']:.0f} s ({tm.get('cpu_scope', 'the main process only')}) on "
         f"{tm['cpu_count']} cores; load average {tm['load_average_start'][0]:.1f} at the start "
         f"and {tm['load_average_end'][0]:.1f} at the end (the machine is shared).",
         "",
@@ -307,6 +308,32 @@ def _jsonable(x):
     if hasattr(x, "item"):
         return _jsonable(x.item())
     return x
+
+
+def read_results(path: str | Path) -> dict:
+    """The ``results.json`` of a comparison, checked for the fields the report needs.
+
+    Raises:
+        DataFormatError: Missing, not JSON, or without ``config``, ``data``, ``results``,
+            ``transfer`` and ``timing``.
+    """
+    from humanlike._io import check_regular_file
+    from humanlike.exceptions import DataFormatError
+
+    p = Path(path)
+    check_regular_file(p, "results.json of humanlike eeg compare", DataFormatError)
+    try:
+        res = json.loads(p.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError):
+        raise DataFormatError(
+            f"{p}: expected the JSON written by humanlike eeg compare, got invalid JSON"
+        ) from None
+    missing = [k for k in ("config", "data", "results", "transfer", "timing") if k not in res]
+    if not isinstance(res, dict) or missing:
+        raise DataFormatError(
+            f"{p}: expected the fields config, data, results, transfer, timing, got no {missing}"
+        )
+    return res
 
 
 def write_report(res: dict, out: str | Path) -> Path:
