@@ -157,10 +157,10 @@ def _min_jerk(s: float) -> tuple[float, float]:
 
 
 def _simulate_arm(duration: float, cfg: EpisodeConfig, progress: bool):
-    import humanlike
     from humanlike.control import ControllerConfig, HumanlikeController, SimulationConfig, simulate
+    from humanlike.kinematics.panda import load_panda
 
-    arm = humanlike.load_robot("panda")
+    arm = load_panda()  # what humanlike.load_robot("panda") returns (robots.py is a layer above)
     q0 = np.array(arm.home, dtype=float)
     oMh = arm.fk(q0)
     p0, R0 = np.array(oMh.translation), np.array(oMh.rotation)
