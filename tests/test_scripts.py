@@ -90,6 +90,10 @@ SPECS: dict[str, Spec] = {
         stdout=(r'"swivel_vs_recorded_rmse_rad": \d', r'"nan_count": 0\b'),
         data=("human_assembly/Task1_Human1_trial1.txt",),
     ),
+    "examples/swivel_error_floor.py": Spec(
+        stdout=(r"training mean +\d\.\d{4} +\d\.\d{4}", r"\bffnn +\d\.\d{4}"),
+        data=("ue_adl",),
+    ),
     "examples/vis_lwr4_elbow_sweep.py": Spec(
         args=("--quick", "--out", "{out}/sweep.html"),
         files=("sweep.html",),
