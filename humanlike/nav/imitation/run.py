@@ -13,9 +13,10 @@ HG-DAgger with SMIL and SMIL-LSTM, plus the per-task baseline without sharing on
 data set: the sharing and memory comparison), evaluates the expert itself on the same test
 episodes, and writes the side-by-side report. Finished sub-runs are read back, not rerun.
 
-**Presets** (:data:`PRESETS`): ``reduced`` fits the whole comparison in about an hour on the
-2-core development machine (small encoder, 80 x 60 depth images, 3 iterations of 500 steps
-per task, 8 epochs per iteration, 50 test episodes per task); ``full`` is the paper's scale
+**Presets** (:data:`PRESETS`): ``reduced`` (small encoder, 80 x 60 depth images, 3 iterations
+of 500 steps per task, 8 epochs per iteration, 50 test episodes per task): the whole comparison
+measured 1354 s of CPU time (one core per process; docs/imitation.md), 94 min of wall time on
+the development machine at load averages of 12-22; ``full`` is the paper's scale
 (ResNet-18, 160 x 120, 5 iterations of 8000 steps per task, 30 epochs) for bigger machines;
 ``smoke`` is for tests only.
 """
