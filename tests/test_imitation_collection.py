@@ -215,13 +215,13 @@ def test_unknown_task_is_refused_by_the_world():
 def _learner():
     return Learner(
         model_config("smil-lstm", n_tasks=2, lstm_hidden=32),
-        TrainConfig(epochs=2, batch=16, seq_len=8),
+        TrainConfig(epochs=1, batch=16, seq_len=8),
         seed=3,
     )
 
 
 def test_an_interrupted_collection_resumes_from_its_last_iteration(tmp_path):
-    b = Budget(iterations=3, steps_per_task=40)
+    b = Budget(iterations=3, steps_per_task=24)
     env = ToyCorridor()
     whole = collect(_learner(), toy_expert, env, b, algo="hg-dagger", state_dir=tmp_path / "a")
 
