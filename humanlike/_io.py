@@ -109,14 +109,16 @@ def _probe_writable(folder: Path, what: str) -> None:
         os.unlink(name)
 
 
-def check_output_dir(path: str | Path, name: str = "--out") -> Path:
+def check_output_dir(path: str | Path, name: str = "--out", *, parents: bool = False) -> Path:
     """Check that the output folder ``path`` can be created or written; create it.
 
-    The folder may be missing (it is then created), but its parent folder must exist.
+    The folder may be missing (it is then created), but its parent folder must exist, or with
+    ``parents`` its nearest existing ancestor (the missing folders between are created).
 
     Args:
         path: The output folder.
         name: The option or argument named in the messages.
+        parents: Create missing parent folders too (``humanlike simulate --out sim/teleop``).
 
     Returns:
         ``path`` as a :class:`~pathlib.Path`; the folder exists afterwards.
@@ -134,6 +136,9 @@ def check_output_dir(path: str | Path, name: str = "--out") -> Path:
         raise InvalidInputError(f"Expected {name} to be a folder, got {str(p)!r}, an existing file")
     if not p.exists():
         parent = p.absolute().parent
+        if parents:
+            while not parent.exists() and parent != parent.parent:
+                parent = parent.parent
         if not parent.is_dir():
             raise InvalidInputError(
                 f"Expected the parent folder of {name} {str(p)!r} to exist, got no folder "
@@ -141,7 +146,7 @@ def check_output_dir(path: str | Path, name: str = "--out") -> Path:
             )
         _probe_writable(parent, name)
         try:
-            p.mkdir()
+            p.mkdir(parents=parents)
         except OSError as exc:
             raise InvalidInputError(
                 f"Expected {name} {str(p)!r} to be creatable, got {exc.strerror or exc}"

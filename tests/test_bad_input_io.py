@@ -60,6 +60,16 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
 
 
 # ------------------------------------------------------------------ output locations
+def test_check_output_dir_with_parents(tmp_path):
+    deep = check_output_dir(tmp_path / "a" / "b" / "c", parents=True)
+    assert deep.is_dir() and list(deep.iterdir()) == []
+    f = tmp_path / "f"
+    f.write_text("x")
+    with pytest.raises(InvalidInputError, match="Expected the parent folder of --out"):
+        check_output_dir(f / "sub" / "deeper", parents=True)
+    assert not (tmp_path / "f" / "sub").exists() and f.read_text() == "x"
+
+
 def test_check_output_dir(tmp_path):
     new = check_output_dir(tmp_path / "new")
     assert new.is_dir() and list(new.iterdir()) == []  # created, the probe file removed

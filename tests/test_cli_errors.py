@@ -17,12 +17,6 @@ from test_bad_input_io import UNWRITABLE, make_unwritable
 from humanlike.cli import main
 from humanlike.exceptions import ControlError, RobotModelError
 
-SIMULATE_OUT = (
-    "control (humanlike/cli/simulate.py or control/runner.py): simulate does not check --out "
-    "before the work (check_output_dir): a parent that is a file raises NotADirectoryError "
-    "(exit 1, a traceback), an unwritable folder fails after the simulation"
-)
-
 
 def _run(args):
     return CliRunner().invoke(main, [str(a) for a in args])
@@ -230,15 +224,7 @@ VERBS = {
 
 
 @pytest.mark.parametrize("how", UNWRITABLE)
-@pytest.mark.parametrize(
-    "verb",
-    [
-        pytest.param(v, marks=pytest.mark.xfail(strict=True, reason=SIMULATE_OUT))
-        if v == "simulate"
-        else v
-        for v in VERBS
-    ],
-)
+@pytest.mark.parametrize("verb", list(VERBS))
 def test_an_unwritable_output_folder_is_refused_before_the_work(
     tmp_path, monkeypatch, no_work, restore_modes, verb, how
 ):
@@ -252,7 +238,6 @@ def test_an_unwritable_output_folder_is_refused_before_the_work(
     )
 
 
-@pytest.mark.xfail(strict=True, reason=SIMULATE_OUT)
 def test_simulate_refuses_an_output_under_a_file(tmp_path, a_file, no_work):
     _refused(_run(["simulate", "--out", a_file / "s"]), "Expected the parent folder of --out")
 

@@ -155,6 +155,7 @@ def simulate(
     """Simulate the human-like controller on a 7-DoF arm at 1 kHz; write metrics.json + plots."""
     from dataclasses import replace
 
+    from humanlike._io import check_output_dir
     from humanlike.cli import HumanlikeCliError
     from humanlike.control.runner import run_and_save
     from humanlike.control.scenarios import ScenarioConfig
@@ -184,7 +185,9 @@ def simulate(
             ctrl["swivel_std0"] = swivel_std0
         if ctrl:
             cfg.controller = replace(cfg.controller, **ctrl)  # validated
-        m = run_and_save(cfg, out, viewer=viewer, html=html, arm=load_robot(robot))
+        arm = load_robot(robot)
+        check_output_dir(out, parents=True)  # after the options, before the work
+        m = run_and_save(cfg, out, viewer=viewer, html=html, arm=arm)
     except HumanlikeError as exc:
         raise HumanlikeCliError(exc) from exc
     keys = (
