@@ -383,9 +383,9 @@ def _check_workers(client: Any, timeout: float) -> None:
     """Every worker imports this humanlike (a probe sent by value: it needs no humanlike)."""
 
     def probe() -> str:
-        import humanlike
+        from humanlike._version import __version__ as version  # imports the package first
 
-        return str(humanlike.__version__)
+        return str(version)
 
     try:
         client.wait_for_workers(1, timeout=timeout)
