@@ -171,12 +171,6 @@ def test_group_folds_names_the_caller_s_option(demos):
     assert str(exc.value) == "Expected 2 <= k <= 3 recordings, got 9"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="learning (run_comparison in humanlike/learning/evaluation.py): folds=1 is refused "
-    "as 'Expected 2 <= k <= 3 recordings', naming group_folds' k instead of the caller's folds; "
-    "pass name='folds' to group_folds",
-)
 def test_run_comparison_names_folds(demos, tmp_path):
     from humanlike.learning.evaluation import run_comparison
 

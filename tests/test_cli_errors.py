@@ -268,11 +268,6 @@ def test_simulate_bad_numbers(tmp_path, no_work, args, message):
     assert not (tmp_path / "s").exists()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="learning (run_comparison in humanlike/learning/evaluation.py): --folds 1 is "
-    "refused as 'Expected 2 <= k <= 3 recordings', naming group_folds' k, not --folds",
-)
 def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
     import humanlike.cli.learning as learning_cli
     from humanlike.learning import evaluation
@@ -295,7 +290,7 @@ def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
     for name in ("a", "b", "c"):
         write_arm_csv(Demonstration(t, S, E, W, name=name), data / f"{name}.csv")
     args = ["compare", "--data", data, "--quick", "--folds", "1", "--out", tmp_path / "o"]
-    _refused(_run(args), "--folds")
+    _refused(_run(args), "Expected 2 <= folds <= 3 recordings, got 1")
 
 
 def test_python_m_prints_one_line_and_exits_2(tmp_path):

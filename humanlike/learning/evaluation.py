@@ -745,7 +745,7 @@ def run_comparison(
         if len(demos) == 1 and split == "trajectory":
             demos = demos[0].split(int(folds or 5))
             folds = None
-        fold_list = group_folds(demos, split, folds)
+        fold_list = group_folds(demos, split, folds, name="folds")
     if quick:
         runs = 1
     if use_orientation is None:
