@@ -28,6 +28,9 @@ EXCEPTION_MODULES = [
     "humanlike.datasets.readers",
     "humanlike.control.exceptions",
     "humanlike.op3.exceptions",
+    "humanlike.eeg.exceptions",
+    "humanlike.nav.exceptions",
+    "humanlike.nav.imitation.exceptions",
 ]
 # short class names the page uses for methods (``Arm.ik``)
 CLASSES = {
