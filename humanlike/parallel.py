@@ -383,9 +383,13 @@ def _check_workers(client: Any, timeout: float) -> None:
     """Every worker imports this humanlike (a probe sent by value: it needs no humanlike)."""
 
     def probe() -> str:
-        from humanlike._version import __version__ as version  # imports the package first
+        # the installation is what is probed, so the package itself is imported by name (not a
+        # dependency of this module: a static import would put the top package below it);
+        # importing humanlike._version alone would pass on a worker whose humanlike is broken
+        # but whose humanlike._version module is still loaded
+        import importlib
 
-        return str(version)
+        return str(importlib.import_module("humanlike").__version__)
 
     try:
         client.wait_for_workers(1, timeout=timeout)
