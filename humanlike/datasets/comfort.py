@@ -25,11 +25,13 @@ The compiled single-pose twin of :func:`cost_terms` + :func:`grid_argmin` is
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._jit import kernel
 from humanlike.swivel.angles import wrap_angle
 
 __all__ = [
@@ -40,6 +42,7 @@ __all__ = [
     "cost_terms",
     "comfort_cost",
     "grid_argmin",
+    "cost_argmin",
 ]
 
 GRID_SIZE = 72
@@ -168,3 +171,93 @@ def grid_argmin(J: NDArray[np.float64], offset: float = 0.0) -> NDArray[np.float
     ok = den > 1e-12
     off = np.where(ok, 0.5 * (jm - jp) / np.where(ok, den, 1.0), 0.0)
     return np.asarray(wrap_angle(GRID[k] + np.clip(off, -1.0, 1.0) * GRID_STEP + offset))
+
+
+def cost_argmin(
+    terms: CostTerms,
+    w_height: float,
+    w_wrist: float,
+    w_pronation: float,
+    w_torso: float,
+    w_back: float,
+    phi0: float,
+    offset: float = 0.0,
+) -> NDArray[np.float64]:
+    """``grid_argmin(comfort_cost(terms, ...), offset)`` [rad], shape ``(n,)``, in one pass.
+
+    The same numbers, bit for bit (the same operations in the same order), without the
+    ``(n, GRID_SIZE)`` temporaries of the NumPy expression: the inner loop of the prior's
+    inverse optimisation, where those temporaries cost more than the arithmetic (and far more
+    where the allocator returns every large block to the system, as in a Dask worker, whose
+    nanny sets ``MALLOC_TRIM_THRESHOLD_``).
+    """
+    parts = [np.ascontiguousarray(a, dtype=np.float64) for a in terms]
+    n = parts[0].shape[0]
+    out = np.empty(n)
+    if n:
+        _cost_argmin_rows(*parts, float(w_height), float(w_wrist), float(w_pronation),
+                          float(w_torso), float(w_back), float(phi0), float(offset), GRID,
+                          GRID_STEP, out)  # fmt: skip
+    return out
+
+
+@kernel
+def _wrap_np(x: float) -> float:
+    """``np.pi - np.mod(np.pi - x, 2 pi)`` of one float (:func:`wrap_angle`), the same bits.
+
+    NumPy's float mod is ``m = fmod(a, b)``, plus ``b`` where ``m`` is negative (``b > 0``),
+    ``+0.0`` where it is zero. For ``-b < a < 2 b`` the branches below give that without the
+    (slow) ``fmod``: ``fmod(a, b)`` is ``a`` for ``|a| < b`` and ``a - b`` (exact, Sterbenz) for
+    ``b <= a < 2 b``; anything else (and NaN) takes ``fmod``.
+    """
+    b = 2.0 * math.pi
+    a = math.pi - x
+    if 0.0 < a < b:
+        m = a
+    elif b <= a < 2.0 * b:
+        m = a - b
+        if m == 0.0:
+            m = 0.0
+    elif -b < a < 0.0:
+        m = a + b
+    else:
+        m = np.fmod(a, b)
+        if m != 0.0:
+            if m < 0.0:  # the divisor is positive: NumPy's mod takes the divisor's sign
+                m += b
+        else:
+            m = 0.0
+    return math.pi - m
+
+
+@kernel
+def _cost_argmin_rows(height, wrist, phi, torso, back, wh, ww, wp, wt, wb, phi0, offset, grid,
+                      step, out) -> None:  # fmt: skip
+    """:func:`cost_argmin` of every row into ``out (n,)``; the terms ``(n, G)`` C-contiguous."""
+    n, g = height.shape
+    half_pi = math.pi / 2
+    row = np.empty(g)
+    for i in range(n):
+        k = 0
+        best = math.inf
+        nan_at = -1
+        for j in range(g):
+            pr = _wrap_np(phi[i, j] - phi0) / half_pi
+            v = wh * height[i, j] + ww * wrist[i, j] + wp * pr * pr + wt * torso[i, j]
+            v = v + wb * back[i, j]
+            row[j] = v
+            if v != v:
+                if nan_at < 0:
+                    nan_at = j
+            elif v < best:
+                best = v
+                k = j
+        if nan_at >= 0:  # np.argmin returns the first NaN
+            k = nan_at
+        jm = row[k - 1] if k > 0 else row[g - 1]
+        j0 = row[k]
+        jp = row[(k + 1) % g]
+        den = jm - 2.0 * j0 + jp
+        off = 0.5 * (jm - jp) / den if den > 1e-12 else 0.0
+        off = min(max(off, -1.0), 1.0)
+        out[i] = _wrap_np(grid[k] + off * step + offset)

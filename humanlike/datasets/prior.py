@@ -68,9 +68,8 @@ from humanlike.datasets.comfort import (
     GRID,
     GRID_STEP,
     CostTerms,
-    comfort_cost,
+    cost_argmin,
     cost_terms,
-    grid_argmin,
 )
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import (
@@ -437,7 +436,7 @@ class ComfortPrior:
         for s in range(0, len(P), _CHUNK):
             sl = slice(s, s + _CHUNK)
             terms = _cost_terms(P[sl], R[sl], L1[sl], L2[sl])
-            out[sl] = _argmin_psi(_cost(terms, self._params()), self.psi_offset)
+            out[sl] = _cost_argmin(terms, self._params(), self.psi_offset)
         return out
 
     # ------------------------------------------------------------------ fitting
@@ -742,12 +741,13 @@ def _cost_terms(
     return cost_terms(P, -R[:, :, 1], R[:, :, 0], L1, L2, margin=_REACH_MARGIN)
 
 
-def _cost(terms: CostTerms, w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The cost ``(n, GRID_SIZE)`` for the parameter vector ``w`` (:data:`WEIGHT_NAMES`)."""
-    return comfort_cost(terms, 1.0, w[0], w[1], w[2], w[3], w[4])
-
-
-_argmin_psi = grid_argmin
+def _cost_argmin(
+    terms: CostTerms, w: NDArray[np.float64], offset: float = 0.0
+) -> NDArray[np.float64]:
+    """Psi [rad] at the cost's grid arg-min for the parameter vector ``w`` (:data:`WEIGHT_NAMES`),
+    shape ``(n,)``: :func:`~humanlike.datasets.comfort.cost_argmin` with ``w_height = 1``.
+    """
+    return cost_argmin(terms, 1.0, w[0], w[1], w[2], w[3], w[4], offset)
 
 
 # ---------------------------------------------------------------------- inverse optimisation
@@ -788,7 +788,7 @@ def _nelder_mead_fit(
     def residuals(z: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
         nonlocal n_evals
         n_evals += 1
-        r = np.asarray(wrap_angle(y - _argmin_psi(_cost(terms, unpack(z)))))
+        r = np.asarray(wrap_angle(y - _cost_argmin(terms, unpack(z))))
         c = _best_offset(r)
         return np.asarray(wrap_angle(r - c)), c
 

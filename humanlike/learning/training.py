@@ -130,7 +130,7 @@ def fit_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior:
 
     Starts from :meth:`ComfortPrior.hand_chosen` (no data behind it), so that a model tested on
     people or tasks outside ``demos`` owes nothing to them; the fit's defaults (4000 frames,
-    one random start). About 10 s on all of ue_adl. The fit is deterministic, so the last few
+    one random start). A few seconds on all of ue_adl. The fit is deterministic, so the last few
     are remembered by the recordings' content (an ensemble, several models or runs on one
     training set fit it once per process).
     """
