@@ -29,7 +29,7 @@ _LAZY_COMMANDS = {
     "nav": ("humanlike.cli.nav", "nav"),
     "demo": ("humanlike.cli.demo", "demo"),
     "eeg": ("humanlike.cli.eeg", "eeg"),
-    "imitate": ("humanlike.cli.imitation", "imitate"),
+    "imitate": ("humanlike.cli.imitation", "imitate_deprecated"),  # hidden: nav imitate
 }
 
 
