@@ -1,10 +1,14 @@
-"""``humanlike imitate``: collect, train and evaluate SMIL / SMIL-LSTM indoors (issue 15).
+"""``humanlike nav imitate``: collect, train and evaluate SMIL / SMIL-LSTM indoors (issue 15).
 
 ``--algo A --model M`` is one run (:func:`humanlike.nav.imitation.run.run_imitation`); ``--algo
 all`` runs the comparison (:func:`~humanlike.nav.imitation.run.run_comparison`: BC, DAgger, safe
 imitation and HG-DAgger with SMIL and SMIL-LSTM, the per-task baseline on the BC data, the
-expert). A rerun with the same ``--out`` resumes an interrupted run. Torch is imported inside
-the command.
+expert), whose runs are independent jobs (``--jobs``, ``--backend``, ``--scheduler``, as in
+``humanlike compare``; :mod:`humanlike.parallel`). A rerun with the same ``--out`` resumes an
+interrupted run. Torch is imported inside the command.
+
+The command sits in the ``nav`` group (:mod:`.nav` registers it); the top-level ``humanlike
+imitate`` of earlier versions is a hidden alias (:data:`imitate_deprecated`) that says so.
 """
 
 from __future__ import annotations
@@ -12,8 +16,9 @@ from __future__ import annotations
 import click
 
 from humanlike._io import check_output_dir
+from humanlike.cli._backend import backend_options, check_scheduler
 
-__all__ = ["imitate"]
+__all__ = ["imitate", "imitate_deprecated"]
 
 _ALGOS = ("bc", "dagger", "safe", "hg-dagger", "doubt", "all")
 _MODELS = ("smil", "smil-lstm", "pertask", "pertask-lstm", "all")
@@ -48,25 +53,59 @@ _MODELS = ("smil", "smil-lstm", "pertask", "pertask-lstm", "all")
     help="Override the preset's image encoder.",
 )
 @click.option("--seed", default=0, show_default=True, help="Seed of weights and collection.")
-@click.option("--threads", default=1, show_default=True, help="torch threads.")
+@click.option(
+    "--threads", default=1, show_default=True, type=click.IntRange(min=1), help="torch threads."
+)
+@click.option(
+    "--jobs",
+    "n_jobs",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="With --algo all: runs at the same time (local pool, or --scheduler local workers).",
+)
+@backend_options
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Output folder.")
 def imitate(
-    algo: str, model: str, preset_name: str, encoder: str | None, seed: int, threads: int, out: str
+    algo: str,
+    model: str,
+    preset_name: str,
+    encoder: str | None,
+    seed: int,
+    threads: int,
+    n_jobs: int,
+    backend: str,
+    scheduler: str | None,
+    out: str,
 ) -> None:
-    """Imitation learning of the four indoor tasks (SMIL, SMIL-LSTM; seeds/004)."""
+    """Imitation learning of the four indoor tasks (SMIL, SMIL-LSTM; seeds/004).
+
+    With --algo all the runs are independent jobs: --jobs N runs N at a time, --backend dask
+    sends them to a Dask cluster (docs/cluster.md; --out must then be on a file system the
+    workers share); the numbers do not depend on where they ran.
+    """
     if algo != "all" and model == "all":
         raise click.BadParameter("expected one model with a single --algo", param_hint="--model")
+    scheduler = check_scheduler(backend, scheduler)
+    if algo != "all" and (n_jobs != 1 or backend != "local"):
+        raise click.BadParameter(
+            f"expected --jobs and --backend only with --algo all (one run is one job), got "
+            f"--algo {algo} with --jobs {n_jobs} --backend {backend}",
+            param_hint="--jobs/--backend",
+        )
     check_output_dir(out)
     import torch
 
     from humanlike.nav.imitation.run import preset, run_comparison, run_imitation
+    from humanlike.parallel import Backend
 
     torch.set_num_threads(max(1, threads))
     p = preset(preset_name, **({"encoder": encoder} if encoder else {}))
     if algo == "all":
         models = ("smil", "smil-lstm") if model == "all" else (model,)
-        comp = run_comparison(out, p, models=models, seed=seed, log=click.echo)
-        click.echo(f"wrote {out}/report.md ({len(comp['runs'])} runs)")
+        be = Backend(backend, workers=n_jobs, scheduler=scheduler, threads=threads)
+        comp = run_comparison(out, p, models=models, seed=seed, log=click.echo, backend=be)
+        click.echo(f"wrote {out}/report.md ({len(comp['runs'])} runs, {be.describe()})")
         return
     res = run_imitation(algo, model, out, p, seed, log=click.echo)
     ov = res["evaluation"]["overall"]
@@ -75,3 +114,24 @@ def imitate(
         f"success {ov['success_rate']:.2f} ({lo:.2f}-{hi:.2f}), "
         f"{res['totals']['expert_labels']} expert labels; wrote {out}/report.md"
     )
+
+
+@click.pass_context
+def _moved(ctx: click.Context, **kwargs: object) -> None:
+    click.echo(
+        "Warning: 'humanlike imitate' is deprecated and will go; use 'humanlike nav imitate' "
+        "(the same options).",
+        err=True,
+    )
+    ctx.invoke(imitate, **kwargs)
+
+
+imitate_deprecated = click.Command(
+    "imitate",
+    params=list(imitate.params),
+    callback=_moved,
+    hidden=True,
+    help="Deprecated: use 'humanlike nav imitate'.",
+)
+"""The top-level ``humanlike imitate`` of earlier versions: runs ``humanlike nav imitate`` after
+a warning on stderr; not listed in ``humanlike --help``."""

@@ -1,8 +1,9 @@
 """``humanlike nav ...``: depth-image steering (seeds/002): worlds, training, evaluation.
 
 ``world`` writes a generated world file; ``train`` runs a training preset and writes the model;
-``eval`` evaluates a model in unseen worlds and writes the report. The torch modules are
-imported inside ``train`` and ``eval``.
+``eval`` evaluates a model in unseen worlds and writes the report; ``imitate`` is the imitation
+learning of the four indoor tasks (SMIL, SMIL-LSTM; seeds/004, :mod:`.imitation`). The torch
+modules are imported inside ``train``, ``eval`` and ``imitate``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 import click
 
 from humanlike._io import check_output_dir, check_output_file
+from humanlike.cli.imitation import imitate
 
 __all__ = ["nav"]
 
@@ -23,7 +25,12 @@ def _log(text: str) -> None:
 
 @click.group()
 def nav() -> None:
-    """Steering a mobile robot like a person from depth images (TaiNet, seeds/002)."""
+    """Steering a mobile robot like a person from depth images (TaiNet, seeds/002), and
+    imitation learning of indoor tasks (SMIL, seeds/004).
+    """
+
+
+nav.add_command(imitate)
 
 
 @nav.command()

@@ -1,9 +1,9 @@
 """One imitation run (collect, train, evaluate, report) and the comparison of algorithms and models.
 
-:func:`run_imitation` is ``humanlike imitate --algo A --model M --out DIR``: it collects data with
-algorithm ``A`` in the training worlds (:class:`~.tasks.TaskEnv`, ``split="train"``), trains
-model ``M`` after every iteration, evaluates it on the learning-curve episodes after each and on
-``eval_episodes`` episodes per task at the end, in test worlds never trained on, and writes
+:func:`run_imitation` is ``humanlike nav imitate --algo A --model M --out DIR``: it collects
+data with algorithm ``A`` in the training worlds (:class:`~.tasks.TaskEnv`, ``split="train"``),
+trains model ``M`` after every iteration, evaluates it on the learning-curve episodes after each
+and on ``eval_episodes`` episodes per task at the end, in test worlds never trained on, and writes
 ``results.json``, ``report.md``, ``curves.png`` and ``episodes.html`` (one animated test episode
 per task) to ``DIR``; ``DIR/state`` holds the resumable collection (a rerun resumes it).
 
@@ -11,7 +11,9 @@ per task) to ``DIR``; ``DIR/state`` holds the resumable collection (a rerun resu
 HG-DAgger with SMIL and SMIL-LSTM, plus the per-task baseline without sharing on the BC data
 (BC's data do not depend on the policy, so the BC runs of all models train on the very same
 data set: the sharing and memory comparison), evaluates the expert itself on the same test
-episodes, and writes the side-by-side report. Finished sub-runs are read back, not rerun.
+episodes, and writes the side-by-side report. Finished sub-runs are read back, not rerun. The
+runs are independent jobs of :func:`humanlike.parallel.map_jobs` (``--jobs N``, ``--backend
+dask``): their results do not depend on where they ran.
 
 **Presets** (:data:`PRESETS`): ``reduced`` (small encoder, 80 x 60 depth images, 3 iterations
 of 500 steps per task, 8 epochs per iteration, 50 test episodes per task): the whole comparison
@@ -38,6 +40,7 @@ from humanlike.nav.imitation.expert import NavExpert
 from humanlike.nav.imitation.learner import Learner, TrainConfig
 from humanlike.nav.imitation.policies import MODELS, model_config
 from humanlike.nav.imitation.tasks import TASKS, TaskEnv
+from humanlike.parallel import Backend, map_jobs
 
 __all__ = [
     "ImitationPreset",
@@ -300,6 +303,27 @@ def _scenes(episodes: list, env: TaskEnv) -> list[dict[str, Any]]:
     return scenes
 
 
+def _comparison_job(shared: tuple, job: tuple[str, str]) -> dict[str, Any]:
+    """One job of :func:`run_comparison`: the run ``(algo, model)``, or the expert's evaluation
+    for ``("expert", "")`` (a module-level function: the workers import it by name).
+    """
+    out_dir, p, seed, log = shared
+    algo, model = job
+    say = log or (lambda s: None)
+    t = time.time()
+    if algo == "expert":
+        res = evaluate_expert(p)
+        say(
+            f"expert on the test episodes: success {res['overall']['success_rate']:.2f} "
+            f"({time.time() - t:.0f} s)"
+        )
+        return res
+    say(f"{algo}/{model}: running")
+    res = run_imitation(algo, model, Path(out_dir) / f"{algo}-{model}", p, seed, log)
+    say(f"{algo}/{model}: {time.time() - t:.0f} s")
+    return res
+
+
 def run_comparison(
     out: str | Path,
     p: ImitationPreset | None = None,
@@ -308,11 +332,21 @@ def run_comparison(
     baselines: tuple[str, ...] = ("pertask",),
     seed: int = 0,
     log: Any = None,
+    backend: Backend | None = None,
 ) -> dict[str, Any]:
     """Every ``algo x model`` run, the no-sharing ``baselines`` on the BC data, the expert.
 
     Writes ``out/<algo>-<model>/`` per run and ``out/results.json``, ``out/report.md``,
     ``out/curves.png`` for the comparison (module docstring).
+
+    The runs and the expert's evaluation are independent jobs of
+    :func:`humanlike.parallel.map_jobs` on ``backend`` (a :class:`humanlike.parallel.Backend`;
+    default: one after the other in this process), named ``"<algo>-<model>"`` and
+    ``"expert"``. Every run uses ``seed`` (so that the BC runs of all models train on the same
+    data and every algorithm starts from the same iteration 0), its random draws come from it
+    alone, and the global generators are seeded from the job's name: the results do not depend
+    on the backend nor on the number of workers. The workers write the runs' folders under
+    ``out``: on a cluster of several machines ``out`` must be on a file system they share.
     """
     from humanlike.nav.imitation.report import write_comparison_report
 
@@ -321,26 +355,27 @@ def run_comparison(
     say = log or (lambda s: None)
     runs: dict[str, Any] = {}
     plan = [(a, m) for a in algos for m in models] + [("bc", b) for b in baselines]
+    plan = list(dict.fromkeys(plan))  # a baseline also among the models runs once
     t0, load0 = time.time(), _load()
     for a, m in plan:
-        sub = out_dir / f"{a}-{m}"
-        done = sub / "results.json"
+        done = out_dir / f"{a}-{m}" / "results.json"
         if done.exists():
             prev = json.loads(done.read_text(encoding="utf-8"))
             if prev.get("preset") == asdict(p) and prev.get("seed") == seed:
                 say(f"{a}/{m}: read back from {done}")
                 runs[f"{a}-{m}"] = prev
-                continue
-        t = time.time()
-        say(f"{a}/{m}: running")
-        runs[f"{a}-{m}"] = run_imitation(a, m, sub, p, seed, log)
-        say(f"{a}/{m}: {time.time() - t:.0f} s")
-    t = time.time()
-    expert = evaluate_expert(p)
-    say(
-        f"expert on the test episodes: success {expert['overall']['success_rate']:.2f} "
-        f"({time.time() - t:.0f} s)"
+    jobs = [(a, m) for a, m in plan if f"{a}-{m}" not in runs] + [("expert", "")]
+    names = [f"{a}-{m}" if a != "expert" else a for a, m in jobs]
+    outputs = map_jobs(
+        _comparison_job,
+        jobs,
+        (str(out_dir), p, seed, log),
+        backend=backend or Backend("local", workers=1),
+        names=names,
     )
+    by_name = dict(zip(names, outputs, strict=True))
+    expert = by_name.pop("expert")
+    runs = {f"{a}-{m}": runs.get(f"{a}-{m}") or by_name[f"{a}-{m}"] for a, m in plan}
     comparison = {
         "preset": asdict(p),
         "seed": seed,
