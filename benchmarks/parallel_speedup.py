@@ -6,8 +6,11 @@ that it runs, numbers not worth quoting) times 4 small FFNN fits once.
 
 The work is the fits of ``humanlike compare --quick`` on the embedded synthetic data (``--models``
 x 5 folds x ``--runs`` seeds, :func:`humanlike.learning.evaluation.run_jobs`, one torch thread
-a fit), the part of a comparison that is farmed out; the baselines and the report, computed in
-the calling process afterwards, are not in it. Prints the wall-time median over ``--repeats``
+a fit, after the comfort prior of each fold's training set, a job of its own), the part of a
+comparison that is farmed out; the baselines and the report, computed in the calling process
+afterwards, are not in it. Every setting starts with no remembered prior in this process
+(``clear_base_priors``): forked pool workers would otherwise inherit the fits of the setting
+before, and the timings would depend on their order. Prints the wall-time median over ``--repeats``
 for each backend and worker count, and the ratio to one worker of the same backend. The repeats
 of all settings are interleaved, so a change in the machine's load hits them alike; the load
 average is printed before and after. With ``--baseline REV`` the same fits also run through
@@ -38,6 +41,7 @@ import torch
 
 from humanlike.datasets import default_demonstrations, group_folds
 from humanlike.learning import evaluation as ev
+from humanlike.learning.training import clear_base_priors
 from humanlike.parallel import Backend
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,6 +104,7 @@ def main() -> None:
     times: dict[tuple[str, int], list[float]] = {s: [] for s in settings}
     for _ in range(args.repeats):
         for kind, w in settings:
+            clear_base_priors()
             t = time.perf_counter()
             if kind == "baseline":
                 assert old is not None

@@ -50,7 +50,7 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from humanlike._version import __version__
@@ -131,6 +131,31 @@ class Backend:
     def n_workers(self) -> int:
         """The processes a local pool or ``LocalCluster`` starts."""
         return int(self.workers or os.cpu_count() or 1)
+
+    @contextmanager
+    def session(self) -> Iterator[Backend]:
+        """This backend held open across several :func:`map_jobs` calls.
+
+        A Dask backend connects (or starts its ``LocalCluster``) once and yields a backend on
+        that ``distributed.Client``, closed when the block ends; any other backend (and a Dask
+        backend that already has a ``Client``) is yielded as it is. For callers that farm out
+        jobs in stages (the comparison: comfort priors first, then the models), so that a stage
+        does not pay a cluster start.
+
+        Raises:
+            SchedulerError: As :func:`map_jobs`, at the start of the block.
+        """
+        if self.kind != "dask" or not (self.scheduler is None or isinstance(self.scheduler, str)):
+            yield self
+            return
+        client, cluster, close = _connect(self)
+        try:
+            yield replace(self, scheduler=client)
+        finally:
+            if close:
+                client.close()
+            if cluster is not None:
+                cluster.close()
 
     def describe(self) -> str:
         """One line for reports: ``"local, 2 processes"``, ``"dask, tcp://...:8786"``."""

@@ -290,6 +290,35 @@ def test_compare_resumes_from_the_cache_of_another_backend(cluster, small, tmp_p
         assert _numbers(a) == _numbers(b)
 
 
+def test_each_training_sets_prior_is_fitted_once_as_a_job_and_sent_with_the_models(cluster, small):
+    """Residual models on a cluster: one prior job per fold (not one fit per worker and fold),
+    the caller keeps the priors (its baselines reuse them), and the numbers are the local ones.
+    """
+    from humanlike.learning.training import cached_base_prior, clear_base_priors
+
+    _, client = cluster
+    folds = group_folds(small, "trajectory", None)[:2]
+    jobs = ev.make_jobs(["ffnn", "cfnn"], folds, 1, config={"max_epochs": 1, "hidden": 3})
+    sent = []
+    real = distributed.Client.submit
+
+    def counting(self, fn, *args, **kw):
+        sent.append(args[0].__name__)
+        return real(self, fn, *args, **kw)
+
+    clear_base_priors()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(distributed.Client, "submit", counting)
+        dask = ev.run_jobs(
+            jobs, small, 1, progress=False, backend=Backend("dask", scheduler=client)
+        )
+    assert sorted(sent) == ["_fit_base_job"] * 2 + ["_run_job"] * 4
+    assert all(cached_base_prior([small[i] for i in f.train]) is not None for f in folds)
+    clear_base_priors()
+    local = ev.run_jobs(jobs, small, 1, progress=False)
+    assert [_numbers(r) for r in dask] == [_numbers(r) for r in local]
+
+
 def test_a_worker_killed_midway_has_its_job_run_again_and_the_run_completes(cluster, tmp_path):
     _, client = cluster
     marker = str(tmp_path / "killed")
@@ -363,3 +392,16 @@ def test_op3_train_one_job_per_model_on_the_cluster_equals_the_local_run(cluster
         a, _ = load_model(tmp_path / "local" / "models" / f"model{m}_roll.safetensors")
         b, _ = load_model(tmp_path / "dask" / "models" / f"model{m}_roll.safetensors")
         assert np.array_equal(predict(a, images), predict(b, images))
+
+
+def test_a_session_starts_one_local_cluster_for_several_calls():
+    local = Backend(workers=2)
+    with local.session() as same:
+        assert same is local
+    with Backend("dask", workers=1, scheduler="local").session() as live:
+        assert isinstance(live.scheduler, distributed.Client)
+        first = map_jobs(draws, [0, 1], 5, backend=live)
+        again = map_jobs(draws, [0, 1], 5, backend=live)
+        assert {r["pid"] for r in first} == {r["pid"] for r in again}  # the same worker
+        client = live.scheduler
+    assert client.status == "closed"

@@ -62,17 +62,20 @@ from numpy.typing import NDArray
 from humanlike._io import atomic_write_text, check_output_dir
 from humanlike._version import __version__
 from humanlike.datasets import ComfortPrior, Demonstration, Fold, group_folds
-from humanlike.exceptions import InvalidInputError
+from humanlike.exceptions import HumanlikeError, InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
 from humanlike.learning.training import (
     _digest,
+    cached_base_prior,
     circular_mean,
+    fit_base_prior,
     make_config,
+    remember_base_prior,
     resolve_data,
     train_swivel_model,
 )
-from humanlike.parallel import Backend, map_jobs
+from humanlike.parallel import Backend, JobError, map_jobs
 from humanlike.swivel import angle_diff, angle_mae, angle_rmse
 
 __all__ = [
@@ -248,8 +251,11 @@ def baselines(
             elif kind == "task_mean":
                 pred = [np.full(len(psis[i]), task_mean.get(demos[i].task, c)) for i in fold.test]
             elif kind == "prior":
-                fitted = ComfortPrior.hand_chosen().fit(
-                    [demos[i] for i in fold.train], max_frames=prior_frames
+                train = [demos[i] for i in fold.train]
+                fitted = (  # the residual models' base where it is the same fit (remembered)
+                    fit_base_prior(train)
+                    if prior_frames == _BASE_FRAMES
+                    else ComfortPrior.hand_chosen().fit(train, max_frames=prior_frames)
                 )
                 pred = [fitted.predict_target(demos[i]) for i in fold.test]
             else:
@@ -400,7 +406,9 @@ def _run_job(demos: list[Demonstration], job: dict[str, Any]) -> dict[str, Any]:
         )
         config.update(picked)
     cfg = make_config(job["model"], **config)
-    model = train_swivel_model(job["model"], train, cfg, job["use_orientation"])
+    shipped = job.get("base_prior")
+    base = ComfortPrior.from_dict(shipped, where="the job's base prior") if shipped else None
+    model = train_swivel_model(job["model"], train, cfg, job["use_orientation"], base=base)
     train_s = time.perf_counter() - t0
     preds = [model.predict_demo(d) for d in test]
     true = [d.psi() for d in test]
@@ -539,17 +547,89 @@ def run_jobs(
 
     backend = backend or Backend("local", workers=n_jobs)
     try:
-        map_jobs(
-            _run_job,
-            [jobs[i] for i in todo],
-            demos,
-            backend=backend,
-            names=[job_name(jobs[i]) for i in todo],
-            on_done=done,
-        )
+        with backend.session() as live:
+            bases = _base_priors([jobs[i] for i in todo], demos, live, progress)
+            map_jobs(
+                _run_job,
+                [_with_base(jobs[i], bases) for i in todo],
+                demos,
+                backend=live,
+                names=[job_name(jobs[i]) for i in todo],
+                on_done=done,
+            )
     finally:
         bar.close()
     return [r for r in results if r is not None]
+
+
+_BASE_FRAMES = 4000  # the frames of fit_base_prior (ComfortPrior.fit's default)
+
+
+def _needs_base(job: dict[str, Any]) -> bool:
+    """Whether the job's model is a residual on the comfort prior of its training set."""
+    if not job["use_orientation"] or (job.get("select") and "base" in job["select"]):
+        return False
+    try:
+        cfg = make_config(job["model"], **job["config"])
+    except HumanlikeError:  # the job itself raises it, named, when it runs
+        return False
+    return cfg.base in ("auto", "prior")
+
+
+def _fit_base_job(demos: list[Demonstration], train: list[int]) -> dict[str, Any]:
+    """:func:`fit_base_prior` of one training set, as plain data (where it landed)."""
+    return fit_base_prior([demos[i] for i in train]).to_dict()
+
+
+def _base_priors(
+    jobs: list[dict[str, Any]], demos: list[Demonstration], backend: Backend, progress: bool
+) -> dict[tuple[int, ...], dict[str, Any]]:
+    """The comfort prior of every training set that residual jobs share, fitted once each.
+
+    Before: each job fitted its own base prior (cached per process), so the workers of a pool
+    or cluster fitted the same training set's prior once each. Now the priors are jobs of their
+    own (``"prior/fold K"``), farmed out like the models, and sent with the model jobs; this
+    process remembers them too (the baselines reuse them). A prior whose fit fails is left to
+    its model jobs, which then fail with their own names.
+    """
+    from tqdm.auto import tqdm
+
+    sets: dict[tuple[int, ...], str] = {}
+    for j in jobs:
+        key = tuple(int(i) for i in j["train"])
+        if key not in sets and _needs_base(j):
+            name = f"prior/fold {j['fold']}"
+            sets[key] = name if name not in sets.values() else f"{name} (set {len(sets)})"
+    out: dict[tuple[int, ...], dict[str, Any]] = {}
+    for key in list(sets):
+        known = cached_base_prior([demos[i] for i in key])
+        if known is not None:
+            out[key] = known.to_dict()
+            del sets[key]
+    if not sets:
+        return out
+    keys = list(sets)
+    bar = tqdm(total=len(keys), desc="priors", unit="fit", disable=not progress)
+
+    def done(k: int, content: dict[str, Any]) -> None:
+        out[keys[k]] = content
+        remember_base_prior([demos[i] for i in keys[k]], ComfortPrior.from_dict(content))
+        bar.update()
+
+    try:
+        map_jobs(_fit_base_job, [list(k) for k in keys], demos, backend=backend,
+                 names=[sets[k] for k in keys], on_done=done)  # fmt: skip
+    except JobError:
+        pass  # the model jobs of those folds fit (and fail) on their own
+    finally:
+        bar.close()
+    return out
+
+
+def _with_base(job: dict[str, Any], bases: dict[tuple[int, ...], dict[str, Any]]) -> dict[str, Any]:
+    """The job with its training set's fitted base prior attached, where there is one."""
+    base = bases.get(tuple(int(i) for i in job["train"])) if _needs_base(job) else None
+    return job if base is None else dict(job, base_prior=base)
 
 
 def aggregate(

@@ -42,7 +42,10 @@ __all__ = [
     "resolve_data",
     "fit_swivel",
     "fit_ensemble",
+    "cached_base_prior",
+    "clear_base_priors",
     "fit_base_prior",
+    "remember_base_prior",
 ]
 
 
@@ -132,18 +135,43 @@ def fit_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior:
     people or tasks outside ``demos`` owes nothing to them; the fit's defaults (4000 frames,
     one random start). A few seconds on all of ue_adl. The fit is deterministic, so the last few
     are remembered by the recordings' content (an ensemble, several models or runs on one
-    training set fit it once per process).
+    training set fit it once per process; :func:`remember_base_prior` hands one over that was
+    fitted elsewhere).
     """
-    key = tuple(_digest(d) for d in demos)
-    prior = _BASE_CACHE.get(key)
+    prior = cached_base_prior(demos)
     if prior is None:
         prior = ComfortPrior.hand_chosen().fit(demos)
-        _BASE_CACHE[key] = prior
-        while len(_BASE_CACHE) > _BASE_CACHE_SIZE:
-            _BASE_CACHE.popitem(last=False)
-    else:
+        remember_base_prior(demos, prior)
+    return prior
+
+
+def _base_key(demos: Sequence[Demonstration]) -> tuple[str, ...]:
+    return tuple(_digest(d) for d in demos)
+
+
+def cached_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior | None:
+    """The :func:`fit_base_prior` of ``demos`` if this process has it, else None."""
+    key = _base_key(demos)
+    prior = _BASE_CACHE.get(key)
+    if prior is not None:
         _BASE_CACHE.move_to_end(key)
     return prior
+
+
+def remember_base_prior(demos: Sequence[Demonstration], prior: ComfortPrior) -> None:
+    """Keep ``prior`` as :func:`fit_base_prior` of ``demos`` (it must be that fit, e.g. from
+    another process: :func:`humanlike.learning.evaluation.run_jobs` fits each training set's
+    prior once, as a job of its own, and sends it with the model jobs).
+    """
+    _BASE_CACHE[_base_key(demos)] = prior
+    _BASE_CACHE.move_to_end(_base_key(demos))
+    while len(_BASE_CACHE) > _BASE_CACHE_SIZE:
+        _BASE_CACHE.popitem(last=False)
+
+
+def clear_base_priors() -> None:
+    """Forget the remembered :func:`fit_base_prior` results of this process (benchmarks)."""
+    _BASE_CACHE.clear()
 
 
 def resolve_base(cfg: SwivelConfig, use_orientation: bool) -> SwivelConfig:
