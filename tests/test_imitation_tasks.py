@@ -30,6 +30,34 @@ def test_episodes_are_reproducible_from_their_seed():
     assert a.reset(2, 8).shape == (1, 60, 80)
 
 
+def test_the_image_does_not_show_the_speed_that_the_expert_label_depends_on():
+    # why DAgger fell below BC (docs/imitation.md): at the same pose the depth image is the same
+    # at any speed, but the expert's acceleration label is not
+    env = TaskEnv("train", n_worlds=3)
+    images, labels = [], []
+    for v in (0.0, 0.35):
+        env.reset(1, 4)
+        env._v = v  # the same start pose, another speed
+        images.append(env.observation())
+        labels.append(NavExpert().label(env)[0])
+    np.testing.assert_array_equal(images[0], images[1])
+    assert labels[0] > labels[1] + 0.5  # stopped: speed up; at cruise speed: about hold
+
+
+def test_the_speed_channel_holds_the_speed_and_only_then():
+    env = TaskEnv("train", n_worlds=3, speed_input=True)
+    plain = TaskEnv("train", n_worlds=3)
+    obs = env.reset(0, 7)
+    assert obs.shape == env.obs_shape == (2, 60, 80)
+    np.testing.assert_array_equal(obs[:1], plain.reset(0, 7))
+    np.testing.assert_allclose(obs[1], 0.2 / env.v_max)  # the start speed 0.2 m/s
+    for _ in range(3):
+        obs, _ = env.step(np.array([1.0, 0.0]))
+    np.testing.assert_allclose(obs[1], env.speed / env.v_max)
+    assert env.speed == pytest.approx(0.5)  # 0.2 + 3 x 0.2 s x 1 m/s^2, clipped at v_max
+    assert env.describe()["speed_input"] is True and "speed_input" not in plain.describe()
+
+
 class _ExpertPolicy:
     """The noise-free expert as a 'policy' (it reads the env it is bound to)."""
 

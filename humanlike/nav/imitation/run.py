@@ -28,7 +28,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +73,7 @@ class ImitationPreset:
         seq_len: SMIL-LSTM training window [steps].
         eval_episodes: Final test episodes per task.
         curve_episodes: Test episodes per task after each iteration (the learning curve).
+        speed_input: The policy also sees the forward speed (:class:`~.tasks.TaskEnv`).
     """
 
     name: str
@@ -87,6 +88,7 @@ class ImitationPreset:
     seq_len: int = 16
     eval_episodes: int = 50
     curve_episodes: int = 10
+    speed_input: bool = False
 
 
 PRESETS = {
@@ -133,8 +135,8 @@ def preset(name: str, **overrides: Any) -> ImitationPreset:
 
 
 def _envs(p: ImitationPreset) -> tuple[TaskEnv, TaskEnv]:
-    train = TaskEnv("train", p.n_train_worlds, p.width, p.height)
-    test = TaskEnv("test", p.n_test_worlds, p.width, p.height)
+    train = TaskEnv("train", p.n_train_worlds, p.width, p.height, speed_input=p.speed_input)
+    test = TaskEnv("test", p.n_test_worlds, p.width, p.height, speed_input=p.speed_input)
     return train, test
 
 
@@ -194,7 +196,12 @@ def run_imitation(
     out_dir = check_output_dir(out)
     say = log or (lambda s: None)
     train_env, test_env = _envs(p)
-    cfg = model_config(model, encoder=p.encoder, action_scale=train_env.action_scale)
+    cfg = model_config(
+        model,
+        encoder=p.encoder,
+        action_scale=train_env.action_scale,
+        in_channels=train_env.obs_shape[0],
+    )
     lstm = model.endswith("lstm")
     learner = Learner(
         cfg, TrainConfig(epochs=p.epochs, batch=64 if lstm else 256, seq_len=p.seq_len), seed
@@ -303,6 +310,14 @@ def _scenes(episodes: list, env: TaskEnv) -> list[dict[str, Any]]:
     return scenes
 
 
+def _same_preset(saved: Any, p: ImitationPreset) -> bool:
+    """Whether a run's saved preset is ``p`` (fields added since it ran take their defaults)."""
+    if not isinstance(saved, dict):
+        return False
+    defaults = {f.name: f.default for f in fields(ImitationPreset) if f.default is not MISSING}
+    return {**defaults, **saved} == asdict(p)
+
+
 def _comparison_job(shared: tuple, job: tuple[str, str]) -> dict[str, Any]:
     """One job of :func:`run_comparison`: the run ``(algo, model)``, or the expert's evaluation
     for ``("expert", "")`` (a module-level function: the workers import it by name).
@@ -361,7 +376,7 @@ def run_comparison(
         done = out_dir / f"{a}-{m}" / "results.json"
         if done.exists():
             prev = json.loads(done.read_text(encoding="utf-8"))
-            if prev.get("preset") == asdict(p) and prev.get("seed") == seed:
+            if _same_preset(prev.get("preset"), p) and prev.get("seed") == seed:
                 say(f"{a}/{m}: read back from {done}")
                 runs[f"{a}-{m}"] = prev
     jobs = [(a, m) for a, m in plan if f"{a}-{m}" not in runs] + [("expert", "")]

@@ -37,6 +37,9 @@ The base starts at 0.2 m/s.
 
 **Observation**: the depth image of :class:`humanlike.nav.DepthCamera` (``width x height`` px),
 mapped by :func:`depth_to_input` to ``(1, H, W)`` in [0, 1]: near is bright, a missing pixel 0.
+With ``speed_input=True`` a second channel, constant, holds the forward speed ``v / v_max``
+(the odometer: the action is an acceleration, and the image alone does not show the speed it
+acts on; docs/imitation.md, "Why DAgger fell below BC").
 """
 
 from __future__ import annotations
@@ -251,6 +254,7 @@ class TaskEnv:
         w_max: Largest |angular velocity| [rad/s].
         near_miss_distance: A step with the footprint closer than this to a solid is a near
             miss [m].
+        speed_input: Add the channel ``v / v_max`` to the observation (module docstring).
     """
 
     task_names: tuple[str, ...] = TASKS
@@ -266,6 +270,7 @@ class TaskEnv:
         a_max: float = 1.0,
         w_max: float = 1.2,
         near_miss_distance: float = 0.1,
+        speed_input: bool = False,
     ) -> None:
         if split not in ("train", "test"):
             raise InvalidInputError(f"expected split 'train' or 'test', got {split!r}")
@@ -273,7 +278,8 @@ class TaskEnv:
             raise InvalidInputError(f"expected n_worlds an integer >= 1, got {n_worlds!r}")
         self.split, self.n_worlds = split, n_worlds
         self.camera = DepthCamera(width=width, height=height)
-        self.obs_shape = (1, height, width)
+        self.speed_input = bool(speed_input)
+        self.obs_shape = (2 if self.speed_input else 1, height, width)
         self.dt = float(dt)
         self.v_max, self.a_max, self.w_max = float(v_max), float(a_max), float(w_max)
         self.near_miss_distance = float(near_miss_distance)
@@ -292,6 +298,7 @@ class TaskEnv:
             "n_worlds": self.n_worlds,
             "camera": [self.camera.width, self.camera.height],
             "limits": [self.v_max, self.a_max, self.w_max],
+            **({"speed_input": True} if self.speed_input else {}),
         }
 
     def world(self, seed: int) -> World:
@@ -340,9 +347,12 @@ class TaskEnv:
         return self.observation()
 
     def observation(self) -> NDArray[np.float32]:
-        """The current ``(1, H, W)`` input image."""
+        """The current input image ``(1, H, W)``, or ``(2, H, W)`` with the speed channel."""
         depth = self._cam.render(self._world, self._pose, self._noise)
-        return depth_to_input(depth, self._cam.min_range, self._cam.max_range)
+        x = depth_to_input(depth, self._cam.min_range, self._cam.max_range)
+        if not self.speed_input:
+            return x
+        return np.concatenate([x, np.full_like(x, self._v / self.v_max)])
 
     def _goal_distance(self) -> float:
         assert self.spec is not None
