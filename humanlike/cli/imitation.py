@@ -52,6 +52,11 @@ _MODELS = ("smil", "smil-lstm", "pertask", "pertask-lstm", "all")
     default=None,
     help="Override the preset's image encoder.",
 )
+@click.option(
+    "--speed-input",
+    is_flag=True,
+    help="The policy also sees its forward speed (a second image channel; docs/imitation.md).",
+)
 @click.option("--seed", default=0, show_default=True, help="Seed of weights and collection.")
 @click.option(
     "--threads", default=1, show_default=True, type=click.IntRange(min=1), help="torch threads."
@@ -71,6 +76,7 @@ def imitate(
     model: str,
     preset_name: str,
     encoder: str | None,
+    speed_input: bool,
     seed: int,
     threads: int,
     n_jobs: int,
@@ -100,7 +106,10 @@ def imitate(
     from humanlike.parallel import Backend
 
     torch.set_num_threads(max(1, threads))
-    p = preset(preset_name, **({"encoder": encoder} if encoder else {}))
+    changes: dict = {"encoder": encoder} if encoder else {}
+    if speed_input:
+        changes["speed_input"] = True
+    p = preset(preset_name, **changes)
     if algo == "all":
         models = ("smil", "smil-lstm") if model == "all" else (model,)
         be = Backend(backend, workers=n_jobs, scheduler=scheduler, threads=threads)

@@ -14,6 +14,8 @@ from humanlike.nav.imitation.animation import write_animation
 
 __all__ = ["write_run_report", "write_comparison_report", "success_cell"]
 
+_SPEED = " and the forward speed (the speed channel)"
+
 
 def success_cell(block: dict[str, Any]) -> str:
     """``"62 % (48-74)"``: a success rate with its Wilson 95 % interval."""
@@ -98,7 +100,8 @@ def write_run_report(results: dict[str, Any], scenes: list[dict[str, Any]], out:
         f"Collected with `{results['algo']}` in {p['n_train_worlds']} training worlds "
         f"({p['iterations']} iterations x {p['steps_per_task']} steps per task), model "
         f"`{results['model']}` with the `{p['encoder']}` encoder on {p['width']} x {p['height']} "
-        f"depth images, {p['epochs']} epochs per iteration; evaluated on "
+        f"depth images{_SPEED if p.get('speed_input') else ''}, {p['epochs']} epochs per "
+        "iteration; evaluated on "
         f"{ev['overall']['episodes']} episodes in {p['n_test_worlds']} test worlds never "
         "trained on. Success rates with Wilson 95 % intervals.",
         "",
@@ -191,7 +194,8 @@ def write_comparison_report(comp: dict[str, Any], out: Path) -> None:
         "",
         f"{p['iterations']} iterations x {p['steps_per_task']} steps per task in "
         f"{p['n_train_worlds']} training worlds; `{p['encoder']}` encoder, {p['width']} x "
-        f"{p['height']} depth; {p['eval_episodes']} test episodes per task in "
+        f"{p['height']} depth{_SPEED if p.get('speed_input') else ''}; {p['eval_episodes']} "
+        "test episodes per task in "
         f"{p['n_test_worlds']} test worlds. Success with Wilson 95 % intervals.",
         "",
         "## Algorithms side by side",
