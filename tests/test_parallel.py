@@ -91,6 +91,10 @@ def _plain(r):
     return {k: v for k, v in r.items() if k != "pid"}
 
 
+def environ(shared, name):
+    return os.environ.get(name)
+
+
 def python_random(shared, job):
     return random.random()
 
@@ -403,5 +407,9 @@ def test_a_session_starts_one_local_cluster_for_several_calls():
         first = map_jobs(draws, [0, 1], 5, backend=live)
         again = map_jobs(draws, [0, 1], 5, backend=live)
         assert {r["pid"] for r in first} == {r["pid"] for r in again}  # the same worker
+        # glibc's default, not the nanny's MALLOC_TRIM_THRESHOLD_ (see humanlike.parallel)
+        assert map_jobs(environ, ["MALLOC_TRIM_THRESHOLD_"], backend=live) == [
+            os.environ.get("MALLOC_TRIM_THRESHOLD_")
+        ]
         client = live.scheduler
     assert client.status == "closed"
