@@ -138,6 +138,18 @@ def test_report_states_the_numbers_of_results_json(learned):
     assert float(cells[11]) == pytest.approx(r["test_s"], abs=0.005)
     # the paper's columns are Table 7 (roll)
     assert (cells[3], cells[5], cells[8]) == ("0.0025", "0.0017", "233,331")
+    # where it ran: device, precision, backend, as results.json has them
+    text = (out / "report.md").read_text()
+    assert results["device"] == "cpu" and results["amp"] == "off"
+    assert f"on the CPU, float32 with {results['torch_threads']} thread(s)" in text
+    assert f"jobs on {results['backend']}" in text
+
+
+def test_report_names_an_accelerator_and_its_precision():
+    from humanlike.op3.report import _device_text
+
+    assert _device_text({"device": "cuda:0", "amp": "float16"}) == "cuda:0, float16 autocast"
+    assert _device_text({}) == "the CPU, float32"  # results.json from before the fields
 
 
 def test_train_cli_writes_report_and_models(tmp_path, quick_data):

@@ -200,8 +200,9 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
         f"Preset `{cfg['preset']}`: images {h} x {w} px (paper {ph} x {pw}), "
         f"{results['n_images']} rendered demonstration frames (paper {PAPER_N_IMAGES} real "
         f"ones), {cfg['epochs']} epochs (paper {PAPER_EPOCHS}), batch {cfg['batch_size']}, "
-        f"Adam lr {cfg['lr']}, MSE loss; torch {results['torch_version']} on CPU with "
-        f"{results['torch_threads']} thread(s) (paper: Titan X GPU). Test: one held-out "
+        f"Adam lr {cfg['lr']}, MSE loss; torch {results['torch_version']} on "
+        f"{_device_text(results)} with {results['torch_threads']} thread(s)"
+        f"{_backend_text(results)} (paper: Titan X GPU). Test: one held-out "
         f"{results['test_object']} manipulation of {results['n_test_images']} frames.",
         "",
         *(
@@ -284,3 +285,18 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
     path = out / "report.md"
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+def _device_text(results: dict[str, Any]) -> str:
+    """``"the CPU, float32"`` or ``"cuda:0, float16 autocast"`` (results.json before the
+    device was recorded: the CPU).
+    """
+    device = str(results.get("device", "cpu"))
+    amp = str(results.get("amp", "off"))
+    where = "the CPU" if device == "cpu" else device
+    return f"{where}, " + ("float32" if amp == "off" else f"{amp} autocast")
+
+
+def _backend_text(results: dict[str, Any]) -> str:
+    backend = results.get("backend")
+    return f", jobs on {backend}" if backend else ""
