@@ -112,6 +112,18 @@ def test_all_equal_points_refuse_features_instead_of_dividing_by_zero():
     )
 
 
+@pytest.mark.parametrize("flag", ["no", "yes", 1, 0.0])
+def test_features_refuse_a_use_orientation_that_is_not_a_bool(flag):
+    n = 5
+    t = np.arange(n) * 0.1
+    d = Demonstration(t, np.zeros((n, 3)), np.tile([0.0, 0.0, -0.3], (n, 1)),
+                      np.tile([0.25, 0.0, -0.3], (n, 1)))  # fmt: skip
+    with pytest.raises(InvalidInputError) as err:
+        d.features(flag)
+    assert str(err.value) == f"Expected use_orientation True, False or None, got {flag!r}"
+    assert d.features(np.bool_(False)).shape == (n, 3)
+
+
 @pytest.mark.parametrize("length", [0.0, -1.0, np.nan, np.inf, "0.5", 1j])
 def test_pose_features_refuses_a_bad_arm_length(length):
     with pytest.raises(InvalidInputError, match="arm_length"):

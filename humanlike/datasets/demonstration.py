@@ -284,11 +284,16 @@ class Demonstration:
                 ``[x, y, z]``; None means 6-D when the recording has orientations.
 
         Raises:
-            InvalidInputError: 6-D features were asked of a position-only recording, or the
-                median arm length is zero (shoulder, elbow and wrist on one point).
+            InvalidInputError: ``use_orientation`` is not True, False or None; 6-D features
+                were asked of a position-only recording, or the median arm length is zero
+                (shoulder, elbow and wrist on one point).
         """
         if use_orientation is None:
             use_orientation = self.has_orientation
+        elif not isinstance(use_orientation, (bool, np.bool_)):  # "no" would be truthy
+            raise InvalidInputError(
+                f"Expected use_orientation True, False or None, got {use_orientation!r}"
+            )
         if use_orientation and not self.has_orientation:
             raise InvalidInputError(
                 f"Expected a recording with hand orientations for 6-D inputs; {self.name!r} is "
