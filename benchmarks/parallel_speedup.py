@@ -1,8 +1,10 @@
 """Speed-up of the comparison's fits with more workers: local process pool and Dask LocalCluster.
 
 Run: ``python benchmarks/parallel_speedup.py [--repeats 3] [--workers 1,2] [--backends
-local,dask] [--models dcnn,ffnn,cfnn,lstm] [--runs 1] [--baseline REV]``; ``--quick`` (a check
-that it runs, numbers not worth quoting) times 4 small FFNN fits once.
+local,dask] [--models dcnn,ffnn,cfnn,lstm] [--runs 1] [--full] [--baseline REV]``; ``--quick`` (a
+check that it runs, numbers not worth quoting) times 4 small FFNN fits once; ``--full`` times the
+fits of a full comparison (``humanlike compare`` without ``--quick``: the models' own epochs;
+``--runs 10`` for its default seeds) instead of the quick ones.
 
 The work is the fits of ``humanlike compare --quick`` on the embedded synthetic data (``--models``
 x 5 folds x ``--runs`` seeds, :func:`humanlike.learning.evaluation.run_jobs`, one torch thread
@@ -80,6 +82,7 @@ def main() -> None:
     ap.add_argument("--models", default="dcnn,ffnn,cfnn,lstm", help="comma list of models")
     ap.add_argument("--baseline", default=None, metavar="REV", help="also time run_jobs at REV")
     ap.add_argument("--quick", action="store_true", help="4 small fits, once: a smoke run")
+    ap.add_argument("--full", action="store_true", help="a full comparison's fits (own epochs)")
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=UserWarning)
     torch.set_num_threads(1)
@@ -94,7 +97,7 @@ def main() -> None:
     else:
         folds = group_folds(demos, "trajectory", None)
         models = [m.strip() for m in args.models.split(",") if m.strip()]
-        jobs = ev.make_jobs(models, folds, args.runs, quick=True)
+        jobs = ev.make_jobs(models, folds, args.runs, quick=not args.full)
     settings: list[tuple[str, int]] = [(b, w) for b in backends for w in workers]
     old = _old_evaluation(args.baseline) if args.baseline else None
     if old is not None:
