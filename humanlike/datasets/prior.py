@@ -916,14 +916,15 @@ def _feature_psi(x, L1, L2, w, p, R) -> float:
 
 
 @kernel
-def _pronation2(k, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y, e2z, wx, wy, wz, tx, ty, tz, phi0):
-    """``((phi - phi0) / (pi / 2))^2`` of the elbow at grid point ``k`` (see :func:`_pose_psi`)."""
+def _pronation2(k, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y, e2z, wx, wy, wz, tx, ty, tz, phi0,
+                il2):  # fmt: skip
+    """``((phi - phi0) / (pi / 2))^2`` of the elbow at grid point ``k`` (see :func:`_pose_psi`;
+    ``il2 = 1 / L2``).
+    """
     ex = al * ux + rad * (_COS[k] * e1x + _SIN[k] * e2x)
     ey = al * uy + rad * (_COS[k] * e1y + _SIN[k] * e2y)
     ez = al * uz + rad * (_COS[k] * e1z + _SIN[k] * e2z)
-    fx, fy, fz = wx - ex, wy - ey, wz - ez
-    nf = math.sqrt(fx * fx + fy * fy + fz * fz)
-    fx, fy, fz = fx / nf, fy / nf, fz / nf
+    fx, fy, fz = (wx - ex) * il2, (wy - ey) * il2, (wz - ez) * il2
     pe = -(ex * fx + ey * fy + ez * fz)
     n0x, n0y, n0z = -ex - pe * fx, -ey - pe * fy, -ez - pe * fz
     pt = tx * fx + ty * fy + tz * fz
@@ -971,33 +972,35 @@ def _pose_psi(p, R, L1, L2, w) -> float:
     # dearest part, and is >= 0). Pass 2: the full cost only where that lower bound does not
     # already exceed the best full cost found; every other point cannot be the arg-min. Exact:
     # the same arg-min (first index of the minimum) as evaluating everything.
-    C = np.empty(72)
+    # |W - E| = L2 on the whole circle (dc is clamped inside the reach), so the forearm
+    # direction is (W - E) / L2: no square root per grid point
+    il1, il2 = 1.0 / L1, 1.0 / L2
+    CJ = np.empty(144)  # the lower bounds C, then the full costs J
+    C = CJ[:72]
+    J = CJ[72:]
     for k in range(72):
         ex = al * ux + rad * (_COS[k] * e1x + _SIN[k] * e2x)
         ey = al * uy + rad * (_COS[k] * e1y + _SIN[k] * e2y)
         ez = al * uz + rad * (_COS[k] * e1z + _SIN[k] * e2z)
-        fx, fy, fz = wx - ex, wy - ey, wz - ez
-        nf = math.sqrt(fx * fx + fy * fy + fz * fz)
-        fx, fy, fz = fx / nf, fy / nf, fz / nf
-        height = (ez + L1) / L1
-        wrist = 1.0 - (fx * ax + fy * ay + fz * az)
+        height = (ez + L1) * il1
+        wrist = 1.0 - ((wx - ex) * ax + (wy - ey) * ay + (wz - ez) * az) * il2
         inside = 0.0
         if ey > 0.03:
             inside = (ey - 0.03) / 0.05 / (1.0 + math.exp((ex - 0.10) / 0.03))
         back = max(-ex - 0.05, 0.0) / 0.10
         C[k] = height + w[0] * wrist + w[2] * inside * inside + w[3] * back * back
-    J = np.full(72, np.inf)
+        J[k] = np.inf
     k0 = 0
     for k in range(72):
         if C[k] < C[k0]:
             k0 = k
     J[k0] = C[k0] + w[1] * _pronation2(k0, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y, e2z,
-                                       wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+                                       wx, wy, wz, tx, ty, tz, w[4], il2)  # fmt: skip
     best = J[k0]
     for k in range(72):
         if k != k0 and C[k] <= best:
             J[k] = C[k] + w[1] * _pronation2(k, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y,
-                                            e2z, wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+                                            e2z, wx, wy, wz, tx, ty, tz, w[4], il2)  # fmt: skip
             if J[k] < best:
                 best = J[k]
     kbest = 0
@@ -1008,8 +1011,8 @@ def _pose_psi(p, R, L1, L2, w) -> float:
     kp = (kbest + 1) % 72
     for kk in (km, kp):  # the parabola's neighbours need their full cost
         if J[kk] == np.inf:
-            J[kk] = C[kk] + w[1] * _pronation2(kk, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x,
-                                              e2y, e2z, wx, wy, wz, tx, ty, tz, w[4])  # fmt: skip
+            J[kk] = C[kk] + w[1] * _pronation2(kk, al, rad, ux, uy, uz, e1x, e1y, e1z, e2x, e2y,
+                                              e2z, wx, wy, wz, tx, ty, tz, w[4], il2)  # fmt: skip
     jm = J[km]
     j0 = J[kbest]
     jp = J[kp]
