@@ -253,11 +253,8 @@ def _caller_state_kept() -> Iterator[None]:
         if np_state is not None and np is not None:
             np.random.set_state(np_state)
         torch = sys.modules.get("torch")
-        if torch is not None:
-            if torch_state is not None:
-                torch.set_rng_state(torch_state)
-            if torch_threads is not None:
-                torch.set_num_threads(torch_threads)
+        if torch is not None and torch_state is not None:
+            torch.set_rng_state(torch_state)
         if blas:
             from threadpoolctl import threadpool_limits
 
@@ -265,6 +262,10 @@ def _caller_state_kept() -> Iterator[None]:
                 if api and n:
                     threadpool_limits(limits=n, user_api=api)
             _BLAS_PINNED[0] = None
+        # torch's threads last: a limit per API applies to every library of that API, so an
+        # OpenMP runtime other than torch's, restored above, would also set torch's
+        if torch is not None and torch_threads is not None:
+            torch.set_num_threads(torch_threads)
 
 
 # ---------------------------------------------------------------------- driver

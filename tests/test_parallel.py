@@ -413,3 +413,25 @@ def test_a_session_starts_one_local_cluster_for_several_calls():
         ]
         client = live.scheduler
     assert client.status == "closed"
+
+
+def test_the_callers_torch_threads_survive_a_second_openmp_runtime():
+    """Jobs run inline restore torch's thread count last (a per-API OpenMP limit restored
+    after it would also set torch's runtime; seen as an order-dependent failure)."""
+    pytest.importorskip("sklearn")  # its wheel brings a second libgomp
+    import sklearn.utils  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    omp = ThreadpoolController().select(user_api="openmp").lib_controllers
+    others = [c for c in omp if "torch" not in c.filepath]
+    if len(omp) < 2 or not others:
+        pytest.skip("only one OpenMP runtime loaded")
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        for c in others:
+            c.set_num_threads(1)
+        map_jobs(draws, [0, 1], "data", backend=Backend(workers=1))
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
