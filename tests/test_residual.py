@@ -103,6 +103,27 @@ def test_prior_pose_predictor_refuses_std_and_bad_mappings():
         PRIOR.pose_predictor(float("nan"))
 
 
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        (
+            {"hand_offset": (1.0, 2.0)},
+            "hand_offset, origin of shape (3,), got shapes (), (2,), (3,)",
+        ),
+        ({"origin": "ab"}, "Expected origin to be real numbers [m], got str"),
+        ({"position_scale": "x"}, "Expected position_scale to be a real number, got str"),
+        ({"rotation_offset": [[1j, 0, 0]] * 3}, "rotation_offset to be real numbers, got complex"),
+    ],
+)
+def test_both_pose_predictors_name_a_bad_mapping(kw, message):
+    """The prior's and a model's pose_predictor share one check (a bare ValueError before)."""
+    model = fit_swivel(default_demonstrations(0)[:1], max_epochs=1, base="none")
+    for owner in (PRIOR, model):
+        with pytest.raises(InvalidInputError) as err:
+            owner.pose_predictor(**kw)
+        assert message in str(err.value)
+
+
 def test_the_prior_drives_the_teleop_swivel_source_like_a_model():
     src = HumanSwivelSource(PRIOR, np.zeros(3), np.zeros(3), 1.0, np.zeros(3), np.eye(3))
     p, R = np.array([0.3, -0.1, -0.25]), rotvec_to_rotation(np.array([[0.2, -0.3, 0.1]]))[0]

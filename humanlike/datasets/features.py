@@ -46,6 +46,7 @@ __all__ = [
     "rotation_to_quat",
     "shoulder_frame",
     "orthonormal_hand_frame",
+    "check_pose_mapping",
 ]
 
 REFERENCE_ARM_LENGTH = 0.276 + 0.287
@@ -289,3 +290,43 @@ def pose_features(
         rel = np.einsum("ji,njk->nik", NEUTRAL_HAND, R)
         feats = np.concatenate([feats, rotation_to_rotvec(rel)], axis=1)
     return feats[0] if single else feats
+
+
+def check_pose_mapping(
+    position_scale: object = 1.0,
+    hand_offset: object = (0.0, 0.0, 0.0),
+    origin: object = (0.0, 0.0, 0.0),
+    rotation_offset: object = None,
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+    """The map ``(a p + R b - c, R Q)`` of the ``pose_predictor`` callables, checked.
+
+    Used by :meth:`humanlike.learning.SwivelModel.pose_predictor` and
+    :meth:`humanlike.datasets.ComfortPrior.pose_predictor`: ``a = position_scale`` [-],
+    ``b = hand_offset`` [m] (hand frame), ``c = origin`` [m], ``Q = rotation_offset`` (3, 3).
+
+    Returns:
+        ``(a, b (3,), c (3,), Q)``, fresh arrays; ``Q`` None for the identity (not given, or
+        exactly the identity).
+
+    Raises:
+        InvalidInputError: Not real numbers, a wrong shape, or NaN/inf entries.
+    """
+    a = as_real_array(position_scale, "position_scale to be a real number")
+    b = as_real_array(hand_offset, "hand_offset to be real numbers [m]")
+    c = as_real_array(origin, "origin to be real numbers [m]")
+    if a.shape != () or b.shape != (3,) or c.shape != (3,):
+        raise InvalidInputError(
+            "Expected a scalar position_scale and hand_offset, origin of shape (3,), got shapes "
+            f"{a.shape}, {b.shape}, {c.shape}"
+        )
+    Q = None
+    if rotation_offset is not None:
+        Q = as_real_array(rotation_offset, "rotation_offset to be real numbers").copy()
+        if Q.shape != (3, 3):
+            raise InvalidInputError(f"Expected rotation_offset of shape (3, 3), got {Q.shape}")
+    if not (np.isfinite(a) and np.all(np.isfinite(b)) and np.all(np.isfinite(c))
+            and (Q is None or np.all(np.isfinite(Q)))):  # fmt: skip
+        raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
+    if Q is not None and np.array_equal(Q, np.eye(3)):
+        Q = None
+    return float(a), b.copy(), c.copy(), Q

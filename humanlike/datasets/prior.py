@@ -74,6 +74,7 @@ from humanlike.datasets.comfort import (
 from humanlike.datasets.demonstration import Demonstration
 from humanlike.datasets.features import (
     REFERENCE_ARM_LENGTH,
+    check_pose_mapping,
     mirror_pose,
 )
 from humanlike.datasets.synthetic import SubjectParams
@@ -368,15 +369,8 @@ class ComfortPrior:
             if not (math.isfinite(k) and k > 0.0):
                 raise InvalidInputError(f"Expected arm_length > 0 [m], got {arm_length!r}")
             L1, L2 = L1 * k, L2 * k
-        c = float(position_scale)
-        off = np.asarray(hand_offset, dtype=np.float64).reshape(3).copy()
-        o = np.asarray(origin, dtype=np.float64).reshape(3).copy()
-        Q = np.eye(3) if rotation_offset is None else np.asarray(rotation_offset, np.float64)
-        if Q.shape != (3, 3):
-            raise InvalidInputError(f"Expected rotation_offset of shape (3, 3), got {Q.shape}")
-        if not (math.isfinite(c) and np.all(np.isfinite(off)) and np.all(np.isfinite(o))
-                and np.all(np.isfinite(Q))):  # fmt: skip
-            raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
+        c, off, o, Q0 = check_pose_mapping(position_scale, hand_offset, origin, rotation_offset)
+        Q = np.eye(3) if Q0 is None else Q0
         w = self._params()
         pm = np.empty(3)
         Rm = np.empty((3, 3))

@@ -36,7 +36,7 @@ from humanlike._checks import as_real_array, check_range
 from humanlike._io import atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
-from humanlike.datasets.features import REFERENCE_ARM_LENGTH
+from humanlike.datasets.features import REFERENCE_ARM_LENGTH, check_pose_mapping
 from humanlike.datasets.prior import ComfortPrior
 from humanlike.exceptions import InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
@@ -652,17 +652,15 @@ class SwivelModel:
             raise InvalidInputError(f"Expected side 'right' or 'left', got {side!r}")
         if return_std:
             self._need_std()
+        scale, offset, org, Q = check_pose_mapping(
+            position_scale, hand_offset, origin, rotation_offset
+        )
         pre = np.zeros(K.PRE_SIZE)
-        pre[0] = float(position_scale)
-        pre[1:4] = np.asarray(hand_offset, dtype=np.float64).reshape(3)
-        pre[4:7] = np.asarray(origin, dtype=np.float64).reshape(3)
-        Q = np.eye(3) if rotation_offset is None else np.asarray(rotation_offset, np.float64)
-        if Q.shape != (3, 3):
-            raise InvalidInputError(f"Expected rotation_offset of shape (3, 3), got {Q.shape}")
-        pre[7] = float(np.array_equal(Q, np.eye(3)))
-        pre[8:17] = Q.ravel()
-        if not np.all(np.isfinite(pre)):
-            raise InvalidInputError("Expected a finite pose mapping, got NaN/inf")
+        pre[0] = scale
+        pre[1:4] = offset
+        pre[4:7] = org
+        pre[7] = float(Q is None)
+        pre[8:17] = (np.eye(3) if Q is None else Q).ravel()
         s = _length_scale(arm_length)
         mirror = side == "left"
         if self.base_ is not None:
