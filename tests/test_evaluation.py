@@ -56,6 +56,18 @@ def test_group_errors_and_summary_match_a_direct_computation(rng):
     assert s["rmse_group_mean"] == pytest.approx(mean_g)
 
 
+def test_offset_free_rmse_takes_each_groups_mean_error_off():
+    true = [np.zeros(2), np.zeros(2), np.zeros(3)]
+    pred = [np.array([0.1, 0.3]), np.array([-0.2, -0.2]), np.array([0.5, 0.5, 0.5])]
+    masks = [np.ones(2, bool), np.ones(2, bool), np.array([True, True, False])]
+    s = summarise_groups([group_errors(pred, true, masks, ["a", "b", "c"])])
+    # a: errors 0.2 +- 0.1; b and c: constant errors (nothing left once the offset is off)
+    assert s["rmse_offset_free"] == pytest.approx(np.sqrt(0.02 / 6), rel=1e-9)
+    assert s["rmse_pooled"] == pytest.approx(np.sqrt((0.01 + 0.09 + 0.08 + 0.5) / 6))
+    old = summarise_groups([{"a": [0.1, 0.2, 2.0]}])  # sums of a cache from before the field
+    assert np.isnan(old["rmse_offset_free"]) and old["rmse_pooled"] > 0
+
+
 def test_baselines_task_mean_is_exact_when_the_task_decides_psi():
     """Psi constant per task: the per-task mean is exact on held-out subjects, the overall
     mean is not, and kNN on inputs that carry no task information is no better than it."""

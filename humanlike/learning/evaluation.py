@@ -130,7 +130,8 @@ def group_errors(
     masks: Sequence[NDArray[np.bool_]],
     labels: Sequence[str],
 ) -> dict[str, list[float]]:
-    """Error sums of scored frames per group: ``{label: [sum sq. error, sum abs. error, n]}``.
+    """Error sums of scored frames per group:
+    ``{label: [sum sq. error, sum abs. error, n, sum of signed errors]}`` [rad^2, rad, -, rad].
 
     Args:
         pred: Predicted psi per recording [rad], each shape ``(n_i,)``.
@@ -141,10 +142,11 @@ def group_errors(
     out: dict[str, list[float]] = {}
     for p, y, m, lab in zip(pred, true, masks, labels, strict=True):
         e = np.asarray(angle_diff(np.asarray(p)[m], np.asarray(y)[m]), dtype=float)
-        acc = out.setdefault(lab, [0.0, 0.0, 0.0])
+        acc = out.setdefault(lab, [0.0, 0.0, 0.0, 0.0])
         acc[0] += float(np.sum(e * e))
         acc[1] += float(np.sum(np.abs(e)))
         acc[2] += float(e.size)
+        acc[3] += float(np.sum(e))
     return out
 
 
@@ -154,13 +156,19 @@ def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any
     Returns:
         ``rmse_pooled`` (RMSE over every scored frame, mean over runs) [rad], ``mae_pooled``,
         ``rmse_group_mean`` (mean over groups of the group RMSE), ``rmse_ci95`` (the 2.5 and
-        97.5 percentiles of the pooled RMSE with groups resampled), ``groups``
-        (``{label: {"rmse", "mae", "n"}}``) and ``n_scored``.
+        97.5 percentiles of the pooled RMSE with groups resampled), ``rmse_offset_free`` (the
+        pooled RMSE once each group's mean error is taken off: what is left when a constant
+        per held-out person, task or recording is known; NaN for sums without the signed
+        errors), ``groups`` (``{label: {"rmse", "mae", "n"}}``) and ``n_scored``.
     """
     labels = sorted(set().union(*[set(r) for r in per_run]))
     if not labels:
         return {}
-    sums = np.array([[r.get(lab, [0.0, 0.0, 0.0]) for lab in labels] for r in per_run])
+    nan4 = [0.0, 0.0, 0.0, float("nan")]
+    sums = np.array(
+        [[(list(r[lab]) + [float("nan")])[:4] if lab in r else nan4 for lab in labels]
+         for r in per_run]
+    )  # fmt: skip
     mean = sums.mean(axis=0)  # (groups, 3): average over runs
     n = np.maximum(mean[:, 2], 1.0)
     rmse_g, mae_g = np.sqrt(mean[:, 0] / n), mean[:, 1] / n
@@ -168,8 +176,12 @@ def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any
     rng = np.random.default_rng(0)
     draws = rng.integers(0, len(labels), size=(_BOOTSTRAP_DRAWS, len(labels)))
     boot = np.sqrt(mean[draws, 0].sum(axis=1) / np.maximum(mean[draws, 2].sum(axis=1), 1.0))
+    n_run = np.maximum(sums[:, :, 2], 1.0)
+    within = np.maximum(sums[:, :, 0] - sums[:, :, 3] ** 2 / n_run, 0.0)  # sse about the mean
+    free = np.sqrt(within.sum(axis=1) / np.maximum(sums[:, :, 2].sum(axis=1), 1.0))
     return {
         "rmse_pooled": float(pooled.mean()),
+        "rmse_offset_free": float(free.mean()),
         "mae_pooled": float(mean[:, 1].sum() / max(mean[:, 2].sum(), 1.0)),
         "rmse_group_mean": float(rmse_g.mean()),
         "rmse_ci95": [float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))],

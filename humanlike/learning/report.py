@@ -284,20 +284,25 @@ def _pooled_table(out: dict[str, Any], models: list[str]) -> list[str]:
     L = [
         "## Pooled over every scored frame, with a 95 % interval over groups\n",
         "| Model | RMSE [rad] | 95 % interval [rad] | MAE [rad] | mean of group RMSEs [rad] "
-        "| vs training mean |",
-        "|---|---|---|---|---|---|",
+        "| vs training mean | RMSE less each group's offset [rad] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, r in rows:
         lo, hi = r["rmse_ci95"]
         rel = f"{100 * (r['rmse_pooled'] / floor - 1):+.0f} %" if floor else ""
+        free = r.get("rmse_offset_free", float("nan"))
+        free_cell = f"{free:.4f}" if np.isfinite(free) else ""
         L.append(
             f"| {name} | {r['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} | {r['mae_pooled']:.4f} "
-            f"| {r['rmse_group_mean']:.4f} | {rel} |"
+            f"| {r['rmse_group_mean']:.4f} | {rel} | {free_cell} |"
         )
     L += [
         "",
         "The interval resamples the held-out groups with replacement (2000 draws): it says how "
-        "much the number depends on which people (tasks, recordings) happened to be held out.\n",
+        "much the number depends on which people (tasks, recordings) happened to be held out. "
+        "The last column takes each held-out group's mean error off first: the gap between it "
+        "and the RMSE is the part of the error that is one constant per group (for people: "
+        "their own elbow placement, which the hand pose does not show).\n",
     ]
     return L
 
