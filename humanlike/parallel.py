@@ -145,12 +145,12 @@ class Backend:
         Raises:
             SchedulerError: As :func:`map_jobs`, at the start of the block.
         """
-        if self.kind != "dask" or not (self.scheduler is None or isinstance(self.scheduler, str)):
+        if self.kind != "dask":
             yield self
             return
         client, cluster, close = _connect(self)
         try:
-            yield replace(self, scheduler=client)
+            yield self if client is self.scheduler else replace(self, scheduler=client)
         finally:
             if close:
                 client.close()
@@ -457,8 +457,8 @@ def _run_dask(
 ) -> None:
     from distributed import as_completed as dask_completed
 
-    client, cluster, close = _connect(backend)
-    try:
+    with backend.session() as live:
+        client = live.scheduler
         _check_workers(client, backend.connect_timeout)
         data = client.scatter(shared, broadcast=True, hash=False) if shared is not None else None
         token = uuid.uuid4().hex[:8]
@@ -478,8 +478,3 @@ def _run_dask(
             else:
                 finished(i, res)
             fut.release()
-    finally:
-        if close:
-            client.close()
-        if cluster is not None:
-            cluster.close()

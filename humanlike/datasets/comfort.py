@@ -215,9 +215,7 @@ def _wrap_np(x: float) -> float:
     if 0.0 < a < b:
         m = a
     elif b <= a < 2.0 * b:
-        m = a - b
-        if m == 0.0:
-            m = 0.0
+        m = a - b  # +0.0 where a == b, as NumPy's
     elif -b < a < 0.0:
         m = a + b
     else:

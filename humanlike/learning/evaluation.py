@@ -66,6 +66,7 @@ from humanlike.exceptions import HumanlikeError, InvalidInputError
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
 from humanlike.learning.training import (
+    BASE_PRIOR_FRAMES,
     _digest,
     cached_base_prior,
     circular_mean,
@@ -169,7 +170,7 @@ def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any
         [[(list(r[lab]) + [float("nan")])[:4] if lab in r else nan4 for lab in labels]
          for r in per_run]
     )  # fmt: skip
-    mean = sums.mean(axis=0)  # (groups, 3): average over runs
+    mean = sums.mean(axis=0)  # (groups, 4): average over runs
     n = np.maximum(mean[:, 2], 1.0)
     rmse_g, mae_g = np.sqrt(mean[:, 0] / n), mean[:, 1] / n
     pooled = np.sqrt(sums[:, :, 0].sum(axis=1) / np.maximum(sums[:, :, 2].sum(axis=1), 1.0))
@@ -218,7 +219,7 @@ def baselines(
     use_orientation: bool = True,
     knn_k: int = KNN_K,
     prior: bool = True,
-    prior_frames: int = 4000,
+    prior_frames: int = BASE_PRIOR_FRAMES,
 ) -> dict[str, dict[str, Any]]:
     """The predictors without learning, scored on every fold and frame like the models.
 
@@ -266,7 +267,7 @@ def baselines(
                 train = [demos[i] for i in fold.train]
                 fitted = (  # the residual models' base where it is the same fit (remembered)
                     fit_base_prior(train)
-                    if prior_frames == _BASE_FRAMES
+                    if prior_frames == BASE_PRIOR_FRAMES
                     else ComfortPrior.hand_chosen().fit(train, max_frames=prior_frames)
                 )
                 pred = [fitted.predict_target(demos[i]) for i in fold.test]
@@ -574,9 +575,6 @@ def run_jobs(
     return [r for r in results if r is not None]
 
 
-_BASE_FRAMES = 4000  # the frames of fit_base_prior (ComfortPrior.fit's default)
-
-
 def _needs_base(job: dict[str, Any]) -> bool:
     """Whether the job's model is a residual on the comfort prior of its training set."""
     if not job["use_orientation"] or (job.get("select") and "base" in job["select"]):
@@ -639,8 +637,10 @@ def _base_priors(
 
 
 def _with_base(job: dict[str, Any], bases: dict[tuple[int, ...], dict[str, Any]]) -> dict[str, Any]:
-    """The job with its training set's fitted base prior attached, where there is one."""
-    base = bases.get(tuple(int(i) for i in job["train"])) if _needs_base(job) else None
+    """The job with its training set's fitted base prior attached, where there is one (a model
+    without a prior base ignores it).
+    """
+    base = bases.get(tuple(int(i) for i in job["train"]))
     return job if base is None else dict(job, base_prior=base)
 
 
@@ -905,7 +905,7 @@ def run_comparison(
             by=by,
             score_all=score_all,
             use_orientation=bool(use_orientation),
-            prior_frames=1000 if quick else 4000,
+            prior_frames=1000 if quick else BASE_PRIOR_FRAMES,
         )
     )
     out["paper_table_i"] = PAPER_TABLE_I

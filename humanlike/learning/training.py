@@ -115,6 +115,9 @@ def training_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDA
     ]
 
 
+BASE_PRIOR_FRAMES = 4000
+"""Frames the base prior of a residual model is fitted on (:func:`fit_base_prior`)."""
+
 _BASE_CACHE: OrderedDict[tuple[str, ...], ComfortPrior] = OrderedDict()
 _BASE_CACHE_SIZE = 16
 
@@ -132,15 +135,15 @@ def fit_base_prior(demos: Sequence[Demonstration]) -> ComfortPrior:
     """The comfort prior of a residual model, fitted to its training recordings.
 
     Starts from :meth:`ComfortPrior.hand_chosen` (no data behind it), so that a model tested on
-    people or tasks outside ``demos`` owes nothing to them; the fit's defaults (4000 frames,
-    one random start). A few seconds on all of ue_adl. The fit is deterministic, so the last few
-    are remembered by the recordings' content (an ensemble, several models or runs on one
-    training set fit it once per process; :func:`remember_base_prior` hands one over that was
-    fitted elsewhere).
+    people or tasks outside ``demos`` owes nothing to them; the fit's defaults (one random
+    start) on :data:`BASE_PRIOR_FRAMES` frames. A few seconds on all of ue_adl. The fit is
+    deterministic, so the last few are remembered by the recordings' content (an ensemble,
+    several models or runs on one training set fit it once per process;
+    :func:`remember_base_prior` hands one over that was fitted elsewhere).
     """
     prior = cached_base_prior(demos)
     if prior is None:
-        prior = ComfortPrior.hand_chosen().fit(demos)
+        prior = ComfortPrior.hand_chosen().fit(demos, max_frames=BASE_PRIOR_FRAMES)
         remember_base_prior(demos, prior)
     return prior
 
@@ -163,8 +166,9 @@ def remember_base_prior(demos: Sequence[Demonstration], prior: ComfortPrior) -> 
     another process: :func:`humanlike.learning.evaluation.run_jobs` fits each training set's
     prior once, as a job of its own, and sends it with the model jobs).
     """
-    _BASE_CACHE[_base_key(demos)] = prior
-    _BASE_CACHE.move_to_end(_base_key(demos))
+    key = _base_key(demos)
+    _BASE_CACHE[key] = prior
+    _BASE_CACHE.move_to_end(key)
     while len(_BASE_CACHE) > _BASE_CACHE_SIZE:
         _BASE_CACHE.popitem(last=False)
 
