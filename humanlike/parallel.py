@@ -386,8 +386,8 @@ def _connect(backend: Backend) -> tuple[Any, Any, bool]:
 
         # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which makes glibc hand
         # every freed block above 64 kB back to the system at once: NumPy code that allocates
-        # large temporaries then page-faults them in anew each time (the comfort-prior cost
-        # terms ran 1.7x slower). The workers of this short-lived cluster keep glibc's default.
+        # large temporaries then page-faults them in anew each time. The workers of this
+        # short-lived cluster keep glibc's default.
         with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
             cluster = LocalCluster(
                 n_workers=backend.n_workers(),
