@@ -16,6 +16,7 @@ Disable the viewer with ``Viewer(..., enabled=False)`` or the environment variab
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,7 @@ __all__ = ["Viewer"]
 _ROBOT = "robot"
 _SWIVEL = "swivel"
 _FRAMES = "frames"
+_GEOMETRY = "geometry"
 _SKELETON_RADIUS = 0.025  # [m]
 
 
@@ -57,6 +59,24 @@ def _segment_transform(a: NDArray, b: NDArray) -> NDArray:
     return T
 
 
+def _check_geometry_name(name: object) -> None:
+    if not isinstance(name, str) or not name.strip("/") or name != name.strip("/"):
+        raise InvalidInputError(
+            f"Expected a geometry name like 'object' or 'gripper/left', got {name!r}"
+        )
+
+
+def _check_transforms(T: ArrayLike, what: str, ndim: int) -> NDArray[np.float64]:
+    """``T`` as float 4x4 (``ndim`` 2) or ``(n > 0, 4, 4)`` (``ndim`` 3), finite."""
+    A = np.asarray(T, dtype=float)
+    want = "(4, 4)" if ndim == 2 else "(n > 0, 4, 4)"
+    if A.ndim != ndim or A.shape[-2:] != (4, 4) or A.size == 0:
+        raise InvalidInputError(f"Expected {what} of shape {want}, got {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise InvalidInputError(f"Expected {what} to be finite, got NaN/inf")
+    return A
+
+
 class Viewer:
     """A meshcat scene of one robot.
 
@@ -79,6 +99,7 @@ class Viewer:
         self.vis: Any = None
         self._pin_viz: Any = None
         self._anim_frames: list[dict[str, NDArray]] = []
+        self._geometry: set[str] = set()
         if not self.enabled:
             return
         try:
@@ -244,6 +265,35 @@ class Viewer:
         self.vis[_FRAMES][name].set_object(g.triad(1.0))
         self.vis[_FRAMES][name].set_transform(T)
 
+    def add_geometry(
+        self, name: str, geometry: Any, material: Any = None, pose: ArrayLike | None = None
+    ) -> None:
+        """Add an object of the caller's to the scene (a tool, an object to grasp, a table).
+
+        It lives under the node ``geometry/<name>``; :meth:`animate` moves it with its
+        ``geometry`` argument, in the same animation as the robot.
+
+        Args:
+            name: Node name, non-empty, without ``/`` at either end (``"gripper/left"`` is a
+                node ``left`` in a group ``gripper``).
+            geometry: A ``meshcat.geometry`` geometry (``Box``, ``Sphere``, a mesh, ...).
+            material: A ``meshcat.geometry`` material (meshcat's default when None).
+            pose: Its transform, a 4x4 matrix (the identity when None).
+
+        Raises:
+            InvalidInputError: An empty or badly formed name, or a pose that is not a finite
+                4x4 matrix.
+        """
+        _check_geometry_name(name)
+        T = None if pose is None else _check_transforms(pose, f"the pose of {name!r}", 2)
+        self._geometry.add(name)
+        if not self.enabled:
+            return
+        node = self.vis[_GEOMETRY][name]
+        node.set_object(geometry, material)
+        if T is not None:
+            node.set_transform(T)
+
     def animate(
         self,
         qs: ArrayLike,
@@ -251,6 +301,7 @@ class Viewer:
         swivel: bool = True,
         frames: dict[str, ArrayLike] | None = None,
         play: bool = True,
+        geometry: Mapping[str, ArrayLike] | None = None,
     ) -> None:
         """Load an animation of the configurations ``qs`` (shape ``(T, nq)``), one every ``dt``
         seconds, into the scene (played in the browser, kept in the HTML export).
@@ -261,6 +312,13 @@ class Viewer:
             swivel: Animate the swivel circle and arm plane too (S-R-S arms).
             frames: Optional extra triads to animate: name -> poses, shape ``(T, 4, 4)``.
             play: Start playing on load.
+            geometry: Objects added with :meth:`add_geometry` to move: name -> transforms,
+                shape ``(T, 4, 4)`` (a shorter sequence holds its last transform).
+
+        Raises:
+            InvalidInputError: ``qs`` of another shape or not finite, ``dt <= 0``, transforms
+                that are not ``(n > 0, 4, 4)`` and finite, or a geometry name that
+                :meth:`add_geometry` did not add.
         """
         Q = np.asarray(qs, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self.robot.nq:
@@ -271,6 +329,16 @@ class Viewer:
             raise InvalidInputError("Expected a finite joint trajectory qs, got NaN/inf")
         if not dt > 0.0:
             raise InvalidInputError(f"Expected dt > 0 [s], got {dt}")
+        moves = {
+            k: _check_transforms(v, f"the transforms of {k!r}", 3)
+            for k, v in (geometry or {}).items()
+        }
+        unknown = sorted(set(moves) - self._geometry)
+        if unknown:
+            raise InvalidInputError(
+                f"Expected geometry added with add_geometry ({sorted(self._geometry)}), "
+                f"got {unknown}"
+            )
         if not self.enabled:
             return
         import meshcat.animation as ma
@@ -287,6 +355,8 @@ class Viewer:
             tr = self._transforms(q, swivel=swivel)
             for name, poses in extra.items():
                 tr[f"{_FRAMES}/{name}"] = poses[min(i, len(poses) - 1)]
+            for name, poses in moves.items():
+                tr[f"{_GEOMETRY}/{name}"] = poses[min(i, len(poses) - 1)]
             with anim.at_frame(self.vis, i) as frame:
                 for path, T in tr.items():
                     frame[path].set_transform(T)
