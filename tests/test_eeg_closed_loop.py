@@ -74,6 +74,48 @@ def test_gripper_grasps_only_at_the_object():
     assert tr2.finger[i + 5] > 0.0 and tr2.finger[i + 11] == 0.0
 
 
+def _stream_two_trials():
+    """Cue 1 (close) at 2 s, cue 2 (open) at 10 s, 20 s; p(close) 0.95, a dip to 0.35 after the
+    close, 0.95 again, then 0.35 in the open cue (see test_select_rule_...).
+    """
+    from humanlike.eeg.streaming import Stream
+
+    t = np.arange(1, 81) * 0.25
+    p = np.full(t.size, 0.5)
+    p[(t >= 3.0) & (t < 4.5)] = 0.95
+    p[(t >= 4.5) & (t < 5.5)] = 0.35
+    p[(t >= 5.5) & (t < 7.5)] = 0.95
+    p[(t >= 11.0) & (t < 15.0)] = 0.35
+    trials = (np.array([2.0, 10.0]), np.array([4.1, 4.1]), np.array([CLOSED, OPEN]))
+    return Stream(t, p, np.zeros(t.size)), trials, 20.0
+
+
+def test_select_rule_fewest_false_actions_under_the_correct_action_constraint():
+    from humanlike.eeg.episode import select_rule
+
+    inner = [_stream_two_trials()]
+    grid = {"threshold": (0.6, 0.9), "dwell": (0.5,), "hysteresis": (0.0,), "refractory": (0.0,)}
+    # threshold 0.6: close (correct), open on the dip, close again (both false), open in cue 2
+    # (correct): 2 correct, 2 false in 1/3 min; 0.9: the close only (3 correct/min, 0 false)
+    chosen, rows = select_rule(inner, "cue", 2.0, grid=grid)
+    got = [x for r in rows for x in (r["correct_per_min"], r["false_per_min"])]
+    assert got == pytest.approx([6.0, 6.0, 3.0, 0.0])
+    assert chosen["threshold"] == 0.9 and chosen["feasible"]
+    chosen, _ = select_rule(inner, "cue", 5.0, grid=grid)
+    assert chosen["threshold"] == 0.6 and chosen["feasible"]
+    chosen, _ = select_rule(inner, "cue", 10.0, grid=grid)  # none reaches it: most correct
+    assert chosen["threshold"] == 0.6 and not chosen["feasible"]
+    # a refractory time of 4 s stops the change back on the dip and the re-close
+    grid_r = {**grid, "threshold": (0.6,), "refractory": (0.0, 4.0)}
+    chosen, rows = select_rule(inner, "cue", 5.0, grid=grid_r)
+    assert chosen["refractory"] == 4.0 and rows[1]["false_per_min"] == 0.0
+    assert rows[1]["correct_per_min"] == pytest.approx(6.0)
+    chosen, rows = select_rule(inner, "cue", 2.0, fixed={"threshold": 0.6}, grid=grid)
+    assert chosen["threshold"] == 0.6 and len(rows) == 1
+    with pytest.raises(Exception, match="Expected at least one training-run stream"):
+        select_rule([], "cue")
+
+
 @pytest.fixture(scope="module")
 def synthetic_folder(tmp_path_factory):
     pytest.importorskip("edfio")
@@ -86,10 +128,12 @@ def synthetic_folder(tmp_path_factory):
 def test_episode_without_the_arm(synthetic_folder):
     from humanlike.eeg.episode import EpisodeConfig, run_episode
 
-    cfg = EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False, threshold=0.7)
+    given = dict(threshold=0.7, dwell=0.5, hysteresis=0.1, refractory=0.0)
+    cfg = EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False, **given)
     res = run_episode(synthetic_folder, cfg)
     assert res["train_runs"] == [4, 8] and res["test_run"] == 12
-    assert not res["threshold_chosen_on_training_runs"] and res["threshold"] == 0.7
+    assert res["chosen_on_training_runs"] == [] and res["selection"] == []
+    assert res["rule"] == given and res["threshold"] == 0.7
     m = res["metrics"]
     assert m["correct"] + m["false"] == len(res["actions"])
     assert m["correct"] >= 1  # the synthetic ERD is easy
@@ -98,6 +142,33 @@ def test_episode_without_the_arm(synthetic_folder):
     assert set(res["tradeoff"]) == {"cue", "none"} and len(res["tradeoff"]["cue"]) == 10
     with pytest.raises(Exception, match=r"Expected an imagined left/right run"):
         run_episode(synthetic_folder, EpisodeConfig(run=3))
+
+
+def test_rule_is_chosen_without_the_held_out_run(synthetic_folder, tmp_path):
+    """The selection sees the training runs only: another recording in place of the held-out
+    run changes its actions, never the chosen rule or the selection table.
+    """
+    import shutil
+
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    other = tmp_path / "other"
+    shutil.copytree(synthetic_folder, other)
+    write_edf(synthetic_run(12, duration=42.0, seed=11), other / "S001" / "S001R12.edf")
+    cfg = EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False, dwell=0.5)
+    a, b = run_episode(synthetic_folder, cfg), run_episode(other, cfg)
+    assert a["chosen_on_training_runs"] == ["threshold", "hysteresis", "refractory"]
+    assert a["selection_runs"] == [4, 8] and a["rule"]["dwell"] == 0.5
+    assert a["rule"] == b["rule"] and a["selection"] == b["selection"]
+    assert a["records"]["stream"].p1.tolist() != b["records"]["stream"].p1.tolist()
+    rows = a["selection"]
+    assert len(rows) == 10 * 2 * 3 and all(r["dwell"] == 0.5 for r in rows)
+    ok = [r for r in rows if r["correct_per_min"] >= cfg.min_correct_per_min]
+    best = min(r["false_per_min"] for r in (ok or rows))
+    pick = next(r for r in rows if all(r[k] == a["rule"][k] for k in a["rule"]))
+    assert a["selection_feasible"] == bool(ok)
+    if ok:
+        assert pick["false_per_min"] == best
 
 
 @pytest.mark.slow
@@ -109,10 +180,8 @@ def test_real_episode_with_arm_and_animation(tmp_path):
     from humanlike.eeg.episode_report import write_episode
 
     res = run_episode(EEG, EpisodeConfig(run=12, duration=40.0, decoder="csp_lda"))
-    assert res["threshold_chosen_on_training_runs"] and len(res["inner_curves"]) == 2
-    inner = res["inner_curves"]
-    k = [r["threshold"] for r in inner[0]["curve"]].index(res["threshold"])
-    assert all(c["curve"][k]["false_per_min"] < 1.0 for c in inner) or res["threshold"] == 0.95
+    assert res["selection_runs"] == [4, 8] and len(res["selection"]) == 180
+    assert len(res["chosen_on_training_runs"]) == 4
     m = res["metrics"]
     assert m["hand_error_after_reach_max_m"] < 0.005 and m["qp_failures"] == 0
     paths = write_episode(res, tmp_path / "ep", tmp_path / "ep.html")

@@ -44,6 +44,13 @@ def test_hysteresis_keeps_evidence_through_a_small_dip():
     assert decide(_t(p), p, no_h) == []
 
 
+def test_refractory_time_blocks_the_change_back():
+    p = np.array([0.5, 0.8, 0.8, 0.8, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])
+    assert decide(_t(p), p, RULE) == [Action(0.75, CLOSED), Action(1.5, OPEN)]
+    slow = DecisionRule(0.7, 0.5, 0.1, refractory=1.5)  # no evidence counts before 2.25 s
+    assert decide(_t(p), p, slow) == [Action(0.75, CLOSED), Action(2.75, OPEN)]
+
+
 def test_no_action_towards_the_current_state_and_gate():
     p = np.full(10, 0.1)  # open evidence while open: nothing to do
     assert decide(_t(p), p, RULE) == []
@@ -82,5 +89,7 @@ def test_rule_checks():
         DecisionRule(threshold=1.2)
     with pytest.raises(InvalidInputError, match="dwell time >= 0"):
         DecisionRule(dwell=-1.0)
+    with pytest.raises(InvalidInputError, match=r"Expected a refractory time >= 0 \[s\], got -1"):
+        DecisionRule(refractory=-1.0)
     with pytest.raises(InvalidInputError, match="Expected t and p1 of one shape"):
         decide(np.zeros(3), np.zeros(4), RULE)

@@ -3,7 +3,8 @@ self-contained HTML file.
 
 The arm is drawn by :class:`humanlike.viz.Viewer` (the Panda as a skeleton of its S, E, W and
 hand points, since its URDF meshes live outside the project's robots folder); the fingers, the
-object and the table are added here as boxes and animated in the same meshcat animation.
+object and the table are added as boxes through :meth:`humanlike.viz.Viewer.add_geometry` and
+moved in the same animation by :meth:`~humanlike.viz.Viewer.animate`.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ def write_animation(res: dict, path: str | Path) -> Path | None:
     Raises:
         VisualizationError: meshcat cannot start or export.
     """
-    import meshcat.animation as ma
     import meshcat.geometry as g
 
     from humanlike.viz import Viewer
@@ -38,38 +38,36 @@ def write_animation(res: dict, path: str | Path) -> Path | None:
         return None
     try:
         v.set_camera(position=(1.2, -1.0, 0.8), target=(0.4, 0.0, 0.3))
-        vis = v.vis
         finger_mat = g.MeshLambertMaterial(color=0x404040)
-        vis["gripper/left"].set_object(g.Box([0.018, 0.012, 0.05]), finger_mat)
-        vis["gripper/right"].set_object(g.Box([0.018, 0.012, 0.05]), finger_mat)
-        vis["object"].set_object(g.Box([0.04, 0.04, 0.04]), g.MeshLambertMaterial(color=0xE03030))
+        for name in ("gripper/left", "gripper/right"):
+            v.add_geometry(name, g.Box([0.018, 0.012, 0.05]), finger_mat)
         obj = np.asarray(rec["object"], dtype=float)
         table = np.eye(4)
         table[:3, 3] = [obj[0], obj[1], obj[2] - 0.02 - 0.01]
-        vis["table"].set_object(g.Box([0.4, 0.4, 0.02]), g.MeshLambertMaterial(color=0xC8B08C))
-        vis["table"].set_transform(table)
+        v.add_geometry("object", g.Box([0.04, 0.04, 0.04]), g.MeshLambertMaterial(color=0xE03030))
+        v.add_geometry(
+            "table", g.Box([0.4, 0.4, 0.02]), g.MeshLambertMaterial(color=0xC8B08C), table
+        )
         dt = float(sim.t[1] - sim.t[0]) if sim.t.size > 1 else 0.02
         stride = max(1, int(round(1.0 / (_FPS * dt))))
         origin = np.asarray(spec.finger_origin, dtype=float)
         axis = np.asarray(spec.finger_axis, dtype=float)
-        anim = ma.Animation(default_framerate=_FPS)
-        for frame_i, i in enumerate(range(0, sim.t.size, stride)):
-            q = sim.q[i]
-            tr = v._transforms(q, swivel=False)  # the arm's nodes, as Viewer.animate draws them
-            hand = arm.fk(q).homogeneous
+        idx = np.arange(0, sim.t.size, stride)
+        moves: dict[str, np.ndarray] = {
+            k: np.tile(np.eye(4), (idx.size, 1, 1))
+            for k in ("gripper/left", "gripper/right", "object")
+        }
+        for j, i in enumerate(idx):
+            hand = arm.fk(sim.q[i]).homogeneous
             for name, sign in (("left", 1.0), ("right", -1.0)):
                 T = np.eye(4)
                 # finger centre: from the joint origin out by the finger position, 2.5 cm down
                 T[:3, 3] = origin + sign * axis * (grip.finger[i] + 0.006) + [0.0, 0.0, 0.02]
-                tr[f"gripper/{name}"] = hand @ T
-            To = np.eye(4)
+                moves[f"gripper/{name}"][j] = hand @ T
+            To = moves["object"][j]
             To[:3, :3] = hand[:3, :3] if grip.held[i] else np.eye(3)
             To[:3, 3] = grip.object_pos[i]
-            tr["object"] = To
-            with anim.at_frame(vis, frame_i) as frame:
-                for node, T in tr.items():
-                    frame[node].set_transform(T)
-        vis.set_animation(anim, play=True)
+        v.animate(sim.q[idx], stride * dt, swivel=False, play=True, geometry=moves)
         return v.export_html(path)
     finally:
         v.close()

@@ -8,7 +8,9 @@ the probability of class 1 of the newest window:
   beyond ``theta - h`` (for close; ``1 - theta + h`` for open), so one window that dips just
   under the threshold does not restart the count;
 * *dwell* ``tau``: the gripper changes state only after the evidence has lasted ``tau`` seconds
-  (counted from the first window with evidence), and never for evidence of the state it is in.
+  (counted from the first window with evidence), and never for evidence of the state it is in;
+* *refractory time* ``r``: after a change no evidence is counted for ``r`` seconds, so the
+  gripper does not change back on the tail of the same imagery (0 turns it off).
 
 A single uncertain window therefore never flips the gripper. :func:`action_metrics` scores the
 actions against the cues of the run.
@@ -45,9 +47,12 @@ class DecisionRule:
     threshold: float = 0.7  # probability for evidence, in (0.5, 1)
     dwell: float = 0.5  # [s] evidence needed before a change
     hysteresis: float = 0.1  # how far below the threshold evidence may dip and continue
+    refractory: float = 0.0  # [s] after a change before new evidence counts
 
     def __post_init__(self) -> None:
-        """Raises InvalidInputError for a threshold outside [0.5, 1), dwell < 0 or h < 0."""
+        """Raises InvalidInputError for a threshold outside [0.5, 1), dwell < 0, h < 0 or
+        outside [0, threshold), refractory time < 0.
+        """
         if not 0.5 <= self.threshold < 1.0:
             raise InvalidInputError(f"Expected a threshold in [0.5, 1), got {self.threshold}")
         if not self.dwell >= 0:
@@ -56,6 +61,8 @@ class DecisionRule:
             raise InvalidInputError(
                 f"Expected a hysteresis in [0, threshold), got {self.hysteresis}"
             )
+        if not self.refractory >= 0:
+            raise InvalidInputError(f"Expected a refractory time >= 0 [s], got {self.refractory}")
 
 
 class Action(NamedTuple):
@@ -89,10 +96,11 @@ def decide(
     state = initial
     cand: int | None = None
     since = 0.0
+    last = -np.inf  # time of the last change
     out: list[Action] = []
     th, h = rule.threshold, rule.hysteresis
     for ti, p, ok in zip(tt, pp, g, strict=True):
-        if not ok:
+        if not ok or ti - last < rule.refractory - 1e-9:
             cand = None
             continue
         want = CLOSED if state == OPEN else OPEN
@@ -108,6 +116,7 @@ def decide(
             state = cand
             out.append(Action(float(ti), state))
             cand = None
+            last = ti
     return out
 
 

@@ -2,16 +2,18 @@
 gripper while the arm reaches an object under :mod:`humanlike.control`.
 
 1. A decoder is fitted on the subject's other imagined left/right runs (never the streamed one).
-2. The decision threshold is chosen on the training runs only: each training run is streamed
-   through a decoder fitted on the remaining training run(s), and the lowest threshold whose
-   false actions stay under ``max_false_per_min`` on all of them is kept (the highest of the
-   grid if none does). The held-out run never picks a parameter.
+2. The decision rule's settings (threshold, dwell, hysteresis, refractory time; those not given)
+   are chosen on the training runs only, by a nested leave-one-training-run-out: each training
+   run is streamed through a decoder fitted on the remaining training run(s), every setting of
+   :data:`RULE_GRID` is applied to those streams, and :func:`select_rule` keeps the one with
+   the fewest false actions per minute (mean over the training runs) among those with at
+   least ``min_correct_per_min`` correct actions per minute (mean), ties to more correct
+   actions, then to the shorter latency. The held-out run never picks a parameter.
 3. The held-out run is streamed window by window (:func:`~humanlike.eeg.streaming.stream_run`,
    a decision every 0.25 s from the newest 2 s) and turned into gripper actions by the rule of
-   :mod:`~humanlike.eeg.decision` (threshold, dwell, hysteresis). ``gate="cue"`` takes
-   decisions only while a cue is shown (a cue-paced BCI, as the recordings are); ``"none"``
-   decides all the time, rest periods included (an asynchronous BCI, harder: the decoder was
-   never trained on rest).
+   :mod:`~humanlike.eeg.decision`. ``gate="cue"`` takes decisions only while a cue is shown (a
+   cue-paced BCI, as the recordings are); ``"none"`` decides all the time, rest periods
+   included (an asynchronous BCI, harder: the decoder was never trained on rest).
 4. The Panda (``load_robot("panda")``) reaches from its home to the object, 0.2 m lower and
    0.1 m forward, along a minimum-jerk path in 3 s (before the first cue at 4.2 s) and holds
    it, under :class:`~humanlike.control.HumanlikeController` in the 1 kHz simulator with
@@ -20,7 +22,8 @@ gripper while the arm reaches an object under :mod:`humanlike.control`.
 Metrics: correct and false gripper actions per minute, decision latency (cue onset to the
 correct action) and the compute time of one decision, grasp success (close actions that close
 on the object), the cued state at the end of each trial, and the threshold trade-off curve of
-the held-out run (for the report only; it chooses nothing).
+the held-out run at the chosen dwell, hysteresis and refractory time (for the report only; it
+chooses nothing). :func:`held_out_runs` runs the loop with each imagined run held out in turn.
 """
 
 from __future__ import annotations
@@ -46,26 +49,52 @@ from humanlike.eeg.runs import IMAGINED_LEFT_RIGHT
 from humanlike.eeg.streaming import DECISION_STEP_S, Stream, stream_run
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["EpisodeConfig", "run_episode", "tradeoff", "THRESHOLDS", "GATES"]
+__all__ = [
+    "EpisodeConfig",
+    "run_episode",
+    "held_out_runs",
+    "tradeoff",
+    "select_rule",
+    "THRESHOLDS",
+    "RULE_GRID",
+    "GATES",
+]
 
 THRESHOLDS = tuple(round(0.5 + 0.05 * i, 2) for i in range(10))
-"""Threshold grid of the trade-off curve (0.50 ... 0.95)."""
+"""Threshold grid of the trade-off curve and of the rule selection (0.50 ... 0.95)."""
+
+RULE_GRID: dict[str, tuple[float, ...]] = {
+    "threshold": THRESHOLDS,
+    "dwell": (0.25, 0.5, 1.0),  # [s]: 2, 3 or 5 decisions in a row (never a single window)
+    "hysteresis": (0.0, 0.1),
+    "refractory": (0.0, 2.0, 4.0),  # [s]: 4 s is about one cue (4.1 s)
+}
+"""Settings of the decision rule that :func:`select_rule` chooses from (180 combinations)."""
 
 GATES = ("cue", "none")
+
+_RULE_KEYS = ("threshold", "dwell", "hysteresis", "refractory")
+_RULE_DEFAULTS = {"threshold": 0.75, "dwell": 0.5, "hysteresis": 0.1, "refractory": 0.0}
 
 
 @dataclass
 class EpisodeConfig:
-    """Options of :func:`run_episode`."""
+    """Options of :func:`run_episode`.
+
+    ``threshold``, ``dwell``, ``hysteresis`` and ``refractory`` left at None are chosen on the
+    training runs (:func:`select_rule` over :data:`RULE_GRID`); a value given is used as is
+    and the others are chosen with it held fixed.
+    """
 
     run: int = 12  # the held-out imagined run that is streamed
     decoder: str = "tangent_space"
     subject: int | None = None  # None: the first subject of the folder
     threshold: float | None = None  # None: chosen on the training runs
-    dwell: float = 0.5  # [s]
-    hysteresis: float = 0.1
+    dwell: float | None = None  # [s]; None: chosen on the training runs
+    hysteresis: float | None = None  # None: chosen on the training runs
+    refractory: float | None = None  # [s]; None: chosen on the training runs
     gate: str = "cue"  # one of GATES
-    max_false_per_min: float = 1.0  # threshold choice on the training runs
+    min_correct_per_min: float = 2.0  # the selection's constraint (mean over training runs)
     step: float = DECISION_STEP_S  # [s] between decisions
     duration: float | None = None  # [s] of the run to stream and simulate (None: all)
     reach_time: float = 3.0  # [s]
@@ -78,6 +107,12 @@ class EpisodeConfig:
     extra: dict = field(default_factory=dict)
 
 
+def _rule_metrics(stream: Stream, trials, duration: float, gate: str, rule: DecisionRule):
+    onsets, durations, labels = trials
+    g = cue_gate(stream.t, onsets, durations, WINDOW_S) if gate == "cue" else None
+    return action_metrics(decide(stream.t, stream.p1, rule, g), onsets, labels, duration)
+
+
 def tradeoff(
     stream: Stream,
     onsets,
@@ -88,13 +123,13 @@ def tradeoff(
     dwell: float,
     hysteresis: float,
     thresholds=THRESHOLDS,
+    refractory: float = 0.0,
 ) -> list[dict]:
     """False and correct actions per minute and latency for each threshold of a stream."""
-    g = cue_gate(stream.t, onsets, durations, WINDOW_S) if gate == "cue" else None
     rows = []
     for th in thresholds:
-        acts = decide(stream.t, stream.p1, DecisionRule(th, dwell, hysteresis), g)
-        m = action_metrics(acts, onsets, labels, duration)
+        rule = DecisionRule(th, dwell, hysteresis, refractory)
+        m = _rule_metrics(stream, (onsets, durations, labels), duration, gate, rule)
         rows.append(
             {
                 "threshold": th,
@@ -105,6 +140,79 @@ def tradeoff(
             }
         )
     return rows
+
+
+def select_rule(
+    inner: list[tuple[Stream, tuple, float]],
+    gate: str = "cue",
+    min_correct_per_min: float = 2.0,
+    fixed: dict | None = None,
+    grid: dict[str, tuple[float, ...]] | None = None,
+) -> tuple[dict, list[dict]]:
+    """Choose the decision rule's settings on streams of training runs (never the test run).
+
+    Every combination of ``grid`` (default :data:`RULE_GRID`; a key of ``fixed`` is held at its
+    value) is applied to each stream. Among the combinations whose mean correct actions per
+    minute reach ``min_correct_per_min``, the one with the fewest mean false actions per minute
+    is kept; ties go to more correct actions, then to the shorter mean median latency, then to
+    the first in the grid's order (lower threshold, shorter dwell, less hysteresis, shorter
+    refractory time). If none reaches the constraint, the combination with the most correct
+    actions (then the fewest false) is kept.
+
+    Args:
+        inner: ``(stream, (onsets, durations, labels), duration)`` of each training run,
+            streamed through a decoder that did not train on it.
+        gate: ``"cue"`` or ``"none"``.
+        min_correct_per_min: The constraint on the correct actions [1/min].
+        fixed: Settings given by the user (``{"dwell": 0.5}``).
+        grid: The settings to choose from.
+
+    Returns:
+        The chosen settings (``threshold``, ``dwell``, ``hysteresis``, ``refractory``,
+        ``feasible``) and one row per combination (settings, mean false/correct actions per
+        minute, mean latency, and each stream's false and correct actions per minute).
+
+    Raises:
+        InvalidInputError: No stream to choose on.
+    """
+    import itertools
+
+    if not inner:
+        raise InvalidInputError("Expected at least one training-run stream to choose on, got 0")
+    g = dict(grid or RULE_GRID)
+    for k, v in (fixed or {}).items():
+        g[k] = (v,)
+    keys = ("threshold", "dwell", "hysteresis", "refractory")
+    rows: list[dict] = []
+    for combo in itertools.product(*(g[k] for k in keys)):
+        s = dict(zip(keys, combo, strict=True))
+        if s["hysteresis"] >= s["threshold"]:
+            continue
+        rule = DecisionRule(**s)
+        ms = [_rule_metrics(st, tr, du, gate, rule) for st, tr, du in inner]
+        lats = [m["latency_median_s"] for m in ms if m["latency_median_s"] is not None]
+        rows.append(
+            {
+                **s,
+                "false_per_min": float(np.mean([m["false_per_min"] for m in ms])),
+                "correct_per_min": float(np.mean([m["correct_per_min"] for m in ms])),
+                "latency_median_s": float(np.mean(lats)) if lats else None,
+                "per_run_false_per_min": [m["false_per_min"] for m in ms],
+                "per_run_correct_per_min": [m["correct_per_min"] for m in ms],
+            }
+        )
+    feasible = [r for r in rows if r["correct_per_min"] >= min_correct_per_min - 1e-9]
+
+    def lat(r):
+        return math.inf if r["latency_median_s"] is None else r["latency_median_s"]
+
+    if feasible:
+        best = min(feasible, key=lambda r: (r["false_per_min"], -r["correct_per_min"], lat(r)))
+    else:
+        best = min(rows, key=lambda r: (-r["correct_per_min"], r["false_per_min"], lat(r)))
+    chosen = {k: best[k] for k in keys}
+    chosen["feasible"] = bool(feasible)
+    return chosen, rows
 
 
 def _cut(run, duration: float | None):
@@ -125,30 +233,15 @@ def _cut(run, duration: float | None):
     return r
 
 
-def _choose_threshold(train_runs, cfg: EpisodeConfig) -> tuple[float, list[dict]]:
-    curves: list[dict] = []
-    if len(train_runs) < 2:
-        return max(THRESHOLDS), curves
+def _inner_streams(train_runs, cfg: EpisodeConfig) -> list[tuple[Stream, tuple, float]]:
+    """Each training run streamed through a decoder fitted on the other training run(s)."""
+    out = []
     for i, r in enumerate(train_runs):
         others = [x for j, x in enumerate(train_runs) if j != i]
         w = cut_windows(others)
         dec = make_decoder(cfg.decoder, seed=cfg.seed, epochs=cfg.epochs).fit(w.X, w.y)
-        on, du, lab = r.trials()
-        curve = tradeoff(
-            stream_run(r, dec, cfg.step),
-            on,
-            du,
-            lab,
-            r.duration,
-            cfg.gate,
-            cfg.dwell,
-            cfg.hysteresis,
-        )
-        curves.append({"run": r.run, "curve": curve})
-    for k, th in enumerate(THRESHOLDS):
-        if all(c["curve"][k]["false_per_min"] < cfg.max_false_per_min for c in curves):
-            return th, curves
-    return max(THRESHOLDS), curves
+        out.append((stream_run(r, dec, cfg.step), r.trials(), r.duration))
+    return out
 
 
 def _min_jerk(s: float) -> tuple[float, float]:
@@ -213,8 +306,8 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
         )
     if cfg.gate not in GATES:
         raise InvalidInputError(f"Expected a gate in {GATES}, got {cfg.gate!r}")
-    if cfg.threshold is not None:
-        DecisionRule(cfg.threshold, cfg.dwell, cfg.hysteresis)  # validates
+    given = {k: getattr(cfg, k) for k in _RULE_KEYS if getattr(cfg, k) is not None}
+    DecisionRule(**{**_RULE_DEFAULTS, **given})  # validates what was given
     t_start = time.perf_counter()
     subjects = None if cfg.subject is None else [cfg.subject]
     runs = load_runs(root, subjects, list(IMAGINED_LEFT_RIGHT))
@@ -227,10 +320,20 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
             f"Expected run {cfg.run} and at least one other imagined run of subject "
             f"S{subject:03d}, got runs {[r.run for r in runs]}"
         )
-    threshold, inner = (
-        (cfg.threshold, []) if cfg.threshold is not None else _choose_threshold(train, cfg)
-    )
-    rule = DecisionRule(threshold, cfg.dwell, cfg.hysteresis)
+    selection: list[dict] = []
+    inner_runs: list[int] = []
+    chosen: dict = {**given, "feasible": None}
+    if len(given) < len(_RULE_KEYS):
+        if len(train) < 2:
+            raise InvalidInputError(
+                f"Expected two or more training runs to choose the rule's "
+                f"{[k for k in _RULE_KEYS if k not in given]} on, got runs "
+                f"{[r.run for r in train]}; give them"
+            )
+        inner = _inner_streams(train, cfg)
+        inner_runs = [r.run for r in train]
+        chosen, selection = select_rule(inner, cfg.gate, cfg.min_correct_per_min, given)
+    rule = DecisionRule(**{k: chosen[k] for k in _RULE_KEYS})
     w = cut_windows(train)
     decoder = make_decoder(cfg.decoder, seed=cfg.seed, epochs=cfg.epochs).fit(w.X, w.y)
     test = _cut(test, cfg.duration)
@@ -241,7 +344,17 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
     metrics = action_metrics(actions, onsets, labels, test.duration)
     metrics["decision_compute_ms_median"] = float(np.median(stream.compute_s) * 1e3)
     curves = {
-        g: tradeoff(stream, onsets, durations, labels, test.duration, g, cfg.dwell, cfg.hysteresis)
+        g: tradeoff(
+            stream,
+            onsets,
+            durations,
+            labels,
+            test.duration,
+            g,
+            rule.dwell,
+            rule.hysteresis,
+            refractory=rule.refractory,
+        )
         for g in GATES
     }
     out: dict = {
@@ -249,9 +362,12 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
         "subject": subject,
         "train_runs": [r.run for r in train],
         "test_run": test.run,
-        "threshold": threshold,
-        "threshold_chosen_on_training_runs": cfg.threshold is None,
-        "inner_curves": inner,
+        "threshold": rule.threshold,
+        "rule": asdict(rule),
+        "chosen_on_training_runs": [k for k in _RULE_KEYS if k not in given],
+        "selection_feasible": chosen["feasible"],
+        "selection_runs": inner_runs,
+        "selection": selection,
         "metrics": metrics,
         "tradeoff": curves,
         "actions": [
@@ -297,6 +413,50 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
     out["wall_seconds"] = time.perf_counter() - t_start
     out["records"] = records
     return out
+
+
+def held_out_runs(root, cfg: EpisodeConfig | None = None, runs=IMAGINED_LEFT_RIGHT) -> list[dict]:
+    """:func:`run_episode` with each imagined run of ``runs`` held out in turn (trained, and the
+    rule chosen, on the others; the arm is not simulated unless ``cfg.simulate_arm``).
+
+    Returns:
+        One row per held-out run: ``test_run``, ``train_runs``, ``rule`` (the chosen settings),
+        ``selection_feasible``, the inner selection's mean false and correct actions per
+        minute at the chosen settings (``inner_false_per_min``, ``inner_correct_per_min``) and
+        the held-out run's ``correct``, ``false``, ``correct_per_min``, ``false_per_min``,
+        ``latency_median_s``, ``cued_state_fraction``, ``minutes``.
+    """
+    from dataclasses import replace
+
+    base = cfg or EpisodeConfig(simulate_arm=False)
+    rows = []
+    for r in runs:
+        res = run_episode(root, replace(base, run=int(r)))
+        m = res["metrics"]
+        pick = [x for x in res["selection"] if all(x[k] == res["rule"][k] for k in _RULE_KEYS)]
+        rows.append(
+            {
+                "test_run": res["test_run"],
+                "train_runs": res["train_runs"],
+                "rule": res["rule"],
+                "selection_feasible": res["selection_feasible"],
+                "inner_false_per_min": pick[0]["false_per_min"] if pick else None,
+                "inner_correct_per_min": pick[0]["correct_per_min"] if pick else None,
+                **{
+                    k: m[k]
+                    for k in (
+                        "correct",
+                        "false",
+                        "correct_per_min",
+                        "false_per_min",
+                        "latency_median_s",
+                        "cued_state_fraction",
+                        "minutes",
+                    )
+                },
+            }
+        )
+    return rows
 
 
 def jsonable(x):

@@ -74,7 +74,9 @@ def plot_probability(res: dict, path: Path) -> Path:
 
 
 def plot_tradeoff(res: dict, path: Path) -> Path:
-    """Threshold against false actions per minute and latency (both gates), held-out run."""
+    """Threshold against false actions per minute and latency (both gates), held-out run, at
+    the chosen dwell, hysteresis and refractory time.
+    """
     plt = _plt()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4))
     for gate, rows in res["tradeoff"].items():
@@ -92,7 +94,13 @@ def plot_tradeoff(res: dict, path: Path) -> Path:
     a2.set_ylabel("median latency [s] (cue to action)")
     a1.legend(fontsize=7)
     a2.legend(fontsize=7)
-    fig.suptitle(f"held-out run {res['test_run']}: the threshold trade-off", fontsize=9)
+    r = res["rule"]
+    fig.suptitle(
+        f"held-out run {res['test_run']}: the threshold trade-off at dwell {r['dwell']:g} s, "
+        f"hysteresis {r['hysteresis']:g}, refractory {r['refractory']:g} s (chosen on the "
+        "training runs; the curve chooses nothing)",
+        fontsize=8,
+    )
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
@@ -103,22 +111,41 @@ def plot_tradeoff(res: dict, path: Path) -> Path:
 def _markdown(res: dict) -> str:
     m = res["metrics"]
     cfg = res["config"]
+    rule = res["rule"]
 
     def f(x, fmt=".2f"):
         return "-" if x is None else format(x, fmt)
 
+    inner = next(
+        (
+            x
+            for x in res["selection"]
+            if all(x[k] == rule[k] for k in ("threshold", "dwell", "hysteresis", "refractory"))
+        ),
+        {"false_per_min": None, "correct_per_min": None},
+    )
+
     lines = [
         f"# EEG gripper episode: run {res['test_run']} of S{res['subject']:03d} (held out)",
         "",
-        f"Decoder {cfg['decoder']} trained on runs {res['train_runs']}; threshold "
-        f"{res['threshold']:g} "
-        + (
-            "(chosen on the training runs: the lowest with under "
-            f"{cfg['max_false_per_min']:g} false action/min there)"
-            if res["threshold_chosen_on_training_runs"]
-            else "(given)"
+        f"Decoder {cfg['decoder']} trained on runs {res['train_runs']}; decision rule: "
+        + ", ".join(
+            f"{k} {rule[k]:g}" + (" s" if k in ("dwell", "refractory") else "")
+            for k in ("threshold", "dwell", "hysteresis", "refractory")
         )
-        + f", dwell {cfg['dwell']:g} s, hysteresis {cfg['hysteresis']:g}, gate {cfg['gate']}.",
+        + f", gate {cfg['gate']}. "
+        + (
+            f"Chosen on the training runs {res['selection_runs']} only ("
+            + ", ".join(res["chosen_on_training_runs"])
+            + "; nested: each training run streamed through a decoder fitted on the other): "
+            f"the fewest false actions/min among the settings with at least "
+            f"{cfg['min_correct_per_min']:g} correct actions/min there"
+            + ("" if res["selection_feasible"] else " (none reached it: the most correct)")
+            + f"; there {f(inner['false_per_min'])} false and {f(inner['correct_per_min'])} "
+            "correct actions/min (mean)."
+            if res["chosen_on_training_runs"]
+            else "All settings given."
+        ),
         "",
         "| metric | value |",
         "|---|---|",
