@@ -126,10 +126,19 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
     "--threshold",
     type=float,
     default=None,
-    help="Decision threshold (default: chosen on the training runs).",
+    help="Decision threshold (default: chosen on the training runs, as the next three).",
 )
-@click.option("--dwell", type=float, default=0.5, show_default=True, help="[s]")
-@click.option("--hysteresis", type=float, default=0.1, show_default=True)
+@click.option("--dwell", type=float, default=None, help="Evidence before a change [s].")
+@click.option("--hysteresis", type=float, default=None)
+@click.option("--refractory", type=float, default=None, help="No change after a change [s].")
+@click.option(
+    "--min-correct",
+    type=float,
+    default=2.0,
+    show_default=True,
+    help="The rule's selection on the training runs: fewest false actions/min among the "
+    "settings with at least this many correct actions/min there.",
+)
 @click.option(
     "--gate",
     type=click.Choice(("cue", "none")),
@@ -150,6 +159,8 @@ def run(
     threshold,
     dwell,
     hysteresis,
+    refractory,
+    min_correct,
     gate,
     duration,
     subject,
@@ -171,6 +182,8 @@ def run(
         threshold=threshold,
         dwell=dwell,
         hysteresis=hysteresis,
+        refractory=refractory,
+        min_correct_per_min=min_correct,
         gate=gate,
         duration=duration,
         subject=subject,
@@ -178,9 +191,11 @@ def run(
     )
     res = run_episode(data, cfg, progress=not no_progress)
     paths = write_episode(res, out, html)
-    m = res["metrics"]
+    m, r = res["metrics"], res["rule"]
     click.echo(
-        f"run {res['test_run']}: threshold {res['threshold']:g}, correct {m['correct_per_min']:.2f}"
+        f"run {res['test_run']}: threshold {r['threshold']:g}, dwell {r['dwell']:g} s, "
+        f"hysteresis {r['hysteresis']:g}, refractory {r['refractory']:g} s; correct "
+        f"{m['correct_per_min']:.2f}"
         f"/min, false {m['false_per_min']:.2f}/min, grasp success "
         f"{m.get('grasp_success_fraction')}; wrote {out}"
         + (f" and {paths.get('html')}" if html is not None else "")
