@@ -100,6 +100,24 @@ def test_arm_state_hand_pose_and_jacobian_equal_pinocchios(name):
         np.testing.assert_allclose(st.hand_rotation, d.oMf[fid].rotation, rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize("name", ["kuka_lwr4", "panda"])
+def test_arm_state_from_data_views_equals_copied_placements(name):
+    """The strided views into pinocchio's ``oMi`` and ``J`` (the loop's path) are taken on
+    this pinocchio, and give the same state as the fallback that copies the placements."""
+    import humanlike
+
+    arm = humanlike.load_robot(name)
+    fast, slow = ArmKinematics(arm), ArmKinematics(arm)
+    assert fast._oMi is not None and fast._J is not None
+    slow._oMi = slow._J = None
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = rng.uniform(arm.lower, arm.upper)
+        a, b = fast.compute(q, reuse=True), slow.compute(q)
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
 class _Homogeneous:
     """Anything with a ``homogeneous`` 4x4 (what check_pose accepts besides an SE3)."""
 

@@ -107,13 +107,20 @@ def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
 
 
 @kernel
-def adaptive_fuzzy_kernel(
-    q_d, v_d, e, e_dot, refresh, update, W, phi, cq, cv, inv2wq, inv2wv, dt_gamma, sigma, lam,
-    limit,
-):  # fmt: skip
-    """``tau_F = clip(W . phi)``, then ``W <- W + dt Gamma (phi s - sigma W)`` (if ``update``)."""
+def adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, rules, joint, misc):
+    """``tau_F = clip(W . phi)``, then ``W <- W + dt Gamma (phi s - sigma W)`` (if ``update``).
+
+    The compensator's arrays come packed (:attr:`AdaptiveFuzzyCompensator.kernel_args`: three
+    arrays instead of ten arguments, about 0.1 us of dispatch each): ``rules`` (3, nv,
+    n_rules) = weights ``W`` and basis ``phi`` (both updated in place), position centres;
+    ``joint`` (3, nv) = ``1 / (2 w_q^2)``, ``dt Gamma``, torque limits; ``misc`` =
+    ``(1 / (2 w_v^2), sigma, lambda, velocity centres...)``.
+    """
+    W, phi, cq = rules[0], rules[1], rules[2]
+    inv2wq, dt_gamma, limit = joint[0], joint[1], joint[2]
+    inv2wv, sigma, lam = misc[0], misc[1], misc[2]
     if refresh:
-        _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi)
+        _basis_kernel(q_d, v_d, cq, misc[3:], inv2wq, inv2wv, phi)
     nv, nr = W.shape
     tau = np.empty(nv)
     for i in range(nv):
@@ -154,27 +161,28 @@ class AdaptiveFuzzyCompensator:
         )
         gq, gs = np.meshgrid(grid_q, grid_s, indexing="ij")
         lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-        self.centres_q_ = np.ascontiguousarray(
-            lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
-        )
-        self.centres_v_ = np.ascontiguousarray(gs.ravel())
         self.width_q = (hi - lo) / max(c.position_rules - 1, 1)  # [rad]
         self.width_v = 2.0 * c.v_c / max(c.velocity_rules - 1, 1)  # [rad/s]
         self.gamma = np.asarray(c.gamma, dtype=float)
-        self.limit = np.ascontiguousarray(
-            c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
+        # the kernel's three packed arrays (see adaptive_fuzzy_kernel); the attributes below are
+        # views into them, so they must be changed in place
+        n_rules = gq.size
+        self._rules = np.zeros((3, nv, n_rules))
+        self._W, self._phi, self.centres_q_ = self._rules
+        self.centres_q_[:] = lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
+        self._joint = np.zeros((3, nv))
+        self._inv2wq, self._dt_gamma, self.limit = self._joint
+        self._inv2wq[:] = 1.0 / (2.0 * self.width_q**2)
+        self.limit[:] = c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
+        self._misc = np.concatenate(
+            [[1.0 / (2.0 * self.width_v**2), float(c.sigma), float(c.lambda_)], gs.ravel()]
         )
-        self._W = np.zeros_like(self.centres_q_)
-        self._phi = np.zeros_like(self.centres_q_)
-        self._inv2wq = 1.0 / (2.0 * self.width_q**2)
-        self._inv2wv = 1.0 / (2.0 * self.width_v**2)
+        self.centres_v_ = self._misc[3:]
+        self._inv2wv = float(self._misc[0])
         self._zeros = np.zeros(nv)
         self._count = 0
         self._dt: float | None = None
-        self._dt_gamma = np.zeros(nv)
-        self._sigma = float(c.sigma)
-        self._lam = float(c.lambda_)
-        self._kargs: tuple | None = None
+        self._kargs = (self._rules, self._joint, self._misc)
 
     @property
     def weights_(self) -> NDArray[np.float64]:
@@ -238,8 +246,7 @@ class AdaptiveFuzzyCompensator:
         """
         if dt != self._dt:
             self._dt = dt
-            self._dt_gamma = dt * self.gamma
-            self._kargs = None
+            self._dt_gamma[:] = dt * self.gamma
         self._count -= 1
         if self._count <= 0:
             self._count = self.cfg.basis_every
@@ -248,20 +255,7 @@ class AdaptiveFuzzyCompensator:
 
     @property
     def kernel_args(self) -> tuple:
-        """The arrays and gains of ``adaptive_fuzzy_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
-        update)``: weights and basis (updated in place), centres, widths, gains, limits.
+        """The arrays of ``adaptive_fuzzy_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
+        update)``: ``(rules, joint, misc)``, the weights and basis updated in place.
         """
-        if self._kargs is None:
-            self._kargs = (
-                self._W,
-                self._phi,
-                self.centres_q_,
-                self.centres_v_,
-                self._inv2wq,
-                self._inv2wv,
-                self._dt_gamma,
-                self._sigma,
-                self._lam,
-                self.limit,
-            )
         return self._kargs

@@ -264,17 +264,21 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 @kernel
 def _inner_kernel(
-    tau_id, q, v, q_d, v_d, K, D, limit, adaptive_on, refresh, tau, sat, tau_F,
-    p, R, wrist_in_hand, shoulder, reach2, *adaptive_args,
+    tau_id, q, v, q_d, v_d, gains, adaptive_on, refresh, out, sat, p, R, reach, rules, joint,
+    misc,
 ):  # fmt: skip
-    """``tau``, ``sat`` (saturated flags) and ``tau_F`` of the inner layer, into the caller's
-    (fresh) arrays, from the inverse-dynamics term: the cores of
-    ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
-    Returns the ``unreachable`` flag, :func:`_wrist_beyond` of ``(p, R, wrist_in_hand,
-    shoulder, reach2)`` (in the same call: one dispatch less per cycle).
+    """``tau`` and ``tau_F`` (the rows of ``out``, (2, nv)) and ``sat`` (saturated flags) of
+    the inner layer, into the caller's (fresh) arrays, from the inverse-dynamics term: the
+    cores of ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and
+    ``saturate``. ``gains`` are the impedance's ``K, D, limit`` (``ImpedanceController.gains``),
+    ``(rules, joint, misc)`` the compensator's ``kernel_args``. Returns the ``unreachable``
+    flag, :func:`_wrist_beyond` of ``p, R`` and ``reach`` = ``(wrist in hand (3), shoulder (3),
+    reach^2)`` (in the same call: one dispatch less per cycle).
 
     Outputs are written, not returned: boxing a returned tuple of arrays cost 0.25 us more per
-    call than three arrays allocated by the caller (minimum over 400 blocks of 200 calls).
+    call than arrays allocated by the caller (minimum over 400 blocks of 200 calls); and the
+    arguments are packed (16 instead of 28: each array argument costs about 0.1 us of
+    dispatch).
     """
     n = q.shape[0]
     e = np.empty(n)
@@ -282,16 +286,17 @@ def _inner_kernel(
     for i in range(n):
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
+    tau_F = out[1]
     if adaptive_on:
-        tau_F[:] = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, *adaptive_args)
+        tau_F[:] = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, rules, joint, misc)
     else:
         tau_F[:] = 0.0
-    tau_T = impedance_torque(tau_id, K, e, D, e_dot)
+    tau_T = impedance_torque(tau_id, gains[0], e, gains[1], e_dot)
     tau_T += tau_F
-    t, s = saturate_kernel(tau_T, limit)
-    tau[:] = t
+    t, s = saturate_kernel(tau_T, gains[2])
+    out[0, :] = t
     sat[:] = s
-    return _wrist_beyond(p, R, wrist_in_hand, shoulder, reach2)
+    return _wrist_beyond(p, R, reach[0:3], reach[3:6], reach[6])
 
 
 @kernel
@@ -392,10 +397,11 @@ class HumanlikeController:
         # reach: the arm's wrist point fixed in the hand frame (W on an S-R-S arm, the origin of
         # joint 7 on the Panda, 0.088 m off W) and the bound of its distance from the shoulder
         st = self.kin.compute(q_init)
-        self._wrist_in_hand = np.asarray(arm.wrist_in_hand, dtype=np.float64)
         self._reach = float(arm.reach)
-        self._reach2 = (self._reach * 0.999) ** 2
-        self._shoulder = st.shoulder.copy()
+        # (wrist in hand (3), shoulder (3), (0.999 reach)^2): the inner kernel's reach test
+        self._reach_test = np.concatenate(
+            [arm.wrist_in_hand, st.shoulder, [(self._reach * 0.999) ** 2]]
+        ).astype(np.float64)
         self.reset(q_init)
 
     # ------------------------------------------------------------------ state
@@ -601,12 +607,13 @@ class HumanlikeController:
         adaptive_on = ad.cfg.enabled
         refresh = ad.advance(self.cfg.dt) if adaptive_on else False
         nv = self.nv
-        tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
+        out, saturated = np.empty((2, nv)), np.empty(nv, np.bool_)
+        rules, joint, misc = ad.kernel_args
         unreachable = _inner_kernel(
-            tau_id, q, v, q_d, v_d, imp.K, imp.D, self.limit, adaptive_on, refresh,
-            tau, saturated, tau_F,
-            p_t, R_t, self._wrist_in_hand, self._shoulder, self._reach2, *ad.kernel_args,
+            tau_id, q, v, q_d, v_d, imp.gains, adaptive_on, refresh, out, saturated,
+            p_t, R_t, self._reach_test, rules, joint, misc,
         )  # fmt: skip
+        tau, tau_F = out
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
         if res.qp_failed:

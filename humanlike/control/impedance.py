@@ -142,6 +142,13 @@ def impedance_torque(tau, K, e, D, e_dot):
 class ImpedanceController:
     """Joint impedance with gravity/Coriolis compensation on the arm's Pinocchio model.
 
+    Attributes:
+        K: Stiffness [N m/rad], shape ``(nv,)``.
+        D: Damping of the last refresh [N m s/rad], shape ``(nv,)``.
+        limit: Torque limits [N m], shape ``(nv,)``.
+        gains: ``K``, ``D`` and ``limit`` as the rows of one array, shape ``(3, nv)`` (the three
+            attributes are views into it: change them in place).
+
     Args:
         model: Pinocchio model used for compensation (the controller's model, not the plant's).
         cfg: Gains.
@@ -152,14 +159,18 @@ class ImpedanceController:
         self.data = model.createData()
         self.cfg = cfg or ImpedanceConfig()
         nv = model.nv
-        self.K = np.asarray(self.cfg.stiffness, dtype=float)
-        if self.K.shape != (nv,):
-            raise InvalidInputError(f"Expected stiffness of shape ({nv},), got {self.K.shape}")
+        K = np.asarray(self.cfg.stiffness, dtype=float)
+        if K.shape != (nv,):
+            raise InvalidInputError(f"Expected stiffness of shape ({nv},), got {K.shape}")
         self.extra_D = np.asarray(self.cfg.extra_damping, dtype=float)
         self._two_zeta = 2.0 * self.cfg.damping_ratio
         self._count = 0
-        self.D = np.zeros(nv)
-        self.limit = self.cfg.torque_limit_scale * np.array(model.effortLimit, dtype=float)
+        # K, D and the torque limits are the rows of one array (one argument of the control
+        # loop's kernel instead of three): change them in place
+        self.gains = np.zeros((3, nv))
+        self.K, self.D, self.limit = self.gains
+        self.K[:] = K
+        self.limit[:] = self.cfg.torque_limit_scale * np.array(model.effortLimit, dtype=float)
 
     def compute(
         self,
@@ -222,4 +233,4 @@ class ImpedanceController:
         return tau
 
     def _update_damping(self, M: NDArray[np.float64]) -> None:
-        self.D = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D
+        self.D[:] = self._two_zeta * np.sqrt(self.K * np.maximum(M.diagonal(), 1e-6)) + self.extra_D

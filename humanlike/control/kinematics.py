@@ -60,45 +60,68 @@ class ArmState(NamedTuple):
     wrist: NDArray[np.float64]
 
 
-@kernel
-def _arm_state_kernel(J, views, offsets, reference, n_s, n_e, n_w, S, E, W, p, R, jac, hand):
-    """S, E, W (joint placement of each point applied to its offset), the hand pose and the
-    hand Jacobian; J_psi into ``jac``; returns ``(psi, conditioning)``.
+# layout of ArmKinematics' buffers: the float array ``geo`` (constant geometry), the int array
+# ``ints`` (joint ids and column counts) and the output array ``out`` (one per state)
+_GEO_OFFSETS, _GEO_REFERENCE, _GEO_RF, _GEO_PF, _GEO_SIZE = 0, 9, 12, 21, 24
+_OUT_S, _OUT_E, _OUT_W, _OUT_P, _OUT_R, _OUT_JAC = 0, 3, 6, 9, 12, 21
 
-    ``views`` are the rotation and translation of the shoulder, elbow and wrist joints and of
-    the hand frame's parent joint (pinocchio's ``oMi``), then the hand frame's placement in
-    that joint ``(R_f, p_f)``: ``R = R_i R_f``, ``p = p_i + R_i p_f`` (what
-    ``updateFramePlacement`` computes). ``hand`` (6, nv) receives the LOCAL_WORLD_ALIGNED hand
-    Jacobian (``getFrameJacobian``): ``[J_v + omega x p ; omega]`` for the first ``n_h`` columns
-    (the joints that carry the hand; ``n_h`` is ``offsets[3, 0]``), 0 for the others.
+
+@kernel
+def _arm_state_kernel(J, oMi, geo, ints, out):
+    """S, E, W (joint placement of each point applied to its offset), the hand pose and the
+    hand Jacobian, J_psi, all into ``out``; returns ``(psi, conditioning)``.
+
+    ``oMi`` (njoints, 12) holds pinocchio's joint placements, one row per joint: the rotation
+    column-major (9), then the translation (3) (a view into the data's ``oMi``, see
+    :meth:`ArmKinematics._placements_view`). ``geo``: the S, E, W offsets (3 x 3, row per
+    point), the swivel reference (3), the hand frame's placement in its joint ``(R_f``
+    row-major, ``p_f)``. ``ints``: the joint ids of S, E, W and of the hand frame's parent, then
+    ``n_s, n_e, n_w, n_h`` (the leading columns that move S, E, W and the hand). ``out``: S, E,
+    W, p (3 each), R (3 x 3 row-major), J_psi (nv), the hand Jacobian (6 x nv row-major).
+
+    The hand: ``R = R_i R_f``, ``p = p_i + R_i p_f`` (what ``updateFramePlacement`` computes),
+    its LOCAL_WORLD_ALIGNED Jacobian (``getFrameJacobian``) ``[J_v + omega x p ; omega]`` for
+    the first ``n_h`` columns, 0 for the others. Two arrays in, one out: each array argument
+    costs about 0.1 us of dispatch per call (docs/kernels.md), more than the arithmetic here.
     """
-    rs, ts, re, te, rw, tw, rh, th, rf, pf = views
+    nv = J.shape[1]
+    js, je, jw, jh = ints[0], ints[1], ints[2], ints[3]
+    S = out[_OUT_S : _OUT_S + 3]
+    E = out[_OUT_E : _OUT_E + 3]
+    W = out[_OUT_W : _OUT_W + 3]
+    p = out[_OUT_P : _OUT_P + 3]
     for i in range(3):
-        S[i] = ts[i]
-        E[i] = te[i]
-        W[i] = tw[i]
-        p[i] = th[i]
+        S[i] = oMi[js, 9 + i]
+        E[i] = oMi[je, 9 + i]
+        W[i] = oMi[jw, 9 + i]
+        p[i] = oMi[jh, 9 + i]
         for k in range(3):
-            S[i] += rs[i, k] * offsets[0, k]
-            E[i] += re[i, k] * offsets[1, k]
-            W[i] += rw[i, k] * offsets[2, k]
-            p[i] += rh[i, k] * pf[k]
+            S[i] += oMi[js, i + 3 * k] * geo[_GEO_OFFSETS + k]
+            E[i] += oMi[je, i + 3 * k] * geo[_GEO_OFFSETS + 3 + k]
+            W[i] += oMi[jw, i + 3 * k] * geo[_GEO_OFFSETS + 6 + k]
+            p[i] += oMi[jh, i + 3 * k] * geo[_GEO_PF + k]
         for j in range(3):
-            R[i, j] = rh[i, 0] * rf[0, j] + rh[i, 1] * rf[1, j] + rh[i, 2] * rf[2, j]
-    n_h = int(offsets[3, 0])
-    for j in range(J.shape[1]):
+            r = 0.0
+            for k in range(3):
+                r += oMi[jh, i + 3 * k] * geo[_GEO_RF + 3 * k + j]
+            out[_OUT_R + 3 * i + j] = r
+    n_h = ints[7]
+    h0 = _OUT_JAC + nv
+    for j in range(nv):
         if j < n_h:
             wx, wy, wz = J[3, j], J[4, j], J[5, j]
-            hand[0, j] = J[0, j] + wy * p[2] - wz * p[1]
-            hand[1, j] = J[1, j] + wz * p[0] - wx * p[2]
-            hand[2, j] = J[2, j] + wx * p[1] - wy * p[0]
-            hand[3, j] = wx
-            hand[4, j] = wy
-            hand[5, j] = wz
+            out[h0 + j] = J[0, j] + wy * p[2] - wz * p[1]
+            out[h0 + nv + j] = J[1, j] + wz * p[0] - wx * p[2]
+            out[h0 + 2 * nv + j] = J[2, j] + wx * p[1] - wy * p[0]
+            out[h0 + 3 * nv + j] = wx
+            out[h0 + 4 * nv + j] = wy
+            out[h0 + 5 * nv + j] = wz
         else:
             for i in range(6):
-                hand[i, j] = 0.0
-    return swivel_jacobian_kernel(J, S, E, W, reference, n_s, n_e, n_w, jac)
+                out[h0 + i * nv + j] = 0.0
+    reference = geo[_GEO_REFERENCE : _GEO_REFERENCE + 3]
+    jac = out[_OUT_JAC : _OUT_JAC + nv]
+    return swivel_jacobian_kernel(J, S, E, W, reference, ints[4], ints[5], ints[6], jac)
 
 
 class ArmKinematics:
@@ -125,43 +148,85 @@ class ArmKinematics:
             )
         self.arm = arm
         self.model = m = arm.model
-        self.data = d = m.createData() if data is None else data
+        self.data = m.createData() if data is None else data
         self.hand_id = arm.frame_id(arm.hand_frame)
         self.reference = np.ascontiguousarray(arm.swivel_reference, dtype=np.float64)
         self.shoulder_joint, self.elbow_joint, self.wrist_joint = arm.point_joints
-        # rows: the S, E, W offsets, then (n_h, 0, 0): the leading columns that carry the hand
         hand_joint = m.frames[self.hand_id].parentJoint
-        n_h = m.joints[hand_joint].idx_v + m.joints[hand_joint].nv
-        self._offsets = np.ascontiguousarray(
-            np.vstack([np.asarray(arm.point_offsets, dtype=np.float64), [n_h, 0.0, 0.0]])
-        )
-        # columns of J that move S, E and W: the joints up to (and including) their parent
-        # joint (none for a shoulder fixed in the base)
-        self._n_s, self._n_e, self._n_w = arm.point_columns
+        n_h = m.joints[hand_joint].idx_v + m.joints[hand_joint].nv  # columns that carry the hand
         self._shoulder = arm.shoulder  # S at the arm's home [m] (ArmState.shoulder is per call)
-        # views into this data's placements (they follow every kinematics update), and the
-        # hand frame's constant placement in its joint
-        views = []
-        for j in (*arm.point_joints, hand_joint):
-            views += [d.oMi[j].rotation, d.oMi[j].translation]
+        # the constant geometry and the ids, packed for the kernel (see _arm_state_kernel):
+        # columns of J that move S, E and W are the joints up to (and including) their parent
+        # joint (none for a shoulder fixed in the base)
         fMi = m.frames[self.hand_id].placement
-        self._views = (
-            *views,
-            np.ascontiguousarray(fMi.rotation, dtype=np.float64),
-            np.ascontiguousarray(fMi.translation, dtype=np.float64),
-        )
+        geo = np.empty(_GEO_SIZE)
+        geo[_GEO_OFFSETS:_GEO_REFERENCE] = np.asarray(arm.point_offsets, dtype=np.float64).ravel()
+        geo[_GEO_REFERENCE:_GEO_RF] = self.reference
+        geo[_GEO_RF:_GEO_PF] = np.asarray(fMi.rotation, dtype=np.float64).ravel()
+        geo[_GEO_PF:] = np.asarray(fMi.translation, dtype=np.float64)
+        self._geo = geo
+        self._ints = np.array([*arm.point_joints, hand_joint, *arm.point_columns, n_h], np.int64)
+        self._oMi, self._J = self._data_views()
         self._buffers = self._new_buffers()
 
+    def _data_views(self):
+        """Views into this data's joint placements ``(njoints, 12)`` and joint Jacobians.
+
+        Pinocchio keeps ``oMi`` as one contiguous vector of SE3 (a column-major 3 x 3 rotation,
+        then the translation: 12 doubles, evenly spaced) and ``J`` as one (6, nv) matrix, both
+        allocated once with the data; one strided view of each, taken here, follows every
+        ``computeJointJacobians``: one kernel argument instead of eight. The layout is checked
+        here on one configuration; where it does not hold (another pinocchio build), both
+        are None and :meth:`compute` copies the placements each call instead (slower, same
+        numbers).
+        """
+        m, d = self.model, self.data
+        rot = [d.oMi[j].rotation for j in range(m.njoints)]
+        addr = [r.__array_interface__["data"][0] for r in rot]
+        step = addr[1] - addr[0] if len(addr) > 1 else 96
+        trans_at = d.oMi[0].translation.__array_interface__["data"][0] - addr[0]
+        layout_ok = (
+            all(a1 - a0 == step for a0, a1 in zip(addr, addr[1:], strict=False))
+            and rot[0].strides == (8, 24)
+            and trans_at == 72
+            and step % 8 == 0
+            and step >= 96
+        )
+        if not layout_ok:
+            return None, None
+        oMi = np.lib.stride_tricks.as_strided(rot[0], shape=(m.njoints, 12), strides=(step, 8))
+        J = d.J
+        q = pin.integrate(m, pin.neutral(m), 0.1 + 0.05 * np.arange(m.nv))  # nothing special
+        J_copy = pin.computeJointJacobians(m, d, q)
+        same = np.array_equal(J, J_copy) and all(
+            np.array_equal(oMi[j, :9].reshape(3, 3, order="F"), d.oMi[j].rotation)
+            and np.array_equal(oMi[j, 9:], d.oMi[j].translation)
+            for j in range(m.njoints)
+        )
+        return (oMi, J) if same else (None, None)
+
+    def _copied_placements(self) -> NDArray[np.float64]:
+        """The joint placements as :meth:`_data_views` lays them out, copied (fallback)."""
+        d = self.data
+        out = np.empty((self.model.njoints, 12))
+        for j in range(out.shape[0]):
+            out[j, :9] = d.oMi[j].rotation.ravel(order="F")
+            out[j, 9:] = d.oMi[j].translation
+        return out
+
     def _new_buffers(self):
+        """``(out, S, E, W, p, R, jac, hand)``: the kernel's output array and its views."""
         nv = self.model.nv
+        out = np.empty(_OUT_JAC + 7 * nv)
         return (
-            np.empty(3),
-            np.empty(3),
-            np.empty(3),
-            np.empty(3),
-            np.empty((3, 3)),
-            np.empty(nv),
-            np.empty((6, nv)),
+            out,
+            out[_OUT_S : _OUT_S + 3],
+            out[_OUT_E : _OUT_E + 3],
+            out[_OUT_W : _OUT_W + 3],
+            out[_OUT_P : _OUT_P + 3],
+            out[_OUT_R:_OUT_JAC].reshape(3, 3),
+            out[_OUT_JAC : _OUT_JAC + nv],
+            out[_OUT_JAC + nv :].reshape(6, nv),
         )
 
     def compute(self, q: NDArray[np.float64], reuse: bool = False) -> ArmState:
@@ -173,10 +238,12 @@ class ArmKinematics:
                 path: the state is then valid until the next ``reuse=True`` call); default
                 fresh arrays.
         """
-        J = pin.computeJointJacobians(self.model, self.data, q)  # (6, nv) world frame
-        S, E, W, p, R, jac, hand = self._buffers if reuse else self._new_buffers()
-        psi, cond = _arm_state_kernel(
-            J, self._views, self._offsets, self.reference, self._n_s, self._n_e, self._n_w,
-            S, E, W, p, R, jac, hand,
-        )  # fmt: skip
+        J = pin.computeJointJacobians(self.model, self.data, q)  # (6, nv) world frame, a copy
+        out, S, E, W, p, R, jac, hand = self._buffers if reuse else self._new_buffers()
+        oMi = self._oMi
+        if oMi is None:
+            oMi = self._copied_placements()
+        else:
+            J = self._J
+        psi, cond = _arm_state_kernel(J, oMi, self._geo, self._ints, out)
         return ArmState(q, p, R, hand, psi, jac, cond, S, E, W)
