@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from humanlike.exceptions import InvalidInputError
-from humanlike.nav import NavEnv, generate_world
+from humanlike.nav import NavEnv, World, generate_world
 from humanlike.nav.operator import (
     CLASS_NAMES,
     OMEGA_PRESETS,
@@ -100,7 +100,7 @@ def test_operator_is_seeded(world):
 
 def test_exploring_operator_drives_the_corridors_and_uses_all_classes(world):
     env = NavEnv(world, seed=0, render=False)
-    op = HumanOperator(world, seed=0)
+    op = HumanOperator(world, config=OperatorConfig(explore="graph"), seed=0)
     obs = env.reset([*world.nodes[0], 0.0])
     op.reset(obs.pose)
     labels = []
@@ -129,3 +129,85 @@ def test_route_following_reaches_the_goal(world):
 def test_bad_route_is_refused(world):
     with pytest.raises(InvalidInputError, match="route of node indices"):
         HumanOperator(world, route=[0, 999])
+
+
+# ------------------------------------------------------------- exploring by what it sees
+def _box(x0, y0, x1, y1):
+    return [0.0, (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2, 0.0, 0.0, 2.6]
+
+
+def _t_junction(closed=False):
+    """A corridor 1.6 m wide along x (y in 4.2..5.8) into a crossing one (x in 6.4..8.0)
+    that runs across the whole floor; ``closed``: a dead end at x = 6.4 instead."""
+    rows = [_box(0.0, 3.9, 6.4, 4.2), _box(0.0, 5.8, 6.4, 6.1), _box(8.0, 0.0, 8.3, 10.0)]
+    if closed:
+        rows.append(_box(6.4, 3.9, 6.7, 6.1))
+    return World(
+        np.array(rows), ["wall"] * len(rows), size=(9.0, 10.0), nodes=[[1.0, 5.0], [7.2, 5.0]]
+    )
+
+
+def _viewer(world, **cfg):
+    return HumanOperator(world, config=OperatorConfig(human=False, **cfg), seed=0)
+
+
+def test_view_operator_keeps_the_middle_of_a_corridor():
+    w = _t_junction()
+    op = _viewer(w, side_bias=0.0)
+    assert op.by_view
+    bearings, d = op.view_free([2.0, 5.0, 0.0])
+    assert bearings.shape == d.shape == (33,)
+    assert np.allclose(d, d[::-1], atol=1e-6) and d.max() == pytest.approx(4.0)
+    assert op.view_heading([2.0, 5.0, 0.0]) == pytest.approx(0.0, abs=1e-9)
+    # off the centre line toward the left wall it heads right, and back
+    assert op.view_heading([2.0, 5.4, 0.0]) < -0.01
+    assert op.view_heading([2.0, 4.6, 0.0]) > 0.01
+
+
+def test_view_operator_turns_to_its_habitual_side_at_a_t():
+    w = _t_junction()
+    pose = [5.0, 5.0, 0.0]
+    left, right = _viewer(w).view_heading(pose), _viewer(w, habit=-1.0).view_heading(pose)
+    assert left > 0.05 and right == pytest.approx(-left)
+    # the nearer the wall ahead, the harder it turns
+    assert _viewer(w).view_heading([5.6, 5.0, 0.0]) > left
+    assert _viewer(w).intent(pose) > 0.0 and _viewer(w, habit=-1.0).intent(pose) < 0.0
+
+
+def test_view_operator_turns_full_at_a_dead_end():
+    op = _viewer(_t_junction(closed=True))
+    pose = [5.7, 5.0, 0.0]
+    assert op.view_free(pose)[1].max() < 1.0
+    assert op.view_heading(pose) == pytest.approx(0.8 * 1.6)  # beyond the fullest arc
+    assert discretise(op.intent(pose) / 0.8) == 4  # full left (the look-around may trim it)
+    op = _viewer(_t_junction(closed=True), habit=-1.0)
+    assert discretise(op.intent(pose) / 0.8) == 0
+
+
+def test_view_operator_explores_without_collisions(world):
+    env = NavEnv(world, seed=0, render=False)
+    op = HumanOperator(world, seed=0)
+    obs = env.reset([*world.nodes[0], 0.0])
+    op.reset(obs.pose)
+    labels = []
+    for _ in range(900):
+        c = op(obs)
+        labels.append(c.label)
+        obs = env.step(c.omega)
+    assert obs.collisions == 0 and obs.distance > 25.0
+    assert not np.any(op.visits)  # no map, no memory of visits
+    assert {1, 2, 3} <= set(labels)
+
+
+@pytest.mark.parametrize(
+    ("cfg", "text"),
+    [
+        ({"explore": "map"}, "Expected explore in ('view', 'graph'), got 'map'"),
+        ({"habit": 0.5}, "Expected habit +1 (left) or -1 (right), got 0.5"),
+        ({"view_rays": 1}, "Expected view_rays >= 2 and side_bias in [0, 1), got 1, 0.5"),
+    ],
+)
+def test_bad_view_config_is_refused(cfg, text):
+    with pytest.raises(InvalidInputError) as e:
+        OperatorConfig(**cfg)
+    assert str(e.value) == text

@@ -1,25 +1,44 @@
 """A human-like joystick operator: the expert that steers the robot and labels the depth images.
 
-The operator sees the world (it is the person standing behind the robot; it knows the floor
-plan and looks around the robot), so its decisions use more than the camera shows, as the
-paper's human did ("human beings are able to foresee this").
+The operator is the person walking behind the robot. Exploring (the paper's experiment), it
+steers by the free space it sees in front of the robot, with a habitual side where ways part;
+following a route (the imitation tasks), it knows the floor plan. Either way it looks around
+the robot, so its decisions use a little more than the camera shows, as the paper's human did
+("human beings are able to foresee this").
 
-**What it wants** (:meth:`HumanOperator.intent`, noise-free, deterministic given the route):
+**What it wants** (:meth:`HumanOperator.intent`, noise-free, deterministic given its state).
+It decides *where to head* in one of two ways, then *looks around* the same way in both:
 
-1. *Where to go.* A route on the world's corridor graph: given (``route=[...]``, the node
-   indices to visit in order; :func:`route_between` gives a shortest one) or, when exploring
-   (``route=None``), chosen at each node reached (within ``reach`` metres): the neighbour
-   visited least often so far, never straight back unless at a dead end, ties broken by the
-   operator's seeded generator.
-2. *A lookahead point* ``lookahead`` metres ahead on the segment from the previous node to the
-   next one (the corridor centre line), capped at the node.
-3. *Look around.* For turn rates ``omega`` from ``-omega_full`` to ``omega_full`` (33 values)
-   the arc the robot would drive at its cruise speed for ``horizon`` seconds is checked
-   (:func:`~humanlike.nav.collision.arc_free_length`): its free length ``L`` and the
-   smallest gap ``g`` to the solids along it. The intent is the ``omega`` minimising
-   ``|heading_to_lookahead - omega / gain| + block_weight * (v horizon - L)
-   + clear_weight * max(0, want_gap - g)``: turn toward the lookahead point, never into an
-   arc that hits something within the horizon, keep ``want_gap`` from walls and furniture.
+* **By what it sees** (``route=None`` with ``explore="view"``, the default for exploring; the
+  paper's setting: a person exploring an unknown floor at constant speed, steering by the
+  space in front of the robot). It has no map and no memory: over ``view_rays`` bearings
+  ``b_j`` across the view (``view_fov``, the camera's 57 deg by default) it judges how far the
+  robot could go straight (``d_j``, the robot's disc slid along the bearing,
+  :func:`~humanlike.nav.collision.free_distance`, up to ``view_range``, the camera's 4 m) and
+  heads for the centre of the free space, ``want = sum w_j b_j / sum w_j`` with
+  ``w_j = (d_j / view_range)^view_power * (1 + side_bias * habit * b_j / (view_fov / 2))``.
+  In a corridor this keeps the middle and goes straight on past side openings; where the way
+  ahead closes and two ways open (a T or a fork) the ``habit`` side (``+1`` left, ``-1``
+  right; a person's habit, by default left) wins; with no way ahead
+  (``max d_j < turn_back``: a dead end or a wall just in front) it turns full to the habit
+  side. The heading is thus a function of the free space in the robot's view only; the look
+  around below adds what a person knows of the robot's sides.
+* **By a route on the corridor graph** (``route=[...]``, the node indices to visit in order,
+  :func:`route_between` gives a shortest one; or exploring with ``explore="graph"``: at each
+  node reached (within ``reach`` metres) the neighbour visited least often so far, never
+  straight back unless at a dead end, ties broken by the operator's seeded generator). It
+  heads for a lookahead point ``lookahead`` metres ahead on the segment from the previous
+  node to the next one (the corridor centre line), capped at the node. This is the expert
+  of the imitation tasks (issue 15) and the first version's explorer; its junction choices
+  and its memory of visits are not in any image.
+
+*Look around.* For turn rates ``omega`` from ``-omega_full`` to ``omega_full`` (33 values)
+the arc the robot would drive at its cruise speed for ``horizon`` seconds is checked
+(:func:`~humanlike.nav.collision.arc_free_length`): its free length ``L`` and the smallest
+gap ``g`` to the solids along it. The intent is the ``omega`` minimising
+``|want - omega / gain| + block_weight * (max L - L) + clear_weight * max(0, want_gap - g)``:
+turn toward where it wants to head, never into an arc that hits something within the
+horizon, keep ``want_gap`` from walls and furniture.
 
 **How a person moves the stick** (:meth:`HumanOperator.act`, stateful, seeded; all times [s]):
 
@@ -65,7 +84,7 @@ from numpy.typing import ArrayLike, NDArray
 from humanlike._checks import check_vector
 from humanlike.exceptions import InvalidInputError
 from humanlike.nav.base import DiffDriveBase
-from humanlike.nav.collision import arc_free_length
+from humanlike.nav.collision import arc_free_length, free_distance
 from humanlike.nav.world import World
 
 __all__ = [
@@ -74,6 +93,7 @@ __all__ = [
     "CLASS_NAMES",
     "JoystickCommand",
     "OperatorConfig",
+    "EXPLORE_MODES",
     "HumanOperator",
     "discretise",
     "joy_log_value",
@@ -86,6 +106,8 @@ OMEGA_PRESETS = np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * OMEGA_FULL
 """The paper's Omega* = (w0, w1, 0, w3, w4) [rad/s]: full right ... full left (left positive)."""
 CLASS_NAMES = ("full right", "half right", "straight", "half left", "full left")
 _DEADZONE = 0.05
+EXPLORE_MODES = ("view", "graph")
+"""How the operator explores without a route (:class:`OperatorConfig` ``explore``)."""
 
 
 class JoystickCommand(NamedTuple):
@@ -178,6 +200,18 @@ class OperatorConfig:
         calm_ahead: A hesitation starts only with this much free way straight ahead [m].
         tremor: Standard deviation of the stick noise (stick units).
         human: False gives the plain intent (no delay, lag, over-steer, hesitation, tremor).
+        explore: How it explores without a route: ``"view"`` (by the free space it sees) or
+            ``"graph"`` (least-visited next node of the corridor graph).
+        view_fov: Width of the view it judges the free space in [rad].
+        view_range: How far it judges the free space [m].
+        view_rays: Bearings across the view.
+        view_power: Exponent of the free distance in the bearings' weights.
+        habit: The habitual side, ``+1`` left or ``-1`` right.
+        side_bias: Strength of the habit in the weights (0: none).
+        turn_back: With less free way than this in every bearing it turns full to the habit
+            side [m].
+        urgent_ahead: Nearer than this, the free way straight ahead scales the heading up by
+            ``urgent_ahead / d_ahead`` (the closer the wall, the harder it turns) [m].
     """
 
     omega_full: float = OMEGA_FULL
@@ -197,6 +231,31 @@ class OperatorConfig:
     calm_ahead: float = 1.0
     tremor: float = 0.03
     human: bool = True
+    explore: str = "view"
+    view_fov: float = math.radians(57.0)
+    view_range: float = 4.0
+    view_rays: int = 33
+    view_power: float = 2.0
+    habit: float = 1.0
+    side_bias: float = 0.5
+    turn_back: float = 1.0
+    urgent_ahead: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.explore not in EXPLORE_MODES:
+            raise InvalidInputError(f"Expected explore in {EXPLORE_MODES}, got {self.explore!r}")
+        if self.habit not in (-1.0, 1.0):
+            raise InvalidInputError(f"Expected habit +1 (left) or -1 (right), got {self.habit!r}")
+        if not (0.0 < self.view_fov < 2.0 * math.pi and self.view_range > 0.0):
+            raise InvalidInputError(
+                "Expected 0 < view_fov < 2 pi [rad] and view_range > 0 [m], got "
+                f"{self.view_fov}, {self.view_range}"
+            )
+        if int(self.view_rays) < 2 or not 0.0 <= self.side_bias < 1.0:
+            raise InvalidInputError(
+                "Expected view_rays >= 2 and side_bias in [0, 1), got "
+                f"{self.view_rays}, {self.side_bias}"
+            )
 
 
 _N_ARCS = 33
@@ -259,6 +318,7 @@ class HumanOperator:
         self.visits = np.zeros(len(self.world.nodes), dtype=np.int64)
         self.done = False
         self.last_intent = 0.0  # the intent [rad/s] of the last act()
+        self.last_want = 0.0  # where the last intent() wanted to head [rad]
         self._last_free = np.inf
         if self.route is not None:
             self._k = 0
@@ -332,16 +392,64 @@ class HumanOperator:
             )
         return omegas, L, g
 
+    @property
+    def by_view(self) -> bool:
+        """True when it steers by what it sees (exploring with ``explore="view"``)."""
+        return self.route is None and self.config.explore == "view"
+
+    def view_free(self, pose: ArrayLike) -> tuple[NDArray, NDArray]:
+        """The bearings across the view [rad] (positive left, relative to the heading) and the
+        free distance along each [m] (module docstring), shapes ``(view_rays,)``.
+        """
+        p = check_vector(pose, 3, "pose", "[m, m, rad]")
+        c, b = self.config, self.base
+        half = 0.5 * c.view_fov
+        bearings = np.linspace(-half, half, int(c.view_rays))
+        d = np.array(
+            [
+                free_distance(
+                    self.world.obstacles,
+                    float(p[0]),
+                    float(p[1]),
+                    float(p[2] + a),
+                    b.radius,
+                    b.height,
+                    c.view_range,
+                )
+                for a in bearings
+            ]
+        )
+        return bearings, d
+
+    def view_heading(self, pose: ArrayLike) -> float:
+        """Where it heads by what it sees [rad, relative to the heading, positive left]: the
+        weighted centre of the free space, or a full turn to the habit side when no way is
+        open (module docstring).
+        """
+        c = self.config
+        bearings, d = self.view_free(pose)
+        if float(np.max(d)) < c.turn_back:
+            return c.habit * c.omega_full * c.gain  # beyond any arc: a full turn
+        half = 0.5 * c.view_fov
+        w = (d / c.view_range) ** c.view_power * (1.0 + c.side_bias * c.habit * bearings / half)
+        ahead = float(d[len(d) // 2])
+        urgency = max(1.0, c.urgent_ahead / max(ahead, 1e-3))
+        return urgency * float(np.sum(w * bearings) / np.sum(w))
+
     def intent(self, pose: ArrayLike) -> float:
         """The noise-free angular velocity the operator wants at ``pose`` [rad/s]."""
         p = check_vector(pose, 3, "pose", "[m, m, rad]")
         c = self.config
-        self._advance(p[:2])
-        if self.done:
-            return 0.0
-        target = self._lookahead_point(p[:2])
-        want = math.atan2(target[1] - p[1], target[0] - p[0]) - p[2]
-        want = math.atan2(math.sin(want), math.cos(want))
+        if self.by_view:
+            want = self.view_heading(p)
+        else:
+            self._advance(p[:2])
+            if self.done:
+                return 0.0
+            target = self._lookahead_point(p[:2])
+            want = math.atan2(target[1] - p[1], target[0] - p[0]) - p[2]
+            want = math.atan2(math.sin(want), math.cos(want))
+        self.last_want = want
         omegas, L, g = self.look_around(p)
         self._last_free = float(L[_N_ARCS // 2])
         cost = (
