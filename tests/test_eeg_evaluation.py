@@ -78,3 +78,19 @@ def test_trial_bootstrap_interval():
     ty, tp, ids = trial_probabilities(Y, p, TRIAL)
     assert len(ids) == 30 and np.all(ty == ids % 2)
     assert ci["accuracy"][1] - ci["accuracy"][0] > 0.8 * (ci_w["accuracy"][1] - ci_w["accuracy"][0])
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_weighted_bootstrap_equals_resampling_the_trials(seed):
+    from humanlike.eeg.metrics import _bootstrap_by_resampling
+
+    rng = np.random.default_rng(seed)
+    trial = np.repeat(np.arange(12), 3)  # few trials: some draws hold one class and are skipped
+    y = np.repeat(rng.integers(0, 2, 12), 3)
+    p = np.round(rng.random(trial.size), 1)  # ties, and windows at exactly 0.5
+    p[:3] = 0.5
+    fast = bootstrap_intervals(y, p, trial, 4.1, n_boot=400, seed=seed)
+    slow = _bootstrap_by_resampling(y, p, trial, 4.1, n_boot=400, seed=seed)
+    assert fast.keys() == slow.keys()
+    for m in fast:
+        assert fast[m] == pytest.approx(slow[m], abs=1e-12), m

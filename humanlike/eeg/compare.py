@@ -88,15 +88,62 @@ def _fit_fold(name: str, windows: Windows, train, test, cfg: CompareConfig):
     return dec.predict_proba(windows.X[test])[:, 1], fit_s
 
 
+_MALLOC_SET = False
+
+
+def _keep_freed_memory() -> None:
+    """Ask glibc's malloc to keep freed memory for reuse in this (job) process.
+
+    Training EEGNet allocates and frees activations of about 21 MB (32 windows x 8 filters x
+    64 channels x 320 samples, float32) at every step. By default glibc serves such blocks by
+    mmap and returns them at once, so each step page-faults them in anew: about a fifth of an
+    EEGNet fit's CPU time was the kernel's (system time). With the mmap threshold at its
+    maximum (32 MB) and trimming above 1 GB, they are reused from the heap; the numbers do not
+    change. Linux with glibc only; elsewhere nothing is done.
+    """
+    global _MALLOC_SET
+    if _MALLOC_SET:
+        return
+    _MALLOC_SET = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3  # glibc's malloc.h
+        libc.mallopt(m_mmap_threshold, 32 * 2**20)
+        libc.mallopt(m_trim_threshold, 2**30)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
 def _job(shared: tuple, job: tuple):
     """One unit of work: ``("fold", decoder, split, i)`` or ``("transfer", decoder)``."""
     imagined, executed, cfg = shared
+    _keep_freed_memory()
     if job[0] == "fold":
         _, name, split, i = job
         f = make_split(split, imagined, cfg.folds, cfg.seed)[i]
         p, fit_s = _fit_fold(name, imagined, f.train, f.test, cfg)
         return p, fit_s
     return _transfer_predictions(job[1], imagined, executed, cfg)
+
+
+_FIT_COST = {"eegnet": 2.0, "cnn_lstm": 1.0, "csp_lda": 0.15, "tangent_space": 0.1}
+"""Rough CPU time of one decoder's fit per training window, relative to the CNN-LSTM's."""
+
+
+def _job_cost(job: tuple, n_imagined: int, n_executed: int) -> float:
+    """An estimate of a job's CPU time (windows trained on x the decoder's cost), to start
+    the longest jobs first: the pool then does not end on one long job running alone. The
+    results do not depend on the order (every fit is seeded by the configuration).
+    """
+    c = _FIT_COST.get(job[1], 1.0)
+    if job[0] == "fold":
+        return c * n_imagined * 0.8
+    train = n_imagined * 2 / 3
+    if job[1] in TORCH_DECODERS:  # pretrain once, fine-tune per imagined run
+        return c * (n_executed + 3 * train)
+    return c * (n_executed + 3 * (n_executed + train))
 
 
 def _assemble(name: str, split: str, windows: Windows, parts: list, cfg: CompareConfig) -> dict:
@@ -242,6 +289,7 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
             jobs += [("fold", name, split, i) for i in range(n)]
     if cfg.transfer and executed is not None:
         jobs += [("transfer", name) for name in cfg.decoders]
+    jobs.sort(key=lambda j: -_job_cost(j, len(imagined.y), len(executed.y) if executed else 0))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -269,7 +317,8 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     results = []
     for name in cfg.decoders:
         for split in cfg.splits:
-            parts = [v for k, v in by_job.items() if k[0] == "fold" and k[1:3] == (name, split)]
+            n = len(make_split(split, imagined, cfg.folds, cfg.seed))
+            parts = [by_job[("fold", name, split, i)] for i in range(n)]
             results.append(_assemble(name, split, imagined, parts, cfg))
     transfer = []
     for name in cfg.decoders:

@@ -108,7 +108,56 @@ def bootstrap_intervals(
     n_boot: int = 2000,
     seed: int = 0,
 ) -> dict[str, tuple[float, float]]:
-    """95 % percentile intervals of :func:`scores`, resampling whole ``groups`` (trials)."""
+    """95 % percentile intervals of :func:`scores`, resampling whole ``groups`` (trials).
+
+    A draw picks ``n_groups`` groups with replacement; a draw with one class only is skipped.
+    The draws are scored at once: a group drawn ``k`` times weighs its windows by ``k``, which
+    gives the scores of the resampled windows exactly (the ROC AUC as the weighted
+    Mann-Whitney count over the (class 1, class 0) pairs, ties one half), without building
+    each resample.
+    """
+    yy = np.asarray(y).astype(int)
+    pp = np.asarray(p1, dtype=float)
+    gg = np.asarray(groups)
+    uniq, inv = np.unique(gg, return_inverse=True)
+    rng = np.random.default_rng(seed)
+    counts = np.zeros((n_boot, uniq.size))
+    for b in range(n_boot):  # one call per draw: the generator's stream of the loop it replaced
+        counts[b] = np.bincount(rng.integers(0, uniq.size, uniq.size), minlength=uniq.size)
+    w = counts[:, inv]  # (n_boot, n_windows): how often each window is in the draw
+    pos, neg = yy == 1, yy == 0
+    n1, n0 = w[:, pos].sum(axis=1), w[:, neg].sum(axis=1)
+    keep = (n1 > 0) & (n0 > 0)
+    w, n1, n0 = w[keep], n1[keep], n0[keep]
+    n = n1 + n0
+    pred = (pp >= 0.5).astype(int)
+    hit = (pred == yy).astype(float)
+    acc = (w @ hit) / n
+    rec1 = (w[:, pos] @ hit[pos]) / n1
+    rec0 = (w[:, neg] @ hit[neg]) / n0
+    bal = (rec0 + rec1) / 2
+    m1 = w @ (pred == 1).astype(float) / n
+    pe = (n0 / n) * (1 - m1) + (n1 / n) * m1
+    kappa = np.where(pe < 1, (acc - pe) / np.where(pe < 1, 1 - pe, 1.0), 0.0)
+    a, b = pp[pos][:, None], pp[neg][None, :]
+    pair = (a > b) + 0.5 * (a == b)  # (n_pos, n_neg)
+    auc = np.einsum("ip,pq,iq->i", w[:, pos], pair, w[:, neg]) / (n1 * n0)
+    itr = np.array([itr_bits_per_min(x, seconds) for x in acc])
+    draws = {
+        "accuracy": acc,
+        "balanced_accuracy": bal,
+        "kappa": kappa,
+        "auc": auc,
+        "itr_bits_per_min": itr,
+    }
+    return {
+        m: (float(np.nanpercentile(v, 2.5)), float(np.nanpercentile(v, 97.5)))
+        for m, v in draws.items()
+    }
+
+
+def _bootstrap_by_resampling(y, p1, groups, seconds, n_boot=2000, seed=0):
+    """The resampling loop :func:`bootstrap_intervals` replaced (kept for its test)."""
     yy, pp, gg = np.asarray(y), np.asarray(p1), np.asarray(groups)
     uniq, inv = np.unique(gg, return_inverse=True)
     members = [np.flatnonzero(inv == i) for i in range(uniq.size)]
