@@ -4,8 +4,10 @@
 (seeded) for a time limit with the camera on, and keeps every ``every``-th step: the depth image
 the operator saw and the joystick command it gave while seeing it (``axis``, ``omega``, the
 class). A collision ends the run's episode and the robot restarts at a fresh free pose (both
-seeded). Depth is stored as ``uint16`` millimetres (0 = missing), which is exact to the
-camera's noise and a quarter of float32's size.
+seeded). Only the kept steps are rendered. Depth is stored as ``uint16`` millimetres (0 =
+missing), which is exact to the camera's noise and a quarter of float32's size. The operator
+explores by what it sees unless ``operator`` says otherwise
+(:class:`~humanlike.nav.operator.OperatorConfig` ``explore``).
 
 The paper "sampled 1104 depth images ... where different control categories are almost equally
 distributed after selection" and used 750 for training and 354 for testing:
@@ -177,6 +179,7 @@ def collect_frames(
                 rows["pose"].append(obs.pose)
                 rows["world"].append(int(ws))
                 rows["t"].append(t)
+            env.render = (k + 1) % every == 0  # render only the frames kept
             obs = env.step(cmd.omega)
             t += dt
             if obs.collided:

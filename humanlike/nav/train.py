@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from humanlike.exceptions import InvalidInputError
 from humanlike.nav.dataset import Frames, balanced_subset, collect_frames, stratified_split
 from humanlike.nav.decision import expected_calibration_error, fit_temperature
+from humanlike.nav.operator import EXPLORE_MODES, OperatorConfig
 from humanlike.nav.tainet import DEPTH_SCALE, TaiNet
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "preset_with",
     "run_training",
     "unseen_frames",
+    "native_bf16",
 ]
 
 
@@ -73,6 +75,10 @@ class TrainPreset:
         flip: Mirror augmentation.
         seed: Seed of the runs, the draws and the initial weights.
         threads: Torch threads.
+        explore: How the operator explores (:class:`~humanlike.nav.operator.OperatorConfig`
+            ``explore``: ``"view"`` or ``"graph"``).
+        bf16: Run the forward pass of training in bfloat16 autocast where the CPU has native
+            bfloat16 (AVX512-BF16 or AMX); weights, optimiser and evaluation stay float32.
     """
 
     name: str
@@ -91,6 +97,8 @@ class TrainPreset:
     flip: bool = True
     seed: int = 0
     threads: int = 1
+    explore: str = "view"
+    bf16: bool = True
 
 
 PRESETS: dict[str, TrainPreset] = {
@@ -114,6 +122,7 @@ class Protocol:
         val: Validation frames (epoch choice, temperature).
         unseen: Balanced frames from the unseen test worlds.
         unseen_all: Every kept frame of the unseen worlds' runs (natural class mix).
+        seconds: Wall time of each part of the data [s] (``pool``, ``val_pool``, ``unseen``).
     """
 
     train: Frames
@@ -121,41 +130,59 @@ class Protocol:
     val: Frames
     unseen: Frames
     unseen_all: Frames
+    seconds: dict[str, float] = field(default_factory=dict)
 
 
 def build_protocol(preset: TrainPreset, log: Any = None) -> Protocol:
     """Drive the operator and draw the frames of ``preset`` (deterministic in its seed)."""
     say = log or (lambda s: None)
     rng = np.random.default_rng([preset.seed, 11])
+    op = OperatorConfig(explore=preset.explore)
     t0 = time.perf_counter()
-    pool = collect_frames(list(preset.train_worlds), preset.seconds, preset.every, seed=preset.seed)
+    pool = collect_frames(
+        list(preset.train_worlds), preset.seconds, preset.every, seed=preset.seed, operator=op
+    )
+    seconds = {"pool": time.perf_counter() - t0}
     say(
         f"pool: {len(pool)} frames from {len(preset.train_worlds)} worlds, classes "
-        f"{pool.class_counts()} ({time.perf_counter() - t0:.0f} s)"
+        f"{pool.class_counts()} ({seconds['pool']:.0f} s)"
     )
     chosen = pool.take(balanced_subset(pool.label, min(preset.n_images, len(pool)), rng))
     a, b = stratified_split(chosen.label, preset.n_train, rng)
     train, rest = chosen.take(a), chosen.take(b)
     if preset.n_val > 0:
+        t1 = time.perf_counter()
         vpool = collect_frames(
-            list(preset.train_worlds), preset.seconds, preset.every, seed=preset.seed + 1
+            list(preset.train_worlds),
+            preset.seconds,
+            preset.every,
+            seed=preset.seed + 1,
+            operator=op,
         )
         val = vpool.take(balanced_subset(vpool.label, min(preset.n_val, len(vpool)), rng))
         test: Frames | None = rest
+        seconds["val_pool"] = time.perf_counter() - t1
     else:
         val, test = rest, None
+    t1 = time.perf_counter()
     unseen, unseen_all = unseen_frames(preset)
+    seconds["unseen"] = time.perf_counter() - t1
     say(
         f"train {train.class_counts()}, val {val.class_counts()}, "
         f"test {None if test is None else test.class_counts()}, unseen {unseen.class_counts()}"
+        f" (data: {', '.join(f'{k} {v:.0f} s' for k, v in seconds.items())})"
     )
-    return Protocol(train, test, val, unseen, unseen_all)
+    return Protocol(train, test, val, unseen, unseen_all, seconds)
 
 
 def unseen_frames(preset: TrainPreset) -> tuple[Frames, Frames]:
     """The unseen-world test frames of ``preset``: ``(balanced, all)`` (deterministic)."""
     every = collect_frames(
-        list(preset.test_worlds), preset.test_seconds, preset.every, seed=preset.seed + 2
+        list(preset.test_worlds),
+        preset.test_seconds,
+        preset.every,
+        seed=preset.seed + 2,
+        operator=OperatorConfig(explore=preset.explore),
     )
     rng = np.random.default_rng([preset.seed, 12])
     return every.take(balanced_subset(every.label, min(preset.n_unseen, len(every)), rng)), every
@@ -219,6 +246,7 @@ def train_tainet(
         )
     torch.set_num_threads(int(preset.threads))
     torch.manual_seed(preset.seed)
+    bf16 = bool(preset.bf16) and native_bf16()
     rng = np.random.default_rng([preset.seed, 13])
     net = TaiNet().to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     opt = torch.optim.Adam(net.parameters(), lr=preset.lr)
@@ -240,7 +268,9 @@ def train_tainet(
                     x[m] = torch.flip(x[m], dims=[3])
                     y[m] = 4 - y[m]
             opt.zero_grad()
-            z = net(x)
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                z = net(x)
+            z = z.float()
             loss = torch.nn.functional.cross_entropy(z, y)
             loss.backward()
             opt.step()
@@ -268,15 +298,27 @@ def train_tainet(
         val_ece_before=classification_metrics(vz, val.label)["ece"],
         val_ece_after=classification_metrics(vz, val.label, T)["ece"],
         train_seconds=train_s,
+        bf16=bf16,
         preset=asdict(preset),
     )
     return net, hist
+
+
+def native_bf16() -> bool:
+    """True when this CPU computes bfloat16 natively (AVX512-BF16 or AMX tiles), so that
+    autocast speeds training up instead of slowing it down.
+    """
+    cpu = getattr(torch, "cpu", None)
+    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    return any(bool(getattr(cpu, c, lambda: False)()) for c in checks)
 
 
 def preset_with(name: str, **changes: Any) -> TrainPreset:
     """A preset by name, with fields replaced (``epochs=2``)."""
     if name not in PRESETS:
         raise InvalidInputError(f"Expected a preset in {sorted(PRESETS)}, got {name!r}")
+    if changes.get("explore", "view") not in EXPLORE_MODES:
+        raise InvalidInputError(f"Expected explore in {EXPLORE_MODES}, got {changes['explore']!r}")
     return replace(PRESETS[name], **changes)
 
 
@@ -310,6 +352,7 @@ def run_training(preset: TrainPreset, out: Any, log: Any = None) -> dict:
         },
         "history": hist,
         "data_seconds": data_s,
+        "data_seconds_parts": proto.seconds,
         "load_average_end": os.getloadavg()[0],
     }
     sets = {"unseen": proto.unseen, "unseen_all": proto.unseen_all}
