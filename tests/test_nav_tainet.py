@@ -13,6 +13,7 @@ from humanlike.nav.decision import (
     confidence_speed,
     expected_calibration_error,
     fit_temperature,
+    local_confidence_command,
     winner_take_all,
 )
 from humanlike.nav.exceptions import DepthImageError, NavModelFileError
@@ -72,6 +73,20 @@ def test_decision_rules():
         winner_take_all(np.ones(4))
 
 
+def test_local_confidence_rule_never_averages_the_two_sides():
+    torn = np.array([0.45, 0.0, 0.1, 0.0, 0.44])  # a gap on each side of an obstacle
+    assert abs(confidence_command(torn)) < 0.01  # Eq. 3: straight on, between the gaps
+    # the winner (full right) and its one neighbour (half right, 0): a full right turn
+    assert local_confidence_command(torn) == pytest.approx(OMEGA_PRESETS[0])
+    c = np.array([0.3, 0.29, 0.2, 0.11, 0.1])  # the paper's case: the winner's neighbours
+    near = c[:2] @ OMEGA_PRESETS[:2] / c[:2].sum()
+    assert local_confidence_command(c) == pytest.approx(near)
+    assert winner_take_all(c) < local_confidence_command(c) < 0.0
+    mid = np.array([[0.0, 0.2, 0.6, 0.2, 0.0], [0.1, 0.2, 0.4, 0.2, 0.1]])
+    assert local_confidence_command(mid) == pytest.approx([0.0, 0.0])
+    assert local_confidence_command(np.eye(5)).tolist() == pytest.approx(OMEGA_PRESETS.tolist())
+
+
 def test_temperature_recovers_a_known_one_and_lowers_the_ece():
     rng = np.random.default_rng(0)
     n = 4000
@@ -120,6 +135,8 @@ def test_policy_matches_the_eager_network(net):
     dec = pol.decide(d)
     assert dec.omega == pytest.approx(float(dec.confidences @ OMEGA_PRESETS))
     assert TaiNetPolicy(net, rule="wta", fast=False).decide(d).omega in OMEGA_PRESETS
+    loc = TaiNetPolicy(net, rule="local", fast=False).decide(d)
+    assert loc.omega == pytest.approx(float(local_confidence_command(loc.confidences)))
     with pytest.raises(DepthImageError):
         pol.decide(np.zeros((120, 161)))
     with pytest.raises(Exception, match="rule in"):

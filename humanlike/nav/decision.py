@@ -3,6 +3,12 @@
 * **Winner-take-all** (the paper's first approach): ``omega = Omega*[argmax c]``.
 * **Confidence-based** (the paper's Eq. 3): ``omega = <Omega*, c>``, the inner product of the
   presets :data:`~humanlike.nav.operator.OMEGA_PRESETS` with the softmax confidences.
+* **Local confidence** (beyond the paper): ``omega = sum_{|k - k*| <= 1} c_k Omega*_k /
+  sum_{|k - k*| <= 1} c_k``, Eq. 3 over the winner ``k*`` and its two neighbours only. It keeps
+  the paper's case (unsure between right and straight: a command between them) but never
+  averages a left turn with a right one: where the network is torn between two ways round an
+  obstacle (``c`` high on both sides), Eq. 3 gives a command near zero, between the two
+  gaps, straight into what both wanted to avoid.
 * **Temperature** (beyond the paper): the confidences of a network trained by cross-entropy are
   often over-confident; one scalar ``T`` divides the scores before the softmax, fitted by
   minimising the negative log-likelihood on validation data (:func:`fit_temperature`), so that
@@ -35,6 +41,7 @@ __all__ = [
     "RULES",
     "winner_take_all",
     "confidence_command",
+    "local_confidence_command",
     "confidence_speed",
     "fit_temperature",
     "expected_calibration_error",
@@ -42,7 +49,7 @@ __all__ = [
     "TaiNetPolicy",
 ]
 
-RULES = ("wta", "confidence")
+RULES = ("wta", "confidence", "local")
 
 
 def _check_conf(c: object) -> NDArray[np.float64]:
@@ -63,6 +70,16 @@ def winner_take_all(c: object, presets: NDArray = OMEGA_PRESETS) -> NDArray[np.f
 def confidence_command(c: object, presets: NDArray = OMEGA_PRESETS) -> NDArray[np.float64]:
     """``<Omega*, c>`` [rad/s] (the paper's Eq. 3) for ``c`` of shape ``(5,)`` or ``(n, 5)``."""
     return _check_conf(c) @ np.asarray(presets)
+
+
+def local_confidence_command(c: object, presets: NDArray = OMEGA_PRESETS) -> NDArray[np.float64]:
+    """Eq. 3 over the winning class and its neighbours only [rad/s] (module docstring), for
+    ``c`` of shape ``(5,)`` or ``(n, 5)``.
+    """
+    a = _check_conf(c)
+    k = np.argmax(a, axis=-1)[..., None]
+    m = np.where(np.abs(np.arange(5) - k) <= 1, a, 0.0)
+    return (m @ np.asarray(presets)) / m.sum(axis=-1)
 
 
 def confidence_speed(c: object, v_cruise: float, v_min_frac: float = 0.3) -> NDArray[np.float64]:
@@ -151,7 +168,7 @@ class TaiNetPolicy:
 
     Attributes:
         net: The trained network (its ``temperature`` buffer is used if ``calibrated``).
-        rule: ``"wta"`` or ``"confidence"``.
+        rule: ``"wta"``, ``"confidence"`` or ``"local"``.
         calibrated: Divide the scores by the fitted temperature.
         v_cruise: Cruise speed [m/s].
         scale_speed: Scale the speed with the top confidence (:func:`confidence_speed`).
@@ -192,6 +209,8 @@ class TaiNetPolicy:
         c = self.confidences(depth)
         if self.rule == "wta":
             omega = float(winner_take_all(c))
+        elif self.rule == "local":
+            omega = float(local_confidence_command(c))
         else:
             omega = float(confidence_command(c))
         v = float(confidence_speed(c, self.v_cruise)) if self.scale_speed else self.v_cruise
