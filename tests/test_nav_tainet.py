@@ -14,6 +14,7 @@ from humanlike.nav.decision import (
     expected_calibration_error,
     fit_temperature,
     local_confidence_command,
+    prior_shift,
     winner_take_all,
 )
 from humanlike.nav.exceptions import DepthImageError, NavModelFileError
@@ -87,6 +88,25 @@ def test_local_confidence_rule_never_averages_the_two_sides():
     assert local_confidence_command(np.eye(5)).tolist() == pytest.approx(OMEGA_PRESETS.tolist())
 
 
+def test_prior_shift_is_bayes_rule_between_two_class_mixes():
+    train, drive = [99, 99, 99, 99, 99], [9, 19, 59, 9, 0]
+    shift = prior_shift(train, drive)
+    want = np.log(np.array([10, 20, 60, 10, 1]) / 101) - np.log(np.full(5, 0.2))
+    np.testing.assert_allclose(shift, want)
+    # balanced posteriors times the driven prior, renormalised
+    p_bal = np.array([0.1, 0.2, 0.3, 0.3, 0.1])
+    z = np.log(p_bal) + shift
+    post = np.exp(z) / np.exp(z).sum()
+    pi = np.array([10, 20, 60, 10, 1]) / 101
+    np.testing.assert_allclose(post, p_bal * pi / (p_bal * pi).sum())
+    with pytest.raises(Exception) as e:
+        prior_shift([1, 2, 3, 4], drive)
+    assert str(e.value) == (
+        "Expected two sets of 5 class counts >= 0, got [1.0, 2.0, 3.0, 4.0] and "
+        "[9.0, 19.0, 59.0, 9.0, 0.0]"
+    )
+
+
 def test_temperature_recovers_a_known_one_and_lowers_the_ece():
     rng = np.random.default_rng(0)
     n = 4000
@@ -137,6 +157,11 @@ def test_policy_matches_the_eager_network(net):
     assert TaiNetPolicy(net, rule="wta", fast=False).decide(d).omega in OMEGA_PRESETS
     loc = TaiNetPolicy(net, rule="local", fast=False).decide(d)
     assert loc.omega == pytest.approx(float(local_confidence_command(loc.confidences)))
+    shift = np.array([-1.0, 0.0, 1.0, 0.5, -2.0])
+    c = TaiNetPolicy(net, calibrated=False, fast=False, log_prior_shift=shift).confidences(d)
+    np.testing.assert_allclose(c, want * np.exp(shift) / (want * np.exp(shift)).sum(), atol=1e-4)
+    with pytest.raises(Exception, match=r"log_prior_shift of shape \(5,\)"):
+        TaiNetPolicy(net, log_prior_shift=[0.0, 1.0])
     with pytest.raises(DepthImageError):
         pol.decide(np.zeros((120, 161)))
     with pytest.raises(Exception, match="rule in"):

@@ -14,6 +14,13 @@
   minimising the negative log-likelihood on validation data (:func:`fit_temperature`), so that
   Eq. 3 averages calibrated probabilities. :func:`expected_calibration_error` (10 equal-width
   bins of the top confidence) measures it before and after.
+* **Class prior** (beyond the paper, optional): the network is trained on frames drawn with the
+  classes equal (the paper's protocol), but the operator drives straight most of the time; a
+  softmax trained on a balanced draw estimates ``p(k | image)`` under equal priors. Adding
+  ``log(pi_drive / pi_train)`` (:func:`prior_shift`: the classes' shares in the driven pool
+  and in the training draw) to the calibrated scores turns it into the estimate under the
+  driven mix (Bayes' rule; the label-shift correction of Saerens et al. 2002). Training writes
+  both counts into the model file; ``TaiNetPolicy(..., log_prior_shift=...)`` applies it.
 * **Confidence-scaled speed** (beyond the paper, optional): ``v = v_cruise * clip((c_max -
   0.2) / 0.8, v_min_frac, 1)``, slower where the network is unsure.
 
@@ -43,6 +50,7 @@ __all__ = [
     "confidence_command",
     "local_confidence_command",
     "confidence_speed",
+    "prior_shift",
     "fit_temperature",
     "expected_calibration_error",
     "Decision",
@@ -86,6 +94,25 @@ def confidence_speed(c: object, v_cruise: float, v_min_frac: float = 0.3) -> NDA
     """``v_cruise * clip((max c - 0.2) / 0.8, v_min_frac, 1)`` [m/s]."""
     a = _check_conf(c)
     return v_cruise * np.clip((a.max(axis=-1) - 0.2) / 0.8, v_min_frac, 1.0)
+
+
+def prior_shift(train_counts: object, drive_counts: object) -> NDArray[np.float64]:
+    """``log(pi_drive / pi_train)``, shape ``(5,)``: what to add to the calibrated scores of a
+    network trained on the class mix ``train_counts`` to judge frames of the mix
+    ``drive_counts`` (frames per class 0-4; module docstring). The shares are estimated with
+    one frame added to each class (Laplace), so that a class never seen gets a finite shift.
+
+    Raises:
+        InvalidInputError: Counts not of shape ``(5,)`` or negative.
+    """
+    a = np.asarray(train_counts, dtype=float)
+    b = np.asarray(drive_counts, dtype=float)
+    if a.shape != (5,) or b.shape != (5,) or not (np.all(a >= 0) and np.all(b >= 0)):
+        raise InvalidInputError(
+            f"Expected two sets of 5 class counts >= 0, got {a.tolist()} and {b.tolist()}"
+        )
+    a, b = a + 1.0, b + 1.0
+    return np.log(b / b.sum()) - np.log(a / a.sum())
 
 
 def fit_temperature(logits: object, labels: object) -> float:
@@ -173,6 +200,8 @@ class TaiNetPolicy:
         v_cruise: Cruise speed [m/s].
         scale_speed: Scale the speed with the top confidence (:func:`confidence_speed`).
         fast: Run a frozen TorchScript copy (``torch.jit.freeze`` + ``optimize_for_inference``).
+        log_prior_shift: Added to the (calibrated) scores, shape ``(5,)`` (:func:`prior_shift`);
+            None: the training draw's priors.
     """
 
     net: TaiNet
@@ -181,12 +210,20 @@ class TaiNetPolicy:
     v_cruise: float = 0.3
     scale_speed: bool = False
     fast: bool = True
+    log_prior_shift: Any = None
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
             raise InvalidInputError(f"Expected rule in {RULES}, got {self.rule!r}")
         self.net.eval()
         self._t = float(self.net.temperature) if self.calibrated else 1.0
+        self._shift = np.zeros(5)
+        if self.log_prior_shift is not None:
+            self._shift = np.asarray(self.log_prior_shift, dtype=float)
+            if self._shift.shape != (5,) or not np.all(np.isfinite(self._shift)):
+                raise InvalidInputError(
+                    f"Expected a finite log_prior_shift of shape (5,), got {self.log_prior_shift!r}"
+                )
         self._run: Any = self.net
         if self.fast:
             with warnings.catch_warnings():  # deprecated in favour of torch.compile, which
@@ -196,11 +233,13 @@ class TaiNetPolicy:
                 self._run = torch.jit.optimize_for_inference(torch.jit.freeze(traced.eval()))
 
     def confidences(self, depth: object) -> NDArray[np.float64]:
-        """Calibrated confidences, shape ``(5,)``, for one depth image [m] ``(120, 160)``."""
+        """Calibrated confidences, shape ``(5,)``, for one depth image [m] ``(120, 160)`` (under
+        the driven class mix when ``log_prior_shift`` is given).
+        """
         x = prepare(depth)
         with torch.inference_mode():
             z = self._run(x)[0].double().numpy()
-        z = z / self._t
+        z = z / self._t + self._shift
         e = np.exp(z - z.max())
         return e / e.sum()
 

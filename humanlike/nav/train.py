@@ -18,7 +18,13 @@
 **Training.** Adam (lr 1e-3), cross-entropy, batches of 32, ``epochs`` passes; each batch is
 mirrored left-right with probability 0.5 (image columns reversed, class ``k -> 4 - k``), a
 symmetry of the task the paper did not use (``flip=False`` turns it off). The weights of the
-epoch with the best validation accuracy are kept. One thread by default (``threads``).
+epoch with the best validation accuracy are kept. One thread by default (``threads``). The
+forward pass runs in bfloat16 autocast on CPUs with native bfloat16 (``bf16``; about 2.5x
+faster on this machine's AMX cores), the weights and Adam stay float32.
+
+The model file's meta holds the preset and the class counts of the training draw and of the
+driven pool (``class_counts``), from which :func:`~humanlike.nav.decision.prior_shift` gives the
+class-prior correction for frames of the driven mix.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from numpy.typing import NDArray
 
 from humanlike.exceptions import InvalidInputError
 from humanlike.nav.dataset import Frames, balanced_subset, collect_frames, stratified_split
-from humanlike.nav.decision import expected_calibration_error, fit_temperature
+from humanlike.nav.decision import expected_calibration_error, fit_temperature, prior_shift
 from humanlike.nav.operator import EXPLORE_MODES, OperatorConfig
 from humanlike.nav.tainet import DEPTH_SCALE, TaiNet
 
@@ -123,6 +129,7 @@ class Protocol:
         unseen: Balanced frames from the unseen test worlds.
         unseen_all: Every kept frame of the unseen worlds' runs (natural class mix).
         seconds: Wall time of each part of the data [s] (``pool``, ``val_pool``, ``unseen``).
+        pool_counts: Frames per class in the driven pool the training frames were drawn from.
     """
 
     train: Frames
@@ -131,6 +138,7 @@ class Protocol:
     unseen: Frames
     unseen_all: Frames
     seconds: dict[str, float] = field(default_factory=dict)
+    pool_counts: list[int] = field(default_factory=list)
 
 
 def build_protocol(preset: TrainPreset, log: Any = None) -> Protocol:
@@ -172,7 +180,7 @@ def build_protocol(preset: TrainPreset, log: Any = None) -> Protocol:
         f"test {None if test is None else test.class_counts()}, unseen {unseen.class_counts()}"
         f" (data: {', '.join(f'{k} {v:.0f} s' for k, v in seconds.items())})"
     )
-    return Protocol(train, test, val, unseen, unseen_all, seconds)
+    return Protocol(train, test, val, unseen, unseen_all, seconds, pool.class_counts())
 
 
 def unseen_frames(preset: TrainPreset) -> tuple[Frames, Frames]:
@@ -344,6 +352,7 @@ def run_training(preset: TrainPreset, out: Any, log: Any = None) -> dict:
     res: dict[str, Any] = {
         "preset": preset.name,
         "counts": {
+            "pool": proto.pool_counts,
             "train": proto.train.class_counts(),
             "val": proto.val.class_counts(),
             "test_same_worlds": None if proto.test is None else proto.test.class_counts(),
@@ -358,17 +367,29 @@ def run_training(preset: TrainPreset, out: Any, log: Any = None) -> dict:
     sets = {"unseen": proto.unseen, "unseen_all": proto.unseen_all}
     if proto.test is not None:
         sets["test_same_worlds"] = proto.test
+    shift = prior_shift(proto.train.class_counts(), proto.pool_counts)
     for name, fr in sets.items():
         z = predict_logits(net, fr)
         m = classification_metrics(z, fr.label, T)
         m["ece_uncalibrated"] = classification_metrics(z, fr.label)["ece"]
+        if name == "unseen_all":  # the driven mix: with the class prior of the driven pool
+            m["with_prior"] = classification_metrics(z / T + shift, fr.label)
         res[name] = m
+        if "with_prior" in m:
+            mp = m["with_prior"]
+            say(
+                f"{name} with the driven pool's class prior: accuracy {mp['accuracy']:.3f}, "
+                f"class mean {mp['class_mean_accuracy']:.3f}"
+            )
         say(
             f"{name}: accuracy {m['accuracy']:.3f}, class mean {m['class_mean_accuracy']:.3f}, "
             f"left/right confusions {m['left_right_confusions']}, ECE {m['ece_uncalibrated']:.3f} "
             f"-> {m['ece']:.3f}"
         )
     res["total_seconds"] = time.perf_counter() - t0
-    save_tainet(net, out / "tainet.safetensors", {"preset": asdict(preset)})
+    class_counts = {"train": proto.train.class_counts(), "pool": proto.pool_counts}
+    save_tainet(
+        net, out / "tainet.safetensors", {"preset": asdict(preset), "class_counts": class_counts}
+    )
     atomic_write_text(out / "train.json", json.dumps(res, indent=1))
     return res
