@@ -264,21 +264,22 @@ def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
 
 @kernel
 def _inner_kernel(
-    tau_id, q, v, q_d, v_d, gains, adaptive_on, refresh, out, sat, p, R, reach, rules, joint,
-    misc,
+    tau_id, q, v, q_d, v_d, gains, adaptive_on, refresh, tau, sat, tau_F, p, R, reach, rules,
+    joint, misc,
 ):  # fmt: skip
-    """``tau`` and ``tau_F`` (the rows of ``out``, (2, nv)) and ``sat`` (saturated flags) of
-    the inner layer, into the caller's (fresh) arrays, from the inverse-dynamics term: the
-    cores of ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and
-    ``saturate``. ``gains`` are the impedance's ``K, D, limit`` (``ImpedanceController.gains``),
+    """``tau``, ``sat`` (saturated flags) and ``tau_F`` of the inner layer, into the caller's
+    (fresh) arrays, from the inverse-dynamics term: the cores of
+    ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
+    ``gains`` are the impedance's ``K, D, limit`` (``ImpedanceController.gains``),
     ``(rules, joint, misc)`` the compensator's ``kernel_args``. Returns the ``unreachable``
     flag, :func:`_wrist_beyond` of ``p, R`` and ``reach`` = ``(wrist in hand (3), shoulder (3),
     reach^2)`` (in the same call: one dispatch less per cycle).
 
     Outputs are written, not returned: boxing a returned tuple of arrays cost 0.25 us more per
     call than arrays allocated by the caller (minimum over 400 blocks of 200 calls); and the
-    arguments are packed (16 instead of 28: each array argument costs about 0.1 us of
-    dispatch).
+    arguments are packed (17 instead of 28: each array argument costs about 0.1 us of
+    dispatch). ``tau`` and ``tau_F`` stay two arrays: the rows of one (2, nv) array would cost
+    more to unpack (0.9 us) than the second allocation (0.1 us).
     """
     n = q.shape[0]
     e = np.empty(n)
@@ -286,7 +287,6 @@ def _inner_kernel(
     for i in range(n):
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
-    tau_F = out[1]
     if adaptive_on:
         tau_F[:] = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, rules, joint, misc)
     else:
@@ -294,7 +294,7 @@ def _inner_kernel(
     tau_T = impedance_torque(tau_id, gains[0], e, gains[1], e_dot)
     tau_T += tau_F
     t, s = saturate_kernel(tau_T, gains[2])
-    out[0, :] = t
+    tau[:] = t
     sat[:] = s
     return _wrist_beyond(p, R, reach[0:3], reach[3:6], reach[6])
 
@@ -607,13 +607,12 @@ class HumanlikeController:
         adaptive_on = ad.cfg.enabled
         refresh = ad.advance(self.cfg.dt) if adaptive_on else False
         nv = self.nv
-        out, saturated = np.empty((2, nv)), np.empty(nv, np.bool_)
+        tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
         rules, joint, misc = ad.kernel_args
         unreachable = _inner_kernel(
-            tau_id, q, v, q_d, v_d, imp.gains, adaptive_on, refresh, out, saturated,
+            tau_id, q, v, q_d, v_d, imp.gains, adaptive_on, refresh, tau, saturated, tau_F,
             p_t, R_t, self._reach_test, rules, joint, misc,
         )  # fmt: skip
-        tau, tau_F = out
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
         if res.qp_failed:

@@ -497,8 +497,16 @@ def res_ens_x_psi_std(x, fpar, ipar, work, eo, cal, bw, bp, bR):
 
 
 @kernel
-def res_mapped_pose_psi(p, R, pre, scale, mirror, x, fpar, ipar, work, bw, bp, bR) -> float:
-    """:func:`mapped_pose_psi` of a residual network; NaN if the pose is not finite."""
+def res_mapped_pose_psi(p, R, pre, fpar, ipar, work, bw, scratch) -> float:
+    """:func:`mapped_pose_psi` of a residual network; NaN if the pose is not finite.
+
+    Arguments packed for the control loop (each array argument costs about 0.1 us of
+    dispatch): ``pre`` ``(PRE_SIZE + 2,)`` is :func:`mapped_pose_psi`'s, then the length scale
+    and the mirror flag (1.0: a left arm); ``scratch`` ``(d + 12,)`` holds the features ``x``
+    then the prior's work arrays (3 and 3 x 3).
+    """
+    scale, mirror = pre[PRE_SIZE], pre[PRE_SIZE + 1] != 0.0
+    x, bp, bR = _res_scratch(scratch)
     if not mapped_pose_features(p, R, pre, scale, mirror, x):
         return math.nan
     psi = res_x_psi(x, fpar, ipar, work, bw, bp, bR)
@@ -506,9 +514,20 @@ def res_mapped_pose_psi(p, R, pre, scale, mirror, x, fpar, ipar, work, bw, bp, b
 
 
 @kernel
-def res_ens_mapped_pose_psi_std(p, R, pre, scale, mirror, x, fpar, ipar, work, eo, cal, bw, bp, bR):
-    """``(psi, std)`` of the mapped pose for a residual ensemble; psi NaN if not finite."""
+def res_ens_mapped_pose_psi_std(p, R, pre, fpar, ipar, work, eo, cal, bw, scratch):
+    """``(psi, std)`` of the mapped pose for a residual ensemble; psi NaN if not finite
+    (``pre`` and ``scratch`` as in :func:`res_mapped_pose_psi`).
+    """
+    scale, mirror = pre[PRE_SIZE], pre[PRE_SIZE + 1] != 0.0
+    x, bp, bR = _res_scratch(scratch)
     if not mapped_pose_features(p, R, pre, scale, mirror, x):
         return math.nan, math.nan
     psi, sd = res_ens_x_psi_std(x, fpar, ipar, work, eo, cal, bw, bp, bR)
     return (-psi if mirror else psi), sd
+
+
+@kernel
+def _res_scratch(scratch):
+    """``(x (d,), bp (3,), bR (3, 3))``: views into a residual pose path's scratch array."""
+    d = scratch.shape[0] - 12
+    return scratch[:d], scratch[d : d + 3], scratch[d + 3 :].reshape(3, 3)

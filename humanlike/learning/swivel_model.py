@@ -700,17 +700,19 @@ class SwivelModel:
 
     def _residual_pose_predictor(self, pre, s, mirror, return_std):
         """:meth:`pose_predictor` of a residual model (packed networks): map, features,
-        networks and prior in one kernel call.
+        networks and prior in one kernel call (its arguments packed: ``pre`` with the length
+        scale and the mirror flag appended, one scratch array for the features and the prior).
         """
-        x = np.empty(self.n_features_)
-        bw, bp, bR = self._bw, self._bp, self._bR
+        pre = np.concatenate([pre, [s, 1.0 if mirror else 0.0]])
+        scratch = np.empty(self.n_features_ + 12)
+        bw = self._bw
         e = self._ens
         if e is not None:
             efpar, eipar, ework, eo, cal = e.fpar, e.ipar, e.work, e.eo, e.cal
             ekern = K.res_ens_mapped_pose_psi_std
 
             def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
-                v = ekern(p, R, pre, s, mirror, x, efpar, eipar, ework, eo, cal, bw, bp, bR)
+                v = ekern(p, R, pre, efpar, eipar, ework, eo, cal, bw, scratch)
                 if v[0] != v[0]:
                     raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
                 return v
@@ -726,7 +728,7 @@ class SwivelModel:
         b = self._b
 
         def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
-            v = kern(p, R, pre, s, mirror, x, fpar, ipar, work, bw, bp, bR)
+            v = kern(p, R, pre, fpar, ipar, work, bw, scratch)
             if v != v:
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
             return v
