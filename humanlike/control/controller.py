@@ -239,16 +239,18 @@ class ControlOutput(NamedTuple):
 
 
 @kernel
-def _integrate_reference(v_new, v_d, a_d, q_d, dt, keep, gain, lower, upper, q):
+def _integrate_reference(v_new, v_d, a_d, q_d, integ, q):
     """``a_d <- keep a_d + gain (v_new - v_d)`` in place; ``q = clip(q_d + v_new dt)``.
 
-    The new configuration goes into the caller's (fresh) array ``q`` (cheaper than a returned
-    array, see :func:`_inner_kernel`).
+    ``integ`` packs ``(dt, keep, gain, lower (n), upper (n))`` (one argument instead of five,
+    see :func:`_inner_kernel`). The new configuration goes into the caller's (fresh) array
+    ``q`` (cheaper than a returned array).
     """
     n = q_d.shape[0]
+    dt, keep, gain = integ[0], integ[1], integ[2]
     for i in range(n):
         a_d[i] = a_d[i] * keep + (v_new[i] - v_d[i]) * gain
-        q[i] = min(max(v_new[i] * dt + q_d[i], lower[i]), upper[i])
+        q[i] = min(max(v_new[i] * dt + q_d[i], integ[3 + i]), integ[3 + n + i])
 
 
 @kernel
@@ -391,9 +393,10 @@ class HumanlikeController:
         self._rate_alpha = cfg.dt / (cfg.swivel_rate_filter + cfg.dt)
         self._box_buf = np.empty((4, self.nv))  # lb, ub, soft lb, soft ub of each cycle
         self._box_rows = tuple(self._box_buf)
-        self._acc_keep = 1.0 - self._acc_alpha
-        self._acc_gain = self._acc_alpha / cfg.dt
-        self._lower, self._upper = arm.lower.copy(), arm.upper.copy()
+        # (dt, keep, gain, lower, upper) of the reference integration (_integrate_reference)
+        self._integ = np.concatenate(
+            [[cfg.dt, 1.0 - self._acc_alpha, self._acc_alpha / cfg.dt], arm.lower, arm.upper]
+        ).astype(np.float64)
         # reach: the arm's wrist point fixed in the hand frame (W on an S-R-S arm, the origin of
         # joint 7 on the Panda, 0.088 m off W) and the bound of its distance from the shoulder
         st = self.kin.compute(q_init)
@@ -575,10 +578,7 @@ class HumanlikeController:
             res = self._relax_toward_posture(st, res, boxes, w)
         v_new = res.v
         self.q_d = q_new = np.empty(self.nv)
-        _integrate_reference(
-            v_new, self.v_d, self.a_d, q_d, self.cfg.dt, self._acc_keep, self._acc_gain,
-            self._lower, self._upper, q_new,
-        )  # fmt: skip
+        _integrate_reference(v_new, self.v_d, self.a_d, q_d, self._integ, q_new)
         self.v_d = v_new
         return st, res, src_failed
 
