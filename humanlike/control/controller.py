@@ -311,6 +311,7 @@ def _both_finite(q, v) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_new_tuple = tuple.__new__  # builds a NamedTuple from a full tuple of its fields
 
 
 @kernel
@@ -617,18 +618,23 @@ class HumanlikeController:
         swivel_active = sw.is_active(st)
         if res.qp_failed:
             log.info("QP failed at q_d=%s; fallback velocity used", np.round(q_d, 3))
-        info = StepInfo(
-            res.qp_failed,
-            swivel_active,
-            sw.active and not swivel_active,
-            src_failed,
-            unreachable,
-            self._min_singular < self.cfg.singular_threshold,
-            saturated,
-            self._psi_hat,
-            st.psi,
-            res.residuals,
-            self._psi_std,
-            self._swivel_weight,
+        # tuple.__new__: the same NamedTuples without their generated __new__ (Python functions:
+        # 1.5 us per cycle for the two)
+        info = _new_tuple(
+            StepInfo,
+            (
+                res.qp_failed,
+                swivel_active,
+                sw.active and not swivel_active,
+                src_failed,
+                unreachable,
+                self._min_singular < self.cfg.singular_threshold,
+                saturated,
+                self._psi_hat,
+                st.psi,
+                res.residuals,
+                self._psi_std,
+                self._swivel_weight,
+            ),
         )
-        return ControlOutput(tau, q_d, v_d, tau_F, info)
+        return _new_tuple(ControlOutput, (tau, q_d, v_d, tau_F, info))

@@ -32,6 +32,7 @@ __all__ = ["TaskHierarchy", "HierarchyResult"]
 log = logging.getLogger(__name__)
 
 _DAQP_EQUALITY = 5  # daqp's sense flag of an equality row (blower ignored)
+_new_tuple = tuple.__new__  # builds a NamedTuple from a full tuple of its fields
 
 
 @kernel
@@ -699,7 +700,9 @@ class TaskHierarchy:
             r0, r1 = int(meta[_META + 1]), int(meta[_META + 2])
             smin = self._smin_bound(A_raw[r0:r1])
         res = tuple(res_out.tolist()) if want_res else ()
-        return HierarchyResult(x, False, res, smin)
+        # tuple.__new__: the same NamedTuple without its generated __new__ (a Python function,
+        # ~0.2-0.4 us per cycle on the loop's path)
+        return _new_tuple(HierarchyResult, (x, False, res, smin))
 
     def _empty_result(self, lb, ub) -> HierarchyResult:
         """No active task: the smallest velocity in the box."""

@@ -29,6 +29,8 @@ from humanlike.kinematics.arm import Arm, swivel_jacobian_kernel
 
 __all__ = ["ArmState", "ArmKinematics"]
 
+_new_tuple = tuple.__new__  # builds a NamedTuple from a full tuple of its fields
+
 
 class ArmState(NamedTuple):
     """Kinematic quantities of one configuration, shared by every task of a control cycle.
@@ -246,4 +248,6 @@ class ArmKinematics:
         else:
             J = self._J
         psi, cond = _arm_state_kernel(J, oMi, self._geo, self._ints, out)
-        return ArmState(q, p, R, hand, psi, jac, cond, S, E, W)
+        # tuple.__new__: the same NamedTuple without its generated __new__ (a Python function:
+        # 0.8 instead of 0.4 us for ten fields)
+        return _new_tuple(ArmState, (q, p, R, hand, psi, jac, cond, S, E, W))
