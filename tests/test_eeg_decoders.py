@@ -80,6 +80,20 @@ def test_torch_decoders_interface_seed_and_fine_tune(data, name):
     assert changed and len(a.history_) == 2
 
 
+def test_tracked_fit_is_the_same_training_with_a_validation_loss_per_epoch(data):
+    pytest.importorskip("torch")
+    train, test = data
+    idx = np.concatenate([np.flatnonzero(train.y == 0)[:10], np.flatnonzero(train.y == 1)[:10]])
+    a = make_decoder("cnn_lstm", seed=2, epochs=2).fit(train.X[idx], train.y[idx])
+    b = make_decoder("cnn_lstm", seed=2, epochs=2)
+    b.fit_tracked(train.X[idx], train.y[idx], test.X[:12], test.y[:12])  # type: ignore[attr-defined]
+    np.testing.assert_allclose(a.predict_proba(test.X), b.predict_proba(test.X), atol=1e-6)
+    assert len(b.val_history_) == 2 and a.val_history_ == []  # type: ignore[attr-defined]
+    p = b.predict_proba(test.X[:12])[:, 1]  # the last entry is the final network's loss
+    nll = -np.mean(np.log(np.where(test.y[:12] == 1, p, 1 - p)))
+    assert b.val_history_[-1] == pytest.approx(nll, rel=1e-4)  # type: ignore[attr-defined]
+
+
 def test_decoder_input_checks(data):
     train, _ = data
     d = make_decoder("csp_lda")

@@ -61,6 +61,7 @@ class TorchDecoder(Decoder):
         self.net_options = net_options
         self.model_ = None
         self.history_: list[float] = []
+        self.val_history_: list[float] = []
 
     def _build(self, n_channels: int, n_samples: int):
         import torch
@@ -74,7 +75,9 @@ class TorchDecoder(Decoder):
 
         return EEGNet(EEGNetConfig(n_channels, n_samples, **self.net_options))
 
-    def _train(self, X: NDArray, y: NDArray[np.int64], cfg: TrainConfig) -> None:
+    def _train(
+        self, X: NDArray, y: NDArray[np.int64], cfg: TrainConfig, val: tuple | None = None
+    ) -> None:
         import torch
 
         torch.set_num_threads(cfg.threads)
@@ -103,12 +106,35 @@ class TorchDecoder(Decoder):
                     constrain()
                 total += float(loss.item()) * idx.size
             self.history_.append(total / n)
+            if val is not None:  # eval-mode forward: no dropout draw, the training path is kept
+                model.eval()
+                with torch.no_grad():
+                    xv = torch.from_numpy(np.ascontiguousarray(val[0], dtype=np.float32))
+                    self.val_history_.append(float(loss_fn(model(xv), torch.as_tensor(val[1]))))
+                model.train()
         model.eval()
 
     def _fit(self, X: NDArray, y: NDArray[np.int64]) -> None:
         self.model_ = self._build(X.shape[1], X.shape[2])
         self.history_ = []
+        self.val_history_ = []
         self._train(X, y, self.train)
+
+    def fit_tracked(self, X: NDArray, y: NDArray, X_val: NDArray, y_val: NDArray) -> TorchDecoder:
+        """:meth:`fit`, and the cross entropy of ``(X_val, y_val)`` after every epoch in
+        ``val_history_`` (for choosing the epochs on a validation split of the training data;
+        the training itself is the same as :meth:`fit`'s).
+        """
+        A = check_windows(X)
+        lab = check_labels(y, A.shape[0])
+        V = check_windows(X_val, A.shape[1], A.shape[2])
+        vl = check_labels(y_val, V.shape[0])
+        self.n_channels_, self.n_samples_ = int(A.shape[1]), int(A.shape[2])
+        self.model_ = self._build(A.shape[1], A.shape[2])
+        self.history_ = []
+        self.val_history_ = []
+        self._train(A, lab, self.train, (V, vl))
+        return self
 
     def fine_tune(
         self, X: NDArray, y: NDArray, epochs: int | None = None, lr: float | None = None

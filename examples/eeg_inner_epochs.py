@@ -1,0 +1,120 @@
+"""Does the CNN-LSTM gain from choosing its epochs on the training data (early stopping)?
+
+On the two honest splits of ``humanlike eeg compare`` (``--split leave_one_run_out`` or
+``grouped_by_trial``, the same folds), each outer fold's training data choose the number of
+epochs alone, by an inner split of the same kind: leave one training run out (train on one
+training run, validate on the other, both ways), or 2 folds over the training trials. The
+network's cross entropy on the inner validation part is recorded after every epoch (up to
+``--max-epochs``); the epoch count with the lowest mean is kept, and the network is trained
+on all the fold's training data for that many epochs and tested on the fold's test part,
+beside the paper's fixed 20 epochs and the tangent space on the same folds. The test part
+chooses nothing. Prints one row per outer fold and the pooled window and trial accuracies::
+
+    python examples/eeg_inner_epochs.py --data ../shared/data/eegmmidb --split leave_one_run_out
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def main() -> None:
+    """Parse the options, run the three folds, print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=Path("../shared/data/eegmmidb"))
+    ap.add_argument("--network", default="cnn_lstm", choices=("cnn_lstm", "eegnet"))
+    ap.add_argument("--max-epochs", type=int, default=60)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--split", default="leave_one_run_out", choices=("leave_one_run_out", "grouped_by_trial")
+    )
+    ap.add_argument("--out", type=Path, default=None, help="Write the rows here (JSON).")
+    a = ap.parse_args()
+    if not (a.data / "S001").exists():
+        raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
+    from threadpoolctl import threadpool_limits
+
+    from humanlike.eeg import IMAGINED_LEFT_RIGHT, cut_windows, load_runs
+    from humanlike.eeg.decoders import make_decoder
+    from humanlike.eeg.decoders.torch_decoder import TorchDecoder, TrainConfig
+    from humanlike.eeg.metrics import trial_probabilities
+    from humanlike.eeg.splits import grouped_by_trial, make_split
+
+    runs = load_runs(a.data, None, list(IMAGINED_LEFT_RIGHT))
+    runs = [r for r in runs if r.subject == runs[0].subject]
+    w = cut_windows(runs)
+    load = os.getloadavg()
+    rows = []
+
+    def inner_folds(train: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        if a.split == "leave_one_run_out":
+            rr = sorted(set(w.run[train].tolist()))
+            return [(train[w.run[train] != k], train[w.run[train] == k]) for k in rr]
+        f = grouped_by_trial(w.trial[train], w.y[train], 2, a.seed)
+        return [(train[x.train], train[x.test]) for x in f]
+
+    n = len(w.y)
+    p = {k: np.full(n, np.nan) for k in ("20", "chosen", "tangent_space")}
+    with threadpool_limits(1):
+        for fold in make_split(a.split, w, 5, a.seed):
+            curves = []
+            for tr, va in inner_folds(fold.train):
+                dec = TorchDecoder(a.network, TrainConfig(epochs=a.max_epochs, seed=a.seed))
+                dec.fit_tracked(w.X[tr], w.y[tr], w.X[va], w.y[va])
+                curves.append(dec.val_history_)
+            mean = np.mean(curves, axis=0)
+            best = int(np.argmin(mean)) + 1
+            row: dict = {
+                "fold": fold.name,
+                "chosen_epochs": best,
+                "inner_val_loss_at_20": float(mean[19]) if mean.size >= 20 else None,
+                "inner_val_loss_at_chosen": float(mean[best - 1]),
+                "inner_val_loss": mean.tolist(),
+            }
+            decs = {
+                "20": TorchDecoder(a.network, TrainConfig(epochs=20, seed=a.seed)),
+                "chosen": TorchDecoder(a.network, TrainConfig(epochs=best, seed=a.seed)),
+                "tangent_space": make_decoder("tangent_space"),
+            }
+            for label, dec in decs.items():
+                dec.fit(w.X[fold.train], w.y[fold.train])
+                p[label][fold.test] = dec.predict_proba(w.X[fold.test])[:, 1]
+                row[f"window_accuracy_{label}"] = float(
+                    np.mean((p[label][fold.test] >= 0.5) == w.y[fold.test])
+                )
+            rows.append(row)
+    print(
+        f"{a.network}, {a.split}, epochs chosen on each fold's training data (1..{a.max_epochs}, "
+        f"seed {a.seed}, load {load[0]:.1f})"
+    )
+    print(
+        "| fold | chosen epochs | inner val. loss at 20 / chosen | window acc. 20 ep. | "
+        "window acc. chosen | tangent space |"
+    )
+    print("|---|---|---|---|---|---|")
+    for x in rows:
+        print(
+            f"| {x['fold']} | {x['chosen_epochs']} | {x['inner_val_loss_at_20']:.3f} / "
+            f"{x['inner_val_loss_at_chosen']:.3f} | {x['window_accuracy_20']:.3f} | "
+            f"{x['window_accuracy_chosen']:.3f} | {x['window_accuracy_tangent_space']:.3f} |"
+        )
+    pooled = {}
+    for label, q in p.items():
+        ty, tp, _ = trial_probabilities(w.y, q, w.trial)
+        pooled[label] = (float(np.mean((q >= 0.5) == w.y)), float(np.mean((tp >= 0.5) == ty)))
+        name = f"{a.network}, {label} epochs" if label != "tangent_space" else label
+        print(
+            f"pooled {name}: window accuracy {pooled[label][0]:.3f}, trial {pooled[label][1]:.3f}"
+        )
+    rows.append({"pooled": pooled})
+    if a.out is not None:
+        a.out.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
