@@ -51,10 +51,25 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
         "results.json",
         "trajectories.png",
         "angular_velocity.png",
+        "angular_velocity_explore.png",
         "confusion.png",
         "run.html",
     ):
         assert (tmp_path / "e" / name).stat().st_size > 0, name
     res = json.loads((tmp_path / "e" / "results.json").read_text())
-    assert set(res["explore"]) == {"operator", "wta", "confidence", "confidence_speed"}
+    assert set(res["explore"]) == {
+        "operator",
+        "wta",
+        "confidence",
+        "local",
+        "confidence_speed",
+        "wta_prior",
+        "confidence_prior",
+    }
+    assert len(res["log_prior_shift"]) == 5 and "with_prior" in res["unseen_all"]
+    assert "mad_confidence_prior" in res["explore_compare"]
     assert "mad_confidence" in res["route"]
+    assert res["operator_explore"] == "view" and res["explore_compare"]["explore"] == "view"
+    assert res["explore_compare"]["n_frames"] > 0 and "mad_local" in res["route"]
+    assert 0.0 <= res["explore"]["confidence"]["split_fraction"] <= 1.0
+    assert res["explore"]["operator"]["split_fraction"] is None

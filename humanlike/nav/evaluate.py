@@ -11,16 +11,22 @@
    the operator drives a route through at least two junctions of an unseen world; on every
    frame it saw, the network's command (both rules) is compared with the operator's
    ``omega``: the mean absolute difference [rad/s] over all frames, and over 500 evenly spaced
-   samples as the paper did.
+   samples as the paper did. The same for the operator *exploring* as it did for the training
+   data (the paper's human explored) from the route's start for ``compare_seconds``, with the
+   junctions it passed counted.
 3. **Closed-loop exploration** in each unseen world for ``explore_seconds``, for the operator
-   and for the network with each rule (the same start poses): distance driven before the first
-   collision [m], collisions per 100 m, and coverage, the fraction of the free floor (cells of
-   0.2 m whose centre the robot's footprint fits) that came within 0.5 m of the robot's centre.
-   After a collision the robot restarts at the next start pose of a seeded sequence.
+   and for the network with each rule (the paper's two, the local confidence rule, and the
+   confidence rule with the confidence-scaled speed; the same start poses): distance driven
+   before the first collision [m], collisions per 100 m, and coverage, the fraction of the free
+   floor (cells of 0.2 m whose centre the robot's footprint fits) that came within 0.5 m of the
+   robot's centre. After a collision the robot restarts at the next start pose of a seeded
+   sequence. For the network, the fraction of decisions *torn between the sides*
+   (:data:`SPLIT`), over all steps and in the second before each collision.
 
 It writes ``report.md``, ``results.json``, ``trajectories.png`` (the runs over the map of the
 first unseen world), ``angular_velocity.png`` (operator and network over the route),
-``confusion.png`` and ``run.html`` (a meshcat animation of the confidence rule's run).
+``angular_velocity_explore.png`` (the same for the exploring operator), ``confusion.png`` and
+``run.html`` (a meshcat animation of the confidence rule's run).
 """
 
 from __future__ import annotations
@@ -41,10 +47,12 @@ from humanlike.nav.collision import clearance
 from humanlike.nav.decision import (
     TaiNetPolicy,
     confidence_command,
+    local_confidence_command,
+    prior_shift,
     winner_take_all,
 )
 from humanlike.nav.env import NavEnv
-from humanlike.nav.operator import CLASS_NAMES, HumanOperator, route_between
+from humanlike.nav.operator import CLASS_NAMES, HumanOperator, OperatorConfig, route_between
 from humanlike.nav.tainet import TaiNet, load_tainet
 from humanlike.nav.train import TrainPreset, classification_metrics, predict_logits, unseen_frames
 from humanlike.nav.world import World, generate_world
@@ -107,17 +115,36 @@ def junction_route(world: World, min_junctions: int = 2) -> list[int]:
 
 
 def route_comparison(
-    net: TaiNet, world: World, route: list[int], seed: int = 0, time_limit: float = 300.0
+    net: TaiNet,
+    world: World,
+    route: list[int],
+    seed: int = 0,
+    time_limit: float = 300.0,
+    explore: str | None = None,
+    log_prior_shift: Any = None,
 ) -> dict[str, Any]:
     """The operator drives ``route``; the network judges every frame it saw (module docstring).
 
+    With ``explore`` (``"view"`` or ``"graph"``) the operator does not follow the route but
+    explores in that mode from the route's start, heading along its first corridor, for
+    ``time_limit`` seconds (the paper's experiment: the human explored); ``junctions`` counts
+    the junction nodes (three or more corridors) its path came within ``reach`` of. With
+    ``log_prior_shift`` (:func:`~humanlike.nav.decision.prior_shift`) every rule is also
+    applied to the confidences under the driven class mix (keys ending ``_prior``).
+
     Returns:
-        ``t`` [s], ``omega_operator``, ``omega_wta``, ``omega_confidence`` [rad/s] (lists), the
-        poses, and ``mad_*`` (all frames) and ``mad500_*`` (500 evenly spaced samples) [rad/s].
+        ``t`` [s], ``omega_operator``, ``omega_wta``, ``omega_confidence``, ``omega_local``
+        [rad/s] (lists), the poses, and ``mad_*`` (all frames) and ``mad500_*`` (500 evenly
+        spaced samples) [rad/s].
     """
     env = NavEnv(world, seed=seed)
-    op = HumanOperator(world, env.base, route=route, seed=seed)
+    if explore is None:
+        op = HumanOperator(world, env.base, route=route, seed=seed)
+    else:
+        cfg = OperatorConfig(explore=explore)
+        op = HumanOperator(world, env.base, config=cfg, seed=seed)
     obs = env.reset([*world.nodes[route[0]], _heading(world, route)])
+    op.reset(obs.pose)
     depth, w_op, poses = [], [], []
     while not op.done and obs.t < time_limit and not obs.collided:
         cmd = op(obs)
@@ -136,18 +163,35 @@ def route_comparison(
         "poses": np.array(poses).tolist(),
         "completed": bool(op.done),
         "operator_collided": bool(obs.collided),
+        "explore": explore,
+        "junctions": _junctions_passed(world, np.array(poses)[:, :2], op.config.reach),
     }
-    for rule, fn in (("wta", winner_take_all), ("confidence", confidence_command)):
-        w = fn(conf)
-        out[f"omega_{rule}"] = w.tolist()
-        out[f"mad_{rule}"] = float(np.mean(np.abs(w - w_op_a)))
-        idx = np.linspace(0, len(w) - 1, 500).round().astype(int)
-        out[f"mad500_{rule}"] = float(np.mean(np.abs(w[idx] - w_op_a[idx])))
+    rules = (
+        ("wta", winner_take_all),
+        ("confidence", confidence_command),
+        ("local", local_confidence_command),
+    )
+    confs = {"": conf}
+    if log_prior_shift is not None:
+        confs["_prior"] = _softmax(z / T + np.asarray(log_prior_shift))
+    for suffix, cf in confs.items():
+        for rule, fn in rules:
+            w = fn(cf)
+            out[f"omega_{rule}{suffix}"] = w.tolist()
+            out[f"mad_{rule}{suffix}"] = float(np.mean(np.abs(w - w_op_a)))
+            idx = np.linspace(0, len(w) - 1, 500).round().astype(int)
+            out[f"mad500_{rule}{suffix}"] = float(np.mean(np.abs(w[idx] - w_op_a[idx])))
     out["mad_confidence_uncalibrated"] = float(
         np.mean(np.abs(confidence_command(_softmax(z)) - w_op_a))
     )
     out["mad_always_straight"] = float(np.mean(np.abs(w_op_a)))  # the scale of the numbers
     return out
+
+
+def _junctions_passed(world: World, xy: NDArray[np.float64], reach: float) -> int:
+    deg = np.bincount(world.edges.ravel(), minlength=len(world.nodes))
+    d = np.linalg.norm(world.nodes[:, None, :] - xy[None, :, :], axis=2).min(axis=1)
+    return int(np.count_nonzero((deg >= 3) & (d < reach)))
 
 
 def _heading(world: World, route: list[int]) -> float:
@@ -175,7 +219,9 @@ def predict_logits_array(net: TaiNet, depth: NDArray[np.float32], batch: int = 6
     return np.concatenate(out)
 
 
-def label_consistency(world_seeds: list[int], seconds: float, seed: int = 0) -> dict[str, Any]:
+def label_consistency(
+    world_seeds: list[int], seconds: float, seed: int = 0, explore: str = "view"
+) -> dict[str, Any]:
     """How often the operator's logged class equals the class of its own noise-free intent at
     the same moment (no camera; the operator explores each world for ``seconds``).
 
@@ -190,7 +236,8 @@ def label_consistency(world_seeds: list[int], seconds: float, seed: int = 0) -> 
     for ws in world_seeds:
         w = generate_world(int(ws))
         env = NavEnv(w, seed=seed * 100003 + int(ws), render=False)
-        op = HumanOperator(w, env.base, seed=seed * 7919 + int(ws))
+        cfg = OperatorConfig(explore=explore)
+        op = HumanOperator(w, env.base, config=cfg, seed=seed * 7919 + int(ws))
         obs = env.reset()
         op.reset(obs.pose)
         for _ in range(int(round(seconds / env.dt))):
@@ -211,13 +258,33 @@ def label_consistency(world_seeds: list[int], seconds: float, seed: int = 0) -> 
     }
 
 
-CONTROLLERS = ("operator", "wta", "confidence", "confidence_speed")
-"""The closed-loop controllers: the operator, the two rules, and the confidence rule with the
-confidence-scaled speed."""
+CONTROLLERS = (
+    "operator",
+    "wta",
+    "confidence",
+    "local",
+    "confidence_speed",
+    "wta_prior",
+    "confidence_prior",
+)
+"""The closed-loop controllers: the operator, the paper's two rules, the local confidence rule
+(:func:`~humanlike.nav.decision.local_confidence_command`), the confidence rule with the
+confidence-scaled speed, and the paper's two rules on confidences with the driven pool's class
+prior (:func:`~humanlike.nav.decision.prior_shift`; only for a model file with class counts)."""
+
+SPLIT = 0.2
+"""A decision is *torn between the sides* when both the right classes and the left classes have
+more than this confidence in all (``min(c0 + c1, c3 + c4) > SPLIT``)."""
 
 
 def explore(
-    world: World, controller: str, net: TaiNet | None, seconds: float, seed: int = 0
+    world: World,
+    controller: str,
+    net: TaiNet | None,
+    seconds: float,
+    seed: int = 0,
+    operator_explore: str = "view",
+    log_prior_shift: Any = None,
 ) -> dict[str, Any]:
     """A closed-loop exploration run (module docstring) of one of :data:`CONTROLLERS`.
 
@@ -234,7 +301,10 @@ def explore(
     base = DiffDriveBase(constant_speed=None) if scaled else DiffDriveBase()
     env = NavEnv(world, base=base, seed=seed, render=controller != "operator")
     obs = env.reset()
-    op = HumanOperator(world, env.base, seed=seed) if controller == "operator" else None
+    op = None
+    if controller == "operator":
+        cfg = OperatorConfig(explore=operator_explore)
+        op = HumanOperator(world, env.base, config=cfg, seed=seed)
     if op is not None:
         op.reset(obs.pose)
     pol = None
@@ -243,21 +313,31 @@ def explore(
             raise InvalidInputError(
                 f"Expected a network for the controller {controller!r}, got None"
             )
-        pol = TaiNetPolicy(net, rule="confidence" if scaled else controller, scale_speed=scaled)
+        prior = controller.endswith("_prior")
+        if prior and log_prior_shift is None:
+            raise InvalidInputError(f"Expected a log_prior_shift for {controller!r}, got None")
+        rule = "confidence" if scaled else controller.removesuffix("_prior")
+        pol = TaiNetPolicy(
+            net, rule=rule, scale_speed=scaled, log_prior_shift=log_prior_shift if prior else None
+        )
     poses, omegas, first = [obs.pose], [], None
     distance, decide_s = 0.0, 0.0
+    split: list[bool] = []  # per step: torn between the sides
+    before: list[int] = []  # steps within 1 s of a collision
     n = int(round(seconds / env.dt))
-    for _ in range(n):
+    for k in range(n):
         if op is not None:
             obs = env.step(op(obs).omega)
         else:
             t0 = time.perf_counter()
             d = pol.decide(obs.depth)  # type: ignore[union-attr]
             decide_s += time.perf_counter() - t0
+            split.append(min(d.confidences[:2].sum(), d.confidences[3:].sum()) > SPLIT)
             obs = env.step(d.omega, d.v if scaled else None)
         omegas.append(obs.omega)
         poses.append(obs.pose)
         if obs.collided:
+            before.extend(range(max(0, k - int(round(1.0 / env.dt)) + 1), k + 1))
             if first is None:
                 first = distance + obs.distance
             distance += obs.distance
@@ -280,9 +360,22 @@ def explore(
         "collision_free": first is None,
         "coverage": coverage(world, P[ok, :2], env.base.radius, env.base.height),
         "decision_ms_mean": 1e3 * decide_s / n if pol is not None else None,
+        "abs_omega_mean": float(np.mean(np.abs(omegas))) if omegas else 0.0,
+        "abs_omega_before_collisions": (
+            float(np.mean([abs(omegas[i]) for i in before])) if before else None
+        ),
+        "split_fraction": float(np.mean(split)) if split else None,
+        "split_fraction_before_collisions": (
+            float(np.mean([split[i] for i in before])) if split and before else None
+        ),
         "poses": P.tolist(),
         "omega": omegas,
     }
+
+
+def _mean_of(runs: list[dict], key: str) -> float | None:
+    vals = [r[key] for r in runs if r.get(key) is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def plot_map(ax: Any, world: World) -> None:
@@ -320,6 +413,7 @@ def run_evaluation(
     html: bool = True,
     log: Any = None,
     threads: int = 1,
+    compare_seconds: float = 60.0,
 ) -> dict[str, Any]:
     """Evaluate the model file ``model`` (module docstring); write the report into ``out``.
 
@@ -331,6 +425,8 @@ def run_evaluation(
         html: Write the meshcat animation.
         log: Progress callback (a string each stage).
         threads: ``torch.set_num_threads`` for the run (one decision at a time: 1).
+        compare_seconds: Length of the exploring operator's run that the network's commands
+            are compared with [s].
     """
     import matplotlib
 
@@ -346,6 +442,8 @@ def run_evaluation(
     preset = TrainPreset(
         **{
             **meta["preset"],
+            # models written before the operator explored by view were trained on the graph's
+            "explore": meta["preset"].get("explore", "graph"),
             "train_worlds": tuple(meta["preset"]["train_worlds"]),
             "test_worlds": tuple(meta["preset"]["test_worlds"]),
         }
@@ -363,28 +461,59 @@ def run_evaluation(
         "temperature": float(net.temperature),
     }
     T = float(net.temperature)
+    counts = meta.get("class_counts")
+    shift = None if counts is None else prior_shift(counts["train"], counts["pool"])
+    res["log_prior_shift"] = None if shift is None else shift.tolist()
     balanced, every = unseen_frames(preset)
     for name, fr in (("unseen_balanced", balanced), ("unseen_all", every)):
         z = predict_logits(net, fr)
         m = classification_metrics(z, fr.label, T)
         m["ece_uncalibrated"] = classification_metrics(z, fr.label)["ece"]
+        if shift is not None and name == "unseen_all":
+            m["with_prior"] = classification_metrics(z / T + shift, fr.label)
         res[name] = m
         say(f"{name}: accuracy {m['accuracy']:.3f}, class mean {m['class_mean_accuracy']:.3f}")
+    res["operator_explore"] = preset.explore
     res["label_consistency"] = label_consistency(
-        list(preset.test_worlds), preset.test_seconds, seed=preset.seed + 2
+        list(preset.test_worlds), preset.test_seconds, seed=preset.seed + 2, explore=preset.explore
     )
     say(f"label consistency: {res['label_consistency']['class_mean_agreement']:.3f} class mean")
     worlds = {s: generate_world(s) for s in preset.test_worlds}
     w0 = worlds[preset.test_worlds[0]]
     route = junction_route(w0)
-    rc = route_comparison(net, w0, route, seed=preset.seed)
+    rc = route_comparison(net, w0, route, seed=preset.seed, log_prior_shift=shift)
     res["route"] = {k: v for k, v in rc.items() if not isinstance(v, list) or k == "route"}
     res["route"]["n_frames"] = len(rc["t"])
     say(f"route {route}: MAD wta {rc['mad_wta']:.4f}, confidence {rc['mad_confidence']:.4f} rad/s")
-    runs: dict[str, list[dict]] = {c: [] for c in CONTROLLERS}
+    ec = route_comparison(
+        net,
+        w0,
+        route,
+        seed=preset.seed,
+        time_limit=compare_seconds,
+        explore=preset.explore,
+        log_prior_shift=shift,
+    )
+    res["explore_compare"] = {k: v for k, v in ec.items() if not isinstance(v, list)}
+    res["explore_compare"]["n_frames"] = len(ec["t"])
+    say(
+        f"exploring from node {route[0]}: {ec['junctions']} junctions, MAD wta "
+        f"{ec['mad_wta']:.4f}, confidence {ec['mad_confidence']:.4f} rad/s"
+    )
+    runs: dict[str, list[dict]] = {
+        c: [] for c in CONTROLLERS if shift is not None or not c.endswith("_prior")
+    }
     for s, w in worlds.items():
         for c in runs:
-            r = explore(w, c, net if c != "operator" else None, explore_seconds, seed=preset.seed)
+            r = explore(
+                w,
+                c,
+                net if c != "operator" else None,
+                explore_seconds,
+                seed=preset.seed,
+                operator_explore=preset.explore,
+                log_prior_shift=shift,
+            )
             r["world"] = s
             runs[c].append(r)
             say(
@@ -410,10 +539,14 @@ def run_evaluation(
                 if rs[0]["decision_ms_mean"] is None
                 else float(np.mean([r["decision_ms_mean"] for r in rs]))
             ),
+            "abs_omega_mean": _mean_of(rs, "abs_omega_mean"),
+            "abs_omega_before_collisions": _mean_of(rs, "abs_omega_before_collisions"),
+            "split_fraction": _mean_of(rs, "split_fraction"),
+            "split_fraction_before_collisions": _mean_of(rs, "split_fraction_before_collisions"),
         }
     res["explore_seconds"] = explore_seconds
     # ---------------------------------------------------------------- plots
-    fig, axs = plt.subplots(1, 4, figsize=(20, 5))
+    fig, axs = plt.subplots(1, len(runs), figsize=(5 * len(runs), 5))
     for ax, c in zip(axs, runs, strict=True):
         plot_map(ax, w0)
         P = np.array(runs[c][0]["poses"])
@@ -443,6 +576,23 @@ def run_evaluation(
     ax.legend(fontsize=8)
     ax.set_title(f"route {route} through junctions, world {preset.test_worlds[0]} (unseen)")
     _save_fig(fig, out / "angular_velocity.png")
+    fig, ax = plt.subplots(figsize=(12, 4))
+    ax.plot(ec["t"], ec["omega_operator"], label="operator", color="k", lw=1.2)
+    ax.plot(ec["t"], ec["omega_wta"], label=f"TaiNet WTA (MAD {ec['mad_wta']:.3f})", lw=0.8)
+    ax.plot(
+        ec["t"],
+        ec["omega_confidence"],
+        label=f"TaiNet <Omega*, c> (MAD {ec['mad_confidence']:.3f})",
+        lw=0.8,
+    )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("omega [rad/s] (left +)")
+    ax.legend(fontsize=8)
+    ax.set_title(
+        f"operator exploring ({preset.explore}) from node {route[0]}, {ec['junctions']} "
+        f"junctions, world {preset.test_worlds[0]} (unseen)"
+    )
+    _save_fig(fig, out / "angular_velocity_explore.png")
     fig, ax = plt.subplots(figsize=(5, 4.5))
     cm = np.array(res["unseen_balanced"]["confusion"])
     ax.imshow(cm, cmap="Greens")
@@ -475,14 +625,29 @@ def _fmt_cm(cm: list[list[int]]) -> str:
     )
 
 
+def _prior_rows(r: dict[str, Any]) -> list[str]:
+    if "mad_wta_prior" not in r:
+        return []
+    return [
+        f"| {name}, with the class prior | {r[f'mad_{k}_prior']:.4f} | "
+        f"{r[f'mad500_{k}_prior']:.4f} |"
+        for k, name in (
+            ("wta", "winner-take-all"),
+            ("confidence", "<Omega*, c>"),
+            ("local", "local confidence"),
+        )
+    ]
+
+
 def _report(res: dict[str, Any]) -> str:
     b, a = res["unseen_balanced"], res["unseen_all"]
-    r = res["route"]
+    r, e = res["route"], res["explore_compare"]
     lines = [
         "# TaiNet in unseen worlds (humanlike nav eval)",
         "",
         f"Model `{res['model']}` (preset `{res['preset']}`, temperature {res['temperature']:.3f}); "
-        f"unseen worlds {res['test_worlds']}, training worlds {res['train_worlds']}.",
+        f"unseen worlds {res['test_worlds']}, training worlds {res['train_worlds']}; the "
+        f"operator explores by `{res['operator_explore']}`.",
         "",
         "## Classification (paper: 80.2 % accuracy, 79.76 % class mean on 354 test images)",
         "",
@@ -493,6 +658,15 @@ def _report(res: dict[str, Any]) -> str:
         f"| unseen, every kept frame | {a['n']} | {a['accuracy']:.3f} | "
         f"{a['class_mean_accuracy']:.3f} | {a['left_right_confusions']} | "
         f"{a['ece_uncalibrated']:.3f} | {a['ece']:.3f} |",
+        *(
+            [
+                f"| unseen, every kept frame, with the driven pool's class prior | {a['n']} | "
+                f"{p['accuracy']:.3f} | {p['class_mean_accuracy']:.3f} | "
+                f"{p['left_right_confusions']} | | {p['ece']:.3f} |"
+            ]
+            if (p := a.get("with_prior"))
+            else []
+        ),
         "",
         f"The operator's own consistency (its logged class against the class of its noise-free "
         f"intent at the same moment, same unseen worlds, "
@@ -513,24 +687,54 @@ def _report(res: dict[str, Any]) -> str:
         f"| winner-take-all | {r['mad_wta']:.4f} | {r['mad500_wta']:.4f} |",
         f"| <Omega*, c>, calibrated | {r['mad_confidence']:.4f} | {r['mad500_confidence']:.4f} |",
         f"| <Omega*, c>, raw softmax | {r['mad_confidence_uncalibrated']:.4f} | |",
+        f"| local confidence | {r['mad_local']:.4f} | {r['mad500_local']:.4f} |",
+        *_prior_rows(r),
         f"| always straight (scale) | {r['mad_always_straight']:.4f} | |",
+        "",
+        f"The operator exploring (`{res['operator_explore']}`, as in the training data) from the "
+        f"route's start for {e['n_frames']} frames, past {e['junctions']} junctions "
+        f"(collided: {e['operator_collided']}):",
+        "",
+        "| rule | MAD all frames [rad/s] | MAD 500 samples [rad/s] |",
+        "|---|---|---|",
+        f"| winner-take-all | {e['mad_wta']:.4f} | {e['mad500_wta']:.4f} |",
+        f"| <Omega*, c>, calibrated | {e['mad_confidence']:.4f} | {e['mad500_confidence']:.4f} |",
+        f"| <Omega*, c>, raw softmax | {e['mad_confidence_uncalibrated']:.4f} | |",
+        f"| local confidence | {e['mad_local']:.4f} | {e['mad500_local']:.4f} |",
+        *_prior_rows(e),
+        f"| always straight (scale) | {e['mad_always_straight']:.4f} | |",
         "",
         f"## Closed-loop exploration ({res['explore_seconds']:.0f} s per world)",
         "",
         "| controller | distance [m] | collisions | per 100 m | before 1st collision [m] | "
-        "coverage | decision [ms] |",
-        "|---|---|---|---|---|---|---|",
+        "coverage | decision [ms] | torn (all steps) | torn (1 s before a collision) | "
+        "mean abs omega [rad/s] (all steps) | (1 s before a collision) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for c, e in res["explore"].items():
-        before = ", ".join(f"{d:.1f}" for d in e["distance_before_first_collision_m"])
-        ms = "" if e["decision_ms_mean"] is None else f"{e['decision_ms_mean']:.1f}"
+
+    def _f(v: float | None, fmt: str) -> str:
+        return "" if v is None else format(v, fmt)
+
+    for c, x in res["explore"].items():
+        before = ", ".join(f"{d:.1f}" for d in x["distance_before_first_collision_m"])
         lines.append(
-            f"| {c} | {e['distance_m']:.1f} | {e['collisions']} | {e['collisions_per_100m']:.2f} | "
-            f"{before} | {e['coverage_mean']:.3f} | {ms} |"
+            f"| {c} | {x['distance_m']:.1f} | {x['collisions']} | {x['collisions_per_100m']:.2f} | "
+            f"{before} | {x['coverage_mean']:.3f} | {_f(x['decision_ms_mean'], '.1f')} | "
+            f"{_f(x.get('split_fraction'), '.3f')} | "
+            f"{_f(x.get('split_fraction_before_collisions'), '.3f')} | "
+            f"{_f(x.get('abs_omega_mean'), '.3f')} | "
+            f"{_f(x.get('abs_omega_before_collisions'), '.3f')} |"
         )
     lines += [
         "",
-        "Plots: `trajectories.png`, `angular_velocity.png`, `confusion.png`; "
+        f"*Torn*: the fraction of the network's decisions with more than {SPLIT} of the "
+        "confidence on each side (right classes and left classes), over all steps and over "
+        "the 10 steps (1 s) before each collision.",
+    ]
+    lines += [
+        "",
+        "Plots: `trajectories.png`, `angular_velocity.png`, `angular_velocity_explore.png`, "
+        "`confusion.png`; "
         "animation: `run.html`.",
         f"Evaluation took {res['seconds']:.0f} s (load average {res['load_average_end']:.1f}).",
         "",
