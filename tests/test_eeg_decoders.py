@@ -80,6 +80,48 @@ def test_torch_decoders_interface_seed_and_fine_tune(data, name):
     assert changed and len(a.history_) == 2
 
 
+def test_eegnet_spatial_first_path_equals_the_written_layers():
+    torch = pytest.importorskip("torch")
+    import copy
+
+    from humanlike.eeg.decoders.eegnet import EEGNet, EEGNetConfig, _window_moments
+
+    torch.manual_seed(0)
+    x = torch.randn(6, 21, 320, dtype=torch.float64).float()
+    # the moments against the padded, unfolded windows (81 shifted copies)
+    m, G = _window_moments(x, 81)
+    xp = torch.nn.functional.pad(x.double(), (40, 40))
+    U = xp.unfold(-1, 81, 1).reshape(-1, 81)  # (n * c * T, 81)
+    assert torch.allclose(m, U.mean(0), atol=1e-12)
+    assert torch.allclose(G, U.T @ U / U.shape[0], atol=1e-6)
+    a = EEGNet(EEGNetConfig(n_channels=21))
+    with torch.no_grad():
+        a.temporal[1].weight.uniform_(0.5, 1.5)
+        a.temporal[1].bias.normal_()
+        a.temporal[1].running_mean.normal_()
+    b = copy.deepcopy(a)
+    y = torch.tensor([0, 1, 1, 0, 1, 0])
+    for step in range(2):  # training mode: outputs, gradients, running statistics
+        torch.manual_seed(step)  # the same dropout masks
+        la = torch.nn.functional.cross_entropy(a(x), y)
+        torch.manual_seed(step)
+        lb = torch.nn.functional.cross_entropy(b.forward_reference(x), y)
+        assert la.item() == pytest.approx(lb.item(), abs=1e-5)
+        a.zero_grad()
+        b.zero_grad()
+        la.backward()
+        lb.backward()
+        for (name, pa), pb in zip(a.named_parameters(), b.parameters(), strict=True):
+            scale = 1.0 + float(pb.grad.abs().max())
+            assert torch.allclose(pa.grad, pb.grad, atol=2e-5 * scale), name
+    for (name, ba), bb in zip(a.named_buffers(), b.buffers(), strict=True):
+        assert torch.allclose(ba.double(), bb.double(), atol=1e-5), name
+    a.eval()
+    b.eval()
+    with torch.no_grad():
+        assert torch.allclose(a(x), b.forward_reference(x), atol=1e-5)
+
+
 def test_tracked_fit_is_the_same_training_with_a_validation_loss_per_epoch(data):
     pytest.importorskip("torch")
     train, test = data
