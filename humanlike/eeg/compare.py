@@ -128,7 +128,7 @@ def _job(shared: tuple, job: tuple):
     return _transfer_predictions(job[1], imagined, executed, cfg)
 
 
-_FIT_COST = {"eegnet": 2.0, "cnn_lstm": 1.0, "csp_lda": 0.15, "tangent_space": 0.1}
+_FIT_COST = {"eegnet": 1.0, "cnn_lstm": 1.0, "csp_lda": 0.15, "tangent_space": 0.1}
 """Rough CPU time of one decoder's fit per training window, relative to the CNN-LSTM's."""
 
 
