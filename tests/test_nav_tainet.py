@@ -20,7 +20,7 @@ from humanlike.nav.decision import (
 from humanlike.nav.exceptions import DepthImageError, NavModelFileError
 from humanlike.nav.operator import OMEGA_PRESETS
 from humanlike.nav.tainet import TaiNet, load_tainet, n_parameters, prepare, save_tainet
-from humanlike.nav.train import classification_metrics
+from humanlike.nav.train import classification_metrics, mirror_symmetric, preset_with
 
 
 @pytest.fixture(scope="module")
@@ -217,3 +217,12 @@ def test_frames_file_round_trip_and_bad_file(tmp_path):
     with pytest.raises(Exception, match="bad.npz: expected an npz frames file"):
         load_frames(tmp_path / "bad.npz")
     assert math.isfinite(float(back.t[-1]))
+
+
+def test_mirror_augmentation_only_for_a_mirror_symmetric_operator():
+    assert not mirror_symmetric(preset_with("paper"))  # exploring by sight: a habitual side
+    assert mirror_symmetric(preset_with("paper", explore="graph"))
+    assert not mirror_symmetric(preset_with("paper", explore="graph", flip=False))
+    with pytest.raises(Exception) as e:
+        preset_with("paper", explore="map")
+    assert str(e.value) == "Expected explore in ('view', 'graph'), got 'map'"

@@ -15,9 +15,11 @@
   unseen worlds, 1,000 balanced frames.
 * ``quick``: 2 worlds x 60 s, 200 frames, 1 epoch; for tests and a smoke run.
 
-**Training.** Adam (lr 1e-3), cross-entropy, batches of 32, ``epochs`` passes; each batch is
-mirrored left-right with probability 0.5 (image columns reversed, class ``k -> 4 - k``), a
-symmetry of the task the paper did not use (``flip=False`` turns it off). The weights of the
+**Training.** Adam (lr 1e-3), cross-entropy, batches of 32, ``epochs`` passes. For the graph
+explorer's data each batch is mirrored left-right with probability 0.5 (image columns
+reversed, class ``k -> 4 - k``), a symmetry of that task the paper did not use (``flip=False``
+turns it off); the operator exploring by sight has a habitual side, so its task is not mirror
+symmetric and its data are never mirrored (:func:`mirror_symmetric`). The weights of the
 epoch with the best validation accuracy are kept. One thread by default (``threads``). The
 forward pass runs in bfloat16 autocast on CPUs with native bfloat16 (``bf16``; about 2.5x
 faster on this machine's AMX cores), the weights and Adam stay float32.
@@ -56,6 +58,7 @@ __all__ = [
     "run_training",
     "unseen_frames",
     "native_bf16",
+    "mirror_symmetric",
 ]
 
 
@@ -264,6 +267,7 @@ def train_tainet(
     torch.set_num_threads(int(preset.threads))
     torch.manual_seed(preset.seed)
     bf16 = bool(preset.bf16) and native_bf16()
+    flip = mirror_symmetric(preset)
     rng = np.random.default_rng([preset.seed, 13])
     net = TaiNet().to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     opt = torch.optim.Adam(net.parameters(), lr=preset.lr)
@@ -278,7 +282,7 @@ def train_tainet(
         for s in range(0, len(order), preset.batch):
             idx = order[s : s + preset.batch]
             x, y = _batches(train, idx), y_all[idx].clone()
-            if preset.flip:
+            if flip:
                 m = torch.from_numpy(rng.random(len(idx)) < 0.5)
                 if bool(m.any()):
                     x = x.clone()
@@ -316,9 +320,19 @@ def train_tainet(
         val_ece_after=classification_metrics(vz, val.label, T)["ece"],
         train_seconds=train_s,
         bf16=bf16,
+        flip=flip,
         preset=asdict(preset),
     )
     return net, hist
+
+
+def mirror_symmetric(preset: TrainPreset) -> bool:
+    """Whether the mirror augmentation is used: ``preset.flip`` and an operator whose steering
+    is mirror symmetric. The operator exploring by sight has a habitual side (it turns left at
+    a symmetric T), so a mirrored frame with the mirrored class would teach the opposite of
+    what it does; the graph explorer breaks its ties at random, with no side.
+    """
+    return bool(preset.flip) and preset.explore == "graph"
 
 
 def native_bf16() -> bool:
