@@ -8,7 +8,8 @@ normalisation and the decoder's probability for that one window. Everything on o
 BLAS thread, one torch thread). The decoders are fitted on runs 4 and 8 of
 ``../shared/data/eegmmidb`` (synthetic runs of the same layout where that folder is absent); the
 PyTorch ones for one epoch only, since their weights do not change the time of a forward pass.
-Prints the median [ms] per decoder and the preprocessing alone, then one JSON line.
+Prints the median wall and CPU time [ms] per decoder and the preprocessing alone, then one JSON
+line.
 """
 
 from __future__ import annotations
@@ -31,15 +32,27 @@ DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "eegmmid
 CHUNK = 40  # samples: 0.25 s at 160 Hz
 
 
-def median_ms(fn, calls: int) -> float:
+def median_ms(fn, calls: int) -> tuple[float, float]:
+    """Median wall time and median CPU time of this thread [ms] of ``calls`` calls.
+
+    On a shared machine the wall time counts the waits for a core; the thread's CPU time
+    (``time.thread_time``, read over batches of 10 calls; one BLAS and one torch thread, so
+    the work is this thread's) is the work itself.
+    """
     for _ in range(10):  # warm-up
         fn()
-    out = []
+    wall = []
     for _ in range(calls):
         t = time.perf_counter()
         fn()
-        out.append(time.perf_counter() - t)
-    return float(np.median(out) * 1e3)
+        wall.append(time.perf_counter() - t)
+    cpu = []
+    for _ in range(max(1, calls // 10)):
+        c = time.thread_time()
+        for _ in range(10):
+            fn()
+        cpu.append((time.thread_time() - c) / 10)
+    return float(np.median(wall) * 1e3), float(np.median(cpu) * 1e3)
 
 
 def main() -> None:
@@ -61,7 +74,7 @@ def main() -> None:
         source = "synthetic runs"
     train = cut_windows(runs[:2])
     stream = runs[2].data
-    out: dict[str, float] = {}
+    out: dict[str, tuple[float, float]] = {}
     with threadpool_limits(1):
         f = StreamingFilter(64)
         pos = [0]
@@ -87,10 +100,19 @@ def main() -> None:
             out[name] = median_ms(step, calls)
     print(f"one decision (newest 2 s window, 64 channels, one core), median of {calls} calls;")
     print(f"data: {source}; load average {os.getloadavg()[0]:.1f}")
-    for k, v in out.items():
+    print(f"  {'':<28} {'wall':>8}    {'CPU':>8}")
+    for k, (wall, cpu) in out.items():
         label = "filter + normalise only" if k == "preprocessing" else f"{k} (all of it)"
-        print(f"  {label:<28} {v:8.3f} ms")
-    print(json.dumps({f"{k}_ms": round(v, 4) for k, v in out.items()}))
+        print(f"  {label:<28} {wall:8.3f} ms {cpu:8.3f} ms")
+    print(
+        json.dumps(
+            {
+                f"{k}_{m}_ms": round(v[i], 4)
+                for k, v in out.items()
+                for i, m in enumerate(("wall", "cpu"))
+            }
+        )
+    )
 
 
 if __name__ == "__main__":
