@@ -10,7 +10,7 @@ after every optimiser step (:meth:`EEGNet.apply_constraints`).
 The first block runs spatial filters first (:func:`_temporal_bn_depthwise`): the same function,
 parameters and batch-norm statistics as the layers in the written order
 (:meth:`EEGNet.forward_reference`, equal to float rounding, tested), at about a sixteenth of
-the multiply-adds; a training step of 32 windows took 35-55 ms instead of 150-190 ms here.
+the filters' multiply-adds.
 """
 
 from __future__ import annotations
@@ -65,8 +65,9 @@ def _temporal_bn_depthwise(net: EEGNet, x: torch.Tensor) -> torch.Tensor:
     :func:`_window_moments`, or the running ones (evaluation). The spatial projection first
     turns 8 filters x 64 channels of 81-tap convolutions into 16 signals' (13 M multiply-adds
     a window into 0.8 M), and the ``(n, 8, 64, 320)`` tensor of the written order is never
-    made. Equal to :meth:`EEGNet.forward_reference` to float rounding, gradients and running
-    statistics included (tested).
+    made (in training the batch's Gram matrix adds about 6.6 M multiply-adds a window). Equal to
+    :meth:`EEGNet.forward_reference` to float rounding, gradients and running statistics
+    included (tested).
     """
     conv: nn.Conv2d = net.temporal[0]  # type: ignore[assignment]
     bn: nn.BatchNorm2d = net.temporal[1]  # type: ignore[assignment]
