@@ -8,6 +8,8 @@ do not depend on it). Prints one row per held-out run and writes the rows as JSO
 ``--out``::
 
     python examples/eeg_held_out_runs.py --data ../shared/data/eegmmidb
+
+``--quick`` holds out run 12 only.
 """
 
 from __future__ import annotations
@@ -18,15 +20,18 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "eegmmidb"
+
 
 def main() -> None:
     """Parse the options, run the three held-out episodes, print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=Path("../shared/data/eegmmidb"))
+    ap.add_argument("--data", type=Path, default=DATA)
     ap.add_argument("--decoder", default="tangent_space")
     ap.add_argument("--min-correct", type=float, default=2.0)
     ap.add_argument("--gate", default="cue", choices=("cue", "none"))
     ap.add_argument("--out", type=Path, default=None, help="Write the rows here (JSON).")
+    ap.add_argument("--quick", action="store_true", help="Hold out run 12 only.")
     a = ap.parse_args()
     if not (a.data / "S001").exists():
         raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
@@ -37,7 +42,7 @@ def main() -> None:
         min_correct_per_min=a.min_correct,
     )
     load = os.getloadavg()
-    rows = held_out_runs(a.data, cfg)
+    rows = held_out_runs(a.data, cfg, runs=(12,) if a.quick else (4, 8, 12))
     print(
         f"decoder {a.decoder}, gate {a.gate}, rule chosen on the training runs: fewest false "
         f"actions/min with >= {a.min_correct:g} correct/min there (load {load[0]:.1f})"

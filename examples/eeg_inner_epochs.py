@@ -22,19 +22,25 @@ from pathlib import Path
 
 import numpy as np
 
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "eegmmidb"
+
 
 def main() -> None:
     """Parse the options, run the three folds, print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=Path("../shared/data/eegmmidb"))
+    ap.add_argument("--data", type=Path, default=DATA)
     ap.add_argument("--network", default="cnn_lstm", choices=("cnn_lstm", "eegnet"))
     ap.add_argument("--max-epochs", type=int, default=60)
+    ap.add_argument("--epochs", type=int, default=20, help="The fixed count to compare with.")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument(
         "--split", default="leave_one_run_out", choices=("leave_one_run_out", "grouped_by_trial")
     )
     ap.add_argument("--out", type=Path, default=None, help="Write the rows here (JSON).")
+    ap.add_argument("--quick", action="store_true", help="4 epochs at most, 2 fixed (a check).")
     a = ap.parse_args()
+    if a.quick:
+        a.max_epochs, a.epochs = 4, 2
     if not (a.data / "S001").exists():
         raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
     from threadpoolctl import threadpool_limits
@@ -59,7 +65,7 @@ def main() -> None:
         return [(train[x.train], train[x.test]) for x in f]
 
     n = len(w.y)
-    p = {k: np.full(n, np.nan) for k in ("20", "chosen", "tangent_space")}
+    p = {k: np.full(n, np.nan) for k in ("fixed", "chosen", "tangent_space")}
     with threadpool_limits(1):
         for fold in make_split(a.split, w, 5, a.seed):
             curves = []
@@ -72,12 +78,15 @@ def main() -> None:
             row: dict = {
                 "fold": fold.name,
                 "chosen_epochs": best,
-                "inner_val_loss_at_20": float(mean[19]) if mean.size >= 20 else None,
+                "fixed_epochs": a.epochs,
+                "inner_val_loss_at_fixed": float(mean[a.epochs - 1])
+                if mean.size >= a.epochs
+                else None,
                 "inner_val_loss_at_chosen": float(mean[best - 1]),
                 "inner_val_loss": mean.tolist(),
             }
             decs = {
-                "20": TorchDecoder(a.network, TrainConfig(epochs=20, seed=a.seed)),
+                "fixed": TorchDecoder(a.network, TrainConfig(epochs=a.epochs, seed=a.seed)),
                 "chosen": TorchDecoder(a.network, TrainConfig(epochs=best, seed=a.seed)),
                 "tangent_space": make_decoder("tangent_space"),
             }
@@ -93,21 +102,26 @@ def main() -> None:
         f"seed {a.seed}, load {load[0]:.1f})"
     )
     print(
-        "| fold | chosen epochs | inner val. loss at 20 / chosen | window acc. 20 ep. | "
-        "window acc. chosen | tangent space |"
+        f"| fold | chosen epochs | inner val. loss at {a.epochs} / chosen | window acc. "
+        f"{a.epochs} ep. | window acc. chosen | tangent space |"
     )
     print("|---|---|---|---|---|---|")
+
+    def f(v):
+        return "-" if v is None else f"{v:.3f}"
+
     for x in rows:
         print(
-            f"| {x['fold']} | {x['chosen_epochs']} | {x['inner_val_loss_at_20']:.3f} / "
-            f"{x['inner_val_loss_at_chosen']:.3f} | {x['window_accuracy_20']:.3f} | "
+            f"| {x['fold']} | {x['chosen_epochs']} | {f(x['inner_val_loss_at_fixed'])} / "
+            f"{x['inner_val_loss_at_chosen']:.3f} | {x['window_accuracy_fixed']:.3f} | "
             f"{x['window_accuracy_chosen']:.3f} | {x['window_accuracy_tangent_space']:.3f} |"
         )
     pooled = {}
     for label, q in p.items():
         ty, tp, _ = trial_probabilities(w.y, q, w.trial)
         pooled[label] = (float(np.mean((q >= 0.5) == w.y)), float(np.mean((tp >= 0.5) == ty)))
-        name = f"{a.network}, {label} epochs" if label != "tangent_space" else label
+        epochs = str(a.epochs) if label == "fixed" else label
+        name = f"{a.network}, {epochs} epochs" if label != "tangent_space" else label
         print(
             f"pooled {name}: window accuracy {pooled[label][0]:.3f}, trial {pooled[label][1]:.3f}"
         )
