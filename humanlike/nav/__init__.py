@@ -12,11 +12,13 @@ camera. The layers, one concept per module, lowest first:
 * :mod:`~humanlike.nav.base`: :class:`DiffDriveBase` (unicycle, wheel limits, constant speed);
 * :mod:`~humanlike.nav.env`: :class:`NavEnv`, the step API (``reset``, ``step(omega)``);
 * :mod:`~humanlike.nav.operator`: :class:`HumanOperator`, the human-like joystick expert
-  (``op(obs) -> JoystickCommand(axis, omega, label)``, ``op.intent(pose)``), and
+  (exploring by what it sees, or the corridor graph, or following a route;
+  ``op(obs) -> JoystickCommand(axis, omega, label)``, ``op.intent(pose)``), and
   :func:`discretise`, the five classes of a joystick log;
 * :mod:`~humanlike.nav.dataset`: operator-labelled frames, the paper's balanced sampling;
 * :mod:`~humanlike.nav.tainet`: TaiNet, the paper's CNN, and its model file;
-* :mod:`~humanlike.nav.decision`: winner-take-all, ``<Omega*, c>``, temperature, speed,
+* :mod:`~humanlike.nav.decision`: winner-take-all, ``<Omega*, c>``, the local confidence rule,
+  temperature, the class prior, speed,
   :class:`~humanlike.nav.decision.TaiNetPolicy`;
 * :mod:`~humanlike.nav.train`: presets (``paper``, ``large``, ``quick``) and training;
 * :mod:`~humanlike.nav.evaluate` and :mod:`~humanlike.nav.scene`: evaluation in unseen worlds,
