@@ -17,8 +17,9 @@ dask``): their results do not depend on where they ran.
 
 **Presets** (:data:`PRESETS`): ``reduced`` (small encoder, 80 x 60 depth images, 3 iterations
 of 500 steps per task, 8 epochs per iteration, 50 test episodes per task): the whole comparison
-measured 1354 s of CPU time (one core per process; docs/imitation.md), 94 min of wall time on
-the development machine at load averages of 12-22; ``full`` is the paper's scale
+(``--algo all --model all --jobs 2``) measured 57.5 min of wall time and 1837 s of CPU time on
+the shared 2-core development machine at load averages of 3-6 (docs/imitation.md); ``full`` is
+the paper's scale
 (ResNet-18, 160 x 120, 5 iterations of 8000 steps per task, 30 epochs) for bigger machines;
 ``smoke`` is for tests only.
 """
