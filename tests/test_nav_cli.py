@@ -24,6 +24,24 @@ def test_eval_refuses_a_missing_model_in_one_line(tmp_path):
     assert "Error: TaiNet model file not found" in r.output
 
 
+def test_train_passes_the_operator_s_exploration_mode(tmp_path, monkeypatch):
+    import humanlike.nav.train as train
+
+    seen = {}
+
+    def fake_run(preset, out, log):
+        seen["explore"] = preset.explore
+        raise SystemExit(0)  # stop before any data is made
+
+    monkeypatch.setattr(train, "run_training", fake_run)
+    for args, want in (([], "view"), (["--explore", "graph"], "graph")):
+        r = CliRunner().invoke(main, ["nav", "train", *args, "--out", str(tmp_path / want)])
+        assert r.exit_code == 0, r.output
+        assert seen.pop("explore") == want
+    r = CliRunner().invoke(main, ["nav", "train", "--explore", "map", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "'map' is not one of 'view', 'graph'" in r.output
+
+
 @pytest.mark.slow
 def test_train_quick_then_eval_write_the_report(tmp_path):
     r = CliRunner().invoke(

@@ -64,6 +64,14 @@ def world(seed: int, nx: int, ny: int, out: Path) -> None:
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-flip", is_flag=True, help="No mirror augmentation (the paper had none).")
 @click.option(
+    "--explore",
+    type=click.Choice(["view", "graph"]),
+    default="view",
+    show_default=True,
+    help="How the operator explores for the data: view (by the free space it sees, the "
+    "paper's setting) or graph (the corridor-graph explorer of the first version).",
+)
+@click.option(
     "--train-worlds",
     type=click.IntRange(1, 1000),
     default=None,
@@ -82,6 +90,7 @@ def train(
     threads: int,
     seed: int,
     no_flip: bool,
+    explore: str,
     train_worlds: int | None,
     seconds: float | None,
     out: Path,
@@ -90,7 +99,7 @@ def train(
     from humanlike.nav.train import preset_with, run_training
 
     check_output_dir(out)
-    changes: dict = {"threads": threads, "seed": seed, "flip": not no_flip}
+    changes: dict = {"threads": threads, "seed": seed, "flip": not no_flip, "explore": explore}
     if epochs is not None:
         changes["epochs"] = epochs
     if train_worlds is not None:
