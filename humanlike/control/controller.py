@@ -92,7 +92,11 @@ def swivel_confidence_weight(std: float, std_min: float, std0: float) -> float:
 
 @dataclass
 class ControllerConfig:
-    """Configuration of :class:`HumanlikeController` (defaults are the ones the scenarios use)."""
+    """Configuration of :class:`HumanlikeController` (defaults are the ones the scenarios use).
+
+    The controller validates it and reads the period, the tasks' gains and costs, the filters
+    and the limits when it is constructed: to change one of them, build a new controller.
+    """
 
     dt: float = 1e-3  # control period [s] (1 kHz)
     solver: str = DEFAULT_SOLVER  # QP backend, see humanlike.control.solvers
