@@ -178,7 +178,6 @@ class AdaptiveFuzzyCompensator:
             [[1.0 / (2.0 * self.width_v**2), float(c.sigma), float(c.lambda_)], gs.ravel()]
         )
         self.centres_v_ = self._misc[3:]
-        self._inv2wv = float(self._misc[0])
         self._zeros = np.zeros(nv)
         self._count = 0
         self._dt: float | None = None
@@ -207,7 +206,7 @@ class AdaptiveFuzzyCompensator:
             self.centres_q_,
             self.centres_v_,
             self._inv2wq,
-            self._inv2wv,
+            self._misc[0],
             phi,
         )
         return phi

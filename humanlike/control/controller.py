@@ -385,6 +385,7 @@ class HumanlikeController:
             arm.lower, arm.upper, arm.effort_limit, cfg.adaptive
         )
         self.limit = self.impedance.limit
+        self._dt = cfg.dt  # [s] the period, read once like every filter constant below
         self._acc_alpha = cfg.dt / (cfg.acceleration_filter + cfg.dt)
         self._box = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt)
         self._soft_box = (
@@ -482,7 +483,7 @@ class HumanlikeController:
             float(psi_hat),
             math.nan if prev is None else prev,
             self._psi_rate,
-            self.cfg.dt,
+            self._dt,
             self._rate_alpha,
             self.cfg.swivel_rate_max,
         )
@@ -610,7 +611,7 @@ class HumanlikeController:
         # ImpedanceController.compute, AdaptiveFuzzyCompensator.step and saturate
         tau_id = imp.inverse_dynamics(q, v, self.a_d)
         adaptive_on = ad.cfg.enabled
-        refresh = ad.advance(self.cfg.dt) if adaptive_on else False
+        refresh = ad.advance(self._dt) if adaptive_on else False
         nv = self.nv
         tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
         rules, joint, misc = ad.kernel_args

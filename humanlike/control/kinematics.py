@@ -75,7 +75,7 @@ def _arm_state_kernel(J, oMi, geo, ints, out):
 
     ``oMi`` (njoints, 12) holds pinocchio's joint placements, one row per joint: the rotation
     column-major (9), then the translation (3) (a view into the data's ``oMi``, see
-    :meth:`ArmKinematics._placements_view`). ``geo``: the S, E, W offsets (3 x 3, row per
+    :meth:`ArmKinematics._data_views`). ``geo``: the S, E, W offsets (3 x 3, row per
     point), the swivel reference (3), the hand frame's placement in its joint ``(R_f``
     row-major, ``p_f)``. ``ints``: the joint ids of S, E, W and of the hand frame's parent, then
     ``n_s, n_e, n_w, n_h`` (the leading columns that move S, E, W and the hand). ``out``: S, E,

@@ -182,7 +182,7 @@ def select_rule(
     g = dict(grid or RULE_GRID)
     for k, v in (fixed or {}).items():
         g[k] = (v,)
-    keys = ("threshold", "dwell", "hysteresis", "refractory")
+    keys = _RULE_KEYS
     rows: list[dict] = []
     for combo in itertools.product(*(g[k] for k in keys)):
         s = dict(zip(keys, combo, strict=True))
