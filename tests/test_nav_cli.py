@@ -42,6 +42,34 @@ def test_train_passes_the_operator_s_exploration_mode(tmp_path, monkeypatch):
     assert r.exit_code == 2 and "'map' is not one of 'view', 'graph'" in r.output
 
 
+def test_eval_passes_its_test_worlds_and_refuses_a_bad_list(tmp_path, monkeypatch):
+    import humanlike.nav.evaluate as evaluate
+
+    seen = {}
+
+    def fake_eval(model, out, test_worlds=None, **kw):
+        seen["worlds"] = test_worlds
+        raise SystemExit(0)
+
+    monkeypatch.setattr(evaluate, "run_evaluation", fake_eval)
+    model = tmp_path / "m.safetensors"
+    model.write_bytes(b"")
+    for text, want in (("100-103", (100, 101, 102, 103)), ("7, 9", (7, 9)), ("5", (5,))):
+        r = CliRunner().invoke(
+            main,
+            ["nav", "eval", "--model", str(model), "--test-worlds", text, "--out", str(tmp_path)],
+        )
+        assert r.exit_code == 0, r.output
+        assert seen.pop("worlds") == want
+    for bad in ("100-", "a,b", "103-100", "4,4"):
+        r = CliRunner().invoke(
+            main,
+            ["nav", "eval", "--model", str(model), "--test-worlds", bad, "--out", str(tmp_path)],
+        )
+        assert r.exit_code == 2 and "--test-worlds" in r.output, (bad, r.output)
+        assert "worlds" not in seen
+
+
 @pytest.mark.slow
 def test_train_quick_then_eval_write_the_report(tmp_path):
     r = CliRunner().invoke(
@@ -59,6 +87,8 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
             str(tmp_path / "m" / "tainet.safetensors"),
             "--seconds",
             "10",
+            "--test-worlds",
+            "100,101",
             "--out",
             str(tmp_path / "e"),
         ],
@@ -91,3 +121,12 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
     assert res["explore_compare"]["n_frames"] > 0 and "mad_local" in res["route"]
     assert 0.0 <= res["explore"]["confidence"]["split_fraction"] <= 1.0
     assert res["explore"]["operator"]["split_fraction"] is None
+    assert res["test_worlds"] == [100, 101]
+    for key in ("route", "explore_compare"):
+        assert [r["world"] for r in res[f"{key}_worlds"]] == [100, 101]
+        n = [r["n_frames"] for r in res[f"{key}_worlds"]]
+        mads = [r["mad_wta"] for r in res[f"{key}_worlds"]]
+        assert res[f"{key}_pooled"]["n_frames"] == sum(n)
+        assert min(mads) <= res[f"{key}_pooled"]["mad_wta"] <= max(mads)
+    assert [r["world"] for r in res["explore"]["wta"]["per_world"]] == [100, 101]
+    assert "explore_confidence_minus_wta" in res

@@ -23,6 +23,28 @@ def _log(text: str) -> None:
     click.echo(f"{time.strftime('%H:%M:%S')} {text}", err=True)
 
 
+def _parse_worlds(text: str) -> tuple[int, ...]:
+    """World seeds from ``100,101`` or ``100-111`` (a clear usage error otherwise)."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            a, sep, b = part.strip().partition("-")
+            lo, hi = int(a), int(b) if sep else int(a)
+            if hi < lo:
+                raise ValueError
+            seeds.extend(range(lo, hi + 1))
+    except ValueError:
+        raise click.BadParameter(
+            f"expected world seeds as 100,101,102 or 100-111, got {text!r}",
+            param_hint="--test-worlds",
+        ) from None
+    if len(set(seeds)) != len(seeds) or not seeds:
+        raise click.BadParameter(
+            f"expected distinct world seeds, got {text!r}", param_hint="--test-worlds"
+        )
+    return tuple(seeds)
+
+
 @click.group()
 def nav() -> None:
     """Steering a mobile robot like a person from depth images (TaiNet, seeds/002), and
@@ -140,16 +162,30 @@ def train(
     show_default=True,
     help="Length of each closed-loop exploration run [s].",
 )
+@click.option(
+    "--test-worlds",
+    default=None,
+    help="Unseen world seeds, as 100,101,102 or 100-111 (default: the model's preset's).",
+)
 @click.option("--no-html", is_flag=True, help="Skip the meshcat animation.")
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True)
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
-def eval_(model: Path, seconds: float, no_html: bool, threads: int, out: Path) -> None:
+def eval_(
+    model: Path, seconds: float, test_worlds: str | None, no_html: bool, threads: int, out: Path
+) -> None:
     """Evaluate a model in unseen worlds: report.md, results.json, plots, run.html."""
     from humanlike.nav.evaluate import run_evaluation
 
+    worlds = None if test_worlds is None else _parse_worlds(test_worlds)
     check_output_dir(out)
     res = run_evaluation(
-        model, out, explore_seconds=seconds, html=not no_html, log=_log, threads=threads
+        model,
+        out,
+        explore_seconds=seconds,
+        test_worlds=worlds,
+        html=not no_html,
+        log=_log,
+        threads=threads,
     )
     b, r = res["unseen_balanced"], res["route"]
     click.echo(

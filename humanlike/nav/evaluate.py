@@ -63,6 +63,8 @@ __all__ = [
     "route_comparison",
     "explore",
     "run_evaluation",
+    "rate_interval",
+    "rate_difference_interval",
     "CONTROLLERS",
     "label_consistency",
     "plot_map",
@@ -373,6 +375,70 @@ def explore(
     }
 
 
+def _pooled_mad(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Frame-weighted means of the ``mad_*`` entries of per-world comparisons."""
+    n = np.array([r["n_frames"] for r in rows], dtype=float)
+    out: dict[str, Any] = {
+        "worlds": [r["world"] for r in rows],
+        "n_frames": int(n.sum()),
+        "junctions": int(sum(r["junctions"] for r in rows)),
+    }
+    for k in rows[0]:
+        if k.startswith("mad_"):  # mad500_* are per-run samples, not pooled
+            out[k] = float(np.dot(n, [r[k] for r in rows]) / n.sum())
+    return out
+
+
+def rate_interval(
+    distances: list[float], collisions: list[int], draws: int = 4000, seed: int = 0
+) -> list[float]:
+    """95 % bootstrap interval over worlds of the collisions per 100 m (ratio of sums).
+
+    Args:
+        distances: Distance driven in each world [m].
+        collisions: Collisions in each world.
+        draws: Bootstrap resamples of the worlds.
+        seed: Seed of the resampling.
+
+    Returns:
+        ``[low, high]`` [collisions per 100 m].
+    """
+    d, c = np.asarray(distances, float), np.asarray(collisions, float)
+    idx = np.random.default_rng(seed).integers(0, len(d), (draws, len(d)))
+    rates = 100.0 * c[idx].sum(1) / np.maximum(d[idx].sum(1), 1e-9)
+    return [float(v) for v in np.quantile(rates, [0.025, 0.975])]
+
+
+def rate_difference_interval(
+    dist_a: list[float],
+    col_a: list[int],
+    dist_b: list[float],
+    col_b: list[int],
+    draws: int = 4000,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Collisions per 100 m of controller ``a`` minus ``b`` driven in the same worlds, with a
+    95 % paired bootstrap interval over the worlds (both resampled together).
+
+    Returns:
+        ``difference`` and ``interval`` ``[low, high]`` [collisions per 100 m], and the number of
+        worlds where ``a`` had fewer, as many and more collisions than ``b``.
+    """
+    da, ca = np.asarray(dist_a, float), np.asarray(col_a, float)
+    db, cb = np.asarray(dist_b, float), np.asarray(col_b, float)
+    idx = np.random.default_rng(seed).integers(0, len(da), (draws, len(da)))
+    diff = 100.0 * (ca[idx].sum(1) / da[idx].sum(1) - cb[idx].sum(1) / db[idx].sum(1))
+    return {
+        "difference": float(100.0 * (ca.sum() / da.sum() - cb.sum() / db.sum())),
+        "interval": [float(v) for v in np.quantile(diff, [0.025, 0.975])],
+        "worlds_fewer_same_more": [
+            int(np.sum(ca < cb)),
+            int(np.sum(ca == cb)),
+            int(np.sum(ca > cb)),
+        ],
+    }
+
+
 def _mean_of(runs: list[dict], key: str) -> float | None:
     vals = [r[key] for r in runs if r.get(key) is not None]
     return float(np.mean(vals)) if vals else None
@@ -500,6 +566,38 @@ def run_evaluation(
         f"exploring from node {route[0]}: {ec['junctions']} junctions, MAD wta "
         f"{ec['mad_wta']:.4f}, confidence {ec['mad_confidence']:.4f} rad/s"
     )
+    # the same two comparisons in every unseen world, pooled over their frames
+    per_world: dict[str, list[dict[str, Any]]] = {"route": [], "explore_compare": []}
+    for s, w in worlds.items():
+        if s == preset.test_worlds[0]:
+            pair = (rc, ec)
+        else:
+            r_s = junction_route(w)
+            pair = (
+                route_comparison(net, w, r_s, seed=preset.seed, log_prior_shift=shift),
+                route_comparison(
+                    net,
+                    w,
+                    r_s,
+                    seed=preset.seed,
+                    time_limit=compare_seconds,
+                    explore=preset.explore,
+                    log_prior_shift=shift,
+                ),
+            )
+        for key, comp in zip(per_world, pair, strict=True):
+            per_world[key].append(
+                {"world": s, "n_frames": len(comp["t"]), "junctions": comp["junctions"]}
+                | {k: v for k, v in comp.items() if k.startswith("mad")}
+            )
+    for key, rows in per_world.items():
+        res[f"{key}_worlds"] = rows
+        res[f"{key}_pooled"] = _pooled_mad(rows)
+        p = res[f"{key}_pooled"]
+        say(
+            f"{key}, {len(rows)} worlds, {p['n_frames']} frames, {p['junctions']} junctions: "
+            f"MAD wta {p['mad_wta']:.4f}, confidence {p['mad_confidence']:.4f} rad/s"
+        )
     runs: dict[str, list[dict]] = {
         c: [] for c in CONTROLLERS if shift is not None or not c.endswith("_prior")
     }
@@ -543,7 +641,21 @@ def run_evaluation(
             "abs_omega_before_collisions": _mean_of(rs, "abs_omega_before_collisions"),
             "split_fraction": _mean_of(rs, "split_fraction"),
             "split_fraction_before_collisions": _mean_of(rs, "split_fraction_before_collisions"),
+            "per_world": [
+                {"world": r["world"], "distance_m": r["distance_m"], "collisions": r["collisions"]}
+                for r in rs
+            ],
+            "collisions_per_100m_interval": rate_interval(
+                [r["distance_m"] for r in rs], [r["collisions"] for r in rs]
+            ),
         }
+    if "wta" in runs and "confidence" in runs:
+        res["explore_confidence_minus_wta"] = rate_difference_interval(
+            [r["distance_m"] for r in runs["confidence"]],
+            [r["collisions"] for r in runs["confidence"]],
+            [r["distance_m"] for r in runs["wta"]],
+            [r["collisions"] for r in runs["wta"]],
+        )
     res["explore_seconds"] = explore_seconds
     # ---------------------------------------------------------------- plots
     fig, axs = plt.subplots(1, len(runs), figsize=(5 * len(runs), 5))
@@ -639,6 +751,56 @@ def _prior_rows(r: dict[str, Any]) -> list[str]:
     ]
 
 
+def _pooled_lines(res: dict[str, Any]) -> list[str]:
+    if "route_pooled" not in res:
+        return []
+    lines = [
+        f"Both comparisons in every unseen world ({len(res['route_worlds'])}), pooled over "
+        "their frames (MAD [rad/s], all frames):",
+        "",
+        "| operator | worlds | frames | junctions | WTA | <Omega*, c> | local | always straight |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for key, name in (("route", "route follower"), ("explore_compare", "exploring")):
+        rows = [*res[f"{key}_worlds"], {"world": "pooled", **res[f"{key}_pooled"]}]
+        for r in rows:
+            lines.append(
+                f"| {name} | {r['world']} | {r['n_frames']} | {r['junctions']} | "
+                f"{r['mad_wta']:.4f} | {r['mad_confidence']:.4f} | {r['mad_local']:.4f} | "
+                f"{r['mad_always_straight']:.4f} |"
+            )
+    return [*lines, ""]
+
+
+def _interval_lines(res: dict[str, Any]) -> list[str]:
+    ex = res["explore"]
+    if not all("collisions_per_100m_interval" in x for x in ex.values()):
+        return []
+    lines = [
+        "",
+        "Collisions per 100 m with a 95 % bootstrap interval over the worlds, and per world "
+        "(collisions / distance [m]):",
+        "",
+        "| controller | per 100 m | 95 % interval | "
+        + " | ".join(f"world {r['world']}" for r in next(iter(ex.values()))["per_world"])
+        + " |",
+        "|---|---|---|" + "---|" * len(next(iter(ex.values()))["per_world"]),
+    ]
+    for c, x in ex.items():
+        lo, hi = x["collisions_per_100m_interval"]
+        cells = " | ".join(f"{r['collisions']} / {r['distance_m']:.0f}" for r in x["per_world"])
+        lines.append(f"| {c} | {x['collisions_per_100m']:.2f} | {lo:.2f} - {hi:.2f} | {cells} |")
+    if (d := res.get("explore_confidence_minus_wta")) is not None:
+        f, same, more = d["worlds_fewer_same_more"]
+        lines += [
+            "",
+            f"`<Omega*, c>` minus WTA: {d['difference']:+.2f} collisions per 100 m (paired "
+            f"95 % interval {d['interval'][0]:+.2f} to {d['interval'][1]:+.2f}); fewer "
+            f"collisions than WTA in {f} worlds, as many in {same}, more in {more}.",
+        ]
+    return lines
+
+
 def _report(res: dict[str, Any]) -> str:
     b, a = res["unseen_balanced"], res["unseen_all"]
     r, e = res["route"], res["explore_compare"]
@@ -704,6 +866,7 @@ def _report(res: dict[str, Any]) -> str:
         *_prior_rows(e),
         f"| always straight (scale) | {e['mad_always_straight']:.4f} | |",
         "",
+        *_pooled_lines(res),
         f"## Closed-loop exploration ({res['explore_seconds']:.0f} s per world)",
         "",
         "| controller | distance [m] | collisions | per 100 m | before 1st collision [m] | "
@@ -725,6 +888,7 @@ def _report(res: dict[str, Any]) -> str:
             f"{_f(x.get('abs_omega_mean'), '.3f')} | "
             f"{_f(x.get('abs_omega_before_collisions'), '.3f')} |"
         )
+    lines += _interval_lines(res)
     lines += [
         "",
         f"*Torn*: the fraction of the network's decisions with more than {SPLIT} of the "
