@@ -109,6 +109,7 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
         "operator",
         "wta",
         "confidence",
+        "confidence_raw",
         "local",
         "confidence_speed",
         "wta_prior",
@@ -129,4 +130,4 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
         assert res[f"{key}_pooled"]["n_frames"] == sum(n)
         assert min(mads) <= res[f"{key}_pooled"]["mad_wta"] <= max(mads)
     assert [r["world"] for r in res["explore"]["wta"]["per_world"]] == [100, 101]
-    assert "explore_confidence_minus_wta" in res
+    assert set(res["explore_minus_wta"]) == set(res["explore"]) - {"operator", "wta"}

@@ -8,20 +8,25 @@
    right one or back), and the expected calibration error of the raw softmax and after the
    fitted temperature.
 2. **Angular velocity against the operator on a route with junctions** (the paper's Figure 5):
-   the operator drives a route through at least two junctions of an unseen world; on every
+   the operator drives a route through at least two junctions of each unseen world; on every
    frame it saw, the network's command (both rules) is compared with the operator's
    ``omega``: the mean absolute difference [rad/s] over all frames, and over 500 evenly spaced
    samples as the paper did. The same for the operator *exploring* as it did for the training
    data (the paper's human explored) from the route's start for ``compare_seconds``, with the
-   junctions it passed counted.
+   junctions it passed counted. Both per world and pooled over the worlds' frames (the
+   plots show the first world).
 3. **Closed-loop exploration** in each unseen world for ``explore_seconds``, for the operator
-   and for the network with each rule (the paper's two, the local confidence rule, and the
-   confidence rule with the confidence-scaled speed; the same start poses): distance driven
+   and for the network with each rule (the paper's two, Eq. 3 both on the calibrated and on
+   the raw softmax, the local confidence rule, and the confidence rule with the
+   confidence-scaled speed; the same start poses): distance driven
    before the first collision [m], collisions per 100 m, and coverage, the fraction of the free
    floor (cells of 0.2 m whose centre the robot's footprint fits) that came within 0.5 m of the
    robot's centre. After a collision the robot restarts at the next start pose of a seeded
    sequence. For the network, the fraction of decisions *torn between the sides*
-   (:data:`SPLIT`), over all steps and in the second before each collision.
+   (:data:`SPLIT`), over all steps and in the second before each collision. Collisions per
+   100 m carry a 95 % bootstrap interval over the worlds, and each rule's difference to
+   winner-take-all a paired one (:func:`rate_interval`, :func:`rate_difference_interval`):
+   with a few worlds, one collision more or less is not a difference between the rules.
 
 It writes ``report.md``, ``results.json``, ``trajectories.png`` (the runs over the map of the
 first unseen world), ``angular_velocity.png`` (operator and network over the route),
@@ -264,12 +269,15 @@ CONTROLLERS = (
     "operator",
     "wta",
     "confidence",
+    "confidence_raw",
     "local",
     "confidence_speed",
     "wta_prior",
     "confidence_prior",
 )
-"""The closed-loop controllers: the operator, the paper's two rules, the local confidence rule
+"""The closed-loop controllers: the operator, the paper's two rules (``confidence``: Eq. 3 on
+the calibrated confidences; ``confidence_raw``: Eq. 3 on the network's own softmax, the paper's
+rule exactly), the local confidence rule
 (:func:`~humanlike.nav.decision.local_confidence_command`), the confidence rule with the
 confidence-scaled speed, and the paper's two rules on confidences with the driven pool's class
 prior (:func:`~humanlike.nav.decision.prior_shift`; only for a model file with class counts)."""
@@ -318,9 +326,14 @@ def explore(
         prior = controller.endswith("_prior")
         if prior and log_prior_shift is None:
             raise InvalidInputError(f"Expected a log_prior_shift for {controller!r}, got None")
-        rule = "confidence" if scaled else controller.removesuffix("_prior")
+        raw = controller == "confidence_raw"
+        rule = "confidence" if scaled or raw else controller.removesuffix("_prior")
         pol = TaiNetPolicy(
-            net, rule=rule, scale_speed=scaled, log_prior_shift=log_prior_shift if prior else None
+            net,
+            rule=rule,
+            calibrated=not raw,
+            scale_speed=scaled,
+            log_prior_shift=log_prior_shift if prior else None,
         )
     poses, omegas, first = [obs.pose], [], None
     distance, decide_s = 0.0, 0.0
@@ -649,13 +662,16 @@ def run_evaluation(
                 [r["distance_m"] for r in rs], [r["collisions"] for r in rs]
             ),
         }
-    if "wta" in runs and "confidence" in runs:
-        res["explore_confidence_minus_wta"] = rate_difference_interval(
-            [r["distance_m"] for r in runs["confidence"]],
-            [r["collisions"] for r in runs["confidence"]],
+    res["explore_minus_wta"] = {
+        c: rate_difference_interval(
+            [r["distance_m"] for r in runs[c]],
+            [r["collisions"] for r in runs[c]],
             [r["distance_m"] for r in runs["wta"]],
             [r["collisions"] for r in runs["wta"]],
         )
+        for c in runs
+        if c not in ("operator", "wta")
+    }
     res["explore_seconds"] = explore_seconds
     # ---------------------------------------------------------------- plots
     fig, axs = plt.subplots(1, len(runs), figsize=(5 * len(runs), 5))
@@ -790,14 +806,23 @@ def _interval_lines(res: dict[str, Any]) -> list[str]:
         lo, hi = x["collisions_per_100m_interval"]
         cells = " | ".join(f"{r['collisions']} / {r['distance_m']:.0f}" for r in x["per_world"])
         lines.append(f"| {c} | {x['collisions_per_100m']:.2f} | {lo:.2f} - {hi:.2f} | {cells} |")
-    if (d := res.get("explore_confidence_minus_wta")) is not None:
-        f, same, more = d["worlds_fewer_same_more"]
+    if diffs := res.get("explore_minus_wta"):
         lines += [
             "",
-            f"`<Omega*, c>` minus WTA: {d['difference']:+.2f} collisions per 100 m (paired "
-            f"95 % interval {d['interval'][0]:+.2f} to {d['interval'][1]:+.2f}); fewer "
-            f"collisions than WTA in {f} worlds, as many in {same}, more in {more}.",
+            "Each controller against WTA in the same worlds: collisions per 100 m minus WTA's, "
+            "with a paired 95 % bootstrap interval over the worlds, and the worlds where it had "
+            "fewer / as many / more collisions than WTA:",
+            "",
+            "| controller | minus WTA [per 100 m] | paired 95 % interval | worlds fewer / same / "
+            "more |",
+            "|---|---|---|---|",
         ]
+        for c, d in diffs.items():
+            f, same, more = d["worlds_fewer_same_more"]
+            lo, hi = d["interval"]
+            lines.append(
+                f"| {c} | {d['difference']:+.2f} | {lo:+.2f} to {hi:+.2f} | {f} / {same} / {more} |"
+            )
     return lines
 
 
