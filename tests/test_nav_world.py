@@ -300,3 +300,22 @@ def test_the_world_layer_loads_without_torch():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_env_copy_replays_the_same_steps_and_leaves_the_original_as_it_was(world):
+    env = NavEnv(world, camera=DepthCamera(width=40, height=30), seed=3)
+    env.reset()
+    for _ in range(3):
+        env.step(0.2)
+    twin = env.copy()
+    a = [env.step(w) for w in (0.5, -0.3, 0.0)]
+    b = [twin.step(w) for w in (0.5, -0.3, 0.0)]
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.pose, y.pose)
+        np.testing.assert_array_equal(x.depth, y.depth)  # the same camera noise
+    before = env.obs
+    twin.step(0.8)
+    assert env.obs is before
+    np.testing.assert_array_equal(env.reset().pose, twin.reset().pose)  # same start draws
+    twin.reset()
+    assert not np.array_equal(env.obs.pose, twin.obs.pose)  # its own generator, advanced

@@ -60,6 +60,12 @@ SPECS: dict[str, Spec] = {
         stdout=(r"training mean\s+RMSE \d\.\d{4} rad", r"dcnn .*RMSE \d\.\d{4} rad"),
         data=("human_assembly",),
     ),
+    "examples/nav_collision_counterfactual.py": Spec(
+        args=("--quick", "--out", "{out}"),
+        files=("counterfactual.json",),
+        stdout=(r"what-if from 2 s before each collision", r"confidence_raw +\d+ "),
+        json_keys=("wta", "confidence", "confidence_raw", "local"),
+    ),
     "examples/op3_manipulation.py": Spec(
         args=("--quick", "--out", "{out}"),
         files=("op3_closed_loop.png", "op3_camera.png", "op3_manipulation.html"),

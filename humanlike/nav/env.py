@@ -21,6 +21,8 @@ seed and the commands.
 
 from __future__ import annotations
 
+import copy
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,6 +117,16 @@ class NavEnv:
         raise InvalidInputError(
             f"Expected a world with free space of clearance {margin} m, found none"
         )
+
+    def copy(self) -> NavEnv:
+        """An independent copy in the same state (the same observation and the same state of the
+        camera-noise and start generators), sharing the world, base and camera, which stepping
+        does not change: stepping the copy leaves this environment as it was (what-if replays).
+        """
+        out = copy.copy(self)
+        out._rng = copy.deepcopy(self._rng)
+        out._start_rng = copy.deepcopy(self._start_rng)
+        return out
 
     def reset(self, pose: ArrayLike | None = None) -> Observation:
         """Put the robot at ``pose`` (None: :meth:`free_start`); return the first observation.
