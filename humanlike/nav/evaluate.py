@@ -674,8 +674,13 @@ def run_evaluation(
     }
     res["explore_seconds"] = explore_seconds
     # ---------------------------------------------------------------- plots
-    fig, axs = plt.subplots(1, len(runs), figsize=(5 * len(runs), 5))
-    for ax, c in zip(axs, runs, strict=True):
+    ncol = min(4, len(runs))
+    nrow = -(-len(runs) // ncol)
+    fig, axs_grid = plt.subplots(nrow, ncol, figsize=(5 * ncol, 5 * nrow), squeeze=False)
+    axs = axs_grid.ravel()
+    for ax in axs[len(runs) :]:
+        ax.set_visible(False)
+    for ax, c in zip(axs, runs, strict=False):
         plot_map(ax, w0)
         P = np.array(runs[c][0]["poses"])
         ax.plot(P[:, 0], P[:, 1], lw=0.8, color="tab:blue")
