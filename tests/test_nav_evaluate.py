@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from humanlike.exceptions import InvalidInputError
 from humanlike.nav.evaluate import rate_difference_interval, rate_interval
 
 
@@ -33,3 +34,25 @@ def test_rate_difference_is_paired_and_counts_the_worlds():
     swapped = rate_difference_interval(d, wta, d, conf)
     assert swapped["difference"] == pytest.approx(0.5)
     assert swapped["worlds_fewer_same_more"] == [0, 2, 2]
+
+
+@pytest.mark.parametrize(
+    "dist, cols, match",
+    [
+        ([], [], "non-empty"),
+        ([10.0, 20.0], [1], "one collision count per world"),
+        ([10.0, 0.0], [1, 0], "distances > 0"),
+        ([10.0, float("nan")], [1, 0], "distances > 0"),
+        ([10.0, 20.0], [1, -1], "counts >= 0"),
+    ],
+)
+def test_bad_runs_are_refused_with_what_was_expected(dist, cols, match):
+    with pytest.raises(InvalidInputError, match=match):
+        rate_interval(dist, cols)
+    with pytest.raises(InvalidInputError, match=match):
+        rate_difference_interval(dist, cols, [10.0] * len(dist), [0] * len(dist))
+
+
+def test_a_difference_needs_the_same_worlds():
+    with pytest.raises(InvalidInputError, match="same worlds"):
+        rate_difference_interval([10.0, 20.0], [1, 2], [10.0], [1])

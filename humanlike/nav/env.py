@@ -22,7 +22,6 @@ seed and the commands.
 from __future__ import annotations
 
 import copy
-
 from dataclasses import dataclass, field
 
 import numpy as np

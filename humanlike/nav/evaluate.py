@@ -402,6 +402,22 @@ def _pooled_mad(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def _check_runs(distances: object, collisions: object) -> tuple[NDArray, NDArray]:
+    d = np.asarray(distances, dtype=float)
+    c = np.asarray(collisions, dtype=float)
+    if d.ndim != 1 or d.shape != c.shape or len(d) == 0:
+        raise InvalidInputError(
+            "Expected one distance [m] and one collision count per world (equal, non-empty "
+            f"lists), got shapes {d.shape} and {c.shape}"
+        )
+    if not (np.all(np.isfinite(d)) and np.all(d > 0.0) and np.all(c >= 0.0)):
+        raise InvalidInputError(
+            "Expected distances > 0 [m] and collision counts >= 0, got "
+            f"{d.tolist()} and {c.tolist()}"
+        )
+    return d, c
+
+
 def rate_interval(
     distances: list[float], collisions: list[int], draws: int = 4000, seed: int = 0
 ) -> list[float]:
@@ -416,9 +432,9 @@ def rate_interval(
     Returns:
         ``[low, high]`` [collisions per 100 m].
     """
-    d, c = np.asarray(distances, float), np.asarray(collisions, float)
+    d, c = _check_runs(distances, collisions)
     idx = np.random.default_rng(seed).integers(0, len(d), (draws, len(d)))
-    rates = 100.0 * c[idx].sum(1) / np.maximum(d[idx].sum(1), 1e-9)
+    rates = 100.0 * c[idx].sum(1) / d[idx].sum(1)
     return [float(v) for v in np.quantile(rates, [0.025, 0.975])]
 
 
@@ -437,8 +453,12 @@ def rate_difference_interval(
         ``difference`` and ``interval`` ``[low, high]`` [collisions per 100 m], and the number of
         worlds where ``a`` had fewer, as many and more collisions than ``b``.
     """
-    da, ca = np.asarray(dist_a, float), np.asarray(col_a, float)
-    db, cb = np.asarray(dist_b, float), np.asarray(col_b, float)
+    da, ca = _check_runs(dist_a, col_a)
+    db, cb = _check_runs(dist_b, col_b)
+    if len(da) != len(db):
+        raise InvalidInputError(
+            f"Expected both controllers driven in the same worlds, got {len(da)} and {len(db)} runs"
+        )
     idx = np.random.default_rng(seed).integers(0, len(da), (draws, len(da)))
     diff = 100.0 * (ca[idx].sum(1) / da[idx].sum(1) - cb[idx].sum(1) / db[idx].sum(1))
     return {
