@@ -26,18 +26,14 @@ def _log(text: str) -> None:
 def _parse_worlds(text: str) -> tuple[int, ...]:
     """World seeds from ``100,101`` or ``100-111`` (a clear usage error otherwise)."""
     seeds: list[int] = []
-    try:
-        for part in text.split(","):
-            a, sep, b = part.strip().partition("-")
-            lo, hi = int(a), int(b) if sep else int(a)
-            if hi < lo:
-                raise ValueError
-            seeds.extend(range(lo, hi + 1))
-    except ValueError:
-        raise click.BadParameter(
-            f"expected world seeds as 100,101,102 or 100-111, got {text!r}",
-            param_hint="--test-worlds",
-        ) from None
+    for part in text.split(","):
+        a, sep, b = (x.strip() for x in part.partition("-"))
+        if not (a.isdigit() and (b.isdigit() if sep else not b)) or (sep and int(b) < int(a)):
+            raise click.BadParameter(
+                f"expected world seeds as 100,101,102 or 100-111, got {text!r}",
+                param_hint="--test-worlds",
+            )
+        seeds.extend(range(int(a), int(b if sep else a) + 1))
     if len(set(seeds)) != len(seeds) or not seeds:
         raise click.BadParameter(
             f"expected distinct world seeds, got {text!r}", param_hint="--test-worlds"
