@@ -25,15 +25,10 @@ import torch
 
 from humanlike.nav import NavEnv, generate_world
 from humanlike.nav.decision import TaiNetPolicy
+from humanlike.nav.evaluate import controller_policy
 from humanlike.nav.tainet import TaiNet, load_tainet
 
-RULES = ("wta", "confidence", "confidence_raw", "local")
-
-
-def policy(net: TaiNet, rule: str) -> TaiNetPolicy:
-    """``confidence_raw``: Eq. 3 on the network's own softmax (as the evaluation's controller)."""
-    raw = rule == "confidence_raw"
-    return TaiNetPolicy(net, rule="confidence" if raw else rule, calibrated=not raw)
+RULES = ("wta", "confidence", "confidence_raw", "local")  # as humanlike nav eval names them
 
 
 def replay_avoids(env: NavEnv, pol: TaiNetPolicy, steps: int) -> bool:
@@ -69,7 +64,7 @@ def main() -> None:
         for part in args.worlds.split(","):
             a, _, b = part.partition("-")
             worlds.extend(range(int(a), int(b or a) + 1))
-    pols = {r: policy(net, r) for r in RULES}
+    pols = {r: controller_policy(net, r) for r in RULES}
     dt = 0.1
     back, ahead = int(round(args.back / dt)), int(round((args.back + 3.0) / dt))
     events: list[dict] = []

@@ -56,3 +56,23 @@ def test_bad_runs_are_refused_with_what_was_expected(dist, cols, match):
 def test_a_difference_needs_the_same_worlds():
     with pytest.raises(InvalidInputError, match="same worlds"):
         rate_difference_interval([10.0, 20.0], [1, 2], [10.0], [1])
+
+
+def test_controller_policy_maps_each_network_controller_to_its_rule():
+    from humanlike.nav.evaluate import CONTROLLERS, controller_policy
+    from humanlike.nav.tainet import TaiNet
+
+    net = TaiNet()
+    shift = np.zeros(5)
+    got = {c: controller_policy(net, c, shift) for c in CONTROLLERS if c != "operator"}
+    assert (got["confidence_raw"].rule, got["confidence_raw"].calibrated) == ("confidence", False)
+    assert got["confidence"].calibrated and got["confidence_speed"].scale_speed
+    assert got["wta_prior"].rule == "wta" and got["wta"].log_prior_shift is None
+    assert got["confidence_prior"].log_prior_shift is shift
+    for bad, args, match in (
+        ("operator", (net,), "network controller"),
+        ("wta", (None,), "Expected a network"),
+        ("wta_prior", (net,), "log_prior_shift"),
+    ):
+        with pytest.raises(InvalidInputError, match=match):
+            controller_policy(args[0], bad)

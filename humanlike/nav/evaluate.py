@@ -67,6 +67,7 @@ __all__ = [
     "junction_route",
     "route_comparison",
     "explore",
+    "controller_policy",
     "run_evaluation",
     "rate_interval",
     "rate_difference_interval",
@@ -287,6 +288,37 @@ SPLIT = 0.2
 more than this confidence in all (``min(c0 + c1, c3 + c4) > SPLIT``)."""
 
 
+def controller_policy(
+    net: TaiNet | None, controller: str, log_prior_shift: Any = None
+) -> TaiNetPolicy:
+    """The :class:`~humanlike.nav.decision.TaiNetPolicy` of a network controller of
+    :data:`CONTROLLERS` (every one but ``"operator"``).
+
+    Args:
+        net: The trained network.
+        controller: The controller's name.
+        log_prior_shift: The class prior's shift, shape ``(5,)``, for the ``*_prior`` ones.
+    """
+    if controller not in CONTROLLERS or controller == "operator":
+        raise InvalidInputError(
+            f"Expected a network controller in {CONTROLLERS[1:]}, got {controller!r}"
+        )
+    if net is None:
+        raise InvalidInputError(f"Expected a network for the controller {controller!r}, got None")
+    prior = controller.endswith("_prior")
+    if prior and log_prior_shift is None:
+        raise InvalidInputError(f"Expected a log_prior_shift for {controller!r}, got None")
+    scaled = controller == "confidence_speed"
+    raw = controller == "confidence_raw"
+    return TaiNetPolicy(
+        net,
+        rule="confidence" if scaled or raw else controller.removesuffix("_prior"),
+        calibrated=not raw,
+        scale_speed=scaled,
+        log_prior_shift=log_prior_shift if prior else None,
+    )
+
+
 def explore(
     world: World,
     controller: str,
@@ -317,24 +349,7 @@ def explore(
         op = HumanOperator(world, env.base, config=cfg, seed=seed)
     if op is not None:
         op.reset(obs.pose)
-    pol = None
-    if op is None:
-        if net is None:
-            raise InvalidInputError(
-                f"Expected a network for the controller {controller!r}, got None"
-            )
-        prior = controller.endswith("_prior")
-        if prior and log_prior_shift is None:
-            raise InvalidInputError(f"Expected a log_prior_shift for {controller!r}, got None")
-        raw = controller == "confidence_raw"
-        rule = "confidence" if scaled or raw else controller.removesuffix("_prior")
-        pol = TaiNetPolicy(
-            net,
-            rule=rule,
-            calibrated=not raw,
-            scale_speed=scaled,
-            log_prior_shift=log_prior_shift if prior else None,
-        )
+    pol = None if op is not None else controller_policy(net, controller, log_prior_shift)
     poses, omegas, first = [obs.pose], [], None
     distance, decide_s = 0.0, 0.0
     split: list[bool] = []  # per step: torn between the sides
@@ -494,6 +509,20 @@ def plot_map(ax: Any, world: World) -> None:
     ax.set_xlim(0, world.size[0])
     ax.set_ylim(0, world.size[1])
     ax.set_aspect("equal")
+
+
+def _plot_omega(plt: Any, comp: dict[str, Any], title: str, path: Path) -> None:
+    """The operator's and both rules' angular velocity over one :func:`route_comparison`."""
+    fig, ax = plt.subplots(figsize=(12, 4))
+    ax.plot(comp["t"], comp["omega_operator"], label="operator", color="k", lw=1.2)
+    for key, name in (("wta", "WTA"), ("confidence", "<Omega*, c>")):
+        mad = comp[f"mad_{key}"]
+        ax.plot(comp["t"], comp[f"omega_{key}"], label=f"TaiNet {name} (MAD {mad:.3f})", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("omega [rad/s] (left +)")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    _save_fig(fig, path)
 
 
 def _save_fig(fig: Any, path: Path) -> None:
@@ -704,48 +733,28 @@ def run_evaluation(
         plot_map(ax, w0)
         P = np.array(runs[c][0]["poses"])
         ax.plot(P[:, 0], P[:, 1], lw=0.8, color="tab:blue")
-        e = res["explore"][c]
         ax.set_title(
             f"{c}: {runs[c][0]['distance_m']:.0f} m, {runs[c][0]['collisions']} coll., "
             f"cov. {runs[c][0]['coverage']:.2f}"
         )
-        del e
     rp = np.array(rc["poses"])
     axs[0].plot(rp[:, 0], rp[:, 1], lw=1.5, color="tab:green", label="junction route")
     axs[0].legend(loc="lower right", fontsize=7)
     fig.suptitle(f"world {preset.test_worlds[0]} (unseen), {explore_seconds:.0f} s each")
     _save_fig(fig, out / "trajectories.png")
-    fig, ax = plt.subplots(figsize=(12, 4))
-    ax.plot(rc["t"], rc["omega_operator"], label="operator", color="k", lw=1.2)
-    ax.plot(rc["t"], rc["omega_wta"], label=f"TaiNet WTA (MAD {rc['mad_wta']:.3f})", lw=0.8)
-    ax.plot(
-        rc["t"],
-        rc["omega_confidence"],
-        label=f"TaiNet <Omega*, c> (MAD {rc['mad_confidence']:.3f})",
-        lw=0.8,
+    _plot_omega(
+        plt,
+        rc,
+        f"route {route} through junctions, world {preset.test_worlds[0]} (unseen)",
+        out / "angular_velocity.png",
     )
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("omega [rad/s] (left +)")
-    ax.legend(fontsize=8)
-    ax.set_title(f"route {route} through junctions, world {preset.test_worlds[0]} (unseen)")
-    _save_fig(fig, out / "angular_velocity.png")
-    fig, ax = plt.subplots(figsize=(12, 4))
-    ax.plot(ec["t"], ec["omega_operator"], label="operator", color="k", lw=1.2)
-    ax.plot(ec["t"], ec["omega_wta"], label=f"TaiNet WTA (MAD {ec['mad_wta']:.3f})", lw=0.8)
-    ax.plot(
-        ec["t"],
-        ec["omega_confidence"],
-        label=f"TaiNet <Omega*, c> (MAD {ec['mad_confidence']:.3f})",
-        lw=0.8,
-    )
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("omega [rad/s] (left +)")
-    ax.legend(fontsize=8)
-    ax.set_title(
+    _plot_omega(
+        plt,
+        ec,
         f"operator exploring ({preset.explore}) from node {route[0]}, {ec['junctions']} "
-        f"junctions, world {preset.test_worlds[0]} (unseen)"
+        f"junctions, world {preset.test_worlds[0]} (unseen)",
+        out / "angular_velocity_explore.png",
     )
-    _save_fig(fig, out / "angular_velocity_explore.png")
     fig, ax = plt.subplots(figsize=(5, 4.5))
     cm = np.array(res["unseen_balanced"]["confusion"])
     ax.imshow(cm, cmap="Greens")
