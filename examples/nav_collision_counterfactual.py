@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import deque
 from pathlib import Path
 
 import torch
@@ -54,6 +55,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.quick:
+        torch.manual_seed(0)  # the untrained network: the same at every run
         net, seed, worlds, args.seconds = TaiNet(), 0, [100], 30.0
     else:
         if args.model is None:
@@ -65,20 +67,20 @@ def main() -> None:
             a, _, b = part.partition("-")
             worlds.extend(range(int(a), int(b or a) + 1))
     pols = {r: controller_policy(net, r) for r in RULES}
-    dt = 0.1
-    back, ahead = int(round(args.back / dt)), int(round((args.back + 3.0) / dt))
     events: list[dict] = []
     for w in worlds:
         world = generate_world(w)
         for rule in RULES:
             env = NavEnv(world, seed=seed)
             obs = env.reset()
-            ring: list[NavEnv] = []
-            for k in range(int(round(args.seconds / dt))):
-                ring = [*ring[-(back - 1) :], env.copy()] if back > 0 else []
+            back = max(1, int(round(args.back / env.dt)))
+            ahead = int(round((args.back + 3.0) / env.dt))
+            ring: deque[NavEnv] = deque(maxlen=back)  # the states of the last `back` steps
+            for k in range(int(round(args.seconds / env.dt))):
+                ring.append(env.copy())
                 obs = env.step(pols[rule].decide(obs.depth).omega)
                 if obs.collided:
-                    start = ring[0] if ring else env
+                    start = ring[0]
                     events.append(
                         {
                             "world": w,
@@ -91,7 +93,7 @@ def main() -> None:
                         }
                     )
                     obs = env.reset()
-                    ring = []
+                    ring.clear()
             n = sum(e["world"] == w and e["rule"] == rule for e in events)
             print(f"world {w} {rule}: {n} collisions", flush=True)
     print(f"\nwhat-if from {args.back:g} s before each collision ({len(worlds)} worlds)")
