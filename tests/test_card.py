@@ -47,6 +47,21 @@ def test_fit_card_keeps_the_data_licence_and_the_evaluation(tmp_path):
     assert m.config.train_rate_hz == 3
 
 
+def test_fit_card_of_an_ensemble_scores_the_ensemble_held_out(tmp_path):
+    data = tmp_path / "corpus"
+    data.mkdir()
+    for i, d in enumerate(default_demonstrations(0)[:3]):
+        write_arm_csv(d, data / f"S{i}_{d.name}.csv")
+    out = tmp_path / "m.safetensors"
+    args = ["fit", "--model", "ffnn", "--data", str(data), "--epochs", "2", "--ensemble", "2"]
+    args += ["--set", "train_rate_hz=3", "--card", "--card-eval", "trajectory", "--out", str(out)]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    card = out.with_suffix(".md").read_text()
+    assert "| FFNN ensemble of 2 (the recipe's mean prediction) |" in card
+    assert "| FFNN, one network (mean over the 2 seeds) |" in card
+
+
 def test_set_refuses_text_without_a_value(tmp_path):
     res = CliRunner().invoke(
         main, ["fit", "--set", "train_rate_hz", "--out", str(tmp_path / "m.safetensors")]

@@ -12,11 +12,13 @@ from click.testing import CliRunner
 from helpers import rotate_elbow
 
 from humanlike.cli import main
-from humanlike.datasets import MissingGroupKeyError, default_demonstrations
+from humanlike.datasets import Fold, MissingGroupKeyError, default_demonstrations
 from humanlike.exceptions import InvalidInputError
 from humanlike.learning.evaluation import (
     baselines,
+    ensemble_of_runs,
     group_errors,
+    make_jobs,
     run_comparison,
     summarise_groups,
 )
@@ -54,6 +56,37 @@ def test_group_errors_and_summary_match_a_direct_computation(rng):
     assert lo <= s["rmse_pooled"] <= hi and lo < hi
     mean_g = np.mean([s["groups"][g]["rmse"] for g in ("a", "b")])
     assert s["rmse_group_mean"] == pytest.approx(mean_g)
+
+
+def test_ensemble_of_runs_scores_the_circular_mean_of_the_runs_predictions():
+    demos = _labelled(3)[:3]  # three subjects, one recording each
+    folds = [Fold(d.subject, [j for j in range(3) if j != i], [i]) for i, d in enumerate(demos)]
+    rng = np.random.default_rng(1)
+    records, expect_p, expect_y = [], [], []
+    for f, d in enumerate(demos):
+        y = d.psi()
+        # two runs straddling +-pi (pi - a and -pi + b): their circular mean is pi + (b - a) / 2,
+        # an arithmetic mean of the numbers would land near 0
+        a, b = rng.uniform(0.05, 0.3, len(y)), rng.uniform(0.05, 0.3, len(y))
+        for r, p in enumerate((np.pi - a, -np.pi + b)):
+            records.append({"model": "ffnn", "fold": f, "run": r, "preds": [p.tolist()]})
+        m = d.well_conditioned()
+        expect_p.append((np.pi + (b - a) / 2)[m])
+        expect_y.append(y[m])
+    ens = ensemble_of_runs(records, "ffnn", demos, folds, by="subject")
+    assert ens["members"] == 2
+    assert set(ens["groups"]) == {"s0", "s1", "s2"}
+    want = angle_rmse(np.concatenate(expect_p), np.concatenate(expect_y))
+    assert ens["rmse_pooled"] == pytest.approx(want, rel=1e-9)
+    # a fold with a single run has no ensemble
+    assert ensemble_of_runs(records[:-1], "ffnn", demos, folds, by="subject") == {}
+
+
+def test_make_jobs_seeds_count_up_from_the_configs_seed():
+    folds = [Fold("a", [1], [0]), Fold("b", [0], [1])]
+    seeds = sorted({j["config"]["seed"] for j in make_jobs(["ffnn"], folds, 2, config={"seed": 3})})
+    assert seeds == [3, 4]
+    assert sorted({j["config"]["seed"] for j in make_jobs(["ffnn"], folds, 2)}) == [0, 1]
 
 
 def test_offset_free_rmse_takes_each_groups_mean_error_off():
@@ -140,6 +173,26 @@ def test_split_subject_end_to_end_groups_scores_and_baselines(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "leave-one-subject-out" in report and "95 % interval" in report
     assert "| s1 |" in report and "per-task training mean" in report
+
+
+def test_several_runs_are_also_reported_as_their_ensemble(tmp_path):
+    res = run_comparison(
+        _labelled(3),
+        models=["ffnn"],
+        runs=2,
+        split="subject",
+        config={"max_epochs": 2, "hidden": 4},
+        out_dir=tmp_path,
+        n_jobs=1,
+        progress=False,
+        plots=False,
+    )
+    ens = res["ffnn"]["ensemble"]
+    assert ens["members"] == 2 and set(ens["groups"]) == {"s0", "s1", "s2"}
+    assert ens["n_scored"] == res["ffnn"]["n_scored"]
+    report = (tmp_path / "report.md").read_text()
+    assert f"| FFNN, ensemble of the 2 runs | {ens['rmse_pooled']:.4f} |" in report
+    assert "FFNN (one network, mean over runs)" in report
 
 
 def test_test_data_trains_on_data_and_tests_on_the_other_set(tmp_path):

@@ -304,7 +304,8 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
     "--card-eval",
     default=None,
     type=click.Choice(["trajectory", "subject", "task"]),
-    help="With --card: evaluate the same recipe leave-one-X-out first and put it in the card.",
+    help="With --card: evaluate the same recipe leave-one-X-out first and put it in the card "
+    "(with --ensemble N: N seeds per fold, scored one by one and as the ensemble).",
 )
 def fit(
     model,
@@ -360,7 +361,7 @@ def fit(
             evaluation = run_comparison(
                 list(data) or None,
                 models=[model],
-                runs=1,
+                runs=max(1, ensemble),
                 out_dir=tmp,
                 progress=True,
                 down=down,

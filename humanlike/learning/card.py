@@ -60,6 +60,9 @@ def write_model_card(
             data).
         evaluation: A :func:`~humanlike.learning.run_comparison` result of the same recipe
             (its protocol, pooled RMSE with interval, baselines and per-group numbers go in).
+            With several runs it also holds their ensemble (``ensemble_of_runs`` of
+            :mod:`humanlike.learning.evaluation`), which the card puts first: what an
+            ``ensemble=runs`` model of the same seeds predicts.
         title: Heading (default from the model kind).
         notes: Extra paragraphs (limits, intended use).
 
@@ -170,7 +173,16 @@ def _evaluation(res: dict[str, Any], kind: str) -> list[str]:
         "| predictor | RMSE [rad] | 95 % interval over groups [rad] |",
         "|---|---|---|",
     ]
-    rows = [(kind.upper(), r)] + [
+    ens = r.get("ensemble") or {}
+    head = (
+        [
+            (f"{kind.upper()} ensemble of {ens['members']} (the recipe's mean prediction)", ens),
+            (f"{kind.upper()}, one network (mean over the {res.get('runs')} seeds)", r),
+        ]
+        if ens
+        else [(kind.upper(), r)]
+    )
+    rows = head + [
         (name, res[key])
         for key, name in (
             ("baseline_mean", "training mean"),
@@ -184,7 +196,7 @@ def _evaluation(res: dict[str, Any], kind: str) -> list[str]:
         if "rmse_pooled" in v:
             lo, hi = v["rmse_ci95"]
             L.append(f"| {name} | {v['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} |")
-    groups = r.get("groups", {})
+    groups = (ens or r).get("groups", {})
     if groups:
         L += [
             "",

@@ -9,8 +9,11 @@ Protocols (``split``):
   (:func:`humanlike.datasets.group_folds`); ``folds`` deals the labels into K groups.
 * ``test_data`` given: one fold that trains on all of ``data`` and tests on ``test_data``.
 
-Every (model, fold) pair is trained ``runs`` times with seeds ``0 .. runs-1`` (initial weights,
-shuffling, dropout). Input statistics (Eq. 1) come from the training folds only.
+Every (model, fold) pair is trained ``runs`` times with seeds ``s .. s + runs - 1`` (initial
+weights, shuffling, dropout; ``s`` the config's ``seed``, default 0). Input statistics (Eq. 1)
+come from the training folds only. With ``runs > 1`` the runs of a fold are also scored as one
+ensemble (:func:`ensemble_of_runs`: the circular mean of their predictions, frame by frame),
+which is what ``fit_swivel(..., ensemble=runs)`` with the same seeds predicts.
 
 Scoring. Only well-conditioned held-out frames are scored
 (:meth:`humanlike.datasets.Demonstration.well_conditioned`: elbow >= 3 cm off the
@@ -89,6 +92,7 @@ __all__ = [
     "aggregate",
     "baselines",
     "demos_key",
+    "ensemble_of_runs",
     "job_key",
     "make_jobs",
     "run_comparison",
@@ -306,13 +310,18 @@ def make_jobs(
     score_all: bool = False,
     select: dict[str, Sequence[Any]] | None = None,
 ) -> list[dict[str, Any]]:
-    """One job per (model, fold, seed ``0 .. runs-1``), the longest models first."""
+    """One job per (model, fold, seed ``s .. s + runs - 1``), the longest models first.
+
+    ``s`` is ``config["seed"]`` (default 0): run ``r`` trains with seed ``s + r``, the seeds of
+    the members of ``fit_swivel(..., seed=s, ensemble=runs)``.
+    """
     jobs: list[dict[str, Any]] = []
+    first_seed = int((config or {}).get("seed", 0))
     for m in models:
         for f, fold in enumerate(folds):
             for r in range(runs):
                 cfg = dict(config or {})
-                cfg["seed"] = r
+                cfg["seed"] = first_seed + r
                 if quick:
                     cfg.setdefault("max_epochs", QUICK_EPOCHS[m])
                 jobs.append(
@@ -462,7 +471,7 @@ def _run_job(demos: list[Demonstration], job: dict[str, Any]) -> dict[str, Any]:
         "psi_center": model.psi_center_,
         "picked": picked,
         "inner_rmse": inner,
-        "preds": [p.tolist() for p in preds] if job["run"] == 0 else None,
+        "preds": [p.tolist() for p in preds],  # run 0's for the plots, all for the ensemble
     }
 
 
@@ -694,6 +703,52 @@ def aggregate(
     return out
 
 
+def ensemble_of_runs(
+    records: Sequence[dict[str, Any]],
+    model: str,
+    demos: Sequence[Demonstration],
+    folds: Sequence[Fold],
+    *,
+    by: str,
+    score_all: bool = False,
+) -> dict[str, Any]:
+    """Score each fold's runs of ``model`` as one ensemble: the circular mean of their psi.
+
+    The runs differ only by their seed (same training data, so the same input statistics), as
+    the members of ``fit_swivel(..., ensemble=runs)`` do, so this is the held-out error of that
+    ensemble's mean prediction.
+
+    Returns:
+        :func:`summarise_groups` of the ensemble's errors (``rmse_pooled``, ``rmse_ci95``,
+        ``groups``, ...) plus ``members`` (runs per fold); ``{}`` when a fold has fewer than two
+        runs with predictions.
+    """
+    per_fold: list[list[dict[str, Any]]] = []
+    for f in range(len(folds)):
+        rs = [r for r in records if r["model"] == model and r["fold"] == f and r.get("preds")]
+        if len(rs) < 2:
+            return {}
+        per_fold.append(sorted(rs, key=lambda r: r["run"]))
+    merged: dict[str, list[float]] = {}
+    for fold, rs in zip(folds, per_fold, strict=True):
+        test = [demos[i] for i in fold.test]
+        preds = []
+        for k in range(len(test)):
+            members = np.stack([np.asarray(r["preds"][k], dtype=float) for r in rs])
+            preds.append(np.angle(np.exp(1j * members).mean(axis=0)))
+        errors = group_errors(
+            preds,
+            [d.psi() for d in test],
+            [score_mask(d, score_all) for d in test],
+            [group_label(d, by) for d in test],
+        )
+        for label, acc in errors.items():  # a group may span folds (K groups dealt into folds)
+            tot = merged.setdefault(label, [0.0, 0.0, 0.0, 0.0])
+            for j in range(4):
+                tot[j] += acc[j]
+    return {**summarise_groups([merged]), "members": len(per_fold[0])}
+
+
 # ---------------------------------------------------------------------- driver
 def _describe(data: Any, demos: list[Demonstration]) -> str:
     if data is None:
@@ -753,7 +808,9 @@ def run_comparison(
     Args:
         data: Recording path(s), demonstration(s), or None for the embedded default data.
         models: Model kinds to compare (subset of ``dcnn, ffnn, cfnn, lstm``).
-        runs: Seeds per (model, fold).
+        runs: Seeds per (model, fold): ``config["seed"]`` (default 0) and the next
+            ``runs - 1``. With more than one, each model's results also hold ``"ensemble"``,
+            its runs scored as one ensemble (:func:`ensemble_of_runs`).
         folds: Number of folds: segments of a single recording (default 5), or groups of
             recordings, subjects or tasks (default: one per group).
         quick: Fewer epochs (:data:`QUICK_EPOCHS`), 1 run and shorter timing loops (about a
@@ -890,6 +947,11 @@ def run_comparison(
         "models": list(models),
     }
     out.update(aggregate(records, models, len(fold_list)))
+    if runs > 1:
+        for m in models:
+            ens = ensemble_of_runs(records, m, demos, fold_list, by=by, score_all=score_all)
+            if ens:
+                out[m]["ensemble"] = ens
     if select:
         out["select"] = {k: list(v) for k, v in select.items()}
         for m in models:

@@ -271,7 +271,18 @@ def _markdown(
 
 
 def _rows(out: dict[str, Any], models: list[str]) -> list[tuple[str, dict[str, Any]]]:
-    rows = [(_NAMES[m], out[m]) for m in models]
+    rows = []
+    for m in models:
+        rows.append(
+            (_NAMES[m] + (" (one network, mean over runs)" if "ensemble" in out[m] else ""), out[m])
+        )
+        if "ensemble" in out[m]:
+            rows.append(
+                (
+                    f"{_NAMES[m]}, ensemble of the {out[m]['ensemble']['members']} runs",
+                    out[m]["ensemble"],
+                )
+            )
     rows += [(label, out[key]) for key, label in _BASELINES.items() if key in out]
     return [(name, r) for name, r in rows if "rmse_pooled" in r]
 
