@@ -3,9 +3,10 @@
 The recipe: a DCNN ensemble (5 members, seeds 0-4, standard deviation calibrated out of fold
 by subject) with the library's defaults, on all of ue_adl (12 adults x 4 daily activities x
 both arms, left arms mirrored; ``../shared/data/ue_adl``, MIT). The card quotes the held-out
-numbers of the same recipe (one network per fold) from a leave-one-subject-out comparison
-(default ``docs/swivel_report/people/results.json``, produced by the command in
-docs/learning.md) and keeps the recordings' licence notice.
+numbers of the same recipe from a leave-one-subject-out comparison with five seeds per fold,
+scored one network at a time and as the five-member ensemble that ships (default
+``docs/swivel_report/people_seeds/results.json``, produced by the command in
+docs/learning.md), and keeps the recordings' licence notice.
 
     python examples/ship_human_model.py                      # writes humanlike/learning/shipped/
     python examples/ship_human_model.py --quick   # 2 members on 3 recordings, in a temp folder
@@ -36,7 +37,7 @@ def main() -> None:
         help="output folder (default: humanlike/learning/shipped/; with --quick a temporary one)",
     )
     ap.add_argument(
-        "--results", default=str(ROOT / "docs" / "swivel_report" / "people" / "results.json")
+        "--results", default=str(ROOT / "docs" / "swivel_report" / "people_seeds" / "results.json")
     )
     ap.add_argument("--quick", action="store_true", help="2 members on 3 recordings (a check)")
     args = ap.parse_args()
@@ -72,9 +73,11 @@ def main() -> None:
         notes=[
             "Made by `python examples/ship_human_model.py` "
             f"({time.perf_counter() - t0:.0f} s on the 2-core development machine). "
-            "The held-out table above is the same recipe with one network per fold "
-            "(`humanlike compare --data ../shared/data/ue_adl --side both --split subject`); "
-            "the ensemble's five networks differ only in their seeds.",
+            "The held-out table above is the same recipe, five networks per fold with seeds "
+            "0-4 like the ensemble's members (`humanlike compare --data ../shared/data/ue_adl "
+            "--side both --split subject --models dcnn --runs 5`): the ensemble row scores "
+            "their circular mean, the one-network row the mean of the five networks' RMSEs; "
+            "the per-subject numbers are the ensemble's.",
             "Inputs: the wrist position (scaled to a reference arm) and hand orientation in the "
             "shoulder frame (x forward, y left, z up), right arm; a left arm is mirrored. Output: "
             "the swivel angle psi [rad] with gravity down as reference, and with "
