@@ -9,6 +9,11 @@ of the same folds. docs/learning.md ("Defaults, chosen on real people") quotes i
     python examples/select_swivel_defaults.py                 # the full grid (about 20 min)
     python examples/select_swivel_defaults.py --quick         # 2 settings, 3 folds, 1 task
     python examples/select_swivel_defaults.py --split task    # leave-one-task-out instead
+    python examples/select_swivel_defaults.py --runs 5 --only "dcnn sincos 15 ep 5 Hz"
+                                                   # five seeds per fold, and their ensemble
+
+With ``--runs`` above 1 a row's RMSE is the mean over the seeds of one network's pooled RMSE,
+and the extra column is the same seeds scored as one ensemble.
 """
 
 from __future__ import annotations
@@ -126,6 +131,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--only", default=None, help="run only settings whose label contains this")
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    ap.add_argument("--runs", type=int, default=1, help="seeds per fold (default 1)")
     args = ap.parse_args()
     if not DATA.is_dir():
         raise SystemExit(f"needs the ue_adl recordings at {DATA}")
@@ -138,15 +144,18 @@ def main() -> None:
     else:
         data, folds = [DATA], None
     rows = []
-    print("| setting | RMSE [rad] | 95 % interval | training mean | vs mean | wall [s] |")
-    print("|---|---|---|---|---|---|")
+    ens_head = f" ensemble of {args.runs} |" if args.runs > 1 else ""
+    print(
+        f"| setting | RMSE [rad] | 95 % interval | training mean | vs mean |{ens_head} wall [s] |"
+    )
+    print("|---|---|---|---|---|" + ("---|" if args.runs > 1 else "") + "---|")
     for label, model, cfg, pos3 in grid:
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory() as tmp:
             res = run_comparison(
                 data,
                 models=[model],
-                runs=1,
+                runs=args.runs,
                 folds=folds,
                 out_dir=tmp,
                 n_jobs=args.jobs,
@@ -168,11 +177,14 @@ def main() -> None:
                 "baseline_mean": b["rmse_pooled"],
                 "wall_s": wall,
                 "groups": {g: v["rmse"] for g, v in r["groups"].items()},
+                "runs": args.runs,
+                "ensemble": r.get("ensemble", {}).get("rmse_pooled"),
             }
         )
+        ens = f" {r['ensemble']['rmse_pooled']:.4f} |" if "ensemble" in r else ""
         print(
             f"| {label} | {r['rmse_pooled']:.4f} | {lo:.4f} - {hi:.4f} | "
-            f"{b['rmse_pooled']:.4f} | {rel:+.0f} % | {wall:.0f} |",
+            f"{b['rmse_pooled']:.4f} | {rel:+.0f} % |{ens} {wall:.0f} |",
             flush=True,
         )
     print(
