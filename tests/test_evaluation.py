@@ -14,6 +14,7 @@ from helpers import rotate_elbow
 from humanlike.cli import main
 from humanlike.datasets import Fold, MissingGroupKeyError, default_demonstrations
 from humanlike.exceptions import InvalidInputError
+from humanlike.learning import fit_swivel
 from humanlike.learning.evaluation import (
     baselines,
     ensemble_of_runs,
@@ -193,6 +194,38 @@ def test_several_runs_are_also_reported_as_their_ensemble(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert f"| FFNN, ensemble of the 2 runs | {ens['rmse_pooled']:.4f} |" in report
     assert "FFNN (one network, mean over runs)" in report
+    runs_rmse = res["ffnn"]["rmse_pooled_runs"]
+    assert len(runs_rmse) == 2 and res["ffnn"]["rmse_pooled"] == pytest.approx(np.mean(runs_rmse))
+    # each run's pooled RMSE from its per-fold RMSEs (one subject per fold), frames as weights
+    n = np.array([res["ffnn"]["groups"][name]["n"] for name in res["fold_names"]])
+    for r in range(2):
+        per_fold = np.array([res["ffnn"]["folds"][f][r] for f in range(3)])
+        assert runs_rmse[r] == pytest.approx(np.sqrt(np.sum(per_fold**2 * n) / n.sum()), rel=1e-9)
+    assert (
+        "Pooled RMSE of each run (seed) [rad]: FFNN " + ", ".join(f"{v:.4f}" for v in runs_rmse)
+        in report
+    )
+
+
+def test_the_runs_ensemble_is_what_fit_swivel_with_that_ensemble_predicts(tmp_path):
+    demos = default_demonstrations(0)
+    train, test = demos[:4], demos[4:]
+    cfg = {"max_epochs": 2, "hidden": 4}
+    res = run_comparison(
+        train,
+        models=["ffnn"],
+        runs=2,
+        test_data=test,
+        config=cfg,
+        out_dir=tmp_path,
+        n_jobs=1,
+        progress=False,
+        plots=False,
+    )
+    model = fit_swivel(train, "ffnn", ensemble=2, calibrate=False, **cfg)
+    p = np.concatenate([model.predict_demo(d)[d.well_conditioned()] for d in test])
+    y = np.concatenate([d.psi()[d.well_conditioned()] for d in test])
+    assert res["ffnn"]["ensemble"]["rmse_pooled"] == pytest.approx(angle_rmse(p, y), rel=1e-9)
 
 
 def test_test_data_trains_on_data_and_tests_on_the_other_set(tmp_path):

@@ -66,6 +66,7 @@ from humanlike._io import atomic_write_text, check_output_dir
 from humanlike._version import __version__
 from humanlike.datasets import ComfortPrior, Demonstration, Fold, group_folds
 from humanlike.exceptions import HumanlikeError, InvalidInputError
+from humanlike.learning.ensemble import circular_stats
 from humanlike.learning.models import MODEL_KINDS
 from humanlike.learning.report import PAPER_TABLE_I, write_report
 from humanlike.learning.training import (
@@ -159,7 +160,8 @@ def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any
     """Pooled and per-group metrics of grouped error sums, one dict per run (all folds merged).
 
     Returns:
-        ``rmse_pooled`` (RMSE over every scored frame, mean over runs) [rad], ``mae_pooled``,
+        ``rmse_pooled`` (RMSE over every scored frame, mean over runs) [rad],
+        ``rmse_pooled_runs`` (that RMSE of each run, in run order) [rad], ``mae_pooled``,
         ``rmse_group_mean`` (mean over groups of the group RMSE), ``rmse_ci95`` (the 2.5 and
         97.5 percentiles of the pooled RMSE with groups resampled), ``rmse_offset_free`` (the
         pooled RMSE once each group's mean error is taken off: what is left when a constant
@@ -186,6 +188,7 @@ def summarise_groups(per_run: Sequence[dict[str, list[float]]]) -> dict[str, Any
     free = np.sqrt(within.sum(axis=1) / np.maximum(sums[:, :, 2].sum(axis=1), 1.0))
     return {
         "rmse_pooled": float(pooled.mean()),
+        "rmse_pooled_runs": [float(v) for v in pooled],
         "rmse_offset_free": float(free.mean()),
         "mae_pooled": float(mean[:, 1].sum() / max(mean[:, 2].sum(), 1.0)),
         "rmse_group_mean": float(rmse_g.mean()),
@@ -732,10 +735,7 @@ def ensemble_of_runs(
     merged: dict[str, list[float]] = {}
     for fold, rs in zip(folds, per_fold, strict=True):
         test = [demos[i] for i in fold.test]
-        preds = []
-        for k in range(len(test)):
-            members = np.stack([np.asarray(r["preds"][k], dtype=float) for r in rs])
-            preds.append(np.angle(np.exp(1j * members).mean(axis=0)))
+        preds = [circular_stats([r["preds"][k] for r in rs])[0] for k in range(len(test))]
         errors = group_errors(
             preds,
             [d.psi() for d in test],

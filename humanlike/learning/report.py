@@ -273,16 +273,12 @@ def _markdown(
 def _rows(out: dict[str, Any], models: list[str]) -> list[tuple[str, dict[str, Any]]]:
     rows = []
     for m in models:
-        rows.append(
-            (_NAMES[m] + (" (one network, mean over runs)" if "ensemble" in out[m] else ""), out[m])
-        )
-        if "ensemble" in out[m]:
-            rows.append(
-                (
-                    f"{_NAMES[m]}, ensemble of the {out[m]['ensemble']['members']} runs",
-                    out[m]["ensemble"],
-                )
-            )
+        ens = out[m].get("ensemble")
+        if ens:
+            rows.append((f"{_NAMES[m]} (one network, mean over runs)", out[m]))
+            rows.append((f"{_NAMES[m]}, ensemble of the {ens['members']} runs", ens))
+        else:
+            rows.append((_NAMES[m], out[m]))
     rows += [(label, out[key]) for key, label in _BASELINES.items() if key in out]
     return [(name, r) for name, r in rows if "rmse_pooled" in r]
 
@@ -315,6 +311,17 @@ def _pooled_table(out: dict[str, Any], models: list[str]) -> list[str]:
         "and the RMSE is the part of the error that is one constant per group (for people: "
         "their own elbow placement, which the hand pose does not show).\n",
     ]
+    per_run = [
+        (m, out[m]["rmse_pooled_runs"])
+        for m in models
+        if len(out[m].get("rmse_pooled_runs", [])) > 1
+    ]
+    if per_run:
+        L.append(
+            "Pooled RMSE of each run (seed) [rad]: "
+            + "; ".join(f"{_NAMES[m]} " + ", ".join(f"{v:.4f}" for v in vs) for m, vs in per_run)
+            + ".\n"
+        )
     return L
 
 
