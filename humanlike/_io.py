@@ -9,7 +9,10 @@
   written (missing parent folder, a file where a folder belongs, a read-only folder) with an
   :class:`~humanlike.exceptions.InvalidInputError` naming the option, *before* a long
   computation starts. Writability is probed by creating and removing a temporary file (a
-  permission check would pass for root on a read-only file system).
+  permission check would pass for root on a read-only file system). The folders
+  :func:`check_output_dir` creates are remembered, so that a command refused after the check
+  (a bad input found later) can remove them again while they are empty
+  (:func:`remove_created_empty_dirs`; the CLI does it for every verb).
 
 This module imports only the standard library and the exceptions.
 """
@@ -33,12 +36,17 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "check_regular_file",
+    "forget_created_dirs",
     "make_output_file",
     "memory_bytes",
+    "remove_created_empty_dirs",
 ]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+_CREATED_DIRS: list[Path] = []
+"""Folders :func:`check_output_dir` created in this process, outermost first."""
 
 
 @contextlib.contextmanager
@@ -145,14 +153,41 @@ def check_output_dir(path: str | Path, name: str = "--out", *, parents: bool = F
                 f"{str(p.parent)!r}"
             )
         _probe_writable(parent, name)
+        missing = [p.absolute()]
+        while not missing[-1].parent.exists():
+            missing.append(missing[-1].parent)
         try:
             p.mkdir(parents=parents)
         except OSError as exc:
             raise InvalidInputError(
                 f"Expected {name} {str(p)!r} to be creatable, got {exc.strerror or exc}"
             ) from None
+        _CREATED_DIRS.extend(reversed(missing))
     _probe_writable(p, name)
     return p
+
+
+def remove_created_empty_dirs() -> list[Path]:
+    """Remove the folders :func:`check_output_dir` created that are still empty; forget all.
+
+    Only empty folders are removed (:meth:`pathlib.Path.rmdir`), innermost first, so nothing a
+    command wrote is ever deleted. Called when a command fails after checking its output.
+
+    Returns:
+        The folders removed.
+    """
+    removed = []
+    for d in reversed(_CREATED_DIRS):
+        with contextlib.suppress(OSError):
+            d.rmdir()
+            removed.append(d)
+    _CREATED_DIRS.clear()
+    return removed
+
+
+def forget_created_dirs() -> None:
+    """Forget the folders created so far (a command starts; its own folders are its to keep)."""
+    _CREATED_DIRS.clear()
 
 
 def check_output_file(path: str | Path, name: str = "--out") -> Path:

@@ -17,6 +17,8 @@ from humanlike._io import (
     check_output_dir,
     check_output_file,
     check_regular_file,
+    forget_created_dirs,
+    remove_created_empty_dirs,
 )
 from humanlike.exceptions import DataFormatError, InvalidInputError
 
@@ -85,6 +87,20 @@ def test_check_output_dir(tmp_path):
         f"Expected the parent folder of --out {str(tmp_path / 'a' / 'b')!r} to exist, got no "
         f"folder {str(tmp_path / 'a')!r}"
     )
+
+
+def test_only_the_created_folders_that_stay_empty_are_removed(tmp_path):
+    forget_created_dirs()
+    (tmp_path / "kept").mkdir()
+    check_output_dir(tmp_path / "kept")  # it existed: never removed
+    deep = check_output_dir(tmp_path / "a" / "b", parents=True)
+    used = check_output_dir(tmp_path / "used")
+    (used / "report.md").write_text("x")  # a command wrote here: never removed
+    removed = remove_created_empty_dirs()
+    assert sorted(removed) == sorted([deep.absolute(), deep.parent.absolute()])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept", "used"]
+    assert (used / "report.md").read_text() == "x"
+    assert remove_created_empty_dirs() == []  # forgotten after one clean-up
 
 
 def test_check_output_file(tmp_path):

@@ -293,6 +293,19 @@ def test_compare_bad_folds_names_the_option(tmp_path, no_work, monkeypatch):
     _refused(_run(args), "Expected 2 <= folds <= 3 recordings, got 1")
 
 
+def test_a_command_refused_after_the_check_leaves_no_empty_out_folder(tmp_path):
+    # the model file is checked after --out (nav eval), and compare's labels after its --out
+    out = tmp_path / "eval"
+    _refused(_run(["nav", "eval", "--model", tmp_path / "missing.safetensors", "--out", out]))
+    assert not out.exists()
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "x.csv").write_text("t,a\n0,1\n")
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    _refused(_run(["compare", "--data", tmp_path / "data", "--out", kept]))
+    assert kept.is_dir()  # it was the user's: kept
+
+
 def test_python_m_prints_one_line_and_exits_2(tmp_path):
     (tmp_path / "results.json").write_text("{broken")
     r = subprocess.run(

@@ -8,7 +8,8 @@ They are imported only when their verb runs, so that ``humanlike robots`` does n
 :class:`~humanlike.HumanlikeError` raised anywhere below becomes one line on stderr,
 ``Error: <message>``, and exit code 2, the code click gives a bad option (a bad option's value
 is refused by click itself, also with exit code 2). A verb checks its output location before it
-starts computing (:mod:`humanlike._io`).
+starts computing (:mod:`humanlike._io`); when it fails after that, the output folders the check
+created are removed again if they are still empty.
 """
 
 from __future__ import annotations
@@ -50,12 +51,22 @@ class _LazyGroup(click.Group):
     """The verbs, imported on first use, each run under the one error handler."""
 
     def invoke(self, ctx: click.Context) -> object:
+        from humanlike._io import forget_created_dirs, remove_created_empty_dirs
         from humanlike.exceptions import HumanlikeError
 
+        forget_created_dirs()
         try:
             return super().invoke(ctx)
         except HumanlikeError as exc:
+            remove_created_empty_dirs()
             raise HumanlikeCliError(exc) from exc
+        except click.exceptions.Exit as exc:
+            if exc.exit_code:
+                remove_created_empty_dirs()
+            raise
+        except BaseException:  # a bug or Ctrl-C: still no empty folders left behind
+            remove_created_empty_dirs()
+            raise
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(set(super().list_commands(ctx)) | set(_LAZY_COMMANDS))
