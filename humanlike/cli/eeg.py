@@ -50,14 +50,16 @@ def eeg() -> None:
 @click.option("--subject", type=int, default=None, help="Subject number (default: the first).")
 @click.option(
     "--folds",
-    type=int,
+    type=click.IntRange(2),
     default=5,
     show_default=True,
     help="Folds of the grouped-by-trial and random-window splits.",
 )
-@click.option("--epochs", type=int, default=None, help="Epochs of the PyTorch decoders (20).")
+@click.option(
+    "--epochs", type=click.IntRange(1), default=None, help="Epochs of the PyTorch decoders (20)."
+)
 @click.option("--no-transfer", is_flag=True, help="Skip the executed -> imagined transfer.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option(
     "--jobs",
     type=click.IntRange(1),
@@ -133,7 +135,7 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
 @click.option("--refractory", type=float, default=None, help="No change after a change [s].")
 @click.option(
     "--min-correct",
-    type=float,
+    type=click.FloatRange(0),
     default=2.0,
     show_default=True,
     help="The rule's selection on the training runs: fewest false actions/min among the "
@@ -146,9 +148,14 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
     show_default=True,
     help="cue: decide only while a cue is shown; none: all the time.",
 )
-@click.option("--duration", type=float, default=None, help="Stream only the first seconds.")
+@click.option(
+    "--duration",
+    type=click.FloatRange(0, min_open=True),
+    default=None,
+    help="Stream only the first seconds.",
+)
 @click.option("--subject", type=int, default=None)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def run(
     data,
@@ -171,11 +178,11 @@ def run(
     from humanlike.eeg.episode import EpisodeConfig, run_episode
     from humanlike.eeg.episode_report import write_episode
 
+    if html is not None:  # before --out, which is created and may be derived from --html
+        check_output_file(html, "--html")
     if out is None:
         out = html.parent / (html.stem + "_files") if html is not None else Path("eeg_episode")
     check_output_dir(out, "--out")
-    if html is not None:
-        check_output_file(html, "--html")
     cfg = EpisodeConfig(
         run=run,
         decoder=decoder,

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from humanlike._checks import check_int
 from humanlike.eeg.decoders import DECODERS, make_decoder
 from humanlike.eeg.loader import EEGRun, load_runs
 from humanlike.eeg.metrics import bootstrap_intervals, confusion, scores, trial_probabilities
@@ -41,7 +42,15 @@ TORCH_DECODERS = ("cnn_lstm", "eegnet")
 
 @dataclass
 class CompareConfig:
-    """Options of :func:`compare`."""
+    """Options of :func:`compare`.
+
+    Raises:
+        InvalidInputError: At construction (and again in :func:`compare`), for an unknown
+            decoder or split name, ``folds`` that are not an integer >= 2, ``epochs`` that are
+            not an integer >= 1 (or None), a ``seed`` that is not an integer >= 0, or ``jobs``
+            or ``n_boot`` that are not an integer >= 1: ``Expected folds an integer >= 2,
+            got 1``.
+    """
 
     decoders: tuple[str, ...] = DECODERS
     splits: tuple[str, ...] = SPLITS
@@ -60,6 +69,24 @@ class CompareConfig:
     executed_runs: tuple[int, ...] = EXECUTED_LEFT_RIGHT
     jobs: int = 1  # processes (humanlike.parallel's local pool); results do not depend on it
     extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        """Refuse the values :func:`compare` cannot use, before any file is read."""
+        for d in self.decoders:
+            if d not in DECODERS:
+                raise InvalidInputError(f"Expected decoders from {DECODERS}, got {d!r}")
+        for s in self.splits:
+            if s not in SPLITS:
+                raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
+        check_int(self.folds, "folds", 2)
+        if self.epochs is not None:
+            check_int(self.epochs, "epochs", 1)
+        check_int(self.seed, "seed", 0)
+        check_int(self.jobs, "jobs", 1)
+        check_int(self.n_boot, "n_boot", 1)
 
 
 def _score_block(y, p1, trial, cfg: CompareConfig) -> dict:
@@ -240,15 +267,10 @@ def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> d
 
     Raises:
         EEGFileError: A missing or bad recording (naming the file).
-        InvalidInputError: An unknown decoder or split name.
+        InvalidInputError: The checks of :class:`CompareConfig`.
     """
     cfg = cfg or CompareConfig()
-    for d in cfg.decoders:
-        if d not in DECODERS:
-            raise InvalidInputError(f"Expected decoders from {DECODERS}, got {d!r}")
-    for s in cfg.splits:
-        if s not in SPLITS:
-            raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
+    cfg.check()  # a field may have been changed since construction
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(1):  # one BLAS thread: the machine is small and shared

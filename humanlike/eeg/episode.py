@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from humanlike._checks import check_int, check_range
 from humanlike.eeg.decision import (
     CLOSED,
     DecisionRule,
@@ -41,7 +42,7 @@ from humanlike.eeg.decision import (
     cue_gate,
     decide,
 )
-from humanlike.eeg.decoders import make_decoder
+from humanlike.eeg.decoders import DECODERS, make_decoder
 from humanlike.eeg.gripper import GraspObject, panda_gripper, simulate_gripper
 from humanlike.eeg.loader import load_runs
 from humanlike.eeg.preprocessing import WINDOW_S, cut_windows
@@ -84,6 +85,14 @@ class EpisodeConfig:
     ``threshold``, ``dwell``, ``hysteresis`` and ``refractory`` left at None are chosen on the
     training runs (:func:`select_rule` over :data:`RULE_GRID`); a value given is used as is
     and the others are chosen with it held fixed.
+
+    Raises:
+        InvalidInputError: At construction (and again in :func:`run_episode`), for a ``run``
+            that is not an imagined left/right run (4, 8, 12), a ``duration`` or ``step`` that
+            is not a finite number > 0, a ``min_correct_per_min`` that is not a finite number
+            >= 0, a ``seed`` or ``subject`` that is not an integer >= 0, ``epochs`` that are
+            not an integer >= 1, or an unknown gate or decoder:
+            ``Expected duration in (0, inf) [s], got 0``.
     """
 
     run: int = 12  # the held-out imagined run that is streamed
@@ -105,6 +114,30 @@ class EpisodeConfig:
     epochs: int | None = None
     seed: int = 0
     extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        """Refuse the values :func:`run_episode` cannot use, before any file is read."""
+        if self.run not in IMAGINED_LEFT_RIGHT:
+            raise InvalidInputError(
+                f"Expected an imagined left/right run {IMAGINED_LEFT_RIGHT} to stream, "
+                f"got {self.run!r}"
+            )
+        if self.gate not in GATES:
+            raise InvalidInputError(f"Expected a gate in {GATES}, got {self.gate!r}")
+        if self.decoder not in DECODERS:
+            raise InvalidInputError(f"Expected a decoder name in {DECODERS}, got {self.decoder!r}")
+        if self.duration is not None:
+            check_range(self.duration, "duration", 0.0, None, "[s]", lo_open=True)
+        check_range(self.step, "step", 0.0, None, "[s]", lo_open=True)
+        check_range(self.min_correct_per_min, "min_correct_per_min", 0.0, None, "[1/min]")
+        check_int(self.seed, "seed", 0)
+        if self.subject is not None:
+            check_int(self.subject, "subject", 0)
+        if self.epochs is not None:
+            check_int(self.epochs, "epochs", 1)
 
 
 def _rule_metrics(stream: Stream, trials, duration: float, gate: str, rule: DecisionRule):
@@ -289,8 +322,9 @@ def run_episode(root, cfg: EpisodeConfig | None = None, progress: bool = False) 
 
     Raises:
         EEGFileError: A missing or bad recording.
-        InvalidInputError: ``run`` is not an imagined left/right run, an unknown gate or
-            decoder, or no other imagined run to train on.
+        InvalidInputError: ``run`` is not an imagined left/right run, the checks of
+            :class:`EpisodeConfig`, no other imagined run to train on, or rule settings left
+            to choose with fewer than two training runs.
     """
     from threadpoolctl import threadpool_limits
 
@@ -300,12 +334,7 @@ def run_episode(root, cfg: EpisodeConfig | None = None, progress: bool = False) 
 
 
 def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
-    if cfg.run not in IMAGINED_LEFT_RIGHT:
-        raise InvalidInputError(
-            f"Expected an imagined left/right run {IMAGINED_LEFT_RIGHT} to stream, got {cfg.run}"
-        )
-    if cfg.gate not in GATES:
-        raise InvalidInputError(f"Expected a gate in {GATES}, got {cfg.gate!r}")
+    cfg.check()  # a field may have been changed since construction
     given = {k: getattr(cfg, k) for k in _RULE_KEYS if getattr(cfg, k) is not None}
     DecisionRule(**{**_RULE_DEFAULTS, **given})  # validates what was given
     t_start = time.perf_counter()

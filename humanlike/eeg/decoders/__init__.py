@@ -15,6 +15,7 @@ pyriemann and MNE load on first use).
 
 from __future__ import annotations
 
+from humanlike._checks import check_int
 from humanlike.eeg.decoders.base import Decoder
 from humanlike.exceptions import InvalidInputError
 
@@ -32,8 +33,12 @@ def make_decoder(name: str, seed: int = 0, epochs: int | None = None) -> Decoder
         epochs: Training epochs of the PyTorch decoders (default 20, the paper's).
 
     Raises:
-        InvalidInputError: Unknown name (the message lists the known ones).
+        InvalidInputError: Unknown name (the message lists the known ones), a ``seed`` that
+            is not an integer >= 0 or ``epochs`` that are not an integer >= 1 (or None).
     """
+    check_int(seed, "seed", 0)
+    if epochs is not None:
+        check_int(epochs, "epochs", 1)
     if name == "csp_lda":
         from humanlike.eeg.decoders.csp_lda import CSPLDA
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int, check_range
 from humanlike.eeg.augment import augment_batch
 from humanlike.eeg.decoders.base import Decoder, check_labels, check_windows
 from humanlike.eeg.exceptions import DecoderError
@@ -28,7 +29,13 @@ NETWORKS = ("cnn_lstm", "eegnet")
 
 @dataclass
 class TrainConfig:
-    """Training options of a :class:`TorchDecoder`."""
+    """Training options of a :class:`TorchDecoder`.
+
+    Raises:
+        InvalidInputError: ``epochs``, ``batch_size`` or ``threads`` that are not an integer
+            >= 1, a ``seed`` that is not an integer >= 0, an ``lr`` that is not a finite
+            number > 0 or a ``weight_decay`` that is not one >= 0.
+    """
 
     epochs: int = 20  # the paper's 20
     lr: float = 1e-3  # Adam learning rate
@@ -37,6 +44,15 @@ class TrainConfig:
     augment: bool = True  # flip / noise / frequency shift on the fly
     seed: int = 0
     threads: int = 1  # torch CPU threads
+
+    def __post_init__(self) -> None:
+        """Refuse a training that cannot run (InvalidInputError naming the field)."""
+        check_int(self.epochs, "epochs", 1)
+        check_range(self.lr, "lr", 0.0, None, lo_open=True)
+        check_int(self.batch_size, "batch_size", 1)
+        check_range(self.weight_decay, "weight_decay", 0.0, None)
+        check_int(self.seed, "seed", 0)
+        check_int(self.threads, "threads", 1)
 
 
 class TorchDecoder(Decoder):
@@ -149,6 +165,7 @@ class TorchDecoder(Decoder):
 
         Raises:
             DecoderError: Not fitted yet, or windows of another shape.
+            InvalidInputError: ``epochs`` or ``lr`` that :class:`TrainConfig` refuses.
         """
         if self.model_ is None:
             raise DecoderError(f"{self.name}: expected fit() before fine_tune(), got neither")

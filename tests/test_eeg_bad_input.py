@@ -1,0 +1,160 @@
+"""Bad input to ``humanlike eeg ...`` and its configurations: refused before any work, with an
+"expected ..., got ..." message and no output left behind.
+"""
+
+from __future__ import annotations
+
+import pytest
+from click.testing import CliRunner
+
+from humanlike.cli import main
+from humanlike.exceptions import InvalidInputError
+
+# --- option ranges: click refuses them before the command starts (no --out folder made) ---
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
+        (["--folds", "0"], "Invalid value for '--folds': 0 is not in the range x>=2."),
+        (["--folds", "1"], "Invalid value for '--folds': 1 is not in the range x>=2."),
+        (["--epochs", "0"], "Invalid value for '--epochs': 0 is not in the range x>=1."),
+        (["--epochs", "-3"], "Invalid value for '--epochs': -3 is not in the range x>=1."),
+    ],
+)
+def test_compare_refuses_options_out_of_range(tmp_path, args, message):
+    out = tmp_path / "o"
+    res = CliRunner().invoke(
+        main, ["eeg", "compare", "--data", str(tmp_path), "--out", str(out), *args]
+    )
+    assert res.exit_code == 2 and message in res.output, res.output
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
+        (["--duration", "0"], "Invalid value for '--duration': 0.0 is not in the range x>0."),
+        (["--duration", "-5"], "Invalid value for '--duration': -5.0 is not in the range x>0."),
+        (
+            ["--min-correct", "-1"],
+            "Invalid value for '--min-correct': -1.0 is not in the range x>=0.",
+        ),
+    ],
+)
+def test_run_refuses_options_out_of_range(tmp_path, args, message):
+    out = tmp_path / "o"
+    res = CliRunner().invoke(
+        main, ["eeg", "run", "--data", str(tmp_path), "--out", str(out), *args]
+    )
+    assert res.exit_code == 2 and message in res.output, res.output
+    assert not out.exists()
+
+
+def test_run_duration_nan_is_one_error_line_before_the_data(tmp_path):
+    """click's FloatRange lets NaN through; EpisodeConfig refuses it before a file is read."""
+    res = CliRunner().invoke(
+        main, ["eeg", "run", "--data", str(tmp_path / "none"), "--out", str(tmp_path / "o"),
+               "--duration", "nan"],
+    )  # fmt: skip
+    assert res.exit_code == 2
+    assert "Error: Expected duration to be a finite scalar [s], got nan" in res.output
+
+
+def test_run_checks_html_before_making_the_folder_beside_it(tmp_path):
+    """--html naming a folder is refused before --out (by default <html>_files) is made."""
+    (tmp_path / "q1").mkdir()
+    res = CliRunner().invoke(
+        main, ["eeg", "run", "--data", str(tmp_path), "--html", str(tmp_path / "q1")]
+    )
+    assert res.exit_code == 2
+    assert f"Error: Expected --html to be a file name, got '{tmp_path / 'q1'}', a folder" in (
+        res.output
+    )
+    assert not (tmp_path / "q1_files").exists()
+    (tmp_path / "q1_files").write_text("x")  # the --out check would have failed first
+    res = CliRunner().invoke(
+        main, ["eeg", "run", "--data", str(tmp_path), "--html", str(tmp_path / "q1")]
+    )
+    assert res.exit_code == 2 and "Expected --html to be a file name" in res.output, res.output
+
+
+# --- the same ranges for API users ---
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"folds": 0}, "Expected folds an integer >= 2, got 0"),
+        ({"folds": 1}, "Expected folds an integer >= 2, got 1"),
+        ({"epochs": 0}, "Expected epochs an integer >= 1, got 0"),
+        ({"epochs": -3}, "Expected epochs an integer >= 1, got -3"),
+        ({"seed": -1}, "Expected seed an integer >= 0, got -1"),
+        ({"jobs": 0}, "Expected jobs an integer >= 1, got 0"),
+        ({"decoders": ("svm",)}, "got 'svm'"),
+    ],
+)
+def test_compare_config_refuses_values_out_of_range(options, message):
+    from humanlike.eeg.compare import CompareConfig, compare
+
+    with pytest.raises(InvalidInputError) as e:
+        CompareConfig(**options)
+    assert str(e.value).endswith(message)
+    cfg = CompareConfig()
+    for k, v in options.items():  # a field changed after construction: compare checks again
+        setattr(cfg, k, v)
+    with pytest.raises(InvalidInputError, match="got"):
+        compare("no-such-folder", cfg)
+
+
+def test_make_decoder_refuses_epochs_and_seed_out_of_range():
+    from humanlike.eeg.decoders import make_decoder
+    from humanlike.eeg.decoders.torch_decoder import TrainConfig
+
+    for name in ("cnn_lstm", "csp_lda"):
+        with pytest.raises(InvalidInputError) as e:
+            make_decoder(name, epochs=0)
+        assert str(e.value) == "Expected epochs an integer >= 1, got 0"
+        with pytest.raises(InvalidInputError) as e:
+            make_decoder(name, seed=-1)
+        assert str(e.value) == "Expected seed an integer >= 0, got -1"
+    with pytest.raises(InvalidInputError) as e:
+        TrainConfig(epochs=-3)
+    assert str(e.value) == "Expected epochs an integer >= 1, got -3"
+    with pytest.raises(InvalidInputError) as e:
+        TrainConfig(lr=0.0)
+    assert str(e.value) == "Expected lr in (0, inf), got 0.0"
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"duration": 0}, "Expected duration in (0, inf) [s], got 0"),
+        ({"duration": -5.0}, "Expected duration in (0, inf) [s], got -5.0"),
+        ({"min_correct_per_min": -1}, "Expected min_correct_per_min in [0, inf) [1/min], got -1"),
+        ({"seed": -1}, "Expected seed an integer >= 0, got -1"),
+        ({"epochs": 0}, "Expected epochs an integer >= 1, got 0"),
+        ({"step": 0.0}, "Expected step in (0, inf) [s], got 0.0"),
+        ({"run": 3}, "Expected an imagined left/right run (4, 8, 12) to stream, got 3"),
+        ({"gate": "always"}, "Expected a gate in ('cue', 'none'), got 'always'"),
+    ],
+)
+def test_episode_config_refuses_values_at_construction(options, message):
+    from dataclasses import replace
+
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    with pytest.raises(InvalidInputError) as e:
+        EpisodeConfig(**options)
+    assert str(e.value) == message
+    with pytest.raises(InvalidInputError) as e:
+        replace(EpisodeConfig(), **options)
+    assert str(e.value) == message
+    cfg = EpisodeConfig()
+    for k, v in options.items():  # changed after construction: run_episode checks first
+        setattr(cfg, k, v)
+    with pytest.raises(InvalidInputError) as e:
+        run_episode("no-such-folder", cfg)
+    assert str(e.value) == message
