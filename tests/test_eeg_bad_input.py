@@ -4,11 +4,13 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from click.testing import CliRunner
 
 from humanlike.cli import main
-from humanlike.exceptions import InvalidInputError
+from humanlike.exceptions import DataFormatError, InvalidInputError
 
 # --- option ranges: click refuses them before the command starts (no --out folder made) ---
 
@@ -158,3 +160,101 @@ def test_episode_config_refuses_values_at_construction(options, message):
     with pytest.raises(InvalidInputError) as e:
         run_episode("no-such-folder", cfg)
     assert str(e.value) == message
+
+
+# --- eeg report on a damaged results.json: one error line, nothing written ---
+
+
+@pytest.fixture(scope="module")
+def results_json(tmp_path_factory):
+    """A results.json of a small real comparison (synthetic recordings)."""
+    pytest.importorskip("edfio")
+    from humanlike.eeg.compare import CompareConfig, compare
+    from humanlike.eeg.report import write_report
+    from humanlike.eeg.synthetic import synthetic_run, write_edf
+
+    root = tmp_path_factory.mktemp("eegmmidb")
+    for r in (4, 8, 12):
+        write_edf(synthetic_run(r, duration=42.0, seed=7), root / "S001" / f"S001R{r:02d}.edf")
+    cfg = CompareConfig(
+        decoders=("csp_lda",), splits=("leave_one_run_out",), transfer=False, n_boot=20
+    )
+    out = tmp_path_factory.mktemp("rep") / "rep"
+    write_report(compare(root, cfg), out)
+    return out / "results.json"
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            lambda d: d.update(results="x"),
+            "expected results to be a non-empty list, got the string 'x'",
+        ),
+        (
+            lambda d: d.update(results=[]),
+            "expected results to be a non-empty list, got a list of 0",
+        ),
+        (lambda d: d.update(transfer={}), "expected transfer to be a list, got an object"),
+        (
+            lambda d: d["results"][0]["window"].pop("kappa"),
+            "expected results[0].window to have the fields ['accuracy', 'balanced_accuracy', "
+            "'kappa', 'auc', 'itr_bits_per_min'], got no ['kappa']",
+        ),
+        (
+            lambda d: d["results"][0]["trial_ci"].update(auc=[0.5]),
+            "expected results[0].trial_ci.auc to be a list of 2, got a list of 1",
+        ),
+        (
+            lambda d: d["results"][0]["folds"][0].update(accuracy="high"),
+            "expected results[0].folds[0].accuracy to be a number or null, got the string 'high'",
+        ),
+        (
+            lambda d: d["data"].update(subject=None),
+            "expected data.subject to be an integer, got null",
+        ),
+        (lambda d: d.update(timing=[]), "expected timing to be an object, got a list of 0"),
+    ],
+)
+def test_report_refuses_a_damaged_results_json_and_writes_nothing(
+    results_json, tmp_path, change, message
+):
+    from humanlike.eeg.report import read_results
+
+    data = json.loads(results_json.read_text())
+    change(data)
+    bad = tmp_path / "results.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(DataFormatError) as e:
+        read_results(bad)
+    assert str(e.value) == f"{bad}: {message}"
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["eeg", "report", "--results", str(bad), "--out", str(out)])
+    assert res.exit_code == 2 and f"Error: {bad}: {message}" in res.output, res.output
+    assert not out.exists()
+
+
+def test_report_from_json_with_an_undefined_metric(results_json, tmp_path):
+    """A NaN metric is stored as null; the report is written again from it (as '-', 'nan')."""
+    data = json.loads(results_json.read_text())
+    data["results"][0]["window"]["kappa"] = None
+    data["results"][0]["window_ci"]["kappa"] = [None, None]
+    bad = tmp_path / "results.json"
+    bad.write_text(json.dumps(data))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["eeg", "report", "--results", str(bad), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    row = next(r for r in (out / "results.csv").read_text().splitlines() if ",window," in r)
+    assert ",nan,nan,nan," in row
+
+
+def test_write_report_renders_before_writing(results_json, tmp_path):
+    """A results dictionary the plots cannot be drawn from leaves no file behind."""
+    from humanlike.eeg.report import read_results, write_report
+
+    res = read_results(results_json)
+    res["results"][0]["confusion_trial"] = [[1, 2]]  # not 2 x 2: the confusion plot fails
+    out = tmp_path / "out"
+    with pytest.raises(IndexError):
+        write_report(res, out)
+    assert not out.exists()

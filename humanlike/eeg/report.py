@@ -11,10 +11,11 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
-from humanlike._io import atomic_path, atomic_write_text
+from humanlike._io import atomic_write_bytes, atomic_write_text
 from humanlike.eeg.metrics import METRICS
 
 __all__ = ["write_report", "read_results", "PAPER_ACCURACY"]
@@ -38,10 +39,14 @@ def _plt():
     return plt
 
 
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    _plt().close(fig)
+def _png(fig) -> bytes:
+    """The figure as PNG bytes (rendered in memory; the figure is closed)."""
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=110)
+    finally:
+        _plt().close(fig)
+    return buf.getvalue()
 
 
 def _fmt(x: float | None, ci: tuple[float, float] | None = None, digits: int = 3) -> str:
@@ -53,7 +58,7 @@ def _fmt(x: float | None, ci: tuple[float, float] | None = None, digits: int = 3
     return s
 
 
-def _plot_confusions(results: list[dict], path: Path) -> None:
+def _plot_confusions(results: list[dict]):
     plt = _plt()
     decoders = list(dict.fromkeys(r["decoder"] for r in results))
     splits = list(dict.fromkeys(r["split"] for r in results))
@@ -73,10 +78,10 @@ def _plot_confusions(results: list[dict], path: Path) -> None:
         ax.set_xlabel("predicted (trial)", fontsize=8)
         ax.set_ylabel("true", fontsize=8)
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
-def _plot_folds(results: list[dict], path: Path) -> None:
+def _plot_folds(results: list[dict]):
     plt = _plt()
     splits = list(dict.fromkeys(r["split"] for r in results))
     fig, axes = plt.subplots(1, len(splits), figsize=(4.2 * len(splits), 3.4), squeeze=False)
@@ -100,10 +105,10 @@ def _plot_folds(results: list[dict], path: Path) -> None:
         ax.set_ylabel("window accuracy")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
-def _plot_leak(results: list[dict], path: Path) -> None:
+def _plot_leak(results: list[dict]):
     plt = _plt()
     decoders = list(dict.fromkeys(r["decoder"] for r in results))
     splits = list(dict.fromkeys(r["split"] for r in results))
@@ -134,7 +139,7 @@ def _plot_leak(results: list[dict], path: Path) -> None:
     ax.set_title("the leak: random window split against the honest splits", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def _csv(res: dict) -> str:
@@ -310,12 +315,131 @@ def _jsonable(x):
     return x
 
 
-def read_results(path: str | Path) -> dict:
-    """The ``results.json`` of a comparison, checked for the fields the report needs.
+_NUMBER = "a number"
+_BLOCK_FIELDS = ("window", "window_ci", "trial", "trial_ci", "n_windows", "n_trials", "folds")
+
+
+def _show(x: object) -> str:
+    """How a JSON value is named in a message: its type for a container, else its value."""
+    if isinstance(x, list):
+        return f"a list of {len(x)}"
+    if isinstance(x, dict):
+        return "an object"
+    if isinstance(x, str):
+        return f"the string {x[:40]!r}"
+    return "null" if x is None else repr(x)
+
+
+def _fail(p: Path, where: str, expected: str, got: object) -> NoReturn:
+    from humanlike.exceptions import DataFormatError
+
+    raise DataFormatError(f"{p}: expected {where} to be {expected}, got {_show(got)}")
+
+
+def _need(p: Path, obj: object, where: str, keys: tuple[str, ...]) -> dict:
+    if not isinstance(obj, dict):
+        _fail(p, where, "an object", obj)
+    missing = [k for k in keys if k not in obj]
+    if missing:
+        from humanlike.exceptions import DataFormatError
+
+        raise DataFormatError(
+            f"{p}: expected {where} to have the fields {list(keys)}, got no {missing}"
+        )
+    return obj
+
+
+def _number(p: Path, x: object, where: str, nullable: bool = False) -> float:
+    """A JSON number (``null`` for a non-finite one where ``nullable``: returned as NaN)."""
+    if x is None and nullable:
+        return math.nan
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        _fail(p, where, _NUMBER + (" or null" if nullable else ""), x)
+    return float(x)
+
+
+def _list(p: Path, x: object, where: str, n: int | None = None, nonempty: bool = False) -> list:
+    if not isinstance(x, list) or (n is not None and len(x) != n) or (nonempty and not x):
+        what = f"a list of {n}" if n is not None else "a non-empty list" if nonempty else "a list"
+        _fail(p, where, what, x)
+    return x
+
+
+def _check_block(p: Path, r: object, where: str, keys: tuple[str, ...]) -> None:
+    """One row of ``results`` or ``transfer``; metric values of ``null`` become NaN."""
+    row = _need(p, r, where, keys + _BLOCK_FIELDS)
+    for k in ("decoder", "split", "variant", "method"):
+        if k in keys and not isinstance(row[k], str):
+            _fail(p, f"{where}.{k}", "a string", row[k])
+    for level in ("window", "trial"):
+        vals = _need(p, row[level], f"{where}.{level}", METRICS)
+        cis = _need(p, row[f"{level}_ci"], f"{where}.{level}_ci", METRICS)
+        for m in METRICS:
+            vals[m] = _number(p, vals[m], f"{where}.{level}.{m}", nullable=True)
+            ci = _list(p, cis[m], f"{where}.{level}_ci.{m}", 2)
+            cis[m] = [_number(p, c, f"{where}.{level}_ci.{m}[{i}]", True) for i, c in enumerate(ci)]
+        _number(p, row[f"n_{level}s"], f"{where}.n_{level}s")
+    for i, f in enumerate(_list(p, row["folds"], f"{where}.folds")):
+        fold = _need(p, f, f"{where}.folds[{i}]", ("fold", "accuracy"))
+        fold["accuracy"] = _number(p, fold["accuracy"], f"{where}.folds[{i}].accuracy", True)
+    if "confusion_trial" in keys:
+        cm = _list(p, row["confusion_trial"], f"{where}.confusion_trial", 2)
+        for i, line in enumerate(cm):
+            for j, c in enumerate(_list(p, line, f"{where}.confusion_trial[{i}]", 2)):
+                _number(p, c, f"{where}.confusion_trial[{i}][{j}]")
+    if "fit_seconds" in keys:
+        _number(p, row["fit_seconds"], f"{where}.fit_seconds")
+
+
+def _check_results(p: Path, res: object) -> dict:
+    """``res`` if every field the report reads is there and of its type.
 
     Raises:
-        DataFormatError: Missing, not JSON, or without ``config``, ``data``, ``results``,
-            ``transfer`` and ``timing``.
+        DataFormatError: Naming the first field that is not (``results[0].window.kappa``).
+    """
+    top = _need(p, res, "the file", ("config", "data", "results", "transfer", "timing"))
+    cfg = _need(p, top["config"], "config", ("window", "step", "band", "notch", "trial_seconds"))
+    for k in ("window", "step", "trial_seconds"):
+        _number(p, cfg[k], f"config.{k}")
+    for i, b in enumerate(_list(p, cfg["band"], "config.band", 2)):
+        _number(p, b, f"config.band[{i}]")
+    if cfg["notch"] is not None:
+        _number(p, cfg["notch"], "config.notch")
+    data = _need(p, top["data"], "data", ("subject", "imagined_runs", "n_trials", "n_windows"))
+    if isinstance(data["subject"], bool) or not isinstance(data["subject"], int):
+        _fail(p, "data.subject", "an integer", data["subject"])
+    _list(p, data["imagined_runs"], "data.imagined_runs")
+    for k in ("n_trials", "n_windows"):
+        _number(p, data[k], f"data.{k}")
+    row_keys = ("decoder", "split", "confusion_trial", "fit_seconds")
+    for i, r in enumerate(_list(p, top["results"], "results", nonempty=True)):
+        _check_block(p, r, f"results[{i}]", row_keys)
+    for i, r in enumerate(_list(p, top["transfer"], "transfer")):
+        _check_block(p, r, f"transfer[{i}]", ("decoder", "variant", "method"))
+    tm = _need(
+        p,
+        top["timing"],
+        "timing",
+        ("wall_seconds", "cpu_seconds", "cpu_count", "load_average_start", "load_average_end"),
+    )
+    for k in ("wall_seconds", "cpu_seconds"):
+        _number(p, tm[k], f"timing.{k}")
+    _number(p, tm["cpu_count"], "timing.cpu_count", nullable=True)  # os.cpu_count() may be None
+    for k in ("load_average_start", "load_average_end"):
+        _number(p, _list(p, tm[k], f"timing.{k}", nonempty=True)[0], f"timing.{k}[0]")
+    return top
+
+
+def read_results(path: str | Path) -> dict:
+    """The ``results.json`` of a comparison, checked for every field the report reads.
+
+    Metric values and interval ends stored as ``null`` (a NaN in the comparison, such as an
+    undefined kappa) come back as NaN, so the report is written as from the comparison.
+
+    Raises:
+        DataFormatError: Missing, not JSON, or a field the report reads missing or of another
+            type (named, such as ``results[0].window.kappa``): ``results.json: expected
+            results to be a non-empty list, got a list of 0``.
     """
     from humanlike._io import check_regular_file
     from humanlike.exceptions import DataFormatError
@@ -328,23 +452,29 @@ def read_results(path: str | Path) -> dict:
         raise DataFormatError(
             f"{p}: expected the JSON written by humanlike eeg compare, got invalid JSON"
         ) from None
-    missing = [k for k in ("config", "data", "results", "transfer", "timing") if k not in res]
-    if not isinstance(res, dict) or missing:
-        raise DataFormatError(
-            f"{p}: expected the fields config, data, results, transfer, timing, got no {missing}"
-        )
-    return res
+    return _check_results(p, res)
 
 
 def write_report(res: dict, out: str | Path) -> Path:
     """Write ``report.md``, ``results.json``, ``results.csv``, ``confusion.png``,
     ``accuracy_per_fold.png`` and ``leak.png`` into the folder ``out``; returns report.md.
+
+    Everything is rendered in memory first: a results dictionary the report cannot be made
+    from leaves no file behind (each file is then written atomically).
     """
+    files: dict[str, str | bytes] = {
+        "results.json": json.dumps(_jsonable(res), indent=1) + "\n",
+        "results.csv": _csv(res),
+        "confusion.png": _png(_plot_confusions(res["results"])),
+        "accuracy_per_fold.png": _png(_plot_folds(res["results"])),
+        "leak.png": _png(_plot_leak(res["results"])),
+        "report.md": _markdown(res),
+    }
     o = Path(out)
     o.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(o / "results.json", json.dumps(_jsonable(res), indent=1) + "\n")
-    atomic_write_text(o / "results.csv", _csv(res))
-    _plot_confusions(res["results"], o / "confusion.png")
-    _plot_folds(res["results"], o / "accuracy_per_fold.png")
-    _plot_leak(res["results"], o / "leak.png")
-    return atomic_write_text(o / "report.md", _markdown(res))
+    for name, content in files.items():
+        if isinstance(content, bytes):
+            atomic_write_bytes(o / name, content)
+        else:
+            atomic_write_text(o / name, content)
+    return o / "report.md"
