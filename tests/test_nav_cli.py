@@ -131,3 +131,66 @@ def test_train_quick_then_eval_write_the_report(tmp_path):
         assert min(mads) <= res[f"{key}_pooled"]["mad_wta"] <= max(mads)
     assert [r["world"] for r in res["explore"]["wta"]["per_world"]] == [100, 101]
     assert set(res["explore_minus_wta"]) == set(res["explore"]) - {"operator", "wta"}
+
+
+def _refused(r, words):
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and words in r.output, r.output
+
+
+def test_a_negative_seed_is_refused_by_click(tmp_path):
+    for args in (
+        ["nav", "world", "--seed", "-1", "--out", str(tmp_path / "w.json")],
+        ["nav", "train", "--preset", "quick", "--seed", "-1", "--out", str(tmp_path / "t")],
+        ["nav", "imitate", "--preset", "smoke", "--seed", "-1", "--out", str(tmp_path / "i")],
+    ):
+        _refused(CliRunner().invoke(main, args), "-1 is not in the range x>=0")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_train_refuses_a_pool_too_small_for_the_preset(tmp_path):
+    out = tmp_path / "q"
+    r = CliRunner().invoke(
+        main, ["nav", "train", "--preset", "quick", "--seconds", "1", "--out", str(out)]
+    )
+    _refused(r, "Expected a pool of more than the preset's 150 training frames from 2 worlds")
+    assert not out.exists()  # the refused run leaves no empty folder
+
+
+def test_eval_refuses_a_network_saved_without_the_training_meta(tmp_path):
+    from humanlike.nav.tainet import TaiNet, save_tainet
+
+    m = tmp_path / "nometa.safetensors"
+    save_tainet(TaiNet(), m)
+    out = tmp_path / "ev"
+    r = CliRunner().invoke(main, ["nav", "eval", "--model", str(m), "--out", str(out)])
+    _refused(r, "expected the meta of `humanlike nav train` (a 'preset' object, got none)")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"bogus": 1}, "got unknown ['bogus']"),
+        ({"test_worlds": []}, "preset 'test_worlds' a non-empty list of world seeds, got []"),
+        ({"train_worlds": [0, -1]}, "preset 'train_worlds' a non-empty list of world seeds"),
+    ],
+)
+def test_training_preset_checks_the_stored_preset(change, words):
+    from dataclasses import asdict
+
+    from humanlike.nav.evaluate import training_preset
+    from humanlike.nav.exceptions import NavModelFileError
+    from humanlike.nav.train import PRESETS
+
+    stored = {**asdict(PRESETS["quick"]), "train_worlds": [0, 1], "test_worlds": [100]}
+    assert training_preset("m", {"preset": stored}) == PRESETS["quick"]
+    with pytest.raises(NavModelFileError) as e:
+        training_preset("m", {"preset": {**stored, **change}})
+    assert words in str(e.value)
+    del stored["epochs"]
+    with pytest.raises(NavModelFileError, match="every preset field, got"):
+        training_preset("m", {"preset": stored})
+    counts = {"train": [1, 2, 3, 4, 5]}  # no pool
+    with pytest.raises(NavModelFileError, match="'class_counts' with 'train' and 'pool' lists"):
+        training_preset("m", {"preset": {**stored, "epochs": 1}, "class_counts": counts})

@@ -105,6 +105,29 @@ def test_bad_world_file_names_the_file(tmp_path, text, words):
     assert isinstance(e.value, HumanlikeError)
 
 
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"graph": "x"}, "'graph' as an object with nodes and edges, got str"),
+        ({"graph": []}, "'graph' as an object with nodes and edges, got list"),
+        ({"size": [-5, -5]}, "Expected size (x, y) of finite positive extents"),
+        ({"size": [1e999, 10]}, "Expected size (x, y) of finite positive extents"),
+        ({"ceiling": -1}, "Expected a finite positive ceiling [m], got -1.0"),
+        ({"graph": {"nodes": [[0, 0, 0]], "edges": []}}, "nodes to have shape (m, 2), got (1, 3)"),
+        ({"graph": {"nodes": [[float("nan"), 0]], "edges": []}}, "finite nodes, got NaN/inf"),
+        ({"rooms": [[0, 0, float("nan"), 1]]}, "finite rooms, got NaN/inf"),
+    ],
+)
+def test_a_world_file_with_bad_extents_or_graph_is_refused(tmp_path, world, change, words):
+    # each of these loaded before and failed later (NavEnv.reset) or ran on NaN junctions
+    d = {**world.to_dict(), **change}
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(d).replace("Infinity", "1e999"))
+    with pytest.raises(WorldFileError) as e:
+        load_world(p)
+    assert str(e.value).startswith(f"{p}: expected") and words in str(e.value)
+
+
 def test_missing_world_file(tmp_path):
     with pytest.raises(WorldFileError, match="world file not found"):
         load_world(tmp_path / "none.json")

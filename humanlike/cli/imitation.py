@@ -57,7 +57,13 @@ _MODELS = ("smil", "smil-lstm", "pertask", "pertask-lstm", "all")
     is_flag=True,
     help="The policy also sees its forward speed (a second image channel; docs/imitation.md).",
 )
-@click.option("--seed", default=0, show_default=True, help="Seed of weights and collection.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seed of weights and collection.",
+)
 @click.option(
     "--threads", default=1, show_default=True, type=click.IntRange(min=1), help="torch threads."
 )

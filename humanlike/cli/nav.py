@@ -52,7 +52,9 @@ nav.add_command(imitate)
 
 
 @nav.command()
-@click.option("--seed", type=int, default=0, show_default=True, help="World seed.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="World seed."
+)
 @click.option("--nx", type=int, default=4, show_default=True, help="Junction nodes along x.")
 @click.option("--ny", type=int, default=3, show_default=True, help="Junction nodes along y.")
 @click.option("--out", type=click.Path(path_type=Path), required=True, help="World file (.json).")
@@ -75,12 +77,18 @@ def world(seed: int, nx: int, ny: int, out: Path) -> None:
     type=click.Choice(["paper", "large", "quick"]),
     default="paper",
     show_default=True,
-    help="paper: 1104 images, 750 train / 354 test; large: 10,000 of 24,000 frames, 8 worlds.",
+    help="paper: 1104 images, 750 train / 354 test; large: 10,000 of 24,000 frames, 8 worlds; "
+    "quick: 200 frames of 2 worlds, 1 epoch (a smoke run).",
 )
 @click.option("--epochs", type=click.IntRange(1, 1000), default=None, help="Override the epochs.")
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--no-flip", is_flag=True, help="No mirror augmentation (the paper had none).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--no-flip",
+    is_flag=True,
+    help="No mirror augmentation (the paper had none; it applies only with --explore graph, "
+    "the view explorer's data are never mirrored).",
+)
 @click.option(
     "--explore",
     type=click.Choice(["view", "graph"]),
@@ -91,7 +99,7 @@ def world(seed: int, nx: int, ny: int, out: Path) -> None:
 )
 @click.option(
     "--train-worlds",
-    type=click.IntRange(1, 1000),
+    type=click.IntRange(1, 100),  # 100 and above are the test worlds
     default=None,
     help="Override: train in worlds 0..N-1 (the unseen test worlds stay 100, 101, ...).",
 )
@@ -121,10 +129,6 @@ def train(
     if epochs is not None:
         changes["epochs"] = epochs
     if train_worlds is not None:
-        if train_worlds > 100:
-            raise click.BadParameter(
-                "expected at most 100 training worlds (100+ are the test worlds)"
-            )
         changes["train_worlds"] = tuple(range(train_worlds))
     if seconds is not None:
         changes["seconds"] = seconds

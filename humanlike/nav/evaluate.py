@@ -69,6 +69,7 @@ __all__ = [
     "explore",
     "controller_policy",
     "run_evaluation",
+    "training_preset",
     "rate_interval",
     "rate_difference_interval",
     "CONTROLLERS",
@@ -533,6 +534,67 @@ def _save_fig(fig: Any, path: Path) -> None:
     plt.close(fig)
 
 
+def training_preset(model: str | Path, meta: dict[str, Any]) -> TrainPreset:
+    """The training protocol stored in a TaiNet file's meta, checked.
+
+    ``humanlike nav train`` stores the preset (and the class counts of the training draw and
+    the pool); a network saved by hand with :func:`~humanlike.nav.tainet.save_tainet` may carry
+    none, and cannot be evaluated against its training worlds.
+
+    Raises:
+        NavModelFileError: The meta holds no preset, one with unknown or missing fields or
+            without training or test worlds, or class counts that are not two lists of five
+            counts (``train`` and ``pool``).
+    """
+    from dataclasses import fields
+
+    from humanlike.nav.exceptions import NavModelFileError
+
+    def bad(what: str) -> NavModelFileError:
+        return NavModelFileError(
+            f"{model}: expected the meta of `humanlike nav train` ({what}); a network saved "
+            "without it cannot be evaluated"
+        )
+
+    stored = meta.get("preset")
+    if not isinstance(stored, dict):
+        raise bad("a 'preset' object, got " + ("none" if stored is None else type(stored).__name__))
+    known = {f.name for f in fields(TrainPreset)}
+    unknown = sorted(set(stored) - known)
+    if unknown:
+        raise bad(f"the preset fields {sorted(known)}, got unknown {unknown}")
+    for key in ("train_worlds", "test_worlds"):
+        worlds = stored.get(key)
+        if not (
+            isinstance(worlds, list)
+            and worlds
+            and all(isinstance(w, int) and not isinstance(w, bool) and w >= 0 for w in worlds)
+        ):
+            raise bad(f"preset {key!r} a non-empty list of world seeds, got {worlds!r}")
+    counts = meta.get("class_counts")
+    if counts is not None:
+        ok = isinstance(counts, dict) and all(
+            isinstance(counts.get(k), list)
+            and len(counts[k]) == len(CLASS_NAMES)
+            and all(isinstance(c, (int, float)) and c >= 0 for c in counts[k])
+            for k in ("train", "pool")
+        )
+        if not ok:
+            raise bad(f"'class_counts' with 'train' and 'pool' lists of {len(CLASS_NAMES)} counts")
+    try:
+        return TrainPreset(
+            **{
+                **stored,
+                # models written before the operator explored by view were trained on the graph's
+                "explore": stored.get("explore", "graph"),
+                "train_worlds": tuple(stored["train_worlds"]),
+                "test_worlds": tuple(stored["test_worlds"]),
+            }
+        )
+    except TypeError as exc:  # a required field missing
+        raise bad(f"every preset field, got {exc}") from None
+
+
 def run_evaluation(
     model: str | Path,
     out: str | Path,
@@ -555,6 +617,11 @@ def run_evaluation(
         threads: ``torch.set_num_threads`` for the run (one decision at a time: 1).
         compare_seconds: Length of the exploring operator's run that the network's commands
             are compared with [s].
+
+    Raises:
+        NavModelFileError: ``model`` is not a TaiNet file, or one without the training meta
+            of ``humanlike nav train`` (:func:`training_preset`); checked before ``out`` is
+            created.
     """
     import matplotlib
 
@@ -563,19 +630,11 @@ def run_evaluation(
     import torch
 
     say = log or (lambda s: None)
+    net, meta = load_tainet(model)
+    preset = training_preset(model, meta)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(int(threads))
-    net, meta = load_tainet(model)
-    preset = TrainPreset(
-        **{
-            **meta["preset"],
-            # models written before the operator explored by view were trained on the graph's
-            "explore": meta["preset"].get("explore", "graph"),
-            "train_worlds": tuple(meta["preset"]["train_worlds"]),
-            "test_worlds": tuple(meta["preset"]["test_worlds"]),
-        }
-    )
     if test_worlds is not None:
         preset = TrainPreset(**{**preset.__dict__, "test_worlds": tuple(test_worlds)})
     overlap = set(preset.test_worlds) & set(preset.train_worlds)

@@ -158,6 +158,12 @@ def build_protocol(preset: TrainPreset, log: Any = None) -> Protocol:
         f"pool: {len(pool)} frames from {len(preset.train_worlds)} worlds, classes "
         f"{pool.class_counts()} ({seconds['pool']:.0f} s)"
     )
+    if len(pool) <= preset.n_train:
+        raise InvalidInputError(
+            f"Expected a pool of more than the preset's {preset.n_train} training frames from "
+            f"{len(preset.train_worlds)} worlds x {preset.seconds:g} s, got {len(pool)} frames "
+            "(drive longer or in more worlds: --seconds, --train-worlds)"
+        )
     chosen = pool.take(balanced_subset(pool.label, min(preset.n_images, len(pool)), rng))
     a, b = stratified_split(chosen.label, preset.n_train, rng)
     train, rest = chosen.take(a), chosen.take(b)

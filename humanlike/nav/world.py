@@ -73,6 +73,7 @@ OBSTACLE_COLUMNS = ("kind", "cx", "cy", "a", "b", "yaw", "z0", "z1")
 BOX = 0
 CYLINDER = 1
 _CEILING = 2.6  # [m]
+_MAX_SIZE = 1000.0  # [m] the largest floor extent (the coverage grid has 0.2 m cells)
 _ROBOT_GAP = 0.8  # furniture is kept this far apart: a constant-speed robot needs room to turn [m]
 
 
@@ -113,9 +114,26 @@ class World:
                 f"Expected one tag per obstacle ({len(obs)}), got {len(self.tags)}"
             )
         self.obstacles = obs
-        self.nodes = np.asarray(self.nodes, dtype=float).reshape(-1, 2)
-        self.edges = np.asarray(self.edges, dtype=np.int64).reshape(-1, 2)
-        self.rooms = np.asarray(self.rooms, dtype=float).reshape(-1, 4)
+        size = tuple(float(v) for v in self.size)
+        if len(size) != 2 or not all(math.isfinite(v) and 0 < v <= _MAX_SIZE for v in size):
+            raise InvalidInputError(
+                f"Expected size (x, y) of finite positive extents up to {_MAX_SIZE:g} m, got "
+                f"{self.size!r}"
+            )
+        self.size = (size[0], size[1])
+        ceiling = float(self.ceiling)
+        if not (math.isfinite(ceiling) and ceiling > 0):
+            raise InvalidInputError(f"Expected a finite positive ceiling [m], got {self.ceiling!r}")
+        self.ceiling = ceiling
+        for name, cols in (("nodes", 2), ("edges", 2), ("rooms", 4)):
+            a = np.asarray(getattr(self, name), dtype=np.int64 if name == "edges" else float)
+            if a.size == 0:
+                a = a.reshape(0, cols)
+            if a.ndim != 2 or a.shape[1] != cols:
+                raise InvalidInputError(f"Expected {name} to have shape (m, {cols}), got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise InvalidInputError(f"Expected finite {name}, got NaN/inf")
+            setattr(self, name, a)
         if len(self.edges) and (self.edges.min() < 0 or self.edges.max() >= len(self.nodes)):
             raise InvalidInputError(
                 f"Expected edge indices in [0, {len(self.nodes)}), got "
@@ -200,6 +218,8 @@ class World:
                     raise bad(f"obstacle {k} of type 'box' or 'cylinder', got {o['type']!r}")
                 tags.append(str(o.get("tag", "")))
             graph = d.get("graph", {})
+            if not isinstance(graph, dict):
+                raise bad(f"'graph' as an object with nodes and edges, got {type(graph).__name__}")
             size = tuple(float(v) for v in d["size"])
             if len(size) != 2:
                 raise bad(f"size [x, y], got {d['size']!r}")
