@@ -26,7 +26,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
-from typing import Any, Literal, TypeGuard, overload
+from typing import Any, Literal, NoReturn, TypeGuard, overload
 
 import numpy as np
 import torch
@@ -38,7 +38,7 @@ from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH, check_pose_mapping
 from humanlike.datasets.prior import ComfortPrior
-from humanlike.exceptions import InvalidInputError, ModelFileError
+from humanlike.exceptions import DegenerateGeometryError, InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning import ensemble as E
 from humanlike.learning.fast import compile_fast
@@ -73,6 +73,24 @@ def _length_scale(arm_length: object) -> float:
         raise InvalidInputError(f"Expected arm_length > 0 [m] as a number, got {arm_length!r}")
     return REFERENCE_ARM_LENGTH / check_range(
         arm_length, "arm_length", 0.0, None, "[m]", lo_open=True
+    )
+
+
+_MAX_ENTRY = 1e150  # the comfort prior's bound: beyond, its squared norms overflow
+
+
+def _mapped_pose_error(p: NDArray[np.float64], R: NDArray[np.float64]) -> Exception:
+    """Why a :meth:`SwivelModel.pose_predictor` callable got a NaN psi for ``(p, R)``."""
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
+        return InvalidInputError("Expected a finite hand pose, got NaN/inf")
+    big = max(float(np.max(np.abs(p))), float(np.max(np.abs(R))))
+    if big > _MAX_ENTRY:
+        return InvalidInputError(
+            f"Expected the entries of the hand pose within {_MAX_ENTRY:g} in magnitude (larger "
+            f"ones overflow), got {big:.3g}"
+        )
+    return DegenerateGeometryError(
+        f"Expected the mapped wrist off the shoulder, got position {np.asarray(p).tolist()}"
     )
 
 
@@ -364,7 +382,31 @@ class SwivelModel:
             )
         if not np.all(np.isfinite(a)):
             raise InvalidInputError("Expected finite inputs x, got NaN/inf")
+        if a.ndim == 2 and a.shape[0] == 0:
+            raise InvalidInputError(f"Expected at least one input row in x, got shape {a.shape}")
         return a
+
+    def _refuse_nan(self, a: NDArray[np.float64]) -> NoReturn:
+        """Raise why the finite input ``a (d,)`` gave a NaN psi: never return it silently.
+
+        Only a residual model's base gives NaN for finite inputs (a wrist on the shoulder,
+        entries over 1e150); its own check names the cause.
+        """
+        if self.base_ is not None:
+            self.base_.predict(a[None, :])  # raises DegenerateGeometryError / InvalidInputError
+        raise InvalidInputError(f"Expected inputs x with a defined psi, got NaN for {a.tolist()}")
+
+    def _refuse_pose_nan(
+        self, p: NDArray[np.float64], R: NDArray[np.float64], side: str = "right"
+    ) -> NoReturn:
+        """Raise why the hand pose ``(p, R)`` gave a NaN psi, naming the cause."""
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
+            raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+        if self.base_ is not None:
+            self.base_.predict_pose(p, R, side=side)  # raises: degenerate or too large
+        raise InvalidInputError(
+            f"Expected a hand pose with a defined psi, got position {p.tolist()}"
+        )
 
     def _need_std(self) -> None:
         if not self._has_std:
@@ -406,13 +448,20 @@ class SwivelModel:
         """
         a = self._real(x)
         if a.shape == self._ones.shape:
-            # one sample: a cheap finiteness test (the sum of finite inputs is finite)
+            # one sample: a cheap finiteness test (the sum of finite inputs is finite; an
+            # overflowing sum of finite ones goes on); a NaN psi is explained, never returned
             if not math.isfinite(a.dot(self._ones)):
-                raise InvalidInputError("Expected finite inputs x, got NaN/inf")
+                self._check_x(a)
             if return_std:
                 self._need_std()
-                return self.predict_one_std(a)
-            return self.predict_one(a)
+                v = self.predict_one_std(a)
+                if v[0] != v[0]:
+                    self._refuse_nan(a)
+                return v
+            psi = self.predict_one(a)
+            if psi != psi:
+                self._refuse_nan(a)
+            return psi
         a = self._check_x(a)
         if return_std:
             self._need_std()
@@ -603,22 +652,25 @@ class SwivelModel:
                 p, R, s, mirror, e.fpar, e.ipar, e.work, e.eo, e.cal, e.xbuf
             )
             if math.isnan(psi):
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                self._refuse_pose_nan(p, R, side)
             return (psi, sd) if return_std else psi
         net = None if self.base_ is not None else self._net
         if net is not None:
             psi = K.pose_psi(p, R, s, mirror, net.fpar, net.ipar, net.work)
             if math.isnan(psi):
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                self._refuse_pose_nan(p, R, side)
             return (psi, self._b) if return_std else psi
         x = self._x1
         if not K.pose_features(p, R, s, mirror, x):
-            raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+            self._refuse_pose_nan(p, R, side)
         if return_std:
             psi, sd = self.predict_one_std(x)
-            return (-psi if mirror else psi), sd
-        psi = self.predict_one(x)
-        return -psi if mirror else psi
+        else:
+            psi = self.predict_one(x)
+        if psi != psi:
+            self._refuse_pose_nan(p, R, side)
+        psi = -psi if mirror else psi
+        return (psi, sd) if return_std else psi
 
     def pose_predictor(
         self,
@@ -673,13 +725,13 @@ class SwivelModel:
             def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
                 v = ekern(p, R, pre, s, mirror, efpar, eipar, ework, eo, cal, xbuf)
                 if v[0] != v[0]:
-                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                    raise _mapped_pose_error(p, R)
                 return v
 
             def psi_mean(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
                 v = ekern(p, R, pre, s, mirror, efpar, eipar, ework, eo, cal, xbuf)[0]
                 if v != v:
-                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                    raise _mapped_pose_error(p, R)
                 return v
 
             return psi_std if return_std else psi_mean
@@ -690,7 +742,7 @@ class SwivelModel:
         def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
             v = kern(p, R, pre, s, mirror, fpar, ipar, work)
             if v != v:
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                raise _mapped_pose_error(p, R)
             return v
 
         def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
@@ -714,7 +766,7 @@ class SwivelModel:
             def psi_std(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:
                 v = ekern(p, R, pre, efpar, eipar, ework, eo, cal, bw, scratch)
                 if v[0] != v[0]:
-                    raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                    raise _mapped_pose_error(p, R)
                 return v
 
             def psi_mean(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
@@ -730,7 +782,7 @@ class SwivelModel:
         def psi(p: NDArray[np.float64], R: NDArray[np.float64]) -> float:
             v = kern(p, R, pre, fpar, ipar, work, bw, scratch)
             if v != v:
-                raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
+                raise _mapped_pose_error(p, R)
             return v
 
         def psi_b(p: NDArray[np.float64], R: NDArray[np.float64]) -> tuple[float, float]:

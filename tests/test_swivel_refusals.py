@@ -1,0 +1,139 @@
+"""Refusals of the swivel models' public paths that the review of the learning area found open.
+
+A single sample with a wrist on the shoulder or entries over 1e150 gave a silent NaN on a
+residual model where the batch refused; empty batches, bad save paths and member lists, bad
+``adapt`` options; ``compare`` and ``fit`` options that were checked late or ignored.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
+
+torch.set_num_threads(1)
+
+HUGE = (
+    "Expected the entries of x within 1e+150 in magnitude (larger ones overflow), got 1e+200 at [0]"
+)
+ON_SHOULDER = "Expected the wrist off the shoulder, got it on at [0]"
+
+
+@pytest.fixture(scope="module")
+def human():
+    from humanlike.learning import load_swivel
+
+    return load_swivel("human")  # a residual ensemble: its comfort prior gives the NaN
+
+
+# ------------------------------------------------------------------ no silent NaN
+@pytest.mark.parametrize("std", [False, True])
+def test_one_sample_on_the_shoulder_is_refused_like_the_batch(human, std):
+    for x in (np.zeros(6), np.zeros((1, 6))):
+        with pytest.raises(DegenerateGeometryError) as exc:
+            human.predict(x, return_std=std)
+        assert str(exc.value) == ON_SHOULDER
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+@pytest.mark.parametrize("std", [False, True])
+def test_one_huge_sample_is_refused_like_the_batch(human, std):
+    x = np.array([1e200, 0, 0, 0, 0, 0])
+    for a in (x, x[None]):
+        with pytest.raises(InvalidInputError) as exc:
+            human.predict(a, return_std=std)
+        assert str(exc.value) == HUGE
+    # finite entries whose sum overflows are not called NaN/inf
+    with pytest.raises(InvalidInputError, match=r"^Expected the entries of x within 1e\+150"):
+        human.predict(np.full(6, 1e308))
+
+
+@pytest.mark.parametrize("std", [False, True])
+def test_predict_pose_on_the_shoulder_or_huge_is_refused(human, std):
+    R = np.eye(3)
+    for side in ("right", "left"):
+        with pytest.raises(DegenerateGeometryError) as exc:
+            human.predict_pose(np.zeros(3), R, side=side, return_std=std)
+        assert str(exc.value) == "Expected the wrist off the shoulder, got |position| = 0 m"
+        with pytest.raises(InvalidInputError) as exc2:
+            human.predict_pose(np.array([1e200, 0, 0]), R, side=side, return_std=std)
+        assert str(exc2.value) == (
+            "Expected the entries of the hand pose within 1e+150 in magnitude (larger ones "
+            "overflow), got 1e+200"
+        )
+    # a good pose still works on both paths, and the left arm is still mirrored
+    p = np.array([0.2, -0.1, -0.35])
+    assert np.isfinite(human.predict_pose(p, R))
+    psi, sd = human.predict_pose(p, R, side="left", return_std=True)
+    assert np.isfinite(psi) and sd > 0
+
+
+@pytest.mark.parametrize("std", [False, True])
+def test_pose_predictor_names_the_cause_of_a_nan(human, std):
+    f = human.pose_predictor(return_std=std)
+    with pytest.raises(DegenerateGeometryError) as exc:
+        f(np.zeros(3), np.eye(3))
+    assert str(exc.value) == (
+        "Expected the mapped wrist off the shoulder, got position [0.0, 0.0, 0.0]"
+    )
+    with pytest.raises(InvalidInputError) as exc2:
+        f(np.array([1e200, 0.0, 0.0]), np.eye(3))
+    assert str(exc2.value) == (
+        "Expected the entries of the hand pose within 1e+150 in magnitude (larger ones "
+        "overflow), got 1e+200"
+    )
+    with pytest.raises(InvalidInputError) as exc3:
+        f(np.array([np.nan, 0.0, 0.0]), np.eye(3))
+    assert str(exc3.value) == "Expected a finite hand pose, got NaN/inf"
+
+
+def test_an_empty_batch_is_refused(human):
+    with pytest.raises(InvalidInputError) as exc:
+        human.predict(np.zeros((0, 6)))
+    assert str(exc.value) == "Expected at least one input row in x, got shape (0, 6)"
+
+
+# ------------------------------------------------------------------ compare: checked before work
+def _recording(name: str, n: int = 100):
+    """A short position-only recording of a bent arm (the checks run no fit)."""
+    from humanlike.datasets import Demonstration
+
+    t = np.arange(n) * 0.01
+    a = 0.3 * np.sin(3 * t)
+    S = np.zeros((n, 3))
+    E = np.column_stack([np.full(n, 0.05), 0.05 * np.cos(a), np.full(n, -0.3)])
+    W = np.column_stack([np.full(n, 0.3), 0.1 * np.sin(a), np.full(n, -0.35)])
+    return Demonstration(t, S, E, W, name=name, subject="s1")
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"select": {"head": ["cos"]}}, "Expected head in ('angle', 'sincos'), got 'cos'"),
+        ({"select": {"head": ["angle", "sincos"], "foo": [1, 2]}}, None),
+        (
+            {"config": {"base": "prior"}},
+            "Expected 6-D pose inputs for base='prior' (the comfort prior needs the hand "
+            "orientation), got position-only inputs",
+        ),
+        (
+            {"select": {"base": ["none", "prior"]}},
+            "Expected 6-D pose inputs for base='prior' (the comfort prior needs the hand "
+            "orientation), got position-only inputs",
+        ),
+    ],
+)
+def test_compare_refuses_bad_choices_before_any_fit(tmp_path, kw, message):
+    from humanlike.learning.evaluation import run_comparison
+
+    demos = [_recording(n) for n in ("reach", "wipe", "drink")]
+    out = tmp_path / "out"
+    with pytest.raises(InvalidInputError) as exc:
+        run_comparison(demos, models=["ffnn"], quick=True, progress=False, out_dir=out, **kw)
+    if message is None:
+        assert str(exc.value).startswith("Unknown ffnn config option(s) ['foo']; expected some of")
+    else:
+        assert str(exc.value) == message
+    assert not out.exists()  # no folder, no .compare-cache: nothing ran
