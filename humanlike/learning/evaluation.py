@@ -73,10 +73,12 @@ from humanlike.learning.training import (
     BASE_PRIOR_FRAMES,
     _digest,
     cached_base_prior,
+    check_base_inputs,
     circular_mean,
     fit_base_prior,
     make_config,
     remember_base_prior,
+    resolve_base,
     resolve_data,
     train_swivel_model,
 )
@@ -910,10 +912,13 @@ def run_comparison(
         score_all=score_all,
         select=select,
     )
-    if select:
-        candidate_configs(select)  # refuse an empty choice before any work
+    # every model's config with every selected choice, checked before any work: a bad option,
+    # choice or combination (base='prior' on 3-D inputs) fails now, not in a worker
+    choices = candidate_configs(select) if select else [{}]
     for job in {j["model"]: j for j in jobs}.values():
-        make_config(job["model"], **job["config"])  # a bad option fails now, not in a worker
+        for choice in choices:
+            cfg = make_config(job["model"], **dict(job["config"], **choice))
+            check_base_inputs(resolve_base(cfg, bool(use_orientation)), bool(use_orientation))
     out_dir = Path(out_dir)
     out_dir.absolute().parent.mkdir(parents=True, exist_ok=True)
     check_output_dir(out_dir, "out_dir")  # before the work: a bad folder fails now

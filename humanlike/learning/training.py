@@ -185,6 +185,15 @@ def resolve_base(cfg: SwivelConfig, use_orientation: bool) -> SwivelConfig:
     return cfg
 
 
+def check_base_inputs(cfg: SwivelConfig, use_orientation: bool) -> None:
+    """Refuse ``base="prior"`` on position-only inputs (the prior needs the orientation)."""
+    if cfg.base == "prior" and not use_orientation:
+        raise InvalidInputError(
+            "Expected 6-D pose inputs for base='prior' (the comfort prior needs the hand "
+            "orientation), got position-only inputs"
+        )
+
+
 def train_swivel_model(
     kind: str,
     demos: Sequence[Demonstration],
@@ -215,12 +224,8 @@ def train_swivel_model(
         use_orientation = all(d.has_orientation for d in demos)
     t0 = time.perf_counter()
     cfg = resolve_base(cfg, use_orientation)
+    check_base_inputs(cfg, use_orientation)
     if cfg.base == "prior":
-        if not use_orientation:
-            raise InvalidInputError(
-                "Expected 6-D pose inputs for base='prior' (the comfort prior needs the hand "
-                "orientation), got position-only inputs"
-            )
         if base is None:
             base = fit_base_prior(demos)
     else:
