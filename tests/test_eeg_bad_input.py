@@ -258,3 +258,52 @@ def test_write_report_renders_before_writing(results_json, tmp_path):
     with pytest.raises(IndexError):
         write_report(res, out)
     assert not out.exists()
+
+
+# --- eeg run with the imagined runs that are there ---
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """Imagined runs 8 and 12 only (no run 4)."""
+    pytest.importorskip("edfio")
+    from humanlike.eeg.synthetic import synthetic_run, write_edf
+
+    root = tmp_path_factory.mktemp("eeg2")
+    for r in (8, 12):
+        write_edf(synthetic_run(r, duration=42.0, seed=5), root / "S001" / f"S001R{r:02d}.edf")
+    return root
+
+
+def test_episode_trains_on_the_one_other_imagined_run_there(two_runs):
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    rule = dict(threshold=0.6, dwell=1.0, hysteresis=0.0, refractory=2.0)
+    cfg = EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False, **rule)
+    res = run_episode(two_runs, cfg)
+    assert res["train_runs"] == [8] and res["test_run"] == 12 and res["rule"] == rule
+    assert res["selection"] == [] and res["selection_runs"] == []
+    with pytest.raises(InvalidInputError) as e:
+        run_episode(two_runs, EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False))
+    assert str(e.value) == (
+        "Expected two or more training runs to choose the rule's ['threshold', 'dwell', "
+        "'hysteresis', 'refractory'] on, got runs [8]; give them"
+    )
+    with pytest.raises(DataFormatError) as e:  # the held-out run's file is named
+        run_episode(two_runs, EpisodeConfig(run=4, decoder="csp_lda", simulate_arm=False, **rule))
+    assert "expected S001/S001R04.edf, not found" in str(e.value)
+
+
+def test_episode_without_a_training_run(two_runs, tmp_path):
+    import shutil
+
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    (tmp_path / "S001").mkdir()
+    shutil.copy(two_runs / "S001" / "S001R12.edf", tmp_path / "S001")
+    rule = dict(threshold=0.6, dwell=1.0, hysteresis=0.0, refractory=2.0)
+    with pytest.raises(InvalidInputError) as e:
+        run_episode(tmp_path, EpisodeConfig(run=12, simulate_arm=False, **rule))
+    assert str(e.value) == (
+        "Expected run 12 and at least one other imagined run of subject S001, got runs [12]"
+    )

@@ -44,7 +44,7 @@ from humanlike.eeg.decision import (
 )
 from humanlike.eeg.decoders import DECODERS, make_decoder
 from humanlike.eeg.gripper import GraspObject, panda_gripper, simulate_gripper
-from humanlike.eeg.loader import load_runs
+from humanlike.eeg.loader import find_runs, load_run, parse_name
 from humanlike.eeg.preprocessing import WINDOW_S, cut_windows
 from humanlike.eeg.runs import IMAGINED_LEFT_RIGHT
 from humanlike.eeg.streaming import DECISION_STEP_S, Stream, stream_run
@@ -266,6 +266,21 @@ def _cut(run, duration: float | None):
     return r
 
 
+def _imagined_files(root, cfg: EpisodeConfig) -> list:
+    """The files of the subject's imagined left/right runs in ``root``, the held-out run's
+    among them (the subject: ``cfg.subject``, else the first of the folder).
+
+    Raises:
+        EEGFileError: No run in ``root``, or no file of the held-out run (the message names
+            the one expected).
+    """
+    subject = cfg.subject
+    if subject is None:
+        subject = parse_name(find_runs(root)[0])[0]
+    find_runs(root, [subject], [cfg.run])  # names the held-out run's file if it is missing
+    return [f for f in find_runs(root, [subject]) if parse_name(f)[1] in IMAGINED_LEFT_RIGHT]
+
+
 def _inner_streams(train_runs, cfg: EpisodeConfig) -> list[tuple[Stream, tuple, float]]:
     """Each training run streamed through a decoder fitted on the other training run(s)."""
     out = []
@@ -320,8 +335,12 @@ def run_episode(root, cfg: EpisodeConfig | None = None, progress: bool = False) 
     The returned dictionary holds numpy arrays under ``"records"`` (for plots and the
     animation) beside JSON-ready entries.
 
+    The imagined left/right runs of the subject that are in ``root`` are used: the held-out
+    ``run`` must be there, and at least one other to train on (two or more where rule
+    settings are left to choose).
+
     Raises:
-        EEGFileError: A missing or bad recording.
+        EEGFileError: A missing or bad recording (the held-out run's file missing included).
         InvalidInputError: ``run`` is not an imagined left/right run, the checks of
             :class:`EpisodeConfig`, no other imagined run to train on, or rule settings left
             to choose with fewer than two training runs.
@@ -338,10 +357,8 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
     given = {k: getattr(cfg, k) for k in _RULE_KEYS if getattr(cfg, k) is not None}
     DecisionRule(**{**_RULE_DEFAULTS, **given})  # validates what was given
     t_start = time.perf_counter()
-    subjects = None if cfg.subject is None else [cfg.subject]
-    runs = load_runs(root, subjects, list(IMAGINED_LEFT_RIGHT))
-    subject = runs[0].subject if cfg.subject is None else cfg.subject
-    runs = [r for r in runs if r.subject == subject]
+    runs = [load_run(p) for p in _imagined_files(root, cfg)]
+    subject = runs[0].subject
     test = next((r for r in runs if r.run == cfg.run), None)
     train = [r for r in runs if r.run != cfg.run]
     if test is None or not train:
