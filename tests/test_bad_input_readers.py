@@ -268,7 +268,7 @@ def test_write_arm_csv_is_atomic(tmp_path, demo, monkeypatch):
     def broken(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(readers_module.np, "savetxt", broken)
+    monkeypatch.setattr(readers_module, "_csv_rows", broken)
     with pytest.raises(OSError, match="disk full"):
         write_arm_csv(demo.select(slice(0, 5)), p)
     assert p.read_bytes() == before

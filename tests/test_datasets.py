@@ -14,6 +14,7 @@ from humanlike.datasets import (
     MIN_AXIS_ANGLE,
     MIN_ELBOW_OFFSET,
     TASKS,
+    ArmCsvHeaderWarning,
     Demonstration,
     DroppedRowsWarning,
     InconsistentRecordingsError,
@@ -311,7 +312,9 @@ def test_forward_hint_sets_the_heading_of_single_arm_files(tmp_path, demos):
     """A recording in a camera frame (y up, subject facing the camera) with forward given."""
     d = demos[0].select(slice(0, 200))
     C = np.array([[0.0, -1, 0], [0, 0, 1], [-1, 0, 0]])  # x fwd, y left, z up -> camera
-    cam = Demonstration(t=d.t, shoulder=d.shoulder @ C.T, elbow=d.elbow @ C.T, wrist=d.wrist @ C.T)
+    cam = Demonstration(
+        t=d.t, shoulder=d.shoulder @ C.T, elbow=d.elbow @ C.T, wrist=d.wrist @ C.T, down=[0, -1, 0]
+    )
     p = write_arm_csv(cam, tmp_path / "cam.csv")
     back = read_arm_csv(p, down="0,-1,0", forward="0,0,-1")
     np.testing.assert_allclose(back.features(), d.features(False), atol=1e-6)
@@ -403,6 +406,7 @@ def _write_named(folder: Path, demo: Demonstration, stem: str, scale: float = 1.
         shoulder=demo.shoulder * scale,
         elbow=demo.elbow * scale,
         wrist=demo.wrist * scale,
+        side="left" if stem.endswith("_L") else demo.side,  # the header agrees with the name
     )
     return write_arm_csv(d, folder / f"{stem}.csv")
 
@@ -441,10 +445,12 @@ def test_load_parses_names_reads_subfolders_and_filters_sides(tmp_path, demos):
         ),
     ):
         load_demonstrations(tmp_path / "left" / "ADL001_FL3_L.csv", side="right")
-    # a name that says no side is read as the side asked for (right by default)
+    # a name that says no side is read as the side asked for, else as its header says (right);
+    # asked for the other side, the reader warns that the header says otherwise
     p = _write_named(tmp_path / "other", d, "session")
     assert load_demonstrations(p)[0].side == "right"
-    assert load_demonstrations(p, side="left")[0].side == "left"
+    with pytest.warns(ArmCsvHeaderWarning, match=r"line 3: the header comment gives side = right"):
+        assert load_demonstrations(p, side="left")[0].side == "left"
     plain = load_demonstrations(p)[0]
     assert plain.subject == "" and plain.repetition is None and "name_pattern" not in plain.meta
     with pytest.raises(InvalidInputError, match=r"Expected side 'right', 'left' or None"):

@@ -49,6 +49,7 @@ from humanlike.datasets.prior import ComfortPrior, load_prior
 from humanlike.datasets.readers import (
     ARM_CSV_COLUMNS,
     ARM_CSV_QUAT_COLUMNS,
+    ArmCsvHeaderWarning,
     DroppedRowsWarning,
     TooManyDropoutsError,
     load_demonstrations,
@@ -78,6 +79,7 @@ __all__ = [
     "NEUTRAL_HAND",
     "REFERENCE_ARM_LENGTH",
     "TASKS",
+    "ArmCsvHeaderWarning",
     "ComfortPrior",
     "Demonstration",
     "DroppedRowsWarning",

@@ -24,6 +24,30 @@ that same frame. Gravity is given with ``down=`` (``(0, 0, -1)`` for a z-up fram
 for a y-up camera); the subject's forward direction with ``forward=`` (default: the file's x axis
 made horizontal).
 
+**Arm CSV header comment.** :func:`write_arm_csv` writes what the numbers alone do not say as
+``key = value`` comment lines above the column names, after a first line that marks the file as
+ours (here the file of ``read_human_assembly("Task1_Human1_trial1.txt")``)::
+
+    # humanlike arm CSV: Task1_Human1_trial1
+    # down = 0.0,1.0,0.0
+    # side = right
+    # left = 0.350482240319252,0.007821545004844666,0.024000048637390137
+    t,shoulder_x,shoulder_y,shoulder_z,elbow_x,elbow_y,elbow_z,wrist_x,wrist_y,wrist_z
+
+``down`` and ``side`` always, ``left`` (the subject's left direction, from the shoulder line)
+and ``forward = x,y,z`` only when the recording has them; vectors as three comma-separated
+numbers in the file's frame. :func:`read_arm_csv` takes each of them from the header when its
+caller does not pass it; an argument that is passed wins, and an :class:`ArmCsvHeaderWarning`
+says so when it disagrees with the header (a ``forward=`` given replaces the header's ``left``
+and ``forward`` together, as both set the heading). Only files whose first comment starts with
+``humanlike arm CSV`` are read this way (the older one-line form ``# humanlike arm CSV: NAME;
+down = ...; side = ...`` too); other comments are ignored. The numbers are written to full
+double precision, so ``read_arm_csv(write_arm_csv(demo, path))`` gives back the same times,
+positions, down, side and heading bit for bit, and the hand quaternions to rounding (below
+1e-15: the Demonstration makes them unit again); its :meth:`~Demonstration.target_psi` is the
+same and its :meth:`~Demonstration.features` agree to rounding. The name is the file stem;
+subject, task, repetition and ``meta`` are not written.
+
 **Sets** (:func:`load_demonstrations`): folders are read with their subfolders; each file's name
 gives its subject, task, repetition and arm side (:mod:`humanlike.datasets.naming`); the set is
 checked for one frame and one length unit (:func:`humanlike.datasets.check_consistent`).
@@ -36,7 +60,7 @@ import os
 import re
 import stat
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +86,7 @@ __all__ = [
     "ARM_CSV_COLUMNS",
     "ARM_CSV_QUAT_COLUMNS",
     "MAX_FILE_BYTES",
+    "ArmCsvHeaderWarning",
     "DroppedRowsWarning",
     "TooManyDropoutsError",
     "read_arm_csv",
@@ -92,6 +117,10 @@ HUMAN_ASSEMBLY_RATE = 30.0
 
 class DroppedRowsWarning(UserWarning):
     """Rows with missing values were dropped by a reader (see the bad-row policy)."""
+
+
+class ArmCsvHeaderWarning(UserWarning):
+    """An argument of :func:`read_arm_csv` disagrees with the file's header comment (it wins)."""
 
 
 class TooManyDropoutsError(DataFormatError):
@@ -244,16 +273,18 @@ def _columns(path: Path, header: list[str]) -> dict[str, int]:
 
 def _read_table(
     path: Path, sep: str | None
-) -> tuple[list[str] | None, NDArray[np.float64], NDArray[np.int64], list[str]]:
-    """Parse a delimited numeric table; return header, values (NaN for missing), line numbers.
+) -> tuple[list[str] | None, NDArray[np.float64], NDArray[np.int64], list[tuple[int, str]]]:
+    """Parse a delimited numeric table.
 
-    ``sep=None`` means whitespace and no header. Broken rows raise DataFormatError.
+    Returns the header, the values (NaN for missing), their line numbers and the ``#`` comments
+    as ``(line number, text after the #)``. ``sep=None`` means whitespace and no header. Broken
+    rows raise DataFormatError.
     """
     text = _read_text(path)
     header: list[str] | None = None
     rows: list[list[float]] = []
     linenos: list[int] = []
-    comments: list[str] = []
+    comments: list[tuple[int, str]] = []
     broken: list[tuple[int, str]] = []
     ncol: int | None = None
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -261,7 +292,7 @@ def _read_table(
         if not line:
             continue
         if line.startswith("#"):
-            comments.append(line[1:].strip())
+            comments.append((lineno, line[1:].strip()))
             continue
         fields = [f.strip() for f in (line.split(sep) if sep else line.split())]
         if sep is not None and header is None:
@@ -335,11 +366,81 @@ def _arm_ok(S: NDArray[np.float64], E: NDArray[np.float64], W: NDArray[np.float6
 
 
 # ---------------------------------------------------------------------- arm CSV
+_ARM_CSV_MARK = "humanlike arm CSV"  # the first comment of a file of write_arm_csv
+
+_HEADER_KEYS = ("down", "side", "left", "forward")
+_HEADER_LINE = re.compile(r"^\s*([a-z_]+)\s*=\s*(.*?)\s*$")
+
+
+def _fmt_vector(v: NDArray[np.float64]) -> str:
+    """Three numbers, each the shortest text that reads back as the same double."""
+    return ",".join(repr(float(x)) for x in v)
+
+
+def _arm_csv_header(
+    p: Path, comments: list[tuple[int, str]], first_row: int
+) -> dict[str, tuple[int, Any]]:
+    """``key -> (line, value)`` of the header comment (see the module docstring); {} if not ours.
+
+    Raises:
+        DataFormatError: A key given twice, a side that is not right/left, or a vector that is
+            not three finite numbers (the line named).
+    """
+    above = [(ln, c) for ln, c in comments if ln < first_row]
+    if not above or not above[0][1].startswith(_ARM_CSV_MARK):
+        return {}
+    out: dict[str, tuple[int, Any]] = {}
+    for ln, text in above:
+        parts = text.split(";")
+        for part in parts[1:] if text.startswith(_ARM_CSV_MARK) else parts:
+            m = _HEADER_LINE.match(part)
+            if m is None or m.group(1) not in _HEADER_KEYS:
+                continue
+            key, val = m.group(1), m.group(2)
+            if key in out:
+                raise DataFormatError(
+                    f"{p}: line {ln}: expected {key} once in the header comment, got it again "
+                    f"(first at line {out[key][0]})"
+                )
+            if key == "side":
+                if val not in ("right", "left"):
+                    raise DataFormatError(
+                        f"{p}: line {ln}: expected side = right or left in the header comment, "
+                        f"got {val!r}"
+                    )
+                out[key] = (ln, val)
+                continue
+            try:
+                vec = parse_vector(val, key)
+            except InvalidInputError:
+                raise DataFormatError(
+                    f"{p}: line {ln}: expected {key} as three numbers like '0,0,-1' in the "
+                    f"header comment, got {val!r}"
+                ) from None
+            if key in ("left", "forward"):  # as the Demonstration keeps them: not made unit
+                vec = np.array([float(x) for x in re.split(r"[,\s]+", val.strip()) if x])
+            out[key] = (ln, vec)
+    return out
+
+
+def _same_direction(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    return bool(np.allclose(a / np.linalg.norm(a), b / np.linalg.norm(b), rtol=0.0, atol=1e-9))
+
+
+def _header_mismatch(p: Path, line: int, key: str, header: str, given: str) -> None:
+    warnings.warn(
+        f"{p}: line {line}: the header comment gives {key} = {header}, the argument "
+        f"{given}; using the argument",
+        ArmCsvHeaderWarning,
+        stacklevel=3,
+    )
+
+
 def read_arm_csv(
     path: str | Path,
-    down: ArrayLike | str = (0.0, 0.0, -1.0),
+    down: ArrayLike | str | None = None,
     *,
-    side: str = "right",
+    side: str | None = None,
     forward: ArrayLike | str | None = None,
     bad_rows: str = "drop",
     name: str | None = None,
@@ -350,9 +451,12 @@ def read_arm_csv(
 
     Args:
         path: CSV file.
-        down: Gravity direction in the file's frame (3-vector or ``"0,0,-1"``).
-        side: Which arm was recorded, ``"right"`` or ``"left"``.
-        forward: The subject's forward direction in the file's frame; default the x axis.
+        down: Gravity direction in the file's frame (3-vector or ``"0,0,-1"``); default the
+            header's ``down`` (see the module docstring), else ``(0, 0, -1)``.
+        side: Which arm was recorded, ``"right"`` or ``"left"``; default the header's, else
+            ``"right"``.
+        forward: The subject's forward direction in the file's frame; default the header's
+            ``left``/``forward``, else the x axis. When given, the header's ``left`` is not used.
         bad_rows: ``"drop"`` or ``"raise"`` (see the bad-row policy).
         name: Demonstration name; default the file stem.
         subject: Subject label.
@@ -365,14 +469,44 @@ def read_arm_csv(
         InvalidInputError: ``path`` is missing, a folder, a symlink loop or not a regular file
             (a FIFO, a device), or a bad ``side``, ``down``, ``forward`` or ``bad_rows``.
         DataFormatError: Missing or duplicated columns, malformed rows (with their line
-            numbers), too many dropouts, or a file over :data:`MAX_FILE_BYTES`.
+            numbers), too many dropouts, a file over :data:`MAX_FILE_BYTES`, or a bad header
+            comment (a key twice, a bad side or vector).
+
+    Warns:
+        ArmCsvHeaderWarning: ``down``, ``side`` or ``forward`` is passed and disagrees with the
+            header comment (the argument is used).
     """
     _check_policy(bad_rows)
-    _check_side(side)
+    if side is not None:
+        _check_side(side)
     p = _check_path(path)
-    down_v = parse_vector(down, "down")
+    down_v = None if down is None else parse_vector(down, "down")
     fwd = None if forward is None else parse_vector(forward, "forward")
-    header, data, linenos, _ = _read_table(p, ",")
+    header, data, linenos, comments = _read_table(p, ",")
+    meta = _arm_csv_header(p, comments, int(linenos[0]))
+    if "down" in meta:
+        ln, hdown = meta["down"]
+        if down_v is None:
+            down_v = hdown
+        elif not _same_direction(down_v, hdown):
+            _header_mismatch(p, ln, "down", _fmt_vector(hdown), f"down={_fmt_vector(down_v)}")
+    if "side" in meta:
+        ln, hside = meta["side"]
+        if side is None:
+            side = hside
+        elif side != hside:
+            _header_mismatch(p, ln, "side", hside, f"side={side!r}")
+    left_v = None
+    if fwd is None:
+        left_v = meta["left"][1] if "left" in meta else None
+        fwd = meta["forward"][1] if "forward" in meta else None
+    else:
+        for key in ("left", "forward"):
+            if key in meta and (key == "left" or not _same_direction(fwd, meta[key][1])):
+                ln, hv = meta[key]
+                _header_mismatch(p, ln, key, _fmt_vector(hv), f"forward={_fmt_vector(fwd)}")
+    use_down = np.array([0.0, 0.0, -1.0]) if down_v is None else down_v
+    use_side = "right" if side is None else side
     assert header is not None
     cols = _columns(p, header)
     missing = [c for c in ARM_CSV_COLUMNS if c not in cols]
@@ -425,8 +559,9 @@ def read_arm_csv(
         name=name or p.stem,
         subject=subject,
         task=task,
-        down=down_v,
-        side=side,
+        down=use_down,
+        side=use_side,
+        left=left_v,
         forward=fwd,
         source=str(p),
         dropped_lines=dropped,
@@ -437,8 +572,10 @@ def read_arm_csv(
 def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
     """Write a demonstration in the arm CSV format (positions in its own frame), atomically.
 
-    The ``down`` direction and arm side are written as ``#`` comment lines for the reader of the
-    file; pass them again to :func:`read_arm_csv`.
+    Its ``down``, ``side`` and, when set, ``left`` and ``forward`` go into the header comment
+    (see the module docstring), every number at full double precision, so that
+    :func:`read_arm_csv` reads back the same demonstration without arguments (the hand
+    quaternions to rounding).
 
     Raises:
         InvalidInputError: ``demo`` is not a Demonstration, or ``path`` is not a path, is a
@@ -453,12 +590,24 @@ def write_arm_csv(demo: Demonstration, path: str | Path) -> Path:
         cols += list(ARM_CSV_QUAT_COLUMNS)
         parts.append(demo.hand_quat)
     table = np.hstack(parts)
-    d = ",".join(f"{x:g}" for x in demo.down)
+    name = " ".join(str(demo.name).replace(";", ",").split())  # one line, no header keys
+    lines = [f"# {_ARM_CSV_MARK}: {name}", f"# down = {_fmt_vector(demo.down)}"]
+    lines.append(f"# side = {demo.side}")
+    for key in ("left", "forward"):
+        v = getattr(demo, key)
+        if v is not None:
+            lines.append(f"# {key} = {_fmt_vector(v)}")
+    lines.append(",".join(cols))
     with atomic_path(p) as tmp, tmp.open("w", encoding="utf-8") as fh:
-        fh.write(f"# humanlike arm CSV: {demo.name}; down = {d}; side = {demo.side}\n")
-        fh.write(",".join(cols) + "\n")
-        np.savetxt(fh, table, delimiter=",", fmt="%.9g")
+        fh.write("\n".join(lines) + "\n")
+        fh.writelines(_csv_rows(table))
     return p
+
+
+def _csv_rows(table: NDArray[np.float64]) -> Iterator[str]:
+    """The rows of ``table`` as CSV lines, each number the shortest text of the same double."""
+    for row in table.tolist():
+        yield ",".join(map(repr, row)) + "\n"
 
 
 # ---------------------------------------------------------------------- Kinect v2
@@ -713,8 +862,8 @@ def _read_one(
     use_side = side or named_side or "right"
     kind = _sniff(p)
     kw: dict[str, Any] = {} if down is None else {"down": down}
-    if kind == "arm_csv":
-        d = read_arm_csv(p, side=use_side, bad_rows=bad_rows, forward=forward, **kw)
+    if kind == "arm_csv":  # with no side named, the file's header comment says it, else right
+        d = read_arm_csv(p, side=side or named_side, bad_rows=bad_rows, forward=forward, **kw)
     elif kind == "kinect":
         d = read_kinect_csv(p, side=use_side, bad_rows=bad_rows, **kw)
     else:
