@@ -102,6 +102,22 @@ def test_unknown_task_and_split_are_refused():
         TaskEnv("val")
 
 
+def test_a_bad_action_is_refused_before_the_state_changes():
+    from humanlike.nav.imitation.exceptions import PolicyOutputError
+
+    env = TaskEnv(n_worlds=2)
+    env.reset(0, 0)
+    for bad in (np.zeros(3), [float("nan"), 0.0], "go"):
+        with pytest.raises(PolicyOutputError, match="expected"):
+            env.step(bad)
+        with pytest.raises(PolicyOutputError):
+            env.danger(bad, 1.0)
+    with pytest.raises(InvalidInputError, match="Expected horizon a finite time >= 0"):
+        env.danger([0.0, 0.0], float("nan"))
+    _, info = env.step([0.5, 0.0])  # the episode goes on (a NaN speed was kept before)
+    assert np.isfinite(info.clearance) and info.time > 0
+
+
 def test_depth_mapping_near_bright_missing_black():
     d = np.array([[0.0, 0.8, 4.0, 2.4]], dtype=np.float32)
     np.testing.assert_allclose(depth_to_input(d, 0.8, 4.0)[0], [[0.0, 1.0, 0.0, 0.5]])

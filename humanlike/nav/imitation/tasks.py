@@ -54,7 +54,7 @@ from humanlike.exceptions import InvalidInputError
 from humanlike.nav.base import DiffDriveBase
 from humanlike.nav.camera import DepthCamera
 from humanlike.nav.collision import clearance, first_hit
-from humanlike.nav.imitation.protocol import StepInfo, check_task
+from humanlike.nav.imitation.protocol import StepInfo, check_action, check_task
 from humanlike.nav.world import World, generate_world
 
 __all__ = [
@@ -369,10 +369,16 @@ class TaskEnv:
         return a, w
 
     def step(self, action: NDArray[np.float64]) -> tuple[NDArray[np.float32], StepInfo]:
-        """Apply ``action`` ``(a [m/s^2], w [rad/s])`` for one step (module docstring)."""
+        """Apply ``action`` ``(a [m/s^2], w [rad/s])`` for one step (module docstring).
+
+        Raises:
+            InvalidInputError: ``step`` before ``reset``.
+            PolicyOutputError: ``action`` is not 2 finite numbers (checked before the state
+                changes, so the episode can go on with a good action).
+        """
         if self.spec is None:
             raise InvalidInputError("expected reset() before step(), got step() first")
-        a, w = self._clip(np.asarray(action, dtype=float))
+        a, w = self._clip(check_action(action))
         self._v = float(np.clip(self._v + a * self.dt, 0.0, self.v_max))
         r = self.base.step(self._world, self._pose, w, self.dt, self._v)
         self._pose = r.pose
@@ -392,8 +398,19 @@ class TaskEnv:
         return self.observation(), info
 
     def danger(self, action: NDArray[np.float64], horizon: float) -> bool:
-        """Whether holding ``action`` for ``horizon`` [s] from now collides (0.05 s sub-steps)."""
-        a, w = self._clip(np.asarray(action, dtype=float))
+        """Whether holding ``action`` for ``horizon`` [s] from now collides (0.05 s sub-steps).
+
+        Raises:
+            PolicyOutputError: ``action`` is not 2 finite numbers.
+            InvalidInputError: ``horizon`` is not a finite number >= 0.
+        """
+        a, w = self._clip(check_action(action))
+        if not (
+            isinstance(horizon, (int, float, np.floating, np.integer))
+            and math.isfinite(horizon)
+            and horizon >= 0
+        ):
+            raise InvalidInputError(f"Expected horizon a finite time >= 0 [s], got {horizon!r}")
         x, y, th = (float(v) for v in self._pose)
         v = self._v
         n = max(1, int(math.ceil(horizon / 0.05)))
