@@ -137,3 +137,41 @@ def test_compare_refuses_bad_choices_before_any_fit(tmp_path, kw, message):
     else:
         assert str(exc.value) == message
     assert not out.exists()  # no folder, no .compare-cache: nothing ran
+
+
+# ------------------------------------------------------------------ no raw Python exceptions
+@pytest.mark.parametrize(("path", "got"), [(123, "int"), (None, "NoneType"), (b"x", "bytes")])
+def test_save_refuses_a_path_that_is_not_one(human, path, got):
+    with pytest.raises(InvalidInputError) as exc:
+        human.save(path)
+    assert str(exc.value) == f"Expected path as a file name (str or os.PathLike), got {got}"
+
+
+def test_from_members_refuses_what_is_not_a_list_of_models():
+    from humanlike.learning import SwivelModel
+
+    for value, got in ((None, "NoneType"), (5, "int"), ("abc", "str")):
+        with pytest.raises(InvalidInputError) as exc:
+            SwivelModel.from_members(value)  # type: ignore[arg-type]
+        assert str(exc.value) == f"Expected models as a sequence of SwivelModel, got {got}"
+    with pytest.raises(InvalidInputError) as exc:
+        SwivelModel.from_members([1, "a"])  # type: ignore[list-item]
+    assert str(exc.value) == "Expected SwivelModel members, got ['int', 'str']"
+
+
+def test_adapt_refuses_a_file_name_a_negative_seed_and_zero_epochs(human):
+    with pytest.raises(InvalidInputError) as exc:
+        human.adapt("path.csv")  # type: ignore[arg-type]
+    assert str(exc.value) == (
+        "Expected one or more Demonstration objects to adapt to (read files with "
+        "humanlike.datasets.load_demonstrations), got str"
+    )
+    with pytest.raises(InvalidInputError) as exc:
+        human.adapt([], seed=-1)
+    assert str(exc.value) == "Expected seed an integer in 0..9223372036854775807, got -1"
+    for method in ("finetune", "offset+finetune"):
+        with pytest.raises(InvalidInputError) as exc:
+            human.adapt([], epochs=0, method=method)
+        assert str(exc.value) == (f"Expected epochs an integer >= 1 for method {method!r}, got 0")
+    with pytest.raises(InvalidInputError, match=r"^Expected one or more Demonstration"):
+        human.adapt([], epochs=0, method="offset")  # epochs unused: the data is refused

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable, Sequence
+import os
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -426,6 +427,11 @@ def adaptation_frames(
     """
     if isinstance(demos, Demonstration):
         demos = [demos]
+    if isinstance(demos, (str, bytes, os.PathLike)) or not isinstance(demos, Iterable):
+        raise InvalidInputError(
+            "Expected one or more Demonstration objects to adapt to (read files with "
+            f"humanlike.datasets.load_demonstrations), got {type(demos).__name__}"
+        )
     demos = list(demos)
     if not demos or not all(isinstance(d, Demonstration) for d in demos):
         raise InvalidInputError(

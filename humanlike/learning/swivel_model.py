@@ -33,7 +33,7 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from humanlike._checks import as_real_array, check_range
-from humanlike._io import atomic_path, check_output_file
+from humanlike._io import as_path, atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH, check_pose_mapping
@@ -261,7 +261,14 @@ class SwivelModel:
             InvalidInputError: No models, ensembles among them, or members that differ in kind,
                 config (other than the seed), inputs or normalisation.
         """
+        if isinstance(models, (str, bytes)) or not isinstance(models, Sequence):
+            raise InvalidInputError(
+                f"Expected models as a sequence of SwivelModel, got {type(models).__name__}"
+            )
         models = list(models)
+        strays = [type(m).__name__ for m in models if not isinstance(m, SwivelModel)]
+        if strays:
+            raise InvalidInputError(f"Expected SwivelModel members, got {strays}")
         if not models or any(m.n_members != 1 for m in models):
             raise InvalidInputError(
                 f"Expected one or more single-network models, got members "
@@ -948,8 +955,13 @@ class SwivelModel:
             raise InvalidInputError(f"Expected method in {E.ADAPT_METHODS}, got {method!r}")
         if layers not in ("all", "last"):
             raise InvalidInputError(f"Expected layers 'all' or 'last', got {layers!r}")
-        if not (isinstance(epochs, int) and epochs >= 0):
-            raise InvalidInputError(f"Expected epochs as an int >= 0, got {epochs!r}")
+        least = 0 if method == "offset" else 1  # fine-tuning for 0 epochs does nothing
+        if not (isinstance(epochs, int) and not isinstance(epochs, bool) and epochs >= least):
+            raise InvalidInputError(
+                f"Expected epochs an integer >= {least} for method {method!r}, got {epochs!r}"
+            )
+        if not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed <= MAX_SEED):
+            raise InvalidInputError(f"Expected seed an integer in 0..{MAX_SEED}, got {seed!r}")
         if not (math.isfinite(lr) and lr > 0 and math.isfinite(anchor) and anchor >= 0):
             raise InvalidInputError(f"Expected lr > 0 and anchor >= 0, got {lr!r}, {anchor!r}")
         if recalibrate not in (True, False, "halves", "recording"):
@@ -1036,7 +1048,7 @@ class SwivelModel:
         """
         from safetensors.torch import save_file
 
-        p = check_output_file(path, "path")
+        p = check_output_file(as_path(path, "path"), "path")
         tensors = {
             f"module.{k}": v.detach().contiguous() for k, v in self.module.state_dict().items()
         }
