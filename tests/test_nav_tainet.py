@@ -59,6 +59,9 @@ def test_prepare_scales_and_refuses_bad_images():
     bad[3, 3] = np.nan
     with pytest.raises(DepthImageError, match="got NaN/inf at 1 pixel"):
         prepare(bad)
+    bad[3, 3], bad[4, 4] = -1.0, -0.5
+    with pytest.raises(DepthImageError, match="got 2 negative pixel"):
+        prepare(bad)
 
 
 def test_decision_rules():

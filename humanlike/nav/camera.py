@@ -411,7 +411,8 @@ def check_depth_image(img: object, shape: tuple[int, int] = (120, 160), batch: b
 
     Raises:
         DepthImageError: ``Expected a depth image of shape (120, 160) [m], got shape (...)``,
-            or ``... to be finite ..., got NaN/inf`` (missing pixels are 0, never NaN).
+            ``... to be finite ..., got NaN/inf`` (missing pixels are 0, never NaN), or
+            ``Expected depths >= 0 [m] ...``.
     """
     a = np.asarray(img)
     if a.dtype.kind not in "fiu":
@@ -426,5 +427,10 @@ def check_depth_image(img: object, shape: tuple[int, int] = (120, 160), batch: b
         raise DepthImageError(
             "Expected a finite depth image [m] (missing pixels are 0), got NaN/inf at "
             f"{int(np.count_nonzero(~np.isfinite(a)))} pixel(s)"
+        )
+    if a.size and a.min() < 0:
+        raise DepthImageError(
+            "Expected depths >= 0 [m] (missing pixels are 0), got "
+            f"{int(np.count_nonzero(a < 0))} negative pixel(s), the least {float(a.min()):.3g}"
         )
     return a.astype(np.float32, copy=False)
