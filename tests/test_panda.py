@@ -245,7 +245,8 @@ def test_non_arms_are_refused_with_a_clear_error(panda):
     with pytest.raises(
         RobotModelError,
         match=r"^Expected the LWR4 \(load_robot\('kuka_lwr4'\)\) for teleop_mount 'shoulder', got "
-        r"'panda': the rotated mounts rebuild the LWR4; use teleop_mount='upright' on this arm$",
+        r"Arm 'panda' from .*panda\.urdf: the rotated mounts rebuild the stock LWR4 "
+        r"\(robots/kuka_lwr4/kuka_lwr4\.urdf\); use teleop_mount='upright' on this arm$",
     ):
         run_scenario(panda, ScenarioConfig(name="teleop", teleop_mount="shoulder"))
 

@@ -3,8 +3,11 @@
 ``impedance`` and ``nullspace`` run on any 7-DoF :class:`~humanlike.kinematics.Arm` (the LWR4,
 the Panda, an arm of ``load_robot(urdf=...)``): they start at the arm's ``home`` configuration,
 hold the hand at its pose there and sweep psi about its swivel angle there
-(:func:`scenario_start`). ``teleop`` needs an S-R-S arm (the LWR4: its mounts and its closed-form
-start configuration).
+(:func:`scenario_start`). ``teleop`` runs upright on any of them too (the workspace mapping
+from the arm's shoulder point and segment lengths, the start from ``arm.ik``: closed-form on an
+S-R-S arm, numeric otherwise); its rotated mounts rebuild the stock LWR4 and refuse another arm,
+and a first target that no configuration within the joint limits reaches is a ``ControlError``
+(the human arms with the default workspace shift: pass ``teleop_offset``).
 
 * ``impedance``: the hand tracks a slow circle (radius 3 cm, 0.25 Hz) while an *unknown* push
   of ``force`` N (default 15 N, along the base y axis) acts on the hand from t = 1 s, with an
@@ -38,6 +41,7 @@ from humanlike.control.simulation import SimulationConfig, StepWrench, simulate
 from humanlike.control.teleop import (
     TELEOP_MOUNTS,
     HumanSwivelSource,
+    check_mountable,
     mounted_lwr4,
     start_configuration,
     teleop_trajectory,
@@ -51,6 +55,7 @@ __all__ = [
     "SCENARIOS",
     "ScenarioConfig",
     "ScenarioResult",
+    "check_arm",
     "run_scenario",
     "nominal_pose",
     "scenario_start",
@@ -223,14 +228,16 @@ def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
 def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
     T = cfg.duration or (30.0 if cfg.full else 6.0)
+    model = None
+    if cfg.swivel_model and cfg.swivel_model != "recorded":
+        from humanlike.learning.swivel_model import load_swivel  # torch: only when asked
+
+        model = load_swivel(cfg.swivel_model)  # first: a missing file fails before the work
     target, psi_rec, mp = teleop_trajectory(arm, cfg, T)
     source: Callable | None = None
     psi_fn: Callable[[float], float] | None = psi_rec
     src = "recorded psi (oracle)"
-    if cfg.swivel_model and cfg.swivel_model != "recorded":
-        from humanlike.learning.swivel_model import load_swivel  # torch: only when asked
-
-        model = load_swivel(cfg.swivel_model)
+    if model is not None:
         if model.n_features_ == 6 and mp["position_only"]:
             raise InvalidInputError(
                 f"Expected a recording with hand orientations for the 6-D swivel model "
@@ -301,29 +308,45 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
     return ScenarioResult(main, {"main": runs["with_swivel"], **runs})
 
 
-def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
-    """Run one scenario on ``arm``: any 7-DoF :class:`~humanlike.kinematics.Arm` (for
-    ``teleop`` the mounts other than ``upright`` need the LWR4: they rebuild it with a rotated
-    base; on an arm without closed-form IK the start is the numeric ``arm.ik``).
+def check_arm(arm, scenario: str) -> None:
+    """Refuse what is not a 7-DoF :class:`~humanlike.kinematics.Arm` for ``scenario``.
 
     Raises:
-        InvalidInputError: Unknown scenario name.
-        RobotModelError: ``arm`` is not a 7-DoF arm, or a rotated teleop mount on another arm
-            than the LWR4.
+        RobotModelError: Another robot (the OP3 upper body, ...); the message names it.
     """
-    if cfg.name not in SCENARIOS:
-        raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
     if not isinstance(arm, Arm):
         raise RobotModelError(
             f"Expected a 7-DoF arm (humanlike.kinematics.Arm, e.g. load_robot('kuka_lwr4') or "
-            f"load_robot('panda')) for scenario {cfg.name!r}, got {type(arm).__name__} "
+            f"load_robot('panda')) for scenario {scenario!r}, got {type(arm).__name__} "
             f"{getattr(arm, 'name', '')!r}"
         )
-    if cfg.name == "teleop" and cfg.teleop_mount != "upright" and arm.name != "kuka_lwr4":
-        raise RobotModelError(
-            f"Expected the LWR4 (load_robot('kuka_lwr4')) for teleop_mount "
-            f"{cfg.teleop_mount!r}, got {arm.name!r}: the rotated mounts rebuild the LWR4; use "
-            "teleop_mount='upright' on this arm"
+
+
+def run_scenario(arm, cfg: ScenarioConfig) -> ScenarioResult:
+    """Run one scenario on ``arm``: any 7-DoF :class:`~humanlike.kinematics.Arm` (for
+    ``teleop`` the mounts other than ``upright`` need the stock LWR4: they rebuild it with a
+    rotated base; on an arm without closed-form IK the start is the numeric ``arm.ik``).
+
+    Raises:
+        InvalidInputError: Unknown scenario name, a ``duration`` shorter than one control step
+            (``controller.dt``).
+        RobotModelError: ``arm`` is not a 7-DoF arm, or a rotated teleop mount on another arm
+            than the stock LWR4 (a copy of its URDF included).
+        ControlError: teleop: no configuration within the joint limits reaches the first
+            target at any swivel angle (shift it with ``teleop_offset``).
+        ModelFileError: teleop: a ``swivel_model`` that is not a readable model file or a
+            shipped model's name.
+    """
+    if cfg.name not in SCENARIOS:
+        raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
+    check_arm(arm, cfg.name)
+    dt = cfg.controller.dt
+    if cfg.duration is not None and not cfg.duration >= dt:
+        raise InvalidInputError(
+            f"Expected ScenarioConfig.duration of at least one control step ({dt} s), got "
+            f"{cfg.duration}"
         )
+    if cfg.name == "teleop" and cfg.teleop_mount != "upright":
+        check_mountable(arm, f"teleop_mount {cfg.teleop_mount!r}")
     fn = {"impedance": _impedance, "nullspace": _nullspace, "teleop": _teleop}[cfg.name]
     return fn(arm, cfg)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -26,6 +27,9 @@ from numpy.typing import NDArray
 
 from humanlike.exceptions import ControlError, InvalidInputError, RobotModelError
 from humanlike.kinematics.lwr4 import load_kuka_lwr4
+from humanlike.kinematics.resources import robot_dir
+from humanlike.kinematics.srs import SRSArm
+from humanlike.swivel.angles import wrap_angle
 
 __all__ = [
     "HumanSwivelSource",
@@ -33,6 +37,7 @@ __all__ = [
     "TELEOP_MOUNTS",
     "TELEOP_MOUNT_OFFSETS",
     "TELEOP_MOUNT_HAND_RPY",
+    "check_mountable",
     "mounted_lwr4",
     "start_configuration",
     "teleop_trajectory",
@@ -315,6 +320,29 @@ def teleop_trajectory(arm, cfg: TeleopOptions, duration: float):
     return target, psi_rec, mapping
 
 
+def check_mountable(arm, what: str) -> None:
+    """Refuse an arm that :func:`mounted_lwr4` cannot rebuild: anything but the stock LWR4 (an
+    :class:`~humanlike.kinematics.SRSArm` from ``robots/kuka_lwr4/kuka_lwr4.urdf``; a copy of
+    that URDF, even named ``kuka_lwr4``, is not rebuilt, since its edits would be lost).
+
+    Raises:
+        RobotModelError: Another arm; the message says what came.
+    """
+    stock = robot_dir("kuka_lwr4") / "kuka_lwr4.urdf"
+    path = getattr(arm, "urdf_path", None)
+    same = path is not None and Path(path).resolve() == stock.resolve()
+    if isinstance(arm, SRSArm) and getattr(arm, "name", None) == "kuka_lwr4" and same:
+        return
+    got = f"{type(arm).__name__} {getattr(arm, 'name', '')!r}"
+    if path is not None:
+        got += f" from {path}"
+    raise RobotModelError(
+        f"Expected the LWR4 (load_robot('kuka_lwr4')) for {what}, got {got}: the rotated "
+        "mounts rebuild the stock LWR4 (robots/kuka_lwr4/kuka_lwr4.urdf); use "
+        "teleop_mount='upright' on this arm"
+    )
+
+
 def mounted_lwr4(arm, R_m: NDArray[np.float64]):
     """The LWR4 of ``arm`` with its base rotated by ``R_m`` (3, 3) in the world.
 
@@ -325,12 +353,7 @@ def mounted_lwr4(arm, R_m: NDArray[np.float64]):
     and swivel reference (gravity down) are expressed in the rotated base, and the base position
     [m] in the world that keeps the shoulder centre where ``arm`` (upright) has it.
     """
-    if getattr(arm, "name", None) != "kuka_lwr4":
-        raise RobotModelError(
-            f"Expected the LWR4 (load_robot('kuka_lwr4')) for a rotated teleop mount, got "
-            f"{getattr(arm, 'name', type(arm).__name__)!r}: the mounts rebuild the LWR4 with a "
-            "rotated base; use teleop_mount='upright' on this arm"
-        )
+    check_mountable(arm, "a rotated teleop mount")
     R_m = np.asarray(R_m, dtype=float)
     arm_m = load_kuka_lwr4(base_rotation=R_m)
     p_m = arm.geometry.shoulder - R_m @ arm_m.geometry.shoulder
@@ -348,7 +371,7 @@ def start_configuration(arm, p, R, psi_hat: float | tuple[float, float]):
     for d in np.linspace(0.0, math.pi, 25):
         for s in (1, -1):
             try:
-                return arm.ik(pin.SE3(R, p), psi_hat + s * d)
+                return arm.ik(pin.SE3(R, p), float(wrap_angle(psi_hat + s * d)))
             except Exception as exc:  # JointLimitError, UnreachablePoseError, ...
                 best = exc
     raise ControlError(
