@@ -12,9 +12,8 @@ import numpy as np
 
 from humanlike._io import atomic_write_text
 from humanlike.control.plots import plot_comparison, plot_run
-from humanlike.control.scenarios import ScenarioConfig, run_scenario
+from humanlike.control.scenarios import ScenarioConfig, check_arm, run_scenario
 from humanlike.control.teleop import teleop_trajectory
-from humanlike.exceptions import ControlError
 from humanlike.kinematics.lwr4 import load_kuka_lwr4
 from humanlike.swivel.angles import angle_rmse
 
@@ -88,16 +87,12 @@ def run_and_save(
         The metrics.
 
     Raises:
-        ControlError: ``arm`` is not a 7-DoF arm with a swivel angle.
+        RobotModelError: ``arm`` is not a 7-DoF arm (as :func:`run_scenario`).
     """
     if arm is None:
         arm = load_kuka_lwr4()
-    name = getattr(arm, "name", type(arm).__name__)
-    if not callable(getattr(arm, "swivel", None)) or getattr(arm, "nv", None) != 7:
-        raise ControlError(
-            f"Expected a 7-DoF arm with a swivel angle for the controller, got {name!r} "
-            f"({type(arm).__name__})"
-        )
+    check_arm(arm, cfg.name)  # before the output folder is made
+    name = arm.name
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     result = run_scenario(arm, cfg)
