@@ -23,7 +23,7 @@ from humanlike.control import (
     simulate,
 )
 from humanlike.control.simulation import ConstantWrench, SinusoidWrench, StepWrench
-from humanlike.exceptions import InvalidInputError
+from humanlike.exceptions import ControlError, InvalidInputError
 
 NAN = math.nan
 
@@ -231,11 +231,13 @@ def test_simulate_cli_refuses_bad_numbers_in_one_line(tmp_path, args, option):
     assert not (tmp_path / "metrics.json").exists()
 
 
-def test_simulate_cli_refuses_a_robot_that_is_not_an_arm(tmp_path):
+def test_simulate_cli_does_not_offer_a_robot_that_is_not_an_arm(tmp_path):
+    # the OP3 upper body always failed (run_and_save's RobotModelError): not a --robot choice
     res = CliRunner().invoke(main, ["simulate", "--robot", "op3", "--out", str(tmp_path)])
     assert res.exit_code == 2
-    assert res.output.strip() == (
-        "Error: Expected a 7-DoF arm with a swivel angle for the controller, got 'op3' (Op3Robot)"
+    assert res.output.strip().splitlines()[-1] == (
+        "Error: Invalid value for '--robot': 'op3' is not one of 'kuka_lwr4', "
+        "'human_right_arm', 'human_left_arm', 'panda'."
     )
 
 
@@ -246,7 +248,7 @@ def test_simulate_cli_robot_option_reaches_the_scenario(tmp_path, monkeypatch):
 
     def fake_run_scenario(arm, cfg):
         seen["arm"] = arm
-        raise runner.ControlError("stop here")
+        raise ControlError("stop here")
 
     monkeypatch.setattr(runner, "run_scenario", fake_run_scenario)
     res = CliRunner().invoke(

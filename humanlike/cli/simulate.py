@@ -13,6 +13,39 @@ from humanlike.robots import available_robots
 
 __all__ = ["simulate"]
 
+_ONLY = {  # option -> (parameter name, the scenario it applies to)
+    "--force": ("force", "impedance"),
+    "--swivel-model": ("swivel_model", "teleop"),
+    "--swivel-std-min": ("swivel_std_min", "teleop"),
+    "--swivel-std0": ("swivel_std0", "teleop"),
+    "--teleop-mount": ("teleop_mount", "teleop"),
+    "--teleop-data": ("teleop_data", "teleop"),
+    "--teleop-side": ("teleop_side", "teleop"),
+    "--teleop-offset": ("teleop_offset", "teleop"),
+}
+
+
+def _check_applies(ctx: click.Context, scenario: str) -> None:
+    """Refuse an option given for a scenario that would ignore it (as the other verbs do)."""
+    from click.core import ParameterSource
+
+    given = (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT)
+    ignored = [
+        f"{opt} ({only} only)"
+        for opt, (param, only) in _ONLY.items()
+        if only != scenario and ctx.get_parameter_source(param) in given
+    ]
+    if ignored:
+        raise click.UsageError(
+            f"{', '.join(ignored)} would be ignored with --scenario {scenario}: leave "
+            f"{'it' if len(ignored) == 1 else 'them'} out"
+        )
+
+
+ARM_ROBOTS = [name for name in available_robots() if name != "op3"]
+"""The ``--robot`` choices: the 7-DoF arms of :func:`humanlike.load_robot` (the OP3 upper body
+is not one; ``run_and_save`` refuses it)."""
+
 
 def _number(low: float | None = None, strict: bool = False, allow_inf: bool = False):
     """A click callback: the value (each of a tuple) finite and in range
@@ -37,7 +70,7 @@ def _number(low: float | None = None, strict: bool = False, allow_inf: bool = Fa
 @click.command()
 @click.option(
     "--robot",
-    type=click.Choice(available_robots()),
+    type=click.Choice(ARM_ROBOTS),
     default="kuka_lwr4",
     show_default=True,
     help="The arm to control (humanlike.load_robot(NAME); a 7-DoF arm).",
@@ -132,7 +165,9 @@ def _number(low: float | None = None, strict: bool = False, allow_inf: bool = Fa
 @click.option("--viewer", is_flag=True, help="Open a meshcat viewer with the animation.")
 @click.option("--html", is_flag=True, help="Write the meshcat animation as animation.html.")
 @click.option("--out", type=click.Path(file_okay=False), required=True, help="Output folder.")
+@click.pass_context
 def simulate(
+    ctx,
     robot,
     scenario,
     swivel_model,
@@ -152,7 +187,11 @@ def simulate(
     html,
     out,
 ) -> None:
-    """Simulate the human-like controller on a 7-DoF arm at 1 kHz; write metrics.json + plots."""
+    """Simulate the human-like controller on a 7-DoF arm at 1 kHz; write metrics.json + plots.
+
+    An option of another scenario than --scenario (--force: impedance; --swivel-model,
+    --swivel-std-min, --swivel-std0, --teleop-*: teleop) is refused: it would be ignored.
+    """
     from dataclasses import replace
 
     from humanlike._io import check_output_dir
@@ -185,6 +224,13 @@ def simulate(
             ctrl["swivel_std0"] = swivel_std0
         if ctrl:
             cfg.controller = replace(cfg.controller, **ctrl)  # validated
+        _check_applies(ctx, scenario)
+        if duration is not None and duration < cfg.controller.dt:
+            raise click.BadParameter(
+                f"Expected --duration of at least one control step ({cfg.controller.dt} s), "
+                f"got {duration}",
+                param_hint="'--duration'",
+            )
         arm = load_robot(robot)
         check_output_dir(out, parents=True)  # after the options, before the work
         m = run_and_save(cfg, out, viewer=viewer, html=html, arm=arm)
