@@ -6,9 +6,11 @@ simulated time (a smoke test).
 
     python examples/sim_teleop_lwr4.py [--full | --quick] [--html]
         [--out out/sim_teleop_lwr4]
-    python examples/sim_teleop_lwr4.py --swivel-model dcnn.safetensors   # learned psi_hat
+    python examples/sim_teleop_lwr4.py --swivel-model dcnn.safetensors   # your own model
+    python examples/sim_teleop_lwr4.py --swivel-model recorded   # the recording's psi (oracle)
 
-Without --swivel-model, psi_hat is the swivel angle measured in the recording.
+psi_hat comes, as for ``humanlike simulate --scenario teleop``, from the shipped human model
+(``--swivel-model human``, the default), a saved model file, or ``recorded``.
 """
 
 import argparse
@@ -25,10 +27,18 @@ def main() -> None:
     length.add_argument("--quick", action="store_true", help="1 s of simulated time")
     ap.add_argument("--html", action="store_true", help="write a meshcat animation")
     ap.add_argument("--out", default="out/sim_teleop_lwr4")
-    ap.add_argument("--swivel-model", default=None, help="saved swivel model file")
+    ap.add_argument(
+        "--swivel-model",
+        default="human",
+        help="'human' (the shipped model, default), a saved model file, or 'recorded'",
+    )
     args = ap.parse_args()
-    cfg = ScenarioConfig(name="teleop", full=args.full, duration=1.0 if args.quick else None)
-    cfg.swivel_model = args.swivel_model
+    cfg = ScenarioConfig(
+        name="teleop",
+        full=args.full,
+        duration=1.0 if args.quick else None,
+        swivel_model=args.swivel_model,
+    )
     metrics = run_and_save(cfg, args.out, html=args.html)
     print(json.dumps(metrics, indent=2))
 

@@ -83,7 +83,8 @@ def main() -> None:
         viewer.show_frame("hand_target", pose)
         viewer.animate(qs, dt=1.0 / 30.0)
         path = viewer.export_html(args.out)
-    print(f"wrote {path}")
+    # None: the viewer is off (HUMANLIKE_NO_VIEWER=1), nothing was written
+    print(f"wrote {path}" if path else "viewer off (HUMANLIKE_NO_VIEWER): no HTML written")
 
 
 if __name__ == "__main__":
