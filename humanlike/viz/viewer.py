@@ -4,10 +4,12 @@ The viewer runs headless: ``meshcat.Visualizer()`` starts a local zmq/WebSocket 
 127.0.0.1 and no browser is needed. ``export_html`` writes meshcat's static export (one
 self-contained HTML file, animation included) that opens in any browser offline.
 
-Robots with a URDF of their own (``kuka_lwr4``, ``op3``) are drawn from their URDF visual
-geometry through ``pinocchio.visualize.MeshcatVisualizer``; the human arms, whose source model
-is a full-body mesh model, are drawn as a skeleton (spheres at S, E, W and the hand, cylinders
-for the segments).
+Robots whose URDF lies under the project's ``robots/`` folder (``kuka_lwr4``, ``op3``, whose
+URDFs carry primitive visuals) are drawn from their URDF visual geometry through
+``pinocchio.visualize.MeshcatVisualizer``. Every other robot is drawn as a four-point skeleton
+(spheres at S, E, W and the hand, cylinders for the segments): the human arms, the Panda
+(example-robot-data's URDF, whose meshes are not loaded) and any arm of
+``load_robot(urdf=...)``, whatever visuals its URDF has (drawing meshes is not supported).
 
 Disable the viewer with ``Viewer(..., enabled=False)`` or the environment variable
 ``HUMANLIKE_NO_VIEWER=1``: every method is then a no-op and ``export_html`` returns None.
@@ -134,7 +136,8 @@ class Viewer:
 
     def _load_robot(self) -> None:
         urdf = getattr(self.robot, "urdf_path", None)
-        # Our own URDFs carry primitive visuals that match the model joint for joint.
+        # Our own URDFs carry primitive visuals that match the model joint for joint; any
+        # other URDF (the Panda, a user's arm) gets the skeleton, its meshes are not loaded.
         if urdf is not None and Path(urdf).resolve().is_relative_to(robots_dir().resolve()):
             from pinocchio.visualize import MeshcatVisualizer
 
