@@ -2,7 +2,8 @@
 
 1. the swivel-model comparison (DCNN, FFNN, CFNN, LSTM, leave-one-trajectory-out;
    quick by default, ``--full`` for 10 runs with the paper's schedules);
-2. a DCNN fitted on all five default trajectories, saved as ``swivel_dcnn.safetensors``;
+2. a DCNN fitted on all five default trajectories, saved as ``swivel_dcnn.safetensors`` (the
+   report links it and says how to use it; the scenarios below use the shipped human model);
 3. the three controller scenarios on the LWR4: null-space psi sweep, impedance under an unknown
    15 N push with the adaptive term on and off, and teleoperation of a demonstrated hand
    trajectory with psi_hat from the shipped human model (``load_swivel("human")``, trained on
@@ -89,12 +90,13 @@ def run_demo(
         control[name] = run_and_save(cfg, out / "control" / name, html=html)
 
     path = out / "README.md"
-    atomic_write_text(path, _report(results, control, out, full, html, time.perf_counter() - t0))
+    wall = time.perf_counter() - t0
+    atomic_write_text(path, _report(results, control, out, full, html, wall, model))
     click.echo(f"wrote {path}")
     return path
 
 
-def _report(results, control, out: Path, full: bool, html: bool, wall: float) -> str:
+def _report(results, control, out: Path, full: bool, html: bool, wall: float, model=None) -> str:
     lines = [
         "# humanlike demo report",
         "",
@@ -134,6 +136,15 @@ def _report(results, control, out: Path, full: bool, html: bool, wall: float) ->
         lines.append(
             f"| training mean (baseline) | {b['rmse_mean']:.4f} +- {b['rmse_std']:.4f} | | | | | |"
         )
+    if model is not None:
+        lines += [
+            "",
+            f"A {model.kind.upper()} ({model.n_features_}-D input) fitted on all five default "
+            "trajectories is saved as [swivel_dcnn.safetensors](swivel_dcnn.safetensors). "
+            "Nothing in this report uses it (the control runs below take the shipped human "
+            "model); to drive teleop with it: `humanlike simulate --scenario teleop "
+            f"--swivel-model {out / 'swivel_dcnn.safetensors'} --out DIR`.",
+        ]
     lines += [
         "",
         "## 2. Control on the LWR4",
