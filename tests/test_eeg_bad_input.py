@@ -307,3 +307,16 @@ def test_episode_without_a_training_run(two_runs, tmp_path):
     assert str(e.value) == (
         "Expected run 12 and at least one other imagined run of subject S001, got runs [12]"
     )
+
+
+def test_the_shipped_report_passes_the_checks_and_is_written_again_the_same():
+    """The checks of read_results accept the shipped comparison (docs/eeg_report), whose
+    report.md is written again from its results.json alone.
+    """
+    from pathlib import Path
+
+    from humanlike.eeg.report import _markdown, read_results
+
+    rep = Path(__file__).resolve().parents[1] / "docs" / "eeg_report"
+    res = read_results(rep / "results.json")
+    assert _markdown(res) == (rep / "report.md").read_text()
