@@ -228,16 +228,16 @@ def _nullspace(arm, cfg: ScenarioConfig) -> ScenarioResult:
 
 def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
     T = cfg.duration or (30.0 if cfg.full else 6.0)
-    model = None
-    if cfg.swivel_model and cfg.swivel_model != "recorded":
+    model, model_name = None, cfg.swivel_model
+    if model_name and model_name != "recorded":
         from humanlike.learning.swivel_model import load_swivel  # torch: only when asked
 
-        model = load_swivel(cfg.swivel_model)  # first: a missing file fails before the work
+        model = load_swivel(model_name)  # first: a missing file fails before the work
     target, psi_rec, mp = teleop_trajectory(arm, cfg, T)
     source: Callable | None = None
     psi_fn: Callable[[float], float] | None = psi_rec
     src = "recorded psi (oracle)"
-    if model is not None:
+    if model is not None and model_name:
         if model.n_features_ == 6 and mp["position_only"]:
             raise InvalidInputError(
                 f"Expected a recording with hand orientations for the 6-D swivel model "
@@ -255,7 +255,7 @@ def _teleop(arm, cfg: ScenarioConfig) -> ScenarioResult:
             mp["rotation_offset"],
         )
         psi_fn = None
-        src = f"swivel model {Path(cfg.swivel_model).name}"
+        src = f"swivel model {Path(model_name).name}"
     if cfg.teleop_mount not in TELEOP_MOUNTS:
         raise InvalidInputError(
             f"Unknown teleop mount {cfg.teleop_mount!r}; expected one of {sorted(TELEOP_MOUNTS)}"
