@@ -175,3 +175,46 @@ def test_adapt_refuses_a_file_name_a_negative_seed_and_zero_epochs(human):
         assert str(exc.value) == (f"Expected epochs an integer >= 1 for method {method!r}, got 0")
     with pytest.raises(InvalidInputError, match=r"^Expected one or more Demonstration"):
         human.adapt([], epochs=0, method="offset")  # epochs unused: the data is refused
+
+
+# ------------------------------------------------------------------ fit: no option ignored
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["--init", "human", "--model", "ffnn", "--epochs", "3", "--head", "angle",
+             "--set", "max_epochs=2"],
+            "Error: --init adapts the given model as it is; --model, --epochs, --head, --set "
+            "would be ignored: leave them out",
+        ),
+        (
+            ["--init", "human", "--early-stopping", "--ensemble", "1"],
+            "Error: --init adapts the given model as it is; --early-stopping, --ensemble would "
+            "be ignored: leave them out",
+        ),
+        (
+            ["--seconds", "20"],
+            "Error: --seconds is the motion budget of --init; without --init it would be "
+            "ignored: leave it out",
+        ),
+        (
+            ["--card-eval", "subject"],
+            "Error: --card-eval evaluates for the model card; without --card it would be "
+            "ignored: give --card too",
+        ),
+        (
+            ["--init", "human", "--seed", "-1"],
+            "Error: Invalid value for '--seed': -1 is not in the range x>=0.",
+        ),
+    ],
+)  # fmt: skip
+def test_fit_refuses_options_it_would_ignore(tmp_path, args, message):
+    from click.testing import CliRunner
+
+    from humanlike.cli import main
+
+    out = tmp_path / "m.safetensors"
+    res = CliRunner().invoke(main, ["fit", "--data", str(tmp_path), *args, "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert res.output.strip().splitlines()[-1] == message
+    assert not out.exists()

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from humanlike._io import check_output_dir, check_output_file
 from humanlike.cli._backend import backend_options, check_scheduler
@@ -251,6 +252,40 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
+_NOT_WITH_INIT = ("model", "epochs", "head", "early_stopping", "settings", "ensemble", "card")
+"""``fit`` options that --init (an adaptation of a trained model as it is) has no use for."""
+
+
+def _refuse_ignored_fit_options(init: bool, card: bool) -> None:
+    """A usage error for every given option this ``fit`` would ignore, before any work."""
+    ctx = click.get_current_context()
+    params = {p.name: p for p in ctx.command.params}
+
+    def given(name: str) -> bool:
+        return ctx.get_parameter_source(name) not in (None, ParameterSource.DEFAULT)
+
+    def flag(name: str) -> str:
+        return params[name].opts[0]
+
+    if init:
+        ignored = [flag(n) for n in _NOT_WITH_INIT if given(n)]
+        if ignored:
+            raise click.UsageError(
+                f"--init adapts the given model as it is; {', '.join(ignored)} would be "
+                "ignored: leave them out"
+            )
+    elif given("seconds"):
+        raise click.UsageError(
+            "--seconds is the motion budget of --init; without --init it would be ignored: "
+            "leave it out"
+        )
+    if given("card_eval") and not card:
+        raise click.UsageError(
+            "--card-eval evaluates for the model card; without --card it would be ignored: "
+            "give --card too"
+        )
+
+
 @click.command()
 @click.option("--model", default="dcnn", show_default=True, type=click.Choice(list(MODEL_KINDS)))
 @click.option(
@@ -265,7 +300,7 @@ def _parse_set(items: tuple[str, ...]) -> dict[str, Any]:
     "--epochs", default=None, type=click.IntRange(min=1), help="Override max_epochs (>= 1)."
 )
 @click.option("--head", default=None, type=click.Choice(["angle", "sincos"]))
-@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
 @click.option("--early-stopping", is_flag=True, help="Early stopping on a validation split.")
 @click.option(
     "--set",
@@ -326,6 +361,7 @@ def fit(
     card_eval,
 ) -> None:
     """Train one swivel-angle model (or adapt one with --init) and save it."""
+    _refuse_ignored_fit_options(init is not None, card)
     cfg: dict[str, Any] = {"seed": seed, **_parse_set(settings)}
     check_output_file(out, "--out")  # before the training: a bad folder fails now
     if card:
@@ -340,12 +376,6 @@ def fit(
     if init is not None:
         if not data:
             raise click.UsageError("--init adapts a model to --data: give the recordings")
-        ignored = [f for f, on in (("--card", card), ("--ensemble", ensemble > 1)) if on]
-        if ignored:
-            raise click.UsageError(
-                f"--init adapts the given model as it is; {', '.join(ignored)} would be "
-                "ignored: leave them out"
-            )
         base = load_swivel(init)
         demos = resolve_data(list(data), down=down, side=sides, forward=forward)
         adapted = base.adapt(demos, seconds=seconds, seed=seed)
