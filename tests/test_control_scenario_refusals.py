@@ -44,6 +44,7 @@ def test_default_home_on_aligned_axes_warns(panda_urdf):
     with pytest.warns(HomeConfigurationWarning) as rec:
         arm = humanlike.load_robot(urdf=panda_urdf, **PANDA_POINTS, hand="panda_hand_tcp")
     assert len(rec) == 1
+    assert rec[0].filename == __file__  # the user's line, not load_robot's
     msg = str(rec[0].message)
     assert msg.startswith(
         "panda: the default home (the middle of the joint ranges, [ 0.     0.     0.    -1.571  "

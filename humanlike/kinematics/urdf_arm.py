@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 from pathlib import Path
 
@@ -114,6 +115,17 @@ def load_arm(
     return arm
 
 
+def _caller_level() -> int:
+    """``stacklevel`` of the first frame outside the humanlike package, seen from the caller
+    of this function (so a warning names the user's ``load_robot`` line, not ours).
+    """
+    package = str(Path(__file__).resolve().parents[1])
+    frame, level = sys._getframe(1), 1
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _check_default_home(arm: Arm) -> None:
     """Warn (:class:`HomeConfigurationWarning`) where the middle of the joint ranges is a poor
     home: psi undefined, or the hand's null space not moving the elbow.
@@ -131,7 +143,7 @@ def _check_default_home(arm: Arm) -> None:
         warnings.warn(
             f"{where} leaves psi undefined (elbow on the shoulder-wrist line): {advice}",
             HomeConfigurationWarning,
-            stacklevel=3,
+            stacklevel=_caller_level(),
         )
         return
     J = pin.computeFrameJacobian(
@@ -146,5 +158,5 @@ def _check_default_home(arm: Arm) -> None:
             f"aligned, or the hand Jacobian singular: smallest singular value {sv[-1]:.3g}); "
             f"{advice}",
             HomeConfigurationWarning,
-            stacklevel=3,
+            stacklevel=_caller_level(),
         )
