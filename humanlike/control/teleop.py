@@ -1,4 +1,4 @@
-"""Teleoperation retargeting: a recorded human arm mapped onto the LWR4.
+"""Teleoperation retargeting: a recorded human arm mapped onto a 7-DoF arm (the LWR4 by default).
 
 * :func:`teleop_trajectory`: the robot hand trajectory (and the recorded psi) from a human
   wrist trajectory, scaled by the ratio of the arm lengths into the robot's workspace and
