@@ -178,9 +178,9 @@ def test_teleop_with_a_fitted_swivel_model(arm, tmp_path):
     assert m["swivel_source_failures"] == 0
 
 
-def test_adaptive_step_equals_direct_euler_law(arm):
-    """tau_F and W of step() (basis held between evaluations) follow the direct Euler law
-    W <- W + dt Gamma (phi s - sigma W)."""
+def test_adaptive_step_equals_direct_law(arm):
+    """tau_F and W of step() (basis held between evaluations) follow the direct law
+    W <- W exp(-dt Gamma sigma) + dt Gamma phi s (exact leakage, Euler learning term)."""
     cfg = AdaptiveConfig()
     ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, cfg)
     W = np.zeros_like(ad.centres_q_)
@@ -198,5 +198,5 @@ def test_adaptive_step_equals_direct_euler_law(arm):
         want = np.clip((W * phi).sum(axis=1), -ad.limit, ad.limit)
         np.testing.assert_allclose(tau, want, atol=1e-12)
         s = e_dot + cfg.lambda_ * e
-        W = W + dt * gamma * (phi * s[:, None] - cfg.sigma * W)
+        W = W * np.exp(-dt * gamma * cfg.sigma) + dt * gamma * phi * s[:, None]
     np.testing.assert_allclose(ad.weights_, W, atol=1e-12)

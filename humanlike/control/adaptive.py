@@ -27,7 +27,9 @@ from drifting under noise (no persistence of excitation needed). The law is inte
 forward Euler at the control rate, and ``tau_F`` is clipped to ``max_torque_fraction`` of the
 effort limit. The memberships are evaluated every ``basis_every`` cycles and held in between
 (the reference moves a few mrad per cycle against widths of 0.5 rad and more); the output and
-the update always use the same ``phi``.
+the update always use the same ``phi``. The memberships are normalised after subtracting the
+smallest exponent of the joint (the same ``phi``), so they never underflow to ``0 / 0`` however
+far ``v_d`` lies from the velocity centres.
 
 One compiled kernel per cycle evaluates the basis (when due), the output and the update.
 """
@@ -48,8 +50,12 @@ from humanlike.control._bounds import (
     check_number,
     check_numbers,
 )
+from humanlike.exceptions import InvalidInputError
 
 __all__ = ["AdaptiveConfig", "AdaptiveFuzzyCompensator"]
+
+MIN_VELOCITY_WIDTH = 1e-6
+"""Smallest velocity membership width ``2 v_c / (velocity_rules - 1)`` accepted [rad/s]."""
 
 
 @dataclass
@@ -63,7 +69,8 @@ class AdaptiveConfig:
     lambda_: float = 10.0  # Lambda [1/s] of s = e_dot + Lambda e
     gamma: tuple[float, ...] = (6000.0, 6000.0, 4000.0, 4000.0, 1500.0, 800.0, 400.0)
     # Gamma_i [N m / (rad/s) / s] per joint (same for every rule)
-    sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s])
+    sigma: float = 1e-4  # sigma-modification leakage [-] (weights decay at Gamma*sigma [1/s],
+    # integrated exactly: stable for any sigma)
     max_torque_fraction: float = 0.5  # |tau_F,i| <= fraction * effort limit
     basis_every: int = 4  # cycles between membership evaluations (held in between)
 
@@ -72,7 +79,10 @@ class AdaptiveConfig:
 
         Raises:
             InvalidInputError: A field out of its range, naming it
-                (``Expected AdaptiveConfig.v_c in (0, inf) [rad/s], got 0.0``).
+                (``Expected AdaptiveConfig.v_c in (0, inf) [rad/s], got 0.0``); a ``v_c``
+                whose velocity membership width ``2 v_c / (velocity_rules - 1)`` is below
+                ``MIN_VELOCITY_WIDTH`` (1e-6 rad/s: the widths' ``1 / (2 w_v^2)`` would
+                overflow or make every membership exponent huge).
         """
         check_fields(
             self,
@@ -88,18 +98,34 @@ class AdaptiveConfig:
                 "basis_every": check_count,
             },
         )
+        width = 2.0 * self.v_c / max(self.velocity_rules - 1, 1)
+        if not width >= MIN_VELOCITY_WIDTH:
+            raise InvalidInputError(
+                f"Expected AdaptiveConfig.v_c with a velocity membership width 2 v_c / "
+                f"(velocity_rules - 1) >= {MIN_VELOCITY_WIDTH:g} [rad/s], got v_c={self.v_c!r} "
+                f"with velocity_rules={self.velocity_rules} (width {width:g})"
+            )
 
 
 @kernel
 def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
-    """Normalised memberships into ``phi`` (nv, n_rules); see the module docstring."""
+    """Normalised memberships into ``phi`` (nv, n_rules); see the module docstring.
+
+    Each joint's exponents are shifted by their minimum before ``exp`` (the normalisation
+    cancels the shift): the largest membership is exactly 1, so the sum never underflows.
+    """
     nv, nr = phi.shape
     for i in range(nv):
-        total = 0.0
+        lowest = math.inf
         for r in range(nr):
             dq = q_d[i] - cq[i, r]
             dv = v_d[i] - cv[r]
-            mu = math.exp(-(dq * dq * inv2wq[i] + dv * dv * inv2wv))
+            x = dq * dq * inv2wq[i] + dv * dv * inv2wv
+            phi[i, r] = x
+            lowest = min(lowest, x)
+        total = 0.0
+        for r in range(nr):
+            mu = math.exp(lowest - phi[i, r])
             phi[i, r] = mu
             total += mu
         for r in range(nr):
@@ -107,33 +133,41 @@ def _basis_kernel(q_d, v_d, cq, cv, inv2wq, inv2wv, phi):
 
 
 @kernel
-def adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, rules, joint, misc):
-    """``tau_F = clip(W . phi)``, then ``W <- W + dt Gamma (phi s - sigma W)`` (if ``update``).
+def adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, rules, joint, misc, tau):
+    """``tau = clip(W . phi)`` into ``tau`` (nv,), then (if ``update``)
+    ``W <- W exp(-dt Gamma sigma) + dt Gamma phi s``; returns whether a joint's weights were
+    reset (a non-finite output: that joint's ``W`` zeroed, its ``tau`` 0).
 
     The compensator's arrays come packed (:attr:`AdaptiveFuzzyCompensator.kernel_args`: three
-    arrays instead of ten arguments, about 0.1 us of dispatch each): ``rules`` (3, nv,
+    arrays instead of eleven arguments, about 0.1 us of dispatch each): ``rules`` (3, nv,
     n_rules) = weights ``W`` and basis ``phi`` (both updated in place), position centres;
-    ``joint`` (3, nv) = ``1 / (2 w_q^2)``, ``dt Gamma``, torque limits; ``misc`` =
-    ``(1 / (2 w_v^2), sigma, lambda, velocity centres...)``.
+    ``joint`` (4, nv) = ``1 / (2 w_q^2)``, ``dt Gamma``, torque limits,
+    ``exp(-dt Gamma sigma)``; ``misc`` = ``(1 / (2 w_v^2), sigma, lambda, velocity
+    centres...)``.
     """
     W, phi, cq = rules[0], rules[1], rules[2]
-    inv2wq, dt_gamma, limit = joint[0], joint[1], joint[2]
-    inv2wv, sigma, lam = misc[0], misc[1], misc[2]
+    inv2wq, dt_gamma, limit, decay = joint[0], joint[1], joint[2], joint[3]
+    inv2wv, lam = misc[0], misc[2]
     if refresh:
         _basis_kernel(q_d, v_d, cq, misc[3:], inv2wq, inv2wv, phi)
     nv, nr = W.shape
-    tau = np.empty(nv)
+    reset = False
     for i in range(nv):
         t = 0.0
         for r in range(nr):
             t += W[i, r] * phi[i, r]
+        if not math.isfinite(t):  # overflowed weights: start this joint's learning again
+            for r in range(nr):
+                W[i, r] = 0.0
+            t = 0.0
+            reset = True
         tau[i] = min(max(t, -limit[i]), limit[i])
         if update:
-            s = e_dot[i] + lam * e[i]
-            g = dt_gamma[i]
+            gs = dt_gamma[i] * (e_dot[i] + lam * e[i])
+            k = decay[i]
             for r in range(nr):
-                W[i, r] += g * (phi[i, r] * s - sigma * W[i, r])
-    return tau
+                W[i, r] = W[i, r] * k + gs * phi[i, r]
+    return reset
 
 
 class AdaptiveFuzzyCompensator:
@@ -143,6 +177,8 @@ class AdaptiveFuzzyCompensator:
         weights_: Current weights ``W``, shape ``(nv, n_rules)`` [N m].
         centres_q_: Position centres, shape ``(nv, n_rules)`` [rad].
         centres_v_: Velocity centres, shape ``(n_rules,)`` [rad/s].
+        resets_: Cycles of :meth:`step` in which a joint's weights were reset (a non-finite
+            output) [-].
 
     Args:
         lower: Joint lower limits [rad], shape ``(nv,)``.
@@ -170,8 +206,8 @@ class AdaptiveFuzzyCompensator:
         self._rules = np.zeros((3, nv, n_rules))
         self._W, self._phi, self.centres_q_ = self._rules
         self.centres_q_[:] = lo[:, None] + (hi - lo)[:, None] * gq.ravel()[None, :]
-        self._joint = np.zeros((3, nv))
-        self._inv2wq, self._dt_gamma, self.limit = self._joint
+        self._joint = np.zeros((4, nv))
+        self._inv2wq, self._dt_gamma, self.limit, self._decay = self._joint
         self._inv2wq[:] = 1.0 / (2.0 * self.width_q**2)
         self.limit[:] = c.max_torque_fraction * np.asarray(effort_limit, dtype=float)
         self._misc = np.concatenate(
@@ -180,6 +216,7 @@ class AdaptiveFuzzyCompensator:
         self.centres_v_ = self._misc[3:]
         self._zeros = np.zeros(nv)
         self._count = 0
+        self.resets_ = 0  # cycles in which a joint's weights were reset (non-finite output)
         self._dt: float | None = None
         self._kargs = (self._rules, self._joint, self._misc)
 
@@ -196,8 +233,8 @@ class AdaptiveFuzzyCompensator:
     def basis(self, q_d: NDArray[np.float64], v_d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Fuzzy basis ``phi`` (rows sum to 1), shape ``(nv, n_rules)``.
 
-        The reference is bounded (``q_d`` within the joint range, ``v_d`` within the velocity
-        limits), so every exponent stays far from underflow and the normalisation is safe.
+        The exponents are shifted by their minimum per joint before ``exp``, so the largest
+        membership of each row is 1 and the normalisation never divides by 0.
         """
         phi = np.empty_like(self.centres_q_)
         _basis_kernel(
@@ -220,9 +257,10 @@ class AdaptiveFuzzyCompensator:
         dt: float,
         update: bool = True,
     ) -> NDArray[np.float64]:
-        """``tau_F`` [N m] (shape ``(nv,)``) for this cycle, then one Euler step of the weights.
+        """``tau_F`` [N m] (shape ``(nv,)``) for this cycle, then one step of the weights.
 
-        The basis is evaluated every ``basis_every`` cycles and held in between.
+        The basis is evaluated every ``basis_every`` cycles and held in between. A cycle in
+        which a joint's weights are reset (see the module docstring) adds 1 to ``resets_``.
 
         Args:
             q_d: Reference configuration [rad].
@@ -235,7 +273,10 @@ class AdaptiveFuzzyCompensator:
         if not self.cfg.enabled:
             return self._zeros
         refresh = self.advance(dt)
-        return adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, *self.kernel_args)
+        tau = np.empty(self._zeros.shape[0])
+        if adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, update, *self.kernel_args, tau):
+            self.resets_ += 1
+        return tau
 
     def advance(self, dt: float) -> bool:
         """Count one cycle of period ``dt`` [s]; True when the basis is due this cycle.
@@ -246,6 +287,7 @@ class AdaptiveFuzzyCompensator:
         if dt != self._dt:
             self._dt = dt
             self._dt_gamma[:] = dt * self.gamma
+            self._decay[:] = np.exp(-self._dt_gamma * self.cfg.sigma)
         self._count -= 1
         if self._count <= 0:
             self._count = self.cfg.basis_every
@@ -255,6 +297,7 @@ class AdaptiveFuzzyCompensator:
     @property
     def kernel_args(self) -> tuple:
         """The arrays of ``adaptive_fuzzy_kernel`` after ``(q_d, v_d, e, e_dot, refresh,
-        update)``: ``(rules, joint, misc)``, the weights and basis updated in place.
+        update)`` and before ``tau``: ``(rules, joint, misc)``, the weights and basis updated in
+        place.
         """
         return self._kargs

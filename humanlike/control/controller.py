@@ -55,7 +55,8 @@ from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
 from humanlike.control.solvers import DEFAULT_SOLVER
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
-from humanlike.exceptions import InvalidInputError
+from humanlike.exceptions import InvalidInputError, RobotModelError
+from humanlike.kinematics import Arm
 
 __all__ = [
     "ControllerConfig",
@@ -202,12 +203,16 @@ class StepInfo(NamedTuple):
         singular: The hand Jacobian at the reference is near singular.
         saturated: Per joint, torque saturated this cycle, shape ``(nv,)``.
         psi_hat: psi_hat used [rad].
-        psi_ref: psi of the reference ``q_d`` [rad].
+        psi_ref: psi [rad] at the reference ``q_d`` this step's QP was solved at (before the
+            step integrated ``q_d``; ``ControlOutput.q_d`` is the integrated one).
         residuals: Weighted residual norm of each task level (hand, swivel, posture) at
             ``v_d``; NaN for a level whose task is off this cycle.
         psi_std: Standard deviation of psi_hat [rad] (NaN: the source gave none).
         swivel_weight: Confidence weight of the swivel task [0, 1]
             (:func:`swivel_confidence_weight`; 1 without a std).
+        adaptive_reset: The adaptive term's output was non-finite on some joint (its weights
+            overflowed): those weights were zeroed and that joint's ``tau_F`` is 0 this cycle
+            (``HumanlikeController.adaptive_resets`` counts these cycles).
     """
 
     qp_failed: bool
@@ -222,6 +227,7 @@ class StepInfo(NamedTuple):
     residuals: tuple[float, ...]
     psi_std: float = math.nan
     swivel_weight: float = 1.0
+    adaptive_reset: bool = False
 
 
 class ControlOutput(NamedTuple):
@@ -277,9 +283,10 @@ def _inner_kernel(
     (fresh) arrays, from the inverse-dynamics term: the cores of
     ``AdaptiveFuzzyCompensator.step``, ``ImpedanceController.compute`` and ``saturate``.
     ``gains`` are the impedance's ``K, D, limit`` (``ImpedanceController.gains``),
-    ``(rules, joint, misc)`` the compensator's ``kernel_args``. Returns the ``unreachable``
-    flag, :func:`_wrist_beyond` of ``p, R`` and ``reach`` = ``(wrist in hand (3), shoulder (3),
-    reach^2)`` (in the same call: one dispatch less per cycle).
+    ``(rules, joint, misc)`` the compensator's ``kernel_args``. Returns a code: 1 for the
+    ``unreachable`` flag (:func:`_wrist_beyond` of ``p, R`` and ``reach`` = ``(wrist in hand
+    (3), shoulder (3), reach^2)``, in the same call: one dispatch less per cycle) plus 2 where
+    the adaptive term reset a joint's weights (a non-finite output, dropped).
 
     Outputs are written, not returned: boxing a returned tuple of arrays cost 0.25 us more per
     call than arrays allocated by the caller (minimum over 400 blocks of 200 calls); and the
@@ -293,8 +300,9 @@ def _inner_kernel(
     for i in range(n):
         e[i] = q_d[i] - q[i]
         e_dot[i] = v_d[i] - v[i]
+    reset = False
     if adaptive_on:
-        tau_F[:] = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, rules, joint, misc)
+        reset = adaptive_fuzzy_kernel(q_d, v_d, e, e_dot, refresh, True, rules, joint, misc, tau_F)
     else:
         tau_F[:] = 0.0
     tau_T = impedance_torque(tau_id, gains[0], e, gains[1], e_dot)
@@ -302,7 +310,10 @@ def _inner_kernel(
     t, s = saturate_kernel(tau_T, gains[2])
     tau[:] = t
     sat[:] = s
-    return _wrist_beyond(p, R, reach[0:3], reach[3:6], reach[6])
+    code = 2 if reset else 0
+    if _wrist_beyond(p, R, reach[0:3], reach[3:6], reach[6]):
+        code += 1
+    return code
 
 
 @kernel
@@ -329,6 +340,55 @@ def _wrist_beyond(p, R, wrist_in_hand, shoulder, reach2):
     return d2 > reach2
 
 
+SETTLE_GAIN2_PER_ACCELERATION = 1333.0
+"""``hand_gain^2 / LimitConfig.acceleration_limit`` [1/rad] up to which the hand settled in the
+measurements of docs/control.md "Limits" (above it the controller logs a warning)."""
+
+
+def _check_rates(cfg: ControllerConfig) -> None:
+    """Refuse a task or limit gain above ``1 / dt`` (a per-cycle step past the target); warn
+    about a hand gain too large for the acceleration limit (a limit cycle, no divergence).
+    """
+    dt = cfg.dt
+    gains = {
+        "ControllerConfig.hand_gain": cfg.hand_gain,
+        "ControllerConfig.swivel_gain": cfg.swivel_gain,
+        "ControllerConfig.posture_gain": cfg.posture_gain,
+        "LimitConfig.position_gain": cfg.limits.position_gain,
+        "LimitConfig.secondary_gain": cfg.limits.secondary_gain,
+    }
+    for name, gain in gains.items():
+        if gain * dt > 1.0:
+            raise InvalidInputError(
+                f"Expected {name} <= 1 / ControllerConfig.dt = {1.0 / dt:g} [1/s], got {gain!r}"
+            )
+    a_max = cfg.limits.acceleration_limit
+    if a_max > 0.0 and cfg.hand_gain**2 > SETTLE_GAIN2_PER_ACCELERATION * a_max:
+        log.warning(
+            "ControllerConfig.hand_gain=%g /s is above sqrt(%g * LimitConfig.acceleration_limit)"
+            " = %.3g /s: the hand may oscillate around the target instead of settling (lower "
+            "the gain or raise the acceleration limit; docs/control.md, Limits)",
+            cfg.hand_gain,
+            SETTLE_GAIN2_PER_ACCELERATION,
+            math.sqrt(SETTLE_GAIN2_PER_ACCELERATION * a_max),
+        )
+
+
+def _check_margins(limits: LimitConfig, arm) -> None:
+    """Refuse a position or secondary margin of half the smallest joint range or more (the box
+    would shrink to a point or invert and pull every joint to the middle of its range).
+    """
+    half = 0.5 * (np.asarray(arm.upper, float) - np.asarray(arm.lower, float))
+    j = int(np.argmin(half))
+    for name in ("position_margin", "secondary_margin"):
+        m = getattr(limits, name)
+        if m >= half[j]:
+            raise InvalidInputError(
+                f"Expected LimitConfig.{name} below half the smallest joint range of "
+                f"{arm.name!r} ({half[j]:.4g} rad, joint {j + 1}) [rad], got {m!r}"
+            )
+
+
 class HumanlikeController:
     """Outer velocity QP (hand pose > swivel > posture) and inner impedance + adaptive torque.
 
@@ -340,7 +400,21 @@ class HumanlikeController:
             desired hand pose (base frame); None: psi_hat must be passed to :meth:`step` (or
             the current psi is held). With a std, the swivel task is weighted by
             :func:`swivel_confidence_weight` (see :meth:`outer_step`).
-        q0: Initial configuration [rad], shape ``(7,)``; default the middle of the joint ranges.
+        q0: Initial configuration [rad], shape ``(7,)`` (reference, posture target); default:
+            the first measured ``q`` of :meth:`step` (the reference starts where the arm is, no
+            jump; until that step ``q_d`` is ``arm.home``).
+
+    Attributes:
+        swivel_source_failures: Steps in which the swivel source raised or returned a bad
+            value, since construction (only the first is logged).
+        adaptive_resets: Steps in which the adaptive term reset a joint's weights, since
+            construction (only the first is logged).
+
+    Raises:
+        RobotModelError: ``arm`` is not an :class:`~humanlike.kinematics.Arm`.
+        InvalidInputError: A bad ``config`` (a field out of its range; a task or limit gain
+            above ``1 / dt``; a ``LimitConfig`` margin of half the smallest joint range or
+            more), a ``swivel_source`` that is not callable, a malformed ``q0``.
     """
 
     def __init__(
@@ -350,6 +424,12 @@ class HumanlikeController:
         swivel_source: SwivelSource | None = None,
         q0: ArrayLike | None = None,
     ) -> None:
+        if not isinstance(arm, Arm):
+            name = arm if isinstance(arm, str) else getattr(arm, "name", None)
+            raise RobotModelError(
+                f"Expected a 7-DoF arm (humanlike.kinematics.Arm from humanlike.load_robot, e.g. "
+                f"load_robot('kuka_lwr4')), got {type(arm).__name__} {name!r}"
+            )
         self.arm = arm
         self.cfg = cfg = config or ControllerConfig()
         if not isinstance(cfg, ControllerConfig):
@@ -359,6 +439,8 @@ class HumanlikeController:
         cfg.validate()  # fields may have been assigned since construction
         for sub in (cfg.limits, cfg.impedance, cfg.adaptive):
             sub.__post_init__()
+        _check_rates(cfg)
+        _check_margins(cfg.limits, arm)
         if swivel_source is not None and not callable(swivel_source):
             raise InvalidInputError(
                 f"Expected swivel_source to be a callable (position, rotation) -> psi, got "
@@ -372,7 +454,8 @@ class HumanlikeController:
         )
         self.swivel_task = SwivelTask(cfg.swivel_cost, cfg.swivel_gain, cfg.swivel_min_conditioning)
         self.swivel_task.active = cfg.use_swivel_task
-        q_init = 0.5 * (arm.lower + arm.upper) if q0 is None else arm.check_q(q0, "q0")
+        # without q0: built at arm.home, restarted at the first measured q (see step_trusted)
+        q_init = np.array(arm.home, dtype=float) if q0 is None else arm.check_q(q0, "q0")
         self.posture_task = PostureTask(q_init, cfg.posture_cost, cfg.posture_gain)
         self.hierarchy = TaskHierarchy(
             [[self.hand_task], [self.swivel_task], [self.posture_task]],
@@ -411,7 +494,10 @@ class HumanlikeController:
         self._reach_test = np.concatenate(
             [arm.wrist_in_hand, st.shoulder, [(self._reach * 0.999) ** 2]]
         ).astype(np.float64)
+        self.swivel_source_failures = 0  # cycles whose swivel source failed, since construction
+        self.adaptive_resets = 0  # cycles whose adaptive output was reset, since construction
         self.reset(q_init)
+        self._start_at_measured = q0 is None
 
     # ------------------------------------------------------------------ state
     def reset(self, q0: ArrayLike) -> None:
@@ -433,6 +519,7 @@ class HumanlikeController:
         self._psi_rate = 0.0
         self._psi_hat_prev: float | None = None
         self.posture_task.set_target(self.q_d)
+        self._start_at_measured = False
         self._cycle = -1
         self._min_singular = float("nan")
 
@@ -455,6 +542,7 @@ class HumanlikeController:
         failed = False
         if psi_hat is None and self.swivel_source is not None:
             sd = None
+            out = error = None
             try:
                 out = self.swivel_source(p, R)
                 if isinstance(out, tuple):  # (psi, std)
@@ -462,12 +550,12 @@ class HumanlikeController:
                 else:
                     val = float(out)
             except Exception as exc:  # a model failure must not stop the arm
-                log.warning("swivel source failed (%s); holding psi_hat", exc)
-                val = float("nan")
+                val, sd, error = math.nan, None, exc
             if math.isfinite(val) and (sd is None or (math.isfinite(sd) and sd >= 0.0)):
                 psi_hat, psi_std = val, sd
             else:
                 failed = True
+                self._source_failed(out, error)
         if psi_hat is None:
             return failed
         if psi_std is None:
@@ -489,6 +577,20 @@ class HumanlikeController:
         )
         self._psi_hat_prev = self._psi_hat
         return failed
+
+    def _source_failed(self, out, error: Exception | None) -> None:
+        """Count a swivel source failure (it raised ``error`` or returned ``out``); log the
+        first one of the controller only (at 1 kHz a line per cycle would flood the log).
+        """
+        self.swivel_source_failures += 1
+        if self.swivel_source_failures == 1:
+            why = f"raised {error!r}" if error is not None else f"returned {out!r}"
+            log.warning(
+                "swivel source %s; holding psi_hat. Further failures are counted in "
+                "HumanlikeController.swivel_source_failures and flagged in "
+                "StepInfo.swivel_source_failed, not logged",
+                why,
+            )
 
     def step(
         self,
@@ -543,6 +645,8 @@ class HumanlikeController:
 
     def step_trusted(self, q, v, p_t, R_t, twist=None, psi_hat=None, psi_std=None) -> ControlOutput:
         """:meth:`step` without input validation (for loops whose inputs are already checked)."""
+        if self._start_at_measured:  # built without q0: the first measured q is the start
+            self.reset(q)
         st, res, src_failed = self.outer_step(p_t, R_t, twist, psi_hat, psi_std)
         return self.inner_step(q, v, st, res, p_t, R_t, src_failed)
 
@@ -615,10 +719,13 @@ class HumanlikeController:
         nv = self.nv
         tau, saturated, tau_F = np.empty(nv), np.empty(nv, np.bool_), np.empty(nv)
         rules, joint, misc = ad.kernel_args
-        unreachable = _inner_kernel(
+        code = _inner_kernel(
             tau_id, q, v, q_d, v_d, imp.gains, adaptive_on, refresh, tau, saturated, tau_F,
             p_t, R_t, self._reach_test, rules, joint, misc,
         )  # fmt: skip
+        adaptive_reset = code >= 2
+        if adaptive_reset:
+            self._adaptive_reset_seen()
         sw = self.swivel_task
         swivel_active = sw.is_active(st)
         if res.qp_failed:
@@ -632,7 +739,7 @@ class HumanlikeController:
                 swivel_active,
                 sw.active and not swivel_active,
                 src_failed,
-                unreachable,
+                code & 1 == 1,
                 self._min_singular < self.cfg.singular_threshold,
                 saturated,
                 self._psi_hat,
@@ -640,6 +747,18 @@ class HumanlikeController:
                 res.residuals,
                 self._psi_std,
                 self._swivel_weight,
+                adaptive_reset,
             ),
         )
         return _new_tuple(ControlOutput, (tau, q_d, v_d, tau_F, info))
+
+    def _adaptive_reset_seen(self) -> None:
+        """Count a cycle whose adaptive output was reset; log the first one of the controller."""
+        self.adaptive_resets += 1
+        if self.adaptive_resets == 1:
+            log.warning(
+                "adaptive term: non-finite output (weights overflowed; AdaptiveConfig.gamma "
+                "too large?): weights reset and tau_F dropped on that joint; further resets are "
+                "counted in HumanlikeController.adaptive_resets and flagged in "
+                "StepInfo.adaptive_reset, not logged"
+            )
