@@ -61,8 +61,21 @@ def main() -> None:
         out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = model.save(out / "human.safetensors")
+    # the held-out numbers are of the shipped recipe (5 members on all of ue_adl): a --quick
+    # model (2 members, 3 recordings) is another recipe, and its card carries none
     evaluation = (
-        json.loads(Path(args.results).read_text()) if Path(args.results).is_file() else None
+        json.loads(Path(args.results).read_text())
+        if not args.quick and Path(args.results).is_file()
+        else None
+    )
+    held_out = (
+        "The held-out table above is the same recipe, five networks per fold with seeds "
+        "0-4 like the ensemble's members (`humanlike compare --data ../shared/data/ue_adl "
+        "--side both --split subject --models dcnn --runs 5`): the ensemble row scores "
+        "their circular mean, the one-network row the mean of the five networks' RMSEs; "
+        "the per-subject numbers are the ensemble's."
+        if evaluation is not None
+        else "No held-out evaluation is attached (--quick, or no --results file)."
     )
     card = write_model_card(
         model,
@@ -71,13 +84,8 @@ def main() -> None:
         evaluation=evaluation,
         title='humanlike\'s human swivel model (load_swivel("human"))',
         notes=[
-            "Made by `python examples/ship_human_model.py` "
-            f"({time.perf_counter() - t0:.0f} s on the 2-core development machine). "
-            "The held-out table above is the same recipe, five networks per fold with seeds "
-            "0-4 like the ensemble's members (`humanlike compare --data ../shared/data/ue_adl "
-            "--side both --split subject --models dcnn --runs 5`): the ensemble row scores "
-            "their circular mean, the one-network row the mean of the five networks' RMSEs; "
-            "the per-subject numbers are the ensemble's.",
+            f"Made by `python examples/ship_human_model.py{' --quick' if args.quick else ''}` "
+            f"({time.perf_counter() - t0:.0f} s on the 2-core development machine). " + held_out,
             "Inputs: the wrist position (scaled to a reference arm) and hand orientation in the "
             "shoulder frame (x forward, y left, z up), right arm; a left arm is mirrored. Output: "
             "the swivel angle psi [rad] with gravity down as reference, and with "

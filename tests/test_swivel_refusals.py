@@ -96,8 +96,8 @@ def test_an_empty_batch_is_refused(human):
 
 
 # ------------------------------------------------------------------ compare: checked before work
-def _recording(name: str, n: int = 100):
-    """A short position-only recording of a bent arm (the checks run no fit)."""
+def _recording(name: str, n: int = 100, subject: str = "s1"):
+    """A short position-only recording of a bent arm (fits on it take well under a second)."""
     from humanlike.datasets import Demonstration
 
     t = np.arange(n) * 0.01
@@ -105,7 +105,7 @@ def _recording(name: str, n: int = 100):
     S = np.zeros((n, 3))
     E = np.column_stack([np.full(n, 0.05), 0.05 * np.cos(a), np.full(n, -0.3)])
     W = np.column_stack([np.full(n, 0.3), 0.1 * np.sin(a), np.full(n, -0.35)])
-    return Demonstration(t, S, E, W, name=name, subject="s1")
+    return Demonstration(t, S, E, W, name=name, subject=subject)
 
 
 @pytest.mark.parametrize(
@@ -218,3 +218,63 @@ def test_fit_refuses_options_it_would_ignore(tmp_path, args, message):
     assert res.exit_code == 2, res.output
     assert res.output.strip().splitlines()[-1] == message
     assert not out.exists()
+
+
+# ------------------------------------------------------------------ model cards say what is so
+@pytest.fixture(scope="module")
+def small():
+    return [_recording(f"r{i}", 300, subject=f"s{i}") for i in range(3)]
+
+
+def _frames_line(model, tmp_path) -> str:
+    from humanlike.learning.card import write_model_card
+
+    card = write_model_card(model, tmp_path / "m.md", data=None).read_text()
+    return next(line for line in card.splitlines() if "training frames" in line)
+
+
+def test_the_card_names_the_frames_the_training_used(small, tmp_path):
+    from humanlike.learning import fit_swivel
+
+    every = fit_swivel(small, "ffnn", max_epochs=1, train_rate_hz=5.0, train_min_frames=10**6)
+    n = every.train_info_["n_eligible"]
+    assert every.train_info_["n_kept"] == every.train_info_["n_train"] == n
+    # train_min_frames kept every frame: "at most 5.0 frames per second" was wrong
+    assert f"training frames (every one of the {n} well-conditioned frames)" in _frames_line(
+        every, tmp_path
+    )
+    thin = fit_swivel(small, "ffnn", max_epochs=1, train_rate_hz=5.0, train_min_frames=1)
+    k = thin.train_info_["n_kept"]
+    assert 0 < k < n == thin.train_info_["n_eligible"]
+    assert (
+        f"training frames ({k} of the {n} well-conditioned frames, thinned to at most 5.0 per "
+        "second of each recording, at least 1 in all)"
+    ) in _frames_line(thin, tmp_path)
+
+
+def test_a_calibrated_single_network_stores_no_spread_scale(small):
+    from humanlike.learning import fit_swivel
+    from humanlike.learning.ensemble import circular_stats
+
+    assert np.array_equal(circular_stats(np.array([[0.1, -2.0, 3.0]]))[1], np.zeros(3))
+    m = fit_swivel(small, "ffnn", max_epochs=1, calibrate=True, calibration_folds=2)
+    assert m.n_members == 1 and m.uncertainty_["a"] == 0.0  # it was 2.6e7 times a rounding
+    assert m.uncertainty_["b"] > 0
+    _, sd = m.predict(small[0].features()[:5], return_std=True)
+    np.testing.assert_array_equal(sd, m.uncertainty_["b"])
+
+
+@pytest.mark.slow
+def test_ship_human_model_quick_attaches_no_evaluation(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    if not (root.parent / "shared" / "data" / "ue_adl").is_dir():
+        pytest.skip("needs ../shared/data/ue_adl")
+    script = root / "examples" / "ship_human_model.py"
+    subprocess.run([sys.executable, str(script), "--quick", "--out", str(tmp_path)], check=True)
+    card = (tmp_path / "human.md").read_text()
+    assert "Held-out evaluation" not in card and "0.1729" not in card
+    assert "No held-out evaluation is attached (--quick, or no --results file)." in card

@@ -92,9 +92,8 @@ def write_model_card(
     L += [
         "",
         f"{info.get('n_demos', '?')} recordings, {info.get('n_train', '?')} training frames "
-        f"(well-conditioned frames only: {model.config.train_well_conditioned}; at most "
-        f"{model.config.train_rate_hz or 'all'} frames per second), {info.get('epochs', '?')} "
-        f"epochs, {info.get('train_time_s', 0.0):.0f} s.",
+        f"({_frames_used(model)}), {info.get('epochs', '?')} epochs, "
+        f"{info.get('train_time_s', 0.0):.0f} s.",
         "",
         "## Config",
         "",
@@ -158,6 +157,27 @@ def write_model_card(
         ]
     atomic_write_text(path, "\n".join(L).rstrip() + "\n")
     return path
+
+
+def _frames_used(model: SwivelModel) -> str:
+    """Which frames the training used: the counts where the model file records them."""
+    cfg, info = model.config, model.train_info_
+    what = "well-conditioned frames" if cfg.train_well_conditioned else "frames"
+    kept, eligible = info.get("n_kept"), info.get("n_eligible")
+    val = " less the validation frames" if cfg.early_stopping else ""
+    if kept is not None and eligible is not None:
+        if kept == eligible:
+            return f"every one of the {eligible} {what}{val}"
+        return (
+            f"{kept} of the {eligible} {what}{val}, thinned to at most {cfg.train_rate_hz} "
+            f"per second of each recording, at least {cfg.train_min_frames} in all"
+        )
+    if cfg.train_rate_hz is None:  # a model file without the counts: the rule
+        return f"every one of the {what}{val}"
+    return (
+        f"the {what}{val}, thinned to at most {cfg.train_rate_hz} per second of each "
+        f"recording but to no fewer than {cfg.train_min_frames} in all"
+    )
 
 
 def _evaluation(res: dict[str, Any], kind: str) -> list[str]:

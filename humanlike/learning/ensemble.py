@@ -70,6 +70,8 @@ def circular_stats(P: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float6
     """
     A = np.asarray(P, dtype=np.float64)
     s, c = np.sin(A).sum(axis=0), np.cos(A).sum(axis=0)
+    if A.shape[0] == 1:  # exactly 0 (hypot(sin, cos) is 1 only to rounding)
+        return np.arctan2(s, c), np.zeros(A.shape[1:])
     r = np.clip(np.hypot(s, c) / A.shape[0], 0.0, 1.0)
     with np.errstate(divide="ignore"):
         spread = np.sqrt(-2.0 * np.log(r))
@@ -373,6 +375,9 @@ def fit_members(
     if not calibrate:
         return members, None
     e, s, where = out_of_fold(train, demos, n_members, seed=seed, folds=folds)
+    if n_members == 1:  # no spread to scale: the std is the floor b alone (a = 0 stored)
+        s = np.zeros_like(s)
+        return members, uncertainty_info(e, s, a=0.0, method=method, source="out-of-fold", **where)
     return members, uncertainty_info(e, s, method=method, source="out-of-fold", **where)
 
 

@@ -93,13 +93,27 @@ def training_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDA
     ``cfg.train_rate_hz`` frames per second (every k-th frame of each recording), but never to
     fewer than ``cfg.train_min_frames`` in all: a small set (one short recording) keeps more.
     """
-    rate = cfg.train_rate_hz
-    if rate is not None and not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
-        raise InvalidInputError(f"Expected train_rate_hz > 0 [Hz] or None, got {rate!r}")
-    wc = [
+    return _thinned(demos, cfg, _eligible_rows(demos, cfg))
+
+
+def _eligible_rows(demos: Sequence[Demonstration], cfg: SwivelConfig) -> list[NDArray[np.bool_]]:
+    """The frames training may use before the thinning, one mask ``(n_i,)`` each.
+
+    The well-conditioned frames with ``cfg.train_well_conditioned``, else every frame.
+    """
+    return [
         d.well_conditioned() if cfg.train_well_conditioned else np.ones(len(d), dtype=bool)
         for d in demos
     ]
+
+
+def _thinned(
+    demos: Sequence[Demonstration], cfg: SwivelConfig, wc: list[NDArray[np.bool_]]
+) -> list[NDArray[np.bool_]]:
+    """:func:`training_rows` from the masks ``wc`` of :func:`_eligible_rows`."""
+    rate = cfg.train_rate_hz
+    if rate is not None and not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"Expected train_rate_hz > 0 [Hz] or None, got {rate!r}")
     if rate is None:
         return wc
     steps = []
@@ -230,7 +244,8 @@ def train_swivel_model(
             base = fit_base_prior(demos)
     else:
         base = None
-    rows = training_rows(demos, cfg)
+    eligible = _eligible_rows(demos, cfg)
+    rows = _thinned(demos, cfg, eligible)
     parts = []
     for d, r in zip(demos, rows, strict=True):
         X, y = d.features(use_orientation), d.target_psi()
@@ -326,6 +341,8 @@ def train_swivel_model(
         "train_loss": history,
         "val_loss": val_history,
         "n_train": int(n),
+        "n_kept": int(sum(int(r.sum()) for r in rows)),  # n_train + validation frames
+        "n_eligible": int(sum(int(m.sum()) for m in eligible)),  # before the thinning
         "n_demos": len(demos),
         "train_time_s": time.perf_counter() - t0,
     }
