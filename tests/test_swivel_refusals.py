@@ -278,3 +278,25 @@ def test_ship_human_model_quick_attaches_no_evaluation(tmp_path):
     card = (tmp_path / "human.md").read_text()
     assert "Held-out evaluation" not in card and "0.1729" not in card
     assert "No held-out evaluation is attached (--quick, or no --results file)." in card
+
+
+# ------------------------------------------------------------------ messages that say what is so
+def test_fit_swivel_names_every_model_it_accepts():
+    from humanlike.learning import fit_swivel
+
+    with pytest.raises(InvalidInputError) as exc:
+        fit_swivel(None, model="xyz")
+    assert str(exc.value) == (
+        "Expected model in ('dcnn', 'ffnn', 'cfnn', 'lstm', 'prior'), got 'xyz'"
+    )
+
+
+def test_the_forward_example_is_not_the_default_down():
+    from click.testing import CliRunner
+
+    from humanlike.cli import main
+
+    res = CliRunner().invoke(main, ["fit", "--help"], terminal_width=200)
+    text = " ".join(res.output.split())
+    assert "e.g. 0,1,0 (default: the file's x axis made horizontal)" in text
+    assert "forward direction in single-arm (arm CSV) files, e.g. 0,0,-1" not in text

@@ -67,7 +67,8 @@ def _recording_options(f):
     f = click.option(
         "--forward",
         default=None,
-        help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,0,-1.",
+        help="Subject's forward direction in single-arm (arm CSV) files, e.g. 0,1,0 (default: the "
+        "file's x axis made horizontal).",
     )(f)
     f = click.option(
         "--side",

@@ -472,8 +472,8 @@ def fit_swivel(  # type: ignore[misc]
         model: ``"dcnn"`` (default), ``"ffnn"``, ``"cfnn"``, ``"lstm"`` or ``"prior"``.
         down: Gravity direction in the files' frame (e.g. ``"0,0,-1"``); default per format.
         side: Arm side to read from files.
-        forward: The subject's forward direction in single-arm files (arm CSV), e.g. ``"0,0,-1"``
-            for a camera the subject faces; default the file's x axis made horizontal.
+        forward: The subject's forward direction in single-arm files (arm CSV), e.g.
+            ``"0,1,0"`` (the file's y axis); default the file's x axis made horizontal.
         use_orientation: Force 6-D (True) or 3-D position-only (False) inputs; default 6-D when
             every demonstration has hand orientations.
         ensemble: Number of networks (seeds ``seed .. seed + ensemble - 1``); more than 1 gives
@@ -497,6 +497,8 @@ def fit_swivel(  # type: ignore[misc]
             ``calibration_folds`` < 2 (with calibration), or 6-D inputs without orientations.
         DataFormatError: A malformed recording.
     """
+    if model not in (*MODEL_KINDS, "prior"):
+        raise InvalidInputError(f"Expected model in {(*MODEL_KINDS, 'prior')}, got {model!r}")
     if model == "prior":
         unknown = sorted(set(config) - set(_PRIOR_OPTIONS))
         if unknown:
