@@ -895,8 +895,9 @@ def load_demonstrations(
     pattern leaves them unknown (a split by subject or task then refuses the recording).
 
     **Sides.** With ``side=None`` each file gives the arm its name says (``_L``: a left arm,
-    mirrored onto a right arm by the features), and the right arm when it says none (for
-    Kinect and human_assembly files, which hold both arms, the right one). ``side="right"`` or
+    mirrored onto a right arm by the features), and when it says none the arm of an arm CSV's
+    header comment (:func:`write_arm_csv`), else the right arm (for Kinect and human_assembly
+    files, which hold both arms, the right one). ``side="right"`` or
     ``"left"`` asks for that arm: files holding both arms give it; a single-arm file whose name
     says the other arm is skipped when found in a folder (so ``ue_adl/`` with ``side="left"``
     reads ``ue_adl/left/``) and refused when named directly; a name that says no side is read
