@@ -212,6 +212,26 @@ def test_a_hand_gain_too_large_for_the_acceleration_limit_warns(arm, q0, caplog)
     assert len(warned) == 1 and "hand_gain=500 /s" in warned[0]
 
 
+def _hand_error_after_step(arm, hand_gain: float, steps: int = 2000):
+    """Hand error [m] per cycle after a 5 cm step from home, perfect tracking (q = q_d)."""
+    q = np.array(arm.home, dtype=float)
+    T0 = arm.fk(q)
+    target = pin.SE3(T0.rotation, T0.translation + np.array([0.05, 0.0, 0.0]))
+    ctrl = HumanlikeController(arm, ControllerConfig(hand_gain=hand_gain), q0=q)
+    errors = []
+    for _ in range(steps):
+        q = ctrl.step(q, np.zeros(7), target).q_d
+        errors.append(np.linalg.norm(arm.fk(q).translation - target.translation))
+    return np.array(errors)
+
+
+def test_hand_settles_at_the_warning_gain_not_far_above(arm):
+    """docs/control.md, Limits: under a_max = 30 rad/s^2 the LWR4's hand settles at 200 /s
+    (the warning's threshold) and keeps oscillating at 500 /s."""
+    assert _hand_error_after_step(arm, 200.0)[1000:].max() < 1e-8
+    assert _hand_error_after_step(arm, 500.0)[1000:].max() > 1e-3
+
+
 @pytest.mark.parametrize("kind", ["raises", "nan"])
 def test_a_failing_swivel_source_is_logged_once_and_counted(arm, q0, caplog, kind):
     def raising(p, R):
