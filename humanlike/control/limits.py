@@ -6,11 +6,14 @@ With ``q`` the reference configuration, ``k`` the position-limit gain [1/s] and 
     lb = max(-s v_max, k (q_min + m - q)),   ub = min(s v_max, k (q_max - m - q))
 
 so that ``q + v dt`` approaches each limit at most exponentially and never crosses it (for
-``k dt <= 1``). ``s`` scales the URDF velocity limits. In the control loop the box is also
-intersected with ``v_prev +- a_max dt`` (an acceleration limit on the reference, so that a
-jump of the target or of psi_hat cannot ask for an impulsive ``M(q) a_d``). Where ``q`` is
-already beyond a limit the box still contains the motion back toward the range (``lb <= ub``
-always).
+``k dt <= 1``: these functions use ``min(k, 1 / dt)``, and ``HumanlikeController`` refuses a
+``position_gain`` or ``secondary_gain`` above ``1 / dt``, as it refuses a margin of half the
+arm's smallest joint range or more). ``s`` scales the URDF velocity limits. In the control
+loop the box is also intersected with ``v_prev +- a_max dt`` (an acceleration limit on the
+reference, so that a jump of the target or of psi_hat cannot ask for an impulsive
+``M(q) a_d``; from rest the first step's velocity is at most ``a_max dt`` per joint however far
+the target is). Where ``q`` is already beyond a limit the box still contains the motion back
+toward the range (``lb <= ub`` always).
 """
 
 from __future__ import annotations
