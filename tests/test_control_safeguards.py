@@ -109,6 +109,19 @@ def test_basis_is_finite_far_from_narrow_velocity_centres(arm):
     assert np.all(np.isfinite(phi))
 
 
+def test_basis_equals_its_formula(arm):
+    """_basis_kernel (shifted exponents) against exp(-dq^2/(2 w_q^2) - dv^2/(2 w_v^2)) / sum."""
+    ad = AdaptiveFuzzyCompensator(arm.lower, arm.upper, arm.effort_limit, AdaptiveConfig())
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q_d, v_d = rng.uniform(arm.lower, arm.upper), rng.uniform(-1.0, 1.0, 7)
+        dq = q_d[:, None] - ad.centres_q_
+        dv = v_d[:, None] - ad.centres_v_[None, :]
+        mu = np.exp(-(dq**2) / (2 * ad.width_q[:, None] ** 2) - dv**2 / (2 * ad.width_v**2))
+        np.testing.assert_allclose(ad.basis(q_d, v_d), mu / mu.sum(axis=1, keepdims=True),
+                                   rtol=1e-12, atol=1e-15)  # fmt: skip
+
+
 def test_tiny_velocity_centre_range_is_refused():
     with exactly(
         InvalidInputError,
