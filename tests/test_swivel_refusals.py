@@ -300,3 +300,16 @@ def test_the_forward_example_is_not_the_default_down():
     text = " ".join(res.output.split())
     assert "e.g. 0,1,0 (default: the file's x axis made horizontal)" in text
     assert "forward direction in single-arm (arm CSV) files, e.g. 0,0,-1" not in text
+
+
+def test_compare_quick_trains_fewer_epochs_than_the_defaults():
+    from humanlike.datasets import Fold
+    from humanlike.learning.evaluation import QUICK_EPOCHS, make_jobs
+    from humanlike.learning.models import MODEL_KINDS
+    from humanlike.learning.training import make_config
+
+    jobs = make_jobs(MODEL_KINDS, [Fold("f", [0], [1])], 1, quick=True)
+    for job in jobs:  # "few epochs": each model's quick run is shorter than its default one
+        kind = job["model"]
+        assert job["config"]["max_epochs"] == QUICK_EPOCHS[kind]
+        assert QUICK_EPOCHS[kind] <= make_config(kind).max_epochs // 2, kind

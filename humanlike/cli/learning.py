@@ -103,7 +103,9 @@ def _recording_options(f):
     type=int,
     help="Segments of a single recording (default 5), or groups of recordings.",
 )
-@click.option("--quick", is_flag=True, help="About a minute: few epochs, 1 run (smoke test).")
+@click.option(
+    "--quick", is_flag=True, help="Smoke test: 2-5 epochs per model (QUICK_EPOCHS), 1 run."
+)
 @click.option(
     "--out",
     "out",

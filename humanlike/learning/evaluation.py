@@ -102,8 +102,10 @@ __all__ = [
     "run_jobs",
 ]
 
-QUICK_EPOCHS = {"dcnn": 15, "ffnn": 10, "cfnn": 10, "lstm": 3}
-"""Epochs per model under ``quick=True`` (about a minute for the whole comparison)."""
+QUICK_EPOCHS = {"dcnn": 5, "ffnn": 4, "cfnn": 4, "lstm": 2}
+"""Epochs per model under ``quick=True``: a third to a half of each model's default (15, 10, 10,
+6), for a smoke run, not a result (``compare --quick`` on the synthetic data: 262 s against
+427 s with the defaults' epochs, the two run side by side on a loaded 2-core machine)."""
 
 SPLITS = ("trajectory", "subject", "task")
 """The split protocols of :func:`run_comparison`."""
@@ -815,8 +817,8 @@ def run_comparison(
             its runs scored as one ensemble (:func:`ensemble_of_runs`).
         folds: Number of folds: segments of a single recording (default 5), or groups of
             recordings, subjects or tasks (default: one per group).
-        quick: Fewer epochs (:data:`QUICK_EPOCHS`), 1 run and shorter timing loops (about a
-            minute): a smoke run, not a result.
+        quick: Fewer epochs (:data:`QUICK_EPOCHS`), 1 run and shorter timing loops: a smoke
+            run, not a result.
         out_dir: Folder for ``report.md``, ``results.json``, ``results.csv`` and the PNG plots.
             While the comparison runs, every finished fit is kept in its
             ``.compare-cache`` folder (:data:`CACHE_DIR`); after an interruption a rerun with
