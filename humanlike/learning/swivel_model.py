@@ -450,8 +450,11 @@ class SwivelModel:
             ``(psi, std)`` of two floats or two ``(n,)`` arrays.
 
         Raises:
-            InvalidInputError: Wrong shape or non-finite values; ``return_std`` of a model
-                without an uncertainty estimate.
+            InvalidInputError: Wrong shape, an empty batch or non-finite values; ``return_std``
+                of a model without an uncertainty estimate; for a residual model, entries over
+                1e150 (the prior's bound).
+            DegenerateGeometryError: A residual model's input with the wrist on the shoulder
+                (one sample as a batch: never a NaN psi).
         """
         a = self._real(x)
         if a.shape == self._ones.shape:
@@ -619,7 +622,9 @@ class SwivelModel:
 
         Raises:
             InvalidInputError: Wrong shapes, non-finite values, or a missing rotation;
-                ``return_std`` of a model without an uncertainty estimate.
+                ``return_std`` of a model without an uncertainty estimate; for a residual
+                model, entries over 1e150.
+            DegenerateGeometryError: A residual model's pose with the wrist on the shoulder.
         """
         p = (
             position
@@ -696,9 +701,11 @@ class SwivelModel:
         ``(position_scale * p + R @ hand_offset - origin, R @ rotation_offset)`` in one kernel
         call (the identity map by default), for trusted inputs: float64 ``p (3,)`` and
         ``R (3, 3)``, C-contiguous (other layouts are correct but compile once more). It raises
-        InvalidInputError for a non-finite pose. With ``return_std`` it returns ``(psi, std)``
-        [rad] (needs :attr:`has_std`). The callable shares the model's work buffer:
-        use it from one thread, or build it from a copy per thread. Used by
+        InvalidInputError for a non-finite pose or entries over 1e150, DegenerateGeometryError
+        for a residual model's wrist mapped onto the shoulder (never a NaN psi). With
+        ``return_std`` it returns ``(psi, std)`` [rad] (needs :attr:`has_std`). The callable
+        shares the model's work buffer: use it from one thread, or build it from a copy per
+        thread. Used by
         :class:`humanlike.control.teleop.HumanSwivelSource` in the 1 kHz loop.
 
         Returns:
