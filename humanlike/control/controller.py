@@ -417,6 +417,9 @@ class HumanlikeController:
             more), a ``swivel_source`` that is not callable, a malformed ``q0``.
     """
 
+    swivel_source_failures: int = 0  # per instance, set in __init__ (class level: for the docs)
+    adaptive_resets: int = 0
+
     def __init__(
         self,
         arm,
