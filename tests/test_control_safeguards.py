@@ -268,3 +268,30 @@ def test_far_target_moves_toward_it(arm, q0):
     far = pin.SE3(T.rotation, T.translation + np.array([1e3, 0.0, 0.0]))
     out = ctrl.step(q0, np.zeros(7), far)
     assert out.info.unreachable and np.linalg.norm(out.v_d) > 0.0
+
+
+def test_simulate_records_the_adaptive_resets_in_its_flags_and_metrics(arm):
+    from humanlike.control.metrics import compute_metrics
+
+    q0 = np.array(arm.home, dtype=float)
+    T0 = arm.fk(q0)
+    ctrl = HumanlikeController(arm, q0=q0)
+    hit = []
+
+    def wrench(t):  # an overflow of one weight at t = 0.1 s, injected through the wrench hook
+        if t >= 0.1 and not hit:
+            ctrl.adaptive.weights_[2, 0] = np.inf
+            hit.append(t)
+        return np.zeros(6)
+
+    res = simulate(
+        ctrl,
+        q0,
+        lambda t: (T0.translation, T0.rotation, np.zeros(6)),
+        SimulationConfig(duration=0.2),
+        None,
+        wrench,
+    )
+    assert int(np.count_nonzero(res.adaptive_reset)) == 1
+    assert compute_metrics(res)["adaptive_resets"] == 1
+    assert compute_metrics(res)["nan_count"] == 0

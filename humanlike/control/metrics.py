@@ -23,7 +23,9 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
     ``max_abs_torque_ratio`` (max |tau| / limit), ``torque_saturation_steps``,
     ``joint_limit_violations``, ``nan_count``, ``qp_failures``,
     ``swivel_degenerate_steps``, ``unreachable_steps``, ``singular_steps``,
-    ``swivel_source_failures``, ``step_us_median``, ``step_us_p95``, ``n_steps``, ``duration_s``,
+    ``swivel_source_failures``, ``adaptive_resets`` (steps in which the adaptive term's output
+    was non-finite on a joint and its weights were reset), ``step_us_median``, ``step_us_p95``,
+    ``n_steps``, ``duration_s``,
     ``swivel_weight_mean`` (mean confidence weight of the swivel task, 1 without a psi_hat std)
     and ``psi_std_median_rad`` (median std of psi_hat, None without one).
     """
@@ -48,6 +50,7 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
         "unreachable_steps": int(np.count_nonzero(res.unreachable)),
         "singular_steps": int(np.count_nonzero(res.singular)),
         "swivel_source_failures": int(np.count_nonzero(res.source_failed)),
+        "adaptive_resets": int(np.count_nonzero(res.adaptive_reset)),
         "step_us_median": float(np.median(res.step_us)) if res.step_us.size else float("nan"),
         "step_us_p95": float(np.percentile(res.step_us, 95)) if res.step_us.size else float("nan"),
         "n_steps": int(res.t.size),

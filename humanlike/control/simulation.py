@@ -164,8 +164,8 @@ class SimulationResult(NamedTuple):
         psi_std: Its standard deviation [rad], ``(T,)`` (NaN where the source gave none).
         swivel_weight: Confidence weight of the swivel task [0, 1], ``(T,)``.
         wrench: External wrench [N, N m], ``(T, 6)``.
-        qp_failed, swivel_active, swivel_degenerate, unreachable, singular, source_failed:
-            Flags, ``(T,)`` bool.
+        qp_failed, swivel_active, swivel_degenerate, unreachable, singular, source_failed,
+        adaptive_reset: Flags, ``(T,)`` bool.
         saturated: Per-joint saturation flags, ``(T, 7)`` bool.
         limit_hits: Joint-limit events per sample, ``(T,)`` int.
         step_us: Wall time of each controller step [us], ``(T,)``.
@@ -193,6 +193,7 @@ class SimulationResult(NamedTuple):
     unreachable: NDArray
     singular: NDArray
     source_failed: NDArray
+    adaptive_reset: NDArray
     saturated: NDArray
     limit_hits: NDArray
     step_us: NDArray
@@ -331,6 +332,7 @@ def simulate(
             "unreachable",
             "singular",
             "source_failed",
+            "adaptive_reset",
         )
     }
     limit_hits = np.zeros(T, dtype=int)
@@ -383,6 +385,7 @@ def simulate(
             flags["unreachable"][j] = out.info.unreachable
             flags["singular"][j] = out.info.singular
             flags["source_failed"][j] = out.info.swivel_source_failed
+            flags["adaptive_reset"][j] = out.info.adaptive_reset
             step_us[j] = dt_us
         v = v + a * dt
         q = q + v * dt
@@ -423,6 +426,7 @@ def simulate(
         unreachable=flags["unreachable"][s],
         singular=flags["singular"][s],
         source_failed=flags["source_failed"][s],
+        adaptive_reset=flags["adaptive_reset"][s],
         saturated=rec_sat[s],
         limit_hits=limit_hits[s],
         step_us=step_us[s],
