@@ -2,7 +2,7 @@
 
 Run: ``python examples/compare_swivel_models.py`` (the quick comparison: four models, 5 folds,
 few epochs, 1 run; about a minute on 2 cores), with ``--full`` (5 folds x 10 runs, a few minutes)
-or with ``--quick`` (a check that it runs: DCNN and FFNN only, 2 folds, about 15 s). The default
+or with ``--quick`` (a check that it runs: DCNN and FFNN only, 2 folds, about 20 s). The default
 and ``--full`` are ``humanlike compare [--quick] --out DIR``.
 """
 
