@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from test_bad_input_api import _recording
 
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError
 
@@ -96,18 +97,6 @@ def test_an_empty_batch_is_refused(human):
 
 
 # ------------------------------------------------------------------ compare: checked before work
-def _recording(name: str, n: int = 100, subject: str = "s1"):
-    """A short position-only recording of a bent arm (fits on it take well under a second)."""
-    from humanlike.datasets import Demonstration
-
-    t = np.arange(n) * 0.01
-    a = 0.3 * np.sin(3 * t)
-    S = np.zeros((n, 3))
-    E = np.column_stack([np.full(n, 0.05), 0.05 * np.cos(a), np.full(n, -0.3)])
-    W = np.column_stack([np.full(n, 0.3), 0.1 * np.sin(a), np.full(n, -0.35)])
-    return Demonstration(t, S, E, W, name=name, subject=subject)
-
-
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
@@ -128,7 +117,7 @@ def _recording(name: str, n: int = 100, subject: str = "s1"):
 def test_compare_refuses_bad_choices_before_any_fit(tmp_path, kw, message):
     from humanlike.learning.evaluation import run_comparison
 
-    demos = [_recording(n) for n in ("reach", "wipe", "drink")]
+    demos = [_recording(n, "s1", 100) for n in ("reach", "wipe", "drink")]
     out = tmp_path / "out"
     with pytest.raises(InvalidInputError) as exc:
         run_comparison(demos, models=["ffnn"], quick=True, progress=False, out_dir=out, **kw)
@@ -223,7 +212,7 @@ def test_fit_refuses_options_it_would_ignore(tmp_path, args, message):
 # ------------------------------------------------------------------ model cards say what is so
 @pytest.fixture(scope="module")
 def small():
-    return [_recording(f"r{i}", 300, subject=f"s{i}") for i in range(3)]
+    return [_recording(f"r{i}", f"s{i}", 300) for i in range(3)]
 
 
 def _frames_line(model, tmp_path) -> str:
