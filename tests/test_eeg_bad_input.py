@@ -16,41 +16,38 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("verb", "args", "message"),
     [
-        (["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
-        (["--folds", "0"], "Invalid value for '--folds': 0 is not in the range x>=2."),
-        (["--folds", "1"], "Invalid value for '--folds': 1 is not in the range x>=2."),
-        (["--epochs", "0"], "Invalid value for '--epochs': 0 is not in the range x>=1."),
-        (["--epochs", "-3"], "Invalid value for '--epochs': -3 is not in the range x>=1."),
-    ],
-)
-def test_compare_refuses_options_out_of_range(tmp_path, args, message):
-    out = tmp_path / "o"
-    res = CliRunner().invoke(
-        main, ["eeg", "compare", "--data", str(tmp_path), "--out", str(out), *args]
-    )
-    assert res.exit_code == 2 and message in res.output, res.output
-    assert not out.exists()
-
-
-@pytest.mark.parametrize(
-    ("args", "message"),
-    [
-        (["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
-        (["--duration", "0"], "Invalid value for '--duration': 0.0 is not in the range x>0."),
-        (["--duration", "-5"], "Invalid value for '--duration': -5.0 is not in the range x>0."),
+        ("compare", ["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
+        ("compare", ["--folds", "0"], "Invalid value for '--folds': 0 is not in the range x>=2."),
+        ("compare", ["--folds", "1"], "Invalid value for '--folds': 1 is not in the range x>=2."),
+        ("compare", ["--epochs", "0"], "Invalid value for '--epochs': 0 is not in the range x>=1."),
         (
+            "compare",
+            ["--epochs", "-3"],
+            "Invalid value for '--epochs': -3 is not in the range x>=1.",
+        ),
+        ("run", ["--seed", "-1"], "Invalid value for '--seed': -1 is not in the range x>=0."),
+        (
+            "run",
+            ["--duration", "0"],
+            "Invalid value for '--duration': 0.0 is not in the range x>0.",
+        ),
+        (
+            "run",
+            ["--duration", "-5"],
+            "Invalid value for '--duration': -5.0 is not in the range x>0.",
+        ),
+        (
+            "run",
             ["--min-correct", "-1"],
             "Invalid value for '--min-correct': -1.0 is not in the range x>=0.",
         ),
     ],
 )
-def test_run_refuses_options_out_of_range(tmp_path, args, message):
+def test_options_out_of_range_are_refused_before_the_work(tmp_path, verb, args, message):
     out = tmp_path / "o"
-    res = CliRunner().invoke(
-        main, ["eeg", "run", "--data", str(tmp_path), "--out", str(out), *args]
-    )
+    res = CliRunner().invoke(main, ["eeg", verb, "--data", str(tmp_path), "--out", str(out), *args])
     assert res.exit_code == 2 and message in res.output, res.output
     assert not out.exists()
 
