@@ -270,7 +270,7 @@ class ComfortPrior:
         if math.isnan(psi):
             if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
                 raise InvalidInputError("Expected a finite hand pose, got NaN/inf")
-            _refuse_huge(np.concatenate([p, R.ravel()])[None, :], "the hand pose")
+            refuse_huge_entries(np.concatenate([p, R.ravel()])[None, :], "the hand pose")
             raise DegenerateGeometryError(
                 f"Expected the wrist off the shoulder, got |position| = {np.linalg.norm(p):.3g} m"
             )
@@ -315,7 +315,7 @@ class ComfortPrior:
         _feature_psi_rows(rows, L1, L2, self._params(), out)  # the compiled path, row by row
         if np.isnan(out).any():
             bad = np.flatnonzero(np.isnan(out))[:10].tolist()
-            _refuse_huge(rows[bad], "x", bad)
+            refuse_huge_entries(rows[bad], "x", bad)
             raise DegenerateGeometryError(
                 f"Expected the wrist off the shoulder, got it on at {bad}"
             )
@@ -859,7 +859,9 @@ _REF_LENGTH = float(REFERENCE_ARM_LENGTH)
 _MAX_ENTRY = 1e150  # beyond, the squared norms of the compiled prior overflow to inf
 
 
-def _refuse_huge(rows: NDArray[np.float64], what: str, index: list[int] | None = None) -> None:
+def refuse_huge_entries(
+    rows: NDArray[np.float64], what: str, index: list[int] | None = None
+) -> None:
     """Raise where a NaN psi came from entries too large for the kernel, not a degeneracy."""
     big = np.flatnonzero(np.max(np.abs(rows), axis=1) > _MAX_ENTRY)
     if big.size:

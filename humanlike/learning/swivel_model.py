@@ -37,7 +37,7 @@ from humanlike._io import as_path, atomic_path, check_output_file
 from humanlike._version import __version__
 from humanlike.datasets import Demonstration
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH, check_pose_mapping
-from humanlike.datasets.prior import ComfortPrior
+from humanlike.datasets.prior import ComfortPrior, refuse_huge_entries
 from humanlike.exceptions import DegenerateGeometryError, InvalidInputError, ModelFileError
 from humanlike.learning import _kernels as K
 from humanlike.learning import ensemble as E
@@ -76,19 +76,14 @@ def _length_scale(arm_length: object) -> float:
     )
 
 
-_MAX_ENTRY = 1e150  # the comfort prior's bound: beyond, its squared norms overflow
-
-
 def _mapped_pose_error(p: NDArray[np.float64], R: NDArray[np.float64]) -> Exception:
     """Why a :meth:`SwivelModel.pose_predictor` callable got a NaN psi for ``(p, R)``."""
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
         return InvalidInputError("Expected a finite hand pose, got NaN/inf")
-    big = max(float(np.max(np.abs(p))), float(np.max(np.abs(R))))
-    if big > _MAX_ENTRY:
-        return InvalidInputError(
-            f"Expected the entries of the hand pose within {_MAX_ENTRY:g} in magnitude (larger "
-            f"ones overflow), got {big:.3g}"
-        )
+    try:  # the comfort prior's own bound on its entries
+        refuse_huge_entries(np.concatenate([np.ravel(p), np.ravel(R)])[None, :], "the hand pose")
+    except InvalidInputError as exc:
+        return exc
     return DegenerateGeometryError(
         f"Expected the mapped wrist off the shoulder, got position {np.asarray(p).tolist()}"
     )
