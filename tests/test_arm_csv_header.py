@@ -19,7 +19,7 @@ from humanlike.datasets import (
     read_human_assembly,
     write_arm_csv,
 )
-from humanlike.exceptions import DataFormatError
+from humanlike.exceptions import DataFormatError, InvalidInputError
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 UE_LEFT = SHARED_DATA / "ue_adl" / "left" / "ADL001_AL1_L.csv"
@@ -113,6 +113,39 @@ def test_folder_of_unnamed_files_takes_the_side_from_the_header(tmp_path, camera
     (d,) = load_demonstrations(tmp_path)  # the name says no side
     assert d.side == "left" and d.left is not None
     np.testing.assert_array_equal(d.down, [0.0, -1.0, 0.0])
+
+
+def test_header_side_filters_like_a_name_would(tmp_path, camera_left_arm):
+    """The default --side right of the CLI must not read a written left arm as a right one:
+    the header's side counts as the file's own, like an ``_L`` in its name."""
+    p = write_arm_csv(camera_left_arm, tmp_path / "cam.csv")
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            "Expected a right-arm recording (side='right'), got cam.csv, whose header comment "
+            "says side = left (line 3); pass side='left' or side=None"
+        ),
+    ):
+        load_demonstrations(p, side="right")
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            f"Expected right-arm recordings in {tmp_path}, got only left-arm ones by their names "
+            "or header comments (cam.csv); pass side='left', or side=None for both arms"
+        ),
+    ):
+        load_demonstrations(tmp_path, side="right")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ArmCsvHeaderWarning)
+        (d,) = load_demonstrations(p, side="left")
+    _assert_same(d, camera_left_arm)
+
+
+def test_file_without_a_side_is_read_as_the_side_asked_for(tmp_path):
+    p = tmp_path / "theirs.csv"
+    p.write_text(HEADER + ROWS)
+    assert load_demonstrations(p, side="left")[0].side == "left"
+    assert load_demonstrations(p)[0].side == "right"
 
 
 HEADER = "t,shoulder_x,shoulder_y,shoulder_z,elbow_x,elbow_y,elbow_z,wrist_x,wrist_y,wrist_z\n"

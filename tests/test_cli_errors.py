@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -95,6 +96,20 @@ def test_compare_refuses_a_recording_that_is_not_one(tmp_path):
         _run(["compare", "--data", bad, "--out", tmp_path / "out", "--quick"]),
         "cannot tell the format",
     )
+
+
+def test_fit_refuses_a_written_left_arm_under_the_default_side(tmp_path):
+    """--side defaults to right: a left arm CSV whose name says no side is refused, not read
+    as a right arm (its header comment says left)."""
+    from humanlike.datasets import TASKS, generate_demonstration, write_arm_csv
+
+    demo = generate_demonstration(TASKS[0], seed=0, n_samples=100)
+    p = write_arm_csv(replace(demo, side="left"), tmp_path / "mine.csv")
+    _refused(
+        _run(["fit", "--data", p, "--out", tmp_path / "m.safetensors"]),
+        "got mine.csv, whose header comment says side = left (line 3); pass side='left'",
+    )
+    assert not (tmp_path / "m.safetensors").exists()
 
 
 def test_compare_bad_jobs(tmp_path, no_work):

@@ -14,7 +14,6 @@ from humanlike.datasets import (
     MIN_AXIS_ANGLE,
     MIN_ELBOW_OFFSET,
     TASKS,
-    ArmCsvHeaderWarning,
     Demonstration,
     DroppedRowsWarning,
     InconsistentRecordingsError,
@@ -433,7 +432,8 @@ def test_load_parses_names_reads_subfolders_and_filters_sides(tmp_path, demos):
         InvalidInputError,
         match=re.escape(
             f"Expected right-arm recordings in {tmp_path / 'left'}, got only left-arm ones by "
-            "their names (ADL001_FL3_L.csv); pass side='left', or side=None for both arms"
+            "their names or header comments (ADL001_FL3_L.csv); pass side='left', or "
+            "side=None for both arms"
         ),
     ):
         load_demonstrations(tmp_path / "left", side="right")
@@ -445,12 +445,23 @@ def test_load_parses_names_reads_subfolders_and_filters_sides(tmp_path, demos):
         ),
     ):
         load_demonstrations(tmp_path / "left" / "ADL001_FL3_L.csv", side="right")
-    # a name that says no side is read as the side asked for, else as its header says (right);
-    # asked for the other side, the reader warns that the header says otherwise
+    # a name that says no side: the header comment says it (right), like a name would: asked
+    # for the other arm, the file is refused when named and skipped in a folder
     p = _write_named(tmp_path / "other", d, "session")
     assert load_demonstrations(p)[0].side == "right"
-    with pytest.warns(ArmCsvHeaderWarning, match=r"line 3: the header comment gives side = right"):
-        assert load_demonstrations(p, side="left")[0].side == "left"
+    assert load_demonstrations(p, side="right")[0].side == "right"
+    with pytest.raises(
+        InvalidInputError,
+        match=re.escape(
+            "Expected a left-arm recording (side='left'), got session.csv, whose header comment "
+            "says side = right (line 3); pass side='right' or side=None"
+        ),
+    ):
+        load_demonstrations(p, side="left")
+    _write_named(tmp_path / "other", d, "ADL003_FL1_L")
+    assert [x.name for x in load_demonstrations(tmp_path / "other", side="left")] == [
+        "ADL003_FL1_L"
+    ]
     plain = load_demonstrations(p)[0]
     assert plain.subject == "" and plain.repetition is None and "name_pattern" not in plain.meta
     with pytest.raises(InvalidInputError, match=r"Expected side 'right', 'left' or None"):

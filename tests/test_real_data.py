@@ -162,6 +162,7 @@ def test_ue_adl_file_in_millimetres_is_named(tmp_path, ue):
             elbow=1000 * mm.elbow,
             wrist=1000 * mm.wrist,
             hand_quat=mm.hand_quat,
+            side=mm.side,
         ),
         tmp_path / mm.source_name,
     )

@@ -55,6 +55,7 @@ checked for one frame and one length unit (:func:`humanlike.datasets.check_consi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -490,8 +491,10 @@ def read_arm_csv(
             down_v = hdown
         elif not _same_direction(down_v, hdown):
             _header_mismatch(p, ln, "down", _fmt_vector(hdown), f"down={_fmt_vector(down_v)}")
+    file_meta: dict[str, Any] = {"format": "arm_csv"}
     if "side" in meta:
         ln, hside = meta["side"]
+        file_meta["header_side"] = (hside, ln)
         if side is None:
             side = hside
         elif side != hside:
@@ -565,7 +568,7 @@ def read_arm_csv(
         forward=fwd,
         source=str(p),
         dropped_lines=dropped,
-        meta={"format": "arm_csv"},
+        meta=file_meta,
     )
 
 
@@ -862,8 +865,21 @@ def _read_one(
     use_side = side or named_side or "right"
     kind = _sniff(p)
     kw: dict[str, Any] = {} if down is None else {"down": down}
-    if kind == "arm_csv":  # with no side named, the file's header comment says it, else right
-        d = read_arm_csv(p, side=side or named_side, bad_rows=bad_rows, forward=forward, **kw)
+    if kind == "arm_csv" and named_side is None:  # the header comment says the arm, else right
+        d = read_arm_csv(p, bad_rows=bad_rows, forward=forward, **kw)
+        stated = d.meta.get("header_side")
+        if side is not None and stated is not None and stated[0] != side:
+            if in_folder:
+                return None
+            raise InvalidInputError(
+                f"Expected a {side}-arm recording (side={side!r}), got {p.name}, whose header "
+                f"comment says side = {stated[0]} (line {stated[1]}); pass side={stated[0]!r} "
+                "or side=None"
+            )
+        if side is not None and d.side != side:  # no side in the header: read as asked
+            d = dataclasses.replace(d, side=side)
+    elif kind == "arm_csv":
+        d = read_arm_csv(p, side=named_side, bad_rows=bad_rows, forward=forward, **kw)
     elif kind == "kinect":
         d = read_kinect_csv(p, side=use_side, bad_rows=bad_rows, **kw)
     else:
@@ -899,9 +915,9 @@ def load_demonstrations(
     header comment (:func:`write_arm_csv`), else the right arm (for Kinect and human_assembly
     files, which hold both arms, the right one). ``side="right"`` or
     ``"left"`` asks for that arm: files holding both arms give it; a single-arm file whose name
-    says the other arm is skipped when found in a folder (so ``ue_adl/`` with ``side="left"``
-    reads ``ue_adl/left/``) and refused when named directly; a name that says no side is read
-    as ``side``.
+    (or, when the name says none, whose arm CSV header comment) says the other arm is skipped
+    when found in a folder (so ``ue_adl/`` with ``side="left"`` reads ``ue_adl/left/``) and
+    refused when named directly; a file that says no side is read as ``side``.
 
     **Checks.** With ``check=True`` the loaded set goes through
     :func:`humanlike.datasets.check_consistent`: the files read here share one ``down``, and
@@ -978,7 +994,7 @@ def load_demonstrations(
                 other = "left" if side == "right" else "right"
                 raise InvalidInputError(
                     f"Expected {side}-arm recordings in {p}, got only {other}-arm ones by their "
-                    f"names ({', '.join(f.name for f in filtered[:3])}"
+                    f"names or header comments ({', '.join(f.name for f in filtered[:3])}"
                     f"{' ...' if len(filtered) > 3 else ''}); pass side={other!r}, or side=None "
                     "for both arms"
                 )
