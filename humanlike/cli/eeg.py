@@ -16,6 +16,7 @@ from humanlike._io import check_output_dir, check_output_file
 __all__ = ["eeg"]
 
 _DECODER_NAMES = ("cnn_lstm", "eegnet", "csp_lda", "tangent_space")
+_SPLIT_NAMES = ("leave_one_run_out", "grouped_by_trial", "random_windows")
 
 
 def _parse_names(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, ...]:
@@ -47,6 +48,13 @@ def eeg() -> None:
     help="Report folder (report.md, results.json, results.csv, plots).",
 )
 @click.option("--decoders", "decoders_text", default=",".join(_DECODER_NAMES), show_default=True)
+@click.option(
+    "--splits",
+    "splits_text",
+    default=",".join(_SPLIT_NAMES),
+    show_default=True,
+    help="Splits to evaluate (leave_one_run_out needs two imagined runs).",
+)
 @click.option("--subject", type=int, default=None, help="Subject number (default: the first).")
 @click.option(
     "--folds",
@@ -68,16 +76,34 @@ def eeg() -> None:
     help="Processes for the fits (the numbers do not depend on it).",
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed, jobs, no_progress):
-    """Compare the decoders on honest splits and on the leaky random window split."""
-    from humanlike.eeg.compare import CompareConfig
+def compare(
+    data,
+    out,
+    decoders_text,
+    splits_text,
+    subject,
+    folds,
+    epochs,
+    no_transfer,
+    seed,
+    jobs,
+    no_progress,
+):
+    """Compare the decoders on honest splits and on the leaky random window split.
+
+    Uses the subject's imagined runs (4, 8, 12) and, for the transfer, executed runs (3, 7,
+    11) that --data holds; leaving one run out needs two imagined runs, the transfer an
+    executed run too.
+    """
+    from humanlike.eeg.compare import CompareConfig, subject_runs
     from humanlike.eeg.compare import compare as run_compare
     from humanlike.eeg.report import write_report
 
     decoders = _parse_names(decoders_text, _DECODER_NAMES, "decoders")
-    check_output_dir(out, "--out")
+    splits = _parse_names(splits_text, _SPLIT_NAMES, "splits")
     cfg = CompareConfig(
         decoders=decoders,
+        splits=splits,
         folds=folds,
         transfer=not no_transfer,
         subject=subject,
@@ -85,9 +111,16 @@ def compare(data, out, decoders_text, subject, folds, epochs, no_transfer, seed,
         seed=seed,
         jobs=jobs,
     )
+    subject_runs(data, cfg)  # too few runs refused before --out is made
+    check_output_dir(out, "--out")
     res = run_compare(data, cfg, progress=not no_progress)
     path = write_report(res, out)
-    click.echo(f"wrote {path} ({res['timing']['wall_seconds']:.0f} s)")
+    d = res["data"]
+    click.echo(
+        f"wrote {path} (subject S{d['subject']:03d}, imagined runs {d['imagined_runs']}"
+        + (f", executed runs {d['executed_runs']}" if cfg.transfer else "")
+        + f"; {res['timing']['wall_seconds']:.0f} s)"
+    )
 
 
 @eeg.command()

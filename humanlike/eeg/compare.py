@@ -1,6 +1,7 @@
 """The decoder comparison of ``humanlike eeg compare``: every decoder on every split, and transfer.
 
-For one subject (the first in the folder unless chosen):
+For one subject (the first in the folder unless chosen), on the runs of the protocol that the
+folder holds (:func:`subject_runs`; the results name them):
 
 1. the imagined left/right runs (4, 8, 12) are filtered, cut into 2 s windows every 0.5 s
    inside each trial and normalised (:func:`~humanlike.eeg.preprocessing.cut_windows`);
@@ -28,14 +29,14 @@ import numpy as np
 
 from humanlike._checks import check_int
 from humanlike.eeg.decoders import DECODERS, make_decoder
-from humanlike.eeg.loader import EEGRun, load_runs
+from humanlike.eeg.loader import EEGRun, find_runs, load_run, parse_name
 from humanlike.eeg.metrics import bootstrap_intervals, confusion, scores, trial_probabilities
 from humanlike.eeg.preprocessing import BAND_HZ, STEP_S, WINDOW_S, Windows, cut_windows
-from humanlike.eeg.runs import EXECUTED_LEFT_RIGHT, IMAGINED_LEFT_RIGHT, MAINS_HZ
+from humanlike.eeg.runs import EXECUTED_LEFT_RIGHT, IMAGINED_LEFT_RIGHT, MAINS_HZ, SUBJECT_RANGE
 from humanlike.eeg.splits import SPLITS, make_split
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["CompareConfig", "compare", "evaluate_split", "TORCH_DECODERS"]
+__all__ = ["CompareConfig", "compare", "evaluate_split", "subject_runs", "TORCH_DECODERS"]
 
 TORCH_DECODERS = ("cnn_lstm", "eegnet")
 
@@ -47,9 +48,11 @@ class CompareConfig:
     Raises:
         InvalidInputError: At construction (and again in :func:`compare`), for an unknown
             decoder or split name, ``folds`` that are not an integer >= 2, ``epochs`` that are
-            not an integer >= 1 (or None), a ``seed`` that is not an integer >= 0, or ``jobs``
-            or ``n_boot`` that are not an integer >= 1: ``Expected folds an integer >= 2,
-            got 1``.
+            not an integer >= 1 (or None), a ``seed`` that is not an integer >= 0, ``jobs``
+            or ``n_boot`` that are not an integer >= 1, a ``subject`` that is not an integer
+            in 0..999 (or None), or ``imagined_runs`` / ``executed_runs`` that are not
+            distinct runs of the imagined (4, 8, 12) / executed (3, 7, 11) left/right task:
+            ``Expected folds an integer >= 2, got 1``.
     """
 
     decoders: tuple[str, ...] = DECODERS
@@ -87,6 +90,21 @@ class CompareConfig:
         check_int(self.seed, "seed", 0)
         check_int(self.jobs, "jobs", 1)
         check_int(self.n_boot, "n_boot", 1)
+        if self.subject is not None:
+            check_int(self.subject, "subject", *SUBJECT_RANGE)
+        for name, runs, allowed, empty_ok in (
+            ("imagined_runs", self.imagined_runs, IMAGINED_LEFT_RIGHT, False),
+            ("executed_runs", self.executed_runs, EXECUTED_LEFT_RIGHT, True),
+        ):
+            runs = tuple(runs)
+            if (
+                (not runs and not empty_ok)
+                or len(set(runs)) != len(runs)
+                or any(r not in allowed for r in runs)
+            ):
+                raise InvalidInputError(
+                    f"Expected {name} to be distinct runs from {allowed}, got {runs!r}"
+                )
 
 
 def _score_block(y, p1, trial, cfg: CompareConfig) -> dict:
@@ -253,21 +271,65 @@ def _transfer_blocks(name: str, imagined: Windows, pred: dict, cfg: CompareConfi
     return out
 
 
-def _subject_runs(root, cfg: CompareConfig, runs: tuple[int, ...]) -> list[EEGRun]:
-    subjects = None if cfg.subject is None else [cfg.subject]
-    loaded = load_runs(root, subjects, list(runs))
-    first = loaded[0].subject
-    return [r for r in loaded if r.subject == first]
+def subject_runs(root, cfg: CompareConfig | None = None) -> tuple[int, list, list]:
+    """The subject and the files :func:`compare` uses: ``(subject, imagined, executed)``.
+
+    The subject is ``cfg.subject``, else the first of the folder; ``imagined`` are the files of
+    its runs among ``cfg.imagined_runs`` that ``root`` holds, ``executed`` those among
+    ``cfg.executed_runs`` (empty without the transfer). Only file names are read.
+
+    Raises:
+        EEGFileError: ``root`` is not a folder or holds no run (of the subject).
+        InvalidInputError: Too few runs for the protocol: none of the imagined runs; one only
+            while the leave-one-run-out split or the transfer (both leave one imagined run
+            out) is asked for; no executed run while the transfer is. The message names the
+            runs expected and found.
+    """
+    cfg = cfg or CompareConfig()
+    cfg.check()
+    subject = cfg.subject
+    if subject is None:
+        subject = parse_name(find_runs(root)[0])[0]
+    files = {parse_name(f)[1]: f for f in find_runs(root, [subject])}
+    held = sorted(files)
+    imagined = [files[r] for r in sorted(cfg.imagined_runs) if r in files]
+    executed = [files[r] for r in sorted(cfg.executed_runs) if r in files] if cfg.transfer else []
+    got = [parse_name(f)[1] for f in imagined]
+    who = f"subject S{subject:03d}"
+    if not imagined:
+        raise InvalidInputError(
+            f"Expected imagined left/right runs from {tuple(cfg.imagined_runs)} of {who}, got "
+            f"none (the folder holds its runs {held})"
+        )
+    need_two = ["the leave_one_run_out split"] if "leave_one_run_out" in cfg.splits else []
+    need_two += ["the transfer"] if cfg.transfer else []
+    if len(imagined) < 2 and need_two:
+        raise InvalidInputError(
+            f"Expected two or more imagined left/right runs from {tuple(cfg.imagined_runs)} of "
+            f"{who} for {' and '.join(need_two)} (leaving one imagined run out), got runs "
+            f"{got}; leave {'them' if len(need_two) > 1 else 'it'} out (splits without "
+            f"leave_one_run_out, --splits; transfer=False, --no-transfer)"
+        )
+    if cfg.transfer and not executed:
+        raise InvalidInputError(
+            f"Expected one or more executed left/right runs from {tuple(cfg.executed_runs)} of "
+            f"{who} for the transfer, got none (the folder holds its runs {held}); leave it "
+            f"out (transfer=False, --no-transfer)"
+        )
+    return subject, imagined, executed
 
 
 def compare(root, cfg: CompareConfig | None = None, progress: bool = False) -> dict:
     """Run the comparison on the EEGMMIDB folder ``root``; returns the results (JSON-ready).
 
+    The subject's runs that ``root`` holds are used (:func:`subject_runs`): all three
+    imagined runs are not needed, and ``results["data"]`` names those used.
     Runs on one core: PyTorch and the BLAS of NumPy are held to one thread.
 
     Raises:
         EEGFileError: A missing or bad recording (naming the file).
-        InvalidInputError: The checks of :class:`CompareConfig`.
+        InvalidInputError: The checks of :class:`CompareConfig`; too few runs for the splits
+            and the transfer asked for (:func:`subject_runs`), before any recording is read.
     """
     cfg = cfg or CompareConfig()
     cfg.check()  # a field may have been changed since construction
@@ -295,14 +357,13 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     t_start = time.perf_counter()
     cpu_start = _cpu_seconds()
     load_start = os.getloadavg()
-    imagined_runs = _subject_runs(root, cfg, cfg.imagined_runs)
-    subject = imagined_runs[0].subject
+    subject, imagined_files, executed_files = subject_runs(root, cfg)
+    imagined_runs: list[EEGRun] = [load_run(f) for f in imagined_files]
     imagined = cut_windows(imagined_runs, cfg.window, cfg.step, cfg.band, cfg.notch)
     executed = None
     if cfg.transfer:
-        cfg_s = CompareConfig(**{**asdict(cfg), "subject": subject})
         executed = cut_windows(
-            _subject_runs(root, cfg_s, cfg.executed_runs), cfg.window, cfg.step, cfg.band, cfg.notch
+            [load_run(f) for f in executed_files], cfg.window, cfg.step, cfg.band, cfg.notch
         )
     jobs: list[tuple] = []
     for name in cfg.decoders:

@@ -181,12 +181,22 @@ def _leak_sentence(results: list[dict]) -> str:
     )
 
 
+def _absent(protocol, used) -> str:
+    """`` (run 4 not in the folder)`` for the protocol's runs that were not used, else ``""``."""
+    missing = [r for r in (protocol or []) if r not in used]
+    if not missing:
+        return ""
+    runs = ", ".join(str(r) for r in missing)
+    return f" (run{'s' if len(missing) > 1 else ''} {runs} not in the folder)"
+
+
 def _markdown(res: dict) -> str:
     d, cfg, tm = res["data"], res["config"], res["timing"]
     lines = [
         "# EEG motor imagery: decoder comparison",
         "",
-        f"Subject S{d['subject']:03d}, imagined left/right fist runs {d['imagined_runs']}: "
+        f"Subject S{d['subject']:03d}, imagined left/right fist runs {d['imagined_runs']}"
+        f"{_absent(cfg.get('imagined_runs'), d['imagined_runs'])}: "
         f"{d['n_trials']} trials, {d['n_windows']} windows of {cfg['window']:g} s every "
         f"{cfg['step']:g} s inside the trials; causal band-pass {cfg['band'][0]:g}-"
         f"{cfg['band'][1]:g} Hz, notch {cfg['notch']} Hz (mains in the USA), per-window "
@@ -273,6 +283,9 @@ def _markdown(res: dict) -> str:
     if res["transfer"]:
         lines += [
             "## Transfer from executed to imagined movement (leave one imagined run out)",
+            "",
+            f"Executed left/right fist runs {d['executed_runs']}"
+            f"{_absent(cfg.get('executed_runs'), d['executed_runs'])}.",
             "",
             "| decoder | training | method | window accuracy | trial accuracy |",
             "|---|---|---|---|---|",
@@ -405,10 +418,19 @@ def _check_results(p: Path, res: object) -> dict:
         _number(p, b, f"config.band[{i}]")
     if cfg["notch"] is not None:
         _number(p, cfg["notch"], "config.notch")
-    data = _need(p, top["data"], "data", ("subject", "imagined_runs", "n_trials", "n_windows"))
+    for k in ("imagined_runs", "executed_runs"):  # the protocol's runs (older files: absent)
+        if k in cfg:
+            _list(p, cfg[k], f"config.{k}")
+    data = _need(
+        p,
+        top["data"],
+        "data",
+        ("subject", "imagined_runs", "executed_runs", "n_trials", "n_windows"),
+    )
     if isinstance(data["subject"], bool) or not isinstance(data["subject"], int):
         _fail(p, "data.subject", "an integer", data["subject"])
     _list(p, data["imagined_runs"], "data.imagined_runs")
+    _list(p, data["executed_runs"], "data.executed_runs")
     for k in ("n_trials", "n_windows"):
         _number(p, data[k], f"data.{k}")
     row_keys = ("decoder", "split", "confusion_trial", "fit_seconds")

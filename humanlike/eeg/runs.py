@@ -30,6 +30,7 @@ __all__ = [
     "IMAGINED_LEFT_RIGHT",
     "SFREQ",
     "MAINS_HZ",
+    "SUBJECT_RANGE",
     "CHANNELS",
     "run_task",
 ]
@@ -39,6 +40,9 @@ SFREQ = 160.0
 
 MAINS_HZ = 60.0
 """Mains frequency where the data were recorded (New York, USA) [Hz]: the notch goes here."""
+
+SUBJECT_RANGE = (0, 999)
+"""Subject numbers the file names ``S###R##.edf`` can hold (EEGMMIDB has 1-109)."""
 
 CHANNELS = (
     "Fc5.", "Fc3.", "Fc1.", "Fcz.", "Fc2.", "Fc4.", "Fc6.", "C5..", "C3..", "C1..", "Cz..",
