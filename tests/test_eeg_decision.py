@@ -87,9 +87,12 @@ def test_action_metrics():
 def test_rule_checks():
     with pytest.raises(InvalidInputError, match=r"Expected a threshold in \[0.5, 1\), got 1.2"):
         DecisionRule(threshold=1.2)
-    with pytest.raises(InvalidInputError, match="dwell time >= 0"):
-        DecisionRule(dwell=-1.0)
-    with pytest.raises(InvalidInputError, match=r"Expected a refractory time >= 0 \[s\], got -1"):
-        DecisionRule(refractory=-1.0)
+    for value in (-1.0, float("nan"), float("inf")):  # inf: one change in a whole run
+        with pytest.raises(InvalidInputError) as e:
+            DecisionRule(dwell=value)
+        assert str(e.value) == f"Expected a finite dwell time >= 0 [s], got {value}"
+        with pytest.raises(InvalidInputError) as e:
+            DecisionRule(refractory=value)
+        assert str(e.value) == f"Expected a finite refractory time >= 0 [s], got {value}"
     with pytest.raises(InvalidInputError, match="Expected t and p1 of one shape"):
         decide(np.zeros(3), np.zeros(4), RULE)

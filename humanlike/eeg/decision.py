@@ -18,6 +18,7 @@ actions against the cues of the run.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -50,19 +51,22 @@ class DecisionRule:
     refractory: float = 0.0  # [s] after a change before new evidence counts
 
     def __post_init__(self) -> None:
-        """Raises InvalidInputError for a threshold outside [0.5, 1), dwell < 0, h < 0 or
-        outside [0, threshold), refractory time < 0.
+        """Raises InvalidInputError for a threshold outside [0.5, 1), a dwell time that is not
+        finite and >= 0, h outside [0, threshold), a refractory time that is not finite and
+        >= 0 (an infinite one would allow one change in a whole run, and silently).
         """
         if not 0.5 <= self.threshold < 1.0:
             raise InvalidInputError(f"Expected a threshold in [0.5, 1), got {self.threshold}")
-        if not self.dwell >= 0:
-            raise InvalidInputError(f"Expected a dwell time >= 0 [s], got {self.dwell}")
+        if not 0 <= self.dwell < math.inf:
+            raise InvalidInputError(f"Expected a finite dwell time >= 0 [s], got {self.dwell}")
         if not 0 <= self.hysteresis < self.threshold - 0.0:
             raise InvalidInputError(
                 f"Expected a hysteresis in [0, threshold), got {self.hysteresis}"
             )
-        if not self.refractory >= 0:
-            raise InvalidInputError(f"Expected a refractory time >= 0 [s], got {self.refractory}")
+        if not 0 <= self.refractory < math.inf:
+            raise InvalidInputError(
+                f"Expected a finite refractory time >= 0 [s], got {self.refractory}"
+            )
 
 
 class Action(NamedTuple):
