@@ -43,6 +43,38 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
             ["--min-correct", "-1"],
             "Invalid value for '--min-correct': -1.0 is not in the range x>=0.",
         ),
+        (
+            "compare",
+            ["--subject", "-1"],  # was looked up as S-01/S-01R04.edf
+            "Invalid value for '--subject': -1 is not in the range 0<=x<=999.",
+        ),
+        (
+            "compare",
+            ["--subject", "1000"],  # S1000 is no EEGMMIDB name
+            "Invalid value for '--subject': 1000 is not in the range 0<=x<=999.",
+        ),
+        (
+            "run",
+            ["--subject", "-1"],
+            "Invalid value for '--subject': -1 is not in the range 0<=x<=999.",
+        ),
+        (
+            "run",
+            ["--subject", "1000"],
+            "Invalid value for '--subject': 1000 is not in the range 0<=x<=999.",
+        ),
+        ("run", ["--run", "3"], "Invalid value for '--run': '3' is not one of '4', '8', '12'."),
+        (
+            "compare",
+            ["--splits", "leave_one_out"],
+            "Invalid value: expected comma-separated splits from ('leave_one_run_out', "
+            "'grouped_by_trial', 'random_windows'), got 'leave_one_out'",
+        ),
+        (
+            "run",
+            ["--refractory", "inf"],  # was accepted: one change in the whole run
+            "Error: Expected a finite refractory time >= 0 [s], got inf",
+        ),
     ],
 )
 def test_options_out_of_range_are_refused_before_the_work(tmp_path, verb, args, message):
@@ -93,6 +125,24 @@ def test_run_checks_html_before_making_the_folder_beside_it(tmp_path):
         ({"seed": -1}, "Expected seed an integer >= 0, got -1"),
         ({"jobs": 0}, "Expected jobs an integer >= 1, got 0"),
         ({"decoders": ("svm",)}, "got 'svm'"),
+        ({"subject": -1}, "Expected subject an integer in 0..999, got -1"),
+        ({"subject": 1000}, "Expected subject an integer in 0..999, got 1000"),
+        (
+            {"imagined_runs": ()},
+            "Expected imagined_runs to be distinct runs from (4, 8, 12), got ()",
+        ),
+        (
+            {"imagined_runs": (3, 4)},
+            "Expected imagined_runs to be distinct runs from (4, 8, 12), got (3, 4)",
+        ),
+        (
+            {"imagined_runs": (4, 4)},
+            "Expected imagined_runs to be distinct runs from (4, 8, 12), got (4, 4)",
+        ),
+        (
+            {"executed_runs": (4,)},
+            "Expected executed_runs to be distinct runs from (3, 7, 11), got (4,)",
+        ),
     ],
 )
 def test_compare_config_refuses_values_out_of_range(options, message):
@@ -137,6 +187,8 @@ def test_make_decoder_refuses_epochs_and_seed_out_of_range():
         ({"epochs": 0}, "Expected epochs an integer >= 1, got 0"),
         ({"step": 0.0}, "Expected step in (0, inf) [s], got 0.0"),
         ({"run": 3}, "Expected an imagined left/right run (4, 8, 12) to stream, got 3"),
+        ({"subject": -1}, "Expected subject an integer in 0..999, got -1"),
+        ({"subject": 1000}, "Expected subject an integer in 0..999, got 1000"),
         ({"gate": "always"}, "Expected a gate in ('cue', 'none'), got 'always'"),
     ],
 )
@@ -157,6 +209,18 @@ def test_episode_config_refuses_values_at_construction(options, message):
     with pytest.raises(InvalidInputError) as e:
         run_episode("no-such-folder", cfg)
     assert str(e.value) == message
+
+
+def test_loader_refuses_subjects_out_of_range(tmp_path):
+    from humanlike.eeg import find_runs, load_runs
+
+    for subjects in ([-1], [1000], [True], [1.0]):
+        for f in (find_runs, load_runs):
+            with pytest.raises(InvalidInputError) as e:
+                f(tmp_path, subjects)
+            assert str(e.value) == (
+                f"Expected subject numbers that are integers in 0..999 (S###), got {subjects!r}"
+            )
 
 
 # --- eeg report on a damaged results.json: one error line, nothing written ---

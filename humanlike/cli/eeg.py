@@ -17,6 +17,7 @@ __all__ = ["eeg"]
 
 _DECODER_NAMES = ("cnn_lstm", "eegnet", "csp_lda", "tangent_space")
 _SPLIT_NAMES = ("leave_one_run_out", "grouped_by_trial", "random_windows")
+_SUBJECT = click.IntRange(0, 999)  # S###: what the file names can hold (runs.SUBJECT_RANGE)
 
 
 def _parse_names(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, ...]:
@@ -55,7 +56,7 @@ def eeg() -> None:
     show_default=True,
     help="Splits to evaluate (leave_one_run_out needs two imagined runs).",
 )
-@click.option("--subject", type=int, default=None, help="Subject number (default: the first).")
+@click.option("--subject", type=_SUBJECT, default=None, help="Subject number (default: the first).")
 @click.option(
     "--folds",
     type=click.IntRange(2),
@@ -134,10 +135,10 @@ def compare(
 @click.option(
     "--run",
     "run",
-    type=int,
-    default=12,
+    type=click.Choice(("4", "8", "12")),
+    default="12",
     show_default=True,
-    help="Held-out imagined run (4, 8 or 12) streamed into the gripper.",
+    help="Held-out imagined run streamed into the gripper.",
 )
 @click.option(
     "--out",
@@ -187,7 +188,7 @@ def compare(
     default=None,
     help="Stream only the first seconds.",
 )
-@click.option("--subject", type=int, default=None)
+@click.option("--subject", type=_SUBJECT, default=None, help="Subject number (default: the first).")
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def run(
@@ -217,7 +218,7 @@ def run(
         out = html.parent / (html.stem + "_files") if html is not None else Path("eeg_episode")
     check_output_dir(out, "--out")
     cfg = EpisodeConfig(
-        run=run,
+        run=int(run),
         decoder=decoder,
         threshold=threshold,
         dwell=dwell,

@@ -46,7 +46,7 @@ from humanlike.eeg.decoders import DECODERS, make_decoder
 from humanlike.eeg.gripper import GraspObject, panda_gripper, simulate_gripper
 from humanlike.eeg.loader import find_runs, load_run, parse_name
 from humanlike.eeg.preprocessing import WINDOW_S, cut_windows
-from humanlike.eeg.runs import IMAGINED_LEFT_RIGHT
+from humanlike.eeg.runs import IMAGINED_LEFT_RIGHT, SUBJECT_RANGE
 from humanlike.eeg.streaming import DECISION_STEP_S, Stream, stream_run
 from humanlike.exceptions import InvalidInputError
 
@@ -90,8 +90,8 @@ class EpisodeConfig:
         InvalidInputError: At construction (and again in :func:`run_episode`), for a ``run``
             that is not an imagined left/right run (4, 8, 12), a ``duration`` or ``step`` that
             is not a finite number > 0, a ``min_correct_per_min`` that is not a finite number
-            >= 0, a ``seed`` or ``subject`` that is not an integer >= 0, ``epochs`` that are
-            not an integer >= 1, or an unknown gate or decoder:
+            >= 0, a ``seed`` that is not an integer >= 0, a ``subject`` that is not an integer
+            in 0..999, ``epochs`` that are not an integer >= 1, or an unknown gate or decoder:
             ``Expected duration in (0, inf) [s], got 0``.
     """
 
@@ -135,7 +135,7 @@ class EpisodeConfig:
         check_range(self.min_correct_per_min, "min_correct_per_min", 0.0, None, "[1/min]")
         check_int(self.seed, "seed", 0)
         if self.subject is not None:
-            check_int(self.subject, "subject", 0)
+            check_int(self.subject, "subject", *SUBJECT_RANGE)
         if self.epochs is not None:
             check_int(self.epochs, "epochs", 1)
 

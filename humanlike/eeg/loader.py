@@ -30,7 +30,7 @@ from humanlike.eeg.exceptions import (
     SamplingRateError,
     TruncatedFileError,
 )
-from humanlike.eeg.runs import CHANNELS, SFREQ, RunTask, run_task
+from humanlike.eeg.runs import CHANNELS, SFREQ, SUBJECT_RANGE, RunTask, run_task
 from humanlike.exceptions import InvalidInputError
 
 __all__ = ["EEGRun", "load_run", "find_runs", "load_runs", "parse_name"]
@@ -227,7 +227,15 @@ def find_runs(
     Raises:
         EEGFileError: ``root`` is not a folder, or a requested subject/run is not there (the
             message lists what is).
+        InvalidInputError: ``subjects`` that are not integers in 0..999 (``S###``).
     """
+    lo, hi = SUBJECT_RANGE
+    if subjects is not None and any(
+        isinstance(s, bool) or not isinstance(s, int) or not lo <= s <= hi for s in subjects
+    ):
+        raise InvalidInputError(
+            f"Expected subject numbers that are integers in {lo}..{hi} (S###), got {subjects!r}"
+        )
     r = Path(root)
     if not r.is_dir():
         raise EEGFileError(f"{r}: expected a folder of S###/S###R##.edf files, found no folder")
@@ -263,12 +271,13 @@ def find_runs(
 def load_runs(
     root: str | Path, subjects: list[int] | None = None, runs: list[int] | None = None
 ) -> list[EEGRun]:
-    """:func:`load_run` for every file :func:`find_runs` returns."""
+    """:func:`load_run` for every file :func:`find_runs` returns.
+
+    Raises:
+        InvalidInputError: A run in ``runs`` that is not a task run 3-14, or the subjects
+            :func:`find_runs` refuses; before any file is read.
+    """
     if runs is not None:
         for n in runs:
             run_task(n)
-    if subjects is not None and any(
-        isinstance(s, bool) or not isinstance(s, int) for s in subjects
-    ):
-        raise InvalidInputError(f"Expected integer subject numbers, got {subjects!r}")
     return [load_run(f) for f in find_runs(root, subjects, runs)]
