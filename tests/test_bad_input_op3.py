@@ -356,6 +356,52 @@ def test_training_options_out_of_range():
         assert str(err.value) == message
 
 
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        # each of these passed validate() before and failed after the rendering (or never)
+        ({"n_images": "40"}, "expected n_images an integer, got '40'"),
+        ({"epochs": 2.5}, "expected epochs an integer, got 2.5"),
+        ({"seed": 1.5}, "expected seed an integer, got 1.5"),
+        ({"seed": True}, "expected seed an integer, got True"),
+        ({"seed": 2**32}, "expected seed <= 4294967295 (2**32 - 1), got 4294967296"),
+        ({"threads": 1.0}, "expected threads an integer or None, got 1.0"),
+        ({"lr": "a"}, "expected lr > 0, got 'a'"),
+        ({"models": 1}, "expected models as a tuple of model numbers from 1..6, got 1"),
+        ({"models": "14"}, "expected models as a tuple of model numbers from 1..6, got '14'"),
+        ({"models": (1, 1)}, "expected each model once, got (1, 1)"),
+        ({"augment": {}}, "expected augment an AugmentConfig, got dict"),
+        (
+            {"height": 50},
+            "input_shape (3, 50, 288) is too small for Model 1: the feature map vanishes",
+        ),
+    ],
+)
+def test_training_options_refused_before_any_rendering(kw, message):
+    with pytest.raises(InvalidInputError) as err:
+        preset("quick", **kw)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_train_cli_refuses_a_repeated_model_and_a_huge_seed_before_rendering(tmp_path):
+    from click.testing import CliRunner
+
+    from humanlike.cli import main
+    from humanlike.cli.op3 import MAX_SEED
+
+    assert MAX_SEED == train_module.MAX_SEED
+    out = tmp_path / "run"
+    for args, message in (
+        (["--models", "1,1"], "expected each model number once, got '1,1'"),
+        (["--seed", str(2**32)], "4294967296 is not in the range 0<=x<=4294967295"),
+    ):
+        res = CliRunner().invoke(
+            main, ["op3", "train", "--preset", "quick", "--out", str(out), *args]
+        )
+        assert res.exit_code == 2 and message in res.output, res.output
+        assert not out.exists()  # nothing rendered
+
+
 # ------------------------------------------------------------------ demonstration files
 @pytest.fixture(scope="module")
 def ds():

@@ -21,6 +21,8 @@ from humanlike.op3.scene import TEST_OBJECT, TRAIN_OBJECTS
 
 __all__ = ["op3"]
 
+MAX_SEED = 2**32 - 1  # humanlike.op3.train.MAX_SEED, written here to keep torch out (tested)
+
 
 def _parse_models(text: str) -> tuple[int, ...]:
     try:
@@ -31,6 +33,8 @@ def _parse_models(text: str) -> tuple[int, ...]:
         ) from None
     if not models or any(m not in range(1, 7) for m in models):
         raise click.BadParameter(f"expected model numbers from 1..6, got {text!r}")
+    if len(set(models)) != len(models):
+        raise click.BadParameter(f"expected each model number once, got {text!r}")
     return models
 
 
@@ -146,7 +150,12 @@ def generate(
 @click.option(
     "--threads", type=click.IntRange(min=1), default=None, help="torch threads (default: torch's)."
 )
-@click.option("--seed", type=click.IntRange(min=0), default=None)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0, max=MAX_SEED),
+    default=None,
+    help="Seed of data, split, initialisation and augmentation (default 0).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option(
     "--lookahead",

@@ -53,7 +53,7 @@ from humanlike.op3.dataset import (
     save_dataset,
 )
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
-from humanlike.op3.models import Op3Net, build_model, check_state, save_model
+from humanlike.op3.models import Op3Net, build_model, check_state, model_config, save_model
 from humanlike.op3.paper import (
     PAPER_BATCH_SIZE,
     PAPER_EPOCHS,
@@ -67,6 +67,7 @@ from humanlike.parallel import Backend, map_jobs
 __all__ = [
     "AMP_MODES",
     "DEVICES",
+    "MAX_SEED",
     "Op3TrainConfig",
     "PRESETS",
     "amp_dtype",
@@ -79,6 +80,9 @@ __all__ = [
 
 DEVICES = ("cpu", "cuda", "auto")
 """The ``device`` choices (``"cuda:N"`` names one GPU)."""
+
+MAX_SEED = 2**32 - 1
+"""The largest training seed (its generators are seeded with ``seed * 1000 + model``)."""
 
 AMP_MODES = ("auto", "off", "fp16", "bf16")
 """The ``amp`` choices: auto (float16 on CUDA, off on the CPU), off, float16, bfloat16."""
@@ -100,7 +104,8 @@ class Op3TrainConfig:
         batch_size: Mini-batch size (paper: 8).
         lr: Adam learning rate (ours: the paper does not give one; 1e-3 learnt much slower in
             our trials at 240 x 426 px).
-        seed: Seed of data generation, split, initialisation and augmentation.
+        seed: Seed of data generation, split, initialisation and augmentation, in
+            ``0..MAX_SEED``.
         augment: Augmentation settings.
         checkpoint: Save each model after every epoch and resume from it.
         threads: ``torch.set_num_threads`` for the run (None: leave torch's default).
@@ -133,11 +138,37 @@ class Op3TrainConfig:
     amp: str = "auto"
 
     def validate(self) -> None:
-        """Raise :class:`InvalidInputError` for an impossible configuration."""
+        """Raise :class:`InvalidInputError` for an impossible configuration.
+
+        Everything that would fail only after the demonstrations were rendered (minutes to an
+        hour) is checked here first: the types of the numbers, the seed's range, each model
+        once, and that every model accepts ``height x width`` images.
+        """
         if self.joint not in ("roll", "pitch"):
             raise InvalidInputError(f"expected joint 'roll' or 'pitch', got {self.joint!r}")
-        if not self.models or any(m not in range(1, 7) for m in self.models):
-            raise InvalidInputError(f"expected models from 1..6, got {self.models}")
+        models = self.models
+        if (
+            not isinstance(models, (tuple, list))
+            or not models
+            or any(
+                isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m not in range(1, 7)
+                for m in models
+            )
+        ):
+            raise InvalidInputError(
+                f"expected models as a tuple of model numbers from 1..6, got {models!r}"
+            )
+        if len(set(models)) != len(models):
+            raise InvalidInputError(f"expected each model once, got {tuple(models)}")
+        optional = ("n_test_images", "threads")
+        for name in ("n_images", "epochs", "batch_size", "height", "width", "seed", "lookahead",
+                     *optional):  # fmt: skip
+            v = getattr(self, name)
+            if v is None and name in optional:
+                continue
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+                what = "an integer or None" if name in optional else "an integer"
+                raise InvalidInputError(f"expected {name} {what}, got {v!r}")
         if self.n_images < 10:
             raise InvalidInputError(f"expected n_images >= 10, got {self.n_images}")
         if self.lookahead < 0:
@@ -153,12 +184,24 @@ class Op3TrainConfig:
             raise InvalidInputError(
                 f"expected n_test_images >= 1 or None, got {self.n_test_images}"
             )
-        if not (math.isfinite(self.lr) and self.lr > 0):
-            raise InvalidInputError(f"expected lr > 0, got {self.lr}")
+        lr = self.lr
+        if isinstance(lr, bool) or not isinstance(lr, (int, float, np.floating, np.integer)):
+            raise InvalidInputError(f"expected lr > 0, got {lr!r}")
+        if not (math.isfinite(lr) and lr > 0):
+            raise InvalidInputError(f"expected lr > 0, got {lr}")
         if self.seed < 0:
             raise InvalidInputError(f"expected seed >= 0, got {self.seed}")
+        if self.seed > MAX_SEED:
+            # the generators are seeded with seed * 1000 + model, which torch takes up to 2**64
+            raise InvalidInputError(f"expected seed <= {MAX_SEED} (2**32 - 1), got {self.seed}")
         if self.threads is not None and self.threads < 1:
             raise InvalidInputError(f"expected threads >= 1 or None, got {self.threads}")
+        if not isinstance(self.augment, AugmentConfig):
+            raise InvalidInputError(
+                f"expected augment an AugmentConfig, got {type(self.augment).__name__}"
+            )
+        for m in models:  # an input too small for a model: refused before any rendering
+            model_config(int(m), (3, int(self.height), int(self.width)))
         dev = str(self.device)
         if dev not in DEVICES and not (dev.startswith("cuda:") and dev[5:].isdigit()):
             raise InvalidInputError(
