@@ -564,6 +564,81 @@ def test_predict_refuses_float_images():
     )
 
 
+def test_predict_and_to_tensor_refuse_what_they_cannot_read():
+    from humanlike.op3.exceptions import ImageShapeError
+    from humanlike.op3.train import predict, to_tensor
+
+    net = build_model(1, SHAPE)
+    img = np.zeros((2, 145, 145, 3), np.uint8)
+    for bs in (0, -1, 2.0):  # -1 returned an empty array, 0 a raw ValueError
+        with pytest.raises(InvalidInputError) as err:
+            predict(net, img, batch_size=bs)
+        assert str(err.value) == f"Expected batch_size an integer >= 1, got {bs!r}"
+    with pytest.raises(InvalidInputError) as err:
+        predict(None, img)
+    assert str(err.value) == "Expected net as an OP3 model (Op3Net), got NoneType"
+    for bad in (np.zeros((1, 4, 4, 3)), np.zeros((4, 4, 3), np.uint8)):  # scaled twice / raw
+        with pytest.raises(ImageShapeError) as err:
+            to_tensor(bad)
+        assert str(err.value) == (
+            f"expected images uint8 of shape (N, H, W, 3), got {bad.dtype} {bad.shape}"
+        )
+
+
+def test_the_network_refuses_uint8_non_tensor_and_nan_images():
+    from humanlike.op3.exceptions import ImageShapeError
+
+    net = build_model(1, SHAPE).eval()
+    tail = "; uint8 images (N, H, W, 3) go through humanlike.op3.train.predict or to_tensor"
+    head = "expected a float image tensor in [0, 1] of shape (N, 3, H, W), got "
+    # a uint8 tensor was read as values up to 255: a silent wrong prediction before
+    with pytest.raises(ImageShapeError) as err:
+        net(torch.zeros((1, *SHAPE), dtype=torch.uint8))
+    assert str(err.value) == head + "a torch.uint8 tensor" + tail
+    with pytest.raises(ImageShapeError) as err:
+        net(np.zeros((1, *SHAPE), np.float32))
+    assert str(err.value) == head + "ndarray" + tail
+    with pytest.raises(InvalidInputError) as err:
+        net(torch.full((1, *SHAPE), float("nan")))
+    assert str(err.value) == "expected finite image values in [0, 1], got NaN/inf entries"
+    x = torch.rand((1, *SHAPE), generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():  # float64 is cast to the weights' dtype (a raw RuntimeError before)
+        assert torch.equal(net(x.double()), net(x))
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"dropout": 2.0}, "Expected dropout in [0, 1), got 2.0"),
+        ({"stride": 0}, "Expected stride an integer in 1..16, got 0"),
+        ({"dense": (100, 0)}, "Expected dense as a sequence of up to 16 integers in 1..65536"),
+        ({"maps": (12, 24)}, "Expected maps as a sequence of 4 integers in 1..4096"),
+        ({"lstm": True}, "expected model options among ['maps', 'stride', 'pool', 'dropout'"),
+        ({"foo": 1}, "expected model options among"),
+    ],
+)
+def test_build_model_options_are_checked(kw, message):
+    # raw ValueError (dropout), TypeError (unknown or fixed fields) or torch errors before
+    with pytest.raises(InvalidInputError) as err:
+        build_model(1, SHAPE, **kw)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_a_huge_input_is_refused_before_torch_allocates_it():
+    from click.testing import CliRunner
+
+    from humanlike.cli import main
+
+    with pytest.raises(InvalidInputError) as err:
+        build_model(1, (3, 99999, 99999))  # 46 GB asked of torch's allocator before
+    assert str(err.value) == (
+        "expected input_shape (3, height, width) with sides of at most 8192 px, "
+        "got (3, 99999, 99999)"
+    )
+    res = CliRunner().invoke(main, ["op3", "summary", "--height", "99999", "--models", "1"])
+    assert res.exit_code != 0 and "with sides of at most 8192 px" in res.output, res.output
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from humanlike._checks import check_int, check_range
 from humanlike._io import as_path, atomic_path, check_regular_file, make_output_file
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import CheckpointError, ImageShapeError
@@ -47,7 +48,14 @@ __all__ = [
     "save_model",
     "load_model",
     "check_state",
+    "MAX_IMAGE_SIDE",
 ]
+
+MAX_IMAGE_SIDE = 8192
+"""The largest input height or width [px] a model is built for (a 99999 px side asked for
+tens of GB in torch's allocator before; the paper's images are 360 x 640)."""
+
+_OVERRIDABLE = ("maps", "stride", "pool", "dropout", "lstm_hidden", "dense")
 
 _FORMAT = "humanlike.op3.model/2"  # 2: label_mean/label_std buffers
 
@@ -108,8 +116,17 @@ def model_config(
 ) -> Op3ModelConfig:
     """The configuration of Model ``model`` (1-6) of the paper at ``input_shape``.
 
+    Args:
+        model: Model number 1-6.
+        input_shape: ``(3, height, width)`` [px], each side in ``1..MAX_IMAGE_SIDE``.
+        **kw: Other :class:`Op3ModelConfig` fields (``maps``, ``stride``, ``pool``,
+            ``dropout``, ``lstm_hidden``, ``dense``); the kernels and ``lstm`` follow from
+            ``model``.
+
     Raises:
-        InvalidInputError: ``model`` is not 1-6 or ``input_shape`` is not ``(3, H, W)``.
+        InvalidInputError: ``model`` is not 1-6, ``input_shape`` is not ``(3, H, W)`` with
+            sides in ``1..MAX_IMAGE_SIDE`` or is too small for the convolutions, or a keyword
+            is unknown, fixed by ``model`` or out of its range.
     """
     if (
         isinstance(model, bool)
@@ -129,7 +146,39 @@ def model_config(
         or min(int(s) for s in items) < 1
     ):
         raise InvalidInputError(f"expected input_shape (3, height, width), got {input_shape!r}")
+    if max(int(s) for s in items[1:]) > MAX_IMAGE_SIDE:
+        raise InvalidInputError(
+            f"expected input_shape (3, height, width) with sides of at most {MAX_IMAGE_SIDE} px, "
+            f"got {input_shape!r}"
+        )
     shape = (int(items[0]), int(items[1]), int(items[2]))
+    unknown = sorted(set(kw) - set(_OVERRIDABLE))
+    if unknown:
+        raise InvalidInputError(
+            f"expected model options among {list(_OVERRIDABLE)} (model {model} fixes the "
+            f"kernels and the LSTM), got {unknown}"
+        )
+    kw = dict(kw)
+    if "dropout" in kw:
+        kw["dropout"] = check_range(kw["dropout"], "dropout", 0.0, 1.0, hi_open=True)
+    for name in ("stride", "pool"):
+        if name in kw:
+            kw[name] = check_int(kw[name], name, 1, 16)
+    if "lstm_hidden" in kw:
+        kw["lstm_hidden"] = check_int(kw["lstm_hidden"], "lstm_hidden", 1, 4096)
+    for name, n, hi in (("maps", 4, 4096), ("dense", None, 65536)):
+        if name in kw:
+            v = kw[name]
+            ok = isinstance(v, (tuple, list)) and (n is None or len(v) == n) and len(v) <= 16
+            if not ok or any(
+                isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not 1 <= x <= hi
+                for x in v
+            ):
+                size = f"{n} " if n is not None else "up to 16 "
+                raise InvalidInputError(
+                    f"Expected {name} as a sequence of {size}integers in 1..{hi}, got {v!r}"
+                )
+            kw[name] = tuple(int(x) for x in v)
     base = (model - 1) % 3 + 1
     cfg = Op3ModelConfig(
         model=model, input_shape=shape, kernels=PAPER_KERNELS[base], lstm=model >= 4, **kw
@@ -200,14 +249,28 @@ class Op3Net(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Predict the joint position [rad], shape ``(N,)``, from images ``(N, 3, H, W)``.
 
+        Args:
+            x: Float images in [0, 1] (a float64 tensor is cast to the weights' dtype).
+
         Raises:
-            ImageShapeError: ``x`` is not ``(N, *input_shape)``.
+            ImageShapeError: ``x`` is not a float tensor (a uint8 one would be read as values
+                up to 255) or not ``(N, *input_shape)``.
+            InvalidInputError: NaN/inf entries.
         """
+        if not isinstance(x, torch.Tensor) or not x.is_floating_point():
+            what = f"a {x.dtype} tensor" if isinstance(x, torch.Tensor) else type(x).__name__
+            raise ImageShapeError(
+                f"expected a float image tensor in [0, 1] of shape (N, 3, H, W), got {what}; "
+                f"uint8 images (N, H, W, 3) go through humanlike.op3.train.predict or to_tensor"
+            )
         if x.dim() != 4 or tuple(x.shape[1:]) != tuple(self.cfg.input_shape):
             raise ImageShapeError(
                 f"expected image batch of shape (N, {', '.join(map(str, self.cfg.input_shape))}),"
                 f" got {tuple(x.shape)}"
             )
+        if not bool(torch.isfinite(x).all()):
+            raise InvalidInputError("expected finite image values in [0, 1], got NaN/inf entries")
+        x = x.to(self.conv1.weight.dtype)  # float64 images against float32 weights
         f = self.features(x)
         if self.lstm is not None:
             n, c, h, w = f.shape
@@ -353,7 +416,7 @@ def _config_from_json(text: object, src: str) -> Op3ModelConfig:
             f"{src}: expected config fields {sorted(fields)}, missing "
             f"{sorted(fields - set(raw))}, unknown {sorted(set(raw) - fields)}"
         )
-    shape = _ints(raw, "input_shape", 3, 1, 8192, src)
+    shape = _ints(raw, "input_shape", 3, 1, MAX_IMAGE_SIDE, src)
     if shape[0] != 3:
         raise CheckpointError(f"{src}: expected config input_shape (3, H, W), got {list(shape)}")
     kernels = raw["kernels"]

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from humanlike._checks import check_int
 from humanlike._io import atomic_path, atomic_write_text, check_regular_file
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.augment import (
@@ -271,8 +272,23 @@ def preset(name: str, **overrides: Any) -> Op3TrainConfig:
     return cfg
 
 
+def _check_images(images: object) -> np.ndarray:
+    a = np.asarray(images)
+    if a.dtype != np.uint8 or a.ndim != 4 or a.shape[3] != 3:
+        raise ImageShapeError(
+            f"expected images uint8 of shape (N, H, W, 3), got {a.dtype} {a.shape}"
+        )
+    return a
+
+
 def to_tensor(images: np.ndarray) -> torch.Tensor:
-    """``uint8`` images ``(N, H, W, 3)`` -> float tensor ``(N, 3, H, W)`` in [0, 1]."""
+    """``uint8`` images ``(N, H, W, 3)`` -> float tensor ``(N, 3, H, W)`` in [0, 1].
+
+    Raises:
+        ImageShapeError: The images are not ``uint8`` of shape ``(N, H, W, 3)`` (float images
+            would be scaled by 1/255 a second time).
+    """
+    images = _check_images(images)
     return torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
 
 
@@ -282,15 +298,20 @@ def predict(net: Op3Net, images: np.ndarray, batch_size: int = 32) -> np.ndarray
 
     Runs in float32 on the device of ``net``'s weights.
 
+    Args:
+        net: A model of :func:`~humanlike.op3.models.build_model` or ``load_model``.
+        images: RGB images, ``uint8``, shape ``(N, H, W, 3)`` with ``(H, W)`` the model's.
+        batch_size: Images per forward pass (>= 1).
+
     Raises:
         ImageShapeError: The images are not ``uint8`` of shape ``(N, H, W, 3)`` (float images
             would be scaled by 1/255 a second time) or do not match the model's input size.
+        InvalidInputError: ``net`` is not an OP3 model or ``batch_size`` is not an integer >= 1.
     """
-    images = np.asarray(images)
-    if images.dtype != np.uint8 or images.ndim != 4 or images.shape[3] != 3:
-        raise ImageShapeError(
-            f"expected images uint8 of shape (N, H, W, 3), got {images.dtype} {images.shape}"
-        )
+    if not isinstance(net, Op3Net):
+        raise InvalidInputError(f"Expected net as an OP3 model (Op3Net), got {type(net).__name__}")
+    batch_size = check_int(batch_size, "batch_size", 1)
+    images = _check_images(images)
     was = net.training
     net.eval()
     dev = next(net.parameters()).device
