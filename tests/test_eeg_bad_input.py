@@ -355,6 +355,19 @@ def test_episode_trains_on_the_one_other_imagined_run_there(two_runs):
     assert "expected S001/S001R04.edf, not found" in str(e.value)
 
 
+@pytest.mark.parametrize("duration", [2.0, 4.2])
+def test_episode_duration_before_the_first_cue_is_refused_before_fitting(two_runs, duration):
+    """It raised ValueError (zip() argument 2 is shorter) after the fit and the arm's run."""
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    rule = dict(threshold=0.6, dwell=1.0, hysteresis=0.0, refractory=2.0)
+    with pytest.raises(InvalidInputError) as e:
+        run_episode(two_runs, EpisodeConfig(run=12, decoder="csp_lda", duration=duration, **rule))
+    assert str(e.value) == (
+        f"Expected a duration that reaches the first cue of run 12 (at 4.2 s), got {duration:g} s"
+    )
+
+
 def test_episode_without_a_training_run(two_runs, tmp_path):
     import shutil
 

@@ -343,7 +343,8 @@ def run_episode(root, cfg: EpisodeConfig | None = None, progress: bool = False) 
         EEGFileError: A missing or bad recording (the held-out run's file missing included).
         InvalidInputError: ``run`` is not an imagined left/right run, the checks of
             :class:`EpisodeConfig`, no other imagined run to train on, or rule settings left
-            to choose with fewer than two training runs.
+            to choose with fewer than two training runs, or a ``duration`` that ends before
+            the held-out run's first cue (checked before any fitting).
     """
     from threadpoolctl import threadpool_limits
 
@@ -365,6 +366,12 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
         raise InvalidInputError(
             f"Expected run {cfg.run} and at least one other imagined run of subject "
             f"S{subject:03d}, got runs {[r.run for r in runs]}"
+        )
+    first_cue = float(test.trials()[0].min())  # load_run saw both classes: there is a cue
+    if cfg.duration is not None and cfg.duration <= first_cue:
+        raise InvalidInputError(
+            f"Expected a duration that reaches the first cue of run {test.run} (at "
+            f"{first_cue:g} s), got {cfg.duration:g} s"
         )
     selection: list[dict] = []
     inner_runs: list[int] = []
