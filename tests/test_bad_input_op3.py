@@ -511,6 +511,64 @@ def test_inconsistent_data_sets_are_refused_naming_the_field(ds, tmp_path, field
     assert not (tmp_path / "x.npz").exists()
 
 
+def test_a_file_with_foreign_joint_names_is_refused_on_load(good, tmp_path):
+    # eight names, none the OP3's: it loaded, then labels() raised a raw ValueError
+    names = np.array([f"j{i}" for i in range(8)])
+    buf = io.BytesIO()
+    np.lib.format.write_array(buf, names)
+    p = _replace_member(good, tmp_path / "foreign.npz", "joint_names", buf.getvalue())
+    with pytest.raises(DatasetFileError) as err:
+        load_dataset(p)
+    assert str(err.value) == (
+        f"{p}: expected joint_names ['head_pan', 'head_tilt', 'l_sho_pitch', 'l_sho_roll', "
+        f"'l_el', 'r_sho_pitch', 'r_sho_roll', 'r_el'] (the OP3's joints, in any order), got "
+        f"{names.tolist()}"
+    )
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        # () divided by zero, a str was read letter by letter, the others were raw errors or
+        # (teleop={}, n_episodes=True) silently replaced by the defaults
+        ({"objects": ()}, "expected objects as a non-empty tuple of names from ["),
+        ({"objects": "ball"}, "expected objects as a non-empty tuple of names from ["),
+        ({"n_episodes": True}, "expected n_episodes >= 1 or None, got True"),
+        ({"robot": "op3"}, "Expected robot as an Op3Robot (humanlike.load_robot('op3')) or None"),
+        ({"teleop": {}}, "Expected teleop as a TeleopConfig or None, got dict"),
+        ({"n_images": 10**9, "height": 360, "width": 640}, "expected images that fit this "),
+    ],
+)
+def test_generate_dataset_refuses_bad_objects_and_helpers(kw, message):
+    args = {"n_images": 3, "height": 24, "width": 32, **kw}
+    with pytest.raises(InvalidInputError) as err:
+        generate_dataset(**args)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_renderer_and_symmetric_q_refuse_bad_arguments():
+    from humanlike.op3 import load_op3
+    from humanlike.op3.render import Renderer
+
+    robot = load_op3()
+    with pytest.raises(InvalidInputError) as err:
+        Renderer(None, 10, 10)  # AttributeError before
+    assert str(err.value) == (
+        "Expected robot as an Op3Robot (humanlike.load_robot('op3')), got NoneType"
+    )
+    with pytest.raises(InvalidInputError) as err:
+        Renderer(robot, 10, 12).render(np.zeros(8), obj="ball")  # AttributeError before
+    assert str(err.value) == (
+        "Expected obj as a PlacedObject (humanlike.op3.scene.place_object) or None, got str"
+    )
+    with pytest.raises(InvalidInputError) as err:
+        robot.symmetric_q(np.nan, 0.0, 0.0)  # NaN went into q before
+    assert str(err.value) == "Expected pitch to be a finite scalar [rad], got nan"
+    with pytest.raises(InvalidInputError) as err:
+        robot.symmetric_q(0.0, 0.0, 0.0, head=(1.0,))  # IndexError before
+    assert str(err.value) == "Expected head (pan, tilt) to have shape (2,) [rad], got shape (1,)"
+
+
 def test_dataset_mutations_load_or_are_refused(good, ds, tmp_path):
     data = good.read_bytes()
     rng = np.random.default_rng(5)

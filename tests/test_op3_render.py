@@ -63,8 +63,11 @@ def test_camera_projection_of_object_centre_is_in_view(renderer, robot):
 
 
 def test_bad_camera_and_q(renderer):
-    with pytest.raises(InvalidInputError, match="positive image size"):
-        HeadCamera(0, 10)
+    for h, got in ((0, "0"), (20.7, "20.7"), ("x", "'x'"), (True, "True"), (10**6, "1000000")):
+        # 20.7 was cut to 20, True was 1, 'x' a raw ValueError, 10**6 a MemoryError
+        with pytest.raises(InvalidInputError) as err:
+            HeadCamera(h, 10)
+        assert str(err.value) == f"Expected height an integer in 1..8192, got {got}"
     with pytest.raises(InvalidInputError, match="hfov"):
         HeadCamera(10, 10, hfov=4.0)
     with pytest.raises(InvalidInputError, match=r"shape \(8,\)"):

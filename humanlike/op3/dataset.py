@@ -42,7 +42,7 @@ from humanlike.exceptions import InvalidInputError
 from humanlike.op3.exceptions import DatasetFileError, ImageShapeError
 from humanlike.op3.paper import PAPER_RESOLUTION
 from humanlike.op3.render import Renderer
-from humanlike.op3.robot import Op3Robot, load_op3
+from humanlike.op3.robot import ARM_JOINTS, Op3Robot, load_op3
 from humanlike.op3.scene import OBJECTS, TRAIN_OBJECTS, place_object
 from humanlike.op3.teleop import ScriptedOperator, TeleopConfig
 
@@ -50,12 +50,15 @@ __all__ = [
     "Op3Dataset",
     "FORMAT",
     "LABEL_JOINTS",
+    "OP3_JOINTS",
     "generate_dataset",
     "save_dataset",
     "load_dataset",
 ]
 
 FORMAT = "humanlike.op3.demos/1"
+OP3_JOINTS = ("head_pan", "head_tilt", *(f"{s}_{j}" for s in "lr" for j in ARM_JOINTS))
+"""The eight joints of the OP3 model, the columns of ``q`` (a file may order them otherwise)."""
 LABEL_JOINTS = {"roll": "r_sho_roll", "pitch": "r_sho_pitch"}
 _ARRAYS = (
     "images",
@@ -182,6 +185,11 @@ class Op3Dataset:
                 f"{source}: expected 8 joint_names (the OP3's joints), got "
                 f"{len(self.joint_names)}: {list(self.joint_names)[:10]}"
             )
+        if set(self.joint_names) != set(OP3_JOINTS):
+            raise DatasetFileError(
+                f"{source}: expected joint_names {list(OP3_JOINTS)} (the OP3's joints, in any "
+                f"order), got {list(self.joint_names)}"
+            )
         if self.q.dtype.kind != "f" or self.q.shape != (n, 8):
             raise DatasetFileError(
                 f"{source}: expected q of shape ({n}, 8) float, got {self.q.shape} {self.q.dtype}"
@@ -237,7 +245,8 @@ def generate_dataset(
         n_images: Number of frames to record (the last episode is cut to fit); the paper: 5102.
         height: Image height [px].
         width: Image width [px].
-        objects: Names from :data:`~humanlike.op3.scene.OBJECTS`, used in turn.
+        objects: Names from :data:`~humanlike.op3.scene.OBJECTS` (a non-empty tuple), used in
+            turn.
         seed: Seed of the only random generator (placements and operator); same seed, same data.
         robot: The OP3 (loaded if None).
         teleop: Operator behaviour.
@@ -247,18 +256,44 @@ def generate_dataset(
 
     Raises:
         InvalidInputError: ``n_images``, ``height``, ``width`` not integers >= 1, ``seed`` not
-            an integer >= 0, ``n_episodes`` < 1, or an unknown object.
+            an integer >= 0, ``n_episodes`` < 1, no or an unknown object, or a ``robot`` or
+            ``teleop`` of another type.
     """
     for name, v, lo in (("n_images", n_images, 1), ("height", height, 1), ("width", width, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise InvalidInputError(f"expected {name} an integer >= {lo}, got {v!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidInputError(f"expected seed an integer >= 0, got {seed!r}")
-    if n_episodes is not None and (not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1):
+    if n_episodes is not None and (
+        isinstance(n_episodes, bool)
+        or not isinstance(n_episodes, (int, np.integer))
+        or n_episodes < 1
+    ):
         raise InvalidInputError(f"expected n_episodes >= 1 or None, got {n_episodes!r}")
+    if isinstance(objects, str) or not isinstance(objects, (tuple, list)) or not objects:
+        raise InvalidInputError(
+            f"expected objects as a non-empty tuple of names from {sorted(OBJECTS)}, "
+            f"got {objects!r}"
+        )
+    objects = tuple(objects)
     for o in objects:
         if o not in OBJECTS:
             raise InvalidInputError(f"unknown object {o!r}; expected one of {sorted(OBJECTS)}")
+    if robot is not None and not isinstance(robot, Op3Robot):
+        raise InvalidInputError(
+            f"Expected robot as an Op3Robot (humanlike.load_robot('op3')) or None, got "
+            f"{type(robot).__name__}"
+        )
+    if teleop is not None and not isinstance(teleop, TeleopConfig):
+        raise InvalidInputError(
+            f"Expected teleop as a TeleopConfig or None, got {type(teleop).__name__}"
+        )
+    need, have = int(n_images) * int(height) * int(width) * 3, memory_bytes()
+    if have is not None and need > have:
+        raise InvalidInputError(
+            f"expected images that fit this machine's memory ({_size(have)}), got "
+            f"{n_images} x {height} x {width} x 3 bytes ({_size(need)})"
+        )
     robot = robot or load_op3()
     teleop = teleop or TeleopConfig()
     renderer = Renderer(robot, height, width)

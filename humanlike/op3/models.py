@@ -38,6 +38,7 @@ from humanlike.op3.paper import (
     PAPER_MAPS,
     PAPER_PARAMS,
 )
+from humanlike.op3.render import MAX_IMAGE_SIDE
 
 __all__ = [
     "Op3ModelConfig",
@@ -50,10 +51,6 @@ __all__ = [
     "check_state",
     "MAX_IMAGE_SIDE",
 ]
-
-MAX_IMAGE_SIDE = 8192
-"""The largest input height or width [px] a model is built for (a 99999 px side asked for
-tens of GB in torch's allocator before; the paper's images are 360 x 640)."""
 
 _OVERRIDABLE = ("maps", "stride", "pool", "dropout", "lstm_hidden", "dense")
 

@@ -19,12 +19,17 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_int, check_range
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.paper import PAPER_RESOLUTION
 from humanlike.op3.robot import CAMERA_HFOV, Op3Robot
 from humanlike.op3.scene import TABLE_CENTER, TABLE_SIZE, PlacedObject
 
-__all__ = ["Primitive", "HeadCamera", "Renderer"]
+__all__ = ["Primitive", "HeadCamera", "Renderer", "MAX_IMAGE_SIDE"]
+
+MAX_IMAGE_SIDE = 8192
+"""The largest image height or width [px] the camera renders and a model is built for (the
+paper's images are 360 x 640; a 99999 px side asked for terabytes before)."""
 
 _H, _W = PAPER_RESOLUTION  # default image size [px]
 _LIGHT = np.array([0.35, 0.25, 1.0]) / np.linalg.norm([0.35, 0.25, 1.0])
@@ -151,20 +156,20 @@ class HeadCamera:
     """Pinhole model of the head camera (optical frame: z forward, x right, y down).
 
     Args:
-        height: Image height [px] (the paper's by default).
-        width: Image width [px] (the paper's by default).
+        height: Image height [px] (the paper's by default), an integer in ``1..MAX_IMAGE_SIDE``.
+        width: Image width [px] (the paper's by default), likewise.
         hfov: Horizontal field of view [rad]; the vertical one follows from the aspect ratio.
 
     Raises:
-        InvalidInputError: Non-positive size or field of view outside (0, pi).
+        InvalidInputError: A size that is not such an integer (20.7 was cut to 20 before) or
+            a field of view outside (0, pi).
     """
 
     def __init__(self, height: int = _H, width: int = _W, hfov: float = CAMERA_HFOV) -> None:
-        if int(height) < 1 or int(width) < 1:
-            raise InvalidInputError(f"expected a positive image size, got {height} x {width}")
-        if not 0.0 < hfov < np.pi:
-            raise InvalidInputError(f"expected hfov in (0, pi) [rad], got {hfov}")
-        self.height, self.width, self.hfov = int(height), int(width), float(hfov)
+        height = check_int(height, "height", 1, MAX_IMAGE_SIDE)
+        width = check_int(width, "width", 1, MAX_IMAGE_SIDE)
+        hfov = check_range(hfov, "hfov", 0.0, np.pi, "[rad]", lo_open=True, hi_open=True)
+        self.height, self.width, self.hfov = height, width, hfov
         self.focal = 0.5 * self.width / np.tan(0.5 * self.hfov)  # [px]
         u = (np.arange(self.width) + 0.5 - 0.5 * self.width) / self.focal
         v = (np.arange(self.height) + 0.5 - 0.5 * self.height) / self.focal
@@ -193,6 +198,10 @@ class Renderer:
         width: Image width [px] (the paper: 640).
         shadows: Whether the robot and object cast a shadow on the table.
 
+    Raises:
+        InvalidInputError: ``robot`` is not an :class:`Op3Robot`, or a bad size
+            (:class:`HeadCamera`).
+
     Example::
 
         r = Renderer(load_op3(), 360, 640)
@@ -202,6 +211,11 @@ class Renderer:
     def __init__(
         self, robot: Op3Robot, height: int = _H, width: int = _W, shadows: bool = True
     ) -> None:
+        if not isinstance(robot, Op3Robot):
+            raise InvalidInputError(
+                f"Expected robot as an Op3Robot (humanlike.load_robot('op3')), got "
+                f"{type(robot).__name__}"
+            )
         self.robot = robot
         self.camera = HeadCamera(height, width)
         self.shadows = shadows
@@ -217,6 +231,11 @@ class Renderer:
     def primitives(self, q: ArrayLike, obj: PlacedObject | None = None) -> list[Primitive]:
         """The solids of the scene for configuration ``q`` [rad] (table, robot, object)."""
         qa = self.robot.check_q(q)
+        if obj is not None and not isinstance(obj, PlacedObject):
+            raise InvalidInputError(
+                f"Expected obj as a PlacedObject (humanlike.op3.scene.place_object) or None, "
+                f"got {type(obj).__name__}"
+            )
         pin.framesForwardKinematics(self.robot.model, self.robot.data, qa)
         pin.updateGeometryPlacements(self.robot.model, self.robot.data, self.geom, self.geom_data)
         prims = [
@@ -279,6 +298,9 @@ class Renderer:
 
         Returns:
             RGB image, ``uint8``, shape ``(height, width, 3)``.
+
+        Raises:
+            InvalidInputError: ``q`` not 8 finite numbers, or ``obj`` not a PlacedObject.
         """
         qa = self.robot.check_q(q)
         pose = self.robot.camera_pose(qa)

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from humanlike._checks import check_scalar, check_vector
 from humanlike.exceptions import InvalidInputError, RobotModelError
 from humanlike.kinematics.resources import robot_dir
 from humanlike.kinematics.robot import Robot, load_urdf
@@ -76,9 +77,17 @@ class Op3Robot(Robot):
             roll: ``r_sho_roll`` [rad].
             elbow: ``r_el`` [rad].
             head: ``(head_pan, head_tilt)`` [rad].
+
+        Raises:
+            InvalidInputError: An angle that is not a finite number (NaN went into ``q``), or
+                ``head`` not two of them. Angles beyond the joint limits are kept (the renderer
+                draws them; the operator and the closed loop clip to the limits).
         """
+        values = [check_scalar(v, n, "[rad]") for v, n in ((pitch, "pitch"), (roll, "roll"),
+                                                            (elbow, "elbow"))]  # fmt: skip
+        head = check_vector(head, 2, "head (pan, tilt)", "[rad]")
         q = np.zeros(self.nq)
-        for j, v in zip(ARM_JOINTS, (pitch, roll, elbow), strict=True):
+        for j, v in zip(ARM_JOINTS, values, strict=True):
             q[self.joint_index("r_" + j)] = v
             q[self.joint_index("l_" + j)] = -v
         q[self.joint_index("head_pan")] = head[0]
