@@ -75,6 +75,37 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
             ["--refractory", "inf"],  # was accepted: one change in the whole run
             "Error: Expected a finite refractory time >= 0 [s], got inf",
         ),
+        # options that would be ignored (they were, silently)
+        (
+            "compare",
+            ["--decoders", "csp_lda,tangent_space", "--epochs", "5"],
+            "Error: --epochs trains cnn_lstm and eegnet, neither of which is in --decoders; it "
+            "would be ignored: leave it out",
+        ),
+        (
+            "compare",
+            ["--splits", "leave_one_run_out", "--folds", "3"],
+            "Error: --folds splits grouped_by_trial and random_windows, neither of which is in "
+            "--splits; it would be ignored: leave it out",
+        ),
+        (
+            "run",
+            [
+                "--threshold",
+                "0.6",
+                "--dwell",
+                "1",
+                "--hysteresis",
+                "0",
+                "--refractory",
+                "2",
+                "--min-correct",
+                "1",
+            ],
+            "Error: --min-correct chooses the rule's settings on the training runs, and "
+            "--threshold, --dwell, --hysteresis and --refractory give them all; it would be "
+            "ignored: leave it out",
+        ),
     ],
 )
 def test_options_out_of_range_are_refused_before_the_work(tmp_path, verb, args, message):

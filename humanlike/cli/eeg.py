@@ -28,6 +28,18 @@ def _parse_names(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, .
     return names
 
 
+def _given(name: str) -> bool:
+    """Whether the option ``name`` was given (command line or environment), not defaulted."""
+    from click.core import ParameterSource
+
+    source = click.get_current_context().get_parameter_source(name)
+    return source in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT)
+
+
+def _refuse_ignored(option: str, uses: str, others: str) -> None:
+    raise click.UsageError(f"{option} {uses}, {others}; it would be ignored: leave it out")
+
+
 @click.group()
 def eeg() -> None:
     """EEG motor imagery (PhysioNet EEGMMIDB): decoders, evaluation, gripper control."""
@@ -102,6 +114,16 @@ def compare(
 
     decoders = _parse_names(decoders_text, _DECODER_NAMES, "decoders")
     splits = _parse_names(splits_text, _SPLIT_NAMES, "splits")
+    if _given("epochs") and not {"cnn_lstm", "eegnet"} & set(decoders):
+        _refuse_ignored(
+            "--epochs", "trains cnn_lstm and eegnet", "neither of which is in --decoders"
+        )
+    if _given("folds") and not {"grouped_by_trial", "random_windows"} & set(splits):
+        _refuse_ignored(
+            "--folds",
+            "splits grouped_by_trial and random_windows",
+            "neither of which is in --splits",
+        )
     cfg = CompareConfig(
         decoders=decoders,
         splits=splits,
@@ -212,6 +234,12 @@ def run(
     from humanlike.eeg.episode import EpisodeConfig, run_episode
     from humanlike.eeg.episode_report import write_episode
 
+    if _given("min_correct") and None not in (threshold, dwell, hysteresis, refractory):
+        _refuse_ignored(
+            "--min-correct",
+            "chooses the rule's settings on the training runs",
+            "and --threshold, --dwell, --hysteresis and --refractory give them all",
+        )
     if html is not None:  # before --out, which is created and may be derived from --html
         check_output_file(html, "--html")
     if out is None:
