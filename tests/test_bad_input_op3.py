@@ -569,6 +569,50 @@ def test_renderer_and_symmetric_q_refuse_bad_arguments():
     assert str(err.value) == "Expected head (pan, tilt) to have shape (2,) [rad], got shape (1,)"
 
 
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        # a step <= 0 froze or reversed the servo and NaN made q NaN, all without a word
+        ({"max_step": -0.1}, "Expected max_step in (0, inf) [rad], got -0.1"),
+        ({"max_step": 0}, "Expected max_step in (0, inf) [rad], got 0"),
+        ({"max_step": float("nan")}, "Expected max_step to be a finite scalar [rad], got nan"),
+        ({"grasp_tolerance": -1}, "Expected grasp_tolerance in [0, inf) [m], got -1"),
+        ({"max_frames": 2.5}, "expected max_frames an integer >= 1 or None, got 2.5"),
+        ({"seed": -1}, "Expected seed an integer >= 0, got -1"),
+        ({"robot": "op3"}, "Expected robot as an Op3Robot (humanlike.load_robot('op3')) or None"),
+        ({"models": {"roll": "m.safetensors"}}, "Expected models['roll'] as an OP3 model"),
+    ],
+)
+def test_closed_loop_arguments_are_checked_before_the_run(kw, message):
+    from humanlike.op3.closed_loop import run_closed_loop
+
+    args = {"models": {"roll": build_model(1, SHAPE)}, "max_frames": 2, **kw}
+    with pytest.raises(InvalidInputError) as err:
+        run_closed_loop(**args)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_augment_helpers_refuse_nan_labels_and_bad_counts():
+    from humanlike.op3.augment import oversample_rare, split_indices
+    from humanlike.op3.scene import place_object
+
+    rng = np.random.default_rng(0)
+    with pytest.raises(InvalidInputError) as err:  # numpy's ValueError before
+        oversample_rare(np.array([0.1, np.nan, 0.2]), 20, 0.5, rng)
+    assert str(err.value) == "expected finite labels [rad], got NaN/inf at [1]"
+    with pytest.raises(InvalidInputError) as err:
+        oversample_rare(np.array([0.1, 0.2]), 0, 0.5, rng)
+    assert str(err.value) == "Expected bins an integer in 1..10000, got 0"
+    with pytest.raises(InvalidInputError) as err:  # numpy's AxisError before
+        split_indices(10.5, 0.2, rng)
+    assert str(err.value) == "expected at least 2 frames to split, got 10.5"
+    with pytest.raises(InvalidInputError) as err:
+        place_object("ball", None)
+    assert str(err.value) == (
+        "Expected rng as a numpy.random.Generator (np.random.default_rng(seed)), got NoneType"
+    )
+
+
 def test_dataset_mutations_load_or_are_refused(good, ds, tmp_path):
     data = good.read_bytes()
     rng = np.random.default_rng(5)

@@ -60,12 +60,12 @@ def split_indices(
     """Random ``(train, val)`` index split of ``n`` frames, ``val`` about ``val_fraction * n``.
 
     Raises:
-        InvalidInputError: ``val_fraction`` outside (0, 1) or fewer than 2 frames.
+        InvalidInputError: ``val_fraction`` outside (0, 1), or ``n`` not an integer >= 2.
     """
     if not 0.0 < val_fraction < 1.0:
         raise InvalidInputError(f"expected val_fraction in (0, 1), got {val_fraction}")
-    if n < 2:
-        raise InvalidInputError(f"expected at least 2 frames to split, got {n}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise InvalidInputError(f"expected at least 2 frames to split, got {n!r}")
     perm = rng.permutation(n)
     n_val = min(n - 1, max(1, int(round(val_fraction * n))))
     return np.sort(perm[n_val:]), np.sort(perm[:n_val])
@@ -87,10 +87,19 @@ def oversample_rare(
 
     Returns:
         All indices ``0..n-1`` plus the repeats (unsorted order: original, then repeats).
+
+    Raises:
+        InvalidInputError: ``labels`` not a non-empty 1-D array of finite numbers, ``bins``
+            not an integer in 1..10000, or ``fraction`` outside [0, 1].
     """
     y = np.asarray(labels, dtype=float)
     if y.ndim != 1 or y.size == 0:
         raise InvalidInputError(f"expected labels of shape (n,), got {y.shape}")
+    if not np.all(np.isfinite(y)):
+        raise InvalidInputError(
+            f"expected finite labels [rad], got NaN/inf at {np.flatnonzero(~np.isfinite(y))[:10]}"
+        )
+    bins = check_int(bins, "bins", 1, 10_000)
     if not 0.0 <= fraction <= 1.0:
         raise InvalidInputError(f"expected fraction in [0, 1], got {fraction}")
     edges = np.histogram_bin_edges(y, bins=bins)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int, check_range
 from humanlike.exceptions import InvalidInputError
 from humanlike.op3.dataset import LABEL_JOINTS
 from humanlike.op3.models import Op3Net
@@ -43,7 +44,8 @@ class ClosedLoopResult:
         object_center: Simulated object centre [m], shape ``(T, 3)``.
         reference_object_center: Object centre in the reference [m], shape ``(T, 3)``.
         grasped: Whether the simulated hands picked the object up.
-        rms: joint -> RMS deviation of the simulated joint from the reference [rad].
+        rms: ``"sho_pitch"``, ``"sho_roll"``, ``"el"`` -> RMS deviation of the simulated right
+            arm's joint from the reference [rad].
         images: The rendered frames, ``(T, H, W, 3)`` uint8, if kept.
         joint_names: Columns of ``q``.
         object: The object (its final simulated pose).
@@ -89,27 +91,47 @@ def run_closed_loop(
         robot: The OP3 (loaded if None).
         seed: Seed of the reference manipulation (the training run's test episode uses
             ``seed + 10000`` of its own seed: 10000 for seed 0).
-        max_step: Largest joint motion per frame [rad].
-        grasp_tolerance: How far [m] the hands may be from the object's sides to grasp it.
+        max_step: Largest joint motion per frame [rad] (> 0).
+        grasp_tolerance: How far [m] the hands may be from the object's sides to grasp it
+            (>= 0).
         keep_images: Keep every rendered frame in the result.
         object_name: The object (default: the held-out orange ball).
         max_frames: Run only the first ``max_frames`` frames of the manipulation (None: all
             of it; a cut run ends before the lift, so nothing is grasped).
 
     Raises:
-        InvalidInputError: No model, an unknown joint, models of different input sizes, or
-            ``max_frames < 1``.
+        InvalidInputError: No model, an unknown joint, a model that is not an :class:`Op3Net`,
+            models of different input sizes, ``max_frames`` not an integer >= 1,
+            ``max_step`` not > 0, ``grasp_tolerance`` < 0, ``seed`` < 0 or an unknown object.
     """
-    if not models:
+    if not isinstance(models, dict) or not models:
         raise InvalidInputError("expected at least one model: {'roll': net} and/or {'pitch': net}")
-    for j in models:
+    for j, net in models.items():
         if j not in LABEL_JOINTS:
             raise InvalidInputError(f"expected model keys 'roll'/'pitch', got {j!r}")
+        if not isinstance(net, Op3Net):
+            raise InvalidInputError(
+                f"Expected models[{j!r}] as an OP3 model (Op3Net, from load_model), got "
+                f"{type(net).__name__}"
+            )
     shapes = {tuple(net.cfg.input_shape) for net in models.values()}
     if len(shapes) != 1:
         raise InvalidInputError(f"expected models of one input size, got {sorted(shapes)}")
+    if max_frames is not None and (
+        isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer))
+    ):
+        raise InvalidInputError(f"expected max_frames an integer >= 1 or None, got {max_frames!r}")
     if max_frames is not None and max_frames < 1:
         raise InvalidInputError(f"expected max_frames >= 1 or None, got {max_frames}")
+    # a step <= 0 froze or reversed the servo, NaN made q NaN; a negative tolerance never grasps
+    max_step = check_range(max_step, "max_step", 0.0, None, "[rad]", lo_open=True)
+    grasp_tolerance = check_range(grasp_tolerance, "grasp_tolerance", 0.0, None, "[m]")
+    check_int(seed, "seed", 0)
+    if robot is not None and not isinstance(robot, Op3Robot):
+        raise InvalidInputError(
+            f"Expected robot as an Op3Robot (humanlike.load_robot('op3')) or None, got "
+            f"{type(robot).__name__}"
+        )
     _, h, w = shapes.pop()
     robot = robot or load_op3()
     renderer = Renderer(robot, h, w)

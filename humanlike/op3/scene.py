@@ -103,10 +103,15 @@ def place_object(name: str, rng: np.random.Generator) -> PlacedObject:
         rng: Random generator (the only source of randomness).
 
     Raises:
-        InvalidInputError: Unknown object name.
+        InvalidInputError: Unknown object name, or ``rng`` not a numpy Generator.
     """
     if name not in OBJECTS:
         raise InvalidInputError(f"unknown object {name!r}; expected one of {sorted(OBJECTS)}")
+    if not isinstance(rng, np.random.Generator):
+        raise InvalidInputError(
+            f"Expected rng as a numpy.random.Generator (np.random.default_rng(seed)), got "
+            f"{type(rng).__name__}"
+        )
     spec = OBJECTS[name]
     x = rng.uniform(0.16, 0.21)
     y = rng.uniform(-0.02, 0.02)
