@@ -131,3 +131,59 @@ def test_names_and_runs_refused(tmp_path):
         find_runs(tmp_path / "absent")
     assert issubclass(EEGFileError, HumanlikeError)
     assert run_task(8).classes == ("left", "right") and run_task(6).classes == ("fists", "feet")
+
+
+def _header_edit(path: Path, field: int, signal: int, text: bytes) -> None:
+    """Overwrite one 8-byte field of signal ``signal``'s header (field offset in bytes per
+    signal: 104 physical minimum, 112 physical maximum, 120 digital minimum, 128 maximum).
+    """
+    b = bytearray(path.read_bytes())
+    ns = int(b[252:256])
+    at = 256 + field * ns + 8 * signal
+    b[at : at + 8] = text.ljust(8)
+    path.write_bytes(bytes(b))
+
+
+@pytest.mark.parametrize(
+    ("field", "text", "got"),
+    [
+        (128, b"-32767", "digital -32767..-32767 and physical -66.8832..57.2993"),  # was read
+        (120, b"40000", "digital 40000..32767 and physical -66.8832..57.2993"),  # as ~0.5 V
+        (112, b"-66.8832", "digital -32767..32767 and physical -66.8832..-66.8832"),  # as flat
+    ],
+)
+def test_header_with_a_signal_that_cannot_be_scaled(tmp_path, short_run, field, text, got):
+    """A damaged digital or physical range of one signal: MNE read such a file without a word
+    (samples of about 0.5 V, or a flat channel); now it is refused, naming the signal.
+    """
+    p = write_edf(short_run, tmp_path / "S001R04.edf")
+    _header_edit(p, field, 0, text)
+    with pytest.raises(EEGFileError) as e:
+        load_run(p)
+    assert str(e.value) == (
+        f"{p}: expected each signal's digital maximum above its minimum and its physical "
+        f"minimum and maximum apart (the EDF header), got signal 1 ('Fc5.') with {got}; the "
+        "header is damaged"
+    )
+
+
+def test_header_with_a_damaged_number_of_records_or_range(tmp_path, short_run):
+    p = write_edf(short_run, tmp_path / "S001R04.edf")
+    data = bytearray(p.read_bytes())
+    data[236:244] = b"-5      "  # was read as if it were -1 (unknown)
+    p.write_bytes(bytes(data))
+    with pytest.raises(EEGFileError) as e:
+        load_run(p)
+    assert str(e.value) == (
+        f"{p}: expected an EDF header with a number of data records >= 0 (or -1, unknown), got "
+        "-5; the header is damaged"
+    )
+    p = write_edf(short_run, tmp_path / "S001R08.edf")
+    _header_edit(p, 104, 2, b"abc")
+    ns = int(p.read_bytes()[252:256])
+    with pytest.raises(EEGFileError) as e:
+        load_run(p)
+    assert str(e.value) == (
+        f"{p}: expected an EDF header with a number as physical minimum at byte "
+        f"{256 + 104 * ns + 16}, got 'abc'"
+    )

@@ -93,18 +93,53 @@ def parse_name(path: str | Path) -> tuple[int, int]:
     return int(m.group(1)), int(m.group(2))
 
 
-def _header_field(head: bytes, start: int, size: int, path: Path, what: str) -> int:
+def _header_field(head: bytes, start: int, size: int, path: Path, what: str, base: int = 0) -> int:
+    """An integer field of ``head``, the file's bytes from ``base`` on (for the message)."""
     text = head[start : start + size].decode("ascii", "replace").strip()
     try:
         return int(float(text))
     except ValueError:
         raise EEGFileError(
-            f"{path}: expected an EDF header with an integer {what} at byte {start}, got {text!r}"
+            f"{path}: expected an EDF header with an integer {what} at byte {base + start}, "
+            f"got {text!r}"
         ) from None
 
 
+def _header_number(head: bytes, start: int, path: Path, what: str, base: int = 256) -> float:
+    """A number field of 8 bytes of a signal header block (the file's bytes from 256 on)."""
+    text = head[start : start + 8].decode("ascii", "replace").strip()
+    try:
+        return float(text)
+    except ValueError:
+        raise EEGFileError(
+            f"{path}: expected an EDF header with a number as {what} at byte {base + start}, "
+            f"got {text!r}"
+        ) from None
+
+
+def _check_scaling(sig: bytes, ns: int, path: Path) -> None:
+    """Refuse a signal whose digital range is empty or whose physical range is zero: MNE would
+    scale its samples by a division by zero or by 0 (absurd or flat values, read silently).
+    """
+    for k in range(ns):
+        label = sig[16 * k : 16 * k + 16].decode("ascii", "replace").strip()
+        pmin = _header_number(sig, 104 * ns + 8 * k, path, "physical minimum")
+        pmax = _header_number(sig, 112 * ns + 8 * k, path, "physical maximum")
+        dmin = _header_number(sig, 120 * ns + 8 * k, path, "digital minimum")
+        dmax = _header_number(sig, 128 * ns + 8 * k, path, "digital maximum")
+        if not (dmax > dmin and pmax != pmin):
+            raise EEGFileError(
+                f"{path}: expected each signal's digital maximum above its minimum and its "
+                f"physical minimum and maximum apart (the EDF header), got signal {k + 1} "
+                f"({label!r}) with digital {dmin:g}..{dmax:g} and physical {pmin:g}..{pmax:g}; "
+                f"the header is damaged"
+            )
+
+
 def _check_size(path: Path) -> None:
-    """Refuse a file shorter than its EDF header implies (header bytes + records x samples)."""
+    """Refuse a file shorter than its EDF header implies (header bytes + records x samples),
+    a negative number of records other than -1 (unknown), and signals that cannot be scaled.
+    """
     try:
         size = path.stat().st_size
         with open(path, "rb") as fh:
@@ -126,8 +161,14 @@ def _check_size(path: Path) -> None:
             f"{min(size, header_bytes)} bytes"
         )
     off = 216 * ns  # samples per record: after labels 16, transducer 80, dim/min/max 8 x 5
-    spr = [_header_field(sig, off + 8 * k, 8, path, "samples per record") for k in range(ns)]
-    if n_records < 0:  # -1: unknown, allowed by EDF while recording; nothing to check against
+    spr = [_header_field(sig, off + 8 * k, 8, path, "samples per record", 256) for k in range(ns)]
+    _check_scaling(sig, ns, path)
+    if n_records < -1:
+        raise EEGFileError(
+            f"{path}: expected an EDF header with a number of data records >= 0 (or -1, "
+            f"unknown), got {n_records}; the header is damaged"
+        )
+    if n_records == -1:  # unknown, allowed by EDF while recording; nothing to check against
         return
     expected = header_bytes + n_records * sum(spr) * 2
     if size < expected:
