@@ -98,16 +98,23 @@ def export_meshcat(result, robot, out: Path) -> Path | None:
         return viewer.export_html(out / "op3_manipulation.html")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", type=Path, default=None, help="output folder of `op3 train`")
-    ap.add_argument("--model", type=int, default=4, help="model number 1-6")
+    ap.add_argument(
+        "--model", type=int, default=4, choices=range(1, 7), metavar="{1..6}", help="model number"
+    )
     ap.add_argument("--out", type=Path, default=Path("out/op3_manipulation"))
     ap.add_argument("--no-viewer", action="store_true", help="no meshcat / HTML export")
     ap.add_argument(
         "--quick", action="store_true", help="train 1 epoch on 20 frames, run 30 frames"
     )
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    # checked before the training and the run (a FileExistsError at their end before)
+    if args.out.exists() and not args.out.is_dir():
+        ap.error(f"--out: expected a folder (or a new path), got the file {args.out}")
+    if args.run is not None and not (args.run / "models").is_dir():
+        ap.error(f"--run: expected the --out folder of `humanlike op3 train`, got {args.run}")
 
     import torch
 

@@ -46,3 +46,21 @@ def test_closed_loop_bad_models():
         run_closed_loop({"yaw": build_model(2, (3, 160, 288))})
     with pytest.raises(InvalidInputError, match=r"expected max_frames >= 1 or None, got 0"):
         run_closed_loop({"roll": build_model(2, (3, 160, 288))}, max_frames=0)
+
+
+def test_manipulation_example_checks_its_options_before_training(tmp_path, capsys):
+    import runpy
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    main = runpy.run_path(str(root / "examples/op3_manipulation.py"), run_name="x")["main"]
+    (tmp_path / "file").write_text("x")
+    for args, message in (
+        # a FileExistsError after the training and the run before
+        (["--out", str(tmp_path / "file")], "--out: expected a folder (or a new path), got"),
+        (["--model", "7"], "argument --model: invalid choice: 7"),  # InvalidInputError trace
+        (["--run", str(tmp_path)], "--run: expected the --out folder of `humanlike op3 train`"),
+    ):
+        with pytest.raises(SystemExit) as err:
+            main([*args, "--quick"])
+        assert err.value.code == 2 and message in capsys.readouterr().err

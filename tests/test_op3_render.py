@@ -72,3 +72,26 @@ def test_bad_camera_and_q(renderer):
         HeadCamera(10, 10, hfov=4.0)
     with pytest.raises(InvalidInputError, match=r"shape \(8,\)"):
         renderer.render(np.zeros(6))
+
+
+def _script_main(path):
+    import runpy
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    return runpy.run_path(str(root / path), run_name="not_main")["main"]
+
+
+def test_render_benchmark_keeps_explicit_sizes_with_quick_and_refuses_bad_ones(monkeypatch, capsys):
+    main = _script_main("benchmarks/op3_render.py")
+    monkeypatch.setattr("sys.argv", ["op3_render.py", "--quick", "--sizes", "24x32"])
+    main()  # --quick replaced an explicit --sizes with 160x288 before
+    assert capsys.readouterr().out.startswith("24x32: median")
+    for args, message in (
+        (["--repeats", "0"], "--repeats: expected a positive integer, got 0"),  # StatisticsError
+        (["--sizes", "60"], "--sizes: expected HEIGHTxWIDTH like 240x426, got '60'"),
+    ):
+        monkeypatch.setattr("sys.argv", ["op3_render.py", *args])
+        with pytest.raises(SystemExit) as err:
+            main()
+        assert err.value.code == 2 and message in capsys.readouterr().err
