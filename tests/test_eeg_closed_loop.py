@@ -47,6 +47,27 @@ def test_streamed_windows_equal_the_offline_windows():
         StreamingDecoder(_Probe().fit(w.X[:2, :, :100], np.array([0, 1])))
 
 
+def test_streaming_decoder_refuses_a_decoder_it_cannot_use_at_construction():
+    """An unfitted decoder, or one of another channel count, failed only at the first full
+    window (2 s into the stream) with a DecoderError from predict_proba.
+    """
+    from humanlike.eeg.exceptions import DecoderError
+    from humanlike.exceptions import InvalidInputError
+
+    X = np.random.default_rng(0).standard_normal((2, 64, 320))
+    with pytest.raises(DecoderError) as e:
+        StreamingDecoder(_Probe())
+    assert str(e.value) == "probe: expected a fitted decoder to stream into, got one before fit()"
+    with pytest.raises(DecoderError) as e:
+        StreamingDecoder(_Probe().fit(X, np.array([0, 1])), n_channels=32)
+    assert str(e.value) == (
+        "Expected a decoder of 32-channel windows (the stream's), got one fitted on 64"
+    )
+    with pytest.raises(InvalidInputError) as e:  # was ValueError: cannot convert float NaN
+        StreamingDecoder(_Probe().fit(X, np.array([0, 1])), window=float("nan"))
+    assert str(e.value) == "Expected window to be a finite scalar [s], got nan"
+
+
 def test_panda_gripper_from_the_urdf():
     spec = panda_gripper()
     assert (spec.stroke, spec.speed) == (0.04, 0.2)

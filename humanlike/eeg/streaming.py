@@ -18,7 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_range
 from humanlike.eeg.decoders.base import Decoder
+from humanlike.eeg.exceptions import DecoderError
 from humanlike.eeg.preprocessing import BAND_HZ, WINDOW_S, StreamingFilter, normalize_windows
 from humanlike.eeg.runs import MAINS_HZ, SFREQ
 from humanlike.exceptions import InvalidInputError
@@ -40,6 +42,11 @@ class StreamingDecoder:
         window: Window length [s].
         band: Band-pass [Hz].
         notch: Notch [Hz] or None.
+
+    Raises:
+        DecoderError: ``decoder`` is not fitted, or was fitted on windows of another channel
+            count or length (it would fail only once the first window is full).
+        InvalidInputError: ``window`` or ``sfreq`` not a finite number > 0.
     """
 
     def __init__(
@@ -51,12 +58,23 @@ class StreamingDecoder:
         band: tuple[float, float] = BAND_HZ,
         notch: float | None = MAINS_HZ,
     ) -> None:
+        check_range(window, "window", 0.0, None, "[s]", lo_open=True)
+        check_range(sfreq, "sfreq", 0.0, None, "[Hz]", lo_open=True)
         self.decoder = decoder
         self.n = int(round(window * sfreq))
-        if decoder.n_samples_ is not None and decoder.n_samples_ != self.n:
+        if decoder.n_channels_ is None:
+            raise DecoderError(
+                f"{decoder.name}: expected a fitted decoder to stream into, got one before fit()"
+            )
+        if decoder.n_samples_ != self.n:
             raise InvalidInputError(
                 f"Expected a decoder of {self.n}-sample windows ({window:g} s at {sfreq:g} Hz), "
                 f"got one fitted on {decoder.n_samples_}"
+            )
+        if decoder.n_channels_ != n_channels:
+            raise DecoderError(
+                f"Expected a decoder of {n_channels}-channel windows (the stream's), got one "
+                f"fitted on {decoder.n_channels_}"
             )
         self.filter = StreamingFilter(n_channels, sfreq, band, notch)
         self.buffer = np.zeros((n_channels, self.n))
