@@ -109,3 +109,43 @@ def test_augmentations():
         frequency_shift(x, 41.0, FS)
     # the shift keeps the spectrum's shape: the same band power, moved
     assert np.allclose(ss.welch(y[0, 0], FS)[1].sum(), ss.welch(x[0, 0], FS)[1].sum(), rtol=0.2)
+
+
+def test_normalize_windows_refuses_nan():
+    """A NaN window came out as a NaN window without a word."""
+    X = np.ones((2, 4, 10))
+    X[1, 2, 3] = np.nan
+    with pytest.raises(InvalidInputError) as e:
+        normalize_windows(X)
+    assert str(e.value) == "Expected finite EEG windows to normalise, got NaN or inf"
+
+
+def test_cut_windows_refuses_runs_it_cannot_window():
+    """Runs of other shapes, or no trial inside the samples: these raised numpy's ValueError
+    from np.stack ('all input arrays must have the same shape', 'need at least one array').
+    """
+    import copy
+    from pathlib import Path
+
+    run = synthetic_run(4, duration=20.0)
+    run.path = Path("S001R04.edf")
+    half = copy.copy(run)
+    half.data, half.path = run.data[:32], Path("S001R08.edf")
+    with pytest.raises(InvalidInputError) as e:
+        cut_windows([run, half])
+    assert str(e.value) == (
+        "S001R08.edf: expected the 64 channels at 160 Hz of S001R04.edf to cut windows of one "
+        "shape, got 32 channels at 160 Hz"
+    )
+    slow = copy.copy(run)
+    slow.sfreq = 128.0
+    with pytest.raises(InvalidInputError, match="got 64 channels at 128 Hz"):
+        cut_windows([run, slow])
+    short = copy.copy(run)
+    short.data = run.data[:, :500]  # 3.1 s: the first cue starts at 4.2 s
+    with pytest.raises(InvalidInputError) as e:
+        cut_windows([short])
+    assert str(e.value) == (
+        "Expected trials inside the recorded samples to cut 2 s windows from, got none: every "
+        "trial of ['S001R04.edf'] ends after its run's data"
+    )

@@ -182,6 +182,9 @@ def normalize_windows(X: NDArray) -> NDArray[np.float32]:
 
     Returns:
         float32 array of the same shape, each window of mean 0 per channel and std 1 overall.
+
+    Raises:
+        InvalidInputError: Another rank, or NaN or inf samples (they came out as NaN windows).
     """
     A = np.asarray(X, dtype=np.float64)
     if A.ndim not in (2, 3):
@@ -189,6 +192,8 @@ def normalize_windows(X: NDArray) -> NDArray[np.float32]:
             f"Expected windows of shape (n, n_channels, n_samples) or (n_channels, n_samples), "
             f"got {A.shape}"
         )
+    if not np.all(np.isfinite(A)):
+        raise InvalidInputError("Expected finite EEG windows to normalise, got NaN or inf")
     A = A - A.mean(axis=-1, keepdims=True)
     sd = A.std(axis=(-2, -1), keepdims=True)
     return (A / np.maximum(sd, 1e-12)).astype(np.float32)
@@ -236,7 +241,9 @@ def cut_windows(
         :class:`Windows` (trials numbered over all runs in the order given).
 
     Raises:
-        InvalidInputError: No runs, ``length``/``step`` not > 0, or trials shorter than a window.
+        InvalidInputError: No runs, ``length``/``step`` not > 0, trials shorter than a window,
+            runs of another channel count or sampling rate than the first, or no window at all
+            (every trial past the end of its run's samples).
     """
     if not runs:
         raise InvalidInputError("Expected at least one EEG run to cut windows from, got none")
@@ -244,7 +251,14 @@ def cut_windows(
         raise InvalidInputError(f"Expected length > 0 and step > 0 [s], got {length}, {step}")
     Xs, ys, rs, ts, st = [], [], [], [], []
     trial_id = 0
+    first = runs[0]
     for r in runs:
+        if (r.data.shape[0], r.sfreq) != (first.data.shape[0], first.sfreq):
+            raise InvalidInputError(
+                f"{r.path}: expected the {first.data.shape[0]} channels at {first.sfreq:g} Hz "
+                f"of {first.path} to cut windows of one shape, got {r.data.shape[0]} channels "
+                f"at {r.sfreq:g} Hz"
+            )
         x = filter_run(r.data, r.sfreq, band, notch)
         n = int(round(length * r.sfreq))
         onsets, durations, labels = r.trials()
@@ -265,6 +279,11 @@ def cut_windows(
                 ts.append(trial_id)
                 st.append(onset + s)
             trial_id += 1
+    if not Xs:
+        raise InvalidInputError(
+            f"Expected trials inside the recorded samples to cut {length:g} s windows from, got "
+            f"none: every trial of {[str(r.path) for r in runs]} ends after its run's data"
+        )
     return Windows(
         X=normalize_windows(np.stack(Xs)),
         y=np.asarray(ys, dtype=np.int64),
