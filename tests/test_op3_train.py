@@ -350,3 +350,15 @@ def test_float16_with_gradient_scaling_resumes_to_the_uninterrupted_run(tmp_path
     resumed = run_training(preset("quick", **kw), out)
     assert resumed["models"]["1"]["history"] == whole["models"]["1"]["history"]
     assert resumed["test"]["pred"] == whole["test"]["pred"]
+
+
+@pytest.mark.slow  # a process pool and two trainings: about 20 s on the loaded 2-core machine
+def test_models_trained_in_parallel_show_their_progress(tmp_path, quick_data, capsys):
+    # the workers draw no bars; before, a --jobs run was silent until its end
+    from humanlike.parallel import Backend
+
+    out = _folder(tmp_path, quick_data, "run")
+    cfg = preset("quick", models=(5, 6), epochs=1, progress=True)
+    run_training(cfg, out, backend=Backend(workers=2, threads=1))
+    err = capsys.readouterr().err
+    assert "models [roll]" in err and "2/2" in err, err[-500:]

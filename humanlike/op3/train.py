@@ -110,7 +110,8 @@ class Op3TrainConfig:
         augment: Augmentation settings.
         checkpoint: Save each model after every epoch and resume from it.
         threads: ``torch.set_num_threads`` for the run (None: leave torch's default).
-        progress: Show tqdm progress bars.
+        progress: Show tqdm progress bars (rendering, and per model the batches; with
+            models trained in parallel, one bar over the models as they finish).
         preset: Name of the preset this config came from (report only).
         lookahead: 0 (the paper): label = the joint position recorded with the image; k > 0
             (ours, for the closed loop): the position k key presses later.
@@ -695,13 +696,29 @@ def run_training(
                                    if str(k) in results["test"]["pred"]}  # fmt: skip
         atomic_write_text(out / "results.json", json.dumps(results, indent=1))
 
-    map_jobs(
-        _model_job,
-        list(cfg.models),
-        shared,
-        backend=backend,
-        names=[f"op3 model {m} [{cfg.joint}]" for m in cfg.models],
-        on_done=done,
-    )
+    bar = None
+    if cfg.progress and not inline:  # the workers show no bars: one step per finished model
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cfg.models), desc=f"models [{cfg.joint}]", unit="model")
+
+    def done_and_shown(i: int, r: dict[str, Any]) -> None:
+        done(i, r)
+        if bar is not None:
+            bar.set_postfix_str(f"model {cfg.models[i]} val {r['hist']['val'][-1]:.4g}")
+            bar.update(1)
+
+    try:
+        map_jobs(
+            _model_job,
+            list(cfg.models),
+            shared,
+            backend=backend,
+            names=[f"op3 model {m} [{cfg.joint}]" for m in cfg.models],
+            on_done=done_and_shown,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     write_report(results, out)
     return results
