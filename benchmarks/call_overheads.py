@@ -7,8 +7,11 @@ daqp's hierarchical solve of the controller's own problem (the buffers of one cy
 addition of two 7-vectors; and an empty Numba kernel with 1, 4 and 16 array arguments and with
 1 or 2 returned arrays.
 
-Run: ``python benchmarks/call_overheads.py [--n 20000]``; ``--quick`` (500 calls per block, 3
-blocks) checks that it runs, in a few seconds. The last line is one JSON object.
+Each row is the median over 7 blocks (``--quick``: 3) of the mean time of ``--n`` calls.
+
+Run: ``python benchmarks/call_overheads.py [--n 20000]`` (about 20 s on the 2-core development
+machine, most of it importing and compiling); ``--quick`` (500 calls per block, 3 blocks) checks
+that it runs, in a few seconds more than the imports. The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -61,6 +64,8 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20000, help="calls per block")
     ap.add_argument("--quick", action="store_true", help="500 calls per block, 3 blocks")
     opts = ap.parse_args()
+    if opts.n < 1:
+        ap.error(f"--n: expected a positive number of calls, got {opts.n}")
     n, repeat = (500, 3) if opts.quick else (opts.n, 7)
 
     arm = humanlike.load_robot("kuka_lwr4")

@@ -36,8 +36,11 @@ import pinocchio as pin
 import humanlike
 from humanlike.control import ControllerConfig, HumanlikeController
 from humanlike.control.scenarios import nominal_pose, scenario_start
+from humanlike.control.solvers import available_solvers
 from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets.features import REFERENCE_ARM_LENGTH
+
+WARM_UP = 200  # cycles of each loop left out of the statistics
 
 
 def moving_target(k: int, p0, R0):
@@ -71,31 +74,46 @@ def make_source(arm, args):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robot", default="kuka_lwr4", help="humanlike.load_robot name")
-    ap.add_argument("--cycles", type=int, default=3000)
-    ap.add_argument("--solver", default="daqp")
-    ap.add_argument("--swivel-model", default=None)
-    ap.add_argument("--no-model", action="store_true")
-    ap.add_argument("--fit-epochs", type=int, default=5)
+    ap.add_argument(
+        "--cycles", type=int, default=3000, help=f"cycles per loop, the first {WARM_UP} warm-up"
+    )
+    ap.add_argument("--solver", default="daqp", help="QP backend, ours and pink's")
+    ap.add_argument("--swivel-model", default=None, help="a model file, or 'human'")
+    ap.add_argument("--no-model", action="store_true", help="an analytic psi_hat source")
+    ap.add_argument("--fit-epochs", type=int, default=5, help="epochs of the DCNN fitted here")
     ap.add_argument("--stages", action="store_true", help="also time each stage of our step")
     ap.add_argument("--quick", action="store_true", help="400 cycles, analytic psi_hat source")
     args = ap.parse_args()
     if args.quick:
         args.cycles = 400
         args.no_model = args.no_model or args.swivel_model is None
+    if args.cycles <= WARM_UP:
+        ap.error(f"--cycles: expected more than the {WARM_UP} warm-up cycles, got {args.cycles}")
+    if args.fit_epochs < 1:
+        ap.error(f"--fit-epochs: expected a positive number of epochs, got {args.fit_epochs}")
+    if args.solver not in available_solvers():
+        ap.error(f"--solver: expected one of {available_solvers()}, got {args.solver!r}")
+    try:
+        import pink
+        from pink.tasks import FrameTask, PostureTask
+    except ImportError:
+        raise SystemExit(
+            "controller_step.py compares with pink, which is not installed: "
+            "pip install -e '.[bench]'"
+        ) from None
 
-    import pink
-    from pink.tasks import FrameTask, PostureTask
-
-    arm = humanlike.load_robot(args.robot)
-    if args.robot == "kuka_lwr4":  # the pose of the numbers in docs/control.md
-        p0, R0 = nominal_pose()
-        q0 = arm.ik(pin.SE3(R0, p0), 1.25)
-    else:  # any arm: its home configuration (no inverse kinematics needed)
-        q0, p0, R0, _ = scenario_start(arm)
-    source, source_name = make_source(arm, args)
-
-    cfg = ControllerConfig(solver=args.solver)
-    ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
+    try:  # a bad --robot or --swivel-model is refused here, before any timing
+        arm = humanlike.load_robot(args.robot)
+        if args.robot == "kuka_lwr4":  # the pose of the numbers in docs/control.md
+            p0, R0 = nominal_pose()
+            q0 = arm.ik(pin.SE3(R0, p0), 1.25)
+        else:  # any arm: its home configuration (no inverse kinematics needed)
+            q0, p0, R0, _ = scenario_start(arm)
+        source, source_name = make_source(arm, args)
+        cfg = ControllerConfig(solver=args.solver)
+        ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
+    except humanlike.HumanlikeError as exc:
+        ap.error(" ".join(str(exc).split()))
     q, v = q0.copy(), np.zeros(7)
 
     pmodel = pin.Model(arm.model)  # the same kinematic model (a copy; for the LWR4 its URDF)
@@ -133,9 +151,9 @@ def main() -> None:
             conf.integrate_inplace(vel, dt)
             theirs.append(time.perf_counter() - t0)
         k += block
-    ours_us = np.array(ours[200:]) * 1e6  # drop warm-up
-    pink_us = np.array(theirs[200:]) * 1e6
-    outer_us = np.array(outer[200:]) * 1e6
+    ours_us = np.array(ours[WARM_UP:]) * 1e6  # drop warm-up
+    pink_us = np.array(theirs[WARM_UP:]) * 1e6
+    outer_us = np.array(outer[WARM_UP:]) * 1e6
     med, pmed = float(np.median(ours_us)), float(np.median(pink_us))
     omed = float(np.median(outer_us))
     p99, pp99, op99 = (float(np.percentile(x, 99)) for x in (ours_us, pink_us, outer_us))
@@ -220,10 +238,10 @@ def stage_profile(arm, cfg, source, q0, p0, R0, cycles: int) -> None:
         out = ctrl.step(q, v, T)
         full.append(time.perf_counter_ns() - t0)
         q, v = out.q_d, out.v_d
-    print(f"stages of our step (medians over {cycles - 200} cycles, timing wrappers on):")
+    print(f"stages of our step (medians over {cycles - WARM_UP} cycles, timing wrappers on):")
     for name, t in times.items():
-        print(f"  {name:36s} {np.median(np.array(t[200:])) / 1e3:6.1f} us")
-    whole = np.median(np.array(full[200:])) / 1e3
+        print(f"  {name:36s} {np.median(np.array(t[WARM_UP:])) / 1e3:6.1f} us")
+    whole = np.median(np.array(full[WARM_UP:])) / 1e3
     print(f"  {'whole step (with the wrappers)':36s} {whole:6.1f} us")
 
 

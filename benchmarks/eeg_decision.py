@@ -57,11 +57,16 @@ def median_ms(fn, calls: int) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--calls", type=int, default=500)
-    ap.add_argument("--decoders", default=",".join(DECODERS))
+    ap.add_argument("--calls", type=int, default=500, help="timed decisions per decoder")
+    ap.add_argument("--decoders", default=",".join(DECODERS), help="comma list of decoders")
     ap.add_argument("--quick", action="store_true", help="50 calls per decoder")
     args = ap.parse_args()
     calls = 50 if args.quick else args.calls
+    if calls < 1:
+        ap.error(f"--calls: expected a positive number of calls, got {calls}")
+    decoders = [d.strip() for d in args.decoders.split(",")]
+    if bad := [d for d in decoders if d not in DECODERS]:
+        ap.error(f"--decoders: expected some of {', '.join(DECODERS)}, got {', '.join(bad)}")
     import torch
     from threadpoolctl import threadpool_limits
 
@@ -86,7 +91,7 @@ def main() -> None:
             pos[0] += CHUNK
 
         out["preprocessing"] = median_ms(prep, calls)
-        for name in args.decoders.split(","):
+        for name in decoders:
             dec = make_decoder(name, epochs=1).fit(train.X, train.y)
             sd = StreamingDecoder(dec)
             sd.push(stream[:, :320])

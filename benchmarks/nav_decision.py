@@ -19,6 +19,7 @@ import json
 import os
 import statistics
 import time
+from pathlib import Path
 
 import torch
 
@@ -28,13 +29,17 @@ from humanlike.nav.tainet import TaiNet, load_tainet
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeats", type=int, default=300)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=300, help="timed decisions per path")
     ap.add_argument("--model", default=None, help="a tainet.safetensors (default: random weights)")
     ap.add_argument("--quick", action="store_true", help="--repeats 20")
     args = ap.parse_args()
     if args.quick:
         args.repeats = 20
+    if args.repeats < 1:
+        ap.error(f"--repeats: expected a positive number of decisions, got {args.repeats}")
+    if args.model and not Path(args.model).is_file():
+        ap.error(f"--model: expected a tainet.safetensors file, got {args.model!r} (missing)")
     torch.set_num_threads(1)
     net = load_tainet(args.model)[0] if args.model else TaiNet().eval()
     env = NavEnv(generate_world(100), seed=0)

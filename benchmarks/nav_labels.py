@@ -39,7 +39,13 @@ import numpy as np
 import torch
 
 from humanlike.nav import NavEnv, generate_world
-from humanlike.nav.operator import OMEGA_FULL, HumanOperator, OperatorConfig, discretise
+from humanlike.nav.operator import (
+    EXPLORE_MODES,
+    OMEGA_FULL,
+    HumanOperator,
+    OperatorConfig,
+    discretise,
+)
 from humanlike.nav.world import World
 
 REGIONS = ("room", "junction", "corner", "dead end", "corridor")
@@ -122,10 +128,10 @@ def _agree(a: np.ndarray, b: np.ndarray) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--explore", nargs="+", default=["view", "graph"])
-    ap.add_argument("--worlds", type=int, nargs="+", default=[100, 101, 102])
-    ap.add_argument("--seconds", type=float, default=200.0)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--explore", nargs="+", default=["view", "graph"], choices=EXPLORE_MODES)
+    ap.add_argument("--worlds", type=int, nargs="+", default=[100, 101, 102], help="world seeds")
+    ap.add_argument("--seconds", type=float, default=200.0, help="driving per world [s]")
     ap.add_argument("--model", default=None, help="a tainet.safetensors to analyse")
     ap.add_argument("--quick", action="store_true", help="1 world x 30 s")
     ap.add_argument(
@@ -134,6 +140,10 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick:
         args.worlds, args.seconds = args.worlds[:1], 30.0
+    if not args.seconds > 0:
+        ap.error(f"--seconds: expected a positive duration [s], got {args.seconds}")
+    if args.model and not os.path.isfile(args.model):
+        ap.error(f"--model: expected a tainet.safetensors file, got {args.model!r} (missing)")
     torch.set_num_threads(1)
     net = None
     if args.model:

@@ -36,14 +36,17 @@ def _per_frame(fn, poses, repeats: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--worlds", type=int, default=3)
-    ap.add_argument("--poses", type=int, default=200)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--worlds", type=int, default=3, help="generated worlds (seeds 0, 1, ...)")
+    ap.add_argument("--poses", type=int, default=200, help="random free poses per world")
+    ap.add_argument("--repeats", type=int, default=5, help="timed passes over the poses")
     ap.add_argument("--quick", action="store_true", help="--worlds 1 --poses 20 --repeats 2")
     args = ap.parse_args()
     if args.quick:
         args.worlds, args.poses, args.repeats = 1, 20, 2
+    for name in ("worlds", "poses", "repeats"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name}: expected a positive integer, got {getattr(args, name)}")
     cam = DepthCamera()
     rows = {"exact": [], "image": [], "env_step": [], "reference": []}
     n_obs = []

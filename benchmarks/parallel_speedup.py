@@ -51,10 +51,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _old_evaluation(rev: str):
     """``humanlike.learning.evaluation`` as it was at git revision ``rev``, as a module."""
-    src = subprocess.run(
+    proc = subprocess.run(
         ["git", "-C", str(ROOT), "show", f"{rev}:humanlike/learning/evaluation.py"],
-        check=True, capture_output=True, text=True,
-    ).stdout  # fmt: skip
+        capture_output=True, text=True,
+    )  # fmt: skip
+    if proc.returncode:
+        raise SystemExit(f"--baseline {rev}: git could not show it: {proc.stderr.strip()}")
+    src = proc.stdout
     name = "humanlike.learning._evaluation_baseline"
     path = Path(tempfile.mkdtemp()) / "evaluation_baseline.py"
     path.write_text(src)
@@ -86,8 +89,18 @@ def main() -> None:
     args = ap.parse_args()
     warnings.filterwarnings("ignore", category=UserWarning)
     torch.set_num_threads(1)
-    workers = [int(w) for w in args.workers.split(",")]
+    try:
+        workers = [int(w) for w in args.workers.split(",")]
+    except ValueError:
+        ap.error(f"--workers: expected worker counts like 1,2, got {args.workers!r}")
     backends = [b.strip() for b in args.backends.split(",") if b.strip()]
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    if min(workers) < 1 or args.repeats < 1 or args.runs < 1:
+        ap.error("--workers, --repeats and --runs: expected positive integers")
+    if not backends or set(backends) - {"local", "dask"}:
+        ap.error(f"--backends: expected some of local, dask, got {args.backends!r}")
+    if not models or set(models) - set(ev.MODEL_KINDS):
+        ap.error(f"--models: expected some of {', '.join(ev.MODEL_KINDS)}, got {args.models!r}")
     demos = default_demonstrations(0)
     if args.quick:
         demos = [d.select(slice(0, 300)) for d in demos]
@@ -96,7 +109,6 @@ def main() -> None:
         args.repeats, workers = 1, [1, 2]
     else:
         folds = group_folds(demos, "trajectory", None)
-        models = [m.strip() for m in args.models.split(",") if m.strip()]
         jobs = ev.make_jobs(models, folds, args.runs, quick=not args.full)
     settings: list[tuple[str, int]] = [(b, w) for b in backends for w in workers]
     old = _old_evaluation(args.baseline) if args.baseline else None

@@ -240,6 +240,8 @@ def main() -> None:
         "--calibrate", action="store_true", help="fit on every recording: the generator's weights"
     )
     args = ap.parse_args()
+    if args.jobs < 1:
+        ap.error(f"--jobs: expected a positive number of processes, got {args.jobs}")
     data = Path(args.data)
     if not data.is_dir():
         raise SystemExit(f"no ue_adl recordings at {data} (pass --data)")

@@ -29,11 +29,13 @@ DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "ue_adl
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", default=str(DEFAULT_DATA))
+    ap.add_argument("--data", default=str(DEFAULT_DATA), help="a folder with right/ and left/")
     ap.add_argument("--side", default="right", choices=["right", "left"])
     ap.add_argument("--every", type=int, default=1, help="read every n-th recording")
     ap.add_argument("--quick", action="store_true", help="every 40th recording")
     args = ap.parse_args()
+    if args.every < 1:
+        ap.error(f"--every: expected a positive integer, got {args.every}")
     torch.set_num_threads(1)
     files = sorted((Path(args.data) / args.side).glob("*.csv"))[:: 40 if args.quick else args.every]
     if not files:

@@ -1,7 +1,13 @@
 """Median microseconds per call of psi + J_psi and of the closed-form IK on the LWR4.
 
-Run: ``python benchmarks/swivel_ik.py [--n 5000 | --quick]``. Prints one line per measurement
-and a JSON summary as the last line.
+Each of ``--n`` random configurations within the joint limits (psi defined) is timed once per
+call: psi and J_psi in one pass, psi alone, J_psi alone, the closed-form IK back to the same
+hand pose and psi, and the forward kinematics; each row is the median over the configurations.
+Prints one line per measurement, the ratios IK / FK and one pass / two separate calls, and a
+JSON summary as the last line.
+
+Run: ``python benchmarks/swivel_ik.py [--n 5000 | --quick]`` (a few seconds; ``--quick``: 200
+calls, a check that it runs).
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=5000, help="calls per measurement")
     parser.add_argument("--quick", action="store_true", help="200 calls (smoke test)")
     args = parser.parse_args()
+    if args.n < 1:
+        parser.error(f"--n: expected a positive number of calls, got {args.n}")
     n = 200 if args.quick else args.n
     arm = humanlike.load_robot("kuka_lwr4")
     rng = np.random.default_rng(0)

@@ -107,6 +107,14 @@ def main() -> None:
     for key, value in full.items():
         if getattr(args, key) is None:
             setattr(args, key, small[key] if args.quick else value)
+    for key, least in (("epochs", 1), ("members", 1), ("folds", 2), ("train_step", 1)):
+        if getattr(args, key) < least:
+            flag = "--" + key.replace("_", "-")
+            ap.error(f"{flag}: expected at least {least}, got {getattr(args, key)}")
+    if args.subjects is not None and args.subjects < 1:
+        ap.error(f"--subjects: expected a positive integer, got {args.subjects}")
+    if not args.seconds > 0:
+        ap.error(f"--seconds: expected a positive adaptation budget [s], got {args.seconds}")
     variants = [v for v in args.variants.split(",") if v]
     unknown = sorted(set(variants) - set(VARIANTS))
     if unknown:

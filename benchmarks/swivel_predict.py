@@ -22,6 +22,7 @@ import torch
 
 from humanlike.control.teleop import HumanSwivelSource
 from humanlike.datasets import default_demonstrations
+from humanlike.exceptions import HumanlikeError
 from humanlike.learning import SwivelModel, fit_swivel, load_swivel
 from humanlike.learning.inputs import homogeneous_input
 
@@ -83,11 +84,17 @@ def main() -> None:
     for key, value in full.items():
         if getattr(args, key) is None:
             setattr(args, key, small.get(key, value))
+    for key in ("repeats", "calls", "batch", "members"):
+        if getattr(args, key) < 1:
+            ap.error(f"--{key}: expected a positive integer, got {getattr(args, key)}")
     warnings.filterwarnings("ignore", category=UserWarning)
     torch.set_num_threads(1)
     demos = default_demonstrations(0)
     if args.model:
-        model = load_swivel(args.model)
+        try:
+            model = load_swivel(args.model)
+        except HumanlikeError as exc:
+            ap.error(f"--model: {' '.join(str(exc).split())}")
     else:
         # latency does not depend on the weights
         model = fit_swivel(demos, "dcnn", max_epochs=1 if args.quick else 2)
