@@ -205,7 +205,8 @@ def train(
     """Train the models and write report.md, results.json and plots into OUT.
 
     Presets: paper (360x640, 5102 frames, 20 epochs: hours on a CPU, resumable: rerun the same
-    command), small (240x426, 1200 frames, 12 epochs: about 20 min), quick (seconds, tests).
+    command), small (240x426, 1200 frames, 12 epochs: 27 min measured on a shared 2-core machine,
+    docs/op3.md), quick (under a minute with its rendering: tests, a first look).
     Each model is one job: --jobs N trains N at a time, --backend dask on a Dask cluster
     (docs/cluster.md); --device cuda (or auto) on a GPU with mixed precision.
     """

@@ -248,9 +248,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "epochs": PAPER_EPOCHS,
         "checkpoint": True,
     },
-    # About 20 minutes for six models on one CPU core (measured: docs/op3.md).
+    # 27 min wall for six models with one torch thread on a shared 2-core machine (docs/op3.md).
     "small": {"height": 240, "width": 426, "n_images": 1200, "epochs": 12, "checkpoint": True},
-    # Seconds: for tests and a first look. Not meaningful numbers.
+    # Under a minute with the rendering (49 s for six models, docs/op3.md): for tests and a
+    # first look. Not meaningful numbers.
     "quick": {"height": 160, "width": 288, "n_images": 40, "n_test_images": 16, "epochs": 2},
 }
 
