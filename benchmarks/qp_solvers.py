@@ -32,7 +32,8 @@ a second time with joints pinned, the degenerate joint-range case of
 joint-range violation ``dist(v, box)`` and of the level-1 residual to the reference's
 (positive: the backend's level is worse than the optimum), and the largest velocity deviation
 from the reference [rad/s].
-The last line is one JSON object.
+After the table, one line per family gives each backend's median as a ratio to daqp's
+(the default, its hierarchical mode). The last line is one JSON object.
 
 Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]``; ``--quick`` (60 problems
 per family, one timed pass) checks that it runs, in well under 30 s.
@@ -199,6 +200,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="60 problems, one timed pass")
     args = ap.parse_args()
     cycles, repeats = (60, 1) if args.quick else (args.cycles, args.repeats)
+    if cycles < 1 or repeats < 1:
+        ap.error(f"--cycles and --repeats: expected positive integers, got {cycles}, {repeats}")
     arm = humanlike.load_robot("kuka_lwr4")
     problems = states(arm, cycles)
     solvers = ["daqp", "daqp/levels"] + [s for s in available_solvers() if s != "daqp"]
@@ -252,6 +255,12 @@ def main() -> None:
             f"| {fam} | {s} | {lic} | {med:.1f} | {p95:.1f} | {p99:.1f} | {f} | {gap0:.1e} "
             f"| {jr} | {gap1:.1e} | {dev:.1e} |"
         )
+    for fam in FAMILIES:
+        base = summary[f"{fam}:daqp"]["median_us"]
+        ratios = {s: summary[f"{fam}:{s}"]["median_us"] / base for s in solvers if s != "daqp"}
+        for s, r in ratios.items():
+            summary[f"{fam}:{s}"]["ratio_to_daqp"] = round(r, 2)
+        print(f"{fam}: median / daqp's: " + ", ".join(f"{s} {r:.1f}x" for s, r in ratios.items()))
     print(json.dumps(summary))
 
 
