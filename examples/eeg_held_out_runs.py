@@ -9,7 +9,8 @@ do not depend on it). Prints one row per held-out run and writes the rows as JSO
 
     python examples/eeg_held_out_runs.py --data ../shared/data/eegmmidb
 
-``--quick`` holds out run 12 only.
+``--quick`` holds out run 12 only (25 s of wall time at load 4.5 on the shared 2-core machine);
+without the data it says so and exits with status 1.
 """
 
 from __future__ import annotations
@@ -27,14 +28,22 @@ def main() -> None:
     """Parse the options, run the three held-out episodes, print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DATA)
-    ap.add_argument("--decoder", default="tangent_space")
-    ap.add_argument("--min-correct", type=float, default=2.0)
+    ap.add_argument("--decoder", default="tangent_space", help="the decoder (humanlike eeg)")
+    ap.add_argument(
+        "--min-correct", type=float, default=2.0, help="correct actions/min the rule must reach"
+    )
     ap.add_argument("--gate", default="cue", choices=("cue", "none"))
     ap.add_argument("--out", type=Path, default=None, help="Write the rows here (JSON).")
     ap.add_argument("--quick", action="store_true", help="Hold out run 12 only.")
     a = ap.parse_args()
+    if not a.min_correct >= 0:
+        ap.error(f"--min-correct: expected a rate >= 0 [1/min], got {a.min_correct}")
     if not (a.data / "S001").exists():
         raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
+    from humanlike.eeg.decoders import DECODERS  # imports torch: after the cheap checks
+
+    if a.decoder not in DECODERS:
+        ap.error(f"--decoder: expected one of {', '.join(DECODERS)}, got {a.decoder!r}")
     from humanlike.eeg.episode import EpisodeConfig, held_out_runs
 
     cfg = replace(

@@ -11,6 +11,9 @@ beside the paper's fixed 20 epochs and the tangent space on the same folds. The 
 chooses nothing. Prints one row per outer fold and the pooled window and trial accuracies::
 
     python examples/eeg_inner_epochs.py --data ../shared/data/eegmmidb --split leave_one_run_out
+
+``--quick`` (4 epochs at most, 2 fixed) is a check that it runs: 47 s of wall time at load 4.4
+on the shared 2-core machine. Without the data it says so and exits with status 1.
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ def main() -> None:
     a = ap.parse_args()
     if a.quick:
         a.max_epochs, a.epochs = 4, 2
+    if a.max_epochs < 1 or a.epochs < 1:
+        ap.error(f"--max-epochs, --epochs: expected counts >= 1, got {a.max_epochs}, {a.epochs}")
     if not (a.data / "S001").exists():
         raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
     from threadpoolctl import threadpool_limits

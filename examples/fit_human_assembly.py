@@ -38,6 +38,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick and args.epochs is None:
         args.epochs = 2
+    if args.epochs is not None and args.epochs < 1:
+        ap.error(f"--epochs: expected a positive number of epochs, got {args.epochs}")
     if not args.data.is_dir():
         raise SystemExit(f"human_assembly recordings not found at {args.data}")
     torch.set_num_threads(1)

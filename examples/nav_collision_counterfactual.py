@@ -10,6 +10,7 @@ network's (its confidences say the wrong way); one that another rule avoids is t
     python examples/nav_collision_counterfactual.py --model PAPER/tainet.safetensors \
         [--worlds 100-114] [--seconds 300] [--back 2] [--out out/nav_counterfactual]
     python examples/nav_collision_counterfactual.py --quick   # an untrained network, 1 world, 30 s
+                                            # (70 s of wall time at load 5 on 2 shared cores)
 
 Prints, per rule, its collisions and how many of them each other rule avoids, and writes
 ``counterfactual.json`` (every collision with its world, step, pose and the replays' outcomes).
@@ -44,7 +45,7 @@ def replay_avoids(env: NavEnv, pol: TaiNetPolicy, steps: int) -> bool:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default=None, help="A tainet.safetensors (--quick: untrained).")
     ap.add_argument("--worlds", default="100-114", help="World seeds: 100-114 or 100,103.")
     ap.add_argument("--seconds", type=float, default=300.0, help="Run length per world [s].")
@@ -53,6 +54,8 @@ def main() -> None:
     ap.add_argument("--out", default="out/nav_counterfactual")
     ap.add_argument("--quick", action="store_true", help="untrained network, world 100, 30 s")
     args = ap.parse_args()
+    if not (args.seconds > 0 and args.back > 0):
+        ap.error(f"--seconds, --back: expected positive durations, got {args.seconds}, {args.back}")
     torch.set_num_threads(1)
     if args.quick:
         torch.manual_seed(0)  # the untrained network: the same at every run
@@ -60,12 +63,16 @@ def main() -> None:
     else:
         if args.model is None:
             ap.error("--model is required (or --quick)")
-        net, meta = load_tainet(args.model)
-        seed = int(meta["preset"]["seed"]) if args.seed is None else args.seed
+        if not Path(args.model).is_file():
+            ap.error(f"--model: expected a tainet.safetensors file, got {args.model!r} (missing)")
         worlds = []
         for part in args.worlds.split(","):
-            a, _, b = part.partition("-")
+            a, _, b = part.strip().partition("-")
+            if not (a.isdigit() and (b == "" or b.isdigit())) or int(b or a) < int(a):
+                ap.error(f"--worlds: expected seeds like 100-114 or 100,103, got {args.worlds!r}")
             worlds.extend(range(int(a), int(b or a) + 1))
+        net, meta = load_tainet(args.model)
+        seed = int(meta["preset"]["seed"]) if args.seed is None else args.seed
     pols = {r: controller_policy(net, r) for r in RULES}
     events: list[dict] = []
     for w in worlds:

@@ -2,7 +2,7 @@
 depth images.
 
     python examples/nav_explore.py [--seed 3] [--seconds 120] [--out out/nav_explore]
-    python examples/nav_explore.py --quick     # 20 s of driving
+    python examples/nav_explore.py --quick     # 20 s of driving, about 15 s of wall time
 
 Writes ``map.png`` (the floor plan, the solids below the robot's height in red, the path),
 ``depth.png`` (four camera images along the way, missing pixels black) and prints the distance,
@@ -25,14 +25,19 @@ from humanlike.nav.evaluate import plot_map
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=120.0)
-    ap.add_argument("--out", default="out/nav_explore")
+    ap = argparse.ArgumentParser(
+        description="Let the human-like operator explore a generated world; save the map and "
+        "depth images."
+    )
+    ap.add_argument("--seed", type=int, default=3, help="world seed")
+    ap.add_argument("--seconds", type=float, default=120.0, help="driving time [s]")
+    ap.add_argument("--out", default="out/nav_explore", help="output folder")
     ap.add_argument("--quick", action="store_true", help="--seconds 20")
     args = ap.parse_args()
     if args.quick:
         args.seconds = 20.0
+    if not args.seconds >= 0.1:
+        ap.error(f"--seconds: expected at least 0.1 s of driving, got {args.seconds}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     world = generate_world(args.seed)

@@ -133,11 +133,16 @@ def main() -> None:
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
     ap.add_argument("--runs", type=int, default=1, help="seeds per fold (default 1)")
     args = ap.parse_args()
+    if args.runs < 1 or (args.jobs is not None and args.jobs < 1):
+        ap.error(f"--runs and --jobs: expected positive integers, got {args.runs}, {args.jobs}")
     if not DATA.is_dir():
         raise SystemExit(f"needs the ue_adl recordings at {DATA}")
     grid = GRID[:2] if args.quick else GRID
     if args.only:
         grid = [g for g in grid if args.only in g[0]]
+        if not grid:
+            labels = "; ".join(g[0] for g in (GRID[:2] if args.quick else GRID))
+            ap.error(f"--only: expected part of a setting's label ({labels}), got {args.only!r}")
     if args.quick:
         data = sorted(DATA.glob("*/ADL00[1-3]_D*.csv"))
         folds = 3 if args.split == "subject" else None

@@ -77,6 +77,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick:
         args.duration = 1.0
+    if not args.duration >= 0.1:
+        ap.error(f"--duration: expected at least one 0.1 s sample, got {args.duration}")
     arm = humanlike.load_robot("kuka_lwr4")
     margin = LimitConfig().secondary_margin
     grid = np.arange(-math.pi, math.pi, 0.02)

@@ -42,6 +42,8 @@ def main() -> None:
     parser.add_argument("--no-viewer", action="store_true", help="compute only, write no HTML")
     parser.add_argument("--quick", action="store_true", help="24 frames, a 5 deg psi grid")
     args = parser.parse_args()
+    if args.frames < 4:
+        parser.error(f"--frames: expected at least 4 (there, back and return), got {args.frames}")
     frames, n_grid = (24, 73) if args.quick else (args.frames, 361)
 
     arm = humanlike.load_robot("kuka_lwr4")
@@ -57,14 +59,14 @@ def main() -> None:
         chunks = [np.concatenate([chunks[-1], chunks[0] + 2 * np.pi])] + chunks[1:-1]
     chunk = min(chunks, key=lambda c: 0.0 if c[0] <= psi0 <= c[-1] else np.abs(c - psi0).min())
     lo, hi = chunk[0], chunk[-1]
-    half = frames // 2
+    quarter = frames // 4  # start -> hi, hi -> lo (the rest), lo -> start: `frames` in all
     if not lo <= psi0 <= hi:
         psi0 += 2 * np.pi
     sweep = np.concatenate(
         [
-            np.linspace(psi0, hi, half // 2),
-            np.linspace(hi, lo, half),
-            np.linspace(lo, psi0, half // 2),
+            np.linspace(psi0, hi, quarter),
+            np.linspace(hi, lo, frames - 2 * quarter),
+            np.linspace(lo, psi0, quarter),
         ]
     )
     qs, q = [], q0
