@@ -64,6 +64,41 @@ def test_prepare_scales_and_refuses_bad_images():
         prepare(bad)
 
 
+def test_confidences_refuse_what_prepare_refuses_with_its_message(net):
+    """``TaiNet.confidences`` is public: NaN input is refused as by the checked path, not
+    turned into NaN confidences."""
+    d = np.full((120, 160), 2.0, dtype=np.float32)
+    d[3, 3], d[7, 9] = np.nan, np.inf
+    with pytest.raises(DepthImageError) as checked:
+        prepare(d)
+    x = torch.full((1, 1, 120, 160), 0.5)
+    x[0, 0, 3, 3], x[0, 0, 7, 9] = float("nan"), float("inf")
+    with pytest.raises(DepthImageError) as info:
+        net.confidences(x)
+    assert str(info.value) == (
+        "Expected a finite depth image [m] (missing pixels are 0), got NaN/inf at 2 pixel(s)"
+    )
+    assert str(info.value) == str(checked.value)
+    with pytest.raises(DepthImageError) as info:
+        net.confidences(-x.nan_to_num(0.0, 0.0))
+    assert str(info.value).startswith("Expected depths >= 0 [m] (missing pixels are 0), got ")
+    with pytest.raises(DepthImageError) as info:
+        net.confidences(torch.zeros(2, 1, 60, 80))
+    assert str(info.value) == (
+        "Expected a depth image of shape (n, 120, 160) [m], got shape (2, 1, 60, 80)"
+    )
+    with pytest.raises(DepthImageError) as info:
+        net.confidences(np.zeros((1, 1, 120, 160)))
+    assert str(info.value) == (
+        "Expected a torch.Tensor of scaled depth images (prepare's output), got ndarray"
+    )
+    # a batch without the channel axis is taken as prepare takes it
+    ok = prepare(np.stack([np.full((120, 160), 1.0), np.full((120, 160), 3.0)]), batch=True)
+    c = net.confidences(ok[:, 0])
+    torch.testing.assert_close(c, net.confidences(ok))
+    assert bool(torch.isfinite(c).all()) and tuple(c.shape) == (2, 5)
+
+
 def test_decision_rules():
     c = np.array([0.3, 0.29, 0.2, 0.11, 0.1])  # the paper's example: right barely wins
     assert winner_take_all(c) == OMEGA_PRESETS[0]

@@ -24,7 +24,8 @@ convolution and pools without padding; the flattened map has the paper's 19,200 
 **Input.** A depth image [m], shape ``(120, 160)``, 0 for missing pixels, scaled by
 :data:`DEPTH_SCALE` (4 m, the far end of the range) so that valid pixels lie in ``(0.2, 1]`` and
 missing ones at 0. :func:`prepare` checks and scales it (wrong size or NaN:
-:class:`~humanlike.nav.exceptions.DepthImageError`).
+:class:`~humanlike.nav.exceptions.DepthImageError`); :meth:`TaiNet.confidences` applies the
+same check to the scaled tensor it is given.
 
 **Model file** (:func:`save_tainet` / :func:`load_tainet`): safetensors with the weights and, in
 its metadata, the format tag, the temperature and a JSON ``meta`` object (training facts, the
@@ -45,7 +46,7 @@ from torch import nn
 
 from humanlike._io import atomic_path, check_regular_file
 from humanlike.nav.camera import check_depth_image
-from humanlike.nav.exceptions import NavModelFileError
+from humanlike.nav.exceptions import DepthImageError, NavModelFileError
 
 __all__ = ["TaiNet", "DEPTH_SCALE", "INPUT_SHAPE", "prepare", "save_tainet", "load_tainet"]
 
@@ -85,14 +86,34 @@ class TaiNet(nn.Module):
         return self.features(x)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Class scores, shape ``(n, 5)``, for scaled depth images ``(n, 1, 120, 160)``."""
+        """Class scores, shape ``(n, 5)``, for scaled depth images ``(n, 1, 120, 160)``.
+
+        Unchecked (training and the policies call it on batches :func:`prepare` has checked);
+        :meth:`confidences` checks its input.
+        """
         return self.fc(torch.flatten(self.features(x), 1))
 
     def confidences(self, x: torch.Tensor, calibrated: bool = True) -> torch.Tensor:
         """Softmax confidences ``c``, shape ``(n, 5)`` (divided by the temperature if
         ``calibrated``).
+
+        Args:
+            x: Scaled depth images (:func:`prepare`'s output, depth [m] / :data:`DEPTH_SCALE`),
+                shape ``(n, 1, 120, 160)`` or ``(n, 120, 160)``.
+            calibrated: Divide the scores by :attr:`temperature`.
+
+        Raises:
+            DepthImageError: What :func:`prepare` refuses, with its message: not a tensor, the
+                wrong shape, NaN/inf or negative entries.
         """
-        z = self.forward(x)
+        if not isinstance(x, torch.Tensor):
+            raise DepthImageError(
+                f"Expected a torch.Tensor of scaled depth images (prepare's output), got "
+                f"{type(x).__name__}"
+            )
+        # prepare's own check, on a view of the tensor (a copy only off the CPU or float32)
+        check_depth_image(x.detach().to("cpu", torch.float32).numpy(), INPUT_SHAPE, batch=True)
+        z = self.forward(x.reshape(-1, 1, *INPUT_SHAPE))
         if calibrated:
             z = z / self.temperature
         return torch.softmax(z, dim=1)
