@@ -88,8 +88,9 @@ class TaiNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Class scores, shape ``(n, 5)``, for scaled depth images ``(n, 1, 120, 160)``.
 
-        Unchecked (training and the policies call it on batches :func:`prepare` has checked);
-        :meth:`confidences` checks its input.
+        Unchecked: training calls it on its own frame batches, :class:`TaiNetPolicy
+        <humanlike.nav.decision.TaiNetPolicy>` on :func:`prepare`'s output; :meth:`confidences`
+        checks its input.
         """
         return self.fc(torch.flatten(self.features(x), 1))
 
@@ -103,7 +104,7 @@ class TaiNet(nn.Module):
             calibrated: Divide the scores by :attr:`temperature`.
 
         Raises:
-            DepthImageError: What :func:`prepare` refuses, with its message: not a tensor, the
+            DepthImageError: Not a tensor; or, with :func:`prepare`'s check and message, the
                 wrong shape, NaN/inf or negative entries.
         """
         if not isinstance(x, torch.Tensor):
