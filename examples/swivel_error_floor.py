@@ -10,7 +10,8 @@ frames only, as in ``humanlike compare``.
 
 Run: ``python examples/swivel_error_floor.py --data ../shared/data/ue_adl`` (the DCNN and the
 comfort prior, 12 folds: a few minutes on 2 cores), ``--split task`` for the four tasks,
-``--quick`` for a small check (three subjects, the FFNN with few epochs and no prior).
+``--quick`` for a small check (three subjects, the FFNN with few epochs and no prior; 15 s of
+wall time at load 4). Without the recordings it says so and exits with status 1.
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ UE_ADL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ue_ad
 
 
 def _rmse(errors: list[np.ndarray]) -> float:
+    """Pooled RMSE [rad] (NaN without errors, e.g. a side the data do not have)."""
+    if not errors:
+        return float("nan")
     return float(np.sqrt(np.mean(np.concatenate(errors) ** 2)))
 
 
@@ -53,6 +57,8 @@ def main() -> None:
     ap.add_argument("--split", choices=("subject", "task"), default="subject")
     ap.add_argument("--quick", action="store_true", help="three subjects, the FFNN, few epochs")
     args = ap.parse_args()
+    if not Path(args.data).exists():
+        raise SystemExit(f"needs recordings at {args.data} (the ue_adl data set; pass --data)")
 
     demos = load_demonstrations(args.data)
     if args.quick:
@@ -78,8 +84,8 @@ def main() -> None:
     for m, e in errors.items():
         rows[m] = {
             "rmse": _rmse(list(e.values())),
-            "right": _rmse([v for n, v in e.items() if info[n][2] == "right"] or [np.zeros(1)]),
-            "left": _rmse([v for n, v in e.items() if info[n][2] == "left"] or [np.zeros(1)]),
+            "right": _rmse([v for n, v in e.items() if info[n][2] == "right"]),
+            "left": _rmse([v for n, v in e.items() if info[n][2] == "left"]),
             "minus_subject_offset": _minus_offsets(e, lambda n: info[n][0]),
             "minus_subject_task_offset": _minus_offsets(e, lambda n: info[n][:2]),
             "minus_subject_task_arm_offset": _minus_offsets(e, lambda n: info[n]),
