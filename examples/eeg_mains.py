@@ -5,7 +5,8 @@ one run). Prints, per run, the raw power spectral density (Welch, 4 s segments, 
 channels) at 50 Hz and at 60 Hz, each relative to the median of its +-5 Hz neighbourhood (a
 ratio of 1 is no line), and what the causal 0.5-40 Hz band-pass + 60 Hz notch of
 ``humanlike.eeg.preprocessing`` leaves of the 60 Hz power, without and with the notch.
-Synthetic runs stand in where the folder is absent.
+Synthetic runs stand in where the default folder is absent (the first line says which data it
+read); a ``--data`` folder that does not hold subject S001 is refused. A few seconds.
 """
 
 from __future__ import annotations
@@ -30,14 +31,21 @@ def peak_ratio(f: np.ndarray, psd: np.ndarray, at: float) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=DATA)
+    ap.add_argument(
+        "--data", type=Path, default=None, help=f"EEGMMIDB folder (default {DATA}, else synthetic)"
+    )
     ap.add_argument("--quick", action="store_true", help="one run")
     args = ap.parse_args()
     runs_wanted = [4] if args.quick else [3, 4, 7, 8, 11, 12]
-    if (args.data / "S001" / "S001R04.edf").exists():
-        runs = load_runs(args.data, [1], runs_wanted)
+    folder = DATA if args.data is None else args.data
+    if (folder / "S001" / "S001R04.edf").exists():
+        runs = load_runs(folder, [1], runs_wanted)
+        print(f"data: subject S001 of {folder}")
+    elif args.data is not None:
+        ap.error(f"--data: expected the EEGMMIDB layout S001/S001R04.edf under {folder}")
     else:
         runs = [synthetic_run(r) for r in runs_wanted]
+        print(f"data: synthetic runs ({folder} is absent)")
     print("run  50 Hz / neighbours  60 Hz / neighbours  60 Hz left: band-pass  + notch")
     for r in runs:
         f, p = ss.welch(r.data, r.sfreq, nperseg=int(4 * r.sfreq))
