@@ -56,6 +56,12 @@ SPECS: dict[str, Spec] = {
         files=("report.md", "results.json", "results.csv"),
         stdout=(r"\bdcnn\b.*\d\.\d{4} \+- \d\.\d{4}",),
     ),
+    "examples/eeg_mains.py": Spec(
+        stdout=(
+            r"data: (subject S001 of \S+|synthetic runs \(\S+ is absent\))",
+            r"\n +4 +\d+\.\d\d",
+        ),
+    ),
     "examples/fit_human_assembly.py": Spec(
         stdout=(r"training mean\s+RMSE \d\.\d{4} rad", r"dcnn .*RMSE \d\.\d{4} rad"),
         data=("human_assembly",),
@@ -110,14 +116,89 @@ SPECS: dict[str, Spec] = {
         stdout=(r"humanlike full cycle : median +\d+\.\d us",),
         json_keys=("step_us_median", "pink_us_median", "ratio"),
     ),
+    "benchmarks/eeg_decision.py": Spec(
+        stdout=(r"median of 50 calls", r"tangent_space \(all of it\) +\d+\.\d{3} ms"),
+        json_keys=("preprocessing_wall_ms", "tangent_space_cpu_ms"),
+    ),
+    "benchmarks/imitation_step.py": Spec(
+        stdout=(r"small +smil-lstm +\d+\.\d\d ms per step +\(\d+\.\dx small SMIL\)",)
+    ),
+    "benchmarks/nav_decision.py": Spec(
+        stdout=(r"frozen +one decision: median +\d", r"ratio eager / frozen \(medians\) \d"),
+        json_keys=("frozen_ms_median", "eager_ms_median"),
+    ),
+    "benchmarks/nav_render.py": Spec(
+        stdout=(r"exact +median +\d", r"ratio reference / compiled exact depth: \d+x"),
+        json_keys=("exact_ms", "image_ms", "env_step_ms", "reference_ms"),
+    ),
     "benchmarks/op3_render.py": Spec(stdout=(r"\d+x\d+",)),
-    "benchmarks/qp_solvers.py": Spec(stdout=(r"\| pose \| daqp",), json_keys=()),
+    "benchmarks/parallel_speedup.py": Spec(stdout=(r"local +2 +\d+\.\d\d +\d+\.\d\dx",)),
+    "benchmarks/qp_solvers.py": Spec(
+        stdout=(r"\| pose \| daqp", r"range: median / daqp's: daqp/levels \d+\.\dx"),
+        json_keys=(),
+    ),
     "benchmarks/swivel_ik.py": Spec(
         stdout=(r"swivel_and_jacobian_us +median +\d+\.\d\d us",),
         json_keys=("swivel_and_jacobian_us", "swivel_us", "swivel_jacobian_us", "ik_us", "fk_us"),
     ),
     "benchmarks/swivel_predict.py": Spec(stdout=(r"ratio eager forward / fast predict\(x\)",)),
 }
+
+# Bad options each script refuses with argparse's usage line, "error: <what was expected>" and
+# exit code 2 (no traceback): (script, arguments, a fragment of the message). The cheap ones run
+# in the default suite (a second or two each, the script exits before its heavy imports or
+# right after them); the rest in the slow one.
+BAD_OPTIONS_FAST = [
+    ("benchmarks/call_overheads.py", ("--n", "0"), "--n: expected a positive number of calls"),
+    ("examples/eeg_held_out_runs.py", ("--min-correct", "-1"), "--min-correct: expected a rate"),
+    ("examples/vis_lwr4_elbow_sweep.py", ("--frames", "2"), "--frames: expected at least 4"),
+]
+BAD_OPTIONS_SLOW = [
+    ("examples/eeg_held_out_runs.py", ("--decoder", "x"), "--decoder: expected one of cnn_lstm"),
+    ("benchmarks/controller_step.py", ("--cycles", "100"), "more than the 200 warm-up cycles"),
+    ("benchmarks/controller_step.py", ("--quick", "--robot", "nope"), "unknown robot 'nope'"),
+    ("benchmarks/eeg_decision.py", ("--decoders", "nope"), "--decoders: expected some of"),
+    ("benchmarks/imitation_step.py", ("--sizes", "60by80"), "--sizes: expected sizes like"),
+    ("benchmarks/nav_decision.py", ("--repeats", "0"), "--repeats: expected a positive"),
+    ("benchmarks/nav_labels.py", ("--seconds", "0"), "--seconds: expected a positive"),
+    ("benchmarks/nav_render.py", ("--poses", "0"), "--poses: expected a positive integer"),
+    ("benchmarks/parallel_speedup.py", ("--workers", "1,x"), "--workers: expected worker"),
+    ("benchmarks/prior_ue_adl.py", ("--jobs", "0"), "--jobs: expected a positive number"),
+    ("benchmarks/qp_solvers.py", ("--cycles", "0"), "expected positive integers, got 0, 3"),
+    ("benchmarks/swivel_confidence.py", ("--every", "0"), "--every: expected a positive"),
+    ("benchmarks/swivel_ik.py", ("--n", "0"), "--n: expected a positive number of calls"),
+    ("benchmarks/swivel_people.py", ("--folds", "1"), "--folds: expected at least 2, got 1"),
+    ("benchmarks/swivel_predict.py", ("--model", "nope"), "--model: nope: no such model file"),
+    ("examples/eeg_inner_epochs.py", ("--epochs", "0"), "expected counts >= 1, got 60, 0"),
+    ("examples/fit_human_assembly.py", ("--epochs", "0"), "--epochs: expected a positive"),
+    ("examples/eeg_mains.py", ("--data", "no/such/folder"), "--data: expected the EEGMMIDB"),
+    (
+        "examples/nav_collision_counterfactual.py",
+        ("--worlds", "5-1", "--model", __file__),
+        "--worlds: expected seeds like 100-114",
+    ),  # fmt: skip
+    ("examples/nav_explore.py", ("--seconds", "0"), "--seconds: expected at least 0.1 s"),
+    ("examples/select_swivel_defaults.py", ("--only", "no such setting"), "--only: expected"),
+    ("examples/sim_teleop_mounts_lwr4.py", ("--duration", "0"), "--duration: expected at least"),
+]
+
+# Scripts that read ../shared/data and, where it is absent, say so in one line and exit with
+# status 1 (no traceback); each runs from a copy outside the checkout, where no data lie beside
+# it: (script, a fragment of the message).
+NO_DATA_FAST = [
+    ("examples/eeg_held_out_runs.py", "no EEGMMIDB folder at"),
+    ("examples/eeg_inner_epochs.py", "no EEGMMIDB folder at"),
+    ("benchmarks/prior_ue_adl.py", "no ue_adl recordings at"),
+]
+NO_DATA_SLOW = [
+    ("examples/fit_human_assembly.py", "human_assembly recordings not found at"),
+    ("examples/select_swivel_defaults.py", "needs the ue_adl recordings at"),
+    ("examples/ship_human_model.py", "needs the ue_adl recordings at"),
+    ("examples/sim_teleop_recording_lwr4.py", "recording not found:"),
+    ("examples/swivel_error_floor.py", "needs recordings at"),
+    ("benchmarks/swivel_confidence.py", "no recordings under"),
+    ("benchmarks/swivel_people.py", "expected the ue_adl recordings at"),
+]
 
 
 def _rel(path: Path) -> str:
@@ -211,3 +292,69 @@ def test_script_runs_small(script, tmp_path):
         assert re.search(pattern, proc.stdout), f"{rel}: no {pattern!r} in\n{proc.stdout[-3000:]}"
     if spec.json_keys is not None:
         _check_json(rel, spec, proc.stdout)
+
+
+def _run_script(path: Path, args, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1", "HUMANLIKE_NO_VIEWER": "1"}
+    return subprocess.run(
+        [sys.executable, str(path), *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def _params(rows, slow: bool):
+    marks = [pytest.mark.slow] if slow else []
+    return [pytest.param(*row, marks=marks, id=f"{row[0]} {' '.join(row[1])}") for row in rows]
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=_rel)
+def test_every_script_says_what_it_does(script):
+    """A module docstring, and an ArgumentParser whose description (``--help``) is given."""
+    tree = ast.parse(script.read_text(encoding="utf-8"))
+    doc = ast.get_docstring(tree)
+    assert doc and len(doc.split()) > 10, f"{_rel(script)}: expected a module docstring"
+    parsers = [
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and isinstance(n.func, ast.Attribute | ast.Name)
+        and getattr(n.func, "attr", getattr(n.func, "id", None)) == "ArgumentParser"
+    ]
+    assert parsers, f"{_rel(script)}: expected an argparse.ArgumentParser"
+    for call in parsers:
+        kw = {k.arg for k in call.keywords}
+        assert "description" in kw, f"{_rel(script)}: ArgumentParser() without a description"
+
+
+@pytest.mark.parametrize(
+    ("rel", "args", "message"),
+    _params(BAD_OPTIONS_FAST, slow=False) + _params(BAD_OPTIONS_SLOW, slow=True),
+)
+def test_bad_option_is_refused_without_a_traceback(rel, args, message, tmp_path):
+    proc = _run_script(ROOT / rel, args, tmp_path)
+    assert proc.returncode == 2, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"{Path(rel).name}: error: ") and message in last, last
+
+
+@pytest.mark.parametrize(
+    ("rel", "message"),
+    [pytest.param(*r, id=r[0]) for r in NO_DATA_FAST]
+    + [pytest.param(*r, marks=pytest.mark.slow, id=r[0]) for r in NO_DATA_SLOW],
+)
+def test_absent_data_is_said_in_one_line(rel, message, tmp_path):
+    """Run from a copy at tmp/main/<rel>, so that ../shared/data resolves to tmp/shared/data."""
+    copy = tmp_path / "main" / rel
+    copy.parent.mkdir(parents=True)
+    copy.write_text((ROOT / rel).read_text(encoding="utf-8"), encoding="utf-8")
+    assert not (tmp_path / "shared").exists()
+    proc = _run_script(copy, ("--quick",), tmp_path)
+    assert proc.returncode == 1, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and str(tmp_path / "shared") in lines[0], lines
