@@ -158,3 +158,81 @@ def test_decoder_input_checks(data):
     with pytest.raises(InvalidInputError, match=r"Expected a decoder name in \("):
         make_decoder("svm")
     assert DECODERS == ("cnn_lstm", "eegnet", "csp_lda", "tangent_space")
+
+
+@pytest.mark.parametrize("name", ["csp_lda", "tangent_space"])
+def test_flat_and_huge_windows_are_refused(data, name):
+    """A flat window (no signal) gave NaN probabilities (tangent space) or a ValueError from
+    sklearn (CSP + LDA); entries beyond float32's range a ValueError 'Input contains NaN'.
+    """
+    train, _ = data
+    d = make_decoder(name).fit(train.X, train.y)
+    X = train.X[:3].copy()
+    X[1] = 0.0
+    with pytest.raises(InvalidInputError) as e:
+        d.predict_proba(X)
+    assert str(e.value) == (
+        "Expected EEG windows with signal, got 1 flat window(s) (every sample equal), the first "
+        "at index 1"
+    )
+    with pytest.raises(InvalidInputError) as e:
+        d.fit(np.zeros_like(train.X[:4]), np.array([0, 1, 0, 1]))
+    assert "got 4 flat window(s)" in str(e.value)
+    huge = train.X[:4].astype(np.float64) * 1e200
+    with pytest.raises(InvalidInputError) as e:
+        d.fit(huge, np.array([0, 1, 0, 1]))
+    assert str(e.value) == (
+        f"Expected EEG windows within float32's range (3.4e+38) in magnitude, got "
+        f"{np.abs(huge).max():.3g} (the decoders take windows normalised by normalize_windows)"
+    )
+
+
+def test_a_failed_fit_leaves_the_decoder_unfitted(data):
+    """The shape was recorded before the fit ran: after a refused fit the decoder looked fitted
+    and predict_proba failed inside (AttributeError) instead of saying fit() is needed.
+    """
+    train, _ = data
+    d = make_decoder("csp_lda")
+    with pytest.raises(DecoderError) as e:
+        d.fit(train.X[:3], np.array([0, 1, 1]))
+    assert str(e.value) == (
+        "csp_lda: expected at least 2 windows of each class to fit, got 1 of class 0 and 2 of "
+        "class 1"
+    )  # was sklearn's ValueError
+    with pytest.raises(DecoderError, match=r"csp_lda: expected fit\(\) before predict_proba"):
+        d.predict_proba(train.X[:2])
+
+
+@pytest.mark.parametrize(("name", "least", "why"), [
+    ("cnn_lstm", 16, "two average pools of 4"),
+    ("eegnet", 32, "average pools of 4 and 8"),
+])  # fmt: skip
+def test_networks_refuse_windows_their_pools_reduce_to_nothing(data, name, least, why):
+    """Windows of 8 samples raised torch's RuntimeError ('Output size is too small')."""
+    train, _ = data
+    d = make_decoder(name, epochs=1)
+    with pytest.raises(DecoderError) as e:
+        d.fit(train.X[:4, :, :8], np.array([0, 1, 0, 1]))
+    assert str(e.value) == f"{name}: expected windows of at least {least} samples ({why}), got 8"
+    assert d.n_channels_ is None
+    d.fit(train.X[:4, :, :least], np.array([0, 1, 0, 1]))  # the least length trains
+    assert d.predict_proba(train.X[:2, :, :least]).shape == (2, 2)
+
+
+@pytest.mark.parametrize("name", ["cnn_lstm", "eegnet"])
+def test_networks_refuse_to_return_nan_probabilities(data, name):
+    """Windows near the top of float32's range (accepted) overflow inside the networks, which
+    returned NaN probabilities without a word.
+    """
+    train, _ = data
+    d = make_decoder(name, epochs=1).fit(train.X[:4], np.array([0, 1, 0, 1]))
+    X = train.X[:2].astype(np.float64)
+    X[0] *= 3e38 / np.abs(X[0]).max()  # window 1 is left as it is
+    with pytest.raises(DecoderError) as e:
+        d.predict_proba(X)
+    assert str(e.value) == (
+        f"{name}: expected finite probabilities, got NaN or inf for 1 window(s), the first at "
+        "index 0 (largest |sample| 3e+38; the decoders take windows normalised by "
+        "normalize_windows)"
+    )
+    assert np.isfinite(d.predict_proba(X[1:])).all()

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanlike.eeg.decoders.base import Decoder
+from humanlike.eeg.exceptions import DecoderError
 
 __all__ = ["CSPLDA"]
 
@@ -29,6 +30,12 @@ class CSPLDA(Decoder):
         self.n_components = int(n_components)
 
     def _fit(self, X: NDArray, y: NDArray[np.int64]) -> None:
+        counts = np.bincount(y, minlength=2)
+        if counts.min() < 2:  # sklearn's LDA: "The number of samples must be more than ..."
+            raise DecoderError(
+                f"{self.name}: expected at least 2 windows of each class to fit, got "
+                f"{counts[0]} of class 0 and {counts[1]} of class 1"
+            )
         import mne
         from mne.decoding import CSP
         from sklearn.discriminant_analysis import LinearDiscriminantAnalysis

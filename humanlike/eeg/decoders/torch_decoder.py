@@ -86,10 +86,24 @@ class TorchDecoder(Decoder):
         if self.network == "cnn_lstm":
             from humanlike.eeg.decoders.cnn_lstm import CNNLSTM, CNNLSTMConfig
 
-            return CNNLSTM(CNNLSTMConfig(n_channels, n_samples, **self.net_options))
+            cnn = CNNLSTMConfig(n_channels, n_samples, **self.net_options)
+            self._check_length(n_samples, cnn.pool**2, f"two average pools of {cnn.pool}")
+            return CNNLSTM(cnn)
         from humanlike.eeg.decoders.eegnet import EEGNet, EEGNetConfig
 
-        return EEGNet(EEGNetConfig(n_channels, n_samples, **self.net_options))
+        net = EEGNetConfig(n_channels, n_samples, **self.net_options)
+        self._check_length(
+            n_samples, net.pool1 * net.pool2, f"average pools of {net.pool1} and {net.pool2}"
+        )
+        return EEGNet(net)
+
+    def _check_length(self, n_samples: int, least: int, why: str) -> None:
+        """Refuse windows the network's pools reduce to nothing (torch's RuntimeError)."""
+        if n_samples < least:
+            raise DecoderError(
+                f"{self.name}: expected windows of at least {least} samples ({why}), got "
+                f"{n_samples}"
+            )
 
     def _train(
         self, X: NDArray, y: NDArray[np.int64], cfg: TrainConfig, val: tuple | None = None
@@ -145,11 +159,12 @@ class TorchDecoder(Decoder):
         lab = check_labels(y, A.shape[0])
         V = check_windows(X_val, A.shape[1], A.shape[2])
         vl = check_labels(y_val, V.shape[0])
-        self.n_channels_, self.n_samples_ = int(A.shape[1]), int(A.shape[2])
+        self.n_channels_ = self.n_samples_ = None  # not fitted until the training is done
         self.model_ = self._build(A.shape[1], A.shape[2])
         self.history_ = []
         self.val_history_ = []
         self._train(A, lab, self.train, (V, vl))
+        self.n_channels_, self.n_samples_ = int(A.shape[1]), int(A.shape[2])
         return self
 
     def fine_tune(
