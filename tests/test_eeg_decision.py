@@ -96,3 +96,33 @@ def test_rule_checks():
         assert str(e.value) == f"Expected a finite refractory time >= 0 [s], got {value}"
     with pytest.raises(InvalidInputError, match="Expected t and p1 of one shape"):
         decide(np.zeros(3), np.zeros(4), RULE)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (  # a NaN was no evidence and 1.5 evidence, silently
+            {"p1": np.r_[np.nan, np.ones(9)]},
+            "Expected p1 to be probabilities in [0, 1], got nan at index 0",
+        ),
+        ({"p1": np.full(10, 1.5)}, "Expected p1 to be probabilities in [0, 1], got 1.5 at index 0"),
+        (  # gave no action at all
+            {"t": np.arange(10)[::-1] * 0.25},
+            "Expected increasing decision times t [s], got 2.25 then 2 at index 1",
+        ),
+        (
+            {"t": np.r_[np.nan, np.arange(9.0)]},
+            "Expected finite decision times t [s], got NaN or inf",
+        ),
+        (  # zip()'s ValueError
+            {"gate": np.ones(3, dtype=bool)},
+            "Expected a gate of the shape of t (10,), got (3,)",
+        ),
+        ({"initial": 5}, "Expected an initial state OPEN (0) or CLOSED (1), got 5"),
+    ],
+)
+def test_decide_refuses_streams_it_would_misread(change, message):
+    args = {"t": np.arange(10) * 0.25, "p1": np.ones(10), "rule": RULE, **change}
+    with pytest.raises(InvalidInputError) as e:
+        decide(**args)
+    assert str(e.value) == message

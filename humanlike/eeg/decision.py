@@ -92,10 +92,38 @@ def decide(
         gate: Optional bool ``(n,)``: decisions are taken only where True (a cue-paced BCI);
             the evidence is reset where False.
         initial: The gripper's state at the start.
+
+    Raises:
+        InvalidInputError: ``t`` and ``p1`` not of one shape ``(n,)``, ``t`` not finite and
+            increasing, ``p1`` not probabilities in [0, 1] (a NaN counted as no evidence and
+            1.5 as evidence, silently), ``gate`` of another shape, or an ``initial`` state
+            that is neither :data:`OPEN` nor :data:`CLOSED`.
     """
     tt, pp = np.asarray(t, dtype=float), np.asarray(p1, dtype=float)
     if tt.shape != pp.shape or tt.ndim != 1:
         raise InvalidInputError(f"Expected t and p1 of one shape (n,), got {tt.shape}, {pp.shape}")
+    bad = np.flatnonzero(~((pp >= 0.0) & (pp <= 1.0)))
+    if bad.size:
+        raise InvalidInputError(
+            f"Expected p1 to be probabilities in [0, 1], got {pp[bad[0]]} at index {bad[0]}"
+        )
+    if not np.all(np.isfinite(tt)):
+        raise InvalidInputError("Expected finite decision times t [s], got NaN or inf")
+    back = np.flatnonzero(np.diff(tt) <= 0)
+    if back.size:
+        i = back[0]
+        raise InvalidInputError(
+            f"Expected increasing decision times t [s], got {tt[i]:g} then {tt[i + 1]:g} at "
+            f"index {i + 1}"
+        )
+    if gate is not None and np.shape(gate) != tt.shape:
+        raise InvalidInputError(
+            f"Expected a gate of the shape of t {tt.shape}, got {np.shape(gate)}"
+        )
+    if initial not in (OPEN, CLOSED):
+        raise InvalidInputError(
+            f"Expected an initial state OPEN ({OPEN}) or CLOSED ({CLOSED}), got {initial!r}"
+        )
     g = np.ones(tt.shape, dtype=bool) if gate is None else np.asarray(gate, dtype=bool)
     state = initial
     cand: int | None = None
