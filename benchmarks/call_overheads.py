@@ -9,9 +9,9 @@ addition of two 7-vectors; and an empty Numba kernel with 1, 4 and 16 array argu
 
 Each row is the median over 7 blocks (``--quick``: 3) of the mean time of ``--n`` calls.
 
-Run: ``python benchmarks/call_overheads.py [--n 20000]`` (about 20 s on the 2-core development
-machine, most of it importing and compiling); ``--quick`` (500 calls per block, 3 blocks) checks
-that it runs, in a few seconds more than the imports. The last line is one JSON object.
+Run: ``python benchmarks/call_overheads.py [--n 20000]`` (7 s of wall time at load 4.3 on the
+shared 2-core development machine); ``--quick`` (500 calls per block, 3 blocks) checks that it
+runs, in a few seconds. The last line is one JSON object.
 """
 
 from __future__ import annotations
