@@ -652,6 +652,19 @@ def test_corrupt_results_json(tmp_path, content, message):
     assert str(err.value).startswith(f"{p}: {message}")
 
 
+def test_write_report_checks_the_results_it_is_given(tmp_path):
+    from humanlike.op3.report import write_report
+
+    with pytest.raises(DataFormatError) as err:  # a raw KeyError before
+        write_report({}, tmp_path / "run")
+    assert str(err.value) == "results: expected the field 'joint', missing"
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(DataFormatError) as err:
+        write_report([], tmp_path / "f")
+    assert str(err.value) == "results: expected a JSON object, got []"
+    assert not (tmp_path / "run").exists()
+
+
 # ------------------------------------------------------------------ arguments
 def test_predict_refuses_float_images():
     from humanlike.op3.exceptions import ImageShapeError

@@ -9,7 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from humanlike._io import as_path, atomic_path, atomic_write_text, check_regular_file
+from humanlike._io import (
+    as_path,
+    atomic_path,
+    atomic_write_text,
+    check_output_dir,
+    check_regular_file,
+)
 from humanlike.exceptions import DataFormatError
 from humanlike.op3.paper import (
     PAPER_EPOCHS,
@@ -57,7 +63,11 @@ def read_results(path: str | Path) -> dict[str, Any]:
             f"{p}: expected the JSON written by humanlike op3 train, got invalid JSON "
             f"({type(exc).__name__} at {getattr(exc, 'pos', '?')})"
         ) from None
-    src = str(p)
+    return _check_results(results, str(p))
+
+
+def _check_results(results: object, src: str) -> dict[str, Any]:
+    """``results`` if it holds every field the report reads in its type; else DataFormatError."""
     if not isinstance(results, dict):
         raise _fail(src, "a JSON object", results)
     for key in ("joint", "resolution", "config", "models", "test", "n_images", "n_test_images"):
@@ -109,7 +119,12 @@ def read_results(path: str | Path) -> dict[str, Any]:
 
 def lstm_vs_cnn(results: dict[str, Any]) -> list[dict[str, Any]]:
     """For each trained CNN / CNN-LSTM pair (1/4, 2/5, 3/6): both validation losses, both test
-    MSEs and whether the CNN-LSTM is better on each.
+    MSEs [rad^2] and whether the CNN-LSTM is better on each.
+
+    Returns:
+        One dict per pair with both models trained: ``cnn``, ``lstm`` (model numbers),
+        ``cnn_val``, ``lstm_val``, ``cnn_test``, ``lstm_test``, ``lstm_better_val``,
+        ``lstm_better_test``.
     """
     ms = results["models"]
     out = []
@@ -186,8 +201,21 @@ def write_report(results: dict[str, Any], out: str | Path) -> Path:
 
     Every number comes from ``results`` (the run's ``results.json``); the paper's values are
     those of its Tables 7 and 8 (:data:`~humanlike.op3.paper.PAPER_TABLES`).
+
+    Args:
+        results: The content of a run's ``results.json`` (:func:`read_results`).
+        out: The run's folder (created if missing; its parent must exist).
+
+    Returns:
+        The path of ``report.md``.
+
+    Raises:
+        DataFormatError: ``results`` lacks a field the report reads, or has one of another
+            type (checked as :func:`read_results` does; a raw KeyError before).
+        InvalidInputError: ``out`` is a file or cannot be written.
     """
-    out = Path(out)
+    _check_results(results, "results")
+    out = check_output_dir(out, "out")
     loss_png, pred_png = _plots(results, out)
     cfg = results["config"]
     joint = results["joint"]
