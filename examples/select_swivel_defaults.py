@@ -6,14 +6,19 @@ arms mirrored), one per setting, and prints one table row per setting: the poole
 well-conditioned held-out frames with its 95 % interval over people, and the training-mean floor
 of the same folds. docs/learning.md ("Defaults, chosen on real people") quotes its output.
 
-    python examples/select_swivel_defaults.py                 # the full grid (about 20 min)
+    python examples/select_swivel_defaults.py                 # the full grid: 14 comparisons
     python examples/select_swivel_defaults.py --quick         # 2 settings, 3 folds, 1 task
     python examples/select_swivel_defaults.py --split task    # leave-one-task-out instead
     python examples/select_swivel_defaults.py --runs 5 --only "dcnn sincos 15 ep 5 Hz"
                                                    # five seeds per fold, and their ensemble
 
 With ``--runs`` above 1 a row's RMSE is the mean over the seeds of one network's pooled RMSE,
-and the extra column is the same seeds scored as one ensemble.
+and the extra column is the same seeds scored as one ensemble. ``--only`` keeps every setting
+whose label contains the text (``"dcnn sincos 15 ep 5 Hz"``: four of them).
+
+How long: each row's wall time is printed; docs/learning.md gives 42-399 s per comparison of
+the full grid on the shared 2-core machine. ``--quick`` took 2 min of wall time at load 5.5.
+Without the recordings it says so and exits with status 1.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ style. The right and left arms are also scored apart. Every number is on well-co
 frames only, as in ``humanlike compare``.
 
 Run: ``python examples/swivel_error_floor.py --data ../shared/data/ue_adl`` (the DCNN and the
-comfort prior, 12 folds: a few minutes on 2 cores), ``--split task`` for the four tasks,
+comfort prior, 12 folds: about 18 min of wall time at a load of 10-20 on the shared 2-core
+machine, docs/learning.md), ``--split task`` for the four tasks,
 ``--quick`` for a small check (three subjects, the FFNN with few epochs and no prior; 15 s of
 wall time at load 4). Without the recordings it says so and exits with status 1.
 """
