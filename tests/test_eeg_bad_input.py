@@ -220,6 +220,13 @@ def test_make_decoder_refuses_epochs_and_seed_out_of_range():
         ({"run": 3}, "Expected an imagined left/right run (4, 8, 12) to stream, got 3"),
         ({"subject": -1}, "Expected subject an integer in 0..999, got -1"),
         ({"subject": 1000}, "Expected subject an integer in 0..999, got 1000"),
+        ({"reach_time": 0.0}, "Expected reach_time in (0, inf) [s], got 0.0"),  # was 1/0
+        ({"reach_start": -1.0}, "Expected reach_start in [0, inf) [s], got -1.0"),
+        (
+            {"object_offset": (0.1, float("nan"), 0.0)},
+            "Expected object_offset to be finite [m], got [0.1 nan 0. ]",
+        ),
+        ({"object_width": 0.0}, "Expected object_width in (0, inf) [m], got 0.0"),
         ({"gate": "always"}, "Expected a gate in ('cue', 'none'), got 'always'"),
     ],
 )
@@ -396,6 +403,19 @@ def test_episode_duration_before_the_first_cue_is_refused_before_fitting(two_run
         run_episode(two_runs, EpisodeConfig(run=12, decoder="csp_lda", duration=duration, **rule))
     assert str(e.value) == (
         f"Expected a duration that reaches the first cue of run 12 (at 4.2 s), got {duration:g} s"
+    )
+
+
+def test_episode_object_wider_than_the_gripper_is_refused_before_fitting(two_runs):
+    """A 10 cm object in the Panda's 8 cm opening: every close action failed, silently."""
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    rule = dict(threshold=0.6, dwell=1.0, hysteresis=0.0, refractory=2.0)
+    with pytest.raises(InvalidInputError) as e:
+        run_episode(two_runs, EpisodeConfig(run=12, decoder="csp_lda", object_width=0.1, **rule))
+    assert str(e.value) == (
+        "Expected an object at most 0.08 m wide (the gripper's opening, 2 x its stroke of "
+        "0.04 m), got 0.1 m"
     )
 
 

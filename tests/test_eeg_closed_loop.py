@@ -68,6 +68,27 @@ def test_streaming_decoder_refuses_a_decoder_it_cannot_use_at_construction():
     assert str(e.value) == "Expected window to be a finite scalar [s], got nan"
 
 
+def test_grasp_object_and_its_width_checked():
+    from humanlike.exceptions import InvalidInputError
+
+    for kw, message in (
+        ({"position": (1.0, 2.0)}, "Expected position to have shape (3,) [m], got shape (2,)"),
+        ({"width": -1.0}, "Expected width in (0, inf) [m], got -1.0"),
+        ({"tolerance": float("nan")}, "Expected tolerance to be a finite scalar [m], got nan"),
+    ):
+        with pytest.raises(InvalidInputError) as e:
+            GraspObject(**{"position": (0.5, 0.0, 0.3), **kw})
+        assert str(e.value) == message
+    spec = panda_gripper()
+    t = np.arange(0, 1, 0.02)
+    with pytest.raises(InvalidInputError) as e:  # it was never grasped, without a word
+        simulate_gripper(t, np.zeros((t.size, 3)), [], spec, GraspObject((0, 0, 0), width=0.1))
+    assert str(e.value) == (
+        "Expected an object at most 0.08 m wide (the gripper's opening, 2 x its stroke of "
+        "0.04 m), got 0.1 m"
+    )
+
+
 def test_panda_gripper_from_the_urdf():
     spec = panda_gripper()
     assert (spec.stroke, spec.speed) == (0.04, 0.2)

@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from humanlike._checks import check_int, check_range
+from humanlike._checks import check_int, check_range, check_vector
 from humanlike.eeg.decision import (
     CLOSED,
     DecisionRule,
@@ -91,7 +91,11 @@ class EpisodeConfig:
             that is not an imagined left/right run (4, 8, 12), a ``duration`` or ``step`` that
             is not a finite number > 0, a ``min_correct_per_min`` that is not a finite number
             >= 0, a ``seed`` that is not an integer >= 0, a ``subject`` that is not an integer
-            in 0..999, ``epochs`` that are not an integer >= 1, or an unknown gate or decoder:
+            in 0..999, ``epochs`` that are not an integer >= 1, a ``reach_time`` or
+            ``object_width`` that is not a finite number > 0, a ``reach_start`` that is not one
+            >= 0, an ``object_offset`` that is not 3 finite numbers, or an unknown gate or
+            decoder (an object wider than the gripper opens is refused by
+            :func:`run_episode`, before any fitting):
             ``Expected duration in (0, inf) [s], got 0``.
     """
 
@@ -138,6 +142,10 @@ class EpisodeConfig:
             check_int(self.subject, "subject", *SUBJECT_RANGE)
         if self.epochs is not None:
             check_int(self.epochs, "epochs", 1)
+        check_range(self.reach_time, "reach_time", 0.0, None, "[s]", lo_open=True)
+        check_range(self.reach_start, "reach_start", 0.0, None, "[s]")
+        check_vector(self.object_offset, 3, "object_offset", "[m]")
+        check_range(self.object_width, "object_width", 0.0, None, "[m]", lo_open=True)
 
 
 def _rule_metrics(stream: Stream, trials, duration: float, gate: str, rule: DecisionRule):
@@ -355,6 +363,8 @@ def run_episode(root, cfg: EpisodeConfig | None = None, progress: bool = False) 
 
 def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
     cfg.check()  # a field may have been changed since construction
+    if cfg.simulate_arm:  # an object the fingers cannot close on, before any fitting
+        panda_gripper().check_width(cfg.object_width)
     given = {k: getattr(cfg, k) for k in _RULE_KEYS if getattr(cfg, k) is not None}
     DecisionRule(**{**_RULE_DEFAULTS, **given})  # validates what was given
     t_start = time.perf_counter()

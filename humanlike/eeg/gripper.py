@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from humanlike._checks import check_range, check_vector
 from humanlike.eeg.decision import CLOSED, Action
 from humanlike.exceptions import InvalidInputError
 from humanlike.kinematics.panda import PANDA_URDF
@@ -41,6 +42,19 @@ class GripperSpec:
     speed: float
     finger_origin: tuple[float, float, float]
     finger_axis: tuple[float, float, float]
+
+    def check_width(self, width: float) -> None:
+        """Refuse an object wider than the gripper opens (``2 x stroke``) [m].
+
+        Raises:
+            InvalidInputError: ``Expected an object at most 0.08 m wide (the gripper's
+                opening, 2 x its stroke of 0.04 m), got 0.1 m``.
+        """
+        if width > 2.0 * self.stroke:
+            raise InvalidInputError(
+                f"Expected an object at most {2.0 * self.stroke:g} m wide (the gripper's "
+                f"opening, 2 x its stroke of {self.stroke:g} m), got {width:g} m"
+            )
 
 
 def panda_gripper() -> GripperSpec:
@@ -76,6 +90,14 @@ class GraspObject:
     position: tuple[float, float, float]
     width: float = 0.04
     tolerance: float = 0.01
+
+    def __post_init__(self) -> None:
+        """Raises InvalidInputError for a position that is not 3 finite numbers, or a width
+        or tolerance that is not a finite number > 0.
+        """
+        check_vector(self.position, 3, "position", "[m]")
+        check_range(self.width, "width", 0.0, None, "[m]", lo_open=True)
+        check_range(self.tolerance, "tolerance", 0.0, None, "[m]", lo_open=True)
 
 
 class GripperTrace(NamedTuple):
@@ -117,11 +139,17 @@ def simulate_gripper(
             open.
         spec: :class:`GripperSpec`.
         obj: :class:`GraspObject`.
+
+    Raises:
+        InvalidInputError: ``t`` and ``hand_pos`` not of shapes ``(T,)`` and ``(T, 3)``, or an
+            object wider than the gripper opens (``2 x spec.stroke``: it could never be
+            grasped, and every close action would fail without a word).
     """
     tt = np.asarray(t, dtype=float)
     H = np.asarray(hand_pos, dtype=float)
     if tt.ndim != 1 or H.shape != (tt.size, 3):
         raise InvalidInputError(f"Expected t (T,) and hand_pos (T, 3), got {tt.shape}, {H.shape}")
+    spec.check_width(obj.width)
     n = tt.size
     finger = np.zeros(n)
     command = np.zeros(n, dtype=np.int64)
