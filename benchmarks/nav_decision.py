@@ -1,7 +1,7 @@
 """Time of one TaiNet steering decision (depth image -> angular velocity), one CPU thread.
 
     python benchmarks/nav_decision.py [--repeats 300] [--model PATH]
-    python benchmarks/nav_decision.py --quick     # 20 repeats: a few seconds
+    python benchmarks/nav_decision.py --quick     # 20 repeats: 17 s of wall time at load 3
 
 One decision is the whole single-frame path of :class:`humanlike.nav.decision.TaiNetPolicy`:
 checking and scaling the 160 x 120 depth image, the network, the calibrated softmax and the

@@ -1,8 +1,9 @@
 """Latency of the swivel-angle prediction: the DCNN's compiled single-sample path against torch.
 
 Run: ``python benchmarks/swivel_predict.py [--repeats 7] [--calls 5000] [--batch 10000]
-[--model FILE] [--members 5]``; ``--quick`` (a check that it runs, about 10 s, numbers not
-worth quoting) times 3 repeats x 500 calls and a batch of 1000 on a DCNN trained for one epoch.
+[--model FILE] [--members 5]`` (85 s of wall time at load 5 on the shared 2-core machine, 25 s
+of CPU); ``--quick`` (a check that it runs, 23 s of wall time at load 3.5, numbers not worth
+quoting) times 3 repeats x 500 calls and a batch of 1000 on a DCNN trained for one epoch.
 Prints per-call medians over repeats (each repeat times ``calls`` consecutive calls) and their
 ratios, then the batch throughput (NumPy). The single-sample rows are one Numba kernel call each
 (the first run of a fresh install compiles them, cached on disk); ``HumanSwivelSource`` is the
