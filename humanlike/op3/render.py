@@ -178,7 +178,12 @@ class HeadCamera:
         self.rays = rays / np.linalg.norm(rays, axis=1, keepdims=True)  # (H*W, 3), camera frame
 
     def project(self, points: ArrayLike, pose: pin.SE3) -> NDArray[np.float64]:
-        """Pixel coordinates ``(col, row)`` of body-frame points [m], shape ``(n, 2)``."""
+        """Pixel coordinates ``(col, row)`` [px] of body-frame points, shape ``(n, 2)``.
+
+        Args:
+            points: Points in the body frame [m], shape ``(3,)`` or ``(n, 3)``.
+            pose: The camera's optical frame in the body (:meth:`Op3Robot.camera_pose`).
+        """
         p = (np.asarray(points, dtype=float).reshape(-1, 3) - pose.translation) @ pose.rotation
         return np.stack(
             [
@@ -229,7 +234,9 @@ class Renderer:
         ]
 
     def primitives(self, q: ArrayLike, obj: PlacedObject | None = None) -> list[Primitive]:
-        """The solids of the scene for configuration ``q`` [rad] (table, robot, object)."""
+        """The solids of the scene for configuration ``q`` [rad], shape ``(8,)``: the table,
+        the robot's visuals (the head's excepted) and ``obj`` if given.
+        """
         qa = self.robot.check_q(q)
         if obj is not None and not isinstance(obj, PlacedObject):
             raise InvalidInputError(

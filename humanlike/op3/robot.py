@@ -83,15 +83,15 @@ class Op3Robot(Robot):
                 ``head`` not two of them. Angles beyond the joint limits are kept (the renderer
                 draws them; the operator and the closed loop clip to the limits).
         """
-        values = [check_scalar(v, n, "[rad]") for v, n in ((pitch, "pitch"), (roll, "roll"),
-                                                            (elbow, "elbow"))]  # fmt: skip
-        head = check_vector(head, 2, "head (pan, tilt)", "[rad]")
+        named = ((pitch, "pitch"), (roll, "roll"), (elbow, "elbow"))
+        values = [check_scalar(v, n, "[rad]") for v, n in named]
+        head_pt = check_vector(head, 2, "head (pan, tilt)", "[rad]")
         q = np.zeros(self.nq)
         for j, v in zip(ARM_JOINTS, values, strict=True):
             q[self.joint_index("r_" + j)] = v
             q[self.joint_index("l_" + j)] = -v
-        q[self.joint_index("head_pan")] = head[0]
-        q[self.joint_index("head_tilt")] = head[1]
+        q[self.joint_index("head_pan")] = head_pt[0]
+        q[self.joint_index("head_tilt")] = head_pt[1]
         return q
 
     def right_arm(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -101,6 +101,9 @@ class Op3Robot(Robot):
 
     def arm_points(self, q: ArrayLike) -> dict[str, ArmPoints]:
         """Shoulder (roll joint), elbow and hand centres of both arms in the body frame [m].
+
+        Args:
+            q: Configuration [rad], shape ``(8,)``.
 
         Returns:
             ``{"r": ArmPoints, "l": ArmPoints}``.
@@ -120,7 +123,14 @@ class Op3Robot(Robot):
         return out
 
     def camera_pose(self, q: ArrayLike) -> pin.SE3:
-        """Placement of the camera's optical frame (z forward, x right, y down) in the body."""
+        """Placement of the camera's optical frame (z forward, x right, y down) in the body.
+
+        Args:
+            q: Configuration [rad], shape ``(8,)``.
+
+        Returns:
+            The body <- camera ``pinocchio.SE3`` (translation [m]).
+        """
         return self.frame_placement(q, "cam_optical")
 
 

@@ -158,7 +158,9 @@ class ScriptedOperator:
         self._lo, self._hi = robot.lower[cols], robot.upper[cols]
 
     def goals(self, obj: PlacedObject) -> list[NDArray[np.float64]]:
-        """Right-arm ``(pitch, roll, elbow)`` goals [rad] for pre-grasp, grasp and lift."""
+        """Right-arm ``(pitch, roll, elbow)`` goals [rad], each shape ``(3,)``, for pre-grasp,
+        grasp and lift.
+        """
         c = self.cfg
         x, y, z = obj.center
         side = obj.spec.half_width + HAND_RADIUS
@@ -176,6 +178,11 @@ class ScriptedOperator:
 
     def run(self, obj: PlacedObject, rng: np.random.Generator) -> list[Frame]:
         """Teleoperate one pick-up of ``obj`` (the object is moved in place while lifted).
+
+        Args:
+            obj: The object on the table; its ``center`` [m] is updated as it is pushed and
+                lifted.
+            rng: The random generator of the start pose, the key choices and the slips.
 
         Returns:
             The recorded frames, first the start pose.
