@@ -174,6 +174,15 @@ def test_run_checks_html_before_making_the_folder_beside_it(tmp_path):
             {"executed_runs": (4,)},
             "Expected executed_runs to be distinct runs from (3, 7, 11), got (4,)",
         ),
+        # these were accepted and refused (or not) only after the recordings were read
+        ({"window": 0.0}, "Expected window in (0, inf) [s], got 0.0"),
+        ({"step": float("nan")}, "Expected step to be a finite scalar [s], got nan"),
+        ({"trial_seconds": 0.0}, "Expected trial_seconds in (0, inf) [s], got 0.0"),
+        ({"band": (40.0, 0.5)}, "Expected a band 0 < low < high < 80 Hz (Nyquist), got (40, 0.5)"),
+        (
+            {"notch": 100.0},
+            "Expected a notch frequency in (0, 80) Hz, got 100.0 (the mains of EEGMMIDB is 60 Hz)",
+        ),
     ],
 )
 def test_compare_config_refuses_values_out_of_range(options, message):

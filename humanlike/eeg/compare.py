@@ -27,12 +27,25 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from humanlike._checks import check_int
+from humanlike._checks import check_int, check_range
 from humanlike.eeg.decoders import DECODERS, make_decoder
 from humanlike.eeg.loader import EEGRun, find_runs, load_run, parse_name
 from humanlike.eeg.metrics import bootstrap_intervals, confusion, scores, trial_probabilities
-from humanlike.eeg.preprocessing import BAND_HZ, STEP_S, WINDOW_S, Windows, cut_windows
-from humanlike.eeg.runs import EXECUTED_LEFT_RIGHT, IMAGINED_LEFT_RIGHT, MAINS_HZ, SUBJECT_RANGE
+from humanlike.eeg.preprocessing import (
+    BAND_HZ,
+    STEP_S,
+    WINDOW_S,
+    Windows,
+    cut_windows,
+    preprocessing_sos,
+)
+from humanlike.eeg.runs import (
+    EXECUTED_LEFT_RIGHT,
+    IMAGINED_LEFT_RIGHT,
+    MAINS_HZ,
+    SFREQ,
+    SUBJECT_RANGE,
+)
 from humanlike.eeg.splits import SPLITS, make_split
 from humanlike.exceptions import InvalidInputError
 
@@ -51,7 +64,9 @@ class CompareConfig:
             not an integer >= 1 (or None), a ``seed`` that is not an integer >= 0, ``jobs``
             or ``n_boot`` that are not an integer >= 1, a ``subject`` that is not an integer
             in 0..999 (or None), or ``imagined_runs`` / ``executed_runs`` that are not
-            distinct runs of the imagined (4, 8, 12) / executed (3, 7, 11) left/right task:
+            distinct runs of the imagined (4, 8, 12) / executed (3, 7, 11) left/right task,
+            a ``window``, ``step`` or ``trial_seconds`` that is not a finite number > 0, or a
+            ``band`` or ``notch`` the filters cannot be made of at 160 Hz:
             ``Expected folds an integer >= 2, got 1``.
     """
 
@@ -90,6 +105,10 @@ class CompareConfig:
         check_int(self.seed, "seed", 0)
         check_int(self.jobs, "jobs", 1)
         check_int(self.n_boot, "n_boot", 1)
+        check_range(self.window, "window", 0.0, None, "[s]", lo_open=True)
+        check_range(self.step, "step", 0.0, None, "[s]", lo_open=True)
+        check_range(self.trial_seconds, "trial_seconds", 0.0, None, "[s]", lo_open=True)
+        preprocessing_sos(SFREQ, self.band, self.notch)  # refuses a band or notch it cannot make
         if self.subject is not None:
             check_int(self.subject, "subject", *SUBJECT_RANGE)
         for name, runs, allowed, empty_ok in (
