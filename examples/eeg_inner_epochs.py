@@ -46,6 +46,8 @@ def main() -> None:
         a.max_epochs, a.epochs = 4, 2
     if a.max_epochs < 1 or a.epochs < 1:
         ap.error(f"--max-epochs, --epochs: expected counts >= 1, got {a.max_epochs}, {a.epochs}")
+    if a.seed < 0:  # refused by make_decoder only after the recordings were read
+        ap.error(f"--seed: expected an integer >= 0, got {a.seed}")
     if not (a.data / "S001").exists():
         raise SystemExit(f"no EEGMMIDB folder at {a.data} (the PhysioNet layout S###/S###R##.edf)")
     from threadpoolctl import threadpool_limits
