@@ -23,9 +23,11 @@ Backends (:class:`Backend`):
 * ``"dask"``: ``scheduler`` is the address of a running Dask scheduler (``tcp://host:8786``),
   ``"local"`` for a :class:`distributed.LocalCluster` of ``workers`` processes started for the
   call, or a :class:`distributed.Client` the caller made (from ``dask-jobqueue``, say; it is
-  not closed here). ``shared`` is sent once to every worker (``Client.scatter``); a job whose
-  worker dies is run again on another one by the scheduler (up to its
-  ``distributed.scheduler.allowed-failures``, 3 by default). Needs the ``cluster`` extra
+  not closed here). ``shared`` is sent once to every worker, as a worker plugin that the
+  scheduler also installs on workers that join or restart during the call (not
+  ``Client.scatter``: see :func:`_run_dask`); a job whose worker dies is run again on another
+  one by the scheduler (up to its ``distributed.scheduler.allowed-failures``, 3 by default).
+  Needs the ``cluster`` extra
   (``pip install "humanlike[cluster]"``) here and on every worker, with the same humanlike.
 
 Errors: a job that raises does not stop the others; once every job has ended,
@@ -49,7 +51,7 @@ import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -229,6 +231,34 @@ def _init_pool(shared: Any) -> None:
 
 def _pool_call(fn: Callable[[Any, Any], Any], job: Any, seed: int, threads: int | None):
     return _call(fn, _POOL_SHARED, job, seed, threads)
+
+
+def _dask_call(
+    fn: Callable[[Any, Any], Any], plugin: str | None, job: Any, seed: int, threads: int | None
+):
+    """:func:`_call` on a Dask worker, ``shared`` taken from this worker's plugin ``plugin``."""
+    shared = None
+    if plugin is not None:
+        from distributed import get_worker
+
+        held: Any = get_worker().plugins.get(plugin)
+        if held is None:  # the scheduler installs it on a worker before sending it jobs
+            raise SchedulerError(
+                f"Expected the jobs' shared data on this worker (plugin {plugin!r}), got none"
+            )
+        shared = held.shared
+    return _call(fn, shared, job, seed, threads)
+
+
+def _shared_plugin(shared: Any) -> Any:
+    """A Dask worker plugin that holds ``shared`` (on every worker it is installed on)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class SharedData(WorkerPlugin):  # here, so that importing this module needs no distributed
+        def __init__(self, shared: Any) -> None:  # (pickled by value, with cloudpickle)
+            self.shared = shared
+
+    return SharedData(shared)
 
 
 @contextmanager
@@ -455,26 +485,49 @@ def _run_dask(
     finished: Callable[[int, Any], None],
     failed: Callable[[int, BaseException], None],
 ) -> None:
+    """The jobs on a Dask cluster; ``shared`` goes to the workers as a worker plugin.
+
+    Not ``Client.scatter(shared, broadcast=True)``: the scheduler's Active Memory Manager (on by
+    default) drops the copies of scattered data that no waiting job needs, down to one once the
+    jobs still to run sit on one worker, and scattered data cannot be recomputed, so the death
+    of that worker cancelled every job still to run ("cancelled for reason: already
+    forgotten") instead of running the dead worker's job again elsewhere. The scheduler keeps
+    a plugin (as bytes) and installs it on every worker, one that joins or restarts during the
+    call included, before that worker gets a job.
+    """
     from distributed import as_completed as dask_completed
 
     with backend.session() as live:
         client = live.scheduler
         _check_workers(client, backend.connect_timeout)
-        data = client.scatter(shared, broadcast=True, hash=False) if shared is not None else None
         token = uuid.uuid4().hex[:8]
-        futs = [
-            client.submit(
-                _call, fn, data, job, seeds[i], backend.threads, key=f"humanlike-{token}-{i}"
-            )
-            for i, job in enumerate(jobs)
-        ]
-        index = {f.key: i for i, f in enumerate(futs)}
-        for fut in dask_completed(futs):
-            i = index[fut.key]
-            try:
-                res = fut.result()
-            except Exception as exc:  # the job's own error, or KilledWorker after retries
-                failed(i, exc)
-            else:
-                finished(i, res)
-            fut.release()
+        plugin = None if shared is None else f"humanlike-shared-{token}"
+        if plugin is not None:
+            client.register_plugin(_shared_plugin(shared), name=plugin)
+        try:
+            futs = [
+                client.submit(
+                    _dask_call,
+                    fn,
+                    plugin,
+                    job,
+                    seeds[i],
+                    backend.threads,
+                    key=f"humanlike-{token}-{i}",
+                )
+                for i, job in enumerate(jobs)
+            ]
+            index = {f.key: i for i, f in enumerate(futs)}
+            for fut in dask_completed(futs):
+                i = index[fut.key]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # the job's own error, or KilledWorker after retries
+                    failed(i, exc)
+                else:
+                    finished(i, res)
+                fut.release()
+        finally:
+            if plugin is not None:
+                with suppress(OSError, TimeoutError):  # a scheduler gone takes it with it
+                    client.unregister_worker_plugin(plugin)
