@@ -28,21 +28,29 @@ from humanlike.learning import evaluation as ev
 from humanlike.parallel import Backend, JobError, SchedulerError, job_seed, map_jobs
 
 distributed = pytest.importorskip("distributed")  # the [cluster] extra, in [test] too
+dask = pytest.importorskip("dask")  # distributed's own dependency
 
 torch.set_num_threads(1)
 N_WORKERS = 2
+RESTART_S = 300  # [s] the most a killed worker's restart may take (a limit, not a timing)
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    """A LocalCluster of worker processes, one thread each, and a client on it."""
-    lc = distributed.LocalCluster(
-        n_workers=N_WORKERS, threads_per_worker=1, processes=True, dashboard_address=None
-    )
-    client = distributed.Client(lc)
-    yield lc, client
-    client.close()
-    lc.close()
+    """A LocalCluster of worker processes, one thread each, and a client on it.
+
+    A LocalCluster closes for good the nanny of a worker that has not come back within
+    ``distributed.deploy.lost-worker-timeout`` (15 s) of its death; a nanny's restart of a
+    killed worker can take longer on a loaded machine, so the tests that kill one give it more.
+    """
+    with dask.config.set({"distributed.deploy.lost-worker-timeout": f"{RESTART_S}s"}):
+        lc = distributed.LocalCluster(
+            n_workers=N_WORKERS, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = distributed.Client(lc)
+        yield lc, client
+        client.close()
+        lc.close()
 
 
 # ---------------------------------------------------------------------- jobs (module level:
@@ -324,14 +332,19 @@ def test_each_training_sets_prior_is_fitted_once_as_a_job_and_sent_with_the_mode
 
 
 def test_a_worker_killed_midway_has_its_job_run_again_and_the_run_completes(cluster, tmp_path):
+    """Job 1 kills its worker. Seen failing before the shared data went out as a worker plugin:
+    the scheduler had dropped its copy on the other worker (Active Memory Manager), and the
+    jobs left on the killed one were cancelled ("already forgotten") instead of run again."""
     _, client = cluster
+    client.wait_for_workers(N_WORKERS, timeout=RESTART_S)  # both, whatever was killed before
     marker = str(tmp_path / "killed")
     pids = set(client.run(os.getpid).values())
+    assert len(pids) == N_WORKERS
     out = map_jobs(dies_once, list(range(6)), marker, backend=Backend("dask", scheduler=client))
     assert [r["job"] for r in out] == list(range(6))
     killed = int(open(marker).read())
     assert killed in pids and out[1]["pid"] != killed  # job 1 finished on another process
-    client.wait_for_workers(N_WORKERS, timeout=60)  # the nanny restarts the killed worker
+    client.wait_for_workers(N_WORKERS, timeout=RESTART_S)  # the nanny restarts the killed worker
     assert killed not in set(client.run(os.getpid).values())
 
 
@@ -340,7 +353,7 @@ def test_compare_completes_when_a_worker_is_killed_midway(cluster, small, tmp_pa
     """A worker process busy with a fit is killed (SIGKILL) from outside; the fit is run
     again on another worker and the results are those of the local backend."""
     lc, client = cluster
-    client.wait_for_workers(N_WORKERS, timeout=60)
+    client.wait_for_workers(N_WORKERS, timeout=RESTART_S)
     pids = client.run(os.getpid)
     result = {}
 
