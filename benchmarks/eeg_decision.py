@@ -9,7 +9,8 @@ BLAS thread, one torch thread). The decoders are fitted on runs 4 and 8 of
 ``../shared/data/eegmmidb`` (synthetic runs of the same layout where that folder is absent); the
 PyTorch ones for one epoch only, since their weights do not change the time of a forward pass.
 Prints the median wall and CPU time [ms] per decoder and the preprocessing alone, then one JSON
-line.
+line. ``--quick`` took 23 s of wall time at load 5.4 on the shared 2-core machine, most of it
+fitting the four decoders.
 """
 
 from __future__ import annotations

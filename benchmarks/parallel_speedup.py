@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/parallel_speedup.py [--repeats 3] [--workers 1,2] [--backends
 local,dask] [--models dcnn,ffnn,cfnn,lstm] [--runs 1] [--full] [--baseline REV]``; ``--quick`` (a
-check that it runs, numbers not worth quoting) times 4 small FFNN fits once; ``--full`` times the
+check that it runs, numbers not worth quoting; 100 s of wall time at load 6, most of it the
+Dask clusters' start) times 4 small FFNN fits once; ``--full`` times the
 fits of a full comparison (``humanlike compare`` without ``--quick``: the models' own epochs;
 ``--runs 10`` for its default seeds) instead of the quick ones.
 

@@ -20,7 +20,8 @@ held-out subject:
 
 Prints one row per subject, the pooled RMSE over all scored frames and the mean over subjects,
 then a JSON object. ``--quick``: 2 subjects, 2 members, 2 folds, 3 epochs, every 50th frame (a
-check that it runs; numbers not worth quoting). One torch thread.
+check that it runs; numbers not worth quoting; 71 s of wall time at load 5.4 on the shared
+2-core machine). One torch thread. Without the recordings it says so and exits with status 1.
 """
 
 from __future__ import annotations
