@@ -62,6 +62,14 @@ SPECS: dict[str, Spec] = {
             r"\n +4 +\d+\.\d\d",
         ),
     ),
+    "examples/eeg_held_out_runs.py": Spec(
+        stdout=(r"\| 12 \| \[4, 8\] \|", r"all held-out runs: \d+ false in \d+\.\d\d min"),
+        data=("eegmmidb",),
+    ),
+    "examples/eeg_inner_epochs.py": Spec(
+        stdout=(r"pooled cnn_lstm, chosen epochs: window accuracy 0\.\d{3}, trial 0\.\d{3}",),
+        data=("eegmmidb",),
+    ),
     "examples/fit_human_assembly.py": Spec(
         stdout=(r"training mean\s+RMSE \d\.\d{4} rad", r"dcnn .*RMSE \d\.\d{4} rad"),
         data=("human_assembly",),
@@ -72,10 +80,24 @@ SPECS: dict[str, Spec] = {
         stdout=(r"what-if from 2 s before each collision", r"confidence_raw +\d+ "),
         json_keys=("wta", "confidence", "confidence_raw", "local"),
     ),
+    "examples/nav_explore.py": Spec(
+        args=("--quick", "--out", "{out}"),
+        files=("map.png", "depth.png"),
+        stdout=(r"world 3: \d+\.\d m in 20 s, \d+ collisions",),
+    ),
     "examples/op3_manipulation.py": Spec(
         args=("--quick", "--out", "{out}"),
         files=("op3_closed_loop.png", "op3_camera.png", "op3_manipulation.html"),
         stdout=(r"RMS deviation from the teleoperated reference",),
+    ),
+    "examples/select_swivel_defaults.py": Spec(
+        stdout=(r"\| dcnn sincos 15 ep 5 Hz residual on the prior \| 0\.\d{4} \|",),
+        data=("ue_adl",),
+    ),
+    "examples/ship_human_model.py": Spec(
+        args=("--quick", "--out", "{out}"),
+        files=("human.safetensors", "human.md"),
+        data=("ue_adl",),
     ),
     "examples/sim_impedance_lwr4.py": Spec(
         args=("--quick", "--out", "{out}"),
@@ -131,15 +153,32 @@ SPECS: dict[str, Spec] = {
         stdout=(r"exact +median +\d", r"ratio reference / compiled exact depth: \d+x"),
         json_keys=("exact_ms", "image_ms", "env_step_ms", "reference_ms"),
     ),
+    "benchmarks/nav_labels.py": Spec(
+        stdout=(r"explore=view: \d+ frames", r"label=intent +0\.\d{3}"),
+        json_keys=("load_average",),
+    ),
     "benchmarks/op3_render.py": Spec(stdout=(r"\d+x\d+",)),
     "benchmarks/parallel_speedup.py": Spec(stdout=(r"local +2 +\d+\.\d\d +\d+\.\d\dx",)),
+    "benchmarks/prior_ue_adl.py": Spec(
+        stdout=(r"\| pooled \(all\) \| \d+ \| 0\.\d{4} \| 0\.\d{4} \|",),
+        json_keys=("subject_mean_pooled", "subject_prior_pooled"),
+        data=("ue_adl",),
+    ),
     "benchmarks/qp_solvers.py": Spec(
         stdout=(r"\| pose \| daqp", r"range: median / daqp's: daqp/levels \d+\.\dx"),
         json_keys=(),
     ),
+    "benchmarks/swivel_confidence.py": Spec(
+        stdout=(r"std percentiles \[rad\]: p0 0\.\d{3}",), data=("ue_adl",)
+    ),
     "benchmarks/swivel_ik.py": Spec(
         stdout=(r"swivel_and_jacobian_us +median +\d+\.\d\d us",),
         json_keys=("swivel_and_jacobian_us", "swivel_us", "swivel_jacobian_us", "ik_us", "fk_us"),
+    ),
+    "benchmarks/swivel_people.py": Spec(
+        stdout=(r"offset\+finetune +0\.\d{4}",),
+        json_keys=("loso_rmse_pooled", "loso_within_1sd_coverage"),
+        data=("ue_adl",),
     ),
     "benchmarks/swivel_predict.py": Spec(stdout=(r"ratio eager forward / fast predict\(x\)",)),
 }
