@@ -896,3 +896,16 @@ def test_op3_files_and_objects_refused_by_name(tmp_path, ds, call, cls, message)
         call(tmp_path, ds)
     assert str(err.value).startswith(message), str(err.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]  # nothing written
+
+
+def test_hand_ik_refuses_no_iterations_and_a_zero_tolerance():
+    from humanlike.op3 import load_op3
+    from humanlike.op3.teleop import hand_ik
+
+    robot, target = load_op3(), np.array([0.15, -0.06, 0.03])
+    with pytest.raises(InvalidInputError) as err:  # returned the seed and an error of inf
+        hand_ik(robot, target, iters=0)
+    assert str(err.value) == "Expected iters an integer >= 1, got 0"
+    with pytest.raises(InvalidInputError) as err:
+        hand_ik(robot, target, tol=0.0)
+    assert str(err.value) == "Expected tol in (0, inf) [m], got 0.0"

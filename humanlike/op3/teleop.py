@@ -118,10 +118,16 @@ def hand_ik(
     Returns:
         ``(arm, error)``: ``(pitch, roll, elbow)`` [rad], shape ``(3,)``, and the remaining hand
         position error [m].
+
+    Raises:
+        InvalidInputError: ``target`` not 3 finite numbers, ``iters`` not an integer >= 1, or
+            ``tol`` not > 0.
     """
     target = np.asarray(target, dtype=float)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise InvalidInputError(f"expected a finite hand target of shape (3,) [m], got {target}")
+    iters = check_int(iters, "iters", 1)  # 0 returned the seed with an error of inf
+    tol = check_range(tol, "tol", 0.0, None, "[m]", lo_open=True)
     cols = [robot.joint_index("r_" + j) for j in ARM_JOINTS]
     lo, hi = robot.lower[cols], robot.upper[cols]
     arm = np.array(seed, dtype=float)
