@@ -2,7 +2,8 @@
 
 Writes metrics.json, hand_error.png, swivel.png and torques.png (and with --html an animation)
 to --out. Fast by default; --full runs the full-length scenario, --quick only 1 s of
-simulated time (a smoke test).
+simulated time (a smoke test). Wall time on the shared 2-core machine at load 4-6: 24 s
+by default, 18 s with --quick.
 
     python examples/sim_teleop_lwr4.py [--full | --quick] [--html]
         [--out out/sim_teleop_lwr4]

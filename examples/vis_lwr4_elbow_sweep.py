@@ -8,7 +8,8 @@ Writes a self-contained HTML animation (meshcat's static export) that opens in a
 The hand pose is that of a bent reaching posture; psi is swept over the part of the circle that
 the joint limits allow, there and back. The script prints the psi range and the worst hand
 error over the sweep. ``--quick`` sweeps 24 frames and searches the feasible range on a 5 deg
-grid instead of a 1 deg one (for checking that the script works).
+grid instead of a 1 deg one (for checking that the script works). Either takes a few
+seconds (6.5 s and 5 s of wall time at load 5, mostly imports and the meshcat server).
 """
 
 from __future__ import annotations
