@@ -35,8 +35,9 @@ from the reference [rad/s].
 After the table, one line per family gives each backend's median as a ratio to daqp's
 (the default, its hierarchical mode). The last line is one JSON object.
 
-Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]``; ``--quick`` (60 problems
-per family, one timed pass) checks that it runs, in well under 30 s.
+Run: ``python benchmarks/qp_solvers.py [--cycles N] [--repeats R]`` (``--repeats 1``, the
+command of docs/control.md: 30 s of wall time at load 6 on the shared 2-core machine); ``--quick``
+(60 problems per family, one timed pass) checks that it runs, in well under 30 s.
 """
 
 from __future__ import annotations
