@@ -362,3 +362,14 @@ def test_models_trained_in_parallel_show_their_progress(tmp_path, quick_data, ca
     run_training(cfg, out, backend=Backend(workers=2, threads=1))
     err = capsys.readouterr().err
     assert "models [roll]" in err and "2/2" in err, err[-500:]
+
+
+def test_a_lookahead_past_every_episode_is_refused_before_training(tmp_path, quick_data):
+    # the quick data are one episode cut at 40 frames: every label became the 40th frame's and
+    # the run "trained" to a loss of 0.00000
+    out = _folder(tmp_path, quick_data, "run")
+    with pytest.raises(InvalidInputError) as err:
+        run_training(preset("quick", lookahead=40, progress=False), out)
+    assert str(err.value).startswith("expected r_sho_roll labels that vary, got all 40 equal to ")
+    assert str(err.value).endswith(" rad (lookahead 40; the longest episode here has 40 frames)")
+    assert not (out / "models").exists()

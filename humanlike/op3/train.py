@@ -48,6 +48,7 @@ from humanlike.op3.augment import (
     split_indices,
 )
 from humanlike.op3.dataset import (
+    LABEL_JOINTS,
     Op3Dataset,
     generate_dataset,
     load_dataset,
@@ -618,7 +619,9 @@ def run_training(
         {"train_loss", "val_loss", "n_params", "train_s", "test_s", ...}}, ...}``.
 
     Raises:
-        InvalidInputError: A CUDA device asked for where torch sees none (before any work).
+        InvalidInputError: A CUDA device asked for where torch sees none (before any work), or
+            training labels that are all equal (a lookahead past every episode's end; after
+            the rendering, whose files are kept, before any training).
         humanlike.parallel.JobError: Models whose training raised (the others are saved).
     """
     cfg.validate()
@@ -636,6 +639,14 @@ def run_training(
     if cfg.threads and inline:
         torch.set_num_threads(int(cfg.threads))
     train, test = _data(cfg, out)
+    y_all = train.labels(cfg.joint, cfg.lookahead)
+    if np.ptp(y_all) == 0.0:  # nothing to learn: a lookahead past every episode's end, say
+        longest = int(np.bincount(train.episode).max())
+        raise InvalidInputError(
+            f"expected {LABEL_JOINTS[cfg.joint]} labels that vary, got all {len(y_all)} equal "
+            f"to {y_all[0]:.4f} rad (lookahead {cfg.lookahead}; the longest episode here has "
+            f"{longest} frames)"
+        )
     y_test = test.labels(cfg.joint, cfg.lookahead)
     job_cfg = cfg if inline else replace(cfg, progress=False)  # no bars from the workers
     shared = {"cfg": job_cfg, "out": str(out)}
