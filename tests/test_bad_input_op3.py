@@ -489,6 +489,8 @@ def test_garbage_npz_does_not_suggest_allow_pickle(tmp_path, content):
         ("episode", "float", "expected episode integers of shape (6,), got float64 (6,)"),
         ("meta", [1, 2], "expected meta as a JSON object, got list"),
         ("object", "big", "expected object indices in 0..0 (object_names), got 0..5"),
+        ("images", [[1]], "expected images as a numpy array, got list"),  # AttributeError
+        ("key", ["a"] * 6, "expected key as a numpy array, got list"),  # before
     ],
 )
 def test_inconsistent_data_sets_are_refused_naming_the_field(ds, tmp_path, field, value, message):

@@ -174,6 +174,12 @@ class Op3Dataset:
         Raises:
             DatasetFileError: Inconsistent arrays; the message names the field.
         """
+        for name in ("images", "q", "episode", "step", "phase", "key", "object", "object_center"):
+            a = getattr(self, name)
+            if not isinstance(a, np.ndarray):
+                raise DatasetFileError(
+                    f"{source}: expected {name} as a numpy array, got {type(a).__name__}"
+                )
         im = self.images
         if im.ndim != 4 or im.shape[3] != 3 or im.dtype != np.uint8:
             raise DatasetFileError(
