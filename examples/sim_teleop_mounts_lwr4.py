@@ -22,7 +22,8 @@ last three use each ``--teleop-mount`` choice's own workspace shift and start ha
 (``TELEOP_MOUNT_OFFSETS``, ``TELEOP_MOUNT_HAND_RPY``), as ``humanlike simulate`` does.
 
 Run: ``python examples/sim_teleop_mounts_lwr4.py [--offset 0.1 0 0.2] [--duration 30]``
-(``--quick``: the first second only); prints one table and one JSON line.
+(``--quick``: the first second only); prints one table and one JSON line. The default run took
+2.3 min of wall time at load 5.4 on the shared 2-core machine (88 s of CPU); ``--quick`` 16 s.
 """
 
 from __future__ import annotations
