@@ -258,6 +258,25 @@ def test_episode_config_refuses_values_at_construction(options, message):
     assert str(e.value) == message
 
 
+def test_loader_refuses_run_numbers_and_two_files_of_one_run(tmp_path):
+    from humanlike.eeg import find_runs
+    from humanlike.eeg.exceptions import EEGFileError
+
+    for runs in (["4"], [True], [0], [15]):  # '4' raised ValueError from the format code
+        with pytest.raises(InvalidInputError) as e:
+            find_runs(tmp_path, runs=runs)
+        assert str(e.value) == f"Expected run numbers that are integers in 1..14, got {runs!r}"
+    (tmp_path / "S001").mkdir()
+    for p in (tmp_path / "S001R04.edf", tmp_path / "S001" / "S001R04.edf"):  # one was taken
+        p.write_bytes(b"")
+    with pytest.raises(EEGFileError) as e:
+        find_runs(tmp_path)
+    assert str(e.value) == (
+        f"{tmp_path}: expected one file of S001R04, got two: {tmp_path / 'S001' / 'S001R04.edf'} "
+        f"and {tmp_path / 'S001R04.edf'}; remove one"
+    )
+
+
 def test_loader_refuses_subjects_out_of_range(tmp_path):
     from humanlike.eeg import find_runs, load_runs
 

@@ -268,7 +268,10 @@ def find_runs(
     Raises:
         EEGFileError: ``root`` is not a folder, or a requested subject/run is not there (the
             message lists what is).
-        InvalidInputError: ``subjects`` that are not integers in 0..999 (``S###``).
+        InvalidInputError: ``subjects`` that are not integers in 0..999 (``S###``), ``runs``
+            that are not integers in 1..14.
+        EEGFileError: Two files of one subject and run (``S001R04.edf`` both in ``root`` and
+            in ``root/S001``): which one is meant is not known.
     """
     lo, hi = SUBJECT_RANGE
     if subjects is not None and any(
@@ -277,6 +280,10 @@ def find_runs(
         raise InvalidInputError(
             f"Expected subject numbers that are integers in {lo}..{hi} (S###), got {subjects!r}"
         )
+    if runs is not None and any(
+        isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 14 for n in runs
+    ):
+        raise InvalidInputError(f"Expected run numbers that are integers in 1..14, got {runs!r}")
     r = Path(root)
     if not r.is_dir():
         raise EEGFileError(f"{r}: expected a folder of S###/S###R##.edf files, found no folder")
@@ -284,9 +291,15 @@ def find_runs(
     found: dict[tuple[int, int], Path] = {}
     for f in files:
         try:
-            found[parse_name(f)] = f
+            key = parse_name(f)
         except EEGFileError:
             continue
+        if key in found:
+            raise EEGFileError(
+                f"{r}: expected one file of S{key[0]:03d}R{key[1]:02d}, got two: {found[key]} and "
+                f"{f}; remove one"
+            )
+        found[key] = f
     want_runs = runs
     out = [
         f
