@@ -94,3 +94,50 @@ def test_weighted_bootstrap_equals_resampling_the_trials(seed):
     assert fast.keys() == slow.keys()
     for m in fast:
         assert fast[m] == pytest.approx(slow[m], abs=1e-12), m
+
+
+@pytest.mark.parametrize(
+    ("y", "p1", "message"),
+    [
+        (
+            [0, 1, 0, 1],
+            [0.2, 0.8, 0.4, np.nan],
+            "Expected probabilities in [0, 1], got nan at index 3",
+        ),
+        (
+            [0, 1, 0, 1],
+            [0.2, 1.2, 0.4, 0.6],
+            "Expected probabilities in [0, 1], got 1.2 at index 1",
+        ),
+        ([0, 2, 0, 1], [0.2, 0.8, 0.4, 0.6], "Expected labels 0 and 1, got 2"),
+        ([0, 0.7, 0, 1], [0.2, 0.8, 0.4, 0.6], "Expected labels 0 and 1, got 0.7"),
+    ],
+)
+def test_scores_refuse_what_they_would_miscount(y, p1, message):
+    """A NaN probability was scored as a prediction of class 0, a label 2 as a third class and
+    0.7 as 0, each without a word.
+    """
+    for f in (
+        lambda: scores(np.array(y), np.array(p1), 2.0),
+        lambda: bootstrap_intervals(np.array(y), np.array(p1), np.arange(4), 2.0, n_boot=5),
+        lambda: trial_probabilities(np.array(y), np.array(p1), np.arange(4)),
+    ):
+        with pytest.raises(InvalidInputError) as e:
+            f()
+        assert str(e.value) == message
+
+
+def test_trial_probabilities_and_bootstrap_refuse_mismatched_groups():
+    y, p = np.array([0, 0, 1, 1]), np.array([0.2, 0.3, 0.7, 0.9])
+    with pytest.raises(InvalidInputError) as e:  # the first window's label was taken
+        trial_probabilities(y, p, np.array([0, 1, 1, 2]))
+    assert str(e.value) == "Expected one label per trial, got both in trial 1"
+    with pytest.raises(InvalidInputError) as e:
+        trial_probabilities(y, p, np.array([0, 1]))
+    assert str(e.value) == "Expected trial ids of the shape of the labels (4,), got (2,)"
+    with pytest.raises(InvalidInputError) as e:
+        bootstrap_intervals(y, p, np.array([0, 1]), 2.0)
+    assert str(e.value) == "Expected groups of the shape of the labels (4,), got (2,)"
+    with pytest.raises(InvalidInputError) as e:
+        bootstrap_intervals(y, p, np.arange(4), 2.0, n_boot=0)
+    assert str(e.value) == "Expected n_boot an integer >= 1, got 0"

@@ -25,6 +25,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int
 from humanlike.exceptions import InvalidInputError
 
 __all__ = [
@@ -71,6 +72,30 @@ def _auc(y: NDArray, p: NDArray) -> float:
     return float((ranks[y == 1].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
 
 
+def _labels_and_probabilities(y: NDArray, p1: NDArray) -> tuple[NDArray, NDArray]:
+    """``y`` as 0/1 labels and ``p1`` as probabilities in [0, 1], of one shape ``(n > 0,)``.
+
+    Raises:
+        InvalidInputError: Other shapes, labels other than 0 and 1 (a 2 was scored as a class
+            of its own, 0.7 as 0), or probabilities outside [0, 1] or NaN (a NaN was a
+            prediction of class 0).
+    """
+    ya, pp = np.asarray(y), np.asarray(p1, dtype=float)
+    if ya.shape != pp.shape or ya.ndim != 1 or ya.size == 0:
+        raise InvalidInputError(
+            f"Expected labels and probabilities of the same shape (n,), got {ya.shape}, {pp.shape}"
+        )
+    if not np.all((ya == 0) | (ya == 1)):
+        bad = ya[~((ya == 0) | (ya == 1))]
+        raise InvalidInputError(f"Expected labels 0 and 1, got {bad[0].item()!r}")
+    out = np.flatnonzero(~((pp >= 0.0) & (pp <= 1.0)))
+    if out.size:
+        raise InvalidInputError(
+            f"Expected probabilities in [0, 1], got {pp[out[0]]} at index {out[0]}"
+        )
+    return ya.astype(int), pp
+
+
 def scores(y: NDArray, p1: NDArray, seconds: float) -> dict[str, float]:
     """The metrics of :data:`METRICS` for labels ``y`` (0/1) and probabilities of class 1.
 
@@ -78,13 +103,12 @@ def scores(y: NDArray, p1: NDArray, seconds: float) -> dict[str, float]:
         y: True classes ``(n,)``.
         p1: Probability of class 1 ``(n,)``.
         seconds: Time of one decision [s] (for the ITR).
+
+    Raises:
+        InvalidInputError: ``y`` and ``p1`` not of one shape ``(n > 0,)``, labels other than
+            0 and 1, probabilities outside [0, 1] or NaN, or ``seconds`` not > 0.
     """
-    yy = np.asarray(y, dtype=int)
-    pp = np.asarray(p1, dtype=float)
-    if yy.shape != pp.shape or yy.ndim != 1 or yy.size == 0:
-        raise InvalidInputError(
-            f"Expected labels and probabilities of the same shape (n,), got {yy.shape}, {pp.shape}"
-        )
+    yy, pp = _labels_and_probabilities(y, p1)
     pred = (pp >= 0.5).astype(int)
     acc = float(np.mean(pred == yy))
     recalls = [float(np.mean(pred[yy == c] == c)) for c in (0, 1) if np.any(yy == c)]
@@ -115,10 +139,18 @@ def bootstrap_intervals(
     gives the scores of the resampled windows exactly (the ROC AUC as the weighted
     Mann-Whitney count over the (class 1, class 0) pairs, ties one half), without building
     each resample.
+
+    Raises:
+        InvalidInputError: The checks of :func:`scores`, ``groups`` of another shape, or an
+            ``n_boot`` that is not an integer >= 1.
     """
-    yy = np.asarray(y).astype(int)
-    pp = np.asarray(p1, dtype=float)
+    yy, pp = _labels_and_probabilities(y, p1)
     gg = np.asarray(groups)
+    if gg.shape != yy.shape:
+        raise InvalidInputError(
+            f"Expected groups of the shape of the labels {yy.shape}, got {gg.shape}"
+        )
+    n_boot = check_int(n_boot, "n_boot", 1)
     uniq, inv = np.unique(gg, return_inverse=True)
     rng = np.random.default_rng(seed)
     counts = np.zeros((n_boot, uniq.size))
@@ -180,9 +212,24 @@ def _bootstrap_by_resampling(y, p1, groups, seconds, n_boot=2000, seed=0):
 def trial_probabilities(
     y: NDArray, p1: NDArray, trial: NDArray
 ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
-    """Per trial: ``(label, mean probability of class 1 over its windows, trial id)``."""
+    """Per trial: ``(label, mean probability of class 1 over its windows, trial id)``.
+
+    Raises:
+        InvalidInputError: The checks of :func:`scores`, ``trial`` of another shape, or a
+            trial whose windows have two labels (its first window's label was taken).
+    """
+    yy, pp = _labels_and_probabilities(y, p1)
     t = np.asarray(trial)
+    if t.shape != yy.shape:
+        raise InvalidInputError(
+            f"Expected trial ids of the shape of the labels {yy.shape}, got {t.shape}"
+        )
     ids = np.unique(t)
-    lab = np.array([int(np.asarray(y)[t == i][0]) for i in ids], dtype=np.int64)
-    prob = np.array([float(np.mean(np.asarray(p1)[t == i])) for i in ids])
+    lab = np.empty(ids.size, dtype=np.int64)
+    for k, i in enumerate(ids):
+        of = yy[t == i]
+        if np.any(of != of[0]):
+            raise InvalidInputError(f"Expected one label per trial, got both in trial {i.item()!r}")
+        lab[k] = of[0]
+    prob = np.array([float(np.mean(pp[t == i])) for i in ids])
     return lab, prob, ids
