@@ -141,3 +141,22 @@ def test_trial_probabilities_and_bootstrap_refuse_mismatched_groups():
     with pytest.raises(InvalidInputError) as e:
         bootstrap_intervals(y, p, np.arange(4), 2.0, n_boot=0)
     assert str(e.value) == "Expected n_boot an integer >= 1, got 0"
+
+
+def test_splits_refuse_fold_counts_they_cannot_make():
+    """k=1 gave one fold with nothing to train on; k=0 raised ZeroDivisionError (grouped) or
+    numpy's ValueError (random); a negative seed numpy's ValueError.
+    """
+    for k in (0, 1):
+        with pytest.raises(InvalidInputError) as e:
+            grouped_by_trial(TRIAL, Y, k)
+        assert str(e.value) == f"Expected k an integer >= 2, got {k}"
+        with pytest.raises(InvalidInputError) as e:
+            random_windows(TRIAL.size, k)
+        assert str(e.value) == f"Expected k an integer >= 2, got {k}"
+    with pytest.raises(InvalidInputError) as e:
+        grouped_by_trial(TRIAL, Y, 2, seed=-1)
+    assert str(e.value) == "Expected seed an integer >= 0, got -1"
+    with pytest.raises(InvalidInputError) as e:
+        grouped_by_trial(TRIAL, Y[:10], 2)
+    assert str(e.value) == "Expected trial ids and labels of one shape (n,), got (150,), (10,)"

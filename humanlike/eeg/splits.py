@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike._checks import check_int
 from humanlike.exceptions import InvalidInputError
 
 __all__ = [
@@ -62,9 +63,17 @@ def grouped_by_trial(trial: NDArray, y: NDArray, k: int = 5, seed: int = 0) -> l
     """``k`` folds over trials (a trial's windows stay together), classes dealt out in turn.
 
     Raises:
-        InvalidInputError: Fewer trials of a class than folds.
+        InvalidInputError: ``k`` not an integer >= 2 (one fold has nothing to train on),
+            a ``seed`` not an integer >= 0, ``trial`` and ``y`` of other shapes, or fewer
+            trials of a class than folds.
     """
+    k = check_int(k, "k", 2)
+    seed = check_int(seed, "seed", 0)
     t, lab = np.asarray(trial), np.asarray(y)
+    if t.shape != lab.shape or t.ndim != 1:
+        raise InvalidInputError(
+            f"Expected trial ids and labels of one shape (n,), got {t.shape}, {lab.shape}"
+        )
     rng = np.random.default_rng(seed)
     fold_of: dict[int, int] = {}
     for c in (0, 1):
@@ -81,7 +90,15 @@ def grouped_by_trial(trial: NDArray, y: NDArray, k: int = 5, seed: int = 0) -> l
 
 
 def random_windows(n: int, k: int = 5, seed: int = 0) -> list[Fold]:
-    """``k`` folds over shuffled windows, trials ignored (**leaks**, see the module doc)."""
+    """``k`` folds over shuffled windows, trials ignored (**leaks**, see the module doc).
+
+    Raises:
+        InvalidInputError: ``k`` not an integer >= 2, ``seed`` not one >= 0, or fewer than
+            ``k`` windows.
+    """
+    k = check_int(k, "k", 2)
+    seed = check_int(seed, "seed", 0)
+    n = check_int(n, "n", 0)
     if n < k:
         raise InvalidInputError(f"Expected at least {k} windows for {k} folds, got {n}")
     perm = np.random.default_rng(seed).permutation(n)
