@@ -9,7 +9,9 @@ and ``--full`` are ``humanlike compare [--quick] --out DIR``.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from humanlike.exceptions import HumanlikeError
 from humanlike.learning import MODEL_KINDS, run_comparison
 
 
@@ -24,14 +26,19 @@ def main() -> None:
     args = ap.parse_args()
     if args.quick and args.full:
         ap.error("--quick and --full exclude each other")
-    res = run_comparison(
-        data=args.data,
-        models=("dcnn", "ffnn") if args.quick else MODEL_KINDS,
-        folds=2 if args.quick else None,
-        quick=not args.full,
-        runs=10,
-        out_dir=args.out,
-    )
+    if args.data is not None and not Path(args.data).exists():
+        ap.error(f"--data: expected a recording file or folder, got {args.data!r} (missing)")
+    try:
+        res = run_comparison(
+            data=args.data,
+            models=("dcnn", "ffnn") if args.quick else MODEL_KINDS,
+            folds=2 if args.quick else None,
+            quick=not args.full,
+            runs=10,
+            out_dir=args.out,
+        )
+    except HumanlikeError as exc:  # an unwritable --out, recordings it cannot read
+        ap.error(" ".join(str(exc).split()))
     print(f"{'model':<8}{'RMSE [rad]':>20}{'predict [us]':>15}{'total [s]':>11}")
     for m in res["models"]:
         r = res[m]

@@ -56,6 +56,11 @@ def main() -> None:
     args = ap.parse_args()
     if not (args.seconds > 0 and args.back > 0):
         ap.error(f"--seconds, --back: expected positive durations, got {args.seconds}, {args.back}")
+    out = Path(args.out)  # made before the runs, so that a bad --out does not cost them
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.error(f"--out: expected a folder that can be made, got {args.out!r} ({exc.strerror})")
     torch.set_num_threads(1)
     if args.quick:
         torch.manual_seed(0)  # the untrained network: the same at every run
@@ -113,8 +118,6 @@ def main() -> None:
         summary[rule] = {"collisions": len(ev), "avoided_by": row, "avoided_by_none": none}
         cells = "".join(f"{row[r] if r in row else '-':>16}" for r in RULES)
         print(f"{rule:<16}{len(ev):>11}  {cells}  {none:>7}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     res = {
         "model": args.model,
         "worlds": worlds,

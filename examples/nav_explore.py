@@ -39,7 +39,10 @@ def main() -> None:
     if not args.seconds >= 0.1:
         ap.error(f"--seconds: expected at least 0.1 s of driving, got {args.seconds}")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        ap.error(f"--out: expected a folder that can be made, got {args.out!r} ({exc.strerror})")
     world = generate_world(args.seed)
     env = NavEnv(world, seed=0)
     op = HumanOperator(world, env.base, seed=0)

@@ -14,6 +14,7 @@ import json
 
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
+from humanlike.exceptions import HumanlikeError
 
 
 def main() -> None:
@@ -27,7 +28,14 @@ def main() -> None:
     args = ap.parse_args()
     cfg = ScenarioConfig(name="impedance", full=args.full, duration=1.0 if args.quick else None)
     cfg.force = args.force
-    metrics = run_and_save(cfg, args.out, html=args.html)
+    try:
+        metrics = run_and_save(cfg, args.out, html=args.html)
+    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
+        ap.error(" ".join(str(exc).split()))
+    except OSError as exc:  # run_and_save makes --out first
+        ap.error(
+            f"--out: expected a folder that can be written, got {str(args.out)!r} ({exc.strerror})"
+        )
     print(json.dumps(metrics, indent=2))
 
 

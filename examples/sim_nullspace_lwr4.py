@@ -14,6 +14,7 @@ import json
 
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
+from humanlike.exceptions import HumanlikeError
 
 
 def main() -> None:
@@ -25,7 +26,14 @@ def main() -> None:
     ap.add_argument("--out", default="out/sim_nullspace_lwr4")
     args = ap.parse_args()
     cfg = ScenarioConfig(name="nullspace", full=args.full, duration=1.0 if args.quick else None)
-    metrics = run_and_save(cfg, args.out, html=args.html)
+    try:
+        metrics = run_and_save(cfg, args.out, html=args.html)
+    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
+        ap.error(" ".join(str(exc).split()))
+    except OSError as exc:  # run_and_save makes --out first
+        ap.error(
+            f"--out: expected a folder that can be written, got {str(args.out)!r} ({exc.strerror})"
+        )
     print(json.dumps(metrics, indent=2))
 
 

@@ -19,6 +19,7 @@ import json
 
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
+from humanlike.exceptions import HumanlikeError
 
 
 def main() -> None:
@@ -40,7 +41,14 @@ def main() -> None:
         duration=1.0 if args.quick else None,
         swivel_model=args.swivel_model,
     )
-    metrics = run_and_save(cfg, args.out, html=args.html)
+    try:
+        metrics = run_and_save(cfg, args.out, html=args.html)
+    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
+        ap.error(" ".join(str(exc).split()))
+    except OSError as exc:  # run_and_save makes --out first
+        ap.error(
+            f"--out: expected a folder that can be written, got {str(args.out)!r} ({exc.strerror})"
+        )
     print(json.dumps(metrics, indent=2))
 
 

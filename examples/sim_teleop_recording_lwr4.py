@@ -20,6 +20,7 @@ from pathlib import Path
 
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
+from humanlike.exceptions import HumanlikeError
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "human_assembly"
 
@@ -59,7 +60,14 @@ def main() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         cfg.swivel_model = str(model.save(args.out / "dcnn_position_only.safetensors"))
         print(f"fitted a position-only DCNN on {len(train)} other recordings")
-    metrics = run_and_save(cfg, args.out, html=args.html)
+    try:
+        metrics = run_and_save(cfg, args.out, html=args.html)
+    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
+        ap.error(" ".join(str(exc).split()))
+    except OSError as exc:  # run_and_save makes --out first
+        ap.error(
+            f"--out: expected a folder that can be written, got {str(args.out)!r} ({exc.strerror})"
+        )
     keys = [
         "demonstration",
         "psi_hat_source",

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import humanlike
-from humanlike.exceptions import IKError
+from humanlike.exceptions import HumanlikeError, IKError
 from humanlike.viz import Viewer
 
 
@@ -85,7 +85,10 @@ def main() -> None:
     with Viewer(arm) as viewer:
         viewer.show_frame("hand_target", pose)
         viewer.animate(qs, dt=1.0 / 30.0)
-        path = viewer.export_html(args.out)
+        try:
+            path = viewer.export_html(args.out)
+        except HumanlikeError as exc:  # an --out that cannot be written
+            parser.error(" ".join(str(exc).split()))
     # None: the viewer is off (HUMANLIKE_NO_VIEWER=1), nothing was written
     print(f"wrote {path}" if path else "viewer off (HUMANLIKE_NO_VIEWER): no HTML written")
 

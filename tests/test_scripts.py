@@ -219,6 +219,10 @@ BAD_OPTIONS_SLOW = [
     ("examples/nav_explore.py", ("--seconds", "0"), "--seconds: expected at least 0.1 s"),
     ("examples/select_swivel_defaults.py", ("--only", "no such setting"), "--only: expected"),
     ("examples/sim_teleop_mounts_lwr4.py", ("--duration", "0"), "--duration: expected at least"),
+    ("examples/compare_swivel_models.py", ("--quick", "--data", "no/such"), "--data: expected a"),
+    ("examples/nav_explore.py", ("--out", f"{__file__}/out"), "--out: expected a folder that can"),
+    ("examples/sim_nullspace_lwr4.py", ("--quick", "--out", f"{__file__}/out"), "--out: expected"),
+    ("examples/sim_teleop_lwr4.py", ("--quick", "--swivel-model", "nope"), "no such model file"),
 ]
 
 # Scripts that read ../shared/data and, where it is absent, say so in one line and exit with
