@@ -10,6 +10,9 @@ docs/learning.md), and keeps the recordings' licence notice.
 
     python examples/ship_human_model.py                      # writes humanlike/learning/shipped/
     python examples/ship_human_model.py --quick   # 2 members on 3 recordings, in a temp folder
+
+The full run took 249 s on the 2-core development machine (its card says so), ``--quick`` 39 s
+of wall time at load 4.4. Without the recordings it says so and exits with status 1.
 """
 
 from __future__ import annotations

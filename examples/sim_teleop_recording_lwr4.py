@@ -9,6 +9,9 @@ elbow can take human postures. Each run is compared with the same run without th
 
     python examples/sim_teleop_recording_lwr4.py [--data FILE] [--side right|left]
         [--learned] [--full | --quick] [--html] [--out out/sim_teleop_recording_lwr4]
+
+``--quick`` took 11 s of wall time at load 3.8 on the shared 2-core machine. Without the
+recording it says so and exits with status 1.
 """
 
 from __future__ import annotations
