@@ -158,6 +158,48 @@ def test_select_rule_fewest_false_actions_under_the_correct_action_constraint():
         select_rule([], "cue")
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (  # was taken as "none", silently
+            {"gate": "Cue"},
+            "Expected a gate in ('cue', 'none'), got 'Cue'",
+        ),
+        (  # was ignored, silently
+            {"fixed": {"thresh": 0.6}},
+            "Expected fixed settings among ['threshold', 'dwell', 'hysteresis', 'refractory'], "
+            "got ['thresh']",
+        ),
+        (  # a KeyError
+            {"grid": {"threshold": (0.6,), "dwell": (0.5,)}},
+            "Expected a grid (or fixed value) of every setting, got no ['hysteresis', "
+            "'refractory']",
+        ),
+        (  # NaN made every setting infeasible, silently
+            {"min_correct_per_min": float("nan")},
+            "Expected min_correct_per_min to be a finite scalar [1/min], got nan",
+        ),
+    ],
+)
+def test_select_rule_refuses_arguments_it_would_misread(args, message):
+    from humanlike.eeg.episode import select_rule
+    from humanlike.exceptions import InvalidInputError
+
+    with pytest.raises(InvalidInputError) as e:
+        select_rule([_stream_two_trials()], **args)
+    assert str(e.value) == message
+
+
+def test_tradeoff_refuses_an_unknown_gate():
+    from humanlike.eeg.episode import tradeoff
+    from humanlike.exceptions import InvalidInputError
+
+    stream, (on, du, lab), duration = _stream_two_trials()
+    with pytest.raises(InvalidInputError) as e:
+        tradeoff(stream, on, du, lab, duration, "always", 0.5, 0.0)
+    assert str(e.value) == "Expected a gate in ('cue', 'none'), got 'always'"
+
+
 @pytest.fixture(scope="module")
 def synthetic_folder(tmp_path_factory):
     pytest.importorskip("edfio")

@@ -148,6 +148,11 @@ class EpisodeConfig:
         check_range(self.object_width, "object_width", 0.0, None, "[m]", lo_open=True)
 
 
+def _check_gate(gate: str) -> None:
+    if gate not in GATES:
+        raise InvalidInputError(f"Expected a gate in {GATES}, got {gate!r}")
+
+
 def _rule_metrics(stream: Stream, trials, duration: float, gate: str, rule: DecisionRule):
     onsets, durations, labels = trials
     g = cue_gate(stream.t, onsets, durations, WINDOW_S) if gate == "cue" else None
@@ -166,7 +171,13 @@ def tradeoff(
     thresholds=THRESHOLDS,
     refractory: float = 0.0,
 ) -> list[dict]:
-    """False and correct actions per minute and latency for each threshold of a stream."""
+    """False and correct actions per minute and latency for each threshold of a stream.
+
+    Raises:
+        InvalidInputError: A ``gate`` not in :data:`GATES` (any other name was taken as
+            ``"none"``), or settings :class:`DecisionRule` refuses.
+    """
+    _check_gate(gate)
     rows = []
     for th in thresholds:
         rule = DecisionRule(th, dwell, hysteresis, refractory)
@@ -214,12 +225,30 @@ def select_rule(
         minute, mean latency, and each stream's false and correct actions per minute).
 
     Raises:
-        InvalidInputError: No stream to choose on.
+        InvalidInputError: No stream to choose on, a ``gate`` not in :data:`GATES` (any other
+            name was taken as ``"none"``), a ``min_correct_per_min`` that is not a finite
+            number >= 0, or keys of ``fixed`` or ``grid`` that are not the rule's settings
+            (they were ignored).
     """
     import itertools
 
     if not inner:
         raise InvalidInputError("Expected at least one training-run stream to choose on, got 0")
+    _check_gate(gate)
+    check_range(min_correct_per_min, "min_correct_per_min", 0.0, None, "[1/min]")
+    for what, d in (("fixed", fixed or {}), ("grid", grid or {})):
+        unknown = sorted(set(d) - set(_RULE_KEYS))
+        if unknown:
+            raise InvalidInputError(
+                f"Expected {what} settings among {list(_RULE_KEYS)}, got {unknown}"
+            )
+    missing = [
+        k for k in _RULE_KEYS if grid is not None and k not in grid and k not in (fixed or {})
+    ]
+    if missing:  # a KeyError before
+        raise InvalidInputError(
+            f"Expected a grid (or fixed value) of every setting, got no {missing}"
+        )
     g = dict(grid or RULE_GRID)
     for k, v in (fixed or {}).items():
         g[k] = (v,)
