@@ -9,7 +9,8 @@ untrained weights: the cost does not depend on them), the ratio to the small SMI
 size, and the parameter count (four tasks). The depth mapping (``depth_to_input``) is timed
 apart. The issue's target: <= 5 ms for the small encoder. Numbers depend on the machine and its
 load: say both. ``--quick`` takes 4 s of wall time (load 3); the default run is dominated by
-the ResNet-18 rows (about 0.1 s per step each on the shared 2-core machine, docs/imitation.md).
+the ResNet-18 rows (65-130 ms per step each): ``--steps 200`` took 101 s of wall time at load 9
+on the shared 2-core machine.
 """
 
 from __future__ import annotations
