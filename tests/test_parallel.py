@@ -9,6 +9,7 @@ job is sent. ``humanlike compare`` on the cluster gives the local backend's numb
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import random
@@ -74,11 +75,19 @@ def fails_on_two(shared, job):
 
 
 def dies_once(marker, job):
-    """Kills its own worker process (SIGKILL, no clean-up) the first time job 1 runs."""
+    """Kills its own worker process (SIGKILL, no clean-up) the first time job 1 runs, at the
+    worst moment for what the jobs share: once the other five jobs are done (or 10 s have
+    passed) and the scheduler's memory manager has had a cycle (2 s) to drop the copies of the
+    shared data that no waiting job needs, so that only the dying worker would hold them."""
     if job == 1 and not os.path.exists(marker):
+        deadline = time.monotonic() + 10
+        while len(glob.glob(f"{marker}.done*")) < 5 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(2.5)
         with open(marker, "w") as f:
             f.write(str(os.getpid()))
         os.kill(os.getpid(), signal.SIGKILL)
+    open(f"{marker}.done{job}", "w").close()
     return {"job": job, "pid": os.getpid()}
 
 
@@ -332,9 +341,10 @@ def test_each_training_sets_prior_is_fitted_once_as_a_job_and_sent_with_the_mode
 
 
 def test_a_worker_killed_midway_has_its_job_run_again_and_the_run_completes(cluster, tmp_path):
-    """Job 1 kills its worker. Seen failing before the shared data went out as a worker plugin:
-    the scheduler had dropped its copy on the other worker (Active Memory Manager), and the
-    jobs left on the killed one were cancelled ("already forgotten") instead of run again."""
+    """Job 1 kills its worker. Before the shared data went out as a worker plugin (it was
+    scattered), the scheduler dropped its copy on the other worker and the jobs left were
+    cancelled ("already forgotten") instead of run again: at random, and every time once
+    ``dies_once`` waited for that moment."""
     _, client = cluster
     client.wait_for_workers(N_WORKERS, timeout=RESTART_S)  # both, whatever was killed before
     marker = str(tmp_path / "killed")
