@@ -43,7 +43,9 @@ def test_streamed_windows_equal_the_offline_windows():
             matched += 1
     assert matched >= 5
     assert np.all(np.diff(st.t) == pytest.approx(0.25)) and st.t[0] == pytest.approx(2.0)
-    with pytest.raises(Exception, match="Expected a decoder of 320-sample windows"):
+    from humanlike.eeg.exceptions import DecoderError
+
+    with pytest.raises(DecoderError, match="Expected a decoder of 320-sample windows"):
         StreamingDecoder(_Probe().fit(w.X[:2, :, :100], np.array([0, 1])))
 
 

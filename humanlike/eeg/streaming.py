@@ -67,7 +67,7 @@ class StreamingDecoder:
                 f"{decoder.name}: expected a fitted decoder to stream into, got one before fit()"
             )
         if decoder.n_samples_ != self.n:
-            raise InvalidInputError(
+            raise DecoderError(
                 f"Expected a decoder of {self.n}-sample windows ({window:g} s at {sfreq:g} Hz), "
                 f"got one fitted on {decoder.n_samples_}"
             )

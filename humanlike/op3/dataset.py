@@ -359,8 +359,10 @@ def save_dataset(ds: Op3Dataset, path: str | Path) -> Path:
 
     Raises:
         InvalidInputError: ``ds`` is not an Op3Dataset, or ``path`` is not a path, is a folder,
-            lies under a file or in a folder that cannot be made or written (checked first).
+            lies under a file or in a folder that cannot be made or written.
         DatasetFileError: ``ds`` is inconsistent (see :meth:`Op3Dataset.validate`).
+
+    Both are checked before anything is written: the data set first, then the path.
     """
     if not isinstance(ds, Op3Dataset):
         raise InvalidInputError(f"Expected ds as an Op3Dataset, got {type(ds).__name__}")
