@@ -31,6 +31,7 @@ EXCEPTION_MODULES = [
     "humanlike.eeg.exceptions",
     "humanlike.nav.exceptions",
     "humanlike.nav.imitation.exceptions",
+    "humanlike.parallel",
 ]
 # short class names the page uses for methods (``Arm.ik``)
 CLASSES = {
