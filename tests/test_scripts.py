@@ -85,10 +85,19 @@ SPECS: dict[str, Spec] = {
         files=("map.png", "depth.png"),
         stdout=(r"world 3: \d+\.\d m in 20 s, \d+ collisions",),
     ),
+    "examples/nav_labels.py": Spec(
+        stdout=(r"explore=view: \d+ frames", r"label=intent +0\.\d{3}"),
+        json_keys=("load_average",),
+    ),
     "examples/op3_manipulation.py": Spec(
         args=("--quick", "--out", "{out}"),
         files=("op3_closed_loop.png", "op3_camera.png", "op3_manipulation.html"),
         stdout=(r"RMS deviation from the teleoperated reference",),
+    ),
+    "examples/prior_ue_adl.py": Spec(
+        stdout=(r"\| pooled \(all\) \| \d+ \| 0\.\d{4} \| 0\.\d{4} \|",),
+        json_keys=("subject_mean_pooled", "subject_prior_pooled"),
+        data=("ue_adl",),
     ),
     "examples/select_swivel_defaults.py": Spec(
         stdout=(r"\| dcnn sincos 15 ep 5 Hz residual on the prior \| 0\.\d{4} \|",),
@@ -124,8 +133,16 @@ SPECS: dict[str, Spec] = {
         stdout=(r'"swivel_vs_recorded_rmse_rad": \d', r'"nan_count": 0\b'),
         data=("human_assembly/Task1_Human1_trial1.txt",),
     ),
+    "examples/swivel_confidence.py": Spec(
+        stdout=(r"std percentiles \[rad\]: p0 0\.\d{3}",), data=("ue_adl",)
+    ),
     "examples/swivel_error_floor.py": Spec(
         stdout=(r"training mean +\d\.\d{4} +\d\.\d{4}", r"\bffnn +\d\.\d{4}"),
+        data=("ue_adl",),
+    ),
+    "examples/swivel_people.py": Spec(
+        stdout=(r"offset\+finetune +0\.\d{4}",),
+        json_keys=("loso_rmse_pooled", "loso_within_1sd_coverage"),
         data=("ue_adl",),
     ),
     "examples/vis_lwr4_elbow_sweep.py": Spec(
@@ -153,32 +170,15 @@ SPECS: dict[str, Spec] = {
         stdout=(r"exact +median +\d", r"ratio reference / compiled exact depth: \d+x"),
         json_keys=("exact_ms", "image_ms", "env_step_ms", "reference_ms"),
     ),
-    "benchmarks/nav_labels.py": Spec(
-        stdout=(r"explore=view: \d+ frames", r"label=intent +0\.\d{3}"),
-        json_keys=("load_average",),
-    ),
     "benchmarks/op3_render.py": Spec(stdout=(r"\d+x\d+",)),
     "benchmarks/parallel_speedup.py": Spec(stdout=(r"local +2 +\d+\.\d\d +\d+\.\d\dx",)),
-    "benchmarks/prior_ue_adl.py": Spec(
-        stdout=(r"\| pooled \(all\) \| \d+ \| 0\.\d{4} \| 0\.\d{4} \|",),
-        json_keys=("subject_mean_pooled", "subject_prior_pooled"),
-        data=("ue_adl",),
-    ),
     "benchmarks/qp_solvers.py": Spec(
         stdout=(r"\| pose \| daqp", r"range: median / daqp's: daqp/levels \d+\.\dx"),
         json_keys=(),
     ),
-    "benchmarks/swivel_confidence.py": Spec(
-        stdout=(r"std percentiles \[rad\]: p0 0\.\d{3}",), data=("ue_adl",)
-    ),
     "benchmarks/swivel_ik.py": Spec(
         stdout=(r"swivel_and_jacobian_us +median +\d+\.\d\d us",),
         json_keys=("swivel_and_jacobian_us", "swivel_us", "swivel_jacobian_us", "ik_us", "fk_us"),
-    ),
-    "benchmarks/swivel_people.py": Spec(
-        stdout=(r"offset\+finetune +0\.\d{4}",),
-        json_keys=("loso_rmse_pooled", "loso_within_1sd_coverage"),
-        data=("ue_adl",),
     ),
     "benchmarks/swivel_predict.py": Spec(stdout=(r"ratio eager forward / fast predict\(x\)",)),
 }
@@ -199,17 +199,17 @@ BAD_OPTIONS_SLOW = [
     ("benchmarks/eeg_decision.py", ("--decoders", "nope"), "--decoders: expected some of"),
     ("benchmarks/imitation_step.py", ("--sizes", "60by80"), "--sizes: expected sizes like"),
     ("benchmarks/nav_decision.py", ("--repeats", "0"), "--repeats: expected a positive"),
-    ("benchmarks/nav_labels.py", ("--seconds", "0"), "--seconds: expected a positive"),
     ("benchmarks/nav_render.py", ("--poses", "0"), "--poses: expected a positive integer"),
     ("benchmarks/parallel_speedup.py", ("--workers", "1,x"), "--workers: expected worker"),
-    ("benchmarks/prior_ue_adl.py", ("--jobs", "0"), "--jobs: expected a positive number"),
     ("benchmarks/qp_solvers.py", ("--cycles", "0"), "expected positive integers, got 0, 3"),
-    ("benchmarks/swivel_confidence.py", ("--every", "0"), "--every: expected a positive"),
     ("benchmarks/swivel_ik.py", ("--n", "0"), "--n: expected a positive number of calls"),
-    ("benchmarks/swivel_people.py", ("--folds", "1"), "--folds: expected at least 2, got 1"),
     ("benchmarks/swivel_predict.py", ("--model", "nope"), "--model: nope: no such model file"),
     ("examples/eeg_inner_epochs.py", ("--epochs", "0"), "expected counts >= 1, got 60, 0"),
     ("examples/fit_human_assembly.py", ("--epochs", "0"), "--epochs: expected a positive"),
+    ("examples/nav_labels.py", ("--seconds", "0"), "--seconds: expected a positive"),
+    ("examples/prior_ue_adl.py", ("--jobs", "0"), "--jobs: expected a positive number"),
+    ("examples/swivel_confidence.py", ("--every", "0"), "--every: expected a positive"),
+    ("examples/swivel_people.py", ("--folds", "1"), "--folds: expected at least 2, got 1"),
     ("examples/eeg_mains.py", ("--data", "no/such/folder"), "--data: expected the EEGMMIDB"),
     (
         "examples/nav_collision_counterfactual.py",
@@ -231,16 +231,16 @@ BAD_OPTIONS_SLOW = [
 NO_DATA_FAST = [
     ("examples/eeg_held_out_runs.py", "no EEGMMIDB folder at"),
     ("examples/eeg_inner_epochs.py", "no EEGMMIDB folder at"),
-    ("benchmarks/prior_ue_adl.py", "no ue_adl recordings at"),
+    ("examples/prior_ue_adl.py", "no ue_adl recordings at"),
 ]
 NO_DATA_SLOW = [
     ("examples/fit_human_assembly.py", "human_assembly recordings not found at"),
     ("examples/select_swivel_defaults.py", "needs the ue_adl recordings at"),
     ("examples/ship_human_model.py", "needs the ue_adl recordings at"),
     ("examples/sim_teleop_recording_lwr4.py", "recording not found:"),
+    ("examples/swivel_confidence.py", "no recordings under"),
     ("examples/swivel_error_floor.py", "needs recordings at"),
-    ("benchmarks/swivel_confidence.py", "no recordings under"),
-    ("benchmarks/swivel_people.py", "expected the ue_adl recordings at"),
+    ("examples/swivel_people.py", "expected the ue_adl recordings at"),
 ]
 
 

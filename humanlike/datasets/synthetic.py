@@ -30,14 +30,14 @@ kept) and the correction is interpolated in between.
 :class:`humanlike.datasets.prior.ComfortPrior` fitted by inverse optimisation to all 481 ue_adl
 recordings (12 adults, 4 daily activities, both arms; the data README of ``../shared/data``)::
 
-    python benchmarks/prior_ue_adl.py --calibrate     # ~15 s; constants rounded to 4 digits
+    python examples/prior_ue_adl.py --calibrate     # ~15 s; constants rounded to 4 digits
 
 What the real arms said: the elbow stays as low as it can, pulled towards keeping the forearm in
 line with the hand (``w_wrist`` 0.34), turned out by a constant 0.48 rad (``psi_offset``); the
 forearm-rotation term is nearly off (``w_pronation`` 0.017, so ``phi0`` hardly matters) and so are
 the joint-range terms (``w_torso`` 0.15, ``w_back`` 0.002: the weight decay of the fit switches
 off what the data does not ask for). How far from real people the law stays, measured by
-``python benchmarks/prior_ue_adl.py`` (the same fit, leave-one-subject-out, well-conditioned
+``python examples/prior_ue_adl.py`` (the same fit, leave-one-subject-out, well-conditioned
 frames of both arms): 0.185 rad RMS on people it did not see, against 0.228 for the training
 mean of the same folds; 0.175 rad in sample. The smoothness weight and the noise were not
 calibrated (the real recordings are Vicon, not Kinect). Before this calibration the weights were
@@ -112,7 +112,7 @@ class SubjectParams:
     """A synthetic subject: segment lengths [m], cost weights [-], comfort angle, noise [m].
 
     The default cost weights, ``phi0`` and ``psi_offset`` were fitted to the ue_adl recordings
-    (see the module doc: ``python benchmarks/prior_ue_adl.py --calibrate``, rounded to 4
+    (see the module doc: ``python examples/prior_ue_adl.py --calibrate``, rounded to 4
     significant digits); the lengths, ``w_smooth`` and the noise were not.
 
     Attributes:

@@ -919,7 +919,7 @@ class SwivelModel:
         ``layers`` ``"all"`` or ``"last"``); ``"offset+finetune"`` (default) does both in that
         order. The input normalisation and clipping range stay the original ones. This model is
         not changed. The defaults (offset, then 10 gentle epochs at lr 3e-4 on every layer) are
-        what measured best on ue_adl, leave-one-subject-out (``benchmarks/swivel_people.py``):
+        what measured best on ue_adl, leave-one-subject-out (``examples/swivel_people.py``):
         longer fine-tuning (30 epochs at 1e-3) was as good on most people but doubled the error
         of one, on poses outside the adaptation data.
 

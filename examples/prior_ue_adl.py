@@ -1,6 +1,6 @@
 """The comfort prior on real people: leave-one-subject-out and leave-one-task-out on ue_adl.
 
-Run: ``python benchmarks/prior_ue_adl.py [--data ../shared/data/ue_adl] [--split subject task]
+Run: ``python examples/prior_ue_adl.py [--data ../shared/data/ue_adl] [--split subject task]
 [--side both] [--jobs 2] [--out prior_ue_adl.json]``; ``--quick`` (a check that it runs, about
 20 s, numbers not worth quoting) uses the right arm, 3 subject folds and small fits.
 

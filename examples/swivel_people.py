@@ -1,6 +1,6 @@
 """Uncertainty and personalisation of the swivel models on real people (ue_adl, by subject).
 
-Run: ``python benchmarks/swivel_people.py [--side right] [--model ffnn] [--head sincos]
+Run: ``python examples/swivel_people.py [--side right] [--model ffnn] [--head sincos]
 [--epochs 10] [--members 5] [--folds 11] [--train-step 20] [--scenario all-tasks] [--quick]``.
 Reads ``../shared/data/ue_adl`` (12 subjects x 4 tasks x 5 repetitions per arm) and, for each
 held-out subject:

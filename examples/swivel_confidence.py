@@ -1,6 +1,6 @@
 """The shipped human model's psi_hat std on real recordings, and what the controller makes of it.
 
-Run: ``python benchmarks/swivel_confidence.py [--data ../shared/data/ue_adl] [--side right]
+Run: ``python examples/swivel_confidence.py [--data ../shared/data/ue_adl] [--side right]
 [--every 1]``; ``--quick`` (a check that it runs, numbers not worth quoting) reads every 40th
 recording. For every well-conditioned frame of the recordings it predicts ``(psi, std)`` with
 ``load_swivel("human")`` and prints the std's percentiles, then per std band (cut at those

@@ -1,8 +1,8 @@
 """How predictable the operator's labels are from one depth frame, and where a TaiNet errs.
 
-    python benchmarks/nav_labels.py [--explore view graph] [--seconds 200] [--model PATH]
-    python benchmarks/nav_labels.py --ablate       # and with each human part switched off
-    python benchmarks/nav_labels.py --quick        # 1 world x 30 s: 18 s of wall time at load 6
+    python examples/nav_labels.py [--explore view graph] [--seconds 200] [--model PATH]
+    python examples/nav_labels.py --ablate       # and with each human part switched off
+    python examples/nav_labels.py --quick        # 1 world x 30 s: 18 s of wall time at load 6
 
 The operator explores the unseen worlds (seeds 100-102, the runs of the unseen-world test set of
 ``humanlike nav train``: seed 2) in each ``--explore`` mode of
