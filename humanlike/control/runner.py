@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from humanlike._io import atomic_write_text
+from humanlike._io import as_path, atomic_write_text, check_output_dir
 from humanlike.control.plots import plot_comparison, plot_run
-from humanlike.control.scenarios import ScenarioConfig, check_arm, run_scenario
+from humanlike.control.scenarios import SCENARIOS, ScenarioConfig, check_arm, run_scenario
 from humanlike.control.teleop import teleop_trajectory
+from humanlike.exceptions import InvalidInputError
 from humanlike.kinematics.lwr4 import load_kuka_lwr4
 from humanlike.swivel.angles import angle_rmse
 
@@ -61,6 +62,25 @@ def _confidence_metrics(arm, cfg: ScenarioConfig, runs: dict) -> dict:
     return out
 
 
+def _missing_folders(out: Path) -> list[Path]:
+    """``out`` and its missing parents, innermost first: what making ``out`` would create."""
+    missing: list[Path] = []
+    p = out.absolute()
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    return missing
+
+
+def _remove_if_empty(folders: list[Path]) -> None:
+    """Remove the folders (innermost first) that are still empty: nothing written is lost."""
+    for d in folders:
+        try:
+            d.rmdir()
+        except OSError:
+            return  # not empty (or gone): its parents are not empty either
+
+
 def run_and_save(
     cfg: ScenarioConfig,
     out: str | Path,
@@ -86,15 +106,37 @@ def run_and_save(
     Returns:
         The metrics.
 
+    The scenario, the arm and ``out`` are checked before the output folder is made (missing
+    parent folders included); where the run then refuses (a non-finite ``force``, a missing
+    ``swivel_model`` file, ...) or fails, the folders this call made are removed again if they
+    are still empty.
+
     Raises:
+        InvalidInputError: ``cfg`` is not a :class:`ScenarioConfig` or names an unknown
+            scenario; ``out`` is not a file name, is an existing file, or lies under a file or
+            in a folder that cannot be written (``Expected the parent folder of out 'f.txt/o'
+            to exist, got no folder 'f.txt'``); and what :func:`run_scenario` refuses.
         RobotModelError: ``arm`` is not a 7-DoF arm (as :func:`run_scenario`).
     """
+    if not isinstance(cfg, ScenarioConfig):
+        raise InvalidInputError(f"Expected cfg as a ScenarioConfig, got {type(cfg).__name__}")
+    if cfg.name not in SCENARIOS:
+        raise InvalidInputError(f"Expected scenario in {SCENARIOS}, got {cfg.name!r}")
+    out = as_path(out, "out")
     if arm is None:
         arm = load_kuka_lwr4()
     check_arm(arm, cfg.name)  # before the output folder is made
+    made = _missing_folders(out)
+    out = check_output_dir(out, "out", parents=True)
+    try:
+        return _run_and_save(cfg, out, viewer, html, arm)
+    except BaseException:  # a refusal, a bug or Ctrl-C: no empty folder of ours left behind
+        _remove_if_empty(made)
+        raise
+
+
+def _run_and_save(cfg: ScenarioConfig, out: Path, viewer: bool, html: bool, arm) -> dict:
     name = arm.name
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     result = run_scenario(arm, cfg)
     metrics = dict(result.metrics)
     metrics.update(_confidence_metrics(arm, cfg, result.runs))
