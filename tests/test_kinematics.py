@@ -309,3 +309,122 @@ def test_lwr4_home_is_the_scenario_pose():
     np.testing.assert_allclose(oMh.translation, LWR4_HOME_POSE[0], atol=1e-12)
     np.testing.assert_allclose(oMh.rotation, LWR4_HOME_POSE[1], atol=1e-12)
     assert arm.swivel(arm.home) == pytest.approx(LWR4_HOME_PSI, abs=1e-12)
+
+
+def _act_points_and_swivel(arm, q):
+    """S, E, W as pinocchio places them (``oMi[j].act(offset)``) and psi, J_psi from them."""
+    from humanlike.kinematics.arm import swivel_jacobian_kernel
+
+    m = arm.model
+    d = m.createData()
+    J = pin.computeJointJacobians(m, d, q)
+    pairs = zip(arm.point_joints, arm.point_offsets, strict=True)
+    pts = [np.array(d.oMi[j].act(o)) for j, o in pairs]
+    jac = np.empty(7)
+    psi, _ = swivel_jacobian_kernel(J, *pts, arm.swivel_reference, *arm.point_columns, jac)
+    return pts, psi, jac
+
+
+def _offset_arms():
+    lwr = humanlike.load_robot("kuka_lwr4")
+    panda = humanlike.load_robot("panda")
+    with_offsets = humanlike.load_robot(
+        urdf=panda.urdf_path,
+        shoulder=("panda_joint2", (0.013, 0.05, -0.021)),
+        elbow=("panda_link4", (0.03, -0.02, 0.011)),
+        wrist=("panda_joint6", (0.088, 0.001, -0.003)),
+        hand="panda_hand_tcp",
+        home=panda.home,
+    )
+    # a model that has frames of these names already (the LWR4's, at the joint origins): the
+    # points are then not those frames
+    from humanlike.kinematics import Arm
+
+    taken = Arm(
+        "lwr4_offsets",
+        lwr.model.copy(),
+        shoulder=("lwr_a2", (0.0, 0.05, 0.0)),
+        elbow=("lwr_a4", (0.01, 0.0, 0.02)),
+        wrist="lwr_a6",
+        hand_frame=lwr.hand_frame,
+        home=lwr.home,
+    )
+    return {"joints": lwr, "frames": with_offsets, "act": taken}
+
+
+def test_points_and_swivel_are_pinocchios_placements_bit_for_bit(rng):
+    # Arm reads S, E, W from the joint placements (zero offsets), from its own point frames
+    # (offsets) or places them itself (the names taken): the same numbers as SE3.act each way,
+    # also after another data is assigned
+    for source, arm in _offset_arms().items():
+        assert arm._point_source == source
+        for k in range(40):
+            if k == 20:
+                arm.data = arm.model.createData()
+            q = arm.random_configuration(rng)
+            pts, psi, jac = _act_points_and_swivel(arm, q)
+            for got, want in zip(arm.centres(q), pts, strict=True):
+                np.testing.assert_array_equal(got, want)
+            psi_arm, jac_arm = arm.swivel_and_jacobian(q)
+            assert psi_arm == psi
+            np.testing.assert_array_equal(jac_arm, jac)
+    # the frames' placements are the points (the offsets are in the frames)
+    arm = _offset_arms()["frames"]
+    q = arm.random_configuration(rng)
+    for frame, point in zip(arm.frames[:3], arm.centres(q), strict=True):
+        np.testing.assert_array_equal(arm.frame_placement(q, frame).translation, point)
+
+
+def test_centres_are_fresh_arrays(rng):
+    arm = humanlike.load_robot("kuka_lwr4")
+    q = arm.random_configuration(rng)
+    S, E, W = arm.centres(q)
+    keep = (S.copy(), E.copy(), W.copy())
+    arm.swivel_and_jacobian(arm.home)
+    arm.centres(arm.home)
+    np.testing.assert_array_equal((S, E, W), keep)
+    S[:] = 7.0
+    np.testing.assert_array_equal(arm.centres(q)[0], keep[0])
+
+
+def test_as_pose_of_an_se3_is_check_pose_of_it(rng):
+    from humanlike._checks import check_pose
+    from humanlike.kinematics import as_pose
+
+    arm = humanlike.load_robot("kuka_lwr4")
+    T = arm.fk(arm.random_configuration(rng))
+    R, p = as_pose(T)
+    R0, p0 = check_pose(T, "hand_pose")
+    np.testing.assert_array_equal(R, R0)
+    np.testing.assert_array_equal(p, p0)
+    R[0, 0] = 5.0  # a copy, not the pose's own memory
+    p[0] = 5.0
+    assert T.rotation[0, 0] != 5.0 and T.translation[0] != 5.0
+    # an SE3 holds any matrix and NaN: refused with check_pose's messages
+    bad = [
+        (pin.SE3(np.diag([1.0, 1.0, -1.0]), np.zeros(3)), "rotation block of hand_pose"),
+        (pin.SE3(np.eye(3), np.array([np.nan, 0.0, 0.0])), "hand_pose to be finite"),
+    ]
+    for pose, message in bad:
+        with pytest.raises(InvalidInputError, match=re.escape(message)):
+            as_pose(pose)
+        with pytest.raises(InvalidInputError, match=re.escape(message)):
+            arm.ik(pose, 0.3)
+
+
+def test_check_seed_bounds_are_the_ranges_widened_by_2_pi(rng):
+    arm = humanlike.load_robot("kuka_lwr4")
+    arm.lower, arm.upper = arm.lower.copy(), arm.upper.copy()
+    arm.lower[1], arm.upper[4] = -np.inf, np.inf  # no limit there: |seed| up to 1e6 rad
+    lo = np.where(np.isfinite(arm.lower), arm.lower - 2 * np.pi, -1e6)
+    hi = np.where(np.isfinite(arm.upper), arm.upper + 2 * np.pi, 1e6)
+    for _ in range(300):
+        seed = rng.uniform(lo - 1.0, hi + 1.0)
+        seed[1] = rng.choice([-1e6 - 1.0, -1e6, 0.0])
+        seed[4] = rng.choice([1e6, 1e6 + 1.0, 0.0])
+        out = np.flatnonzero((seed < lo) | (seed > hi))
+        if out.size:
+            with pytest.raises(InvalidInputError, match=f"got joint {out[0] + 1} = "):
+                arm.check_seed(seed)
+        else:
+            assert arm.check_seed(seed) is seed

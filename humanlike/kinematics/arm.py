@@ -16,15 +16,16 @@ distances at ``home``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import check_pose, check_scalar, check_vector
+from humanlike._checks import _is_finite_rotation, check_pose, check_scalar, check_vector
 from humanlike._jit import kernel
 from humanlike.exceptions import (
     DegenerateGeometryError,
@@ -64,6 +65,14 @@ def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
             (:func:`humanlike._checks.check_pose`), or another bottom row:
             ``Expected the bottom row of hand_pose to be (0, 0, 0, 1), got [1. 0. 0. 1.]``.
     """
+    if type(hand_pose) is pin.SE3:
+        # the IK's usual input: a pinocchio.SE3 keeps only R and p, so the bottom row of its
+        # (fresh) homogeneous matrix is exactly (0, 0, 0, 1); the finite-rotation test is
+        # check_pose's own, which gives the messages where it fails
+        T = cast(pin.SE3, hand_pose).homogeneous
+        R, p = T[:3, :3], T[:3, 3]
+        if _is_finite_rotation(R, p):
+            return R, p
     return check_pose(hand_pose, name)
 
 
@@ -120,6 +129,76 @@ def swivel_jacobian_kernel(J, shoulder, elbow, wrist, reference, n_s, n_e, n_w, 
     return psi, cond
 
 
+@kernel
+def _points_swivel_kernel(J, placements, ints, reference, jac):
+    """Psi and its conditioning of the points that ``placements`` holds; J_psi into ``jac``.
+
+    ``placements`` (n, 12): pinocchio placements, one row each, the rotation column-major (9)
+    then the translation (3) (:func:`_placements_view`); ``ints``: the rows of S, E, W, then
+    ``n_s, n_e, n_w`` (:func:`swivel_jacobian_kernel`).
+    """
+    S = placements[ints[0], 9:]
+    E = placements[ints[1], 9:]
+    W = placements[ints[2], 9:]
+    return swivel_jacobian_kernel(J, S, E, W, reference, ints[3], ints[4], ints[5], jac)
+
+
+@kernel
+def _first_seed_outside(q, lower, upper, margin, big) -> int:
+    """Index of the first ``q[i]`` outside ``[lower[i] - margin, upper[i] + margin]`` (a limit
+    that is not finite: ``-big`` or ``big``), -1 where there is none.
+    """
+    for i in range(q.shape[0]):
+        lo = lower[i] - margin if math.isfinite(lower[i]) else -big
+        hi = upper[i] + margin if math.isfinite(upper[i]) else big
+        if q[i] < lo or q[i] > hi:
+            return i
+    return -1
+
+
+def _placements_view(placements) -> NDArray[np.float64] | None:
+    """A live view ``(n, 12)`` of pinocchio's ``data.oMi`` or ``data.oMf`` (passed as
+    ``placements``): per placement the rotation column-major (9), then the translation (3) [m];
+    None where this pinocchio build lays them out otherwise.
+
+    Pinocchio keeps each as one contiguous vector of SE3 (12 doubles each, evenly spaced),
+    allocated once with the data, so one strided view follows every ``forwardKinematics``,
+    ``computeJointJacobians`` or ``updateFramePlacements`` on that data. The view does not keep
+    the data alive: hold both. The layout is checked here (addresses and strides), and the view
+    compared with the placements held now (nothing is changed).
+    """
+    n = len(placements)
+    rot = [placements[j].rotation for j in range(n)]
+    addr = [r.__array_interface__["data"][0] for r in rot]
+    step = addr[1] - addr[0] if n > 1 else 96
+    trans_at = placements[0].translation.__array_interface__["data"][0] - addr[0]
+    layout_ok = (
+        all(a1 - a0 == step for a0, a1 in zip(addr, addr[1:], strict=False))
+        and rot[0].strides == (8, 24)
+        and trans_at == 72
+        and step % 8 == 0
+        and step >= 96
+    )
+    if not layout_ok:
+        return None
+    view = np.lib.stride_tricks.as_strided(rot[0], shape=(n, 12), strides=(step, 8))
+    same = all(
+        np.array_equal(view[j, :9].reshape(3, 3, order="F"), placements[j].rotation)
+        and np.array_equal(view[j, 9:], placements[j].translation)
+        for j in range(n)
+    )
+    return view if same else None
+
+
+def _copied_placements(placements) -> NDArray[np.float64]:
+    """The placements laid out as :func:`_placements_view`, copied (the fallback)."""
+    out = np.empty((len(placements), 12))
+    for j in range(out.shape[0]):
+        out[j, :9] = placements[j].rotation.ravel(order="F")
+        out[j, 9:] = placements[j].translation
+    return out
+
+
 def _wrap(a: float) -> float:
     return float((a + np.pi) % (2.0 * np.pi) - np.pi)
 
@@ -150,7 +229,8 @@ class Arm(Robot):
         swivel_reference: Unit reference vector of psi.
         home: Home configuration [rad], shape ``(7,)``.
         point_joints: Parent joint index of S, E, W (pinocchio joint ids).
-        point_offsets: Offsets of S, E, W in their parent joint frames [m], shape ``(3, 3)``.
+        point_offsets: Offsets of S, E, W in their parent joint frames [m], shape ``(3, 3)``
+            (read-only).
         point_columns: Number of leading velocity columns that move S, E, W (0 for S: a shoulder
             fixed in the base).
 
@@ -216,10 +296,15 @@ class Arm(Robot):
         self._hand_id = self.frame_id(hand_frame)
         self.point_joints = tuple(joints)
         self.point_offsets = np.array([off for _, off in resolved], dtype=float)
+        self.point_offsets.setflags(write=False)  # fixed: the points are read as set here
         cols = [int(model.joints[j].idx_v) + 1 for j in joints]
         if self._shoulder_is_fixed():
             cols[0] = 0
         self.point_columns = tuple(cols)
+        self._point_source, rows = self._point_rows()
+        self._point_ints = np.array([*rows, *cols], dtype=np.int64)  # the kernel's ids
+        self._point_rows_sew = self._point_ints[:3]
+        self._views: tuple[pin.Data, NDArray[np.float64] | None] | None = None
         ref = check_vector(swivel_reference, 3, "swivel_reference", owner=name)
         if not np.linalg.norm(ref) > 1e-12:
             raise InvalidInputError(
@@ -257,6 +342,26 @@ class Arm(Robot):
             c = np.cross(w, v) / (w @ w)  # a point of the axis (v = -w x c at the root origin)
             x = c + w * ((W - c) @ w) / (w @ w)
         return np.array(oMh.actInv(x)), float(np.linalg.norm(x - W))
+
+    def _point_rows(self) -> tuple[str, list[int]]:
+        """Where :meth:`_points` reads S, E, W: ``("joints", joint ids)`` where every offset is
+        zero (the points are joint origins), ``("frames", frame ids)`` where the points' frames
+        are the arm's own (the placement pinocchio gives each is ``oMi[j].act(offset)``,
+        bit for bit), else ``("act", [0, 1, 2])`` (the frames were in the model already,
+        elsewhere: the placements are computed per call).
+        """
+        joints = list(self.point_joints)
+        if not np.any(self.point_offsets):
+            return "joints", joints
+        ids = [self.frame_id(f) for f in POINT_FRAMES]
+        for fid, jid, off in zip(ids, joints, self.point_offsets, strict=True):
+            f = self.model.frames[fid]
+            placed = np.array_equal(f.placement.rotation, np.eye(3)) and np.array_equal(
+                f.placement.translation, off
+            )
+            if f.parentJoint != jid or not placed:
+                return "act", [0, 1, 2]
+        return "frames", ids
 
     def _shoulder_is_fixed(self) -> bool:
         """Whether S keeps its place in the base frame for every configuration (sampled)."""
@@ -308,10 +413,30 @@ class Arm(Robot):
         return self._shoulder0.copy()
 
     # ------------------------------------------------------------------ kinematics
+    def _placements(self) -> NDArray[np.float64]:
+        """The placements of S, E, W's rows (:meth:`_point_rows`) in ``self.data``, laid out
+        as :func:`_placements_view`, after forward kinematics on it (frames updated here).
+        """
+        d = self.data
+        if self._point_source == "frames":
+            pin.updateFramePlacements(self.model, d)
+            table = d.oMf
+        elif self._point_source == "joints":
+            table = d.oMi
+        else:
+            out = np.zeros((3, 12))
+            pairs = zip(self.point_joints, self.point_offsets, strict=True)
+            for r, (j, off) in enumerate(pairs):
+                out[r, 9:] = d.oMi[j].act(off)
+            return out
+        views = self._views
+        if views is None or views[0] is not d:  # first use, or another data assigned
+            views = self._views = (d, _placements_view(table))
+        return _copied_placements(table) if views[1] is None else views[1]
+
     def _points(self) -> tuple[NDArray, NDArray, NDArray]:
-        oMi = self.data.oMi
-        pairs = zip(self.point_joints, self.point_offsets, strict=True)
-        S, E, W = (np.array(oMi[j].act(off)) for j, off in pairs)
+        """S, E, W [m] (fresh arrays) after forward kinematics on ``self.data``."""
+        S, E, W = self._placements()[self._point_rows_sew, 9:]  # a fresh (3, 3) array
         return S, E, W
 
     def centres(self, q: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
@@ -350,12 +475,12 @@ class Arm(Robot):
         Raises:
             DegenerateGeometryError: psi is undefined at ``q``.
         """
-        m, d = self.model, self.data
-        J = pin.computeJointJacobians(m, d, q)  # (6, 7): [v at the root origin; omega]
-        S, E, W = self._points()
+        m = self.model
+        J = pin.computeJointJacobians(m, self.data, q)  # (6, 7): [v at the root origin; omega]
         jac = np.empty(m.nv)
-        n_s, n_e, n_w = self.point_columns
-        psi, cond = swivel_jacobian_kernel(J, S, E, W, self.swivel_reference, n_s, n_e, n_w, jac)
+        psi, cond = _points_swivel_kernel(
+            J, self._placements(), self._point_ints, self.swivel_reference, jac
+        )
         check_swivel_conditioning(cond)
         return float(psi), jac
 
@@ -373,11 +498,8 @@ class Arm(Robot):
                 got joint 1 = 1e+200``.
         """
         q = self.check_q(q_seed, name)
-        lo = np.where(np.isfinite(self.lower), self.lower - _SEED_MARGIN, -_SEED_MAX)
-        hi = np.where(np.isfinite(self.upper), self.upper + _SEED_MARGIN, _SEED_MAX)
-        out = np.flatnonzero((q < lo) | (q > hi))
-        if out.size:
-            i = int(out[0])
+        i = _first_seed_outside(q, self.lower, self.upper, _SEED_MARGIN, _SEED_MAX)
+        if i >= 0:
             raise InvalidInputError(
                 f"Expected {name} within the joint ranges widened by 2 pi [rad] for "
                 f"{self.name}, got joint {i + 1} = {q[i]:.6g}"
