@@ -21,6 +21,7 @@ import json
 import warnings
 from pathlib import Path
 
+from humanlike._io import check_output_dir, remove_created_empty_dirs
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 from humanlike.exceptions import HumanlikeError
@@ -51,6 +52,10 @@ def main() -> None:
         teleop_mount=args.mount,
         swivel_model="recorded",  # position-only recordings: the 6-D human model cannot serve
     )
+    try:  # before the work, as humanlike simulate does (run_and_save would name it 'out')
+        check_output_dir(args.out, "--out", parents=True)
+    except HumanlikeError as exc:
+        ap.error(f"--out: {str(exc)[0].lower()}{str(exc)[1:]}")
     if args.learned:
         from humanlike.datasets import load_demonstrations
         from humanlike.learning import fit_swivel
@@ -60,17 +65,13 @@ def main() -> None:
             folder = load_demonstrations(args.data.parent, side=args.side)
         train = [d for d in folder if Path(d.source).resolve() != args.data.resolve()]
         model = fit_swivel(train, "dcnn", use_orientation=False, seed=0)
-        args.out.mkdir(parents=True, exist_ok=True)
         cfg.swivel_model = str(model.save(args.out / "dcnn_position_only.safetensors"))
         print(f"fitted a position-only DCNN on {len(train)} other recordings")
     try:
         metrics = run_and_save(cfg, args.out, html=args.html)
     except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
+        remove_created_empty_dirs()  # the --out folder made above, while still empty
         ap.error(" ".join(str(exc).split()))
-    except OSError as exc:  # run_and_save makes --out first
-        ap.error(
-            f"--out: expected a folder that can be written, got {str(args.out)!r} ({exc.strerror})"
-        )
     keys = [
         "demonstration",
         "psi_hat_source",
