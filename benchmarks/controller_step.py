@@ -93,6 +93,10 @@ def main() -> None:
         ap.error(f"--fit-epochs: expected a positive number of epochs, got {args.fit_epochs}")
     if args.solver not in available_solvers():
         ap.error(f"--solver: expected one of {available_solvers()}, got {args.solver!r}")
+    try:  # a bad --robot is refused first, pink installed or not
+        arm = humanlike.load_robot(args.robot)
+    except humanlike.HumanlikeError as exc:
+        ap.error(" ".join(str(exc).split()))
     try:
         import pink
         from pink.tasks import FrameTask, PostureTask
@@ -102,8 +106,7 @@ def main() -> None:
             "pip install -e '.[bench]'"
         ) from None
 
-    try:  # a bad --robot or --swivel-model is refused here, before any timing
-        arm = humanlike.load_robot(args.robot)
+    try:  # a bad --swivel-model is refused here, before any timing
         if args.robot == "kuka_lwr4":  # the pose of the numbers in docs/control.md
             p0, R0 = nominal_pose()
             q0 = arm.ik(pin.SE3(R0, p0), 1.25)
