@@ -39,6 +39,7 @@ __all__ = [
     "forget_created_dirs",
     "make_output_file",
     "memory_bytes",
+    "output_dir",
     "remove_created_empty_dirs",
 ]
 
@@ -167,6 +168,17 @@ def check_output_dir(path: str | Path, name: str = "--out", *, parents: bool = F
     return p
 
 
+def _remove_created_since(start: int) -> list[Path]:
+    """Remove the folders created after the first ``start`` that are still empty; forget them."""
+    removed = []
+    for d in reversed(_CREATED_DIRS[start:]):
+        with contextlib.suppress(OSError):
+            d.rmdir()
+            removed.append(d)
+    del _CREATED_DIRS[start:]
+    return removed
+
+
 def remove_created_empty_dirs() -> list[Path]:
     """Remove the folders :func:`check_output_dir` created that are still empty; forget all.
 
@@ -176,13 +188,23 @@ def remove_created_empty_dirs() -> list[Path]:
     Returns:
         The folders removed.
     """
-    removed = []
-    for d in reversed(_CREATED_DIRS):
-        with contextlib.suppress(OSError):
-            d.rmdir()
-            removed.append(d)
-    _CREATED_DIRS.clear()
-    return removed
+    return _remove_created_since(0)
+
+
+@contextlib.contextmanager
+def output_dir(path: str | Path, name: str = "--out", *, parents: bool = False) -> Iterator[Path]:
+    """:func:`check_output_dir` for a block of work: where the block raises (a refusal found
+    later, a bug, Ctrl-C), the folders created since it began are removed again while they are
+    still empty, innermost first, and the exception goes on. For a library function that checks
+    its own output folder (``run_and_save``); the CLI does the same for every verb.
+    """
+    start = len(_CREATED_DIRS)
+    p = check_output_dir(path, name, parents=parents)
+    try:
+        yield p
+    except BaseException:
+        _remove_created_since(start)
+        raise
 
 
 def forget_created_dirs() -> None:

@@ -18,6 +18,7 @@ from humanlike._io import (
     check_output_file,
     check_regular_file,
     forget_created_dirs,
+    output_dir,
     remove_created_empty_dirs,
 )
 from humanlike.exceptions import DataFormatError, InvalidInputError
@@ -101,6 +102,25 @@ def test_only_the_created_folders_that_stay_empty_are_removed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept", "used"]
     assert (used / "report.md").read_text() == "x"
     assert remove_created_empty_dirs() == []  # forgotten after one clean-up
+
+
+def test_output_dir_removes_only_its_own_empty_folders_when_the_block_fails(tmp_path):
+    forget_created_dirs()
+    earlier = check_output_dir(tmp_path / "earlier")  # made before the block: the CLI's to clean
+    with pytest.raises(RuntimeError, match="refused later"):
+        with output_dir(tmp_path / "a" / "b", "out", parents=True) as out:
+            assert out.is_dir()
+            raise RuntimeError("refused later")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["earlier"]
+    with pytest.raises(RuntimeError):
+        with output_dir(tmp_path / "kept") as out:
+            (out / "partial.json").write_text("{}")  # written: never removed
+            raise RuntimeError
+    assert (tmp_path / "kept" / "partial.json").exists()
+    with output_dir(tmp_path / "done") as out:  # a block that succeeds keeps its folder
+        pass
+    assert out.is_dir()
+    assert remove_created_empty_dirs() == [(tmp_path / "done").absolute(), earlier.absolute()]
 
 
 def test_check_output_file(tmp_path):

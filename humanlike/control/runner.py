@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from humanlike._io import as_path, atomic_write_text, check_output_dir
+from humanlike._io import as_path, atomic_write_text, output_dir
 from humanlike.control.plots import plot_comparison, plot_run
 from humanlike.control.scenarios import SCENARIOS, ScenarioConfig, check_arm, run_scenario
 from humanlike.control.teleop import teleop_trajectory
@@ -62,25 +62,6 @@ def _confidence_metrics(arm, cfg: ScenarioConfig, runs: dict) -> dict:
     return out
 
 
-def _missing_folders(out: Path) -> list[Path]:
-    """``out`` and its missing parents, innermost first: what making ``out`` would create."""
-    missing: list[Path] = []
-    p = out.absolute()
-    while not p.exists() and p != p.parent:
-        missing.append(p)
-        p = p.parent
-    return missing
-
-
-def _remove_if_empty(folders: list[Path]) -> None:
-    """Remove the folders (innermost first) that are still empty: nothing written is lost."""
-    for d in folders:
-        try:
-            d.rmdir()
-        except OSError:
-            return  # not empty (or gone): its parents are not empty either
-
-
 def run_and_save(
     cfg: ScenarioConfig,
     out: str | Path,
@@ -126,13 +107,8 @@ def run_and_save(
     if arm is None:
         arm = load_kuka_lwr4()
     check_arm(arm, cfg.name)  # before the output folder is made
-    made = _missing_folders(out)
-    out = check_output_dir(out, "out", parents=True)
-    try:
-        return _run_and_save(cfg, out, viewer, html, arm)
-    except BaseException:  # a refusal, a bug or Ctrl-C: no empty folder of ours left behind
-        _remove_if_empty(made)
-        raise
+    with output_dir(out, "out", parents=True) as folder:  # removed again while empty on failure
+        return _run_and_save(cfg, folder, viewer, html, arm)
 
 
 def _run_and_save(cfg: ScenarioConfig, out: Path, viewer: bool, html: bool, arm) -> dict:
