@@ -25,7 +25,12 @@ from numpy.typing import NDArray
 
 from humanlike._jit import kernel
 from humanlike.exceptions import RobotModelError
-from humanlike.kinematics.arm import Arm, swivel_jacobian_kernel
+from humanlike.kinematics.arm import (
+    Arm,
+    copied_placements,
+    placements_view,
+    swivel_jacobian_kernel,
+)
 
 __all__ = ["ArmState", "ArmKinematics"]
 
@@ -174,47 +179,21 @@ class ArmKinematics:
     def _data_views(self):
         """Views into this data's joint placements ``(njoints, 12)`` and joint Jacobians.
 
-        Pinocchio keeps ``oMi`` as one contiguous vector of SE3 (a column-major 3 x 3 rotation,
-        then the translation: 12 doubles, evenly spaced) and ``J`` as one (6, nv) matrix, both
-        allocated once with the data; one strided view of each, taken here, follows every
-        ``computeJointJacobians``: one kernel argument instead of eight. The layout is checked
-        here on one configuration; where it does not hold (another pinocchio build), both
-        are None and :meth:`compute` copies the placements each call instead (slower, same
-        numbers).
+        Pinocchio keeps ``oMi`` as one contiguous vector of SE3 and ``J`` as one (6, nv)
+        matrix, both allocated once with the data; one strided view of each, taken here,
+        follows every ``computeJointJacobians``: one kernel argument instead of eight. The
+        placements' view is :func:`humanlike.kinematics.arm.placements_view`; both are checked
+        here on one configuration. Where they do not hold (another pinocchio build), both are
+        None and :meth:`compute` copies the placements each call instead (slower, same numbers).
         """
         m, d = self.model, self.data
-        rot = [d.oMi[j].rotation for j in range(m.njoints)]
-        addr = [r.__array_interface__["data"][0] for r in rot]
-        step = addr[1] - addr[0] if len(addr) > 1 else 96
-        trans_at = d.oMi[0].translation.__array_interface__["data"][0] - addr[0]
-        layout_ok = (
-            all(a1 - a0 == step for a0, a1 in zip(addr, addr[1:], strict=False))
-            and rot[0].strides == (8, 24)
-            and trans_at == 72
-            and step % 8 == 0
-            and step >= 96
-        )
-        if not layout_ok:
-            return None, None
-        oMi = np.lib.stride_tricks.as_strided(rot[0], shape=(m.njoints, 12), strides=(step, 8))
         J = d.J
         q = pin.integrate(m, pin.neutral(m), 0.1 + 0.05 * np.arange(m.nv))  # nothing special
         J_copy = pin.computeJointJacobians(m, d, q)
-        same = np.array_equal(J, J_copy) and all(
-            np.array_equal(oMi[j, :9].reshape(3, 3, order="F"), d.oMi[j].rotation)
-            and np.array_equal(oMi[j, 9:], d.oMi[j].translation)
-            for j in range(m.njoints)
-        )
-        return (oMi, J) if same else (None, None)
-
-    def _copied_placements(self) -> NDArray[np.float64]:
-        """The joint placements as :meth:`_data_views` lays them out, copied (fallback)."""
-        d = self.data
-        out = np.empty((self.model.njoints, 12))
-        for j in range(out.shape[0]):
-            out[j, :9] = d.oMi[j].rotation.ravel(order="F")
-            out[j, 9:] = d.oMi[j].translation
-        return out
+        oMi = placements_view(d.oMi)  # checked against the placements at q
+        if oMi is None or not np.array_equal(J, J_copy):
+            return None, None
+        return oMi, J
 
     def _new_buffers(self):
         """``(out, S, E, W, p, R, jac, hand)``: the kernel's output array and its views."""
@@ -244,7 +223,7 @@ class ArmKinematics:
         out, S, E, W, p, R, jac, hand = self._buffers if reuse else self._new_buffers()
         oMi = self._oMi
         if oMi is None:
-            oMi = self._copied_placements()
+            oMi = copied_placements(self.data.oMi)
         else:
             J = self._J
         psi, cond = _arm_state_kernel(J, oMi, self._geo, self._ints, out)

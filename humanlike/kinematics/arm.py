@@ -134,7 +134,7 @@ def _points_swivel_kernel(J, placements, ints, reference, jac):
     """Psi and its conditioning of the points that ``placements`` holds; J_psi into ``jac``.
 
     ``placements`` (n, 12): pinocchio placements, one row each, the rotation column-major (9)
-    then the translation (3) (:func:`_placements_view`); ``ints``: the rows of S, E, W, then
+    then the translation (3) (:func:`placements_view`); ``ints``: the rows of S, E, W, then
     ``n_s, n_e, n_w`` (:func:`swivel_jacobian_kernel`).
     """
     S = placements[ints[0], 9:]
@@ -156,10 +156,11 @@ def _first_seed_outside(q, lower, upper, margin, big) -> int:
     return -1
 
 
-def _placements_view(placements) -> NDArray[np.float64] | None:
+def placements_view(placements) -> NDArray[np.float64] | None:
     """A live view ``(n, 12)`` of pinocchio's ``data.oMi`` or ``data.oMf`` (passed as
     ``placements``): per placement the rotation column-major (9), then the translation (3) [m];
-    None where this pinocchio build lays them out otherwise.
+    None where this pinocchio build lays them out otherwise. Shared with
+    :class:`humanlike.control.kinematics.ArmKinematics` (the control loop's ``oMi``).
 
     Pinocchio keeps each as one contiguous vector of SE3 (12 doubles each, evenly spaced),
     allocated once with the data, so one strided view follows every ``forwardKinematics``,
@@ -190,8 +191,8 @@ def _placements_view(placements) -> NDArray[np.float64] | None:
     return view if same else None
 
 
-def _copied_placements(placements) -> NDArray[np.float64]:
-    """The placements laid out as :func:`_placements_view`, copied (the fallback)."""
+def copied_placements(placements) -> NDArray[np.float64]:
+    """The placements laid out as :func:`placements_view`, copied (the fallback)."""
     out = np.empty((len(placements), 12))
     for j in range(out.shape[0]):
         out[j, :9] = placements[j].rotation.ravel(order="F")
@@ -415,7 +416,7 @@ class Arm(Robot):
     # ------------------------------------------------------------------ kinematics
     def _placements(self) -> NDArray[np.float64]:
         """The placements of S, E, W's rows (:meth:`_point_rows`) in ``self.data``, laid out
-        as :func:`_placements_view`, after forward kinematics on it (frames updated here).
+        as :func:`placements_view`, after forward kinematics on it (frames updated here).
         """
         d = self.data
         if self._point_source == "frames":
@@ -431,8 +432,8 @@ class Arm(Robot):
             return out
         views = self._views
         if views is None or views[0] is not d:  # first use, or another data assigned
-            views = self._views = (d, _placements_view(table))
-        return _copied_placements(table) if views[1] is None else views[1]
+            views = self._views = (d, placements_view(table))
+        return copied_placements(table) if views[1] is None else views[1]
 
     def _points(self) -> tuple[NDArray, NDArray, NDArray]:
         """S, E, W [m] (fresh arrays) after forward kinematics on ``self.data``."""
