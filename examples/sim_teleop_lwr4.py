@@ -17,7 +17,7 @@ psi_hat comes, as for ``humanlike simulate --scenario teleop``, from the shipped
 import argparse
 import json
 
-from humanlike._io import check_output_dir, remove_created_empty_dirs
+from humanlike._io import output_dir
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 from humanlike.exceptions import HumanlikeError
@@ -42,14 +42,10 @@ def main() -> None:
         duration=1.0 if args.quick else None,
         swivel_model=args.swivel_model,
     )
-    try:  # before the work, as humanlike simulate does (run_and_save would name it 'out')
-        check_output_dir(args.out, "--out", parents=True)
-    except HumanlikeError as exc:
-        ap.error(f"--out: {str(exc)[0].lower()}{str(exc)[1:]}")
-    try:
-        metrics = run_and_save(cfg, args.out, html=args.html)
-    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
-        remove_created_empty_dirs()  # the --out folder made above, while still empty
+    try:  # --out checked before the work, and removed again while empty if the run refuses
+        with output_dir(args.out, "--out", parents=True) as out:
+            metrics = run_and_save(cfg, out, html=args.html)
+    except HumanlikeError as exc:  # a bad --out, --swivel-model, --force, ...
         ap.error(" ".join(str(exc).split()))
     print(json.dumps(metrics, indent=2))
 

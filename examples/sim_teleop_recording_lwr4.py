@@ -21,12 +21,27 @@ import json
 import warnings
 from pathlib import Path
 
-from humanlike._io import check_output_dir, remove_created_empty_dirs
+from humanlike._io import output_dir
 from humanlike.control.runner import run_and_save
 from humanlike.control.scenarios import ScenarioConfig
 from humanlike.exceptions import HumanlikeError
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "human_assembly"
+
+
+def _fit_position_only(args: argparse.Namespace, out: Path) -> Path:
+    """Fit a position-only DCNN on the folder's other recordings; the saved model's path."""
+    from humanlike.datasets import load_demonstrations
+    from humanlike.learning import fit_swivel
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # dropped rows and unusable arms (skipped)
+        folder = load_demonstrations(args.data.parent, side=args.side)
+    train = [d for d in folder if Path(d.source).resolve() != args.data.resolve()]
+    model = fit_swivel(train, "dcnn", use_orientation=False, seed=0)
+    path = model.save(out / "dcnn_position_only.safetensors")
+    print(f"fitted a position-only DCNN on {len(train)} other recordings")
+    return path
 
 
 def main() -> None:
@@ -52,25 +67,12 @@ def main() -> None:
         teleop_mount=args.mount,
         swivel_model="recorded",  # position-only recordings: the 6-D human model cannot serve
     )
-    try:  # before the work, as humanlike simulate does (run_and_save would name it 'out')
-        check_output_dir(args.out, "--out", parents=True)
-    except HumanlikeError as exc:
-        ap.error(f"--out: {str(exc)[0].lower()}{str(exc)[1:]}")
-    if args.learned:
-        from humanlike.datasets import load_demonstrations
-        from humanlike.learning import fit_swivel
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # dropped rows and unusable arms (skipped)
-            folder = load_demonstrations(args.data.parent, side=args.side)
-        train = [d for d in folder if Path(d.source).resolve() != args.data.resolve()]
-        model = fit_swivel(train, "dcnn", use_orientation=False, seed=0)
-        cfg.swivel_model = str(model.save(args.out / "dcnn_position_only.safetensors"))
-        print(f"fitted a position-only DCNN on {len(train)} other recordings")
-    try:
-        metrics = run_and_save(cfg, args.out, html=args.html)
-    except HumanlikeError as exc:  # a bad --swivel-model, --force, ...
-        remove_created_empty_dirs()  # the --out folder made above, while still empty
+    try:  # --out checked before the work, and removed again while empty if the run refuses
+        with output_dir(args.out, "--out", parents=True) as out:
+            if args.learned:
+                cfg.swivel_model = str(_fit_position_only(args, out))
+            metrics = run_and_save(cfg, out, html=args.html)
+    except HumanlikeError as exc:  # a bad --out, --data, --side, ...
         ap.error(" ".join(str(exc).split()))
     keys = [
         "demonstration",

@@ -221,7 +221,11 @@ BAD_OPTIONS_SLOW = [
     ("examples/sim_teleop_mounts_lwr4.py", ("--duration", "0"), "--duration: expected at least"),
     ("examples/compare_swivel_models.py", ("--quick", "--data", "no/such"), "--data: expected a"),
     ("examples/nav_explore.py", ("--out", f"{__file__}/out"), "--out: expected a folder that can"),
-    ("examples/sim_nullspace_lwr4.py", ("--quick", "--out", f"{__file__}/out"), "--out: expected"),
+    (
+        "examples/sim_nullspace_lwr4.py",
+        ("--quick", "--out", f"{__file__}/out"),
+        "Expected the parent folder of --out",
+    ),
     ("examples/sim_teleop_lwr4.py", ("--quick", "--swivel-model", "nope"), "no such model file"),
 ]
 
