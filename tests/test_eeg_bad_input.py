@@ -277,6 +277,35 @@ def test_loader_refuses_run_numbers_and_two_files_of_one_run(tmp_path):
     )
 
 
+def test_loader_matches_names_in_any_case_and_refuses_two_files_of_one_run(tmp_path):
+    """``s002/s002r08.EDF`` is found like ``S002/S002R08.edf`` (it was skipped: the search was
+    case-sensitive while :func:`parse_name` is not); two spellings of one run are refused.
+    """
+    from humanlike.eeg import find_runs
+    from humanlike.eeg.exceptions import EEGFileError
+
+    (tmp_path / "probe").write_bytes(b"")
+    if (tmp_path / "PROBE").exists():
+        pytest.skip("the file system ignores case: two spellings cannot be made")
+    for p in ("S001/S001R04.edf", "s002/s002r08.EDF", "S002/S002r12.Edf", "S003R03.edf"):
+        (tmp_path / p).parent.mkdir(exist_ok=True)
+        (tmp_path / p).write_bytes(b"")
+    (tmp_path / "s004").mkdir()
+    (tmp_path / "s004" / "notes.EDF").write_bytes(b"")  # not an EEGMMIDB name: skipped
+    assert find_runs(tmp_path) == [
+        tmp_path / p for p in ("S001/S001R04.edf", "s002/s002r08.EDF", "S002/S002r12.Edf",
+                               "S003R03.edf")
+    ]  # fmt: skip
+    assert find_runs(tmp_path, [2], [8]) == [tmp_path / "s002" / "s002r08.EDF"]
+    (tmp_path / "S001" / "s001r04.EDF").write_bytes(b"")
+    with pytest.raises(EEGFileError) as e:
+        find_runs(tmp_path)
+    assert str(e.value) == (
+        f"{tmp_path}: expected one file of S001R04, got two: {tmp_path / 'S001' / 'S001R04.edf'} "
+        f"and {tmp_path / 'S001' / 's001r04.EDF'}; remove one"
+    )
+
+
 def test_loader_refuses_subjects_out_of_range(tmp_path):
     from humanlike.eeg import find_runs, load_runs
 

@@ -36,6 +36,7 @@ from humanlike.exceptions import InvalidInputError
 __all__ = ["EEGRun", "load_run", "find_runs", "load_runs", "parse_name"]
 
 _NAME = re.compile(r"^S(\d{3})R(\d{2})\.edf$", re.IGNORECASE)
+_SUBJECT_DIR = re.compile(r"^S\d{3}$", re.IGNORECASE)
 _EVENT_CODES = ("T0", "T1", "T2")
 
 
@@ -80,7 +81,7 @@ class EEGRun:
 
 
 def parse_name(path: str | Path) -> tuple[int, int]:
-    """``(subject, run)`` from a PhysioNet file name ``S###R##.edf``.
+    """``(subject, run)`` from a PhysioNet file name ``S###R##.edf`` (in any case).
 
     Raises:
         EEGFileError: The name is not of that form.
@@ -255,10 +256,32 @@ def load_run(path: str | Path, sfreq: float = SFREQ) -> EEGRun:
     )
 
 
+def _entries(folder: Path) -> list[Path]:
+    try:
+        return sorted(folder.iterdir())
+    except OSError as exc:
+        raise EEGFileError(f"{folder}: cannot list the folder: {exc}") from exc
+
+
+def _named_files(root: Path) -> list[Path]:
+    """The entries ``S###R##.edf`` of ``root`` and of its subject folders ``S###``, the names
+    matched in any case (``s001/s001r04.EDF`` too), sorted by path.
+    """
+    top = _entries(root)
+    files = [f for f in top if _NAME.match(f.name)]
+    for d in top:
+        if _SUBJECT_DIR.match(d.name) and d.is_dir():
+            files += [f for f in _entries(d) if _NAME.match(f.name)]
+    return sorted(files)
+
+
 def find_runs(
     root: str | Path, subjects: list[int] | None = None, runs: list[int] | None = None
 ) -> list[Path]:
     """The EDF files of ``root`` in the PhysioNet layout, sorted by subject and run.
+
+    Folder and file names are matched in any case (``s001/s001r04.EDF`` as ``S001/S001R04.edf``),
+    as :func:`parse_name` reads them.
 
     Args:
         root: Folder holding ``S###/S###R##.edf`` (or one subject folder ``S###`` itself).
@@ -271,7 +294,8 @@ def find_runs(
         InvalidInputError: ``subjects`` that are not integers in 0..999 (``S###``), ``runs``
             that are not integers in 1..14.
         EEGFileError: Two files of one subject and run (``S001R04.edf`` both in ``root`` and
-            in ``root/S001``): which one is meant is not known.
+            in ``root/S001``, or beside ``s001r04.EDF``): which one is meant is not known; a
+            folder that cannot be listed.
     """
     lo, hi = SUBJECT_RANGE
     if subjects is not None and any(
@@ -287,13 +311,9 @@ def find_runs(
     r = Path(root)
     if not r.is_dir():
         raise EEGFileError(f"{r}: expected a folder of S###/S###R##.edf files, found no folder")
-    files = sorted(set(r.glob("S[0-9][0-9][0-9]/S*R*.edf")) | set(r.glob("S*R*.edf")))
     found: dict[tuple[int, int], Path] = {}
-    for f in files:
-        try:
-            key = parse_name(f)
-        except EEGFileError:
-            continue
+    for f in _named_files(r):
+        key = parse_name(f)
         if key in found:
             raise EEGFileError(
                 f"{r}: expected one file of S{key[0]:03d}R{key[1]:02d}, got two: {found[key]} and "
