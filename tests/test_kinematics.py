@@ -353,6 +353,8 @@ def _offset_arms():
 
 
 def test_points_and_swivel_are_pinocchios_placements_bit_for_bit(rng):
+    from humanlike.swivel.geometry import swivel_scalar
+
     # Arm reads S, E, W from the joint placements (zero offsets), from its own point frames
     # (offsets) or places them itself (the names taken): the same numbers as SE3.act each way,
     # also after another data is assigned
@@ -368,6 +370,9 @@ def test_points_and_swivel_are_pinocchios_placements_bit_for_bit(rng):
             psi_arm, jac_arm = arm.swivel_and_jacobian(q)
             assert psi_arm == psi
             np.testing.assert_array_equal(jac_arm, jac)
+            # psi alone reads the same placements: psi of the placed points, to the bit
+            assert arm.swivel(q) == swivel_scalar(*pts, arm.swivel_reference)
+            assert abs(arm.swivel(q) - psi) < 1e-12
     # the frames' placements are the points (the offsets are in the frames)
     arm = _offset_arms()["frames"]
     q = arm.random_configuration(rng)

@@ -35,10 +35,12 @@ from humanlike.exceptions import (
 )
 from humanlike.kinematics.robot import Robot
 from humanlike.swivel.geometry import (
+    DEFAULT_TOL,
     DOWN,
     check_swivel_conditioning,
+    raise_if_degenerate,
+    swivel_code_kernel,
     swivel_gradient_kernel,
-    swivel_scalar,
 )
 
 __all__ = ["Arm", "ArmFrames", "PointSpec", "as_pose", "swivel_jacobian_kernel"]
@@ -141,6 +143,17 @@ def _points_swivel_kernel(J, placements, ints, reference, jac):
     E = placements[ints[1], 9:]
     W = placements[ints[2], 9:]
     return swivel_jacobian_kernel(J, S, E, W, reference, ints[3], ints[4], ints[5], jac)
+
+
+@kernel
+def _points_swivel_only_kernel(placements, ints, reference, tol):
+    """Psi and its :func:`~humanlike.swivel.geometry.degeneracy_code` of the points that
+    ``placements`` holds (laid out and indexed as in :func:`_points_swivel_kernel`).
+    """
+    S = placements[ints[0], 9:]
+    E = placements[ints[1], 9:]
+    W = placements[ints[2], 9:]
+    return swivel_code_kernel(S, E, W, reference, tol)
 
 
 @kernel
@@ -459,8 +472,13 @@ class Arm(Robot):
             DegenerateGeometryError: Elbow on the shoulder-wrist line, or reference parallel
                 to S-W.
         """
-        S, E, W = self.centres(q)
-        return swivel_scalar(S, E, W, self.swivel_reference)
+        qa = self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, qa)
+        psi, code = _points_swivel_only_kernel(
+            self._placements(), self._point_ints, self.swivel_reference, DEFAULT_TOL
+        )
+        raise_if_degenerate(code)
+        return float(psi)
 
     def swivel_jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """D psi / d q [rad/rad], shape ``(7,)``, analytic (chain rule through S, E, W).

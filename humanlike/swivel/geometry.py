@@ -14,9 +14,10 @@ In closed form, with ``r = E - S``::
 
 The value lies in (-pi, pi]. It is undefined in three cases, all detected (never a silent NaN),
 by one rule (:func:`degeneracy_code`) that every path applies alike: the NumPy
-:func:`swivel_angle`, the scalar :func:`swivel_scalar` (``SRSArm.swivel``) and the compiled
-gradient :func:`swivel_gradient_kernel` (``swivel_gradient``, ``swivel_jacobian``, the control
-loop). With ``L = max(|E - S|, 1 mm)`` and ``tol`` (default :data:`DEFAULT_TOL`, 1e-6)::
+:func:`swivel_angle`, the compiled scalar :func:`swivel_code_kernel` (``swivel_scalar``,
+``SRSArm.swivel``) and the compiled gradient :func:`swivel_gradient_kernel` (``swivel_gradient``,
+``swivel_jacobian``, the control loop). With ``L = max(|E - S|, 1 mm)`` and ``tol`` (default
+:data:`DEFAULT_TOL`, 1e-6)::
 
     wrist on the shoulder:        |W - S|  < tol L
     elbow on the shoulder-wrist line (arm fully stretched or folded):  |u x r| < tol L
@@ -56,6 +57,8 @@ __all__ = [
     "swivel_gradient_kernel",
     "check_swivel_conditioning",
     "degeneracy_code",
+    "raise_if_degenerate",
+    "swivel_code_kernel",
     "swivel_scalar",
 ]
 
@@ -410,27 +413,23 @@ def swivel_gradient_conditioned(
     return float(psi), (a0, a1, a2), (b0, b1, b2), float(cond)
 
 
-def swivel_scalar(
-    shoulder: NDArray[np.float64],
-    elbow: NDArray[np.float64],
-    wrist: NDArray[np.float64],
-    reference: NDArray[np.float64] = DOWN,
-    tol: float = DEFAULT_TOL,
-) -> float:
-    """Psi [rad] of one trusted point triple, in scalar arithmetic (the fast path of
-    ``SRSArm.swivel``); same definition and degeneracy rule (:func:`degeneracy_code`) and
-    errors as :func:`swivel_angle`.
+@kernel
+def swivel_code_kernel(shoulder, elbow, wrist, reference, tol):
+    """Psi [rad] in (-pi, pi] of one point triple (float64 arrays ``(3,)``) and its
+    :func:`degeneracy_code`: ``(psi, 0)`` where psi is defined, ``(0.0, code)`` elsewhere.
+    The arithmetic of :func:`swivel_scalar`, callable from other kernels.
     """
-    sx, sy, sz = shoulder.tolist()
-    ex, ey, ez = elbow.tolist()
-    wx, wy, wz = wrist.tolist()
-    vx, vy, vz = reference.tolist()
-    ax, ay, az = wx - sx, wy - sy, wz - sz
-    rx, ry, rz = ex - sx, ey - sy, ez - sz
+    ax = wrist[0] - shoulder[0]
+    ay = wrist[1] - shoulder[1]
+    az = wrist[2] - shoulder[2]
+    rx = elbow[0] - shoulder[0]
+    ry = elbow[1] - shoulder[1]
+    rz = elbow[2] - shoulder[2]
+    vx, vy, vz = reference[0], reference[1], reference[2]
     la = math.sqrt(ax * ax + ay * ay + az * az)
     lr = math.sqrt(rx * rx + ry * ry + rz * rz)
     if not la > 0.0:
-        _raise_degenerate(WRIST_ON_SHOULDER)
+        return 0.0, WRIST_ON_SHOULDER
     ux, uy, uz = ax / la, ay / la, az / la
     # |u x r| and |u x v| for the degeneracy rule
     px, py, pz = uy * rz - uz * ry, uz * rx - ux * rz, ux * ry - uy * rx
@@ -439,13 +438,39 @@ def swivel_scalar(
         la, lr, math.sqrt(px * px + py * py + pz * pz), math.sqrt(qx * qx + qy * qy + qz * qz), tol
     )
     if code:
-        _raise_degenerate(code)
+        return 0.0, code
     uv = ux * vx + uy * vy + uz * vz
     ur = ux * rx + uy * ry + uz * rz
     y = ux * (vy * rz - vz * ry) + uy * (vz * rx - vx * rz) + uz * (vx * ry - vy * rx)
     x = vx * rx + vy * ry + vz * rz - uv * ur
     psi = math.atan2(y, x)
-    return math.pi if psi <= -math.pi else psi
+    return (math.pi if psi <= -math.pi else psi), 0
+
+
+def raise_if_degenerate(code: int) -> None:
+    """Raise the :func:`swivel_angle` error of a nonzero :func:`degeneracy_code`.
+
+    Raises:
+        DegenerateGeometryError: ``code`` is not 0; the message names the case.
+    """
+    if code:
+        _raise_degenerate(code)
+
+
+def swivel_scalar(
+    shoulder: NDArray[np.float64],
+    elbow: NDArray[np.float64],
+    wrist: NDArray[np.float64],
+    reference: NDArray[np.float64] = DOWN,
+    tol: float = DEFAULT_TOL,
+) -> float:
+    """Psi [rad] of one trusted point triple (float64 arrays ``(3,)``) through
+    :func:`swivel_code_kernel`; same definition and degeneracy rule (:func:`degeneracy_code`)
+    and errors as :func:`swivel_angle`.
+    """
+    psi, code = swivel_code_kernel(shoulder, elbow, wrist, reference, tol)
+    raise_if_degenerate(code)
+    return float(psi)
 
 
 def elbow_on_circle(
