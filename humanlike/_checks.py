@@ -237,13 +237,10 @@ def check_pose(pose: object, name: str) -> tuple[NDArray[np.float64], NDArray[np
         raise InvalidInputError(
             f"Expected the rotation block of {name} to be a rotation matrix (R^T R = I, det = +1)"
         )
-    row = T[3]
-    if not np.all(np.abs(row - _BOTTOM_ROW) <= 1e-9):  # NaN fails too (an SE3's row is exact)
-        raise InvalidInputError(f"Expected the bottom row of {name} to be (0, 0, 0, 1), got {row}")
+    r0, r1, r2, r3 = T[3].tolist()  # scalar compares: NaN fails too (an SE3's row is exact)
+    if not (abs(r0) <= 1e-9 and abs(r1) <= 1e-9 and abs(r2) <= 1e-9 and abs(r3 - 1.0) <= 1e-9):
+        raise InvalidInputError(f"Expected the bottom row of {name} to be (0, 0, 0, 1), got {T[3]}")
     return R, p
-
-
-_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 _ZERO3 = np.zeros(3)
