@@ -12,6 +12,17 @@ from click.testing import CliRunner
 from humanlike.cli import main
 from humanlike.exceptions import DataFormatError, InvalidInputError
 
+_EPOCHS_IGNORED = (
+    "Expected epochs (--epochs) only with a PyTorch decoder ('cnn_lstm', 'eegnet') in decoders "
+    "(--decoders), got epochs 5 with decoders ('csp_lda', 'tangent_space'); it would be "
+    "ignored: leave it out"
+)
+_MIN_CORRECT_IGNORED = (
+    "Expected min_correct_per_min (--min-correct) only while a rule setting is left to choose "
+    "on the training runs, got 1.0 with threshold, dwell, hysteresis and refractory all given; "
+    "it would be ignored: leave it out"
+)
+
 # --- option ranges: click refuses them before the command starts (no --out folder made) ---
 
 
@@ -75,12 +86,12 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
             ["--refractory", "inf"],  # was accepted: one change in the whole run
             "Error: Expected a finite refractory time >= 0 [s], got inf",
         ),
-        # options that would be ignored (they were, silently)
+        # options that would be ignored (they were, silently); the first and the last are
+        # CompareConfig's and EpisodeConfig's own refusals (one message for the API and CLI)
         (
             "compare",
             ["--decoders", "csp_lda,tangent_space", "--epochs", "5"],
-            "Error: --epochs trains cnn_lstm and eegnet, neither of which is in --decoders; it "
-            "would be ignored: leave it out",
+            "Error: " + _EPOCHS_IGNORED,
         ),
         (
             "compare",
@@ -102,9 +113,7 @@ from humanlike.exceptions import DataFormatError, InvalidInputError
                 "--min-correct",
                 "1",
             ],
-            "Error: --min-correct chooses the rule's settings on the training runs, and "
-            "--threshold, --dwell, --hysteresis and --refractory give them all; it would be "
-            "ignored: leave it out",
+            "Error: " + _MIN_CORRECT_IGNORED,
         ),
     ],
 )
@@ -196,6 +205,36 @@ def test_compare_config_refuses_values_out_of_range(options, message):
         setattr(cfg, k, v)
     with pytest.raises(InvalidInputError, match="got"):
         compare("no-such-folder", cfg)
+
+
+def test_configs_refuse_an_option_they_would_ignore():
+    """The refusals of the CLI test above, raised by the configurations themselves."""
+    from humanlike.eeg.compare import CompareConfig, compare
+    from humanlike.eeg.episode import EpisodeConfig, run_episode
+
+    classical = ("csp_lda", "tangent_space")
+    with pytest.raises(InvalidInputError) as e:
+        CompareConfig(decoders=classical, epochs=5)
+    assert str(e.value) == _EPOCHS_IGNORED
+    assert CompareConfig(decoders=("csp_lda", "eegnet"), epochs=5).epochs == 5
+    cfg = CompareConfig(decoders=classical)
+    cfg.epochs = 5  # changed after construction: compare checks again, before any file
+    with pytest.raises(InvalidInputError) as e:
+        compare("no-such-folder", cfg)
+    assert str(e.value) == _EPOCHS_IGNORED
+
+    rule = {"threshold": 0.6, "dwell": 1.0, "hysteresis": 0.0, "refractory": 2.0}
+    with pytest.raises(InvalidInputError) as e:
+        EpisodeConfig(**rule, min_correct_per_min=1.0)
+    assert str(e.value) == _MIN_CORRECT_IGNORED
+    assert EpisodeConfig(**rule).min_correct_per_min is None  # default: nothing to choose
+    three = {k: v for k, v in rule.items() if k != "refractory"}
+    assert EpisodeConfig(**three, min_correct_per_min=1.0).min_correct_per_min == 1.0
+    cfg = EpisodeConfig(**three, min_correct_per_min=1.0)
+    cfg.refractory = 2.0
+    with pytest.raises(InvalidInputError) as e:
+        run_episode("no-such-folder", cfg)
+    assert str(e.value) == _MIN_CORRECT_IGNORED
 
 
 def test_make_decoder_refuses_epochs_and_seed_out_of_range():
@@ -439,6 +478,7 @@ def test_episode_trains_on_the_one_other_imagined_run_there(two_runs):
     res = run_episode(two_runs, cfg)
     assert res["train_runs"] == [8] and res["test_run"] == 12 and res["rule"] == rule
     assert res["selection"] == [] and res["selection_runs"] == []
+    assert res["config"]["min_correct_per_min"] is None  # no selection: no constraint used
     with pytest.raises(InvalidInputError) as e:
         run_episode(two_runs, EpisodeConfig(run=12, decoder="csp_lda", simulate_arm=False))
     assert str(e.value) == (

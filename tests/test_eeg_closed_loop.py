@@ -249,7 +249,11 @@ def test_rule_is_chosen_without_the_held_out_run(synthetic_folder, tmp_path):
     assert a["records"]["stream"].p1.tolist() != b["records"]["stream"].p1.tolist()
     rows = a["selection"]
     assert len(rows) == 10 * 2 * 3 and all(r["dwell"] == 0.5 for r in rows)
-    ok = [r for r in rows if r["correct_per_min"] >= cfg.min_correct_per_min]
+    from humanlike.eeg.episode import MIN_CORRECT_PER_MIN
+
+    assert cfg.min_correct_per_min is None  # the default, recorded as the value used:
+    assert a["config"]["min_correct_per_min"] == MIN_CORRECT_PER_MIN
+    ok = [r for r in rows if r["correct_per_min"] >= MIN_CORRECT_PER_MIN]
     best = min(r["false_per_min"] for r in (ok or rows))
     pick = next(r for r in rows if all(r[k] == a["rule"][k] for k in a["rule"]))
     assert a["selection_feasible"] == bool(ok)

@@ -114,10 +114,6 @@ def compare(
 
     decoders = _parse_names(decoders_text, _DECODER_NAMES, "decoders")
     splits = _parse_names(splits_text, _SPLIT_NAMES, "splits")
-    if _given("epochs") and not {"cnn_lstm", "eegnet"} & set(decoders):
-        _refuse_ignored(
-            "--epochs", "trains cnn_lstm and eegnet", "neither of which is in --decoders"
-        )
     if _given("folds") and not {"grouped_by_trial", "random_windows"} & set(splits):
         _refuse_ignored(
             "--folds",
@@ -192,10 +188,9 @@ def compare(
 @click.option(
     "--min-correct",
     type=click.FloatRange(0),
-    default=2.0,
-    show_default=True,
+    default=None,
     help="The rule's selection on the training runs: fewest false actions/min among the "
-    "settings with at least this many correct actions/min there.",
+    "settings with at least this many correct actions/min there (2).",
 )
 @click.option(
     "--gate",
@@ -234,18 +229,7 @@ def run(
     from humanlike.eeg.episode import EpisodeConfig, run_episode
     from humanlike.eeg.episode_report import write_episode
 
-    if _given("min_correct") and None not in (threshold, dwell, hysteresis, refractory):
-        _refuse_ignored(
-            "--min-correct",
-            "chooses the rule's settings on the training runs",
-            "and --threshold, --dwell, --hysteresis and --refractory give them all",
-        )
-    if html is not None:  # before --out, which is created and may be derived from --html
-        check_output_file(html, "--html")
-    if out is None:
-        out = html.parent / (html.stem + "_files") if html is not None else Path("eeg_episode")
-    check_output_dir(out, "--out")
-    cfg = EpisodeConfig(
+    cfg = EpisodeConfig(  # refuses bad values before any folder is made
         run=int(run),
         decoder=decoder,
         threshold=threshold,
@@ -258,6 +242,11 @@ def run(
         subject=subject,
         seed=seed,
     )
+    if html is not None:  # before --out, which is created and may be derived from --html
+        check_output_file(html, "--html")
+    if out is None:
+        out = html.parent / (html.stem + "_files") if html is not None else Path("eeg_episode")
+    check_output_dir(out, "--out")
     res = run_episode(data, cfg, progress=not no_progress)
     paths = write_episode(res, out, html)
     m, r = res["metrics"], res["rule"]

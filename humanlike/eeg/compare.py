@@ -61,12 +61,14 @@ class CompareConfig:
     Raises:
         InvalidInputError: At construction (and again in :func:`compare`), for an unknown
             decoder or split name, ``folds`` that are not an integer >= 2, ``epochs`` that are
-            not an integer >= 1 (or None), a ``seed`` that is not an integer >= 0, ``jobs``
-            or ``n_boot`` that are not an integer >= 1, a ``subject`` that is not an integer
-            in 0..999 (or None), or ``imagined_runs`` / ``executed_runs`` that are not
-            distinct runs of the imagined (4, 8, 12) / executed (3, 7, 11) left/right task,
-            a ``window``, ``step`` or ``trial_seconds`` that is not a finite number > 0, or a
-            ``band`` or ``notch`` the filters cannot be made of at 160 Hz:
+            not an integer >= 1 (or None), ``epochs`` given without a PyTorch decoder
+            (:data:`TORCH_DECODERS`) in ``decoders`` (it would be ignored), a ``seed`` that is
+            not an integer >= 0, ``jobs`` or ``n_boot`` that are not an integer >= 1, a
+            ``subject`` that is not an integer in 0..999 (or None), or ``imagined_runs`` /
+            ``executed_runs`` that are not distinct runs of the imagined (4, 8, 12) / executed
+            (3, 7, 11) left/right task, a ``window``, ``step`` or ``trial_seconds`` that is not
+            a finite number > 0, or a ``band`` or ``notch`` the filters cannot be made of at
+            160 Hz:
             ``Expected folds an integer >= 2, got 1``.
     """
 
@@ -102,6 +104,12 @@ class CompareConfig:
         check_int(self.folds, "folds", 2)
         if self.epochs is not None:
             check_int(self.epochs, "epochs", 1)
+            if not set(TORCH_DECODERS) & set(self.decoders):
+                raise InvalidInputError(
+                    f"Expected epochs (--epochs) only with a PyTorch decoder {TORCH_DECODERS} "
+                    f"in decoders (--decoders), got epochs {self.epochs} with decoders "
+                    f"{tuple(self.decoders)}; it would be ignored: leave it out"
+                )
         check_int(self.seed, "seed", 0)
         check_int(self.jobs, "jobs", 1)
         check_int(self.n_boot, "n_boot", 1)

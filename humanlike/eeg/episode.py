@@ -59,6 +59,7 @@ __all__ = [
     "THRESHOLDS",
     "RULE_GRID",
     "GATES",
+    "MIN_CORRECT_PER_MIN",
 ]
 
 THRESHOLDS = tuple(round(0.5 + 0.05 * i, 2) for i in range(10))
@@ -77,6 +78,10 @@ GATES = ("cue", "none")
 _RULE_KEYS = ("threshold", "dwell", "hysteresis", "refractory")
 _RULE_DEFAULTS = {"threshold": 0.75, "dwell": 0.5, "hysteresis": 0.1, "refractory": 0.0}
 
+MIN_CORRECT_PER_MIN = 2.0
+"""Correct actions per minute the rule selection asks for by default [1/min] (the cues come at
+7.2 a minute)."""
+
 
 @dataclass
 class EpisodeConfig:
@@ -84,13 +89,17 @@ class EpisodeConfig:
 
     ``threshold``, ``dwell``, ``hysteresis`` and ``refractory`` left at None are chosen on the
     training runs (:func:`select_rule` over :data:`RULE_GRID`); a value given is used as is
-    and the others are chosen with it held fixed.
+    and the others are chosen with it held fixed. The selection keeps settings with at least
+    ``min_correct_per_min`` correct actions per minute there (None:
+    :data:`MIN_CORRECT_PER_MIN`); the results' ``config`` holds the value used (None when all
+    four settings are given and nothing is chosen).
 
     Raises:
         InvalidInputError: At construction (and again in :func:`run_episode`), for a ``run``
             that is not an imagined left/right run (4, 8, 12), a ``duration`` or ``step`` that
             is not a finite number > 0, a ``min_correct_per_min`` that is not a finite number
-            >= 0, a ``seed`` that is not an integer >= 0, a ``subject`` that is not an integer
+            >= 0 (or None) or is given with all four rule settings (it would be ignored), a
+            ``seed`` that is not an integer >= 0, a ``subject`` that is not an integer
             in 0..999, ``epochs`` that are not an integer >= 1, a ``reach_time`` or
             ``object_width`` that is not a finite number > 0, a ``reach_start`` that is not one
             >= 0, an ``object_offset`` that is not 3 finite numbers, or an unknown gate or
@@ -107,7 +116,7 @@ class EpisodeConfig:
     hysteresis: float | None = None  # None: chosen on the training runs
     refractory: float | None = None  # [s]; None: chosen on the training runs
     gate: str = "cue"  # one of GATES
-    min_correct_per_min: float = 2.0  # the selection's constraint (mean over training runs)
+    min_correct_per_min: float | None = None  # selection's constraint; None: MIN_CORRECT_PER_MIN
     step: float = DECISION_STEP_S  # [s] between decisions
     duration: float | None = None  # [s] of the run to stream and simulate (None: all)
     reach_time: float = 3.0  # [s]
@@ -136,7 +145,15 @@ class EpisodeConfig:
         if self.duration is not None:
             check_range(self.duration, "duration", 0.0, None, "[s]", lo_open=True)
         check_range(self.step, "step", 0.0, None, "[s]", lo_open=True)
-        check_range(self.min_correct_per_min, "min_correct_per_min", 0.0, None, "[1/min]")
+        if self.min_correct_per_min is not None:
+            check_range(self.min_correct_per_min, "min_correct_per_min", 0.0, None, "[1/min]")
+            if all(getattr(self, k) is not None for k in _RULE_KEYS):
+                raise InvalidInputError(
+                    f"Expected min_correct_per_min (--min-correct) only while a rule setting is "
+                    f"left to choose on the training runs, got {self.min_correct_per_min} with "
+                    f"threshold, dwell, hysteresis and refractory all given; it would be "
+                    f"ignored: leave it out"
+                )
         check_int(self.seed, "seed", 0)
         if self.subject is not None:
             check_int(self.subject, "subject", *SUBJECT_RANGE)
@@ -197,7 +214,7 @@ def tradeoff(
 def select_rule(
     inner: list[tuple[Stream, tuple, float]],
     gate: str = "cue",
-    min_correct_per_min: float = 2.0,
+    min_correct_per_min: float = MIN_CORRECT_PER_MIN,
     fixed: dict | None = None,
     grid: dict[str, tuple[float, ...]] | None = None,
 ) -> tuple[dict, list[dict]]:
@@ -415,6 +432,7 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
     selection: list[dict] = []
     inner_runs: list[int] = []
     chosen: dict = {**given, "feasible": None}
+    min_correct = None  # the selection's constraint, where there is a selection
     if len(given) < len(_RULE_KEYS):
         if len(train) < 2:
             raise InvalidInputError(
@@ -424,7 +442,10 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
             )
         inner = _inner_streams(train, cfg)
         inner_runs = [r.run for r in train]
-        chosen, selection = select_rule(inner, cfg.gate, cfg.min_correct_per_min, given)
+        min_correct = (
+            MIN_CORRECT_PER_MIN if cfg.min_correct_per_min is None else cfg.min_correct_per_min
+        )
+        chosen, selection = select_rule(inner, cfg.gate, min_correct, given)
     rule = DecisionRule(**{k: chosen[k] for k in _RULE_KEYS})
     w = cut_windows(train)
     decoder = make_decoder(cfg.decoder, seed=cfg.seed, epochs=cfg.epochs).fit(w.X, w.y)
@@ -450,7 +471,7 @@ def _run_episode(root, cfg: EpisodeConfig, progress: bool) -> dict:
         for g in GATES
     }
     out: dict = {
-        "config": asdict(cfg),
+        "config": {**asdict(cfg), "min_correct_per_min": min_correct},  # the value used
         "subject": subject,
         "train_runs": [r.run for r in train],
         "test_run": test.run,
