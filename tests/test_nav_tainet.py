@@ -66,26 +66,31 @@ def test_prepare_scales_and_refuses_bad_images():
 
 def test_confidences_refuse_what_prepare_refuses_with_its_message(net):
     """``TaiNet.confidences`` is public: NaN input is refused as by the checked path, not
-    turned into NaN confidences."""
+    turned into NaN confidences; its messages name the scaled unit it takes."""
     d = np.full((120, 160), 2.0, dtype=np.float32)
     d[3, 3], d[7, 9] = np.nan, np.inf
     with pytest.raises(DepthImageError) as checked:
         prepare(d)
+    assert str(checked.value) == (
+        "Expected a finite depth image [m] (missing pixels are 0), got NaN/inf at 2 pixel(s)"
+    )
     x = torch.full((1, 1, 120, 160), 0.5)
     x[0, 0, 3, 3], x[0, 0, 7, 9] = float("nan"), float("inf")
     with pytest.raises(DepthImageError) as info:
         net.confidences(x)
     assert str(info.value) == (
-        "Expected a finite depth image [m] (missing pixels are 0), got NaN/inf at 2 pixel(s)"
+        "Expected a finite depth image [depth / 4 m] (missing pixels are 0), got NaN/inf at "
+        "2 pixel(s)"
     )
-    assert str(info.value) == str(checked.value)
     with pytest.raises(DepthImageError) as info:
         net.confidences(-x.nan_to_num(0.0, 0.0))
-    assert str(info.value).startswith("Expected depths >= 0 [m] (missing pixels are 0), got ")
+    assert str(info.value).startswith(
+        "Expected depths >= 0 [depth / 4 m] (missing pixels are 0), got "
+    )
     with pytest.raises(DepthImageError) as info:
         net.confidences(torch.zeros(2, 1, 60, 80))
     assert str(info.value) == (
-        "Expected a depth image of shape (n, 120, 160) [m], got shape (2, 1, 60, 80)"
+        "Expected a depth image of shape (n, 120, 160) [depth / 4 m], got shape (2, 1, 60, 80)"
     )
     with pytest.raises(DepthImageError) as info:
         net.confidences(np.zeros((1, 1, 120, 160)))

@@ -398,13 +398,16 @@ def exact_depth_reference(
     return np.where(best <= camera.max_range, best, np.inf)
 
 
-def check_depth_image(img: object, shape: tuple[int, int] = (120, 160), batch: bool = False):
+def check_depth_image(
+    img: object, shape: tuple[int, int] = (120, 160), batch: bool = False, unit: str = "[m]"
+):
     """Validate a depth image (or, with ``batch``, a stack of them) at the public boundary.
 
     Args:
         img: Depth image [m], shape ``shape`` (or ``(n, *shape)`` / ``(n, 1, *shape)``).
         shape: Expected ``(height, width)`` [px].
         batch: Accept a batch.
+        unit: The unit the messages name (``"[m]"``; the scaled network input names its scale).
 
     Returns:
         The image(s) as float32.
@@ -416,21 +419,21 @@ def check_depth_image(img: object, shape: tuple[int, int] = (120, 160), batch: b
     """
     a = np.asarray(img)
     if a.dtype.kind not in "fiu":
-        raise DepthImageError(f"Expected a numeric depth image [m], got dtype {a.dtype}")
+        raise DepthImageError(f"Expected a numeric depth image {unit}, got dtype {a.dtype}")
     want = f"(n, {shape[0]}, {shape[1]})" if batch else f"{shape}"
     ok = a.shape[-2:] == tuple(shape) and (
         a.ndim == 2 and not batch or batch and (a.ndim == 3 or a.ndim == 4 and a.shape[1] == 1)
     )
     if not ok:
-        raise DepthImageError(f"Expected a depth image of shape {want} [m], got shape {a.shape}")
+        raise DepthImageError(f"Expected a depth image of shape {want} {unit}, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise DepthImageError(
-            "Expected a finite depth image [m] (missing pixels are 0), got NaN/inf at "
+            f"Expected a finite depth image {unit} (missing pixels are 0), got NaN/inf at "
             f"{int(np.count_nonzero(~np.isfinite(a)))} pixel(s)"
         )
     if a.size and a.min() < 0:
         raise DepthImageError(
-            "Expected depths >= 0 [m] (missing pixels are 0), got "
+            f"Expected depths >= 0 {unit} (missing pixels are 0), got "
             f"{int(np.count_nonzero(a < 0))} negative pixel(s), the least {float(a.min()):.3g}"
         )
     return a.astype(np.float32, copy=False)

@@ -51,6 +51,7 @@ from humanlike.nav.exceptions import DepthImageError, NavModelFileError
 __all__ = ["TaiNet", "DEPTH_SCALE", "INPUT_SHAPE", "prepare", "save_tainet", "load_tainet"]
 
 DEPTH_SCALE = 4.0  # [m]
+_SCALED_UNIT = f"[depth / {DEPTH_SCALE:g} m]"  # the unit of prepare's output, in messages
 INPUT_SHAPE = (120, 160)  # (height, width) [px]
 _FORMAT = "humanlike.nav.tainet/1"
 
@@ -104,8 +105,8 @@ class TaiNet(nn.Module):
             calibrated: Divide the scores by :attr:`temperature`.
 
         Raises:
-            DepthImageError: Not a tensor; or, with :func:`prepare`'s check and message, the
-                wrong shape, NaN/inf or negative entries.
+            DepthImageError: Not a tensor; or, with :func:`prepare`'s check (its messages in
+                the scaled unit ``[depth / 4 m]``), the wrong shape, NaN/inf or negative entries.
         """
         if not isinstance(x, torch.Tensor):
             raise DepthImageError(
@@ -113,7 +114,8 @@ class TaiNet(nn.Module):
                 f"{type(x).__name__}"
             )
         # prepare's own check, on a view of the tensor (a copy only off the CPU or float32)
-        check_depth_image(x.detach().to("cpu", torch.float32).numpy(), INPUT_SHAPE, batch=True)
+        a = x.detach().to("cpu", torch.float32).numpy()
+        check_depth_image(a, INPUT_SHAPE, batch=True, unit=_SCALED_UNIT)
         z = self.forward(x.reshape(-1, 1, *INPUT_SHAPE))
         if calibrated:
             z = z / self.temperature
