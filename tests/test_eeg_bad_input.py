@@ -402,11 +402,54 @@ def results_json(tmp_path_factory):
         ),
         (
             lambda d: d["results"][0]["folds"][0].update(accuracy="high"),
-            "expected results[0].folds[0].accuracy to be a number or null, got the string 'high'",
+            "expected results[0].folds[0].accuracy to be a finite number or null, got the "
+            "string 'high'",
+        ),
+        # these were read (NaN and Infinity are tokens Python's json reads) and written into
+        # the report as nan, inf, 3.5 trials, S-03, or raised a ValueError in the leak plot
+        (
+            lambda d: d["results"][0].update(fit_seconds=float("nan")),
+            "expected results[0].fit_seconds to be a finite number, got nan",
+        ),
+        (
+            lambda d: d["results"][0]["window"].update(accuracy=float("inf")),
+            "expected results[0].window.accuracy to be a finite number or null, got inf",
+        ),
+        (
+            lambda d: d["config"].update(window=float("-inf")),
+            "expected config.window to be a finite number, got -inf",
+        ),
+        (
+            lambda d: d["data"].update(n_trials=3.5),
+            "expected data.n_trials to be an integer >= 0, got 3.5",
+        ),
+        (
+            lambda d: d["data"].update(subject=-3),
+            "expected data.subject to be an integer in 0..999, got -3",
+        ),
+        (
+            lambda d: d["results"][0]["confusion_trial"][1].__setitem__(0, -2),
+            "expected results[0].confusion_trial[1][0] to be an integer >= 0, got -2",
+        ),
+        (
+            lambda d: d["data"].update(imagined_runs=["4"]),
+            "expected data.imagined_runs[0] to be an integer in 1..14, got the string '4'",
+        ),
+        (
+            lambda d: d["results"][0]["folds"][0].update(fold={}),
+            "expected results[0].folds[0].fold to be a string, got an object",
+        ),
+        (
+            lambda d: d["results"][0].update(folds=[]),
+            "expected results[0].folds to be a non-empty list, got a list of 0",
+        ),
+        (
+            lambda d: d["timing"].update(jobs="2"),
+            "expected timing.jobs to be an integer >= 1, got the string '2'",
         ),
         (
             lambda d: d["data"].update(subject=None),
-            "expected data.subject to be an integer, got null",
+            "expected data.subject to be an integer in 0..999, got null",
         ),
         (lambda d: d.update(timing=[]), "expected timing to be an object, got a list of 0"),
     ],
@@ -427,6 +470,44 @@ def test_report_refuses_a_damaged_results_json_and_writes_nothing(
     res = CliRunner().invoke(main, ["eeg", "report", "--results", str(bad), "--out", str(out)])
     assert res.exit_code == 2 and f"Error: {bad}: {message}" in res.output, res.output
     assert not out.exists()
+
+
+def test_report_refuses_json_too_deep_or_unreadable(tmp_path):
+    """Both were tracebacks (RecursionError, PermissionError), not one error line."""
+    import os
+
+    from humanlike.eeg.report import read_results
+
+    deep = tmp_path / "results.json"
+    deep.write_text("[" * 100_000)
+    with pytest.raises(DataFormatError) as e:
+        read_results(deep)
+    assert str(e.value) == (
+        f"{deep}: expected the JSON written by humanlike eeg compare, got JSON nested too deep "
+        f"to read"
+    )
+    if os.name != "posix" or os.geteuid() == 0:
+        return  # root reads a file without read permission
+    deep.chmod(0)
+    with pytest.raises(DataFormatError) as e:
+        read_results(deep)
+    assert str(e.value) == f"{deep}: cannot read the file: Permission denied"
+
+
+def test_report_draws_an_interval_that_does_not_hold_its_estimate(results_json, tmp_path):
+    """A percentile interval need not hold the estimate (few draws, ``n_boot=1``): the leak
+    plot drew it as error bars and matplotlib refused the negative one (a ValueError).
+    """
+    from humanlike.eeg.report import read_results, write_report
+
+    data = json.loads(results_json.read_text())
+    acc = data["results"][0]["window"]["accuracy"]
+    data["results"][0]["window_ci"]["accuracy"] = [acc + 0.01, acc + 0.02]
+    src = tmp_path / "results.json"
+    src.write_text(json.dumps(data))
+    out = write_report(read_results(src), tmp_path / "out").parent
+    assert (out / "leak.png").stat().st_size > 0
+    assert json.loads((out / "results.json").read_text()) == data
 
 
 def test_report_from_json_with_an_undefined_metric(results_json, tmp_path):

@@ -17,6 +17,7 @@ import numpy as np
 
 from humanlike._io import atomic_write_bytes, atomic_write_text
 from humanlike.eeg.metrics import METRICS
+from humanlike.eeg.runs import SUBJECT_RANGE
 
 __all__ = ["write_report", "read_results", "PAPER_ACCURACY"]
 
@@ -118,19 +119,15 @@ def _plot_leak(results: list[dict]):
         vals, lo, hi = [], [], []
         for d in decoders:
             r = next((x for x in results if x["decoder"] == d and x["split"] == split), None)
-            a = r["window"]["accuracy"] if r else np.nan
             ci = r["window_ci"]["accuracy"] if r else (np.nan, np.nan)
-            vals.append(a)
-            lo.append(a - ci[0])
-            hi.append(ci[1] - a)
-        ax.bar(
-            np.arange(len(decoders)) + j * width,
-            vals,
-            width,
-            yerr=[lo, hi],
-            capsize=3,
-            label=_SPLIT_TEXT.get(split, split),
-        )
+            vals.append(r["window"]["accuracy"] if r else np.nan)
+            lo.append(ci[0])
+            hi.append(ci[1])
+        x = np.arange(len(decoders)) + j * width
+        ax.bar(x, vals, width, label=_SPLIT_TEXT.get(split, split))
+        # the interval from its ends: a percentile interval need not hold the estimate (a
+        # negative error bar, which matplotlib refuses)
+        ax.vlines(x, lo, hi, color="k", lw=1)
     ax.axhline(PAPER_ACCURACY["after"], color="r", lw=1, ls="--", label="paper 93.5 %")
     ax.axhline(0.5, color="k", lw=0.8, ls=":")
     ax.set_xticks(np.arange(len(decoders)) + 0.4 - width / 2, decoders, fontsize=8)
@@ -328,7 +325,7 @@ def _jsonable(x):
     return x
 
 
-_NUMBER = "a number"
+_NUMBER = "a finite number"
 _BLOCK_FIELDS = ("window", "window_ci", "trial", "trial_ci", "n_windows", "n_trials", "folds")
 
 
@@ -363,12 +360,28 @@ def _need(p: Path, obj: object, where: str, keys: tuple[str, ...]) -> dict:
 
 
 def _number(p: Path, x: object, where: str, nullable: bool = False) -> float:
-    """A JSON number (``null`` for a non-finite one where ``nullable``: returned as NaN)."""
+    """A finite JSON number (``null`` for a non-finite one where ``nullable``: returned as NaN;
+    the ``NaN`` and ``Infinity`` that Python's json reads are refused: the comparison writes
+    none).
+    """
     if x is None and nullable:
         return math.nan
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
         _fail(p, where, _NUMBER + (" or null" if nullable else ""), x)
     return float(x)
+
+
+def _integer(p: Path, x: object, where: str, lo: int = 0, hi: int | None = None) -> int:
+    """A JSON integer in ``lo..hi`` (a count, a subject or a run number)."""
+    if isinstance(x, bool) or not isinstance(x, int) or x < lo or (hi is not None and x > hi):
+        _fail(p, where, f"an integer {f'in {lo}..{hi}' if hi is not None else f'>= {lo}'}", x)
+    return x
+
+
+def _runs(p: Path, x: object, where: str) -> None:
+    """A list of run numbers 1..14."""
+    for i, r in enumerate(_list(p, x, where)):
+        _integer(p, r, f"{where}[{i}]", 1, 14)
 
 
 def _list(p: Path, x: object, where: str, n: int | None = None, nonempty: bool = False) -> list:
@@ -391,15 +404,17 @@ def _check_block(p: Path, r: object, where: str, keys: tuple[str, ...]) -> None:
             vals[m] = _number(p, vals[m], f"{where}.{level}.{m}", nullable=True)
             ci = _list(p, cis[m], f"{where}.{level}_ci.{m}", 2)
             cis[m] = [_number(p, c, f"{where}.{level}_ci.{m}[{i}]", True) for i, c in enumerate(ci)]
-        _number(p, row[f"n_{level}s"], f"{where}.n_{level}s")
-    for i, f in enumerate(_list(p, row["folds"], f"{where}.folds")):
+        _integer(p, row[f"n_{level}s"], f"{where}.n_{level}s")
+    for i, f in enumerate(_list(p, row["folds"], f"{where}.folds", nonempty=True)):
         fold = _need(p, f, f"{where}.folds[{i}]", ("fold", "accuracy"))
+        if not isinstance(fold["fold"], str):
+            _fail(p, f"{where}.folds[{i}].fold", "a string", fold["fold"])
         fold["accuracy"] = _number(p, fold["accuracy"], f"{where}.folds[{i}].accuracy", True)
     if "confusion_trial" in keys:
         cm = _list(p, row["confusion_trial"], f"{where}.confusion_trial", 2)
         for i, line in enumerate(cm):
             for j, c in enumerate(_list(p, line, f"{where}.confusion_trial[{i}]", 2)):
-                _number(p, c, f"{where}.confusion_trial[{i}][{j}]")
+                _integer(p, c, f"{where}.confusion_trial[{i}][{j}]")
     if "fit_seconds" in keys:
         _number(p, row["fit_seconds"], f"{where}.fit_seconds")
 
@@ -420,19 +435,18 @@ def _check_results(p: Path, res: object) -> dict:
         _number(p, cfg["notch"], "config.notch")
     for k in ("imagined_runs", "executed_runs"):  # the protocol's runs (older files: absent)
         if k in cfg:
-            _list(p, cfg[k], f"config.{k}")
+            _runs(p, cfg[k], f"config.{k}")
     data = _need(
         p,
         top["data"],
         "data",
         ("subject", "imagined_runs", "executed_runs", "n_trials", "n_windows"),
     )
-    if isinstance(data["subject"], bool) or not isinstance(data["subject"], int):
-        _fail(p, "data.subject", "an integer", data["subject"])
-    _list(p, data["imagined_runs"], "data.imagined_runs")
-    _list(p, data["executed_runs"], "data.executed_runs")
+    _integer(p, data["subject"], "data.subject", *SUBJECT_RANGE)
+    _runs(p, data["imagined_runs"], "data.imagined_runs")
+    _runs(p, data["executed_runs"], "data.executed_runs")
     for k in ("n_trials", "n_windows"):
-        _number(p, data[k], f"data.{k}")
+        _integer(p, data[k], f"data.{k}")
     row_keys = ("decoder", "split", "confusion_trial", "fit_seconds")
     for i, r in enumerate(_list(p, top["results"], "results", nonempty=True)):
         _check_block(p, r, f"results[{i}]", row_keys)
@@ -446,7 +460,12 @@ def _check_results(p: Path, res: object) -> dict:
     )
     for k in ("wall_seconds", "cpu_seconds"):
         _number(p, tm[k], f"timing.{k}")
-    _number(p, tm["cpu_count"], "timing.cpu_count", nullable=True)  # os.cpu_count() may be None
+    if tm["cpu_count"] is not None:  # os.cpu_count() may be None
+        _integer(p, tm["cpu_count"], "timing.cpu_count", 1)
+    if "jobs" in tm:  # older files: absent
+        _integer(p, tm["jobs"], "timing.jobs", 1)
+    if "cpu_scope" in tm and not isinstance(tm["cpu_scope"], str):
+        _fail(p, "timing.cpu_scope", "a string", tm["cpu_scope"])
     for k in ("load_average_start", "load_average_end"):
         _number(p, _list(p, tm[k], f"timing.{k}", nonempty=True)[0], f"timing.{k}[0]")
     return top
@@ -458,10 +477,14 @@ def read_results(path: str | Path) -> dict:
     Metric values and interval ends stored as ``null`` (a NaN in the comparison, such as an
     undefined kappa) come back as NaN, so the report is written as from the comparison.
 
+    Every number the report reads must be finite (``NaN`` and ``Infinity``, which Python's
+    json reads, are refused; the comparison writes ``null``), counts (trials, windows, the
+    confusion matrices), the subject and the run numbers integers in their ranges.
+
     Raises:
-        DataFormatError: Missing, not JSON, or a field the report reads missing or of another
-            type (named, such as ``results[0].window.kappa``): ``results.json: expected
-            results to be a non-empty list, got a list of 0``.
+        DataFormatError: Missing, unreadable, not JSON, or a field the report reads missing or
+            of another type (named, such as ``results[0].window.kappa``): ``results.json:
+            expected results to be a non-empty list, got a list of 0``.
     """
     from humanlike._io import check_regular_file
     from humanlike.exceptions import DataFormatError
@@ -470,9 +493,16 @@ def read_results(path: str | Path) -> dict:
     check_regular_file(p, "results.json of humanlike eeg compare", DataFormatError)
     try:
         res = json.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:  # permissions, an I/O error
+        raise DataFormatError(f"{p}: cannot read the file: {exc.strerror or exc}") from None
     except (ValueError, UnicodeDecodeError):
         raise DataFormatError(
             f"{p}: expected the JSON written by humanlike eeg compare, got invalid JSON"
+        ) from None
+    except RecursionError:  # arrays or objects nested deeper than the parser's stack
+        raise DataFormatError(
+            f"{p}: expected the JSON written by humanlike eeg compare, got JSON nested too "
+            f"deep to read"
         ) from None
     return _check_results(p, res)
 
