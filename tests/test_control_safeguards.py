@@ -206,6 +206,12 @@ def test_an_arm_that_is_not_an_arm_is_refused(bad, message):
             "Expected LimitConfig.secondary_margin below half the smallest joint range of "
             "'kuka_lwr4' (2.094 rad, joint 2) [rad], got 2.5",
         ),
+        (
+            ControllerConfig(limits=LimitConfig(elbow_margin=2.07)),
+            "Expected LimitConfig.elbow_margin below the room between the stretched angle "
+            "-2.393e-08 rad of joint 4 of 'kuka_lwr4' and its nearer limit (less the position "
+            "margin), 2.064 rad, got 2.07",
+        ),
     ],
 )
 def test_gains_and_margins_out_of_range_are_refused(arm, q0, cfg, message):
@@ -295,3 +301,46 @@ def test_simulate_records_the_adaptive_resets_in_its_flags_and_metrics(arm):
     assert int(np.count_nonzero(res.adaptive_reset)) == 1
     assert compute_metrics(res)["adaptive_resets"] == 1
     assert compute_metrics(res)["nan_count"] == 0
+
+
+def test_elbow_stretch_finds_the_straight_arm_angle(arm, panda):
+    from humanlike.control.limits import elbow_stretch
+
+    j, q_s = elbow_stretch(arm)
+    assert j == 3 and abs(q_s) < 1e-6  # the LWR4 is straight at q4 = 0
+    j, q_s = elbow_stretch(panda)
+    q = panda.home.copy()
+    reach = []
+    for x in (q_s - 1e-3, q_s, q_s + 1e-3):
+        q[3] = x
+        S, _, W = panda.centres(q)
+        reach.append(np.linalg.norm(W - S))
+    assert j == 3 and reach[1] >= max(reach[0], reach[2])  # the maximum of |W - S|
+    assert panda.lower[3] < q_s < panda.upper[3]  # inside the Panda's joint-4 range
+    # the human elbow stops at 0, its stretched angle: the range keeps it on one side
+    assert elbow_stretch(humanlike.load_robot("human_right_arm"), 0.03) is None
+
+
+@pytest.mark.parametrize("margin", [0.1, 0.0])
+def test_an_unreachable_target_leaves_the_elbow_bent_on_its_side(arm, q0, margin):
+    """A target 0.5 m beyond reach stretches the arm toward it; the elbow (joint 4, straight
+    at 0) stops elbow_margin short of straight and never changes side, so the elbow branch
+    the arm came with is the one it goes back on. Without the bound it goes nearly straight.
+    """
+    cfg = ControllerConfig(limits=LimitConfig(elbow_margin=margin))
+    ctrl = HumanlikeController(arm, cfg, q0=q0)
+    T = arm.fk(q0)
+    far = pin.SE3(T.rotation, T.translation + np.array([0.5, 0.0, 0.0]))
+    q, v = q0.copy(), np.zeros(7)
+    q4 = []
+    for k in range(3000):
+        out = ctrl.step(q, v, far if k < 2000 else T, psi_hat=-2.0)
+        q, v = out.q_d, out.v_d  # kinematic loop: the arm follows its reference
+        q4.append(q[3])
+    bend = np.sign(q0[3]) * np.array(q4)  # > 0: the side the elbow started on
+    assert abs(q0[3]) > 0.5 and np.all(np.isfinite(bend))
+    if margin > 0:
+        assert bend.min() >= margin - 1e-9
+    else:
+        assert bend.min() < 0.095  # the reach limit alone lets the elbow near straight
+    assert np.linalg.norm(arm.fk(q).translation - T.translation) < 5e-3  # back at the start

@@ -223,15 +223,46 @@ def test_box_pair_equals_two_boxes(arm):
     from humanlike.control.limits import VelocityBox, VelocityBoxPair
 
     cfg = LimitConfig()
-    hard = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3)
-    soft = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3, True)
-    pair = VelocityBoxPair(hard, soft)
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        q = rng.uniform(arm.lower - 0.1, arm.upper + 0.1)
-        v = rng.uniform(-2.0, 2.0, 7)
-        for vp in (None, v):
-            got = pair(q, vp)
-            want = (*hard(q, vp), *soft(q))
-            for a, b in zip(got, want, strict=True):
-                np.testing.assert_array_equal(a, b)
+    for elbow in (None, (3, 0.0)):
+        hard = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3, elbow=elbow)
+        soft = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, 1e-3, True)
+        pair = VelocityBoxPair(hard, soft)
+        rng = np.random.default_rng(0)
+        for k in range(200):
+            q = rng.uniform(arm.lower - 0.1, arm.upper + 0.1)
+            if k % 2:
+                q[3] = rng.uniform(-0.3, 0.3)  # near the stretched elbow
+            v = rng.uniform(-2.0, 2.0, 7)
+            for vp in (None, v):
+                got = pair(q, vp)
+                want = (*hard(q, vp), *soft(q))
+                for a, b in zip(got, want, strict=True):
+                    np.testing.assert_array_equal(a, b)
+
+
+def test_the_hard_box_keeps_the_elbow_off_straight_on_its_side(arm):
+    """With the stretched-elbow bound (joint 4 straight at 0, margin 0.1 rad) a step of the box
+    never ends closer than the margin to 0 from outside, pushes out from inside, and never
+    crosses 0; the other joints keep the plain box."""
+    from humanlike.control.limits import VelocityBox
+
+    cfg, dt = LimitConfig(), 1e-3
+    plain = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, dt)
+    guard = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg, dt, elbow=(3, 0.0))
+    q = 0.5 * (arm.lower + arm.upper)
+    for x in np.linspace(-0.4, 0.4, 81):
+        q[3] = x
+        lb, ub = guard(q)
+        lb0, ub0 = plain(q)
+        np.testing.assert_array_equal(np.delete(lb, 3), np.delete(lb0, 3))
+        np.testing.assert_array_equal(np.delete(ub, 3), np.delete(ub0, 3))
+        assert lb[3] <= ub[3]
+        lo_end, hi_end = x + lb[3] * dt, x + ub[3] * dt  # where one step can take joint 4
+        if x >= 0.0:
+            assert lo_end >= min(x, 0.1) - 1e-12 and lo_end >= 0.0
+            if x < 0.1:
+                assert lb[3] > 0.0  # pushed out of the margin
+        else:
+            assert hi_end <= max(x, -0.1) + 1e-12 and hi_end < 0.0
+            if x > -0.1:
+                assert ub[3] < 0.0

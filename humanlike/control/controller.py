@@ -51,7 +51,7 @@ from humanlike.control.impedance import (
     saturate_kernel,
 )
 from humanlike.control.kinematics import ArmKinematics, ArmState
-from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair
+from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair, elbow_stretch
 from humanlike.control.solvers import DEFAULT_SOLVER
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
@@ -389,6 +389,29 @@ def _check_margins(limits: LimitConfig, arm) -> None:
             )
 
 
+def _elbow_guard(limits: LimitConfig, arm) -> tuple[int, float] | None:
+    """The stretched-elbow bound of the hard box (:func:`elbow_stretch`), None where it is off
+    or cannot apply; refuse an ``elbow_margin`` that leaves no room on a side of the joint.
+    """
+    m_e = limits.elbow_margin
+    if not m_e > 0.0:
+        return None
+    found = elbow_stretch(arm, limits.position_margin)
+    if found is None:
+        return None
+    j, q_s = found
+    room = min(
+        arm.upper[j] - limits.position_margin - q_s, q_s - arm.lower[j] - limits.position_margin
+    )
+    if m_e >= room:
+        raise InvalidInputError(
+            f"Expected LimitConfig.elbow_margin below the room between the stretched angle "
+            f"{q_s:.4g} rad of joint {j + 1} of {arm.name!r} and its nearer limit (less the "
+            f"position margin), {room:.4g} rad, got {m_e!r}"
+        )
+    return j, q_s
+
+
 class HumanlikeController:
     """Outer velocity QP (hand pose > swivel > posture) and inner impedance + adaptive torque.
 
@@ -405,6 +428,10 @@ class HumanlikeController:
             jump; until that step ``q_d`` is ``arm.home``).
 
     Attributes:
+        elbow_stretch: ``(joint index, stretched angle [rad])`` of the elbow that the hard box
+            keeps ``LimitConfig.elbow_margin`` off straight
+            (:func:`~humanlike.control.limits.elbow_stretch`), None where it is off or the
+            joint range already does it.
         swivel_source_failures: Steps in which the swivel source raised or returned a bad
             value, since construction (only the first is logged).
         adaptive_resets: Steps in which the adaptive term reset a joint's weights, since
@@ -414,7 +441,8 @@ class HumanlikeController:
         RobotModelError: ``arm`` is not an :class:`~humanlike.kinematics.Arm`.
         InvalidInputError: A bad ``config`` (a field out of its range; a task or limit gain
             above ``1 / dt``; a ``LimitConfig`` margin of half the smallest joint range or
-            more), a ``swivel_source`` that is not callable, a malformed ``q0``.
+            more, an ``elbow_margin`` with no room between the stretched elbow and a joint
+            limit), a ``swivel_source`` that is not callable, a malformed ``q0``.
     """
 
     swivel_source_failures: int = 0  # per instance, set in __init__ (class level: for the docs)
@@ -473,7 +501,10 @@ class HumanlikeController:
         self.limit = self.impedance.limit
         self._dt = cfg.dt  # [s] the period, read once like every filter constant below
         self._acc_alpha = cfg.dt / (cfg.acceleration_filter + cfg.dt)
-        self._box = VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt)
+        self.elbow_stretch = _elbow_guard(cfg.limits, arm)  # (joint index, q_s [rad]) or None
+        self._box = VelocityBox(
+            arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt, elbow=self.elbow_stretch
+        )
         self._soft_box = (
             VelocityBox(arm.lower, arm.upper, arm.velocity_limit, cfg.limits, cfg.dt, True)
             if cfg.limits.secondary_margin > 0.0

@@ -14,10 +14,20 @@ reference, so that a jump of the target or of psi_hat cannot ask for an impulsiv
 ``M(q) a_d``; from rest the first step's velocity is at most ``a_max dt`` per joint however far
 the target is). Where ``q`` is already beyond a limit the box still contains the motion back
 toward the range (``lb <= ub`` always).
+
+**The stretched elbow.** Where the elbow joint can pass through the angle ``q_s`` at which the
+arm is straight (the LWR4's joint 4 at 0, the Panda's joint 4 near -0.47 rad; found by
+:func:`elbow_stretch`), the hard box also keeps that joint ``elbow_margin`` [rad] from ``q_s``
+on the side it is on, with the same exponential rule (``lb >= k (q_s + m_e - q)`` above
+``q_s``, ``ub <= k (q_s - m_e - q)`` below). Straight, the elbow is a singularity of the hand
+and of psi; an arm driven through it (a target beyond reach) comes out on either elbow
+branch, and on the other branch the same hand path can need a joint beyond its range. At
+0.1 rad the LWR4 gives up 1 mm of its 0.79 m shoulder-wrist reach.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +36,7 @@ from numpy.typing import NDArray
 from humanlike._jit import kernel
 from humanlike.control._bounds import check_fields, check_number
 
-__all__ = ["LimitConfig", "VelocityBox", "VelocityBoxPair", "velocity_box"]
+__all__ = ["LimitConfig", "VelocityBox", "VelocityBoxPair", "elbow_stretch", "velocity_box"]
 
 
 @dataclass
@@ -40,6 +50,8 @@ class LimitConfig:
     # from their limits (a joint-range level right after the hand task; 0 disables it)
     secondary_gain: float = 5.0  # [1/s] rate at which that level pushes a joint out of it
     acceleration_limit: float = 30.0  # [rad/s^2] |v - v_prev| <= a_max dt (0 disables)
+    elbow_margin: float = 0.1  # [rad] the elbow joint kept this far from its stretched angle,
+    # on the side it is on (the hard box; 0 disables; see the module docstring)
 
     def __post_init__(self) -> None:
         """Validate every field (also after ``dataclasses.replace``).
@@ -59,19 +71,74 @@ class LimitConfig:
                 "secondary_margin": lambda x, n: check_number(x, n, "[rad]", low=0.0),
                 "secondary_gain": lambda x, n: check_number(x, n, "[1/s]", low=0.0),
                 "acceleration_limit": lambda x, n: check_number(x, n, "[rad/s^2]", low=0.0),
+                "elbow_margin": lambda x, n: check_number(x, n, "[rad]", low=0.0),
             },
         )
+
+
+def elbow_stretch(arm, margin: float = 0.0) -> tuple[int, float] | None:
+    """The elbow joint of ``arm`` and the angle at which the arm is straight: ``(index, q_s)``.
+
+    The elbow joint is the one joint whose angle alone changes the shoulder-wrist distance
+    ``|W - S|`` at ``arm.home``; ``q_s`` [rad] maximises that distance (a grid over the joint's
+    range, then a golden-section search; 0 on the LWR4 and the human arm, about -0.47 on the
+    Panda). None where no single joint is the elbow, or where ``q_s`` is not more than
+    ``margin`` [rad] inside the joint's range (the range limit then keeps the elbow on one
+    side: the human arm, whose elbow stops at 0).
+    """
+    home = np.array(arm.home, dtype=float)
+    lower, upper = np.asarray(arm.lower, float), np.asarray(arm.upper, float)
+
+    def reach(j: int, x: float) -> float:
+        q = home.copy()
+        q[j] = x
+        S, _, W = arm.centres(q)
+        return float(np.linalg.norm(W - S))
+
+    grids = {}
+    for j in range(home.shape[0]):
+        if not (np.isfinite(lower[j]) and np.isfinite(upper[j])):
+            continue
+        g = np.linspace(lower[j], upper[j], 41)
+        d = np.array([reach(j, x) for x in g])
+        if np.ptp(d) > 1e-9 * max(float(d.max()), 1.0):
+            grids[j] = (g, d)
+    if len(grids) != 1:
+        return None
+    ((j, (g, d)),) = grids.items()
+    i = int(np.argmax(d))
+    a, b = g[max(i - 1, 0)], g[min(i + 1, g.shape[0] - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(60):  # golden-section search of the maximum on [a, b]
+        c, e = b - ratio * (b - a), a + ratio * (b - a)
+        if reach(j, c) >= reach(j, e):
+            b = e
+        else:
+            a = c
+    q_s = 0.5 * (a + b)
+    if not lower[j] + margin < q_s < upper[j] - margin:
+        return None
+    return j, float(q_s)
 
 
 class VelocityBox:
     """:func:`velocity_box` with the constant parts precomputed (the control-loop version).
 
     With ``secondary=True`` it uses ``secondary_margin`` and ``secondary_gain``: the tighter
-    box that binds only the tasks below the hand (see ``TaskHierarchy.solve``).
+    box that binds only the tasks below the hand (see ``TaskHierarchy.solve``). With
+    ``elbow`` (``(index, q_s)`` of :func:`elbow_stretch`) and a positive ``elbow_margin`` the
+    hard box also keeps that joint off its stretched angle (the module docstring).
     """
 
     def __init__(
-        self, lower, upper, vmax, cfg: LimitConfig, dt: float, secondary: bool = False
+        self,
+        lower,
+        upper,
+        vmax,
+        cfg: LimitConfig,
+        dt: float,
+        secondary: bool = False,
+        elbow: tuple[int, float] | None = None,
     ) -> None:
         gain = cfg.secondary_gain if secondary else cfg.position_gain
         margin = cfg.secondary_margin if secondary else cfg.position_margin
@@ -81,6 +148,13 @@ class VelocityBox:
         self.lo = self.k * (np.asarray(lower, float) + margin)
         self.hi = self.k * (np.asarray(upper, float) - margin)
         self.dv = 0.0 if secondary else cfg.acceleration_limit * dt
+        # (index, q_s, m_e) of the stretched-elbow bound; index -1: none
+        on = elbow is not None and not secondary and cfg.elbow_margin > 0.0
+        self.elbow = (
+            (int(elbow[0]), float(elbow[1]), float(cfg.elbow_margin))
+            if on and elbow is not None
+            else (-1, 0.0, 0.0)
+        )
 
     def __call__(
         self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
@@ -95,6 +169,9 @@ class VelocityBox:
         lb = np.maximum(self.neg_vm, self.lo - kq)
         lb = np.minimum(lb, self.vm)
         ub = np.maximum(np.minimum(self.vm, self.hi - kq), lb)
+        e, q_s, m_e = self.elbow
+        if e >= 0:
+            lb[e], ub[e] = _elbow_bounds(q[e], lb[e], ub[e], q_s, m_e, self.k, self.vm[e])
         if v_prev is None or self.dv <= 0.0:
             return lb, ub
         la = np.maximum(lb, v_prev - self.dv)
@@ -140,7 +217,8 @@ class VelocityBoxPair:
         self._rows = np.ascontiguousarray(
             np.vstack([hard.lo, hard.hi, hard.vm, soft.lo, soft.hi, soft.vm]), dtype=np.float64
         )
-        self._gains = np.array([hard.k, hard.dv, soft.k], dtype=np.float64)
+        e, q_s, m_e = hard.elbow
+        self._gains = np.array([hard.k, hard.dv, soft.k, e, q_s, m_e], dtype=np.float64)
         self._use_dv = hard.dv > 0.0
 
     def __call__(
@@ -164,16 +242,34 @@ class VelocityBoxPair:
 
 
 @kernel
+def _elbow_bounds(q_e, lo_e, hi_e, q_s, m_e, k, vm_e):
+    """The elbow joint's ``(lb, ub)`` [rad/s] tightened to keep ``q_e`` [rad] ``m_e`` from
+    ``q_s`` on its side (``q_e >= q_s``: above), within ``+-vm_e``, ``lb <= ub``.
+    """
+    if q_e >= q_s:
+        lo_e = max(lo_e, min(k * (q_s + m_e - q_e), vm_e))
+        hi_e = max(hi_e, lo_e)
+    else:
+        hi_e = min(hi_e, max(k * (q_s - m_e - q_e), -vm_e))
+        lo_e = min(lo_e, hi_e)
+    return lo_e, hi_e
+
+
+@kernel
 def _box_pair_kernel(q, v_prev, use_prev, rows, gains, out):
     """Both boxes of :class:`VelocityBoxPair` into the rows of ``out`` (4, nv); ``rows`` holds
-    ``lo, hi, vm`` of the hard box then of the soft one, ``gains`` ``(k, dv, k2)``.
+    ``lo, hi, vm`` of the hard box then of the soft one, ``gains`` ``(k, dv, k2, e, q_s,
+    m_e)`` (``e``: the elbow joint of the hard box's stretched-elbow bound, -1 for none).
     """
     lo, hi, vm = rows[0], rows[1], rows[2]
     lo2, hi2, vm2 = rows[3], rows[4], rows[5]
     k, dv, k2 = gains[0], gains[1], gains[2]
+    e, q_s, m_e = int(gains[3]), gains[4], gains[5]
     for i in range(q.shape[0]):
         lo_i = min(max(-vm[i], lo[i] - k * q[i]), vm[i])
         hi_i = max(min(vm[i], hi[i] - k * q[i]), lo_i)
+        if i == e:
+            lo_i, hi_i = _elbow_bounds(q[i], lo_i, hi_i, q_s, m_e, k, vm[i])
         if use_prev:
             # intersect with v_prev +- dv where that is not empty
             la = max(lo_i, v_prev[i] - dv)
