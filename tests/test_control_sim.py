@@ -123,7 +123,7 @@ def test_teleop_ceiling_mount_runs_safely(arm):
     m = r.metrics
     assert m["mount"] == "ceiling"
     assert np.isfinite(m["hand_pos_rmse_m"])
-    _safe(m)  # (the hanging arm starts near the a1/a3 alignment: see docs/control.md)
+    _safe(m)  # the hanging arm starts with joint 2 at -0.39 rad, near the a1/a3 alignment
 
 
 def test_teleop_shoulder_mount_follows_the_human_elbow(arm):
