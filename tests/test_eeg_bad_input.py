@@ -17,6 +17,11 @@ _EPOCHS_IGNORED = (
     "(--decoders), got epochs 5 with decoders ('csp_lda', 'tangent_space'); it would be "
     "ignored: leave it out"
 )
+_FOLDS_IGNORED = (
+    "Expected folds (--folds) only with a split of ('grouped_by_trial', 'random_windows') in "
+    "splits (--splits), got folds 3 with splits ('leave_one_run_out',); it would be ignored: "
+    "leave it out"
+)
 _MIN_CORRECT_IGNORED = (
     "Expected min_correct_per_min (--min-correct) only while a rule setting is left to choose "
     "on the training runs, got 1.0 with threshold, dwell, hysteresis and refractory all given; "
@@ -96,8 +101,7 @@ _MIN_CORRECT_IGNORED = (
         (
             "compare",
             ["--splits", "leave_one_run_out", "--folds", "3"],
-            "Error: --folds splits grouped_by_trial and random_windows, neither of which is in "
-            "--splits; it would be ignored: leave it out",
+            "Error: " + _FOLDS_IGNORED,
         ),
         (
             "run",
@@ -208,7 +212,8 @@ def test_compare_config_refuses_values_out_of_range(options, message):
 
 
 def test_configs_refuse_an_option_they_would_ignore():
-    """The refusals of the CLI test above, raised by the configurations themselves."""
+    """The refusals of the CLI test above (epochs, folds, min_correct_per_min), raised by the
+    configurations themselves."""
     from humanlike.eeg.compare import CompareConfig, compare
     from humanlike.eeg.episode import EpisodeConfig, run_episode
 
@@ -222,6 +227,11 @@ def test_configs_refuse_an_option_they_would_ignore():
     with pytest.raises(InvalidInputError) as e:
         compare("no-such-folder", cfg)
     assert str(e.value) == _EPOCHS_IGNORED
+    with pytest.raises(InvalidInputError) as e:
+        CompareConfig(splits=("leave_one_run_out",), folds=3)
+    assert str(e.value) == _FOLDS_IGNORED
+    assert CompareConfig(splits=("leave_one_run_out",)).n_folds == 5  # the default: no refusal
+    assert CompareConfig(splits=("random_windows",), folds=3).n_folds == 3
 
     rule = {"threshold": 0.6, "dwell": 1.0, "hysteresis": 0.0, "refractory": 2.0}
     with pytest.raises(InvalidInputError) as e:

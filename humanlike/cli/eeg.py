@@ -28,18 +28,6 @@ def _parse_names(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, .
     return names
 
 
-def _given(name: str) -> bool:
-    """Whether the option ``name`` was given (command line or environment), not defaulted."""
-    from click.core import ParameterSource
-
-    source = click.get_current_context().get_parameter_source(name)
-    return source in (ParameterSource.COMMANDLINE, ParameterSource.ENVIRONMENT)
-
-
-def _refuse_ignored(option: str, uses: str, others: str) -> None:
-    raise click.UsageError(f"{option} {uses}, {others}; it would be ignored: leave it out")
-
-
 @click.group()
 def eeg() -> None:
     """EEG motor imagery (PhysioNet EEGMMIDB): decoders, evaluation, gripper control."""
@@ -72,9 +60,8 @@ def eeg() -> None:
 @click.option(
     "--folds",
     type=click.IntRange(2),
-    default=5,
-    show_default=True,
-    help="Folds of the grouped-by-trial and random-window splits.",
+    default=None,
+    help="Folds of the grouped-by-trial and random-window splits (5).",
 )
 @click.option(
     "--epochs", type=click.IntRange(1), default=None, help="Epochs of the PyTorch decoders (20)."
@@ -114,12 +101,6 @@ def compare(
 
     decoders = _parse_names(decoders_text, _DECODER_NAMES, "decoders")
     splits = _parse_names(splits_text, _SPLIT_NAMES, "splits")
-    if _given("folds") and not {"grouped_by_trial", "random_windows"} & set(splits):
-        _refuse_ignored(
-            "--folds",
-            "splits grouped_by_trial and random_windows",
-            "neither of which is in --splits",
-        )
     cfg = CompareConfig(
         decoders=decoders,
         splits=splits,

@@ -49,9 +49,21 @@ from humanlike.eeg.runs import (
 from humanlike.eeg.splits import SPLITS, make_split
 from humanlike.exceptions import InvalidInputError
 
-__all__ = ["CompareConfig", "compare", "evaluate_split", "subject_runs", "TORCH_DECODERS"]
+__all__ = [
+    "CompareConfig",
+    "FOLDS",
+    "FOLDED_SPLITS",
+    "compare",
+    "evaluate_split",
+    "subject_runs",
+    "TORCH_DECODERS",
+]
 
 TORCH_DECODERS = ("cnn_lstm", "eegnet")
+FOLDED_SPLITS = ("grouped_by_trial", "random_windows")
+"""The splits whose number of folds ``CompareConfig.folds`` sets."""
+FOLDS = 5
+"""Folds of :data:`FOLDED_SPLITS` where ``CompareConfig.folds`` is None."""
 
 
 @dataclass
@@ -60,9 +72,10 @@ class CompareConfig:
 
     Raises:
         InvalidInputError: At construction (and again in :func:`compare`), for an unknown
-            decoder or split name, ``folds`` that are not an integer >= 2, ``epochs`` that are
+            decoder or split name, ``folds`` that are not an integer >= 2 (or None), ``folds``
+            given without a split of :data:`FOLDED_SPLITS` in ``splits``, ``epochs`` that are
             not an integer >= 1 (or None), ``epochs`` given without a PyTorch decoder
-            (:data:`TORCH_DECODERS`) in ``decoders`` (it would be ignored), a ``seed`` that is
+            (:data:`TORCH_DECODERS`) in ``decoders`` (both would be ignored), a ``seed`` that is
             not an integer >= 0, ``jobs`` or ``n_boot`` that are not an integer >= 1, a
             ``subject`` that is not an integer in 0..999 (or None), or ``imagined_runs`` /
             ``executed_runs`` that are not distinct runs of the imagined (4, 8, 12) / executed
@@ -74,7 +87,7 @@ class CompareConfig:
 
     decoders: tuple[str, ...] = DECODERS
     splits: tuple[str, ...] = SPLITS
-    folds: int = 5  # folds of the grouped-by-trial and random splits
+    folds: int | None = None  # folds of the grouped-by-trial and random splits (None: FOLDS)
     transfer: bool = True  # executed -> imagined transfer
     subject: int | None = None  # None: the first subject of the folder
     window: float = WINDOW_S  # [s]
@@ -93,6 +106,11 @@ class CompareConfig:
     def __post_init__(self) -> None:
         self.check()
 
+    @property
+    def n_folds(self) -> int:
+        """The folds of :data:`FOLDED_SPLITS`: ``folds``, or :data:`FOLDS` where it is None."""
+        return FOLDS if self.folds is None else self.folds
+
     def check(self) -> None:
         """Refuse the values :func:`compare` cannot use, before any file is read."""
         for d in self.decoders:
@@ -101,7 +119,14 @@ class CompareConfig:
         for s in self.splits:
             if s not in SPLITS:
                 raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
-        check_int(self.folds, "folds", 2)
+        if self.folds is not None:
+            check_int(self.folds, "folds", 2)
+            if not set(FOLDED_SPLITS) & set(self.splits):
+                raise InvalidInputError(
+                    f"Expected folds (--folds) only with a split of {FOLDED_SPLITS} in splits "
+                    f"(--splits), got folds {self.folds} with splits {tuple(self.splits)}; it "
+                    "would be ignored: leave it out"
+                )
         if self.epochs is not None:
             check_int(self.epochs, "epochs", 1)
             if not set(TORCH_DECODERS) & set(self.decoders):
@@ -194,7 +219,7 @@ def _job(shared: tuple, job: tuple):
     _keep_freed_memory()
     if job[0] == "fold":
         _, name, split, i = job
-        f = make_split(split, imagined, cfg.folds, cfg.seed)[i]
+        f = make_split(split, imagined, cfg.n_folds, cfg.seed)[i]
         p, fit_s = _fit_fold(name, imagined, f.train, f.test, cfg)
         return p, fit_s
     return _transfer_predictions(job[1], imagined, executed, cfg)
@@ -219,7 +244,7 @@ def _job_cost(job: tuple, n_imagined: int, n_executed: int) -> float:
 
 
 def _assemble(name: str, split: str, windows: Windows, parts: list, cfg: CompareConfig) -> dict:
-    folds = make_split(split, windows, cfg.folds, cfg.seed)
+    folds = make_split(split, windows, cfg.n_folds, cfg.seed)
     p1 = np.full(len(windows.y), np.nan)
     per_fold = []
     fit_s = 0.0
@@ -239,7 +264,7 @@ def evaluate_split(name: str, windows: Windows, split: str, cfg: CompareConfig) 
     """Fit and test decoder ``name`` on every fold of ``split`` (in this process); pooled
     scores and per-fold accuracies.
     """
-    folds = make_split(split, windows, cfg.folds, cfg.seed)
+    folds = make_split(split, windows, cfg.n_folds, cfg.seed)
     parts = [_fit_fold(name, windows, f.train, f.test, cfg) for f in folds]
     return _assemble(name, split, windows, parts, cfg)
 
@@ -395,7 +420,7 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     jobs: list[tuple] = []
     for name in cfg.decoders:
         for split in cfg.splits:
-            n = len(make_split(split, imagined, cfg.folds, cfg.seed))
+            n = len(make_split(split, imagined, cfg.n_folds, cfg.seed))
             jobs += [("fold", name, split, i) for i in range(n)]
     if cfg.transfer and executed is not None:
         jobs += [("transfer", name) for name in cfg.decoders]
@@ -427,7 +452,7 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
     results = []
     for name in cfg.decoders:
         for split in cfg.splits:
-            n = len(make_split(split, imagined, cfg.folds, cfg.seed))
+            n = len(make_split(split, imagined, cfg.n_folds, cfg.seed))
             parts = [by_job[("fold", name, split, i)] for i in range(n)]
             results.append(_assemble(name, split, imagined, parts, cfg))
     transfer = []
@@ -435,6 +460,8 @@ def _compare(root, cfg: CompareConfig, progress: bool) -> dict:
         if ("transfer", name) in by_job:
             transfer.extend(_transfer_blocks(name, imagined, by_job[("transfer", name)], cfg))
     config = asdict(cfg)
+    # the folds used (None where no split of FOLDED_SPLITS ran)
+    config["folds"] = cfg.n_folds if set(FOLDED_SPLITS) & set(cfg.splits) else None
     return {
         "config": config,
         "data": {
