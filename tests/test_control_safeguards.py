@@ -209,7 +209,7 @@ def test_an_arm_that_is_not_an_arm_is_refused(bad, message):
         (
             ControllerConfig(limits=LimitConfig(elbow_margin=2.07)),
             "Expected LimitConfig.elbow_margin below the room between the stretched angle "
-            "-2.393e-08 rad of joint 4 of 'kuka_lwr4' and its nearer limit (less the position "
+            "0 rad of joint 4 of 'kuka_lwr4' and its nearer limit (less the position "
             "margin), 2.064 rad, got 2.07",
         ),
     ],

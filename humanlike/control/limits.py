@@ -27,7 +27,6 @@ branch, and on the other branch the same hand path can need a joint beyond its r
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,10 +80,10 @@ def elbow_stretch(arm, margin: float = 0.0) -> tuple[int, float] | None:
 
     The elbow joint is the one joint whose angle alone changes the shoulder-wrist distance
     ``|W - S|`` at ``arm.home``; ``q_s`` [rad] maximises that distance (a grid over the joint's
-    range, then a golden-section search; 0 on the LWR4 and the human arm, about -0.47 on the
-    Panda). None where no single joint is the elbow, or where ``q_s`` is not more than
-    ``margin`` [rad] inside the joint's range (the range limit then keeps the elbow on one
-    side: the human arm, whose elbow stops at 0).
+    range, then SciPy's bounded scalar search, rounded to 1e-6 rad; 0 on the LWR4 and the human
+    arm, -0.467 on the Panda). None where no single joint is the elbow, or where ``q_s`` is not
+    more than ``margin`` [rad] inside the joint's range (the range limit then keeps the elbow on
+    one side: the human arm, whose elbow stops at 0).
     """
     home = np.array(arm.home, dtype=float)
     lower, upper = np.asarray(arm.lower, float), np.asarray(arm.upper, float)
@@ -108,14 +107,12 @@ def elbow_stretch(arm, margin: float = 0.0) -> tuple[int, float] | None:
     ((j, (g, d)),) = grids.items()
     i = int(np.argmax(d))
     a, b = g[max(i - 1, 0)], g[min(i + 1, g.shape[0] - 1)]
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(60):  # golden-section search of the maximum on [a, b]
-        c, e = b - ratio * (b - a), a + ratio * (b - a)
-        if reach(j, c) >= reach(j, e):
-            b = e
-        else:
-            a = c
-    q_s = 0.5 * (a + b)
+    from scipy.optimize import minimize_scalar
+
+    best = minimize_scalar(
+        lambda x: -reach(j, x), bounds=(a, b), method="bounded", options={"xatol": 1e-9}
+    )
+    q_s = round(float(best.x), 6) + 0.0  # to the search's resolution [rad]; no -0.0
     if not lower[j] + margin < q_s < upper[j] - margin:
         return None
     return j, float(q_s)
@@ -149,12 +146,9 @@ class VelocityBox:
         self.hi = self.k * (np.asarray(upper, float) - margin)
         self.dv = 0.0 if secondary else cfg.acceleration_limit * dt
         # (index, q_s, m_e) of the stretched-elbow bound; index -1: none
-        on = elbow is not None and not secondary and cfg.elbow_margin > 0.0
-        self.elbow = (
-            (int(elbow[0]), float(elbow[1]), float(cfg.elbow_margin))
-            if on and elbow is not None
-            else (-1, 0.0, 0.0)
-        )
+        self.elbow = (-1, 0.0, 0.0)
+        if elbow is not None and not secondary and cfg.elbow_margin > 0.0:
+            self.elbow = (int(elbow[0]), float(elbow[1]), float(cfg.elbow_margin))
 
     def __call__(
         self, q: NDArray[np.float64], v_prev: NDArray[np.float64] | None = None
