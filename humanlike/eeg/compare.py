@@ -121,20 +121,17 @@ class CompareConfig:
                 raise InvalidInputError(f"Expected splits from {SPLITS}, got {s!r}")
         if self.folds is not None:
             check_int(self.folds, "folds", 2)
-            if not set(FOLDED_SPLITS) & set(self.splits):
-                raise InvalidInputError(
-                    f"Expected folds (--folds) only with a split of {FOLDED_SPLITS} in splits "
-                    f"(--splits), got folds {self.folds} with splits {tuple(self.splits)}; it "
-                    "would be ignored: leave it out"
-                )
+            _refuse_unused("folds", self.folds, "a split of", FOLDED_SPLITS, "splits", self.splits)
         if self.epochs is not None:
             check_int(self.epochs, "epochs", 1)
-            if not set(TORCH_DECODERS) & set(self.decoders):
-                raise InvalidInputError(
-                    f"Expected epochs (--epochs) only with a PyTorch decoder {TORCH_DECODERS} "
-                    f"in decoders (--decoders), got epochs {self.epochs} with decoders "
-                    f"{tuple(self.decoders)}; it would be ignored: leave it out"
-                )
+            _refuse_unused(
+                "epochs",
+                self.epochs,
+                "a PyTorch decoder",
+                TORCH_DECODERS,
+                "decoders",
+                self.decoders,
+            )
         check_int(self.seed, "seed", 0)
         check_int(self.jobs, "jobs", 1)
         check_int(self.n_boot, "n_boot", 1)
@@ -157,6 +154,18 @@ class CompareConfig:
                 raise InvalidInputError(
                     f"Expected {name} to be distinct runs from {allowed}, got {runs!r}"
                 )
+
+
+def _refuse_unused(name, value, what, needed, field_name, present) -> None:
+    """Refuse option ``name`` given without any of ``needed`` in ``field_name``: it would be
+    ignored (one message for the API and the CLI, whose option is ``--name``).
+    """
+    if not set(needed) & set(present):
+        raise InvalidInputError(
+            f"Expected {name} (--{name}) only with {what} {needed} in {field_name} "
+            f"(--{field_name}), got {name} {value} with {field_name} {tuple(present)}; it would "
+            "be ignored: leave it out"
+        )
 
 
 def _score_block(y, p1, trial, cfg: CompareConfig) -> dict:
