@@ -19,13 +19,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NamedTuple, cast
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from humanlike._checks import _is_finite_rotation, check_pose, check_scalar, check_vector
+from humanlike._checks import check_pose, check_scalar, check_vector
 from humanlike._jit import kernel
 from humanlike.exceptions import (
     DegenerateGeometryError,
@@ -67,14 +67,6 @@ def as_pose(hand_pose: pin.SE3 | ArrayLike, name: str = "hand_pose"):
             (:func:`humanlike._checks.check_pose`), or another bottom row:
             ``Expected the bottom row of hand_pose to be (0, 0, 0, 1), got [1. 0. 0. 1.]``.
     """
-    if type(hand_pose) is pin.SE3:
-        # the IK's usual input: a pinocchio.SE3 keeps only R and p, so the bottom row of its
-        # (fresh) homogeneous matrix is exactly (0, 0, 0, 1); the finite-rotation test is
-        # check_pose's own, which gives the messages where it fails
-        T = cast(pin.SE3, hand_pose).homogeneous
-        R, p = T[:3, :3], T[:3, 3]
-        if _is_finite_rotation(R, p):
-            return R, p
     return check_pose(hand_pose, name)
 
 
