@@ -28,6 +28,7 @@ from humanlike.control.simulation import (
     simulate,
 )
 from humanlike.control.solvers import DEFAULT_SOLVER, QPBackend, available_solvers, make_backend
+from humanlike.control.swivel_range import SwivelRange
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, Task
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "SinusoidWrench",
     "StepInfo",
     "StepWrench",
+    "SwivelRange",
     "SwivelSource",
     "SwivelTask",
     "Task",

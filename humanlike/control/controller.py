@@ -6,7 +6,10 @@ Outer layer (kinematic, human-like), every cycle on the reference configuration 
 2. ``psi_hat`` from the swivel source (any callable ``(position (3,), rotation (3, 3)) -> psi``
    or ``-> (psi, std)``, fed with the *desired* hand pose in the base frame) or given
    explicitly; with a standard deviation the swivel task is weighted by its confidence
-   (:func:`swivel_confidence_weight`);
+   (:func:`swivel_confidence_weight`); on an arm with a closed-form IK, psi_hat is then moved
+   into the swivel interval that the arm reaches with every joint
+   ``ControllerConfig.swivel_range_margin`` inside its range (the swivel task's target
+   ``psi_target``; :mod:`humanlike.control.swivel_range`);
 3. the strict task hierarchy (:class:`~humanlike.control.hierarchy.TaskHierarchy`): level 0 the
    hand pose; then the joint-range level, on by default (``LimitConfig.secondary_margin``,
    0.5 rad; 0 turns it off), which keeps the levels below the hand that far inside the joint
@@ -53,6 +56,7 @@ from humanlike.control.impedance import (
 from humanlike.control.kinematics import ArmKinematics, ArmState
 from humanlike.control.limits import LimitConfig, VelocityBox, VelocityBoxPair, elbow_stretch
 from humanlike.control.solvers import DEFAULT_SOLVER
+from humanlike.control.swivel_range import SwivelRange
 from humanlike.control.tasks import HandPoseTask, PostureTask, SwivelTask, as_target_pose
 from humanlike.control.tasks.swivel_task import wrap
 from humanlike.exceptions import InvalidInputError, RobotModelError
@@ -115,6 +119,11 @@ class ControllerConfig:
     # weight (a source returning (psi, std); docs/control.md "Confidence-scaled swivel task")
     swivel_std0: float = 0.04  # [rad] weight 1/2 at std = swivel_std_min + swivel_std0
     # (math.inf: no scaling)
+    swivel_range_margin: float | None = 0.15  # [rad] psi_hat moved to the nearest psi the arm
+    # reaches with every joint this far inside its range (closed-form IK arms; None: psi_hat as
+    # given; humanlike.control.swivel_range)
+    swivel_range_step: float = 0.1  # [rad] resolution of that scan
+    swivel_range_every: int = 100  # cycles between scans (the last one is reused between)
     posture_cost: float = 1e-3  # [-] level-2 regulariser toward the initial posture
     posture_gain: float = 1.0  # [1/s]
     damping: float = 1e-6  # Tikhonov term of each QP [-]
@@ -178,6 +187,11 @@ class ControllerConfig:
                 "swivel_rate_max": nonneg("[rad/s]"),
                 "swivel_std_min": nonneg("[rad]"),
                 "swivel_std0": positive("[rad]", allow_inf=True),
+                "swivel_range_margin": lambda x, n: (
+                    None if x is None else check_number(x, n, "[rad]", low=0.0)
+                ),
+                "swivel_range_step": positive("[rad]"),
+                "swivel_range_every": check_count,
                 "posture_cost": nonneg("[-]"),
                 "posture_gain": nonneg("[1/s]"),
                 "damping": nonneg("[-]"),
@@ -202,7 +216,8 @@ class StepInfo(NamedTuple):
         unreachable: The target wrist centre is beyond the arm's reach.
         singular: The hand Jacobian at the reference is near singular.
         saturated: Per joint, torque saturated this cycle, shape ``(nv,)``.
-        psi_hat: psi_hat used [rad].
+        psi_hat: psi_hat of this step [rad] (the source's, or the one passed; held when
+            neither gave one).
         psi_ref: psi [rad] at the reference ``q_d`` this step's QP was solved at (before the
             step integrated ``q_d``; ``ControlOutput.q_d`` is the integrated one).
         residuals: Weighted residual norm of each task level (hand, swivel, posture) at
@@ -213,6 +228,9 @@ class StepInfo(NamedTuple):
         adaptive_reset: The adaptive term's output was non-finite on some joint (its weights
             overflowed): those weights were zeroed and that joint's ``tau_F`` is 0 this cycle
             (``HumanlikeController.adaptive_resets`` counts these cycles).
+        psi_target: The swivel task's target [rad]: ``psi_hat`` moved into the swivel interval
+            reachable within the joint ranges (``ControllerConfig.swivel_range_margin``;
+            equal to ``psi_hat`` where it is reachable or the range is off).
     """
 
     qp_failed: bool
@@ -228,6 +246,7 @@ class StepInfo(NamedTuple):
     psi_std: float = math.nan
     swivel_weight: float = 1.0
     adaptive_reset: bool = False
+    psi_target: float = math.nan
 
 
 class ControlOutput(NamedTuple):
@@ -436,13 +455,17 @@ class HumanlikeController:
             value, since construction (only the first is logged).
         adaptive_resets: Steps in which the adaptive term reset a joint's weights, since
             construction (only the first is logged).
+        swivel_range: The :class:`~humanlike.control.swivel_range.SwivelRange` that moves
+            psi_hat into the reachable swivel interval, None where it is off (no swivel task,
+            ``swivel_range_margin=None``, or an arm without closed-form IK).
 
     Raises:
         RobotModelError: ``arm`` is not an :class:`~humanlike.kinematics.Arm`.
         InvalidInputError: A bad ``config`` (a field out of its range; a task or limit gain
-            above ``1 / dt``; a ``LimitConfig`` margin of half the smallest joint range or
-            more, an ``elbow_margin`` with no room between the stretched elbow and a joint
-            limit), a ``swivel_source`` that is not callable, a malformed ``q0``.
+            above ``1 / dt``; a ``LimitConfig`` margin or a ``swivel_range_margin`` of half
+            the smallest joint range or more, an ``elbow_margin`` with no room between the
+            stretched elbow and a joint limit), a ``swivel_source`` that is not callable, a
+            malformed ``q0``.
     """
 
     swivel_source_failures: int = 0  # per instance, set in __init__ (class level: for the docs)
@@ -485,6 +508,12 @@ class HumanlikeController:
         )
         self.swivel_task = SwivelTask(cfg.swivel_cost, cfg.swivel_gain, cfg.swivel_min_conditioning)
         self.swivel_task.active = cfg.use_swivel_task
+        margin = cfg.swivel_range_margin
+        self.swivel_range = (
+            SwivelRange(arm, margin, cfg.swivel_range_step, cfg.swivel_range_every)
+            if cfg.use_swivel_task and margin is not None and arm.has_closed_form_ik
+            else None
+        )
         # without q0: built at arm.home, restarted at the first measured q (see step_trusted)
         q_init = np.array(arm.home, dtype=float) if q0 is None else arm.check_q(q0, "q0")
         self.posture_task = PostureTask(q_init, cfg.posture_cost, cfg.posture_gain)
@@ -547,11 +576,13 @@ class HumanlikeController:
         self.adaptive.reset()
         st = self.kin.compute(self.q_d)
         self.hand_task.set_target_trusted(st.hand_position, st.hand_rotation)
-        self._psi_hat = st.psi
+        self._psi_hat = self._psi_target = st.psi
         self._psi_std = math.nan
         self._swivel_weight = 1.0
         self._psi_rate = 0.0
-        self._psi_hat_prev: float | None = None
+        self._psi_target_prev: float | None = None
+        if self.swivel_range is not None:
+            self.swivel_range.reset()
         self.posture_task.set_target(self.q_d)
         self._start_at_measured = False
         self._cycle = -1
@@ -561,6 +592,13 @@ class HumanlikeController:
     def psi_hat(self) -> float:
         """The psi_hat of the last step [rad]."""
         return self._psi_hat
+
+    @property
+    def psi_target(self) -> float:
+        """The swivel task's target of the last step [rad]: psi_hat moved into the reachable
+        swivel interval (:attr:`swivel_range`).
+        """
+        return self._psi_target
 
     @property
     def swivel_weight(self) -> float:
@@ -600,16 +638,20 @@ class HumanlikeController:
             self._swivel_weight = swivel_confidence_weight(
                 psi_std, cfg.swivel_std_min, cfg.swivel_std0
             )
-        prev = self._psi_hat_prev
-        self._psi_hat, self._psi_rate = _filter_psi_hat(
-            float(psi_hat),
+        psi_hat = wrap(float(psi_hat))
+        self._psi_hat = psi_hat
+        if self.swivel_range is not None:
+            psi_hat = self.swivel_range.project(self.q_d, p, R, psi_hat)
+        prev = self._psi_target_prev
+        self._psi_target, self._psi_rate = _filter_psi_hat(
+            psi_hat,
             math.nan if prev is None else prev,
             self._psi_rate,
             self._dt,
             self._rate_alpha,
             self.cfg.swivel_rate_max,
         )
-        self._psi_hat_prev = self._psi_hat
+        self._psi_target_prev = self._psi_target
         return failed
 
     def _source_failed(self, out, error: Exception | None) -> None:
@@ -702,7 +744,7 @@ class HumanlikeController:
         src_failed = self._update_psi_hat(p_t, R_t, psi_hat, psi_std)
         self.hand_task.set_target_trusted(p_t, R_t, twist)
         sw = self.swivel_task
-        sw.target = self._psi_hat
+        sw.target = self._psi_target
         sw.target_rate = self._psi_rate
         q_d = self.q_d
         st = self.kin.compute(q_d, reuse=True)
@@ -782,6 +824,7 @@ class HumanlikeController:
                 self._psi_std,
                 self._swivel_weight,
                 adaptive_reset,
+                self._psi_target,
             ),
         )
         return _new_tuple(ControlOutput, (tau, q_d, v_d, tau_F, info))

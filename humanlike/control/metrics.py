@@ -26,13 +26,21 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
     ``swivel_source_failures``, ``adaptive_resets`` (steps in which the adaptive term's output
     was non-finite on a joint and its weights were reset), ``step_us_median``, ``step_us_p95``,
     ``n_steps``, ``duration_s``,
-    ``swivel_weight_mean`` (mean confidence weight of the swivel task, 1 without a psi_hat std)
-    and ``psi_std_median_rad`` (median std of psi_hat, None without one).
+    ``swivel_weight_mean`` (mean confidence weight of the swivel task, 1 without a psi_hat std),
+    ``psi_std_median_rad`` (median std of psi_hat, None without one) and
+    ``swivel_projected_steps`` (steps whose swivel target was psi_hat moved into the swivel
+    interval reachable within the joint ranges, ``StepInfo.psi_target``).
     """
     m = res.t >= settle
     psi_ok = m & np.isfinite(res.psi)
     ratio = np.abs(res.tau) / res.effort_limit[None, :]
     std = res.psi_std[m & np.isfinite(res.psi_std)]
+    target = res.psi_target
+    projected = (
+        0
+        if target is None
+        else int(np.count_nonzero(np.abs(angle_diff(target[m], res.psi_hat[m])) > 1e-9))
+    )
     nan_count = int(
         sum(int(np.count_nonzero(~np.isfinite(a))) for a in (res.q, res.v, res.tau, res.q_d))
     )
@@ -57,4 +65,5 @@ def compute_metrics(res: SimulationResult, settle: float = 0.0) -> dict:
         "duration_s": float(res.t[-1] + (res.t[1] - res.t[0])) if res.t.size > 1 else 0.0,
         "swivel_weight_mean": float(np.mean(res.swivel_weight[m])) if m.any() else float("nan"),
         "psi_std_median_rad": float(np.median(std)) if std.size else float("nan"),
+        "swivel_projected_steps": projected,
     }

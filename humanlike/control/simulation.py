@@ -160,7 +160,7 @@ class SimulationResult(NamedTuple):
         hand_pos_err: ``|p - p_d|`` [m], ``(T,)``.
         hand_rot_err: ``|log3(R_d^T R)|`` [rad], ``(T,)``.
         psi: Swivel angle of the true configuration [rad], ``(T,)`` (NaN where undefined).
-        psi_hat: psi_hat used by the controller [rad], ``(T,)``.
+        psi_hat: psi_hat of each step (the source's or the one passed) [rad], ``(T,)``.
         psi_std: Its standard deviation [rad], ``(T,)`` (NaN where the source gave none).
         swivel_weight: Confidence weight of the swivel task [0, 1], ``(T,)``.
         wrench: External wrench [N, N m], ``(T, 6)``.
@@ -170,6 +170,8 @@ class SimulationResult(NamedTuple):
         limit_hits: Joint-limit events per sample, ``(T,)`` int.
         step_us: Wall time of each controller step [us], ``(T,)``.
         effort_limit: Torque limits [N m], ``(7,)``.
+        psi_target: The swivel task's target [rad], ``(T,)``: psi_hat moved into the swivel
+            interval reachable within the joint ranges (``StepInfo.psi_target``).
     """
 
     t: NDArray
@@ -198,6 +200,7 @@ class SimulationResult(NamedTuple):
     limit_hits: NDArray
     step_us: NDArray
     effort_limit: NDArray
+    psi_target: NDArray | None = None
 
 
 def add_payload(model: pin.Model, frame_id: int, mass: float, offset) -> pin.Model:
@@ -320,6 +323,7 @@ def simulate(
     rot_err = np.zeros(T)
     psi_arr = np.zeros(T)
     psi_hat_arr = np.zeros(T)
+    psi_target_arr = np.full(T, np.nan)
     psi_std_arr = np.full(T, np.nan)
     weight_arr = np.ones(T)
     wr_arr = np.zeros((T, 6))
@@ -376,6 +380,7 @@ def simulate(
             rot_err[j] = np.linalg.norm(pin.log3(R_d.T @ st.hand_rotation))
             psi_arr[j] = st.psi if st.swivel_conditioning > 0.0 else np.nan
             psi_hat_arr[j] = out.info.psi_hat
+            psi_target_arr[j] = out.info.psi_target
             psi_std_arr[j] = out.info.psi_std
             weight_arr[j] = out.info.swivel_weight
             wr_arr[j] = w
@@ -431,4 +436,5 @@ def simulate(
         limit_hits=limit_hits[s],
         step_us=step_us[s],
         effort_limit=controller.limit.copy(),
+        psi_target=psi_target_arr[s],
     )
