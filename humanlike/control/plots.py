@@ -10,6 +10,7 @@ import numpy as np
 
 from humanlike._io import atomic_path
 from humanlike.control.simulation import SimulationResult
+from humanlike.swivel import angle_diff
 
 __all__ = ["plot_run", "plot_comparison"]
 
@@ -26,8 +27,10 @@ def _plt():
 def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> list[Path]:
     """Write ``hand_error.png``, ``swivel.png`` and ``torques.png``; return their paths.
 
-    ``swivel.png``: psi_hat, the arm's psi and, where the psi_hat source gave a standard
-    deviation, the band ``psi_hat +- std`` and the swivel weight below it.
+    ``swivel.png``: psi_hat, the arm's psi, the swivel task's target where it differs from
+    psi_hat (psi_hat moved into the swivel interval reachable within the joint ranges) and,
+    where the psi_hat source gave a standard deviation, the band ``psi_hat +- std`` and the
+    swivel weight below it.
     """
     plt = _plt()
     out = Path(out_dir)
@@ -57,7 +60,14 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
     else:
         fig, ax = plt.subplots(figsize=(8, 3.5))
     psi_hat = np.unwrap(res.psi_hat)
-    ax.plot(res.t, psi_hat, "--", label="psi_hat (target)")
+    ax.plot(res.t, psi_hat, "--", label="psi_hat")
+    target = getattr(res, "psi_target", None)
+    if target is not None and np.any(np.abs(angle_diff(target, res.psi_hat)) > 1e-9):
+        # on the same 2 pi branch as psi_hat
+        ax.plot(
+            res.t, psi_hat + angle_diff(target, res.psi_hat), ":", color="C3",
+            label="target within the joint ranges",
+        )  # fmt: skip
     if has_std:
         ax.fill_between(
             res.t, psi_hat - std, psi_hat + std, alpha=0.25, color="C0", label="psi_hat +- std"
