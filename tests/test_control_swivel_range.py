@@ -44,25 +44,40 @@ def test_a_reachable_psi_hat_passes_unchanged(arm, home):
 def test_an_unreachable_psi_hat_stops_at_the_edge_of_the_margin(arm, home, side):
     """At the LWR4's home pose the arm reaches psi on its branch within 0.15 rad of every limit
     from about psi_0 - 1.3 to psi_0 + 1.1 rad; a psi_hat 3 rad away becomes the last angle of
-    the scan, one step short of where the margin or the branch ends."""
+    the scan, at most one step short of where the margin or the branch ends."""
     q0, p, R, psi0 = home
     margin, step = 0.15, 0.1
     sr = SwivelRange(arm, margin, step, 1)
     out = sr.project(q0, p, R, psi0 + side * 3.0)
     moved = float(wrap_angle(out - psi0)) * side
     assert 0.5 < moved < 2.0  # toward psi_hat, short of it
-    # the scan's path, step by step from q0, stays on the branch and within the margin
-    q = q0
-    for k in range(1, round(moved / step) + 1):
-        nxt = _solve(arm, q, p, R, psi0 + side * k * step, margin)
-        assert nxt is not None and np.max(np.abs(nxt - q)) <= BRANCH_JUMP
-        q = nxt
-    # and one step further it leaves the margin or the branch
-    nxt = _solve(arm, q, p, R, out + side * step, margin)
-    assert nxt is None or np.max(np.abs(nxt - q)) > BRANCH_JUMP
+    # the edge by fine continuation (0.005 rad steps, each seeded by the last): the scan stops
+    # within one of its steps short of it, never past it
+    q, edge = q0, 0.0
+    while edge < 3.0:
+        nxt = _solve(arm, q, p, R, psi0 + side * (edge + 0.005), margin)
+        if nxt is None or np.max(np.abs(nxt - q)) > BRANCH_JUMP:
+            break
+        q, edge = nxt, edge + 0.005
+    assert edge - step - 1e-9 <= moved <= edge + 1e-9
     # without the margin the same scan goes further: the margin is what stopped it
     wide = SwivelRange(arm, 0.0, step, 1).project(q0, p, R, psi0 + side * 3.0)
     assert float(wrap_angle(wide - psi0)) * side > moved
+
+
+def test_near_the_wrist_alignment_a_close_psi_hat_still_passes(arm, monkeypatch):
+    """Joint 6 at -0.05 rad (axes 5 and 7 nearly aligned): a 0.1 rad psi step turns joints 5
+    and 7 by more than BRANCH_JUMP on the same branch; halving the step tells that from a
+    branch change (without it the scan stopped at psi_0 and froze the target there: the
+    human_assembly teleop run of tests/test_cli.py)."""
+    q = np.array([-1.39, -0.81, -0.62, 1.42, -0.66, -0.05, -1.33])
+    T = arm.fk(q)
+    p, R, psi0 = np.array(T.translation), np.array(T.rotation), arm.swivel(q)
+    sr = SwivelRange(arm, 0.15, 0.1, 1)
+    for d in (-0.01, 0.01, 0.3):
+        assert sr.project(q, p, R, psi0 + d) == pytest.approx(wrap_angle(psi0 + d), abs=1e-12)
+    monkeypatch.setattr("humanlike.control.swivel_range.REFINE", 0)
+    assert sr.project(q, p, R, psi0 + 0.01) == pytest.approx(psi0, abs=1e-12)
 
 
 def test_the_scan_is_reused_between_scans(arm, home):

@@ -12,12 +12,13 @@ inside its range, at the current target hand pose.
 closed-form IK of the target hand pose is solved at ``psi_0 + k step`` toward psi_hat,
 ``k = 1, 2, ...``, each seeded by the previous solution, in joint ranges shrunk by ``margin``.
 The scan stops at the first angle with no solution there, or whose solution jumps by more than
-:data:`BRANCH_JUMP` on some joint (another IK branch: the arm cannot get there continuously),
-or :data:`BEYOND` past psi_hat (psi_hat moves on until the next scan). The last angle that
-passed bounds the target: a psi_hat beyond it, on the scanned side of ``psi_0``, becomes that
-angle; one within it passes unchanged. The scan runs every ``every`` calls and its result is
-reused between them. One scan is about ``(|psi_hat - psi_0| + 0.5 rad) / step`` closed-form
-IKs of ~30 us each: 0.5 ms for a psi_hat 1.2 rad away at 0.1 rad steps, 0.15 ms where the arm
+:data:`BRANCH_JUMP` on some joint even after :data:`REFINE` halvings of the step (another IK
+branch: the arm cannot get there continuously), or :data:`BEYOND` past psi_hat (psi_hat moves
+on until the next scan). The last angle that passed bounds the target: a psi_hat beyond it, on
+the scanned side of ``psi_0``, becomes that angle; one within it passes unchanged. The scan runs
+every ``every`` calls and its result is reused between them. One scan is about
+``(|psi_hat - psi_0| + 0.5 rad) / step`` closed-form IKs of ~30 us each (more near a wrist or
+shoulder alignment): 0.5 ms for a psi_hat 1.2 rad away at 0.1 rad steps, 0.15 ms where the arm
 follows psi_hat; every 100 ms at the defaults. Where ``q_ref`` itself is inside the margin, or
 psi is undefined there (a stretched elbow), no scan can start and psi_hat passes unchanged until
 the next scan.
@@ -39,10 +40,15 @@ from humanlike.exceptions import HumanlikeError, InvalidInputError
 from humanlike.kinematics.srs_ik import solve_srs_ik
 from humanlike.swivel.angles import wrap_scalar as _wrap
 
-__all__ = ["BEYOND", "BRANCH_JUMP", "SwivelRange"]
+__all__ = ["BEYOND", "BRANCH_JUMP", "REFINE", "SwivelRange"]
 
 BRANCH_JUMP = 0.5
 """[rad] A scan step whose IK solution moves some joint by more than this left the branch."""
+
+REFINE = 4
+"""Halvings of a scan step whose solution jumped, before the jump counts as another branch:
+near a wrist or shoulder alignment (joint 6 near 0 on the LWR4) the joints beside it turn fast
+with psi, and a 0.1 rad step can move them by more than :data:`BRANCH_JUMP` on the branch."""
 
 BEYOND = 0.5
 """[rad] How far the scan goes past psi_hat: psi_hat moves on between scans, and a bound at
@@ -117,16 +123,21 @@ class SwivelRange:
         side = 1.0 if d >= 0.0 else -1.0
         reach, seed = 0.0, q_ref
         far = min(abs(d) + BEYOND, math.pi)
-        n = math.ceil(far / self.step)
-        for k in range(1, n + 1):
-            s = min(k * self.step, far)
-            try:
-                q = solve_srs_ik(geo, R, p, psi0 + side * s, seed)
-            except HumanlikeError:  # beyond reach, past the ranges, undefined psi: stop here
+        while reach < far:
+            h = min(self.step, far - reach)
+            for _ in range(REFINE + 1):
+                try:
+                    q = solve_srs_ik(geo, R, p, psi0 + side * (reach + h), seed)
+                except HumanlikeError:  # beyond reach, past the ranges, undefined psi
+                    q = None
+                    break
+                if float(np.max(np.abs(q - seed))) <= BRANCH_JUMP:
+                    break
+                h *= 0.5  # a fast but continuous motion shrinks with the step; a branch does not
+                q = None
+            if q is None:
                 break
-            if float(np.max(np.abs(q - seed))) > BRANCH_JUMP:
-                break
-            reach, seed = s, q
+            reach, seed = reach + h, q
         self._scan = (psi0, side, reach)
 
     def project(
