@@ -496,12 +496,31 @@ def test_report_refuses_json_too_deep_or_unreadable(tmp_path):
         f"{deep}: expected the JSON written by humanlike eeg compare, got JSON nested too deep "
         f"to read"
     )
-    if os.name != "posix" or os.geteuid() == 0:
-        return  # root reads a file without read permission
-    deep.chmod(0)
+    if os.name == "posix" and os.geteuid() != 0:  # root reads a file without read permission
+        deep.chmod(0)
+        with pytest.raises(DataFormatError) as e:
+            read_results(deep)
+        assert str(e.value) == f"{deep}: cannot read the file: Permission denied"
+
+
+def test_report_names_a_read_error_in_one_line(tmp_path, monkeypatch):
+    """The OSError branch of read_results, which the permission test above cannot reach as root
+    (CI): a read that fails is one DataFormatError line with the system's reason."""
+    import errno
+    from pathlib import Path
+
+    from humanlike.eeg.report import read_results
+
+    f = tmp_path / "results.json"
+    f.write_text("{}")
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_text", refuse)
     with pytest.raises(DataFormatError) as e:
-        read_results(deep)
-    assert str(e.value) == f"{deep}: cannot read the file: Permission denied"
+        read_results(f)
+    assert str(e.value) == f"{f}: cannot read the file: Permission denied"
 
 
 def test_report_draws_an_interval_that_does_not_hold_its_estimate(results_json, tmp_path):
