@@ -125,16 +125,16 @@ class SwivelRange:
         far = min(abs(d) + BEYOND, math.pi)
         while reach < far:
             h = min(self.step, far - reach)
+            q: NDArray[np.float64] | None = None
             for _ in range(REFINE + 1):
                 try:
-                    q = solve_srs_ik(geo, R, p, psi0 + side * (reach + h), seed)
+                    sol = solve_srs_ik(geo, R, p, psi0 + side * (reach + h), seed)
                 except HumanlikeError:  # beyond reach, past the ranges, undefined psi
-                    q = None
                     break
-                if float(np.max(np.abs(q - seed))) <= BRANCH_JUMP:
+                if float(np.max(np.abs(sol - seed))) <= BRANCH_JUMP:
+                    q = sol
                     break
                 h *= 0.5  # a fast but continuous motion shrinks with the step; a branch does not
-                q = None
             if q is None:
                 break
             reach, seed = reach + h, q
