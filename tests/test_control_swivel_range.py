@@ -109,13 +109,15 @@ def test_refusals(arm):
     panda = humanlike.load_robot("panda")
     with pytest.raises(InvalidInputError, match="closed-form IK"):
         SwivelRange(panda, 0.15, 0.1, 1)
-    for bad in (-0.1, 2.1, math.nan):
+    for bad in (-0.1, 2.1, math.nan, "0.1", True, None):
         with pytest.raises(InvalidInputError, match="swivel range margin"):
             SwivelRange(arm, bad, 0.1, 1)
-    with pytest.raises(InvalidInputError, match="step"):
-        SwivelRange(arm, 0.15, 0.0, 1)
-    with pytest.raises(InvalidInputError, match="every"):
-        SwivelRange(arm, 0.15, 0.1, 0)
+    for bad in (0.0, -1.0, math.inf, "x"):
+        with pytest.raises(InvalidInputError, match="swivel range step"):
+            SwivelRange(arm, 0.15, bad, 1)
+    for bad in (0, 1.5, "2", True):
+        with pytest.raises(InvalidInputError, match="swivel range every"):
+            SwivelRange(arm, 0.15, 0.1, bad)
     with pytest.raises(InvalidInputError, match="swivel_range_margin"):
         ControllerConfig(swivel_range_margin=-0.1)
     with pytest.raises(InvalidInputError, match="swivel_range_every"):

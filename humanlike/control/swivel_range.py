@@ -36,6 +36,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
+from humanlike.control._bounds import check_count, check_number
 from humanlike.exceptions import HumanlikeError, InvalidInputError
 from humanlike.kinematics.srs_ik import solve_srs_ik
 from humanlike.swivel.angles import wrap_scalar as _wrap
@@ -78,17 +79,16 @@ class SwivelRange:
             )
         g = arm.geometry
         half = float(np.min(g.upper - g.lower)) / 2.0
-        if not (math.isfinite(margin) and 0.0 <= margin < half):
+        margin = check_number(margin, "swivel range margin", "[rad]", low=0.0)
+        if not margin < half:
             raise InvalidInputError(
                 f"Expected a swivel range margin in [0, {half:.4g}) [rad] (half the smallest "
                 f"joint range of {arm.name!r}), got {margin!r}"
             )
-        if not (math.isfinite(step) and step > 0.0):
-            raise InvalidInputError(f"Expected a swivel range step > 0 [rad], got {step!r}")
-        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-            raise InvalidInputError(f"Expected a swivel range every >= 1 (cycles), got {every!r}")
         self.arm = arm
-        self.margin, self.step, self.every = float(margin), float(step), int(every)
+        self.margin = margin
+        self.step = check_number(step, "swivel range step", "[rad]", low=0.0, strict=True)
+        self.every = check_count(every, "swivel range every (cycles)")
         self.geometry = replace(g, lower=g.lower + margin, upper=g.upper - margin)
         self.reset()
 
