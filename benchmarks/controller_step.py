@@ -13,14 +13,15 @@ line is one JSON object (``step_us_median``, ``step_us_p99``, ``pink_us_median``
 ``pink_us_p99``, ``ratio`` = pink / ours of the medians, and the outer layer's).
 
 Run: ``python benchmarks/controller_step.py [--robot NAME] [--cycles N] [--swivel-model PATH]
-[--stages]``; ``--robot`` is any name ``humanlike.load_robot`` knows (default ``kuka_lwr4``).
-Without a model file, a small DCNN is fitted on the embedded demonstrations first (about a
-minute); with ``--no-model`` the swivel source is an analytic function instead. ``--quick``
-(400 cycles, the first 200 of them warm-up, and ``--no-model`` unless a model file is given)
-checks that it runs, in well under 30 s. ``--stages``
-then runs our controller alone once more with a timer around each stage of ``step`` (a wrapper
-per stage, about 0.2 us each, so the stages add up to a little more than the plain cycle) and
-prints the median of each.
+[--stages] [--no-swivel-range]``; ``--robot`` is any name ``humanlike.load_robot`` knows
+(default ``kuka_lwr4``). Without a model file, a small DCNN is fitted on the embedded
+demonstrations first (about a minute); with ``--no-model`` the swivel source is an analytic
+function instead. ``--quick`` (400 cycles, the first 200 of them warm-up, and ``--no-model``
+unless a model file is given) checks that it runs, in well under 30 s. ``--stages`` then runs
+our controller alone once more with a timer around each stage of ``step`` (a wrapper per stage,
+about 0.2 us each, so the stages add up to a little more than the plain cycle) and prints the
+median of each. ``--no-swivel-range`` follows psi_hat as given (``swivel_range_margin=None``),
+to measure what the swivel range costs.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import argparse
 import json
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -82,6 +84,11 @@ def main() -> None:
     ap.add_argument("--no-model", action="store_true", help="an analytic psi_hat source")
     ap.add_argument("--fit-epochs", type=int, default=5, help="epochs of the DCNN fitted here")
     ap.add_argument("--stages", action="store_true", help="also time each stage of our step")
+    ap.add_argument(
+        "--no-swivel-range",
+        action="store_true",
+        help="follow psi_hat as given (ControllerConfig.swivel_range_margin=None)",
+    )
     ap.add_argument("--quick", action="store_true", help="400 cycles, analytic psi_hat source")
     args = ap.parse_args()
     if args.quick:
@@ -114,6 +121,8 @@ def main() -> None:
             q0, p0, R0, _ = scenario_start(arm)
         source, source_name = make_source(arm, args)
         cfg = ControllerConfig(solver=args.solver)
+        if args.no_swivel_range:
+            cfg = replace(cfg, swivel_range_margin=None)
         ctrl = HumanlikeController(arm, cfg, swivel_source=source, q0=q0)
     except humanlike.HumanlikeError as exc:
         ap.error(" ".join(str(exc).split()))

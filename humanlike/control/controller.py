@@ -283,14 +283,13 @@ def _integrate_reference(v_new, v_d, a_d, q_d, integ, q):
 
 
 @kernel
-def _filter_psi_hat(psi_hat, prev, rate, dt, alpha, rate_max):
-    """``(wrap(psi_hat), rate)``, the rate low-pass filtered and clipped (prev NaN: no rate)."""
-    psi = wrap(psi_hat)
+def _filter_psi_rate(psi, prev, rate, dt, alpha, rate_max):
+    """The rate of ``psi`` [rad/s] low-pass filtered and clipped (prev NaN: no rate)."""
     if prev == prev:
         raw = wrap(psi - prev) / dt
         rate += alpha * (raw - rate)
         rate = min(max(rate, -rate_max), rate_max)
-    return psi, rate
+    return rate
 
 
 @kernel
@@ -580,7 +579,7 @@ class HumanlikeController:
         self._psi_std = math.nan
         self._swivel_weight = 1.0
         self._psi_rate = 0.0
-        self._psi_target_prev: float | None = None
+        self._psi_rate_ready = False  # no psi_hat since the reset: no rate yet
         if self.swivel_range is not None:
             self.swivel_range.reset()
         self.posture_task.set_target(self.q_d)
@@ -642,16 +641,15 @@ class HumanlikeController:
         self._psi_hat = psi_hat
         if self.swivel_range is not None:
             psi_hat = self.swivel_range.project(self.q_d, p, R, psi_hat)
-        prev = self._psi_target_prev
-        self._psi_target, self._psi_rate = _filter_psi_hat(
+        self._psi_rate = _filter_psi_rate(
             psi_hat,
-            math.nan if prev is None else prev,
+            self._psi_target if self._psi_rate_ready else math.nan,
             self._psi_rate,
             self._dt,
             self._rate_alpha,
             self.cfg.swivel_rate_max,
         )
-        self._psi_target_prev = self._psi_target
+        self._psi_target, self._psi_rate_ready = psi_hat, True
         return failed
 
     def _source_failed(self, out, error: Exception | None) -> None:

@@ -61,7 +61,7 @@ def plot_run(res: SimulationResult, out_dir: str | Path, title: str = "") -> lis
         fig, ax = plt.subplots(figsize=(8, 3.5))
     psi_hat = np.unwrap(res.psi_hat)
     ax.plot(res.t, psi_hat, "--", label="psi_hat")
-    target = getattr(res, "psi_target", None)
+    target = res.psi_target
     if target is not None and np.any(np.abs(angle_diff(target, res.psi_hat)) > 1e-9):
         # on the same 2 pi branch as psi_hat
         ax.plot(
